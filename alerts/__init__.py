@@ -1,0 +1,1 @@
+"""Alerting: turns model predictions into graded alerts an operator can trust."""

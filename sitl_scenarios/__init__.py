@@ -1,0 +1,1 @@
+"""Encounter scenarios and the SITL tlogs recorded from them."""
