@@ -1,0 +1,147 @@
+"""The alert engine: predictions in, graded alert events out, without flicker.
+
+Levels: "caution" (conflict predicted within the caution look-ahead) and
+"warning" (within the warning look-ahead p, or separation already lost).
+Hysteresis in the manner of DAIDALUS: a level is raised when at least
+`raise_scans` of the last `window_scans` scans call for it (at once when the
+pair is already inside the volume), and lowered or cleared only when no scan
+has called for it for `hold_s`. So one encounter raises once and clears once.
+
+Pure: the scan loop passes the time and what each pair looks like now.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+from daemon.config import AlertsConfig
+
+LEVELS = ("none", "caution", "warning")
+NONE, CAUTION, WARNING = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class PairDetails:
+    """What an alert says about a pair, at the scan that produced it.
+
+    time_to_conflict_s: until the volume is entered (0 = already inside), or None.
+    horizontal_m, vertical_m: separation now. cpa_*: at the closest point of
+    approach within the look-ahead, t_cpa_s from now. relative: per drone name,
+    an alerts.geometry.Relative for the other drone.
+    """
+
+    time_to_conflict_s: float | None
+    horizontal_m: float
+    vertical_m: float
+    cpa_horizontal_m: float
+    cpa_vertical_m: float
+    t_cpa_s: float
+    relative: dict
+
+
+@dataclass(frozen=True)
+class PairObservation:
+    """One pair at one scan: the level the prediction calls for, and details."""
+
+    level: int
+    inside: bool
+    details: PairDetails
+
+
+@dataclass(frozen=True)
+class AlertEvent:
+    """event: "alert" | "clear" | "track_lost" | "track_restored".
+
+    For alerts, change is "raised", "escalated" or "downgraded"; for clears,
+    reason is "resolved" or "track_lost" (the alert ends because a drone of the
+    pair is no longer tracked).
+    """
+
+    event: str
+    time_s: float
+    drones: tuple[str, ...]
+    level: str | None = None
+    change: str | None = None
+    reason: str | None = None
+    details: PairDetails | None = None
+
+
+@dataclass
+class _PairState:
+    level: int
+    history: deque
+    last_seen_s: dict = field(default_factory=dict)
+
+
+class AlertEngine:
+    def __init__(self, config: AlertsConfig):
+        self.config = config
+        self._pairs: dict[tuple[str, str], _PairState] = {}
+
+    def active(self) -> dict[tuple[str, str], str]:
+        """Pairs with an alert up, and its level name."""
+        return {k: LEVELS[s.level] for k, s in self._pairs.items() if s.level > NONE}
+
+    def update(self, now_s: float, observations: dict[tuple[str, str], PairObservation],
+               unavailable: set[tuple[str, str]] = frozenset()) -> list[AlertEvent]:
+        """Advance one scan. observations: every pair predicted this scan (a pair
+        absent is taken as no conflict); unavailable: pairs with a lost track."""
+        events = []
+        for key in sorted(set(observations) | set(self._pairs)):
+            if key in unavailable:
+                state = self._pairs.pop(key, None)
+                if state is not None and state.level > NONE:
+                    events.append(AlertEvent("clear", now_s, key, LEVELS[state.level],
+                                             reason="track_lost"))
+                continue
+            obs = observations.get(key)
+            event = self._step(now_s, key, obs)
+            if event is not None:
+                events.append(event)
+        return events
+
+    def _step(self, now_s, key, obs: PairObservation | None) -> AlertEvent | None:
+        cfg = self.config
+        level = obs.level if obs is not None else NONE
+        state = self._pairs.get(key)
+        if state is None:
+            if level == NONE:
+                return None
+            state = self._pairs[key] = _PairState(NONE, deque(maxlen=cfg.window_scans))
+        state.history.append(level)
+        for lv in range(CAUTION, level + 1):
+            state.last_seen_s[lv] = now_s
+
+        target = NONE
+        for lv in (WARNING, CAUTION):
+            if sum(h >= lv for h in state.history) >= cfg.raise_scans:
+                target = lv
+                break
+        if obs is not None and obs.inside:
+            target = WARNING
+        if target > state.level:
+            change = "raised" if state.level == NONE else "escalated"
+            state.level = target
+            return AlertEvent("alert", now_s, key, LEVELS[target], change=change,
+                              details=obs.details)
+
+        if state.level == NONE:  # pending: keep the history while it has any call
+            if not any(state.history):
+                del self._pairs[key]
+            return None
+        held = NONE
+        for lv in range(state.level, NONE, -1):
+            if now_s - state.last_seen_s.get(lv, -float("inf")) <= cfg.hold_s:
+                held = lv
+                break
+        details = obs.details if obs is not None else None
+        if held == NONE:
+            del self._pairs[key]
+            return AlertEvent("clear", now_s, key, LEVELS[state.level], reason="resolved",
+                              details=details)
+        if held < state.level:
+            state.level = held
+            return AlertEvent("alert", now_s, key, LEVELS[held], change="downgraded",
+                              details=details)
+        return None

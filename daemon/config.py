@@ -1,0 +1,266 @@
+"""Configuration: TOML in, validated frozen dataclasses out.
+
+Every key is declared once below with its unit and accepted range; an error
+names the key and that range, and unknown keys are errors, not ignored.
+`configs/uav-stca.example.toml` documents every key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used; `problems` lists one line per key."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = problems
+        super().__init__("; ".join(problems))
+
+
+def _num(default, lo, hi, unit="", optional=False):
+    return field(default=default, metadata={"kind": "num", "range": (lo, hi), "unit": unit,
+                                            "optional": optional})
+
+
+def _int(default, lo, hi):
+    return field(default=default, metadata={"kind": "int", "range": (lo, hi), "unit": ""})
+
+
+def _choice(default, *choices):
+    return field(default=default, metadata={"kind": "choice", "choices": choices})
+
+
+def _bool(default):
+    return field(default=default, metadata={"kind": "bool"})
+
+
+def _str(default=None, optional=False):
+    return field(default=default, metadata={"kind": "str", "optional": optional})
+
+
+@dataclass(frozen=True)
+class SiteConfig:
+    """Origin of the local ENU frame; without one, the first valid fix is used."""
+
+    origin_lat_deg: float | None = _num(None, -90, 90, "deg", optional=True)
+    origin_lon_deg: float | None = _num(None, -180, 180, "deg", optional=True)
+    origin_alt_m: float | None = _num(None, -500, 9000, "m MSL", optional=True)
+    altitude_source: str = _choice("msl", "msl", "relative")
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """The pair's conflict volume and the warning look-ahead p."""
+
+    shape: str = _choice("ellipsoid", "ellipsoid", "cylinder")
+    horizontal_m: float = _num(5.0, 0.1, 1000, "m")
+    vertical_m: float = _num(2.0, 0.1, 1000, "m")
+    lookahead_s: float = _num(10.0, 0.5, 300, "s")
+
+
+@dataclass(frozen=True)
+class ScanConfig:
+    """t0, the interval between predictions."""
+
+    interval_s: float = _num(0.25, 0.02, 10, "s")
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """How plots become tracks: velocity estimate, rejection limits, uncertainty."""
+
+    velocity: str = _choice("reported", "difference", "reported", "filtered")
+    stale_after_s: float = _num(3.0, 0.2, 600, "s")
+    max_speed_mps: float = _num(30.0, 1, 300, "m/s")
+    jump_tolerance_m: float = _num(2.0, 0, 1000, "m")
+    reboot_backstep_s: float = _num(2.0, 0.1, 3600, "s")
+    max_range_m: float = _num(20000.0, 10, 1e6, "m")
+    position_sigma_h_m: float = _num(1.0, 0.01, 100, "m")
+    position_sigma_v_m: float = _num(1.5, 0.01, 100, "m")
+    velocity_sigma_mps: float = _num(0.3, 0.01, 50, "m/s")
+    range_error_m: float = _num(3.0, 0.1, 100, "m")
+    accel_sigma_mps2: float = _num(5.0, 0.01, 100, "m/s²")
+
+
+@dataclass(frozen=True)
+class MarginsConfig:
+    """Error margins (paper eq. 3): volumes inflated by z x the tracks' sigmas."""
+
+    enabled: bool = _bool(False)
+    z: float = _num(2.0, 0, 10)
+    deviation_h_mps: float = _num(0.0, 0, 50, "m/s")
+    deviation_v_mps: float = _num(0.0, 0, 50, "m/s")
+
+
+@dataclass(frozen=True)
+class AlertsConfig:
+    """Graded alerts and their hysteresis (M of N scans to raise, a hold to lower)."""
+
+    caution_lookahead_s: float = _num(20.0, 0.5, 600, "s")
+    raise_scans: int = _int(2, 1, 100)
+    window_scans: int = _int(3, 1, 100)
+    hold_s: float = _num(2.0, 0, 600, "s")
+
+
+@dataclass(frozen=True)
+class DroneConfig:
+    """One drone's link: its name and a pymavlink connection string."""
+
+    name: str = _str()
+    url: str = _str(optional=True)
+    sysid: int | None = field(default=None, metadata={"kind": "int", "range": (1, 255),
+                                                      "unit": "", "optional": True})
+    compid: int | None = field(default=None, metadata={"kind": "int", "range": (0, 255),
+                                                       "unit": "", "optional": True})
+
+
+SECTIONS = {
+    "site": SiteConfig,
+    "model": ModelConfig,
+    "scan": ScanConfig,
+    "tracker": TrackerConfig,
+    "margins": MarginsConfig,
+    "alerts": AlertsConfig,
+}
+
+
+@dataclass(frozen=True)
+class Config:
+    site: SiteConfig = SiteConfig()
+    model: ModelConfig = ModelConfig()
+    scan: ScanConfig = ScanConfig()
+    tracker: TrackerConfig = TrackerConfig()
+    margins: MarginsConfig = MarginsConfig()
+    alerts: AlertsConfig = AlertsConfig()
+    drones: tuple[DroneConfig, ...] = ()
+
+
+def _check(where: str, meta: dict, value):
+    """The value converted to its kind, or a problem string naming the key."""
+    kind = meta["kind"]
+    if value is None and meta.get("optional"):
+        return value, None
+    if kind == "num":
+        lo, hi = meta["range"]
+        unit = f" {meta['unit']}" if meta["unit"] else ""
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if ok and math.isfinite(value) and lo <= value <= hi:
+            return float(value), None
+        return None, f"{where} = {value!r}: must be a number in [{lo}, {hi}]{unit}"
+    if kind == "int":
+        lo, hi = meta["range"]
+        if isinstance(value, int) and not isinstance(value, bool) and lo <= value <= hi:
+            return value, None
+        return None, f"{where} = {value!r}: must be an integer in [{lo}, {hi}]"
+    if kind == "choice":
+        if value in meta["choices"]:
+            return value, None
+        return None, f"{where} = {value!r}: must be one of {', '.join(meta['choices'])}"
+    if kind == "bool":
+        if isinstance(value, bool):
+            return value, None
+        return None, f"{where} = {value!r}: must be true or false"
+    if isinstance(value, str) and value:
+        return value, None
+    return None, f"{where} = {value!r}: must be a non-empty string"
+
+
+def _build(cls, where: str, table, problems: list[str]):
+    if not isinstance(table, dict):
+        problems.append(f"{where}: must be a table")
+        return cls() if where != "[[drones]]" else None
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    values = {}
+    for key, value in table.items():
+        if key not in fields:
+            problems.append(f"{where} {key}: unknown key (known: {', '.join(fields)})")
+            continue
+        converted, problem = _check(f"{where} {key}", fields[key].metadata, value)
+        if problem:
+            problems.append(problem)
+        else:
+            values[key] = converted
+    for name, f in fields.items():
+        if f.default is None and not f.metadata.get("optional") and name not in values:
+            problems.append(f"{where} {name}: required")
+            return None
+    return cls(**values)
+
+
+def config_from_dict(data: dict) -> Config:
+    """Validate a parsed TOML document; raise ConfigError listing every problem."""
+    problems: list[str] = []
+    sections = {}
+    for key, table in data.items():
+        if key in SECTIONS:
+            sections[key] = _build(SECTIONS[key], f"[{key}]", table, problems)
+        elif key != "drones":
+            problems.append(f"[{key}]: unknown section (known: {', '.join(SECTIONS)}, drones)")
+    drones = []
+    raw_drones = data.get("drones", [])
+    if not isinstance(raw_drones, list):
+        problems.append("[[drones]]: must be an array of tables ([[drones]])")
+        raw_drones = []
+    for entry in raw_drones:
+        drone = _build(DroneConfig, "[[drones]]", entry, problems)
+        if drone is not None:
+            drones.append(drone)
+    names = [d.name for d in drones]
+    for name in sorted({n for n in names if names.count(n) > 1}):
+        problems.append(f"[[drones]] name = {name!r}: names must be unique")
+    config = Config(**sections, drones=tuple(drones))
+    problems += _cross_checks(config)
+    if problems:
+        raise ConfigError(problems)
+    return config
+
+
+def _cross_checks(config: Config) -> list[str]:
+    problems = []
+    if config.alerts.caution_lookahead_s < config.model.lookahead_s:
+        problems.append(
+            f"[alerts] caution_lookahead_s = {config.alerts.caution_lookahead_s}: must be >= "
+            f"[model] lookahead_s ({config.model.lookahead_s}), caution looks further ahead")
+    if config.alerts.raise_scans > config.alerts.window_scans:
+        problems.append(
+            f"[alerts] raise_scans = {config.alerts.raise_scans}: must be <= window_scans "
+            f"({config.alerts.window_scans})")
+    site = config.site
+    given = [site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m]
+    if any(v is not None for v in given) and any(v is None for v in given):
+        problems.append("[site] origin_lat_deg, origin_lon_deg, origin_alt_m: give all three "
+                        "or none (none: the first valid fix is the origin)")
+    return problems
+
+
+def load_config(path) -> Config:
+    """Read and validate a TOML file; ConfigError on any problem, naming the file."""
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except OSError as exc:
+        raise ConfigError([f"{path}: cannot read ({exc.strerror or exc})"]) from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError([f"{path}: not valid TOML ({exc})"]) from exc
+    return config_from_dict(data)
+
+
+def with_overrides(config: Config, overrides: dict[tuple[str, str], object]) -> Config:
+    """A copy with (section, key) -> value overrides, validated like the file."""
+    data = {name: dataclasses.asdict(getattr(config, name)) for name in SECTIONS}
+    for (section, key), value in overrides.items():
+        data[section][key] = value
+    for table in data.values():
+        for key in [k for k, v in table.items() if v is None]:
+            del table[key]
+    data["drones"] = [{k: v for k, v in dataclasses.asdict(d).items() if v is not None}
+                      for d in config.drones]
+    return config_from_dict(data)

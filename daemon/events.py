@@ -1,0 +1,91 @@
+"""Events as JSON objects (one per line) and as readable lines.
+
+The JSON schema is the product's interface (README: "Event schema"); replay
+and the live service print the same objects. Floats are rounded to mm / ms so
+that the same input always gives byte-identical output.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from datetime import datetime, timezone
+
+from alerts.engine import AlertEvent
+
+
+def _r(x, digits=3):
+    return None if x is None or (isinstance(x, float) and math.isnan(x)) else round(x, digits)
+
+
+def event_to_dict(event: AlertEvent) -> dict:
+    out = {"event": event.event, "level": event.level, "drones": list(event.drones),
+           "time_unix_s": _r(event.time_s)}
+    if event.change is not None:
+        out["change"] = event.change
+    if event.reason is not None:
+        out["reason"] = event.reason
+    d = event.details
+    if d is not None:
+        out.update(
+            time_to_conflict_s=_r(d.time_to_conflict_s) if event.event == "alert" else None,
+            horizontal_m=_r(d.horizontal_m),
+            vertical_m=_r(d.vertical_m),
+            cpa_horizontal_m=_r(d.cpa_horizontal_m),
+            cpa_vertical_m=_r(d.cpa_vertical_m),
+            t_cpa_s=_r(d.t_cpa_s),
+            relative={
+                name: {"bearing_deg": _r(r.bearing_deg, 1), "clock": r.clock,
+                       "altitude_difference_m": _r(r.altitude_difference_m)}
+                for name, r in d.relative.items()
+            },
+        )
+    elif event.event in ("alert", "clear"):
+        out.update(time_to_conflict_s=None, horizontal_m=None, vertical_m=None,
+                   cpa_horizontal_m=None, cpa_vertical_m=None)
+    return out
+
+
+def to_json(obj: dict) -> str:
+    return json.dumps(obj, separators=(", ", ": "), allow_nan=False)
+
+
+def _clock(time_s: float) -> str:
+    return datetime.fromtimestamp(time_s, tz=timezone.utc).strftime("%H:%M:%S.%f")[:-3] + "Z"
+
+
+def event_to_text(event: AlertEvent) -> str:
+    """One readable line, e.g.
+    01:28:43.250Z  WARNING  raised   drone1 / drone2  conflict in 10.1 s, now 62.3 m / 0.1 m, ..."""
+    who = " / ".join(event.drones)
+    head = f"{_clock(event.time_s)}  "
+    if event.event in ("track_lost", "track_restored"):
+        return head + f"{event.event.upper().replace('_', ' '):<9}{who}"
+    d = event.details
+    if event.event == "alert":
+        tag = f"{event.level.upper():<8} {event.change:<10}"
+    else:
+        tag = f"{'CLEAR':<8} {event.reason:<10}"
+    line = head + f"{tag} {who}"
+    if d is None:
+        return line
+    if event.event == "alert" and d.time_to_conflict_s is not None:
+        line += (" separation lost" if d.time_to_conflict_s == 0
+                 else f"  conflict in {d.time_to_conflict_s:.1f} s")
+    line += (f", now {d.horizontal_m:.1f} m horizontal / {d.vertical_m:.1f} m vertical"
+             f", closest {d.cpa_horizontal_m:.1f} m / {d.cpa_vertical_m:.1f} m"
+             f" in {d.t_cpa_s:.1f} s")
+    return line
+
+
+def summary_dict(messages: int, positions: int, rejected: dict, ignored: dict, alerts: int,
+                 active: dict) -> dict:
+    return {
+        "event": "summary",
+        "messages": messages,
+        "positions": positions,
+        "rejected": dict(sorted(rejected.items())),
+        "ignored": dict(sorted(ignored.items())),
+        "alerts": alerts,
+        "active_at_end": [{"drones": list(k), "level": v} for k, v in sorted(active.items())],
+    }

@@ -1,0 +1,224 @@
+"""Tracks: one per drone, from GLOBAL_POSITION_INT plots to a state at any instant.
+
+Times: `arrival_s` is the host's clock when a plot arrived (wall time live, tlog
+time in replay); `time_boot_s` is the drone's own clock. A plot is placed on the
+host's time line as time_boot_s + offset, where offset is the smallest
+arrival - time_boot seen (the least-delayed plot), allowed to creep up by
+DRIFT_ALLOWANCE so that a slowly drifting autopilot clock is followed. Scan
+instants then propagate each track from its own plot to one common time.
+
+Every plot is either accepted or rejected with one reason, counted.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import Counter
+from dataclasses import dataclass
+
+from daemon.config import Config
+from daemon.geodesy import SiteOrigin, origin_from_plot, plot_to_enu
+from daemon.mavlink_units import GpsAccuracy, Plot
+from daemon.velocity import make_estimator
+
+log = logging.getLogger("uav_stca.tracker")
+
+DRIFT_ALLOWANCE = 1e-3  # s of clock offset creep allowed per s (1000 ppm)
+
+REJECT_REASONS = {
+    "no_fix": "lat = lon = 0, the autopilot has no position yet",
+    "out_of_range": "a coordinate, altitude, speed or distance from the site that is impossible",
+    "duplicate": "same time_boot_ms as the previous plot",
+    "out_of_order": "time_boot_ms older than the previous plot (reordered or delayed)",
+    "reboot": "time_boot_ms went back by more than reboot_backstep_s: the track is reset",
+    "jump": "implies a speed above max_speed_mps since the previous plot",
+}
+
+STATUS_WAITING, STATUS_OK, STATUS_LOST = "waiting", "ok", "lost"
+
+
+@dataclass(frozen=True)
+class TrackState:
+    """One drone at one instant, propagated to it. ENU m, m/s; sigmas 1-sigma.
+
+    status: "waiting" (no plot yet), "ok", or "lost" (stale).
+    age_s: time since the plot it is propagated from.
+    """
+
+    name: str
+    status: str
+    pos_m: tuple[float, float, float] | None
+    vel_mps: tuple[float, float, float] | None
+    heading_deg: float | None
+    age_s: float | None
+    pos_sigma_h_m: float
+    pos_sigma_v_m: float
+    vel_sigma_mps: float
+    plots: int
+    rejected: int
+
+
+class _Track:
+    def __init__(self, name: str, config: Config):
+        self.name = name
+        self.config = config
+        self.status = STATUS_WAITING
+        self.accuracy: GpsAccuracy | None = None
+        self.plots = 0
+        self.rejected = 0
+        self.rejected_by: dict[str, int] = {}
+        self.restored = False  # lost, then a plot came: report at the next scan
+        self.reset()
+
+    def reset(self):
+        self.estimator = make_estimator(self.config.tracker.velocity,
+                                        self.config.tracker.accel_sigma_mps2)
+        self.last_boot_s: float | None = None
+        self.last_arrival_s: float | None = None
+        self.offset_s: float | None = None
+        self.pos_m = self.vel_mps = self.raw_pos_m = None
+        self.heading_deg = None
+
+    def sigmas(self) -> tuple[float, float, float]:
+        """(horizontal m, vertical m, speed m/s): the GPS's own, else from its
+        dilution x the configured range error, else the configured sigmas."""
+        tc = self.config.tracker
+        acc = self.accuracy
+        h, v, s = tc.position_sigma_h_m, tc.position_sigma_v_m, tc.velocity_sigma_mps
+        if acc is not None:
+            h = acc.horizontal_m or (acc.hdop * tc.range_error_m if acc.hdop else h)
+            v = acc.vertical_m or (acc.vdop * tc.range_error_m if acc.vdop else v)
+            s = acc.speed_mps or s
+        return h, v, s
+
+
+class Tracker:
+    """Tracks for a fixed list of drone names. Not thread-safe: one owner."""
+
+    def __init__(self, names: list[str], config: Config):
+        self.config = config
+        self.tracks = {name: _Track(name, config) for name in names}
+        site = config.site
+        self.origin: SiteOrigin | None = None
+        if site.origin_lat_deg is not None:
+            self.origin = SiteOrigin(site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m)
+        self.rejected: Counter[str] = Counter()
+        self.accepted = 0
+
+    # --- input ---------------------------------------------------------------
+
+    def add_accuracy(self, name: str, accuracy: GpsAccuracy):
+        self.tracks[name].accuracy = accuracy
+
+    def add_plot(self, name: str, plot: Plot, arrival_s: float) -> str | None:
+        """Accept the plot into the drone's track, or return why it was rejected."""
+        track = self.tracks[name]
+        reason = self._check(track, plot, arrival_s)
+        if reason is None:
+            self._accept(track, plot, arrival_s)
+            self.accepted += 1
+            track.plots += 1
+            return None
+        self.rejected[reason] += 1
+        track.rejected += 1
+        if reason == "reboot":
+            track.reset()
+        n = track.rejected_by[reason] = track.rejected_by.get(reason, 0) + 1
+        if math.log10(n).is_integer():  # the 1st, 10th, 100th ... of each kind
+            # No fix is normal for the first seconds after boot: not a warning.
+            level = logging.INFO if reason == "no_fix" else logging.WARNING
+            log.log(level, "%s: plot rejected (%s: %s); %d so far", name, reason,
+                    REJECT_REASONS[reason], n)
+        return reason
+
+    def _check(self, track: _Track, plot: Plot, arrival_s: float) -> str | None:
+        tc = self.config.tracker
+        if plot.raw_lat == 0 and plot.raw_lon == 0:
+            return "no_fix"
+        speed = math.sqrt(sum(c * c for c in plot.vel_enu_mps))
+        if (abs(plot.lat_deg) > 90 or abs(plot.lon_deg) > 180
+                or not -500 <= plot.alt_msl_m <= 9000 or not -1000 <= plot.alt_rel_m <= 9000
+                or speed > tc.max_speed_mps):
+            return "out_of_range"
+        origin = self.origin or origin_from_plot(plot, self.config.site.altitude_source)
+        pos = plot_to_enu(plot, origin, self.config.site.altitude_source)
+        if math.hypot(pos[0], pos[1]) > tc.max_range_m:
+            return "out_of_range"
+        if track.status == STATUS_LOST or track.last_boot_s is None:
+            return None  # a fresh start: nothing to compare with
+        back_s = track.last_boot_s - plot.time_boot_s
+        if back_s == 0:
+            return "duplicate"
+        if back_s > tc.reboot_backstep_s:
+            return "reboot"
+        if back_s > 0:
+            return "out_of_order"
+        dt = -back_s
+        moved = math.dist(pos, track.raw_pos_m)
+        if moved > tc.max_speed_mps * dt + tc.jump_tolerance_m:
+            return "jump"
+        return None
+
+    def _accept(self, track: _Track, plot: Plot, arrival_s: float):
+        if self.origin is None:
+            self.origin = origin_from_plot(plot, self.config.site.altitude_source)
+            log.info("site origin set from %s's first fix: %.7f, %.7f, %.2f m", track.name,
+                     self.origin.lat_deg, self.origin.lon_deg, self.origin.alt_msl_m)
+        if track.status == STATUS_LOST:
+            track.reset()
+            track.restored = True
+        pos = plot_to_enu(plot, self.origin, self.config.site.altitude_source)
+        h, v, s = track.sigmas()
+        est = track.estimator.update(plot.time_boot_s, pos, plot.vel_enu_mps,
+                                     pos_sigma_m=(h, h, v), vel_sigma_mps=s)
+        latency = arrival_s - plot.time_boot_s
+        if track.offset_s is None:
+            track.offset_s = latency
+        else:
+            creep = DRIFT_ALLOWANCE * max(arrival_s - track.last_arrival_s, 0.0)
+            track.offset_s = min(track.offset_s + creep, latency)
+        track.raw_pos_m = pos
+        track.pos_m, track.vel_mps = est.pos_m, est.vel_mps
+        track.heading_deg = plot.heading_deg
+        track.last_boot_s = plot.time_boot_s
+        track.last_arrival_s = arrival_s
+        track.status = STATUS_OK
+
+    # --- output --------------------------------------------------------------
+
+    def update_status(self, now_s: float) -> list[tuple[str, str]]:
+        """Mark stale tracks lost; returns ("track_lost" | "track_restored", name)."""
+        events = []
+        for track in self.tracks.values():
+            if track.restored:
+                track.restored = False
+                events.append(("track_restored", track.name))
+                log.warning("%s: track restored", track.name)
+            if (track.status == STATUS_OK
+                    and now_s - track.last_arrival_s > self.config.tracker.stale_after_s):
+                track.status = STATUS_LOST
+                events.append(("track_lost", track.name))
+                log.warning("%s: track lost, no plot for %.1f s", track.name,
+                            now_s - track.last_arrival_s)
+        return events
+
+    def states(self, now_s: float) -> list[TrackState]:
+        """Every track propagated to now_s (constant velocity), in name order given."""
+        out = []
+        tc = self.config.tracker
+        for track in self.tracks.values():
+            h, v, s = track.sigmas()
+            if track.pos_m is None:
+                out.append(TrackState(track.name, track.status, None, None, None, None,
+                                      h, v, s, track.plots, track.rejected))
+                continue
+            plot_time = track.last_boot_s + track.offset_s
+            dt = max(now_s - plot_time, 0.0)
+            pos = tuple(p + u * dt for p, u in zip(track.pos_m, track.vel_mps))
+            # A stale plot grows less certain: velocity error and unseen acceleration.
+            growth = s * dt + 0.5 * tc.accel_sigma_mps2 * dt * dt
+            out.append(TrackState(track.name, track.status, pos, track.vel_mps,
+                                  track.heading_deg, dt, h + growth, v + growth, s,
+                                  track.plots, track.rejected))
+        return out

@@ -1,0 +1,116 @@
+"""Velocity estimators for one track: the paper's difference, the reported
+velocity, and a constant-velocity Kalman filter fusing both.
+
+Each estimator takes plots in the site's ENU frame (m, m/s) timed by the
+drone's own clock (time_boot_s) and returns its estimate of position (m) and
+velocity (m/s). Pure Python floats: a plot is a handful of numbers, numpy's
+per-call overhead would cost more than the arithmetic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+Vec = tuple[float, float, float]
+
+ESTIMATORS = ("difference", "reported", "filtered")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    pos_m: Vec
+    vel_mps: Vec
+
+
+class DifferenceEstimator:
+    """The paper's eq. 11-12 (sign corrected): V = (P_{i+1} - P_i) / t0 from two
+    successive plots, timed by the autopilot's clock. Zero until the second plot."""
+
+    def __init__(self):
+        self._last: tuple[float, Vec] | None = None
+
+    def update(self, t_s: float, pos_m: Vec, reported_vel_mps: Vec, **_) -> Estimate:
+        vel = (0.0, 0.0, 0.0)
+        if self._last is not None and t_s > self._last[0]:
+            t0, p0 = self._last
+            dt = t_s - t0
+            vel = tuple((p - q) / dt for p, q in zip(pos_m, p0))
+        self._last = (t_s, pos_m)
+        return Estimate(pos_m, vel)
+
+
+class ReportedEstimator:
+    """The velocity the autopilot sends in GLOBAL_POSITION_INT (its EKF's)."""
+
+    def update(self, t_s: float, pos_m: Vec, reported_vel_mps: Vec, **_) -> Estimate:
+        return Estimate(pos_m, reported_vel_mps)
+
+
+class _Axis:
+    """A 2-state (position, velocity) Kalman filter along one axis."""
+
+    def __init__(self, p: float, v: float, var_p: float, var_v: float):
+        self.p, self.v = p, v
+        self.p00, self.p01, self.p11 = var_p, 0.0, var_v
+
+    def predict(self, dt: float, q: float):
+        self.p += self.v * dt
+        # P = F P F' + Q for white acceleration noise of spectral density q.
+        p00 = self.p00 + dt * (2 * self.p01 + dt * self.p11) + q * dt**4 / 4
+        p01 = self.p01 + dt * self.p11 + q * dt**3 / 2
+        self.p00, self.p01, self.p11 = p00, p01, self.p11 + q * dt**2
+
+    def measure_position(self, z: float, var: float):
+        s = self.p00 + var
+        k0, k1 = self.p00 / s, self.p01 / s
+        y = z - self.p
+        self.p += k0 * y
+        self.v += k1 * y
+        self.p00, self.p01, self.p11 = (
+            (1 - k0) * self.p00, (1 - k0) * self.p01, self.p11 - k1 * self.p01)
+
+    def measure_velocity(self, z: float, var: float):
+        s = self.p11 + var
+        k0, k1 = self.p01 / s, self.p11 / s
+        y = z - self.v
+        self.p += k0 * y
+        self.v += k1 * y
+        self.p00, self.p01, self.p11 = (
+            self.p00 - k0 * self.p01, (1 - k1) * self.p01, (1 - k1) * self.p11)
+
+
+class FilteredEstimator:
+    """Constant-velocity Kalman filter per axis over all plots, fusing the
+    reported velocity as a second measurement. Noise: the plot's position and
+    velocity sigmas (m, m/s) and the accel_sigma_mps2 of unmodelled manoeuvres."""
+
+    def __init__(self, accel_sigma_mps2: float):
+        self._q = accel_sigma_mps2**2
+        self._axes: list[_Axis] | None = None
+        self._t: float | None = None
+
+    def update(self, t_s: float, pos_m: Vec, reported_vel_mps: Vec, *,
+               pos_sigma_m: Vec = (1.0, 1.0, 1.5), vel_sigma_mps: float = 0.3) -> Estimate:
+        var_v = vel_sigma_mps**2
+        if self._axes is None:
+            self._axes = [_Axis(p, v, s * s, var_v)
+                          for p, v, s in zip(pos_m, reported_vel_mps, pos_sigma_m)]
+        else:
+            dt = max(t_s - self._t, 0.0)
+            for axis, z, zv, s in zip(self._axes, pos_m, reported_vel_mps, pos_sigma_m):
+                axis.predict(dt, self._q)
+                axis.measure_position(z, s * s)
+                axis.measure_velocity(zv, var_v)
+        self._t = t_s
+        return Estimate(tuple(a.p for a in self._axes), tuple(a.v for a in self._axes))
+
+
+def make_estimator(kind: str, accel_sigma_mps2: float):
+    """A fresh estimator of the configured kind."""
+    if kind == "difference":
+        return DifferenceEstimator()
+    if kind == "reported":
+        return ReportedEstimator()
+    if kind == "filtered":
+        return FilteredEstimator(accel_sigma_mps2)
+    raise ValueError(f"velocity estimator must be one of {ESTIMATORS}, got {kind!r}")

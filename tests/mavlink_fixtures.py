@@ -1,0 +1,90 @@
+"""Real MAVLink messages and tlogs for tests, built with pymavlink.
+
+Geometry helpers place drones by ENU offsets (m) from a site origin using
+pymap3d, so tests speak metres while the messages carry 1e-7 deg and mm.
+"""
+
+from __future__ import annotations
+
+import struct
+
+import pymap3d
+
+from daemon.mavlink_io import mavlink
+
+ORIGIN = (-35.3632, 149.1652, 584.0)  # lat, lon, alt MSL: the SITL site
+
+
+def sender(sysid=1, compid=1):
+    return mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+
+
+def gpi(time_boot_ms, east_m=0.0, north_m=0.0, up_m=10.0, vel_enu=(0.0, 0.0, 0.0),
+        hdg_cdeg=65535, origin=ORIGIN, lat_lon=None):
+    """A GLOBAL_POSITION_INT at an ENU offset from the origin (or raw lat/lon ints)."""
+    if lat_lon is None:
+        lat, lon, alt = pymap3d.enu2geodetic(east_m, north_m, up_m, *origin)
+        lat_i, lon_i = round(lat * 1e7), round(lon * 1e7)
+    else:
+        lat_i, lon_i = lat_lon
+        alt = origin[2] + up_m
+    ve, vn, vu = vel_enu
+    return mavlink.MAVLink_global_position_int_message(
+        int(time_boot_ms), lat_i, lon_i, round(alt * 1000), round(up_m * 1000),
+        round(vn * 100), round(ve * 100), round(-vu * 100), hdg_cdeg)
+
+
+def heartbeat(vehicle=True):
+    if vehicle:
+        return mavlink.MAVLink_heartbeat_message(
+            mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 0, 3)
+    return mavlink.MAVLink_heartbeat_message(
+        mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3)
+
+
+def packed(msg, sysid=1, compid=1) -> bytes:
+    """The frame bytes, with the header fields (src ids) a receiver sees."""
+    return msg.pack(sender(sysid, compid))
+
+
+def decoded(msg, sysid=1, compid=1):
+    """The message as a receiver decodes it (with srcSystem/srcComponent)."""
+    return mavlink.MAVLink(None).decode(bytearray(packed(msg, sysid, compid)))
+
+
+class TlogWriter:
+    """Writes a tlog: 8-byte big-endian microseconds, then the raw frame."""
+
+    def __init__(self, path):
+        self.f = open(path, "wb")
+
+    def write(self, t_unix_s: float, msg, sysid=1, compid=1):
+        self.f.write(struct.pack(">Q", round(t_unix_s * 1e6)) + packed(msg, sysid, compid))
+
+    def raw(self, t_unix_s: float, data: bytes):
+        self.f.write(struct.pack(">Q", round(t_unix_s * 1e6)) + data)
+
+    def close(self):
+        self.f.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def straight_flight(path, t0_unix, start_enu, vel_enu, duration_s, rate_hz=10.0,
+                    boot_offset_s=100.0, sysid=1, latency_s=0.01):
+    """A tlog of a drone flying a straight line at constant velocity, with a
+    HEARTBEAT at 1 Hz. Returns the path."""
+    n = int(duration_s * rate_hz)
+    with TlogWriter(path) as w:
+        for k in range(n + 1):
+            t = k / rate_hz
+            if k % int(rate_hz) == 0:
+                w.write(t0_unix + t, heartbeat(), sysid)
+            pos = [s + v * t for s, v in zip(start_enu, vel_enu)]
+            w.write(t0_unix + t + latency_s,
+                    gpi((boot_offset_s + t) * 1000, *pos, vel_enu=vel_enu), sysid)
+    return path

@@ -1,0 +1,94 @@
+"""The alert engine's hysteresis: one encounter raises once and clears once."""
+
+import pytest
+
+from alerts.engine import CAUTION, NONE, WARNING, AlertEngine, PairDetails, PairObservation
+from alerts.geometry import bearing_deg, clock_position, relative
+from daemon.config import AlertsConfig
+
+KEY = ("alpha", "bravo")
+DETAILS = PairDetails(5.0, 40.0, 0.0, 1.0, 0.0, 5.0, {})
+
+
+def obs(level, inside=False):
+    return PairObservation(level, inside, DETAILS)
+
+
+def run(levels, dt=0.25, **cfg):
+    """Feed one candidate level per scan; return [(time, event, level, change/reason)]."""
+    engine = AlertEngine(AlertsConfig(**cfg))
+    out = []
+    for k, lv in enumerate(levels):
+        inside = lv == "inside"
+        level = WARNING if inside else lv
+        observations = {KEY: obs(level, inside)} if level != NONE else {}
+        for e in engine.update(k * dt, observations):
+            out.append((k, e.event, e.level, e.change or e.reason))
+    return out, engine
+
+
+def test_single_scan_blip_does_not_raise():
+    events, _ = run([0, 0, WARNING, 0, 0, 0, 0], raise_scans=2, window_scans=3)
+    assert events == []
+
+
+def test_two_of_three_raise_then_hold_then_clear_once():
+    levels = [0, WARNING, 0, WARNING] + [WARNING] * 10 + [0] * 20
+    events, engine = run(levels, raise_scans=2, window_scans=3, hold_s=2.0)
+    assert events == [(3, "alert", "warning", "raised"), (22, "clear", "warning", "resolved")]
+    assert engine.active() == {}
+
+
+def test_flicker_in_the_prediction_does_not_flicker_the_alert():
+    levels = [WARNING, WARNING] + [0, WARNING] * 20 + [0] * 20
+    events, _ = run(levels, raise_scans=2, window_scans=3, hold_s=1.0)
+    assert [e[1] for e in events] == ["alert", "clear"]
+
+
+def test_caution_then_escalation_then_clear():
+    levels = [CAUTION] * 8 + [WARNING] * 8 + [0] * 20
+    events, _ = run(levels, raise_scans=2, window_scans=3, hold_s=2.0)
+    assert events == [(1, "alert", "caution", "raised"), (9, "alert", "warning", "escalated"),
+                      (24, "clear", "warning", "resolved")]
+
+
+def test_downgrade_waits_for_the_hold():
+    levels = [WARNING] * 4 + [CAUTION] * 20 + [0] * 20
+    events, _ = run(levels, raise_scans=2, window_scans=3, hold_s=2.0)
+    # Warning last seen at scan 3 (0.75 s): lowered at the first scan after 2.75 s.
+    assert events[1] == (12, "alert", "caution", "downgraded")
+    assert events[2][1:] == ("clear", "caution", "resolved")
+
+
+def test_separation_already_lost_raises_at_once():
+    events, _ = run([0, "inside", "inside"], raise_scans=3, window_scans=3)
+    assert events[0] == (1, "alert", "warning", "raised")
+
+
+def test_lost_track_ends_the_alert_explicitly():
+    engine = AlertEngine(AlertsConfig(raise_scans=1, window_scans=1))
+    engine.update(0.0, {KEY: obs(WARNING)})
+    events = engine.update(0.25, {}, unavailable={KEY})
+    assert [(e.event, e.reason) for e in events] == [("clear", "track_lost")]
+    assert engine.active() == {}
+
+
+@pytest.mark.parametrize("own,other,expected", [
+    ((0, 0, 0), (0, 10, 0), 0.0), ((0, 0, 0), (10, 0, 0), 90.0),
+    ((0, 0, 0), (0, -10, 0), 180.0), ((0, 0, 0), (-10, 0, 0), 270.0)])
+def test_bearing(own, other, expected):
+    assert bearing_deg(own, other) == pytest.approx(expected)
+
+
+def test_clock_position_relative_to_heading():
+    assert clock_position(90.0, 0.0) == 3
+    assert clock_position(0.0, 0.0) == 12
+    assert clock_position(0.0, 90.0) == 9
+    assert clock_position(100.0, 40.0) == 2
+
+
+def test_relative_uses_course_when_no_heading():
+    r = relative((0, 0, 5), None, (0, 5, 0), (10, 10, 7))  # flying north
+    assert r.clock == 2 and r.altitude_difference_m == pytest.approx(2.0)
+    hover = relative((0, 0, 5), None, (0, 0, 0), (10, 10, 7))
+    assert hover.clock is None and hover.bearing_deg == pytest.approx(45.0)

@@ -1,0 +1,95 @@
+"""Configuration: every key validated, errors name the key and its range."""
+
+import dataclasses
+import re
+from pathlib import Path
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from daemon.cli import main
+from daemon.config import SECTIONS, Config, ConfigError, config_from_dict, load_config
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "configs" / "uav-stca.example.toml"
+
+
+def test_example_config_is_valid_and_documents_every_key():
+    config = load_config(EXAMPLE)
+    assert [d.name for d in config.drones] == ["alpha", "bravo"]
+    text = EXAMPLE.read_text()
+    for section, cls in SECTIONS.items():
+        assert f"[{section}]" in text
+        for f in dataclasses.fields(cls):
+            assert re.search(rf"^#?\s*{f.name}\s*=", text, re.M), f"{section}.{f.name} undocumented"
+
+
+def test_example_values_are_the_defaults():
+    config = load_config(EXAMPLE)
+    assert dataclasses.replace(config, drones=()) == Config()
+
+
+@pytest.mark.parametrize("doc,needle", [
+    ({"model": {"horizontal_m": -1}},
+     "[model] horizontal_m = -1: must be a number in [0.1, 1000] m"),
+    ({"model": {"shape": "sphere"}},
+     "[model] shape = 'sphere': must be one of ellipsoid, cylinder"),
+    ({"scan": {"interval_s": "fast"}}, "[scan] interval_s = 'fast'"),
+    ({"alerts": {"raise_scans": 2.5}}, "[alerts] raise_scans = 2.5: must be an integer"),
+    ({"margins": {"enabled": "yes"}}, "[margins] enabled = 'yes': must be true or false"),
+    ({"model": {"lookahed_s": 3}}, "[model] lookahed_s: unknown key"),
+    ({"modle": {}}, "[modle]: unknown section"),
+    ({"drones": [{"url": "udpin:0.0.0.0:1"}]}, "[[drones]] name: required"),
+    ({"drones": [{"name": "a"}, {"name": "a"}]}, "names must be unique"),
+    ({"alerts": {"caution_lookahead_s": 5}}, "caution_lookahead_s = 5.0: must be >="),
+    ({"site": {"origin_lat_deg": 1.0}}, "give all three or none"),
+    ({"model": {"vertical_m": float("nan")}}, "[model] vertical_m = nan"),
+    ({"model": {"horizontal_m": True}}, "[model] horizontal_m = True"),
+])
+def test_bad_values_name_the_key_and_range(doc, needle):
+    with pytest.raises(ConfigError) as info:
+        config_from_dict(doc)
+    assert any(needle in p for p in info.value.problems), info.value.problems
+
+
+def test_every_problem_is_reported_at_once():
+    with pytest.raises(ConfigError) as info:
+        config_from_dict({"model": {"horizontal_m": 0, "vertical_m": 0}, "scan": {"x": 1}})
+    assert len(info.value.problems) == 3
+
+
+toml_values = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=True),
+                        st.text(max_size=5), st.booleans(), st.lists(st.integers(), max_size=2),
+                        st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
+
+
+@given(st.dictionaries(st.sampled_from([*SECTIONS, "drones", "other"]),
+                       st.dictionaries(st.text(max_size=12), toml_values, max_size=4),
+                       max_size=4))
+def test_any_document_is_either_a_config_or_a_config_error(doc):
+    try:
+        config_from_dict(doc)
+    except ConfigError as exc:
+        assert exc.problems and all(isinstance(p, str) and p for p in exc.problems)
+
+
+def test_malformed_toml_and_missing_file(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[model\nshape = ")
+    assert main(["check-config", str(bad)]) == 2
+    assert "not valid TOML" in capsys.readouterr().err
+    assert main(["check-config", str(tmp_path / "none.toml")]) == 2
+    assert "cannot read" in capsys.readouterr().err
+
+
+def test_check_config_ok(capsys):
+    assert main(["check-config", str(EXAMPLE)]) == 0
+    assert "ok (2 drones, ellipsoid 5 m / 2 m, p = 10 s" in capsys.readouterr().out
+
+
+def test_check_config_lists_each_problem(tmp_path, capsys):
+    f = tmp_path / "c.toml"
+    f.write_text("[model]\nhorizontal_m = -1\nfoo = 2\n")
+    assert main(["check-config", str(f)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(line.startswith(str(f)) for line in err)
