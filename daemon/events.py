@@ -15,7 +15,9 @@ from alerts.engine import AlertEvent
 
 
 def _r(x, digits=3):
-    return None if x is None or (isinstance(x, float) and math.isnan(x)) else round(x, digits)
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return None
+    return round(x, digits) + 0.0  # + 0.0 turns -0.0 into 0.0
 
 
 def event_to_dict(event: AlertEvent) -> dict:
