@@ -11,6 +11,7 @@ from daemon import __version__
 from daemon.config import Config, ConfigError, load_config, with_overrides
 
 EXIT_OK, EXIT_BAD_INPUT = 0, 2
+DEFAULT_CONFIG = "/etc/uav-stca/uav-stca.toml"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -47,6 +48,17 @@ def build_parser() -> argparse.ArgumentParser:
     model.add_argument("--lookahead-s", type=float, metavar="S",
                        help="warning look-ahead p (s)")
     model.add_argument("--scan-interval-s", type=float, metavar="S", help="scan interval t0 (s)")
+
+    run = sub.add_parser("run", help="the live service: listen to every drone, alert operators",
+                         description="Open one MAVLink link per configured drone, predict "
+                         "every pair every scan interval and send alerts back to the operators.")
+    run.add_argument("--config", metavar="FILE", default=DEFAULT_CONFIG,
+                     help=f"TOML configuration (default: {DEFAULT_CONFIG})")
+    run.add_argument("--json", action="store_true",
+                     help="print every event as a JSON line on stdout (the replay schema)")
+    run.add_argument("--no-dashboard", action="store_true",
+                     help="no terminal dashboard, log lines only")
+    run.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
 
     cc = sub.add_parser("check-config", help="validate a configuration file")
     cc.add_argument("file")
@@ -130,6 +142,27 @@ class _progress:
         return False
 
 
+def cmd_run(args) -> int:
+    from daemon.service import Service
+
+    try:
+        config = load_config(args.config)
+    except ConfigError as exc:
+        print(f"uav-stca run: {exc}", file=sys.stderr)
+        if args.config == DEFAULT_CONFIG:
+            print("uav-stca run: give --config FILE (example: configs/uav-stca.example.toml)",
+                  file=sys.stderr)
+        return EXIT_BAD_INPUT
+    missing = [d.name for d in config.drones if not d.url]
+    if not config.drones or missing:
+        why = f"drones without url: {', '.join(missing)}" if missing else "no [[drones]]"
+        print(f"uav-stca run: {args.config}: {why}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    service = Service(config, args.config, json_out=sys.stdout if args.json else None)
+    service.install_signal_handlers()
+    return service.run(duration_s=args.duration)
+
+
 def cmd_check_config(args) -> int:
     try:
         config = load_config(args.file)
@@ -151,6 +184,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_replay(args)
     if args.command == "check-config":
         return cmd_check_config(args)
+    if args.command == "run":
+        return cmd_run(args)
     parser.print_help()
     return EXIT_OK
 

@@ -111,15 +111,40 @@ class AlertsConfig:
 
 
 @dataclass(frozen=True)
+class OutputConfig:
+    """What the daemon sends back into each drone's link for its operator."""
+
+    statustext: bool = _bool(True)
+    identity: str = _choice("vehicle", "vehicle", "daemon")
+    sysid: int = _int(250, 1, 255)
+    compid: int = _int(196, 1, 255)
+    repeat_s: float = _num(5.0, 0.5, 600, "s")
+    max_per_s: int = _int(4, 1, 50)
+    collision: bool = _bool(False)
+    adsb_vehicle: bool = _bool(False)
+
+
+@dataclass(frozen=True)
+class ServiceConfig:
+    """The running service: the event file."""
+
+    events_file: str | None = _str(optional=True)
+
+
+@dataclass(frozen=True)
 class DroneConfig:
     """One drone's link: its name and a pymavlink connection string."""
 
     name: str = _str()
-    url: str = _str(optional=True)
+    url: str | None = _str(optional=True)
     sysid: int | None = field(default=None, metadata={"kind": "int", "range": (1, 255),
                                                       "unit": "", "optional": True})
     compid: int | None = field(default=None, metadata={"kind": "int", "range": (0, 255),
                                                        "unit": "", "optional": True})
+    baud: int = _int(57600, 1200, 4_000_000)
+    position_rate_hz: float = _num(0.0, 0, 50, "Hz")
+    signing_key: str | None = _str(optional=True)
+    require_signed: bool = _bool(False)
 
 
 SECTIONS = {
@@ -129,6 +154,8 @@ SECTIONS = {
     "tracker": TrackerConfig,
     "margins": MarginsConfig,
     "alerts": AlertsConfig,
+    "output": OutputConfig,
+    "service": ServiceConfig,
 }
 
 
@@ -140,6 +167,8 @@ class Config:
     tracker: TrackerConfig = TrackerConfig()
     margins: MarginsConfig = MarginsConfig()
     alerts: AlertsConfig = AlertsConfig()
+    output: OutputConfig = OutputConfig()
+    service: ServiceConfig = ServiceConfig()
     drones: tuple[DroneConfig, ...] = ()
 
 
@@ -233,12 +262,29 @@ def _cross_checks(config: Config) -> list[str]:
         problems.append(
             f"[alerts] raise_scans = {config.alerts.raise_scans}: must be <= window_scans "
             f"({config.alerts.window_scans})")
+    for d in config.drones:
+        if d.url is not None and not _url_ok(d.url):
+            problems.append(f"[[drones]] url = {d.url!r} ({d.name}): must be a pymavlink "
+                            "connection string: udpin:HOST:PORT, udpout:HOST:PORT, "
+                            "tcp:HOST:PORT, tcpin:HOST:PORT or a serial device path")
+        if d.require_signed and not d.signing_key:
+            problems.append(f"[[drones]] require_signed ({d.name}): needs a signing_key")
     site = config.site
     given = [site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m]
     if any(v is not None for v in given) and any(v is None for v in given):
         problems.append("[site] origin_lat_deg, origin_lon_deg, origin_alt_m: give all three "
                         "or none (none: the first valid fix is the origin)")
     return problems
+
+
+URL_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:")
+
+
+def _url_ok(url: str) -> bool:
+    if url.startswith(URL_PREFIXES):
+        host, _, port = url.split(":", 1)[1].rpartition(":")
+        return bool(host) and port.isdigit() and 0 < int(port) < 65536
+    return url.startswith("/") or url.upper().startswith("COM")
 
 
 def load_config(path) -> Config:

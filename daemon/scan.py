@@ -89,6 +89,16 @@ class ScanLoop:
         self.alerts = 0
         self.scans = 0
 
+    def reconfigure(self, config: Config):
+        """Take a new configuration (model, alerting, tracker limits), keeping the
+        tracks and any alert up. The drone names must be the same."""
+        self.config = config
+        self.tracker.config = config
+        for track in self.tracker.tracks.values():
+            track.config = config
+        self.engine.config = config.alerts
+        self.volume = volume_from_config(config)
+
     @property
     def rejected(self) -> Counter:
         return self.tracker.rejected

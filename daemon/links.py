@@ -1,0 +1,310 @@
+"""One MAVLink connection per drone, each on its own threads.
+
+A `Link` opens any pymavlink connection string, reads frames on a reader
+thread and hands the autopilot's messages to the scan loop's inbox; a writer
+thread sends what the daemon has to say (its HEARTBEAT at 1 Hz, alerts) from a
+bounded queue. A link that fails is reopened with backoff; nothing a link does
+can block the scan loop or another link.
+
+UDP datagrams are parsed each on their own: a truncated or garbage datagram
+cannot swallow the valid frames of the next one (pymavlink's stream parser
+keeps a partial frame across reads).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import queue
+import select
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+from daemon.config import DroneConfig
+from daemon.mavlink_io import mavlink, mavutil
+from daemon.source import SourceFilter
+
+log = logging.getLogger("uav_stca.links")
+
+HEARTBEAT_INTERVAL_S = 1.0
+BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
+OUTBOX_SIZE = 256
+READ_TIMEOUT_S = 0.2
+UDP_SCHEMES = ("udpin:", "udpout:", "udp:", "udpbcast:")
+URL_SCHEMES = UDP_SCHEMES + ("tcp:", "tcpin:")
+
+
+def signing_key(text: str) -> bytes:
+    """A 32-byte MAVLink 2 secret key: 64 hex digits as they are, else the
+    SHA-256 of the passphrase (as MAVProxy's `signing setup` does)."""
+    try:
+        raw = bytes.fromhex(text)
+        if len(raw) == 32:
+            return raw
+    except ValueError:
+        pass
+    return hashlib.sha256(text.encode()).digest()
+
+
+@dataclass(frozen=True)
+class LinkStatus:
+    """What the dashboard shows of a link. state: connecting, up or down."""
+
+    name: str
+    state: str
+    messages: int
+    last_message_s: float | None
+    counts: dict
+
+
+class Link:
+    """A drone's link. `inbox` receives (name, message, arrival_s) tuples with
+    arrival_s from `clock`; `send(msg)` queues a message for the drone.
+
+    identity "vehicle" sends as the drone's own sysid (known once its autopilot
+    is heard) with the daemon's compid, so ground stations that show only their
+    vehicle's STATUSTEXT (QGroundControl) show it; "daemon" sends as
+    daemon_sysid / daemon_compid and impersonates nothing.
+    """
+
+    def __init__(self, drone: DroneConfig, inbox: queue.Queue, clock, *,
+                 identity: str = "vehicle", daemon_sysid: int = 250, daemon_compid: int = 196,
+                 heartbeat_msg=None,
+                 position_rate_hz: float = 0.0, key: bytes | None = None,
+                 require_signed: bool = False):
+        self.drone = drone
+        self.name = drone.name
+        self.inbox = inbox
+        self.clock = clock
+        self.source = SourceFilter(drone.sysid, drone.compid)
+        self.heartbeat_msg = heartbeat_msg
+        self.position_rate_hz = position_rate_hz
+        self.key = key
+        self.require_signed = require_signed
+        self.counts: Counter = Counter()
+        self.messages = 0
+        self.last_message_s: float | None = None
+        self.state = "connecting"
+        self.identity = identity
+        self._encoder = mavlink.MAVLink(None, srcSystem=daemon_sysid,
+                                        srcComponent=daemon_compid)
+        if key is not None:
+            self._encoder.signing.secret_key = key
+            self._encoder.signing.sign_outgoing = True
+            self._encoder.signing.timestamp = _signing_timestamp()
+        self._outbox: queue.Queue = queue.Queue(maxsize=OUTBOX_SIZE)
+        self._conn = None
+        self._conn_lock = threading.Lock()
+        self._stop = threading.Event()
+        self._threads = [
+            threading.Thread(target=self._read_loop, name=f"link-{self.name}-rx", daemon=True),
+            threading.Thread(target=self._write_loop, name=f"link-{self.name}-tx", daemon=True),
+        ]
+        self._rate_requested = False
+
+    # --- control -------------------------------------------------------------
+
+    def start(self):
+        for t in self._threads:
+            t.start()
+
+    def stop(self, timeout_s: float = 2.0):
+        self._stop.set()
+        for t in self._threads:
+            t.join(timeout_s)
+        self._close()
+
+    def status(self) -> LinkStatus:
+        return LinkStatus(self.name, self.state, self.messages, self.last_message_s,
+                          dict(self.counts))
+
+    def send(self, msg) -> bool:
+        """Queue a message for the drone; False (and counted) when the queue is full."""
+        try:
+            self._outbox.put_nowait(msg)
+            return True
+        except queue.Full:
+            self.counts["outbox_full"] += 1
+            return False
+
+    # --- reading -------------------------------------------------------------
+
+    def _open(self):
+        conn = mavutil.mavlink_connection(self.drone.url, baud=self.drone.baud, source_system=255,
+                                          source_component=0, robust_parsing=True,
+                                          autoreconnect=False, retries=0)
+        conn.mav.robust_parsing = True
+        if self.key is not None:
+            conn.mav.signing.secret_key = self.key
+            conn.mav.signing.sign_outgoing = False
+            allow = not self.require_signed
+            conn.mav.signing.allow_unsigned_callback = lambda _mav, _msgid: allow
+        return conn
+
+    def _close(self):
+        with self._conn_lock:
+            conn, self._conn = self._conn, None
+        if conn is not None:
+            try:
+                conn.close()
+            except OSError:
+                pass
+
+    def _read_loop(self):
+        failures = 0
+        while not self._stop.is_set():
+            try:
+                conn = self._open()
+            except Exception as exc:  # any failure to open: log, back off, retry
+                self._down(f"cannot open {self.drone.url}: {exc}", failures)
+                failures += 1
+                continue
+            with self._conn_lock:
+                self._conn = conn
+            self.state = "up"
+            log.info("%s: link open (%s)", self.name, self.drone.url)
+            failures = 0
+            try:
+                self._read_until_error(conn)
+            except Exception as exc:  # the link died: reconnect
+                self._close()
+                self._down(f"link failed: {exc}", failures)
+                failures += 1
+
+    def _down(self, why: str, failures: int):
+        self.state = "down"
+        self.counts["link_failures"] += 1
+        delay = BACKOFF_S[min(failures, len(BACKOFF_S) - 1)]
+        log.warning("%s: %s; retrying in %.1f s", self.name, why, delay)
+        self._stop.wait(delay)
+
+    def _read_until_error(self, conn):
+        kind = link_kind(self.drone.url)
+        while not self._stop.is_set():
+            fd = conn.fd
+            if fd is None:  # a serial port without a selectable descriptor
+                time.sleep(0.01)
+            elif not select.select([fd], [], [], READ_TIMEOUT_S)[0]:
+                continue
+            data = _read_chunk(conn, kind)
+            if not data:
+                continue
+            arrival = self.clock()
+            for msg in conn.mav.parse_buffer(bytearray(data)) or []:
+                self._handle(msg, arrival)
+            if kind == "udp":
+                _reset_parser(conn.mav)
+
+    def _handle(self, msg, arrival: float):
+        kind = msg.get_type()
+        if kind == "BAD_DATA":
+            reason = str(getattr(msg, "reason", ""))
+            self.counts["bad_signature" if "signature" in reason else "bad_frame"] += 1
+            return
+        if not self.source.accepts(msg):
+            self.counts["other_source"] += 1
+            return
+        self.messages += 1
+        self.last_message_s = arrival
+        if kind == "HEARTBEAT" and self.position_rate_hz > 0 and not self._rate_requested:
+            self._request_position_rate()
+        try:
+            self.inbox.put_nowait((self.name, msg, arrival))
+        except queue.Full:
+            self.counts["inbox_full"] += 1
+
+    def _request_position_rate(self):
+        """SET_MESSAGE_INTERVAL for GLOBAL_POSITION_INT: the only command the daemon
+        ever sends, and only when configured. It changes a telemetry rate, nothing else."""
+        self._rate_requested = True
+        self.send(mavlink.MAVLink_command_long_message(
+            self.source.sysid, self.source.compid, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+            mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 1e6 / self.position_rate_hz,
+            0, 0, 0, 0, 0))
+
+    # --- writing -------------------------------------------------------------
+
+    def _write_loop(self):
+        next_heartbeat = 0.0
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if self.heartbeat_msg is not None and now >= next_heartbeat:
+                self._write(self.heartbeat_msg)
+                next_heartbeat = now + HEARTBEAT_INTERVAL_S
+            try:
+                msg = self._outbox.get(timeout=max(0.0, min(next_heartbeat - now, 0.5)))
+            except queue.Empty:
+                continue
+            if msg is not None:
+                self._write(msg)
+
+    def _write(self, msg):
+        with self._conn_lock:
+            conn = self._conn
+        if conn is None:
+            self.counts["send_link_down"] += 1
+            return
+        if self.identity == "vehicle":
+            if not self.source.locked:
+                self.counts["send_before_autopilot_heard"] += 1
+                return
+            self._encoder.srcSystem = self.source.sysid
+        try:
+            buf = msg.pack(self._encoder)
+            self._encoder.seq = (self._encoder.seq + 1) % 256
+            conn.write(buf)
+            self.counts["sent"] += 1
+        except Exception as exc:  # a send must never take the daemon down
+            self.counts["send_failed"] += 1
+            log.warning("%s: send failed: %s", self.name, exc)
+
+
+def link_kind(url: str) -> str:
+    """udp, tcp, tcpin or serial, from a pymavlink connection string."""
+    if url.startswith(UDP_SCHEMES):
+        return "udp"
+    if url.startswith("tcpin:"):
+        return "tcpin"
+    if url.startswith("tcp:"):
+        return "tcp"
+    return "serial"
+
+
+def _read_chunk(conn, kind: str) -> bytes:
+    """One read: a whole datagram for UDP, up to 4 KiB of a stream otherwise.
+
+    TCP is read from the socket directly: pymavlink's mavtcp prints to stdout
+    on EOF, which would corrupt the daemon's JSON output, and its tcpin spins
+    on a peer that closed.
+    """
+    if kind == "udp":
+        return conn.recv()
+    if kind == "tcpin" and conn.port is None:
+        conn.recv(0)  # accepts a waiting client, if any
+        return b""
+    try:
+        data = conn.port.recv(4096) if kind in ("tcp", "tcpin") else conn.recv(4096)
+    except BlockingIOError:
+        return b""
+    if kind == "tcp" and not data:
+        raise ConnectionError("closed by the other end")
+    if kind == "tcpin" and not data:  # the client left: listen for the next
+        conn.port.close()
+        conn.port = None
+        conn.fd = conn.listen.fileno()
+    return data
+
+
+def _reset_parser(mav):
+    """Forget any partial frame at a datagram's end (see module docstring)."""
+    mav.buf = bytearray()
+    mav.buf_index = 0
+    mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+    mav.have_prefix_error = False
+
+
+def _signing_timestamp() -> int:
+    """MAVLink 2 signing time: 10 µs units since 2015-01-01."""
+    return int((time.time() - 1_420_070_400) * 100_000)

@@ -1,0 +1,227 @@
+"""The live service: links in, scan loop, alerts out. `uav-stca run`.
+
+Wiring, top to bottom: one Link per drone feeds (name, message, arrival) into
+an inbox; every t0 the ScanLoop (the same one replay uses) predicts every pair;
+each scan's events go to stdout (--json), the log, the event file and, worded
+per operator, back out on every involved drone's link.
+
+Time: the scan loop runs on a steady clock (monotonic, expressed in unix
+seconds from start), so a step of the host's wall clock cannot make tracks look
+stale or fresh; events are stamped with the wall clock when they are emitted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import queue
+import signal
+import threading
+import time
+
+from alerts.operator import OperatorNotifier
+from daemon.config import Config, load_config
+from daemon.eventlog import EventLog
+from daemon.events import event_to_dict, event_to_text, to_json
+from daemon.links import Link, signing_key
+from daemon.mavlink_io import mavlink
+from daemon.notify import Notifier
+from daemon.outbound import adsb_vehicle_message, collision_message, statustext_messages
+from daemon.scan import ScanLoop, ScanResult
+
+log = logging.getLogger("uav_stca.service")
+
+INBOX_SIZE = 100_000
+MAX_DRAIN_S = 0.05  # the longest the loop reads the inbox before checking the clock
+
+
+class SteadyClock:
+    """Unix-like seconds that never step: wall time at start + monotonic elapsed."""
+
+    def __init__(self):
+        self._wall0 = time.time()
+        self._mono0 = time.monotonic()
+
+    def __call__(self) -> float:
+        return self._wall0 + (time.monotonic() - self._mono0)
+
+    def wall_offset(self) -> float:
+        """How far the wall clock is from this clock now (s)."""
+        return time.time() - self()
+
+
+def daemon_heartbeat():
+    """The daemon's HEARTBEAT: an onboard controller with no autopilot, active."""
+    return mavlink.MAVLink_heartbeat_message(
+        mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+        mavlink.MAV_STATE_ACTIVE, 3)
+
+
+class Service:
+    def __init__(self, config: Config, config_path: str | None = None, json_out=None,
+                 on_scan=None):
+        self.config_path = config_path
+        self.json_out = json_out
+        self.on_scan = on_scan
+        self.clock = SteadyClock()
+        self.notify = Notifier()
+        self.inbox: queue.Queue = queue.Queue(maxsize=INBOX_SIZE)
+        self._stop = threading.Event()
+        self._reload = threading.Event()
+        self.links: dict[str, Link] = {}
+        self._chunk_id = 0
+        self._configure(config)
+
+    # --- setup ---------------------------------------------------------------
+
+    def _configure(self, config: Config):
+        self.config = config
+        self.loop = ScanLoop([d.name for d in config.drones], config)
+        self.notifier = OperatorNotifier(config.output)
+        self.eventlog = EventLog(config.service.events_file)
+
+    def _start_links(self):
+        out = self.config.output
+        for drone in self.config.drones:
+            key = signing_key(drone.signing_key) if drone.signing_key else None
+            link = Link(drone, self.inbox, self.clock, identity=out.identity,
+                        daemon_sysid=out.sysid, daemon_compid=out.compid,
+                        heartbeat_msg=daemon_heartbeat(),
+                        position_rate_hz=drone.position_rate_hz, key=key,
+                        require_signed=drone.require_signed)
+            self.links[drone.name] = link
+            link.start()
+
+    def _stop_links(self):
+        for link in self.links.values():
+            link.stop()
+        self.links = {}
+
+    # --- control -------------------------------------------------------------
+
+    def request_stop(self, *_):
+        self._stop.set()
+
+    def request_reload(self, *_):
+        self._reload.set()
+
+    def install_signal_handlers(self):
+        signal.signal(signal.SIGTERM, self.request_stop)
+        signal.signal(signal.SIGINT, self.request_stop)
+        signal.signal(signal.SIGHUP, self.request_reload)
+
+    # --- the loop ------------------------------------------------------------
+
+    def run(self, duration_s: float | None = None) -> int:
+        """Run until SIGTERM / SIGINT (or for duration_s); returns the exit code."""
+        self._start_links()
+        self.notify.ready()
+        log.info("running: %d drones, %s %g m / %g m, p = %g s, t0 = %g s",
+                 len(self.config.drones), self.config.model.shape,
+                 self.config.model.horizontal_m, self.config.model.vertical_m,
+                 self.config.model.lookahead_s, self.config.scan.interval_s)
+        end = None if duration_s is None else time.monotonic() + duration_s
+        next_scan = time.monotonic() + self.config.scan.interval_s
+        try:
+            while not self._stop.is_set():
+                now = time.monotonic()
+                if end is not None and now >= end:
+                    break
+                if self._reload.is_set():
+                    self._do_reload()
+                    next_scan = time.monotonic() + self.config.scan.interval_s
+                self._drain(min(next_scan, now + MAX_DRAIN_S))
+                now = time.monotonic()
+                if now >= next_scan:
+                    self._scan()
+                    next_scan += self.config.scan.interval_s
+                    if next_scan < now:  # fell behind (a suspended host): skip, don't burst
+                        log.warning("scan loop %.2f s behind; skipping missed scans",
+                                    now - next_scan)
+                        next_scan = now + self.config.scan.interval_s
+                self.notify.watchdog(now)
+        finally:
+            self.notify.stopping()
+            self._stop_links()
+            self.eventlog.close()
+            log.info("stopped")
+        return 0
+
+    def _drain(self, until_mono: float):
+        while True:
+            timeout = until_mono - time.monotonic()
+            if timeout <= 0:
+                return
+            try:
+                name, msg, arrival = self.inbox.get(timeout=timeout)
+            except queue.Empty:
+                return
+            if name in self.loop.tracker.tracks:
+                self.loop.on_message(name, msg, arrival)
+
+    def _scan(self):
+        result = self.loop.scan(self.clock())
+        wall = self.clock.wall_offset()
+        for event in result.events:
+            stamped = dataclasses.replace(event, time_s=event.time_s + wall)
+            self._emit(stamped)
+        self._send_notices(result)
+        if self.on_scan is not None:
+            self.on_scan(result, self.link_statuses())
+
+    def _emit(self, event):
+        record = event_to_dict(event)
+        if self.json_out is not None:
+            print(to_json(record), file=self.json_out, flush=True)
+        level = logging.WARNING if event.event in ("alert", "track_lost") else logging.INFO
+        log.log(level, "%s", event_to_text(event))
+        self.eventlog.write(record)
+
+    def _send_notices(self, result: ScanResult):
+        out = self.config.output
+        active = {p.drones: (p.level, p.details) for p in result.pairs if p.level != "none"}
+        tracks = {t.name: t for t in result.tracks}
+        index = {name: i for i, name in enumerate(self.loop.names)}
+        origin = self.loop.tracker.origin
+        for notice in self.notifier.notices(result.time_s, result.events, active):
+            link = self.links.get(notice.drone)
+            if link is None:
+                continue
+            if out.statustext:
+                self._chunk_id = self._chunk_id % 65535 + 1
+                for msg in statustext_messages(notice, self._chunk_id):
+                    link.send(msg)
+            if out.collision:
+                link.send(collision_message(notice, index[notice.other] + 1))
+            other = tracks.get(notice.other)
+            if (out.adsb_vehicle and notice.kind != "clear" and other is not None
+                    and other.pos_m is not None and origin is not None):
+                link.send(adsb_vehicle_message(other, index[notice.other], origin))
+
+    def _do_reload(self):
+        self._reload.clear()
+        self.notify.reloading()
+        try:
+            config = load_config(self.config_path) if self.config_path else self.config
+        except Exception as exc:
+            log.error("reload failed, keeping the running configuration: %s", exc)
+            self.notify.ready()
+            return
+        if config.drones == self.config.drones:
+            # Same links: keep them and the tracks, take the new model and alerting.
+            self.config = config
+            self.loop.reconfigure(config)
+            self.notifier = OperatorNotifier(config.output)
+            self.eventlog.close()
+            self.eventlog = EventLog(config.service.events_file)
+        else:
+            log.warning("reload: the drones changed; reopening every link, tracks restart")
+            self._stop_links()
+            self.eventlog.close()
+            self._configure(config)
+            self._start_links()
+        log.warning("configuration reloaded from %s", self.config_path)
+        self.notify.ready()
+
+    def link_statuses(self):
+        return [link.status() for link in self.links.values()]
