@@ -30,8 +30,8 @@ THREAT = {"warning": 2, "caution": 1, None: 0}
 class Notice:
     """One message for one drone's operator, about another drone.
 
-    kind: "alert", "repeat" or "clear"; level the alert's level; details the
-    pair's at that scan (None for a clear after a lost track).
+    kind: "alert", "repeat", "clear", "track_lost" or "track_restored"; level
+    the alert's level; details the pair's at that scan (None without a pair).
     """
 
     drone: str
@@ -86,8 +86,9 @@ def statustext_chunks(text: str, chunk_id: int) -> list[tuple[bytes, int, int]]:
 class OperatorNotifier:
     """Turns scans into Notices, with repeats and a per-link rate limit."""
 
-    def __init__(self, config: OutputConfig):
+    def __init__(self, config: OutputConfig, names: list[str] = ()):
         self.config = config
+        self.names = list(names)
         self._last_sent: dict[tuple[str, str], float] = {}
         self._sent_times: dict[str, deque] = {}
         self.dropped = 0
@@ -99,9 +100,16 @@ class OperatorNotifier:
         urgent, repeats = [], []
         changed = set()
         for ev in events:
+            if ev.event in ("track_lost", "track_restored"):
+                urgent += self._track_notices(ev)
+                continue
             if ev.event not in ("alert", "clear") or len(ev.drones) != 2:
                 continue
             changed.add(ev.drones)
+            if ev.reason == "track_lost":  # told by the track_lost notice of this scan
+                for me, other in (ev.drones, ev.drones[::-1]):
+                    self._last_sent.pop((me, other), None)
+                continue
             for me, other in (ev.drones, ev.drones[::-1]):
                 urgent.append(self._notice(ev, me, other))
         for pair, (level, details) in sorted(active.items()):
@@ -116,13 +124,22 @@ class OperatorNotifier:
         for notice in urgent + repeats:
             if self._allow(notice.drone, now_s):
                 out.append(notice)
-                if notice.kind == "clear":
-                    self._last_sent.pop((notice.drone, notice.other), None)
-                else:
+                if notice.kind in ("alert", "repeat"):
                     self._last_sent[(notice.drone, notice.other)] = now_s
+                else:
+                    self._last_sent.pop((notice.drone, notice.other), None)
             else:
                 self.dropped += 1
         return out
+
+    def _track_notices(self, ev: AlertEvent) -> list[Notice]:
+        """Every other operator hears that a drone is no longer (or again) watched:
+        while it is lost, nothing protects them from it."""
+        (lost,) = ev.drones
+        text = (f"STCA: {lost} not tracked, no alerts for it" if ev.event == "track_lost"
+                else f"STCA: {lost} tracked again")
+        return [Notice(me, lost, ev.event, "caution", text, SEVERITY_WARNING, None)
+                for me in self.names if me != lost]
 
     def _notice(self, ev: AlertEvent, me: str, other: str) -> Notice:
         if ev.event == "alert":

@@ -40,7 +40,7 @@ def velocity_errors(tlog: Path, estimator: str, window: tuple[float, float]) -> 
     estimates = []
     mlog = mavutil.mavlogfile(str(tlog))
     while (msg := mlog.recv_msg()) is not None:
-        if msg.get_type() == "BAD_DATA" or not source.accepts(msg):
+        if msg.get_type() == "BAD_DATA" or not source.accepts(msg, msg._timestamp):
             continue
         t = msg._timestamp
         if msg.get_type() == "SIM_STATE":

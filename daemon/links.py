@@ -78,7 +78,7 @@ class Link:
         self.name = drone.name
         self.inbox = inbox
         self.clock = clock
-        self.source = SourceFilter(drone.sysid, drone.compid)
+        self.source = SourceFilter(drone.sysid, drone.compid, drone.name)
         self.heartbeat_msg = heartbeat_msg
         self.position_rate_hz = position_rate_hz
         self.key = key
@@ -203,7 +203,7 @@ class Link:
             reason = str(getattr(msg, "reason", ""))
             self.counts["bad_signature" if "signature" in reason else "bad_frame"] += 1
             return
-        if not self.source.accepts(msg):
+        if not self.source.accepts(msg, arrival):
             self.counts["other_source"] += 1
             return
         self.messages += 1

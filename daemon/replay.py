@@ -102,7 +102,7 @@ def replay(drones: list[DroneLog], config: Config,
     for d in drones:
         check_tlog(d.path)
     loop = ScanLoop([d.name for d in drones], config)
-    filters = {d.name: SourceFilter(d.sysid, d.compid) for d in drones}
+    filters = {d.name: SourceFilter(d.sysid, d.compid, d.name) for d in drones}
     frame_counts: Counter = Counter()
     ignored: Counter = Counter()
     bytes_read: dict = {}
@@ -120,7 +120,7 @@ def replay(drones: list[DroneLog], config: Config,
         messages += 1
         if on_progress is not None and messages % 2000 == 0:
             on_progress(sum(bytes_read.values()))
-        if filters[name].accepts(msg):
+        if filters[name].accepts(msg, t):
             loop.on_message(name, msg, t)
         else:
             ignored["other_source"] += 1

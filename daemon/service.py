@@ -70,6 +70,7 @@ class Service:
         self._reload = threading.Event()
         self.links: dict[str, Link] = {}
         self._chunk_id = 0
+        self.internal_errors = 0
         self._configure(config)
 
     # --- setup ---------------------------------------------------------------
@@ -77,7 +78,7 @@ class Service:
     def _configure(self, config: Config):
         self.config = config
         self.loop = ScanLoop([d.name for d in config.drones], config)
-        self.notifier = OperatorNotifier(config.output)
+        self.notifier = OperatorNotifier(config.output, self.loop.names)
         self.eventlog = EventLog(config.service.events_file)
 
     def _start_links(self):
@@ -160,7 +161,13 @@ class Service:
                 self.loop.on_message(name, msg, arrival)
 
     def _scan(self):
-        result = self.loop.scan(self.clock())
+        try:
+            result = self.loop.scan(self.clock())
+        except Exception:  # a bug must not stop the alerting of the next scan
+            self.internal_errors += 1
+            if self.internal_errors == 1 or self.internal_errors % 100 == 0:
+                log.exception("scan failed (%d so far); the loop goes on", self.internal_errors)
+            return
         wall = self.clock.wall_offset()
         for event in result.events:
             stamped = dataclasses.replace(event, time_s=event.time_s + wall)
@@ -191,6 +198,8 @@ class Service:
                 self._chunk_id = self._chunk_id % 65535 + 1
                 for msg in statustext_messages(notice, self._chunk_id):
                     link.send(msg)
+            if notice.kind.startswith("track_"):
+                continue
             if out.collision:
                 link.send(collision_message(notice, index[notice.other] + 1))
             other = tracks.get(notice.other)
@@ -211,7 +220,7 @@ class Service:
             # Same links: keep them and the tracks, take the new model and alerting.
             self.config = config
             self.loop.reconfigure(config)
-            self.notifier = OperatorNotifier(config.output)
+            self.notifier = OperatorNotifier(config.output, self.loop.names)
             self.eventlog.close()
             self.eventlog = EventLog(config.service.events_file)
         else:

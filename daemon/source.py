@@ -1,15 +1,22 @@
 """Which messages on a link come from the drone's autopilot.
 
 A link carries more than the autopilot: a ground station's own frames (a tlog
-records them, sysid 255), companions, gimbals, or a stray vehicle. Telemetry is
-taken only from the configured sysid/compid, or else from the first vehicle
-that sends a HEARTBEAT (not a ground station, not an autopilot-less
-component); everything else is counted and ignored.
+records them, sysid 255), companions, gimbals, a stray vehicle, or garbage
+that happens to decode. Telemetry is taken only from the configured
+sysid/compid, or else from the first source that behaves like a vehicle's
+autopilot: a vehicle type, an autopilot, and a second HEARTBEAT from the same
+sysid/compid 0.5 to 3 s after the first (autopilots beat at 1 Hz; one stray
+or fuzzed frame does not lock the link). Everything else is ignored, counted
+by the caller, and a second vehicle on a link is reported once.
 """
 
 from __future__ import annotations
 
+import logging
+
 from daemon.mavlink_io import mavlink
+
+log = logging.getLogger("uav_stca.source")
 
 NOT_VEHICLES = {
     mavlink.MAV_TYPE_GCS,
@@ -18,26 +25,49 @@ NOT_VEHICLES = {
     mavlink.MAV_TYPE_ADSB,
     mavlink.MAV_TYPE_CAMERA,
 }
+BEAT_GAP_S = (0.5, 3.0)
 
 
 class SourceFilter:
-    """Locks onto one autopilot per link. `accepts(msg)` says whether to use it."""
+    """Locks onto one autopilot per link. `accepts(msg, now_s)` says whether to use it."""
 
-    def __init__(self, sysid: int | None = None, compid: int | None = None):
+    def __init__(self, sysid: int | None = None, compid: int | None = None, name: str = ""):
         self.sysid = sysid
         self.compid = compid
+        self.name = name
+        self._first_beat: dict[tuple[int, int], float] = {}
+        self._reported: set[tuple[int, int]] = set()
 
     @property
     def locked(self) -> bool:
         return self.sysid is not None and self.compid is not None
 
-    def accepts(self, msg) -> bool:
+    def accepts(self, msg, now_s: float) -> bool:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
-        if not self.locked and msg.get_type() == "HEARTBEAT" and self._is_vehicle(msg):
-            if self.sysid is None or self.sysid == src[0]:
-                if self.compid is None or self.compid == src[1]:
-                    self.sysid, self.compid = src
+        if msg.get_type() == "HEARTBEAT" and self._is_vehicle(msg):
+            if not self.locked:
+                self._candidate(src, now_s)
+            elif src != (self.sysid, self.compid) and src not in self._reported:
+                self._reported.add(src)
+                log.warning("%s: a second vehicle (sysid %d, compid %d) on this link is "
+                            "ignored; listening to sysid %d compid %d", self.name, *src,
+                            self.sysid, self.compid)
         return self.locked and src == (self.sysid, self.compid)
+
+    def _candidate(self, src, now_s: float):
+        if self.sysid is not None and src[0] != self.sysid:
+            return
+        if self.compid is not None and src[1] != self.compid:
+            return
+        first = self._first_beat.get(src)
+        if first is not None and BEAT_GAP_S[0] <= now_s - first <= BEAT_GAP_S[1]:
+            self.sysid, self.compid = src
+            self._first_beat.clear()
+            log.info("%s: listening to the autopilot sysid %d compid %d", self.name, *src)
+        elif first is None or now_s - first > BEAT_GAP_S[1]:
+            self._first_beat[src] = now_s
+        if len(self._first_beat) > 1000:  # a flood of fake sources: start over
+            self._first_beat.clear()
 
     @staticmethod
     def _is_vehicle(msg) -> bool:

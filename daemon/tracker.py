@@ -72,13 +72,19 @@ class _Track:
         self.reset()
 
     def reset(self):
+        """Forget everything: a new track starts with the next plot."""
+        self.restart_clock()
+        self.last_arrival_s: float | None = None
+        self.pos_m = self.vel_mps = self.raw_pos_m = None
+        self.heading_deg = None
+
+    def restart_clock(self):
+        """The autopilot's clock restarted (a reboot): forget its time base and
+        the estimator's history, keep the last position until the next plot."""
         self.estimator = make_estimator(self.config.tracker.velocity,
                                         self.config.tracker.accel_sigma_mps2)
         self.last_boot_s: float | None = None
-        self.last_arrival_s: float | None = None
         self.offset_s: float | None = None
-        self.pos_m = self.vel_mps = self.raw_pos_m = None
-        self.heading_deg = None
 
     def sigmas(self) -> tuple[float, float, float]:
         """(horizontal m, vertical m, speed m/s): the GPS's own, else from its
@@ -123,7 +129,7 @@ class Tracker:
         self.rejected[reason] += 1
         track.rejected += 1
         if reason == "reboot":
-            track.reset()
+            track.restart_clock()
         n = track.rejected_by[reason] = track.rejected_by.get(reason, 0) + 1
         if math.log10(n).is_integer():  # the 1st, 10th, 100th ... of each kind
             # No fix is normal for the first seconds after boot: not a warning.
@@ -213,7 +219,9 @@ class Tracker:
                 out.append(TrackState(track.name, track.status, None, None, None, None,
                                       h, v, s, track.plots, track.rejected))
                 continue
-            plot_time = track.last_boot_s + track.offset_s
+            # After a reboot the plot's time is its arrival until the next plot.
+            plot_time = (track.last_arrival_s if track.last_boot_s is None
+                         else track.last_boot_s + track.offset_s)
             dt = max(now_s - plot_time, 0.0)
             pos = tuple(p + u * dt for p, u in zip(track.pos_m, track.vel_mps))
             # A stale plot grows less certain: velocity error and unseen acceleration.

@@ -30,7 +30,7 @@ def autopilot_frames(path: str, start_unix: float | None = None, end_unix: float
     mlog = mavutil.mavlogfile(path)
     frames = []
     while (msg := mlog.recv_msg()) is not None:
-        if msg.get_type() == "BAD_DATA" or not source.accepts(msg):
+        if msg.get_type() == "BAD_DATA" or not source.accepts(msg, msg._timestamp):
             continue
         t = msg._timestamp
         if (start_unix is None or t >= start_unix) and (end_unix is None or t <= end_unix):

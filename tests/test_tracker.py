@@ -90,6 +90,16 @@ def test_reboot_resets_the_track():
     assert tr.rejected["reboot"] == 1
 
 
+def test_scan_between_a_reboot_and_the_next_plot():
+    # Regression: the reset left an "ok" track without arrival time; the scan crashed.
+    tr = make()
+    feed(tr, "a", 500.0, 100.0, east_m=1.0, vel_enu=(0, 0, 0))
+    assert feed(tr, "a", 3.0, 100.1, east_m=1.0) == "reboot"
+    assert tr.update_status(100.2) == []
+    s = state(tr, "a", 100.2)
+    assert s.status == "ok" and s.pos_m[0] == pytest.approx(1.0, abs=0.02)
+
+
 def test_stale_track_is_lost_then_restored():
     tr = make(stale_after_s=3.0)
     feed(tr, "a", 10.0, 100.0)

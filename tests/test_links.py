@@ -1,0 +1,179 @@
+"""Links in the live service, in-process over loopback: lost and returning
+links, reboots, strangers on a link, TCP reconnects, signing."""
+
+import queue
+import socket
+import threading
+import time
+
+from daemon.config import DroneConfig
+from daemon.links import Link, signing_key
+from daemon.mavlink_io import mavlink
+from tests.live_helpers import ServiceThread, SyntheticVehicle, free_tcp_port, free_udp_port
+from tests.mavlink_fixtures import gpi, heartbeat, packed
+
+
+def two_drone_doc(ports, **sections):
+    doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}"},
+                      {"name": "bravo", "url": f"udpin:127.0.0.1:{ports[1]}"}],
+           "scan": {"interval_s": 0.1}, "tracker": {"stale_after_s": 1.0}}
+    doc.update(sections)
+    return doc
+
+
+def test_link_loss_and_return_tells_the_other_operator():
+    ports = [free_udp_port(), free_udp_port()]
+    a = SyntheticVehicle(("127.0.0.1", ports[0]), (0, 0, 10), (0, 0, 0), sysid=1)
+    # bravo's radio is dead between 2.5 s and 4.5 s (the link locks on at 1-2 s).
+    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (0, 0, 0), sysid=2,
+                         send_if=lambda t: not 2.5 <= t < 4.5)
+    with ServiceThread(two_drone_doc(ports)) as st:
+        a.start(), b.start()
+        assert st.wait_for(lambda: any(e.event == "track_restored" for e in st.events()), 10)
+        time.sleep(0.5)
+        a.stop(), b.stop()
+    kinds = [(e.event, e.drones) for e in st.events()]
+    assert kinds.index(("track_lost", ("bravo",))) < kinds.index(("track_restored", ("bravo",)))
+    texts = a.texts()
+    assert "STCA: bravo not tracked, no alerts for it" in texts
+    assert "STCA: bravo tracked again" in texts
+
+
+def test_reboot_mid_flight_resets_the_track_and_keeps_alerting():
+    ports = [free_udp_port(), free_udp_port()]
+    # alpha reboots at 3.5 s, mid-encounter: time_boot_ms restarts near zero.
+    a = SyntheticVehicle(("127.0.0.1", ports[0]), (-50, 0, 10), (5, 0, 0), sysid=1,
+                         boot=lambda t: 500 + t if t < 3.5 else 2.0 + (t - 3.5))
+    b = SyntheticVehicle(("127.0.0.1", ports[1]), (50, 0, 10), (-5, 0, 0), sysid=2)
+    with ServiceThread(two_drone_doc(ports)) as st:
+        a.start(), b.start()
+        assert st.wait_for(lambda: st.service.loop.rejected["reboot"] == 1, 10)
+        time.sleep(1.0)
+        a.stop(), b.stop()
+        warnings = [e for e in st.events() if e.event == "alert" and e.level == "warning"]
+        assert len(warnings) == 1
+        # The reset did not end the alert: the encounter is still on.
+        assert not [e for e in st.events() if e.event == "clear"]
+        assert st.service.loop.engine.active() == {("alpha", "bravo"): "warning"}
+    assert any(t.startswith("CONFLICT bravo") for t in a.texts())
+
+
+def stranger(port, start_s=0.0):
+    """Another vehicle, sysid 9, 3 m from bravo, heartbeating at 10 Hz on alpha's link."""
+    def send(t, sock):
+        if t >= start_s:
+            sock.sendto(packed(heartbeat(), sysid=9), ("127.0.0.1", port))
+            sock.sendto(packed(gpi(1000 + t * 1000, east_m=40, north_m=3), sysid=9),
+                        ("127.0.0.1", port))
+    return send
+
+
+def run_with_stranger(doc, ports, start_s):
+    a = SyntheticVehicle(("127.0.0.1", ports[0]), (0, 0, 10), (0, 0, 0), sysid=1,
+                         extra=stranger(ports[0], start_s))
+    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (0, 0, 0), sysid=2)
+    with ServiceThread(doc) as st:
+        a.start(), b.start()
+        time.sleep(4.5)
+        a.stop(), b.stop()
+        assert st.service.links["alpha"].counts["other_source"] > 20
+        alpha, bravo = st.results[-1].tracks
+        # alpha is where sysid 1 says (40 m from bravo), not the stranger (3 m from bravo).
+        assert abs(bravo.pos_m[0] - alpha.pos_m[0] - 40.0) < 1.0
+    assert not [e for e in st.events() if e.event == "alert"]
+
+
+def test_a_stranger_after_the_autopilot_is_ignored():
+    ports = [free_udp_port(), free_udp_port()]
+    run_with_stranger(two_drone_doc(ports), ports, start_s=3.0)
+
+
+def test_a_stranger_from_the_start_is_ignored_with_a_configured_sysid():
+    ports = [free_udp_port(), free_udp_port()]
+    doc = two_drone_doc(ports)
+    doc["drones"][0]["sysid"] = 1
+    run_with_stranger(doc, ports, start_s=0.0)
+
+
+def test_tcp_link_reconnects_after_the_vehicle_drops_it():
+    port = free_tcp_port()
+    server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    server.bind(("127.0.0.1", port))
+    server.listen(1)
+    inbox = queue.Queue()
+    link = Link(DroneConfig(name="alpha", url=f"tcp:127.0.0.1:{port}", sysid=1, compid=1),
+                inbox, time.time, heartbeat_msg=None)
+    link.start()
+    try:
+        for session in range(2):
+            server.settimeout(10)
+            conn, _ = server.accept()
+            conn.sendall(packed(heartbeat()) + packed(gpi(1000 + session)))
+            assert inbox.get(timeout=5)[1].get_type() == "HEARTBEAT"
+            assert inbox.get(timeout=5)[1].get_type() == "GLOBAL_POSITION_INT"
+            conn.close()  # the vehicle goes away; the link must come back by itself
+        assert link.counts["link_failures"] >= 1
+    finally:
+        link.stop()
+        server.close()
+
+
+def test_a_slow_link_does_not_block_the_others():
+    # Sending on a TCP link whose peer never reads fills its queue, not the scan loop.
+    port = free_tcp_port()
+    server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    server.bind(("127.0.0.1", port))
+    server.listen(1)
+    link = Link(DroneConfig(name="slow", url=f"tcp:127.0.0.1:{port}"), queue.Queue(),
+                time.time, identity="daemon")
+    link.start()
+    conn, _ = server.accept()
+    try:
+        started = time.monotonic()
+        for _ in range(5000):
+            link.send(mavlink.MAVLink_statustext_message(4, b"x" * 50))
+        assert time.monotonic() - started < 1.0
+    finally:
+        link.stop()
+        conn.close()
+        server.close()
+
+
+def test_signing_signs_output_and_rejects_unsigned_input():
+    key_text = "hangar-7 secret"
+    key = signing_key(key_text)
+    ports = [free_udp_port(), free_udp_port()]
+    doc = two_drone_doc(ports)
+    doc["drones"][0].update(signing_key=key_text, require_signed=True)
+    unsigned = SyntheticVehicle(("127.0.0.1", ports[0]), (0, 0, 10), (0, 0, 0), sysid=1)
+    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (0, 0, 0), sysid=2)
+    with ServiceThread(doc) as st:
+        unsigned.start(), b.start()
+        time.sleep(2.5)
+        unsigned.stop()
+        assert st.service.links["alpha"].counts["bad_signature"] > 5
+        assert st.service.links["alpha"].messages == 0
+        signed = SyntheticVehicle(("127.0.0.1", ports[0]), (0, 0, 10), (0, 0, 0), sysid=1,
+                                  signer=key)
+        signed.start()
+        time.sleep(3.0)
+        signed.stop(), b.stop()
+        assert st.service.links["alpha"].messages > 5
+    # What the daemon sent back is signed with the key.
+    frames = [m for _, m in signed.received]
+    assert frames and all(m.get_signed() for m in frames)
+
+
+def test_signing_key_forms():
+    assert signing_key("00" * 32) == bytes(32)
+    assert len(signing_key("passphrase")) == 32
+
+
+def test_threads_stop_cleanly():
+    before = threading.active_count()
+    port = free_udp_port()
+    link = Link(DroneConfig(name="x", url=f"udpin:127.0.0.1:{port}"), queue.Queue(), time.time)
+    link.start()
+    link.stop()
+    assert threading.active_count() <= before
