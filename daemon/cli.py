@@ -65,10 +65,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _setup_logging(verbose: int):
-    level = logging.WARNING - 10 * min(verbose, 2)
-    logging.basicConfig(level=level, stream=sys.stderr,
-                        format="%(levelname)s %(name)s: %(message)s")
+def _setup_logging(verbose: int, command: str | None):
+    from daemon.logsetup import setup_logging
+
+    # The live service says what it does (links up, tracks lost) at INFO by default.
+    base = logging.INFO if command == "run" else logging.WARNING
+    setup_logging(max(logging.DEBUG, base - 10 * verbose))
 
 
 def _model_overrides(args) -> dict:
@@ -179,7 +181,7 @@ def cmd_check_config(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    _setup_logging(args.verbose)
+    _setup_logging(args.verbose, args.command)
     if args.command == "replay":
         return cmd_replay(args)
     if args.command == "check-config":

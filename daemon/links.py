@@ -163,6 +163,7 @@ class Link:
                 continue
             with self._conn_lock:
                 self._conn = conn
+            self._rate_requested = False  # a new connection may be a rebooted autopilot
             self.state = "up"
             log.info("%s: link open (%s)", self.name, self.drone.url)
             failures = 0

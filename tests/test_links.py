@@ -177,3 +177,22 @@ def test_threads_stop_cleanly():
     link.start()
     link.stop()
     assert threading.active_count() <= before
+
+
+def test_position_rate_is_requested_from_the_locked_autopilot_only():
+    ports = [free_udp_port(), free_udp_port()]
+    doc = two_drone_doc(ports)
+    doc["drones"][0]["position_rate_hz"] = 20.0
+    a = SyntheticVehicle(("127.0.0.1", ports[0]), (0, 0, 10), (0, 0, 0), sysid=3)
+    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (0, 0, 0), sysid=4)
+    with ServiceThread(doc):
+        a.start(), b.start()
+        time.sleep(3.0)
+        a.stop(), b.stop()
+    commands = [m for _, m in a.received if m.get_type() == "COMMAND_LONG"]
+    assert len(commands) == 1
+    cmd = commands[0]
+    assert (cmd.command, cmd.target_system, cmd.target_component) == (
+        mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 3, 1)
+    assert (cmd.param1, cmd.param2) == (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 50_000)
+    assert not [m for _, m in b.received if m.get_type() == "COMMAND_LONG"]

@@ -1,0 +1,48 @@
+"""The systemd unit and the Dockerfile that ship with uav-stca."""
+
+import configparser
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+UNIT = ROOT / "configs" / "uav-stca.service"
+
+
+def unit_service_section() -> dict:
+    parser = configparser.ConfigParser(strict=False, interpolation=None)
+    parser.optionxform = str
+    parser.read_string(UNIT.read_text())
+    return dict(parser["Service"])
+
+
+def test_unit_is_a_notify_service_with_watchdog_restart_and_no_root():
+    service = unit_service_section()
+    assert service["Type"] == "notify"
+    assert service["Restart"] == "on-failure"
+    assert float(service["WatchdogSec"]) > 0
+    assert service["DynamicUser"] == "yes"
+    assert service["ProtectSystem"] == "strict"
+    assert "--no-dashboard" in service["ExecStart"] and " run " in service["ExecStart"]
+
+
+@pytest.mark.skipif(shutil.which("systemd-analyze") is None, reason="no systemd-analyze")
+def test_unit_hardening_scores_ok_in_systemd_analyze(tmp_path):
+    unit = tmp_path / "uav-stca.service"
+    unit.write_text(UNIT.read_text())
+    out = subprocess.run(["systemd-analyze", "security", "--offline=true", str(unit)],
+                         capture_output=True, text=True, cwd=tmp_path)
+    match = re.search(r"Overall exposure level for \S+: ([0-9.]+)", out.stdout)
+    if match is None:
+        pytest.skip(f"systemd-analyze security --offline not supported: {out.stderr[:200]}")
+    assert float(match.group(1)) <= 2.0, out.stdout[-2000:]
+
+
+def test_dockerfile_runs_as_a_numeric_non_root_user():
+    text = (ROOT / "Dockerfile").read_text()
+    users = re.findall(r"^USER\s+(\S+)", text, re.M)
+    assert users and users[-1].split(":")[0] not in ("0", "root")
+    assert "--network host" in text
