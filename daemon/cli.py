@@ -39,6 +39,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help="a drone's tlog; a bare FILE names the drone after the file's stem")
     rp.add_argument("--config", metavar="FILE", help="TOML configuration (default: built-in)")
     rp.add_argument("--json", action="store_true", help="one JSON object per event on stdout")
+    rp.add_argument("--report", metavar="FILE",
+                    help="write an encounter report: FILE.html (self-contained), .svg or .png")
+    rp.add_argument("--realtime", action="store_true",
+                    help="replay at the recorded pace, with the dashboard on a terminal")
+    rp.add_argument("--no-dashboard", action="store_true",
+                    help="with --realtime: no dashboard, event lines only")
     model = rp.add_argument_group("model (override the configuration)")
     model.add_argument("--shape", choices=["ellipsoid", "cylinder"])
     model.add_argument("--horizontal-m", type=float, metavar="M",
@@ -60,6 +66,17 @@ def build_parser() -> argparse.ArgumentParser:
                      help="no terminal dashboard, log lines only")
     run.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
 
+    demo = sub.add_parser("demo", help="the live daemon on two simulated drones (no hardware)",
+                          description="Two simulated drones play a recorded ArduPilot SITL "
+                          "head-on encounter as live MAVLink over loopback UDP into the live "
+                          "daemon: an alert is raised and cleared within about 40 s.")
+    demo.add_argument("--duration", type=float, metavar="S",
+                      help="stop after S seconds (default: when the encounter is over)")
+    demo.add_argument("--json", action="store_true",
+                      help="print every event as a JSON line on stdout (the replay schema)")
+    demo.add_argument("--no-dashboard", action="store_true",
+                      help="no terminal dashboard, event lines only")
+
     cc = sub.add_parser("check-config", help="validate a configuration file")
     cc.add_argument("file")
     return parser
@@ -69,7 +86,7 @@ def _setup_logging(verbose: int, command: str | None):
     from daemon.logsetup import setup_logging
 
     # The live service says what it does (links up, tracks lost) at INFO by default.
-    base = logging.INFO if command == "run" else logging.WARNING
+    base = logging.INFO if command in ("run", "demo") else logging.WARNING
     setup_logging(max(logging.DEBUG, base - 10 * verbose))
 
 
@@ -101,16 +118,40 @@ def cmd_replay(args) -> int:
         print(f"uav-stca replay: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
+    from daemon.report import ReportCollector, ReportError, write_report
+
+    if args.report and not args.report.lower().endswith((".html", ".svg", ".png")):
+        print(f"uav-stca replay: --report {args.report}: must end in .html, .svg or .png",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+
     def emit(event):
         line = to_json(event_to_dict(event)) if args.json else event_to_text(event)
         print(line, flush=True)
 
+    sinks = []
+    collector = ReportCollector(config.scan.interval_s) if args.report else None
+    if collector is not None:
+        sinks.append(collector)
+    display = _DashboardFor(args, "uav-stca replay") if args.realtime else None
+    if display is not None and display.wanted:
+        sinks.append(display.attach_state(config))
+    if args.realtime:
+        sinks.append(_Pacer())
     try:
-        with _progress(drones) as on_progress:
-            summary = replay(drones, config, on_event=emit, on_progress=on_progress)
+        with display or _nothing(), (_nothing() if args.realtime else _progress(drones)) as bar:
+            summary = replay(drones, config, on_event=emit, on_progress=bar,
+                             on_scan=_fan_out(sinks))
     except TlogError as exc:
         print(f"uav-stca replay: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if collector is not None:
+        try:
+            write_report(args.report, collector, config, "uav-stca encounter report: "
+                         + ", ".join(f"{d.name} ({os.path.basename(d.path)})" for d in drones))
+        except (ReportError, OSError) as exc:
+            print(f"uav-stca replay: report not written: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
     if args.json:
         print(to_json(summary), flush=True)
     else:
@@ -118,6 +159,41 @@ def cmd_replay(args) -> int:
         print(f"summary: {summary['messages']} messages, {summary['positions']} positions, "
               f"{summary['alerts']} alerts; rejected: {rejected}")
     return EXIT_OK
+
+
+def _fan_out(sinks):
+    if not sinks:
+        return None
+
+    def on_scan(result):
+        for sink in sinks:
+            sink(result)
+    return on_scan
+
+
+class _nothing:
+    def __enter__(self):
+        return None
+
+    def __exit__(self, *exc):
+        return False
+
+
+class _Pacer:
+    """Holds each scan back to the recorded pace (replay --realtime)."""
+
+    def __init__(self):
+        import time
+
+        self.sleep, self.clock = time.sleep, time.monotonic
+        self.origin = None
+
+    def __call__(self, result):
+        if self.origin is None:
+            self.origin = (result.time_s, self.clock())
+        delay = self.origin[1] + (result.time_s - self.origin[0]) - self.clock()
+        if delay > 0:
+            self.sleep(delay)
 
 
 class _progress:
@@ -160,9 +236,91 @@ def cmd_run(args) -> int:
         why = f"drones without url: {', '.join(missing)}" if missing else "no [[drones]]"
         print(f"uav-stca run: {args.config}: {why}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    service = Service(config, args.config, json_out=sys.stdout if args.json else None)
+    service = Service(config, args.config, json_out=_Stdout() if args.json else None)
     service.install_signal_handlers()
-    return service.run(duration_s=args.duration)
+    with _maybe_dashboard(args, service, "uav-stca"):
+        return service.run(duration_s=args.duration)
+
+
+def cmd_demo(args) -> int:
+    from daemon.demo import run_demo
+    from daemon.events import to_json
+    from daemon.service import Service
+
+    def make(config):
+        service = Service(config, json_out=_Stdout() if args.json else None)
+        service.install_signal_handlers()
+        holder.append(service)
+        return service
+
+    holder = []
+    dashboard = _DashboardFor(args, "uav-stca demo: two simulated drones, head-on")
+    with dashboard:
+        code = run_demo(lambda config: dashboard.attach(make(config)), args.duration)
+    summary = holder[0].summary()
+    if args.json:
+        print(to_json(summary), flush=True)
+    else:
+        print(f"demo: {summary['positions']} positions, {summary['alerts']} alerts raised, "
+              f"{len(summary['active_at_end'])} still active at the end")
+    return code
+
+
+class _Stdout:
+    """Whatever sys.stdout is at the time of writing (the dashboard redirects it)."""
+
+    def write(self, text):
+        return sys.stdout.write(text)
+
+    def flush(self):
+        sys.stdout.flush()
+
+
+def _dashboard_wanted(args) -> bool:
+    # JSON lines and a full-screen display cannot share a terminal: --json turns it off.
+    return not args.no_dashboard and not args.json and sys.stdout.isatty()
+
+
+class _DashboardFor:
+    """The dashboard around a service, when wanted; log lines go into it meanwhile."""
+
+    def __init__(self, args, title: str):
+        self.wanted = _dashboard_wanted(args)
+        self.title = title
+        self.dashboard = None
+
+    def attach(self, service):
+        """Show the dashboard for a live Service (when wanted)."""
+        if self.wanted:
+            update = self.attach_state(service.config)
+            service.on_scan = lambda result, links: update(result, links)
+        return service
+
+    def attach_state(self, config):
+        """Start the dashboard; returns the per-scan update(result, links=())."""
+        from daemon.dashboard import Dashboard, DashboardLogHandler, DashboardState
+
+        state = DashboardState(config, self.title)
+        root = logging.getLogger()
+        self.saved = root.handlers[:]
+        root.handlers = [DashboardLogHandler(state)]
+        self.dashboard = Dashboard(state).__enter__()
+        return state.update
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.dashboard is not None:
+            self.dashboard.__exit__(*exc)
+            logging.getLogger().handlers = self.saved
+        return False
+
+
+class _maybe_dashboard(_DashboardFor):
+    def __init__(self, args, service, title):
+        super().__init__(args, title)
+        self.attach(service)
 
 
 def cmd_check_config(args) -> int:
@@ -188,6 +346,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_check_config(args)
     if args.command == "run":
         return cmd_run(args)
+    if args.command == "demo":
+        return cmd_demo(args)
     parser.print_help()
     return EXIT_OK
 

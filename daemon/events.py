@@ -62,7 +62,7 @@ def event_to_text(event: AlertEvent) -> str:
     who = " / ".join(event.drones)
     head = f"{_clock(event.time_s)}  "
     if event.event in ("track_lost", "track_restored"):
-        return head + f"{event.event.upper().replace('_', ' '):<9}{who}"
+        return head + f"{event.event.upper().replace('_', ' '):<19} {who}"
     d = event.details
     if event.event == "alert":
         tag = f"{event.level.upper():<8} {event.change:<10}"

@@ -205,7 +205,7 @@ class Link:
             self.counts["bad_signature" if "signature" in reason else "bad_frame"] += 1
             return
         if not self.source.accepts(msg, arrival):
-            self.counts["other_source"] += 1
+            self.counts[self.source.ignore_reason] += 1
             return
         self.messages += 1
         self.last_message_s = arrival

@@ -123,7 +123,7 @@ def replay(drones: list[DroneLog], config: Config,
         if filters[name].accepts(msg, t):
             loop.on_message(name, msg, t)
         else:
-            ignored["other_source"] += 1
+            ignored[filters[name].ignore_reason] += 1
     if start is not None:
         _run_scan(loop, start + k * interval, on_scan, on_event)
     rejected = loop.rejected + frame_counts

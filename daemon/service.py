@@ -18,11 +18,12 @@ import queue
 import signal
 import threading
 import time
+from collections import Counter
 
 from alerts.operator import OperatorNotifier
 from daemon.config import Config, load_config
 from daemon.eventlog import EventLog
-from daemon.events import event_to_dict, event_to_text, to_json
+from daemon.events import event_to_dict, event_to_text, summary_dict, to_json
 from daemon.links import Link, signing_key
 from daemon.mavlink_io import mavlink
 from daemon.notify import Notifier
@@ -33,6 +34,7 @@ log = logging.getLogger("uav_stca.service")
 
 INBOX_SIZE = 100_000
 MAX_DRAIN_S = 0.05  # the longest the loop reads the inbox before checking the clock
+LINK_REJECTIONS = ("bad_frame", "bad_signature", "inbox_full")
 
 
 class SteadyClock:
@@ -71,6 +73,7 @@ class Service:
         self.links: dict[str, Link] = {}
         self._chunk_id = 0
         self.internal_errors = 0
+        self._last_links = []
         self._configure(config)
 
     # --- setup ---------------------------------------------------------------
@@ -102,6 +105,25 @@ class Service:
 
     def request_stop(self, *_):
         self._stop.set()
+
+    def wait_stop(self, timeout_s: float | None = None) -> bool:
+        """Block until a stop is requested (True) or timeout_s passes (False)."""
+        return self._stop.wait(timeout_s)
+
+    def summary(self) -> dict:
+        """The replay schema's summary, for what this run has seen so far."""
+        links = self.link_statuses() or self._last_links
+        rejected, ignored = Counter(self.loop.rejected), Counter()
+        for status in links:
+            for key, n in status.counts.items():
+                if key in LINK_REJECTIONS and n:
+                    rejected[key] += n
+                elif key in ("other_source", "before_lock") and n:
+                    ignored[key] += n
+        summary = summary_dict(sum(s.messages for s in links), self.loop.positions, rejected,
+                               ignored, self.loop.alerts, self.loop.engine.active())
+        summary["links"] = {s.name: dict(sorted(s.counts.items())) for s in links}
+        return summary
 
     def request_reload(self, *_):
         self._reload.set()
@@ -143,6 +165,7 @@ class Service:
                 self.notify.watchdog(now)
         finally:
             self.notify.stopping()
+            self._last_links = self.link_statuses()
             self._stop_links()
             self.eventlog.close()
             log.info("stopped")
@@ -172,16 +195,16 @@ class Service:
         for event in result.events:
             stamped = dataclasses.replace(event, time_s=event.time_s + wall)
             self._emit(stamped)
-        self._send_notices(result)
         if self.on_scan is not None:
             self.on_scan(result, self.link_statuses())
+        self._send_notices(result)
 
     def _emit(self, event):
         record = event_to_dict(event)
         if self.json_out is not None:
             print(to_json(record), file=self.json_out, flush=True)
         level = logging.WARNING if event.event in ("alert", "track_lost") else logging.INFO
-        log.log(level, "%s", event_to_text(event))
+        log.log(level, "%s", event_to_text(event), extra={"stca_event": True})
         self.eventlog.write(record)
 
     def _send_notices(self, result: ScanResult):
@@ -198,6 +221,8 @@ class Service:
                 self._chunk_id = self._chunk_id % 65535 + 1
                 for msg in statustext_messages(notice, self._chunk_id):
                     link.send(msg)
+                log.info("to %s's operator: %s", notice.drone, notice.text,
+                         extra={"stca_sent": True})
             if notice.kind.startswith("track_"):
                 continue
             if out.collision:

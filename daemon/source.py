@@ -42,6 +42,12 @@ class SourceFilter:
     def locked(self) -> bool:
         return self.sysid is not None and self.compid is not None
 
+    @property
+    def ignore_reason(self) -> str:
+        """Why a message not accepted was ignored: before the autopilot was heard
+        regularly ("before_lock"), or from another sender ("other_source")."""
+        return "other_source" if self.locked else "before_lock"
+
     def accepts(self, msg, now_s: float) -> bool:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         if msg.get_type() == "HEARTBEAT" and self._is_vehicle(msg):

@@ -43,8 +43,12 @@ class TlogPlayer:
     """Plays frames to target (host, port) from its own UDP socket."""
 
     def __init__(self, frames, target: tuple[str, int], speed: float = 1.0,
-                 bind: tuple[str, int] = ("127.0.0.1", 0)):
+                 bind: tuple[str, int] = ("127.0.0.1", 0), tlog_origin: float | None = None):
+        """tlog_origin: the tlog time sent at start (default the first frame's); give
+        several players the same one to keep their recorded timing to each other."""
         self.frames = frames
+        self.tlog_origin = tlog_origin if tlog_origin is not None else (
+            frames[0][0] if frames else 0.0)
         self.target = target
         self.speed = speed
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -67,7 +71,7 @@ class TlogPlayer:
 
     def wall_time_of(self, tlog_t: float) -> float:
         """When a frame recorded at tlog_t is (or was) sent, in wall time."""
-        return self.started_wall + (tlog_t - self.frames[0][0]) / self.speed
+        return self.started_wall + (tlog_t - self.tlog_origin) / self.speed
 
     def start(self, at_wall: float | None = None):
         self.started_wall = at_wall if at_wall is not None else time.time()

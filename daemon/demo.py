@@ -1,0 +1,72 @@
+"""`uav-stca demo`: the live daemon on two simulated drones, no hardware.
+
+Two vehicles play the recorded ArduPilot SITL head-on encounter shipped with
+the package (sitl_scenarios/recorded/a_head_on_same_alt) as live MAVLink over
+loopback UDP, at recorded pace, each from its own socket as an autopilot's
+telemetry port would. The daemon is the real one (`uav-stca run`'s Service):
+links, tracker, scan loop, alert engine, STATUSTEXT back to each "vehicle".
+About 25 s of quiet approach, a caution and a warning, the pass, the clear.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import threading
+from pathlib import Path
+
+import sitl_scenarios
+from daemon.config import config_from_dict
+
+SCENARIO = Path(sitl_scenarios.__file__).parent / "recorded" / "a_head_on_same_alt"
+BEFORE_CPA_S, AFTER_CPA_S = 25.0, 8.0
+LINGER_S = 2.0  # after the players finish: let the last scans and the clear go out
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def demo_config(ports: list[int]):
+    return config_from_dict({
+        "scan": {"interval_s": 0.25},
+        "output": {"collision": True, "adsb_vehicle": True},
+        "drones": [{"name": f"drone{i + 1}", "url": f"udpin:127.0.0.1:{port}"}
+                   for i, port in enumerate(ports)],
+    })
+
+
+def players(ports: list[int]):
+    from sitl_scenarios.player import TlogPlayer, autopilot_frames
+
+    cpa = json.loads((SCENARIO / "scenario.json").read_text())["closest_approach"]["time_unix"]
+    start = cpa - BEFORE_CPA_S
+    return [TlogPlayer(autopilot_frames(str(SCENARIO / f"drone{i + 1}.tlog"), start,
+                                        cpa + AFTER_CPA_S),
+                       ("127.0.0.1", port), tlog_origin=start)
+            for i, port in enumerate(ports)]
+
+
+def run_demo(service_factory, duration_s: float | None) -> int:
+    """Start the players and the service; stop when the encounter is over (or
+    after duration_s). service_factory(config) -> Service."""
+    ports = [free_udp_port(), free_udp_port()]
+    service = service_factory(demo_config(ports))
+    vehicles = players(ports)
+
+    def stop_when_played():
+        for v in vehicles:
+            v.done.wait()
+        if not service._stop.wait(LINGER_S):
+            service.request_stop()
+
+    for v in vehicles:
+        v.start()
+    threading.Thread(target=stop_when_played, daemon=True).start()
+    try:
+        return service.run(duration_s=duration_s)
+    finally:
+        for v in vehicles:
+            v.stop()

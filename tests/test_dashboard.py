@@ -1,0 +1,86 @@
+"""The dashboard rendered from fixed state, at 80x24 and 200x60.
+
+Snapshots are plain text (rich Console(record=True)); regenerate them after an
+intended change with UPDATE_SNAPSHOTS=1 and review the diff.
+"""
+
+import os
+from pathlib import Path
+
+import pytest
+
+from daemon.dashboard import DroneRow, PairRow, Snapshot, plan_view, render_text
+
+SNAPSHOTS = Path(__file__).parent / "snapshots"
+SIZES = [(80, 24), (200, 60)]
+
+
+def drone(name, pos, vel, status="ok"):
+    return DroneRow(name, "up", status, pos, vel, 0.1, 10.0, 812, 3, 0.4)
+
+
+def sky(level):
+    """Two drones closing head-on, 40 m apart; the pair at the given level."""
+    drones = (drone("alpha", (-20.0, 0.0, 10.0), (4.0, 0.0, 0.0)),
+              drone("bravo", (20.0, 1.0, 11.0), (-4.0, 0.0, 0.0)))
+    ttc = {"none": None, "caution": 13.8, "warning": 4.4}[level]
+    pair = PairRow(("alpha", "bravo"), level, 40.0, 1.0, ttc, 1.0, 1.0, 5.0)
+    log = {"none": (),
+           "caution": (("bold yellow", "01:22:01 CAUTION alpha/bravo in 13.8 s, CPA 1.0 m"),),
+           "warning": (("cyan", "01:22:05 -> alpha's operator: CONFLICT bravo 4s 40m 12 o'clock"),
+                       ("bold white on red", "01:22:05 WARNING alpha/bravo in 4.4 s, CPA 1.0 m"),
+                       ("bold yellow", "01:22:01 CAUTION alpha/bravo in 13.8 s, CPA 1.0 m"))}
+    if level == "none":  # a quiet sky: the same drones flying apart
+        drones = (drone("alpha", (-20.0, 0.0, 10.0), (-4.0, 0.0, 0.0)),
+                  drone("bravo", (20.0, 1.0, 11.0), (4.0, 0.0, 0.0)))
+        pair = PairRow(("alpha", "bravo"), "none", 40.0, 1.0, None, 40.0, 1.0, 0.0)
+    return Snapshot(1797124921.0, "uav-stca", 10.0, "ellipsoid", 5.0, 2.0, drones, (pair,),
+                    log[level])
+
+
+@pytest.mark.parametrize("width,height", SIZES)
+@pytest.mark.parametrize("level", ["none", "caution", "warning"])
+def test_dashboard_snapshot(level, width, height):
+    text = render_text(sky(level), width, height)
+    lines = text.rstrip("\n").split("\n")
+    assert len(lines) == height
+    assert max(len(line) for line in lines) <= width
+    # What an operator must be able to read at either size:
+    assert {"CAUTION": level == "caution", "WARNING": level == "warning",
+            "clear sky": level == "none"} == {k: k in lines[0] for k in
+                                              ("CAUTION", "WARNING", "clear sky")}
+    body = "\n".join(lines)
+    for must in ("alpha", "bravo", "alpha / bravo", level, "40.0"):
+        assert must in body
+    assert ("∘" in body) == (level != "none")  # the volume ring only around an alerted pair
+    name = SNAPSHOTS / f"{level}_{width}x{height}.txt"
+    if os.environ.get("UPDATE_SNAPSHOTS"):
+        name.write_text(text)
+    assert text == name.read_text(), f"{name} differs; UPDATE_SNAPSHOTS=1 to accept"
+
+
+def test_plan_view_puts_east_right_and_north_up():
+    drones = (drone("w", (-30.0, 0.0, 5.0), (0.0, 0.0, 0.0)),
+              drone("n", (0.0, 30.0, 5.0), (0.0, 0.0, 0.0)),
+              drone("e", (30.0, 0.0, 5.0), (0.0, 0.0, 0.0)))
+    snap = Snapshot(0.0, "t", 10.0, "ellipsoid", 5.0, 2.0, drones, (), ())
+    text, scale = plan_view(snap, 60, 20)
+    rows = text.plain.split("\n")
+    where = {}
+    for r, row in enumerate(rows):
+        for c, ch in enumerate(row):
+            if ch == "●":
+                where[row[c + 1]] = (r, c)
+    assert where["w"][1] < where["n"][1] < where["e"][1]  # west left, east right
+    assert where["n"][0] < where["w"][0] == where["e"][0]  # north up
+    assert scale.endswith("m per 10 columns")
+
+
+def test_a_lost_drone_is_shown_lost_and_left_off_the_plan():
+    drones = (drone("alpha", (0.0, 0.0, 5.0), (1.0, 0.0, 0.0)),
+              drone("bravo", (20.0, 0.0, 5.0), (0.0, 0.0, 0.0), status="lost"))
+    snap = Snapshot(0.0, "t", 10.0, "ellipsoid", 5.0, 2.0, drones, (), ())
+    body = render_text(snap, 80, 24)
+    assert "up/lost" in body
+    text, _ = plan_view(snap, 40, 10)
+    assert "bravo" not in text.plain and "alpha" in text.plain
