@@ -1,0 +1,86 @@
+"""The measured closest approach of two recorded drones, and the check of a
+scenario's expected outcome against the daemon's events.
+
+Closest approach: GLOBAL_POSITION_INT of both tlogs (tlog receive times, MSL
+altitude, no-fix samples left out) to ENU about the first drone's first fix,
+linearly interpolated onto a common 10 ms grid over the overlap; horizontal
+and vertical distance at the minimum 3-D distance (as scenario.json does).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pymap3d
+
+from daemon.mavlink_io import mavutil
+from daemon.source import SourceFilter
+
+GRID_S = 0.01
+
+
+def positions(path: str) -> np.ndarray:
+    """(t, lat, lon, alt_msl) rows of the link's autopilot."""
+    source = SourceFilter()
+    mlog = mavutil.mavlogfile(path)
+    rows = []
+    while (msg := mlog.recv_msg()) is not None:
+        if msg.get_type() == "BAD_DATA" or not source.accepts(msg, msg._timestamp):
+            continue
+        if msg.get_type() == "GLOBAL_POSITION_INT" and (msg.lat or msg.lon):
+            rows.append((msg._timestamp, msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1e3))
+    mlog.close()
+    return np.array(rows, dtype=float).reshape(-1, 4)
+
+
+def closest_approach(path_a: str, path_b: str) -> dict | None:
+    a, b = positions(path_a), positions(path_b)
+    if len(a) < 2 or len(b) < 2:
+        return None
+    start, end = max(a[0, 0], b[0, 0]), min(a[-1, 0], b[-1, 0])
+    if end <= start:
+        return None
+    grid = np.arange(start, end, GRID_S)
+    origin = a[0, 1:]
+    enu = []
+    for rows in (a, b):
+        e, n, u = pymap3d.geodetic2enu(rows[:, 1], rows[:, 2], rows[:, 3], *origin)
+        enu.append(np.stack([np.interp(grid, rows[:, 0], c) for c in (e, n, u)], axis=1))
+    rel = enu[1] - enu[0]
+    dist = np.linalg.norm(rel, axis=1)
+    k = int(np.argmin(dist))
+    return {"time_unix": float(grid[k]), "distance_3d_m": float(dist[k]),
+            "horizontal_m": float(np.hypot(rel[k, 0], rel[k, 1])),
+            "vertical_m": float(abs(rel[k, 2]))}
+
+
+def check_outcome(expected, events: list[dict], cpa: dict, pair: tuple[str, str]) -> list[str]:
+    """What did not go as the scenario expects (empty: all as expected).
+
+    events: the replay schema's dicts (time_unix_s on the same clock as cpa's).
+    """
+    problems = []
+    inside = (cpa["horizontal_m"] / expected.horizontal_m) ** 2 + \
+        (cpa["vertical_m"] / expected.vertical_m) ** 2 <= 1.0
+    if expected.conflict is not None and inside != expected.conflict:
+        problems.append(f"flown closest approach {cpa['horizontal_m']:.2f} m / "
+                        f"{cpa['vertical_m']:.2f} m is {'inside' if inside else 'outside'} the "
+                        f"volume; the scenario expects {'a' if expected.conflict else 'no'} "
+                        f"conflict")
+    warnings = [e for e in events if e.get("event") == "alert" and e.get("level") == "warning"
+                and tuple(e.get("drones", ())) == pair]
+    if expected.warning and not warnings:
+        problems.append("no warning raised")
+    if not expected.warning and warnings:
+        problems.append(f"{len(warnings)} warning(s) raised where none is expected")
+    if expected.warning and warnings:
+        lead = cpa["time_unix"] - warnings[0]["time_unix_s"]
+        if lead < expected.min_lead_s:
+            problems.append(f"warning only {lead:.1f} s before the closest approach "
+                            f"(at least {expected.min_lead_s:g} s expected)")
+    return problems
+
+
+def warning_lead_s(events: list[dict], cpa: dict, pair) -> float | None:
+    warnings = [e for e in events if e.get("event") == "alert" and e.get("level") == "warning"
+                and tuple(e.get("drones", ())) == tuple(pair)]
+    return cpa["time_unix"] - warnings[0]["time_unix_s"] if warnings else None

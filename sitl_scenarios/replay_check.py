@@ -1,0 +1,38 @@
+"""Check a scenario's expected outcome from its recorded tlogs (replay)."""
+
+from __future__ import annotations
+
+import json
+
+from daemon.config import config_from_dict
+from daemon.events import event_to_dict
+from daemon.replay import DroneLog, replay
+from sitl_scenarios.measure import check_outcome, closest_approach, warning_lead_s
+from sitl_scenarios.scenario import HERE, Scenario, ScenarioError
+
+
+def recorded_folder(scenario: Scenario):
+    if not scenario.recorded:
+        raise ScenarioError(f"{scenario.name}: no recorded tlogs (set recorded = \"folder\")")
+    folder = HERE / "recorded" / scenario.recorded
+    if not folder.is_dir():
+        raise ScenarioError(f"{scenario.name}: {folder} does not exist")
+    return folder
+
+
+def replay_check(scenario: Scenario) -> tuple[list[str], float | None]:
+    """Replay the recorded tlogs with the scenario's volume; (problems, warning lead)."""
+    folder = recorded_folder(scenario)
+    names = [d.name for d in scenario.drones]
+    config = config_from_dict({"model": {"horizontal_m": scenario.expected.horizontal_m,
+                                         "vertical_m": scenario.expected.vertical_m}})
+    events = []
+    replay([DroneLog(n, str(folder / f"{n}.tlog")) for n in names], config,
+           on_event=lambda e: events.append(event_to_dict(e)))
+    truth = folder / "scenario.json"
+    if truth.exists():  # a SITL recording: the closest approach measured at recording
+        cpa = json.loads(truth.read_text())["closest_approach"]
+    else:
+        cpa = closest_approach(str(folder / f"{names[0]}.tlog"), str(folder / f"{names[1]}.tlog"))
+    pair = tuple(names[:2])
+    return check_outcome(scenario.expected, events, cpa, pair), warning_lead_s(events, cpa, pair)

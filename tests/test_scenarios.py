@@ -1,0 +1,102 @@
+"""sitl_scenarios: every scenario meets its expected outcome, from its recorded
+tlogs (replay) and flown live against MAVSDK-simulated vehicles with the live
+daemon listening."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sitl_scenarios.kinematics import Kinematic, step
+from sitl_scenarios.measure import closest_approach
+from sitl_scenarios.replay_check import recorded_folder, replay_check
+from sitl_scenarios.scenario import load_scenario, scenario_names
+
+ROOT = Path(__file__).resolve().parent.parent
+ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+NAMES = scenario_names()
+
+
+def test_the_corpus_has_at_least_ten_scenarios_with_recordings_and_head_on():
+    assert len(NAMES) >= 10 and "head_on" in NAMES
+    for name in NAMES:
+        s = load_scenario(name)
+        folder = recorded_folder(s)
+        assert (folder / f"{s.drones[0].name}.tlog").exists()
+    outcomes = {load_scenario(n).expected.warning for n in NAMES}
+    assert outcomes == {True, False}  # both kinds of encounter
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_recorded_tlogs_meet_the_expected_outcome(name):
+    problems, lead = replay_check(load_scenario(name))
+    assert problems == []
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_flown_live_against_sim_vehicles_meets_the_expected_outcome(name, tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "sitl_scenarios", "run", name, "--vehicles",
+                           "sim", "--record", str(tmp_path), "--check"],
+                          capture_output=True, text=True, timeout=180, env=ENV)
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
+    assert f"{name} (live): as expected" in proc.stdout
+
+
+def test_head_on_recorded_by_the_runner_replays_to_a_warning_before_the_closest_approach(
+        tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "sitl_scenarios", "run", "head_on",
+                           "--vehicles", "sim", "--record", str(out)],
+                          capture_output=True, text=True, timeout=180, env=ENV)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert (out / "drone1.tlog").exists() and (out / "drone2.tlog").exists()
+    cpa = json.loads((out / "closest_approach.json").read_text())["closest_approach"]
+    assert cpa["horizontal_m"] < 2.0
+    replayed = subprocess.run([sys.executable, "-m", "daemon.cli", "replay", "--json",
+                               str(out / "drone1.tlog"), str(out / "drone2.tlog")],
+                              capture_output=True, text=True, timeout=60, env=ENV)
+    events = [json.loads(line) for line in replayed.stdout.splitlines()]
+    warnings = [e for e in events if e["event"] == "alert" and e["level"] == "warning"]
+    assert warnings and warnings[0]["time_unix_s"] < cpa["time_unix"] - 3.0
+
+
+@pytest.mark.parametrize("vehicles", ["ardupilot", "px4"])
+def test_real_sitl_modes_say_so_and_exit_2_where_none_is_installed(vehicles, tmp_path):
+    env = {k: v for k, v in ENV.items() if k not in ("ARDUPILOT_SITL", "PX4_SITL")}
+    env["PATH"] = "/usr/bin:/bin"
+    proc = subprocess.run([sys.executable, "-m", "sitl_scenarios", "run", "head_on",
+                           "--vehicles", vehicles, "--record", str(tmp_path)],
+                          capture_output=True, text=True, timeout=60, env=env)
+    assert proc.returncode == 2
+    assert "SITL" in proc.stderr and "--sitl-binary" in proc.stderr
+
+
+def test_an_unknown_scenario_is_refused_with_the_known_ones():
+    proc = subprocess.run([sys.executable, "-m", "sitl_scenarios", "run", "no_such"],
+                          capture_output=True, text=True, timeout=60, env=ENV)
+    assert proc.returncode == 2 and "head_on" in proc.stderr
+
+
+def test_measured_closest_approach_matches_the_sitl_recording():
+    folder = ROOT / "sitl_scenarios" / "recorded" / "a_head_on_same_alt"
+    truth = json.loads((folder / "scenario.json").read_text())["closest_approach"]
+    cpa = closest_approach(str(folder / "drone1.tlog"), str(folder / "drone2.tlog"))
+    assert cpa["horizontal_m"] == pytest.approx(truth["horizontal_m"], abs=0.05)
+    assert cpa["time_unix"] == pytest.approx(truth["time_unix"], abs=0.05)
+
+
+def test_kinematic_model_respects_speed_and_acceleration_and_arrives():
+    state = Kinematic([0.0, 0.0, 0.0], [0.0, 0.0, 0.0], max_speed_mps=12, max_accel_mps2=3)
+    speeds, arrived, t = [], False, 0.0
+    while not arrived and t < 60:
+        before = list(state.vel_mps)
+        arrived = step(state, [40.0, 0.0, 0.0], 5.0, 0.02)
+        accel = sum((a - b) ** 2 for a, b in zip(state.vel_mps, before)) ** 0.5 / 0.02
+        assert accel <= 3.0 + 1e-9
+        speeds.append(sum(v * v for v in state.vel_mps) ** 0.5)
+        t += 0.02
+    assert arrived and abs(state.pos_m[0] - 40.0) < 0.5
+    assert max(speeds) == pytest.approx(5.0, abs=0.01)
