@@ -236,10 +236,15 @@ def cmd_run(args) -> int:
         why = f"drones without url: {', '.join(missing)}" if missing else "no [[drones]]"
         print(f"uav-stca run: {args.config}: {why}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    from daemon.events import to_json
+
     service = Service(config, args.config, json_out=_Stdout() if args.json else None)
     service.install_signal_handlers()
     with _maybe_dashboard(args, service, "uav-stca"):
-        return service.run(duration_s=args.duration)
+        code = service.run(duration_s=args.duration)
+    if args.json:  # the replay schema's last line: what was seen, rejected, ignored
+        print(to_json(service.summary()), flush=True)
+    return code
 
 
 def cmd_demo(args) -> int:

@@ -21,8 +21,11 @@ class ConfigError(ValueError):
     """A configuration that cannot be used; `problems` lists one line per key."""
 
     def __init__(self, problems: list[str]):
-        self.problems = problems
-        super().__init__("; ".join(problems))
+        self.problems = list(problems)
+        super().__init__("; ".join(self.problems))
+
+    def __reduce__(self):  # pickles (multiprocessing) with its problems, not its message
+        return ConfigError, (self.problems,)
 
 
 def _num(default, lo, hi, unit="", optional=False):
@@ -77,7 +80,7 @@ class ScanConfig:
 class TrackerConfig:
     """How plots become tracks: velocity estimate, rejection limits, uncertainty."""
 
-    velocity: str = _choice("reported", "difference", "reported", "filtered")
+    velocity: str = _choice("filtered", "difference", "reported", "filtered")
     stale_after_s: float = _num(3.0, 0.2, 600, "s")
     max_speed_mps: float = _num(30.0, 1, 300, "m/s")
     jump_tolerance_m: float = _num(2.0, 0, 1000, "m")

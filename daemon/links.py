@@ -14,9 +14,11 @@ keeps a partial frame across reads).
 from __future__ import annotations
 
 import hashlib
+import hmac
 import logging
 import queue
 import select
+import struct
 import threading
 import time
 from collections import Counter
@@ -141,6 +143,7 @@ class Link:
             conn.mav.signing.sign_outgoing = False
             allow = not self.require_signed
             conn.mav.signing.allow_unsigned_callback = lambda _mav, _msgid: allow
+            verify_signature_first(conn.mav)
         return conn
 
     def _close(self):
@@ -193,10 +196,10 @@ class Link:
             if not data:
                 continue
             arrival = self.clock()
-            for msg in conn.mav.parse_buffer(bytearray(data)) or []:
+            msgs = (parse_datagram(conn.mav, data) if kind == "udp"
+                    else conn.mav.parse_buffer(bytearray(data)) or [])
+            for msg in msgs:
                 self._handle(msg, arrival)
-            if kind == "udp":
-                _reset_parser(conn.mav)
 
     def _handle(self, msg, arrival: float):
         kind = msg.get_type()
@@ -296,6 +299,49 @@ def _read_chunk(conn, kind: str) -> bytes:
         conn.port = None
         conn.fd = conn.listen.fileno()
     return data
+
+
+SIGNATURE_TIMESTAMP = struct.Struct("<IH")  # 48-bit little-endian, 10 µs units
+NEW_STREAM_SLACK = 6000 * 1000  # a new stream may be one minute behind our timestamp
+
+
+def verify_signature_first(mav):
+    """Check a frame's signature before its timestamp.
+
+    pymavlink (2.4.x) records a stream's timestamp before it checks the signature,
+    so one badly signed frame with a future timestamp makes every genuine frame of
+    that stream "old" and the link goes deaf: a denial of service by anyone who
+    can send to it. Here the timestamp is recorded only for a valid signature.
+    """
+    signing = mav.signing
+
+    def check_signature(msgbuf, src_system, src_component) -> bool:
+        digest = hashlib.sha256(signing.secret_key + bytes(msgbuf[:-6])).digest()[:6]
+        if not hmac.compare_digest(digest, bytes(msgbuf[-6:])):
+            return False
+        low, high = SIGNATURE_TIMESTAMP.unpack(bytes(msgbuf[-12:-6]))
+        timestamp = low + (high << 32)
+        stream = (msgbuf[-13], src_system, src_component)
+        last = signing.stream_timestamps.get(stream)
+        if last is not None and timestamp <= last:
+            return False  # a replay
+        if last is None and timestamp + NEW_STREAM_SLACK < signing.timestamp:
+            return False  # a new stream from the past: a replay
+        signing.stream_timestamps[stream] = timestamp
+        signing.timestamp = max(signing.timestamp, timestamp)
+        return True
+
+    mav.check_signature = check_signature
+
+
+def parse_datagram(mav, data: bytes) -> list:
+    """The messages of one UDP datagram (BAD_DATA for what is not a frame). A
+    datagram holds whole frames, so a partial frame at its end is garbage and is
+    dropped: it must not swallow the start of the next datagram."""
+    try:
+        return mav.parse_buffer(bytearray(data)) or []
+    finally:
+        _reset_parser(mav)
 
 
 def _reset_parser(mav):

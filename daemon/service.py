@@ -40,16 +40,17 @@ LINK_REJECTIONS = ("bad_frame", "bad_signature", "inbox_full")
 class SteadyClock:
     """Unix-like seconds that never step: wall time at start + monotonic elapsed."""
 
-    def __init__(self):
-        self._wall0 = time.time()
-        self._mono0 = time.monotonic()
+    def __init__(self, wall=time.time, monotonic=time.monotonic):
+        self._wall, self._mono = wall, monotonic
+        self._wall0 = wall()
+        self._mono0 = monotonic()
 
     def __call__(self) -> float:
-        return self._wall0 + (time.monotonic() - self._mono0)
+        return self._wall0 + (self._mono() - self._mono0)
 
     def wall_offset(self) -> float:
         """How far the wall clock is from this clock now (s)."""
-        return time.time() - self()
+        return self._wall() - self()
 
 
 def daemon_heartbeat():
@@ -123,6 +124,9 @@ class Service:
         summary = summary_dict(sum(s.messages for s in links), self.loop.positions, rejected,
                                ignored, self.loop.alerts, self.loop.engine.active())
         summary["links"] = {s.name: dict(sorted(s.counts.items())) for s in links}
+        if self.eventlog.path is not None:
+            summary["event_file"] = {"written": self.eventlog.written,
+                                     "failures": self.eventlog.failures}
         return summary
 
     def request_reload(self, *_):
@@ -168,7 +172,12 @@ class Service:
             self._last_links = self.link_statuses()
             self._stop_links()
             self.eventlog.close()
-            log.info("stopped")
+            summary = self.summary()
+            rejected = ", ".join(f"{k} {v}" for k, v in summary["rejected"].items()) or "none"
+            ignored = ", ".join(f"{k} {v}" for k, v in summary["ignored"].items()) or "none"
+            log.info("stopped: %d messages, %d positions, %d alerts; rejected: %s; ignored: %s",
+                     summary["messages"], summary["positions"], summary["alerts"], rejected,
+                     ignored)
         return 0
 
     def _drain(self, until_mono: float):

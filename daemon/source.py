@@ -4,10 +4,11 @@ A link carries more than the autopilot: a ground station's own frames (a tlog
 records them, sysid 255), companions, gimbals, a stray vehicle, or garbage
 that happens to decode. Telemetry is taken only from the configured
 sysid/compid, or else from the first source that behaves like a vehicle's
-autopilot: a vehicle type, an autopilot, and a second HEARTBEAT from the same
-sysid/compid 0.5 to 3 s after the first (autopilots beat at 1 Hz; one stray
-or fuzzed frame does not lock the link). Everything else is ignored, counted
-by the caller, and a second vehicle on a link is reported once.
+autopilot: a vehicle type, an autopilot, and HEARTBEATs from the same
+sysid/compid at an autopilot's pace: two successive gaps of 0.5 to 3 s
+(autopilots beat at 1 Hz; one stray or fuzzed frame, or a flood of heartbeats
+from a stranger at 10 Hz, does not lock the link). Everything else is ignored,
+counted by the caller, and a second vehicle on a link is reported once.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ NOT_VEHICLES = {
     mavlink.MAV_TYPE_CAMERA,
 }
 BEAT_GAP_S = (0.5, 3.0)
+BEATS_TO_LOCK = 2  # successive heartbeat gaps in BEAT_GAP_S
 
 
 class SourceFilter:
@@ -35,7 +37,7 @@ class SourceFilter:
         self.sysid = sysid
         self.compid = compid
         self.name = name
-        self._first_beat: dict[tuple[int, int], float] = {}
+        self._first_beat: dict[tuple[int, int], tuple[float, int]] = {}  # last beat, paced
         self._reported: set[tuple[int, int]] = set()
 
     @property
@@ -65,13 +67,15 @@ class SourceFilter:
             return
         if self.compid is not None and src[1] != self.compid:
             return
-        first = self._first_beat.get(src)
-        if first is not None and BEAT_GAP_S[0] <= now_s - first <= BEAT_GAP_S[1]:
+        last, paced = self._first_beat.get(src, (None, 0))
+        in_pace = last is not None and BEAT_GAP_S[0] <= now_s - last <= BEAT_GAP_S[1]
+        paced = paced + 1 if in_pace else 0
+        if paced >= BEATS_TO_LOCK:
             self.sysid, self.compid = src
             self._first_beat.clear()
             log.info("%s: listening to the autopilot sysid %d compid %d", self.name, *src)
-        elif first is None or now_s - first > BEAT_GAP_S[1]:
-            self._first_beat[src] = now_s
+            return
+        self._first_beat[src] = (now_s, paced)
         if len(self._first_beat) > 1000:  # a flood of fake sources: start over
             self._first_beat.clear()
 

@@ -93,3 +93,13 @@ def test_check_config_lists_each_problem(tmp_path, capsys):
     assert main(["check-config", str(f)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(line.startswith(str(f)) for line in err)
+
+
+def test_config_error_survives_pickling_with_its_problems():
+    import pickle
+
+    from daemon.config import ConfigError
+
+    err = pickle.loads(pickle.dumps(ConfigError(["[site] origin_alt_m: unknown key"])))
+    assert err.problems == ["[site] origin_alt_m: unknown key"]
+    assert str(err) == "[site] origin_alt_m: unknown key"

@@ -196,3 +196,37 @@ def test_position_rate_is_requested_from_the_locked_autopilot_only():
         mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 3, 1)
     assert (cmd.param1, cmd.param2) == (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 50_000)
     assert not [m for _, m in b.received if m.get_type() == "COMMAND_LONG"]
+
+
+def test_a_badly_signed_frame_from_the_future_does_not_deafen_a_signed_link():
+    """pymavlink records a stream's timestamp before checking the signature; one
+    forged frame with a late timestamp then makes every genuine frame "old"."""
+    from daemon.links import parse_datagram, verify_signature_first
+
+    key, forged_key = signing_key("hangar-7 secret"), bytes(32)
+
+    def signer(secret, timestamp):
+        enc = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+        enc.signing.secret_key, enc.signing.sign_outgoing = secret, True
+        enc.signing.timestamp = timestamp
+        return enc
+
+    now = int((time.time() - 1_420_070_400) * 1e5)
+    forged = gpi(1000).pack(signer(forged_key, now + 10**9))  # ~3 hours ahead
+    genuine = gpi(1100).pack(signer(key, now))
+
+    def receiver(fixed):
+        mav = mavlink.MAVLink(None)
+        mav.robust_parsing = True
+        mav.signing.secret_key = key
+        mav.signing.timestamp = now
+        mav.signing.allow_unsigned_callback = lambda _mav, _msgid: False
+        if fixed:
+            verify_signature_first(mav)
+        return mav
+
+    def kinds(mav):
+        return [m.get_type() for m in parse_datagram(mav, forged) + parse_datagram(mav, genuine)]
+
+    assert kinds(receiver(fixed=True)) == ["BAD_DATA", "GLOBAL_POSITION_INT"]
+    # pymavlink 2.4.50 alone gives ["BAD_DATA", "BAD_DATA"] here.

@@ -168,5 +168,7 @@ def test_sd_notify_ready_reload_and_clean_sigterm(live):
 
 def test_event_file_is_intact_and_matches_stdout(live):
     lines = live["events_file"].read_text().splitlines()
-    assert [json.loads(line) for line in lines] == live["events"]
+    *events, summary = live["events"]
+    assert [json.loads(line) for line in lines] == events
+    assert summary["event"] == "summary" and summary["alerts"] >= 1
     assert lines and all(line.startswith('{"event": ') for line in lines)

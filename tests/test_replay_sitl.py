@@ -15,7 +15,7 @@ import pytest
 from daemon.cli import main
 
 RECORDED = Path(__file__).resolve().parent.parent / "sitl_scenarios" / "recorded"
-SCENARIOS = sorted(p.name for p in RECORDED.iterdir() if p.is_dir())
+SCENARIOS = sorted(p.name for p in RECORDED.iterdir() if (p / "scenario.json").exists())  # SITL
 FLAGS = ["--shape", "ellipsoid", "--horizontal-m", "5", "--vertical-m", "2",
          "--lookahead-s", "10"]
 

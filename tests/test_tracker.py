@@ -70,7 +70,7 @@ def test_duplicate_and_out_of_order():
 
 
 def test_implausible_jump_is_rejected():
-    tr = make(max_speed_mps=30.0, jump_tolerance_m=2.0)
+    tr = make(max_speed_mps=30.0, jump_tolerance_m=2.0, velocity="reported")
     assert feed(tr, "a", 10.0, 100.0, east_m=0.0) is None
     # 100 m in 0.1 s: a GPS glitch, not a drone.
     assert feed(tr, "a", 10.1, 100.1, east_m=100.0) == "jump"
@@ -166,7 +166,8 @@ def test_uncertainty_grows_with_age():
 
 
 def test_first_fix_sets_the_origin_when_none_is_configured():
-    tr = Tracker(["a"], Config())
+    # The raw plot, not a filtered estimate: this test is about the origin.
+    tr = Tracker(["a"], Config(tracker=TrackerConfig(velocity="reported")))
     feed(tr, "a", 1.0, 1.0, east_m=30.0, north_m=30.0)
     assert state(tr, "a", 1.0).pos_m == pytest.approx((0, 0, 0), abs=1e-6)
     feed(tr, "a", 1.1, 1.1, east_m=31.0, north_m=30.0)

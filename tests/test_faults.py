@@ -1,0 +1,90 @@
+"""Fault injection: asymmetric rates, skewed autopilot clocks, the host's wall
+clock stepping, a full disk under the event file. (Link loss and return, reboot,
+strangers: tests/test_links.py; duplicates, reordering, GPS jumps:
+tests/test_tracker.py; hostile floods: tests/test_hostile.py.)"""
+
+import os
+import time
+
+import pytest
+
+from daemon.config import config_from_dict
+from daemon.mavlink_units import plot_from_global_position_int
+from daemon.scan import ScanLoop
+from daemon.service import SteadyClock
+from tests.live_helpers import ServiceThread, SyntheticVehicle, free_udp_port
+from tests.mavlink_fixtures import ORIGIN, gpi
+
+SITE = {"origin_lat_deg": ORIGIN[0], "origin_lon_deg": ORIGIN[1], "origin_alt_m": ORIGIN[2]}
+
+
+def head_on(rates_hz=(10.0, 10.0), boot0_s=(100.0, 100.0), duration_s=20.0, scan_s=0.25):
+    """Two drones 100 m apart closing at 10 m/s (CPA 10 s in, 1 m miss), through a
+    ScanLoop; returns the events. Each drone at its own rate and boot clock."""
+    loop = ScanLoop(["a", "b"], config_from_dict({"site": SITE, "scan": {"interval_s": scan_s}}))
+    plots = []
+    for name, rate, boot0, x0, vx, y in (("a", rates_hz[0], boot0_s[0], -50.0, 5.0, 0.0),
+                                         ("b", rates_hz[1], boot0_s[1], 50.0, -5.0, 1.0)):
+        for k in range(int(duration_s * rate)):
+            t = k / rate
+            msg = gpi((boot0 + t) * 1000, east_m=x0 + vx * t, north_m=y, vel_enu=(vx, 0.0, 0.0))
+            plots.append((t + 0.05, name, plot_from_global_position_int(msg)))
+    plots.sort(key=lambda p: p[0])
+    events, i, k = [], 0, 1
+    while k * scan_s <= duration_s:
+        while i < len(plots) and plots[i][0] <= k * scan_s:
+            loop.tracker.add_plot(plots[i][1], plots[i][2], plots[i][0])
+            i += 1
+        events += loop.scan(k * scan_s).events
+        k += 1
+    return events
+
+
+def summary(events):
+    return [(e.event, e.level, e.change or e.reason, round(e.time_s, 3)) for e in events]
+
+
+def test_one_drone_at_1hz_and_the_other_at_50hz_still_warns_in_time():
+    events = head_on(rates_hz=(1.0, 50.0))
+    kinds = [(e.event, e.level) for e in events]
+    assert ("track_lost", None) not in kinds
+    warning = next(e for e in events if e.event == "alert" and e.level == "warning")
+    assert warning.time_s <= 10.0 - 8.0  # the look-ahead is 10 s; 1 Hz costs at most a plot
+    assert [e.event for e in events].count("clear") == 1
+
+
+def test_skewed_autopilot_clocks_change_nothing():
+    # Drone a booted 100 s ago, drone b 13.7 hours ago: each clock is its own.
+    assert summary(head_on(boot0_s=(100.0, 49_321.0))) == summary(head_on())
+
+
+def test_the_scan_clock_does_not_step_with_the_wall_clock():
+    wall = [1_800_000_000.0]
+    mono = [5000.0]
+    clock = SteadyClock(wall=lambda: wall[0], monotonic=lambda: mono[0])
+    start = clock()
+    mono[0] += 1.0
+    wall[0] += 3600.0 + 1.0  # NTP steps the host an hour forward
+    assert clock() - start == pytest.approx(1.0)  # tracks age by 1 s, not an hour
+    assert clock.wall_offset() == pytest.approx(3600.0)  # events carry the new wall time
+    wall[0] -= 7200.0  # and back
+    mono[0] += 1.0
+    assert clock() - start == pytest.approx(2.0)
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full")
+def test_a_full_disk_under_the_event_file_does_not_stop_alerting():
+    ports = [free_udp_port(), free_udp_port()]
+    doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}"},
+                      {"name": "bravo", "url": f"udpin:127.0.0.1:{ports[1]}"}],
+           "scan": {"interval_s": 0.1}, "service": {"events_file": "/dev/full"}}
+    a = SyntheticVehicle(("127.0.0.1", ports[0]), (-40, 0, 10), (5, 0, 0), sysid=1)
+    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (-5, 0, 0), sysid=2)
+    with ServiceThread(doc) as st:
+        a.start(), b.start()
+        assert st.wait_for(lambda: any(e.event == "alert" for e in st.events()), 10)
+        time.sleep(0.5)
+        a.stop(), b.stop()
+        assert st.service.eventlog.failures >= 1 and st.service.eventlog.written == 0
+    assert any(t.startswith("CONFLICT bravo") for t in a.texts())
+    assert any(t.startswith("CONFLICT alpha") for t in b.texts())

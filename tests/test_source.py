@@ -1,0 +1,47 @@
+"""Which sender on a link is the drone's autopilot."""
+
+from daemon.mavlink_io import mavlink
+from daemon.source import SourceFilter
+from tests.mavlink_fixtures import heartbeat
+
+
+def beat(sysid, compid=1, kind=None):
+    msg = heartbeat() if kind is None else mavlink.MAVLink_heartbeat_message(
+        kind, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3)
+    msg._header = mavlink.MAVLink_header(msg.id, srcSystem=sysid, srcComponent=compid)
+    return msg
+
+
+def test_an_autopilot_beating_at_1hz_locks_the_link_after_two_regular_gaps():
+    f = SourceFilter()
+    assert [f.accepts(beat(1), t) for t in (0.0, 1.0)] == [False, False]
+    assert f.accepts(beat(1), 2.0) and (f.sysid, f.compid) == (1, 1)
+
+
+def test_a_stranger_flooding_heartbeats_at_10hz_never_locks_the_link():
+    f = SourceFilter()
+    for k in range(100):
+        f.accepts(beat(99), k / 10)
+    assert not f.locked
+    for t in (10.0, 11.0, 12.0):  # the real autopilot, at its pace, among the flood
+        f.accepts(beat(1), t)
+        f.accepts(beat(99), t + 0.05)
+    assert (f.sysid, f.compid) == (1, 1)
+
+
+def test_a_ground_station_or_companion_never_locks_the_link():
+    f = SourceFilter()
+    for t in range(5):
+        f.accepts(beat(255, 190, kind=mavlink.MAV_TYPE_GCS), float(t))
+        f.accepts(beat(1, 196, kind=mavlink.MAV_TYPE_ONBOARD_CONTROLLER), float(t))
+    assert not f.locked and f.ignore_reason == "before_lock"
+
+
+def test_a_configured_sysid_locks_only_that_system():
+    f = SourceFilter(sysid=2)
+    for t in range(4):
+        f.accepts(beat(1), float(t))
+    assert not f.locked
+    for t in range(4, 7):
+        f.accepts(beat(2), float(t))
+    assert (f.sysid, f.compid) == (2, 1) and f.ignore_reason == "other_source"
