@@ -103,3 +103,19 @@ def test_config_error_survives_pickling_with_its_problems():
     err = pickle.loads(pickle.dumps(ConfigError(["[site] origin_alt_m: unknown key"])))
     assert err.problems == ["[site] origin_alt_m: unknown key"]
     assert str(err) == "[site] origin_alt_m: unknown key"
+
+
+TOML_PIECES = [*'[]="\\.,#\n ab_19xzm{}', "shape", "interval_s", "[model]", "[[drones]]",
+               "horizontal_m = ", "url", "1e999", "-0", "true"]
+
+
+@given(st.lists(st.sampled_from(TOML_PIECES), max_size=30).map("".join))
+def test_any_text_as_a_config_file_is_a_config_or_a_config_error(tmp_path_factory, text):
+    from daemon.config import load_config
+
+    path = tmp_path_factory.mktemp("cfg") / "fuzz.toml"
+    path.write_text(text)
+    try:
+        load_config(str(path))
+    except ConfigError as exc:
+        assert exc.problems and all(isinstance(p, str) and p for p in exc.problems)
