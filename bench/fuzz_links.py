@@ -26,13 +26,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from daemon.config import DroneConfig  # noqa: E402
 from daemon.links import Link  # noqa: E402
 from daemon.mavlink_io import mavlink, mavutil  # noqa: E402
+from sitl_scenarios.player import free_udp_port  # noqa: E402
 from tests.hostile import Flood, Hostile, gpi, heartbeat  # noqa: E402
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def vehicle(port: int, seconds: float) -> int:
@@ -52,7 +47,7 @@ def vehicle(port: int, seconds: float) -> int:
 
 
 def through_link(rate: float, seconds: float) -> tuple[int, int, dict]:
-    port = free_port()
+    port = free_udp_port()
     inbox: queue.Queue = queue.Queue()
     drone = DroneConfig(name="d", url=f"udpin:127.0.0.1:{port}", sysid=1, compid=1)
     link = Link(drone, inbox, time.time)
@@ -73,7 +68,7 @@ def through_link(rate: float, seconds: float) -> tuple[int, int, dict]:
 
 
 def through_default_pymavlink(rate: float, seconds: float) -> tuple[int, int]:
-    port = free_port()
+    port = free_udp_port()
     conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", robust_parsing=True)
     got = [0]
     stop = threading.Event()

@@ -11,22 +11,17 @@ About 25 s of quiet approach, a caution and a warning, the pass, the clear.
 from __future__ import annotations
 
 import json
-import socket
 import threading
 from pathlib import Path
 
 import sitl_scenarios
 from daemon.config import config_from_dict
+from sitl_scenarios.player import free_udp_port
 
 SCENARIO = Path(sitl_scenarios.__file__).parent / "recorded" / "a_head_on_same_alt"
 BEFORE_CPA_S, AFTER_CPA_S = 25.0, 8.0
 LINGER_S = 2.0  # after the players finish: let the last scans and the clear go out
 
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def demo_config(ports: list[int]):

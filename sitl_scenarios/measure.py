@@ -12,23 +12,16 @@ from __future__ import annotations
 import numpy as np
 import pymap3d
 
-from daemon.mavlink_io import mavutil
-from daemon.source import SourceFilter
+from sitl_scenarios.player import autopilot_messages
 
 GRID_S = 0.01
 
 
 def positions(path: str) -> np.ndarray:
     """(t, lat, lon, alt_msl) rows of the link's autopilot."""
-    source = SourceFilter()
-    mlog = mavutil.mavlogfile(path)
-    rows = []
-    while (msg := mlog.recv_msg()) is not None:
-        if msg.get_type() == "BAD_DATA" or not source.accepts(msg, msg._timestamp):
-            continue
-        if msg.get_type() == "GLOBAL_POSITION_INT" and (msg.lat or msg.lon):
-            rows.append((msg._timestamp, msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1e3))
-    mlog.close()
+    rows = [(t, msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1e3)
+            for t, msg in autopilot_messages(path)
+            if msg.get_type() == "GLOBAL_POSITION_INT" and (msg.lat or msg.lon)]
     return np.array(rows, dtype=float).reshape(-1, 4)
 
 

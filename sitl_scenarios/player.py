@@ -24,19 +24,30 @@ class Received:
     msg: object
 
 
-def autopilot_frames(path: str, start_unix: float | None = None, end_unix: float | None = None):
-    """(tlog time, raw frame bytes) of the tlog's autopilot, in order."""
+def free_udp_port() -> int:
+    """A UDP port on loopback that nothing uses now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def autopilot_messages(path: str):
+    """(tlog time, message) of the tlog's autopilot (its ground station's frames
+    and anything else left out), in order."""
     source = SourceFilter()
     mlog = mavutil.mavlogfile(path)
-    frames = []
-    while (msg := mlog.recv_msg()) is not None:
-        if msg.get_type() == "BAD_DATA" or not source.accepts(msg, msg._timestamp):
-            continue
-        t = msg._timestamp
-        if (start_unix is None or t >= start_unix) and (end_unix is None or t <= end_unix):
-            frames.append((t, bytes(msg.get_msgbuf())))
-    mlog.close()
-    return frames
+    try:
+        while (msg := mlog.recv_msg()) is not None:
+            if msg.get_type() != "BAD_DATA" and source.accepts(msg, msg._timestamp):
+                yield msg._timestamp, msg
+    finally:
+        mlog.close()
+
+
+def autopilot_frames(path: str, start_unix: float | None = None, end_unix: float | None = None):
+    """(tlog time, raw frame bytes) of the tlog's autopilot, in order."""
+    return [(t, bytes(msg.get_msgbuf())) for t, msg in autopilot_messages(path)
+            if (start_unix is None or t >= start_unix) and (end_unix is None or t <= end_unix)]
 
 
 class TlogPlayer:

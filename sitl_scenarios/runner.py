@@ -25,6 +25,7 @@ from pathlib import Path
 import pymap3d
 
 from sitl_scenarios.measure import check_outcome, closest_approach, warning_lead_s
+from sitl_scenarios.player import free_udp_port
 from sitl_scenarios.scenario import Scenario
 from sitl_scenarios.sim_vehicle import (
     MAV_CMD_DO_CHANGE_SPEED,
@@ -42,11 +43,6 @@ LINGER_S = 4.0  # after the last mission ends: the daemon's clear, the recorder'
 class NoSitl(Exception):
     """The requested SITL is not installed here."""
 
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Recorder:

@@ -8,12 +8,7 @@ import time
 
 from daemon.config import config_from_dict
 from daemon.service import Service
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from sitl_scenarios.player import free_udp_port  # noqa: F401 (tests import it from here)
 
 
 def free_tcp_port() -> int:

@@ -24,9 +24,10 @@ def two_drone_doc(ports, **sections):
 def test_link_loss_and_return_tells_the_other_operator():
     ports = [free_udp_port(), free_udp_port()]
     a = SyntheticVehicle(("127.0.0.1", ports[0]), (0, 0, 10), (0, 0, 0), sysid=1)
-    # bravo's radio is dead between 2.5 s and 4.5 s (the link locks on at 1-2 s).
+    # bravo's radio is dead between 3.5 s and 5.5 s (the link locks on at the third
+    # heartbeat, 2 s in).
     b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (0, 0, 0), sysid=2,
-                         send_if=lambda t: not 2.5 <= t < 4.5)
+                         send_if=lambda t: not 3.5 <= t < 5.5)
     with ServiceThread(two_drone_doc(ports)) as st:
         a.start(), b.start()
         assert st.wait_for(lambda: any(e.event == "track_restored" for e in st.events()), 10)
@@ -157,7 +158,7 @@ def test_signing_signs_output_and_rejects_unsigned_input():
         signed = SyntheticVehicle(("127.0.0.1", ports[0]), (0, 0, 10), (0, 0, 0), sysid=1,
                                   signer=key)
         signed.start()
-        time.sleep(3.0)
+        time.sleep(4.0)  # the third heartbeat locks the link, 2 s in
         signed.stop(), b.stop()
         assert st.service.links["alpha"].messages > 5
     # What the daemon sent back is signed with the key.
