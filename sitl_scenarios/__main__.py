@@ -1,6 +1,7 @@
 """python -m sitl_scenarios list | run NAME ... | replay-check NAME|all
 
   run NAME [--vehicles sim|ardupilot|px4] [--record DIR] [--check] [--sitl-binary PATH]
+           [--rate-hz HZ]
       fly the scenario (sim: MAVSDK-simulated vehicles), record one tlog per drone and the
       measured closest approach in DIR; --check runs the live daemon on it and checks the
       scenario's expected outcome (exit 1 when not met)
@@ -34,6 +35,9 @@ def main(argv=None) -> int:
     run.add_argument("--check", action="store_true",
                      help="run the live daemon on the flight and check the expected outcome")
     run.add_argument("--sitl-binary", metavar="PATH")
+    run.add_argument("--rate-hz", type=float, metavar="HZ",
+                     help="GLOBAL_POSITION_INT rate of the sim vehicles (default: the "
+                     "scenario's, else 10)")
     rc = sub.add_parser("replay-check", help="check a scenario from its recorded tlogs")
     rc.add_argument("name", help="a scenario name, or all")
     args = parser.parse_args(argv)
@@ -61,7 +65,8 @@ def _run(args) -> int:
     scenario = load_scenario(args.name)
     record = Path(args.record or f"out/{scenario.name}")
     try:
-        result = run_scenario(scenario, record, args.vehicles, args.check, args.sitl_binary)
+        result = run_scenario(scenario, record, args.vehicles, args.check, args.sitl_binary,
+                              args.rate_hz)
     except NoSitl as exc:
         print(f"sitl_scenarios: {exc}", file=sys.stderr)
         return 2

@@ -135,14 +135,15 @@ async def _upload(mission, items, attempts: int = 10):
             await asyncio.sleep(0.5)
 
 
-async def _fly_sim(scenario: Scenario, gcs_ports, rec_ports, daemon_ports):
+async def _fly_sim(scenario: Scenario, gcs_ports, rec_ports, daemon_ports, rate_hz=None):
     stop = asyncio.Event()
     vehicles = []
     for k, plan in enumerate(scenario.drones):
         conns = [f"udpin://127.0.0.1:{gcs_ports[k]}", f"udpout://127.0.0.1:{rec_ports[k]}"]
         if daemon_ports:
             conns.append(f"udpout://127.0.0.1:{daemon_ports[k]}")
-        options = SimOptions(gps_noise_m=plan.gps_noise_m, dropout_per_s=plan.dropout_per_s)
+        options = SimOptions(rate_hz=rate_hz or plan.rate_hz, gps_noise_m=plan.gps_noise_m,
+                             dropout_per_s=plan.dropout_per_s, dropout_s=plan.dropout_s)
         vehicles.append(SimVehicle(plan.sysid, scenario.site, plan.home_en_m, conns, options))
     runs = [asyncio.create_task(v.run(stop)) for v in vehicles]
     try:
@@ -169,7 +170,8 @@ def find_sitl(vehicles: str, sitl_binary: str | None) -> str:
 
 
 def run_scenario(scenario: Scenario, record_dir: Path, vehicles: str = "sim",
-                 check: bool = False, sitl_binary: str | None = None) -> dict:
+                 check: bool = False, sitl_binary: str | None = None,
+                 rate_hz: float | None = None) -> dict:
     """Fly it, record it, measure it; with check, the live daemon listens and its
     events are checked against the expected outcome. Returns the result dict."""
     if vehicles != "sim":
@@ -185,7 +187,7 @@ def run_scenario(scenario: Scenario, record_dir: Path, vehicles: str = "sim",
                  for k, p in enumerate(scenario.drones)]
     daemon = _LiveDaemon(scenario, daemon_ports) if check else None
     try:
-        asyncio.run(_fly_sim(scenario, gcs_ports, rec_ports, daemon_ports))
+        asyncio.run(_fly_sim(scenario, gcs_ports, rec_ports, daemon_ports, rate_hz))
     finally:
         for r in recorders:
             r.close()

@@ -43,6 +43,8 @@ class DronePlan:
     start_delay_s: float = 0.0
     gps_noise_m: float = 0.0
     dropout_per_s: float = 0.0
+    rate_hz: float = 10.0  # GLOBAL_POSITION_INT rate of the simulated vehicle
+    dropout_s: float = 2.0  # how long each GPS dropout lasts
 
 
 @dataclass(frozen=True)
@@ -110,7 +112,8 @@ def _drone(index: int, d: dict) -> DronePlan:
     return DronePlan(str(d["name"]), int(d.get("sysid", index + 1)),
                      (float(d["home_m"][0]), float(d["home_m"][1])), float(d["speed_mps"]),
                      tuple(route), float(d.get("start_delay_s", 0.0)),
-                     float(d.get("gps_noise_m", 0.0)), float(d.get("dropout_per_s", 0.0)))
+                     float(d.get("gps_noise_m", 0.0)), float(d.get("dropout_per_s", 0.0)),
+                     float(d.get("rate_hz", 10.0)), float(d.get("dropout_s", 2.0)))
 
 
 def _circle(c: dict) -> list[Waypoint]:
