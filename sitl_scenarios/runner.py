@@ -174,7 +174,12 @@ def run_scenario(scenario: Scenario, record_dir: Path, vehicles: str = "sim",
                  rate_hz: float | None = None) -> dict:
     """Fly it, record it, measure it; with check, the live daemon listens and its
     events are checked against the expected outcome. Returns the result dict."""
-    if vehicles != "sim":
+    if vehicles == "sim":
+        try:
+            import mavsdk  # noqa: F401
+        except ImportError as exc:
+            raise NoSitl("--vehicles sim needs MAVSDK: pip install 'uav-stca[sim]'") from exc
+    else:
         find_sitl(vehicles, sitl_binary)
         raise NoSitl(f"--vehicles {vehicles}: flying real SITL from this runner is not "
                      "implemented yet; record with the SITL's own tools and use `replay-check`")
