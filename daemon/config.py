@@ -111,6 +111,7 @@ class AlertsConfig:
     raise_scans: int = _int(2, 1, 100)
     window_scans: int = _int(3, 1, 100)
     hold_s: float = _num(2.0, 0, 600, "s")
+    ground_height_m: float = _num(0.5, 0, 100, "m")
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ service (wall time) run exactly the same code.
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from dataclasses import dataclass
 
@@ -162,7 +163,10 @@ class ScanLoop:
         warning = em.predict(rel_pos, rel_vel, self.volume, warning_s,
                              _pair_margins(margins, pairs))
         level = np.where(warning.conflict, WARNING, np.where(caution.conflict, CAUTION, NONE))
-        inside = warning.conflict & (warning.t_in_s == 0.0)
+        grounded = np.array([on_ground(t, self.config.alerts.ground_height_m) for t in ok])
+        parked = grounded[pairs[:, 0]] & grounded[pairs[:, 1]]
+        level = np.where(parked, NONE, level)  # two drones on the ground cannot collide
+        inside = warning.conflict & (warning.t_in_s == 0.0) & ~parked
         active = self.engine.active()
         detail_all = len(pairs) <= DETAIL_ALL_PAIRS_UP_TO
         out = {}
@@ -173,6 +177,17 @@ class ScanLoop:
             out[key] = PairObservation(int(level[k]), bool(inside[k]),
                                        _details(ok[i], ok[j], rel_pos[k], caution, k))
         return out
+
+
+GROUND_SPEED_MPS = 1.0  # slower than this, below ground_height_m: on the ground
+
+
+def on_ground(track: TrackState, ground_height_m: float) -> bool:
+    """Below ground_height_m above its home and (nearly) still: parked, not flying."""
+    if ground_height_m <= 0 or track.height_above_home_m is None or track.vel_mps is None:
+        return False
+    speed = math.sqrt(sum(v * v for v in track.vel_mps))
+    return track.height_above_home_m < ground_height_m and speed < GROUND_SPEED_MPS
 
 
 def _pair_margins(margins: em.Margins | None, pairs: np.ndarray) -> em.Margins | None:

@@ -57,6 +57,7 @@ class TrackState:
     vel_sigma_mps: float
     plots: int
     rejected: int
+    height_above_home_m: float | None = None  # relative_alt of the last plot
 
 
 class _Track:
@@ -77,6 +78,7 @@ class _Track:
         self.last_arrival_s: float | None = None
         self.pos_m = self.vel_mps = self.raw_pos_m = None
         self.heading_deg = None
+        self.height_above_home_m = None
 
     def restart_clock(self):
         """The autopilot's clock restarted (a reboot): forget its time base and
@@ -187,6 +189,7 @@ class Tracker:
         track.raw_pos_m = pos
         track.pos_m, track.vel_mps = est.pos_m, est.vel_mps
         track.heading_deg = plot.heading_deg
+        track.height_above_home_m = plot.alt_rel_m
         track.last_boot_s = plot.time_boot_s
         track.last_arrival_s = arrival_s
         track.status = STATUS_OK
@@ -228,5 +231,5 @@ class Tracker:
             growth = s * dt + 0.5 * tc.accel_sigma_mps2 * dt * dt
             out.append(TrackState(track.name, track.status, pos, track.vel_mps,
                                   track.heading_deg, dt, h + growth, v + growth, s,
-                                  track.plots, track.rejected))
+                                  track.plots, track.rejected, track.height_above_home_m))
         return out
