@@ -28,6 +28,7 @@ NOT_VEHICLES = {
 }
 BEAT_GAP_S = (0.5, 3.0)
 BEATS_TO_LOCK = 2  # successive heartbeat gaps in BEAT_GAP_S
+FORGET_ABOVE = 1000  # would-be autopilots remembered before the stale ones are forgotten
 
 
 class SourceFilter:
@@ -38,6 +39,7 @@ class SourceFilter:
         self.compid = compid
         self.name = name
         self._first_beat: dict[tuple[int, int], tuple[float, int]] = {}  # last beat, paced
+        self._forget_above = FORGET_ABOVE
         self._reported: set[tuple[int, int]] = set()
 
     @property
@@ -76,8 +78,17 @@ class SourceFilter:
             log.info("%s: listening to the autopilot sysid %d compid %d", self.name, *src)
             return
         self._first_beat[src] = (now_s, paced)
-        if len(self._first_beat) > 1000:  # a flood of fake sources: start over
-            self._first_beat.clear()
+        if len(self._first_beat) > self._forget_above:
+            self._forget_stale(now_s)
+
+    def _forget_stale(self, now_s: float):
+        """A flood of would-be vehicles: forget those not heard for longer than a beat
+        gap. Never anything fresher, so an autopilot beating at 1 Hz keeps its place
+        whatever the flood; the sysid x compid space bounds what is left (65025)."""
+        self._first_beat = {src: v for src, v in self._first_beat.items()
+                            if now_s - v[0] <= BEAT_GAP_S[1]}
+        # Amortised: look again only once the dict has doubled.
+        self._forget_above = max(FORGET_ABOVE, 2 * len(self._first_beat))
 
     @staticmethod
     def _is_vehicle(msg) -> bool:

@@ -45,3 +45,15 @@ def test_a_configured_sysid_locks_only_that_system():
     for t in range(4, 7):
         f.accepts(beat(2), float(t))
     assert (f.sysid, f.compid) == (2, 1) and f.ignore_reason == "other_source"
+
+
+def test_a_flood_of_heartbeats_from_thousands_of_ids_cannot_keep_the_autopilot_out():
+    f = SourceFilter()
+    k = 0
+    for step in range(3000):  # 3 s at 1000 fake vehicles per second, each id new
+        t = step / 1000
+        k += 1
+        f.accepts(beat(2 + k % 250, 1 + (k // 250) % 250), t)
+        if step % 1000 == 0:
+            f.accepts(beat(1), t)  # the autopilot at 0, 1 and 2 s
+    assert (f.sysid, f.compid) == (1, 1)
