@@ -33,7 +33,10 @@ REJECT_REASONS = {
     "out_of_order": "time_boot_ms older than the previous plot (reordered or delayed)",
     "reboot": "time_boot_ms went back by more than reboot_backstep_s: the track is reset",
     "jump": "implies a speed above max_speed_mps since the previous plot",
+    "time_jump": "time_boot_ms ran ahead of the time that passed here by more than "
+                 "time_jump_slack_s (an autopilot's clock never jumps forward)",
 }
+TIME_JUMP_SLACK_S = 5.0  # a radio may hold plots back this long and then burst them
 
 STATUS_WAITING, STATUS_OK, STATUS_LOST = "waiting", "ok", "lost"
 
@@ -153,8 +156,12 @@ class Tracker:
         pos = plot_to_enu(plot, origin, self.config.site.altitude_source)
         if math.hypot(pos[0], pos[1]) > tc.max_range_m:
             return "out_of_range"
+        if track.raw_pos_m is None:
+            return None  # the first plot: nothing to compare with
         if track.status == STATUS_LOST or track.last_boot_s is None:
-            return None  # a fresh start: nothing to compare with
+            # A fresh start (after a loss or a reboot): the autopilot's clock cannot be
+            # compared, but the drone cannot have gone further than it can fly since.
+            return self._jump(pos, track.raw_pos_m, arrival_s - track.last_arrival_s)
         back_s = track.last_boot_s - plot.time_boot_s
         if back_s == 0:
             return "duplicate"
@@ -163,8 +170,13 @@ class Tracker:
         if back_s > 0:
             return "out_of_order"
         dt = -back_s
-        moved = math.dist(pos, track.raw_pos_m)
-        if moved > tc.max_speed_mps * dt + tc.jump_tolerance_m:
+        if dt > (arrival_s - track.last_arrival_s) + TIME_JUMP_SLACK_S:
+            return "time_jump"
+        return self._jump(pos, track.raw_pos_m, dt)
+
+    def _jump(self, pos, last_pos, dt_s: float) -> str | None:
+        tc = self.config.tracker
+        if math.dist(pos, last_pos) > tc.max_speed_mps * max(dt_s, 0.0) + tc.jump_tolerance_m:
             return "jump"
         return None
 

@@ -188,7 +188,7 @@ def test_position_rate_is_requested_from_the_locked_autopilot_only():
     b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (0, 0, 0), sysid=4)
     with ServiceThread(doc):
         a.start(), b.start()
-        time.sleep(3.0)
+        time.sleep(4.5)  # the lock comes with the third heartbeat, 2 s in
         a.stop(), b.stop()
     commands = [m for _, m in a.received if m.get_type() == "COMMAND_LONG"]
     assert len(commands) == 1

@@ -83,11 +83,35 @@ def test_reboot_resets_the_track():
     for k in range(5):
         assert feed(tr, "a", 500.0 + k * 0.1, 100.0 + k * 0.1, east_m=k) is None
     # time_boot_ms back to 3 s: the autopilot rebooted.
-    assert feed(tr, "a", 3.0, 101.0, east_m=40.0) == "reboot"
-    # The next plot starts a new track: no jump check against the old one.
-    assert feed(tr, "a", 3.1, 101.1, east_m=40.0) is None
-    assert state(tr, "a", 101.1).pos_m[0] == pytest.approx(40.0, abs=0.02)
+    assert feed(tr, "a", 3.0, 101.0, east_m=6.0) == "reboot"
+    # The next plot starts a new time base; the drone is where it can have flown.
+    assert feed(tr, "a", 3.1, 101.1, east_m=6.0) is None
+    assert state(tr, "a", 101.1).pos_m[0] == pytest.approx(6.0, abs=0.02)
     assert tr.rejected["reboot"] == 1
+
+
+def test_a_fake_reboot_cannot_teleport_a_track():
+    """A forged frame with time_boot_ms 0 restarts the clock; the next forged frame
+    100 m away 0.2 s later is still physics-checked, against arrival time."""
+    tr = make(max_speed_mps=30.0, velocity="reported")
+    for k in range(5):
+        feed(tr, "a", 500.0 + k * 0.1, 100.0 + k * 0.1, east_m=k)
+    assert feed(tr, "a", 0.0, 100.5, east_m=4.0) == "reboot"
+    assert feed(tr, "a", 9.0, 100.6, east_m=104.0) == "jump"
+    assert feed(tr, "a", 500.6, 100.7, east_m=4.5) is None  # the real autopilot
+    assert state(tr, "a", 100.7).pos_m[0] == pytest.approx(4.5, abs=0.02)
+
+
+def test_time_boot_running_ahead_of_real_time_is_rejected():
+    """A forged frame with time_boot_ms near UINT32 max would otherwise make every
+    later genuine plot look 'old', and dodge the jump check with a huge dt."""
+    tr = make(velocity="reported")
+    feed(tr, "a", 500.0, 100.0, east_m=0.0)
+    assert feed(tr, "a", 4294967.0, 100.1, east_m=90.0) == "time_jump"
+    assert feed(tr, "a", 500.1, 100.1, east_m=0.5) is None
+    # A radio that held plots back and then bursts them is not a time jump.
+    assert feed(tr, "a", 504.0, 100.3, east_m=10.0) is None
+    assert tr.rejected["time_jump"] == 1
 
 
 def test_scan_between_a_reboot_and_the_next_plot():
@@ -107,8 +131,10 @@ def test_stale_track_is_lost_then_restored():
     assert tr.update_status(103.1) == [("track_lost", "a")]
     assert state(tr, "a", 103.1).status == "lost"
     assert tr.update_status(104.0) == []  # reported once
-    # A plot after the loss restores it, even far away (no jump check).
-    assert feed(tr, "a", 15.0, 105.0, east_m=300.0) is None
+    # A plot after the loss restores it, as far away as the drone can have flown since
+    # (5 s at up to 30 m/s), but not further.
+    assert feed(tr, "a", 15.0, 105.0, east_m=300.0) == "jump"
+    assert feed(tr, "a", 15.0, 105.0, east_m=140.0) is None
     assert tr.update_status(105.1) == [("track_restored", "a")]
     assert state(tr, "a", 105.1).status == "ok"
 
