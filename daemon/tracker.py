@@ -12,6 +12,7 @@ Every plot is either accepted or rejected with one reason, counted.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections import Counter
@@ -33,10 +34,15 @@ REJECT_REASONS = {
     "out_of_order": "time_boot_ms older than the previous plot (reordered or delayed)",
     "reboot": "time_boot_ms went back by more than reboot_backstep_s: the track is reset",
     "jump": "implies a speed above max_speed_mps since the previous plot",
-    "time_jump": "time_boot_ms ran ahead of the time that passed here by more than "
-                 "time_jump_slack_s (an autopilot's clock never jumps forward)",
+    "frozen_clock": "same time_boot_ms as the previous plot, but moved: the autopilot's "
+                    "clock does not advance (after 5 over 1 s, plots are timed by arrival)",
+    "time_jump": "time_boot_ms ran ahead of the time that passed here by more than 5 s "
+                 "(an autopilot's clock never jumps forward)",
 }
 TIME_JUMP_SLACK_S = 5.0  # a radio may hold plots back this long and then burst them
+FROZEN_CLOCK_PLOTS = 5  # moved plots with one time_boot_ms before timing by arrival
+FROZEN_CLOCK_S = 1.0  # ... over at least this long
+FROZEN_MOVE_M = 0.01
 
 STATUS_WAITING, STATUS_OK, STATUS_LOST = "waiting", "ok", "lost"
 
@@ -73,6 +79,9 @@ class _Track:
         self.rejected = 0
         self.rejected_by: dict[str, int] = {}
         self.restored = False  # lost, then a plot came: report at the next scan
+        self.frozen_plots = 0  # successive plots with the same time_boot_ms but moved
+        self.frozen_since_s: float | None = None  # arrival of the first of them
+        self.clock_frozen = False  # time_boot_ms never advances: time plots by arrival
         self.reset()
 
     def reset(self):
@@ -125,8 +134,13 @@ class Tracker:
     def add_plot(self, name: str, plot: Plot, arrival_s: float) -> str | None:
         """Accept the plot into the drone's track, or return why it was rejected."""
         track = self.tracks[name]
+        if track.clock_frozen:
+            plot = dataclasses.replace(plot, time_boot_s=arrival_s)
         reason = self._check(track, plot, arrival_s)
+        if reason == "duplicate":
+            reason = self._frozen_clock(track, plot, arrival_s)
         if reason is None:
+            track.frozen_plots, track.frozen_since_s = 0, None
             self._accept(track, plot, arrival_s)
             self.accepted += 1
             track.plots += 1
@@ -142,6 +156,29 @@ class Tracker:
             log.log(level, "%s: plot rejected (%s: %s); %d so far", name, reason,
                     REJECT_REASONS[reason], n)
         return reason
+
+    def _frozen_clock(self, track: _Track, plot: Plot, arrival_s: float) -> str:
+        """Same time_boot_ms as the last plot: a duplicate, unless the drone moved.
+        Some MAVLink vehicles (MAVSDK's telemetry_server among them) send
+        time_boot_ms = 0 always; after FROZEN_CLOCK_PLOTS such plots in a row the
+        track is timed by arrival instead, and says so."""
+        origin = self.origin or origin_from_plot(plot, self.config.site.altitude_source)
+        moved = math.dist(plot_to_enu(plot, origin, self.config.site.altitude_source),
+                          track.raw_pos_m)
+        if moved < FROZEN_MOVE_M:
+            return "duplicate"
+        track.frozen_plots += 1
+        if track.frozen_since_s is None:
+            track.frozen_since_s = arrival_s
+        # Only a clock frozen for a while with no good plot in between: a burst of
+        # forged frames between two genuine plots must not change the timing.
+        if (track.frozen_plots >= FROZEN_CLOCK_PLOTS
+                and arrival_s - track.frozen_since_s >= FROZEN_CLOCK_S):
+            track.clock_frozen = True
+            track.restart_clock()
+            log.warning("%s: time_boot_ms does not advance (%.3f s); timing its plots by "
+                        "arrival", track.name, plot.time_boot_s)
+        return "frozen_clock"
 
     def _check(self, track: _Track, plot: Plot, arrival_s: float) -> str | None:
         tc = self.config.tracker

@@ -198,3 +198,24 @@ def test_first_fix_sets_the_origin_when_none_is_configured():
     assert state(tr, "a", 1.0).pos_m == pytest.approx((0, 0, 0), abs=1e-6)
     feed(tr, "a", 1.1, 1.1, east_m=31.0, north_m=30.0)
     assert state(tr, "a", 1.1).pos_m[0] == pytest.approx(1.0, abs=0.02)
+
+
+def test_a_vehicle_whose_time_boot_ms_never_advances_is_timed_by_arrival():
+    """MAVSDK's telemetry_server sends time_boot_ms = 0 in every GLOBAL_POSITION_INT."""
+    tr = make(velocity="reported", stale_after_s=3.0)
+    reasons = [feed(tr, "a", 0.0, 100.0 + k * 0.1, east_m=0.5 * k, vel_enu=(5.0, 0, 0))
+               for k in range(40)]
+    assert reasons[0] is None and set(reasons[1:12]) == {"frozen_clock"}
+    assert reasons[-1] is None  # timed by arrival now
+    assert tr.update_status(104.0) == []  # not lost
+    assert state(tr, "a", 104.0).pos_m[0] == pytest.approx(0.5 * 39 + 5.0 * 0.1, abs=0.05)
+
+
+def test_forged_frames_with_the_last_time_boot_do_not_change_the_timing():
+    tr = make(velocity="reported")
+    for k in range(30):  # a genuine 10 Hz stream, five forgeries after each plot
+        t = 500.0 + k * 0.1
+        assert feed(tr, "a", t, 100.0 + k * 0.1, east_m=0.1 * k) is None
+        for j in range(5):
+            feed(tr, "a", t, 100.0 + k * 0.1 + 0.01 * j, east_m=3.0)
+    assert not tr.tracks["a"].clock_frozen
