@@ -41,10 +41,10 @@ from daemon.scan import ScanLoop  # noqa: E402
 SITE = (-35.3632, 149.1652, 584.0)
 A_M, C_M = 5.0, 2.0
 T_CPA_S, DURATION_S, RATE_HZ, TRUTH_HZ = 25.0, 35.0, 10.0, 100.0
-DEFAULTS = {"p": 10.0, "t0": 0.25, "estimator": "reported", "noise": 0.3}
+DEFAULTS = {"p": 10.0, "t0": 0.25, "estimator": "filtered", "noise": 0.3}
 SETTINGS = ([("p", v) for v in (6.0, 10.0, 15.0, 20.0)]
             + [("t0", v) for v in (0.5, 1.0)]
-            + [("estimator", v) for v in ("difference", "filtered")]
+            + [("estimator", v) for v in ("difference", "reported")]
             + [("noise", v) for v in (0.1, 1.0)])
 
 
