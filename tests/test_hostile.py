@@ -15,11 +15,14 @@ import sys
 import time
 from pathlib import Path
 
+import pymap3d
 import pytest
 
+from daemon.links import signing_key
 from sitl_scenarios.player import TlogPlayer, autopilot_frames
 from tests.hostile import Flood, Hostile
-from tests.live_helpers import ServiceThread, free_udp_port
+from tests.live_helpers import ServiceThread, SyntheticVehicle, free_udp_port
+from tests.mavlink_fixtures import ORIGIN
 
 ROOT = Path(__file__).resolve().parent.parent
 FOLDER = ROOT / "sitl_scenarios" / "recorded" / "a_head_on_same_alt"
@@ -34,11 +37,10 @@ def players(ports, before_s=16.0, after_s=6.0):
                        ("127.0.0.1", port), tlog_origin=start) for i, port in enumerate(ports)]
 
 
-def hostile_kinds(h: Hostile, signed_link: bool):
+def for_unsigned_link(h: Hostile) -> Hostile:
     # Unsigned links cannot tell a spoofed frame with the autopilot's own ids from
     # the autopilot (SECURITY.md): badly signed frames belong to the signing test.
-    if not signed_link:
-        h.kinds.remove(h.badly_signed)
+    h.kinds.remove(h.badly_signed)
     return h
 
 
@@ -61,8 +63,8 @@ url = "udpin:127.0.0.1:{ports[1]}"
                              "--json", "--no-dashboard"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True,
                             env=dict(os.environ, PYTHONPATH=str(ROOT)))
-    floods = [Flood(("127.0.0.1", port), hostile_kinds(Hostile(sysid=i + 1, near=CENTRE,
-                                                               seed=i), False), 500.0)
+    floods = [Flood(("127.0.0.1", port),
+                    for_unsigned_link(Hostile(sysid=i + 1, near=CENTRE, seed=i)), 500.0)
               for i, port in enumerate(ports)]
     for f in floods:
         f.start()  # the flood is on before the autopilots are heard
@@ -97,10 +99,10 @@ def test_the_encounter_raises_exactly_its_own_alerts(flooded):
         ("clear", "resolved", "warning")]
     assert all(e["drones"] == ["drone1", "drone2"] for e in alerts)
     warning = alerts[1]
-    assert warning["time_unix_s"] < CPA_wall(flooded) - 3.0
+    assert warning["time_unix_s"] < cpa_wall(flooded) - 3.0
 
 
-def CPA_wall(flooded):
+def cpa_wall(flooded):
     return flooded["players"][0].wall_time_of(CPA)
 
 
@@ -132,7 +134,7 @@ def count_plots_delivered(flood: bool) -> tuple[int, int]:
                       {"name": "drone2", "url": f"udpin:127.0.0.1:{ports[1]}", "sysid": 2,
                        "compid": 1}],
            "scan": {"interval_s": SCAN_S}}
-    hostile = hostile_kinds(Hostile(sysid=1, near=CENTRE, seed=7), False)
+    hostile = for_unsigned_link(Hostile(sysid=1, near=CENTRE, seed=7))
     hostile.kinds.remove(hostile.absurd_values)  # those are GLOBAL_POSITION_INT too
     floods = [Flood(("127.0.0.1", ports[0]), hostile, 1000.0)] if flood else []
     with ServiceThread(doc) as st:
@@ -165,23 +167,16 @@ def test_a_garbage_datagram_costs_nothing_but_itself():
 def test_with_signing_a_spoofing_flood_with_the_drones_own_ids_changes_nothing():
     """Badly signed frames carrying the autopilot's own sysid/compid and a position
     1 m from the other drone: dropped and counted, no alert but the encounter's."""
-    from daemon.links import signing_key
-
     key_text = "hangar-7 secret"
     ports = [free_udp_port(), free_udp_port()]
     doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}",
                        "signing_key": key_text, "require_signed": True},
                       {"name": "bravo", "url": f"udpin:127.0.0.1:{ports[1]}"}],
            "scan": {"interval_s": 0.1}}
-    from tests.live_helpers import SyntheticVehicle
-
     # alpha hovers 40 m from bravo (no conflict); the spoofer puts "alpha" on top of bravo.
     a = SyntheticVehicle(("127.0.0.1", ports[0]), (0, 0, 10), (0, 0, 0), sysid=1,
                          signer=signing_key(key_text))
     b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (0, 0, 0), sysid=2)
-    import pymap3d
-
-    from tests.mavlink_fixtures import ORIGIN
     lat, lon, alt = pymap3d.enu2geodetic(40.0, 1.0, 10.0, *ORIGIN)
     spoof = Hostile(sysid=1, near=(round(lat * 1e7), round(lon * 1e7), round(alt * 1000)))
     spoof.kinds = [spoof.badly_signed, spoof.absurd_values, spoof.bit_flipped]
