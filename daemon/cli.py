@@ -240,7 +240,9 @@ def cmd_run(args) -> int:
 
     service = Service(config, args.config, json_out=_Stdout() if args.json else None)
     service.install_signal_handlers()
-    with _maybe_dashboard(args, service, "uav-stca"):
+    display = _DashboardFor(args, "uav-stca")
+    with display:
+        display.attach(service)
         code = service.run(duration_s=args.duration)
     if args.json:  # the replay schema's last line: what was seen, rejected, ignored
         print(to_json(service.summary()), flush=True)
@@ -320,12 +322,6 @@ class _DashboardFor:
             self.dashboard.__exit__(*exc)
             logging.getLogger().handlers = self.saved
         return False
-
-
-class _maybe_dashboard(_DashboardFor):
-    def __init__(self, args, service, title):
-        super().__init__(args, title)
-        self.attach(service)
 
 
 def cmd_check_config(args) -> int:
