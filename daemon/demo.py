@@ -33,13 +33,20 @@ def demo_config(ports: list[int]):
     })
 
 
-def players(ports: list[int]):
+def head_on_cpa_unix() -> float:
+    """When the recorded head-on encounter's drones were closest (tlog time)."""
+    return json.loads((SCENARIO / "scenario.json").read_text())["closest_approach"]["time_unix"]
+
+
+def players(ports: list[int], before_s: float = BEFORE_CPA_S, after_s: float = AFTER_CPA_S):
+    """Two TlogPlayers of the head-on encounter, from before_s before its closest
+    approach to after_s after, sending to the given loopback ports, in step."""
     from sitl_scenarios.player import TlogPlayer, autopilot_frames
 
-    cpa = json.loads((SCENARIO / "scenario.json").read_text())["closest_approach"]["time_unix"]
-    start = cpa - BEFORE_CPA_S
+    cpa = head_on_cpa_unix()
+    start = cpa - before_s
     return [TlogPlayer(autopilot_frames(str(SCENARIO / f"drone{i + 1}.tlog"), start,
-                                        cpa + AFTER_CPA_S),
+                                        cpa + after_s),
                        ("127.0.0.1", port), tlog_origin=start)
             for i, port in enumerate(ports)]
 
@@ -54,7 +61,7 @@ def run_demo(service_factory, duration_s: float | None) -> int:
     def stop_when_played():
         for v in vehicles:
             v.done.wait()
-        if not service._stop.wait(LINGER_S):
+        if not service.wait_stop(LINGER_S):
             service.request_stop()
 
     for v in vehicles:

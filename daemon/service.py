@@ -35,6 +35,7 @@ log = logging.getLogger("uav_stca.service")
 INBOX_SIZE = 100_000
 MAX_DRAIN_S = 0.05  # the longest the loop reads the inbox before checking the clock
 LINK_REJECTIONS = ("bad_frame", "bad_signature", "inbox_full")
+LINK_IGNORED = ("other_source", "before_lock")
 
 
 class SteadyClock:
@@ -119,7 +120,7 @@ class Service:
             for key, n in status.counts.items():
                 if key in LINK_REJECTIONS and n:
                     rejected[key] += n
-                elif key in ("other_source", "before_lock") and n:
+                elif key in LINK_IGNORED and n:
                     ignored[key] += n
         summary = summary_dict(sum(s.messages for s in links), self.loop.positions, rejected,
                                ignored, self.loop.alerts, self.loop.engine.active())

@@ -137,8 +137,8 @@ class Tracker:
         if track.clock_frozen:
             plot = dataclasses.replace(plot, time_boot_s=arrival_s)
         reason = self._check(track, plot, arrival_s)
-        if reason == "duplicate":
-            reason = self._frozen_clock(track, plot, arrival_s)
+        if reason == "frozen_clock":
+            self._note_frozen_clock(track, plot, arrival_s)
         if reason is None:
             track.frozen_plots, track.frozen_since_s = 0, None
             self._accept(track, plot, arrival_s)
@@ -157,16 +157,11 @@ class Tracker:
                     REJECT_REASONS[reason], n)
         return reason
 
-    def _frozen_clock(self, track: _Track, plot: Plot, arrival_s: float) -> str:
-        """Same time_boot_ms as the last plot: a duplicate, unless the drone moved.
-        Some MAVLink vehicles (MAVSDK's telemetry_server among them) send
-        time_boot_ms = 0 always; after FROZEN_CLOCK_PLOTS such plots in a row the
-        track is timed by arrival instead, and says so."""
-        origin = self.origin or origin_from_plot(plot, self.config.site.altitude_source)
-        moved = math.dist(plot_to_enu(plot, origin, self.config.site.altitude_source),
-                          track.raw_pos_m)
-        if moved < FROZEN_MOVE_M:
-            return "duplicate"
+    def _note_frozen_clock(self, track: _Track, plot: Plot, arrival_s: float):
+        """A plot with the last plot's time_boot_ms that moved. Some MAVLink vehicles
+        (MAVSDK's telemetry_server among them) send time_boot_ms = 0 always; after
+        FROZEN_CLOCK_PLOTS such plots in a row the track is timed by arrival instead,
+        and says so."""
         track.frozen_plots += 1
         if track.frozen_since_s is None:
             track.frozen_since_s = arrival_s
@@ -178,7 +173,6 @@ class Tracker:
             track.restart_clock()
             log.warning("%s: time_boot_ms does not advance (%.3f s); timing its plots by "
                         "arrival", track.name, plot.time_boot_s)
-        return "frozen_clock"
 
     def _check(self, track: _Track, plot: Plot, arrival_s: float) -> str | None:
         tc = self.config.tracker
@@ -200,8 +194,9 @@ class Tracker:
             # compared, but the drone cannot have gone further than it can fly since.
             return self._jump(pos, track.raw_pos_m, arrival_s - track.last_arrival_s)
         back_s = track.last_boot_s - plot.time_boot_s
-        if back_s == 0:
-            return "duplicate"
+        if back_s == 0:  # the same frame again, or an autopilot clock that does not advance
+            moved = math.dist(pos, track.raw_pos_m)
+            return "duplicate" if moved < FROZEN_MOVE_M else "frozen_clock"
         if back_s > tc.reboot_backstep_s:
             return "reboot"
         if back_s > 0:

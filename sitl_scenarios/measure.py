@@ -59,14 +59,13 @@ def check_outcome(expected, events: list[dict], cpa: dict, pair: tuple[str, str]
                         f"{cpa['vertical_m']:.2f} m is {'inside' if inside else 'outside'} the "
                         f"volume; the scenario expects {'a' if expected.conflict else 'no'} "
                         f"conflict")
-    warnings = [e for e in events if e.get("event") == "alert" and e.get("level") == "warning"
-                and tuple(e.get("drones", ())) == pair]
+    warnings = _warnings(events, pair)
     if expected.warning and not warnings:
         problems.append("no warning raised")
     if not expected.warning and warnings:
         problems.append(f"{len(warnings)} warning(s) raised where none is expected")
     if expected.warning and warnings:
-        lead = cpa["time_unix"] - warnings[0]["time_unix_s"]
+        lead = warning_lead_s(events, cpa, pair)
         if lead < expected.min_lead_s:
             problems.append(f"warning only {lead:.1f} s before the closest approach "
                             f"(at least {expected.min_lead_s:g} s expected)")
@@ -74,6 +73,11 @@ def check_outcome(expected, events: list[dict], cpa: dict, pair: tuple[str, str]
 
 
 def warning_lead_s(events: list[dict], cpa: dict, pair) -> float | None:
-    warnings = [e for e in events if e.get("event") == "alert" and e.get("level") == "warning"
-                and tuple(e.get("drones", ())) == tuple(pair)]
+    """Closest-approach time minus the pair's first warning (s), or None."""
+    warnings = _warnings(events, pair)
     return cpa["time_unix"] - warnings[0]["time_unix_s"] if warnings else None
+
+
+def _warnings(events: list[dict], pair) -> list[dict]:
+    return [e for e in events if e.get("event") == "alert" and e.get("level") == "warning"
+            and tuple(e.get("drones", ())) == tuple(pair)]

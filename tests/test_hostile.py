@@ -18,23 +18,21 @@ from pathlib import Path
 import pymap3d
 import pytest
 
+from daemon.demo import head_on_cpa_unix
+from daemon.demo import players as head_on_players
 from daemon.links import signing_key
-from sitl_scenarios.player import TlogPlayer, autopilot_frames
 from tests.hostile import Flood, Hostile
 from tests.live_helpers import ServiceThread, SyntheticVehicle, free_udp_port
 from tests.mavlink_fixtures import ORIGIN
 
 ROOT = Path(__file__).resolve().parent.parent
-FOLDER = ROOT / "sitl_scenarios" / "recorded" / "a_head_on_same_alt"
-CPA = json.loads((FOLDER / "scenario.json").read_text())["closest_approach"]["time_unix"]
+CPA = head_on_cpa_unix()
 SCAN_S = 0.25
 CENTRE = (-353632000, 1491652000, 589040)  # where the two drones meet
 
 
 def players(ports, before_s=16.0, after_s=6.0):
-    start = CPA - before_s
-    return [TlogPlayer(autopilot_frames(str(FOLDER / f"drone{i + 1}.tlog"), start, CPA + after_s),
-                       ("127.0.0.1", port), tlog_origin=start) for i, port in enumerate(ports)]
+    return head_on_players(ports, before_s, after_s)
 
 
 def for_unsigned_link(h: Hostile) -> Hostile:

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import pytest
 
-from sitl_scenarios.player import TlogPlayer, autopilot_frames
+from daemon.demo import head_on_cpa_unix
+from daemon.demo import players as head_on_players
 from tests.live_helpers import free_udp_port
 
 ROOT = Path(__file__).resolve().parent.parent
-FOLDER = ROOT / "sitl_scenarios" / "recorded" / "a_head_on_same_alt"
 SCAN_S = 0.25
 
 
@@ -69,9 +69,8 @@ url = "udpin:127.0.0.1:{ports[1]}"
                              "--json", "--no-dashboard"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, env=env, text=True)
     ready = notify_messages(notify, "READY=1", 20)
-    cpa = json.loads((FOLDER / "scenario.json").read_text())["closest_approach"]["time_unix"]
-    players = [TlogPlayer(autopilot_frames(str(FOLDER / f"drone{i}.tlog"), cpa - 16, cpa + 6),
-                          ("127.0.0.1", port)) for i, port in ((1, ports[0]), (2, ports[1]))]
+    cpa = head_on_cpa_unix()
+    players = head_on_players(ports, before_s=16.0, after_s=6.0)
     start = time.time() + 0.2
     for p in players:
         p.start(at_wall=start)
