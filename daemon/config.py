@@ -273,12 +273,65 @@ def _cross_checks(config: Config) -> list[str]:
                             "tcp:HOST:PORT, tcpin:HOST:PORT or a serial device path")
         if d.require_signed and not d.signing_key:
             problems.append(f"[[drones]] require_signed ({d.name}): needs a signing_key")
+    problems += _shared_url_checks(config.drones)
     site = config.site
     given = [site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m]
     if any(v is not None for v in given) and any(v is None for v in given):
         problems.append("[site] origin_lat_deg, origin_lon_deg, origin_alt_m: give all three "
                         "or none (none: the first valid fix is the origin)")
     return problems
+
+
+LINK_SETTINGS = ("baud", "signing_key", "require_signed")  # one connection, one value
+
+
+def _shared_url_checks(drones) -> list[str]:
+    """Drones sharing a url share one connection (a router endpoint, a radio): each
+    needs its sysid to be told apart, and the connection's settings must agree.
+    Different urls listening on one port would fight over it: the kernel hands each
+    datagram to one socket, so one drone would get everything and the other nothing."""
+    problems = []
+    by_url: dict[str, list] = {}
+    for d in drones:
+        if d.url is not None:
+            by_url.setdefault(d.url, []).append(d)
+    for url, group in by_url.items():
+        if len(group) < 2:
+            continue
+        names = ", ".join(d.name for d in group)
+        missing = [d.name for d in group if d.sysid is None]
+        if missing:
+            problems.append(f"[[drones]] url = {url!r} is shared by {names}: each needs its "
+                            f"sysid, in [1, 255], to be told apart (missing: "
+                            f"{', '.join(missing)})")
+        ids = [(d.sysid, d.compid) for d in group if d.sysid is not None]
+        for sysid in sorted({s for s, _ in ids if [i[0] for i in ids].count(s) > 1}):
+            problems.append(f"[[drones]] url = {url!r}: sysid {sysid} is given to more than one "
+                            f"of {names}; each drone on a shared url needs its own sysid")
+        for key in LINK_SETTINGS:
+            if len({getattr(d, key) for d in group}) > 1:
+                problems.append(f"[[drones]] {key} ({names}): drones sharing url = {url!r} share "
+                                "one connection and must give the same value")
+    listeners: dict[tuple[str, int], str] = {}
+    for url, group in by_url.items():
+        port = _listen_port(url)
+        if port is None:
+            continue
+        other = listeners.setdefault(port, url)
+        if other != url:
+            problems.append(f"[[drones]] url = {url!r} ({group[0].name}) and {other!r} "
+                            f"({by_url[other][0].name}) listen on the same port {port[1]}: give "
+                            "them the same url (one connection, drones told apart by sysid) "
+                            "or different ports")
+    return problems
+
+
+def _listen_port(url: str) -> tuple[str, int] | None:
+    """("udp" | "tcp", port) for a url the daemon listens on, else None."""
+    for prefix, proto in (("udpin:", "udp"), ("udp:", "udp"), ("tcpin:", "tcp")):
+        if url.startswith(prefix) and _url_ok(url):
+            return proto, int(url.rpartition(":")[2])
+    return None
 
 
 URL_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:")

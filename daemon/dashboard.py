@@ -94,7 +94,7 @@ class DashboardState:
             level = event.level if event.event == "alert" else "none"
             style = "yellow" if event.event == "track_lost" else LEVEL_STYLE.get(level, "")
             self.add_log(style, log_line(event))
-        link_state = {link.name: link.state for link in links}
+        link_state = {name: link.state for link in links for name in link.drones or (link.name,)}
         drones = tuple(self._drone_row(t, link_state.get(t.name, "replay"), result.time_s)
                        for t in result.tracks)
         pairs = tuple(_pair_row(p) for p in result.pairs)

@@ -1,10 +1,15 @@
-"""One MAVLink connection per drone, each on its own threads.
+"""MAVLink connections, each on its own threads: one per drone, or one shared.
 
 A `Link` opens any pymavlink connection string, reads frames on a reader
-thread and hands the autopilot's messages to the scan loop's inbox; a writer
-thread sends what the daemon has to say (its HEARTBEAT at 1 Hz, alerts) from a
-bounded queue. A link that fails is reopened with backoff; nothing a link does
-can block the scan loop or another link.
+thread and hands each drone's autopilot messages to the scan loop's inbox; a
+writer thread sends what the daemon has to say (its HEARTBEAT at 1 Hz, alerts)
+from a bounded queue. A link that fails is reopened with backoff; nothing a
+link does can block the scan loop or another link.
+
+A link usually carries one drone. A router endpoint or a shared radio carries
+several: the [[drones]] entries that give the same url share one Link, told
+apart by their sysid, and what the daemon sends for each drone's operator goes
+out as that drone's identity.
 
 UDP datagrams are parsed each on their own: a truncated or garbage datagram
 cannot swallow the valid frames of the next one (pymavlink's stream parser
@@ -52,18 +57,21 @@ def signing_key(text: str) -> bytes:
 
 @dataclass(frozen=True)
 class LinkStatus:
-    """What the dashboard shows of a link. state: connecting, up or down."""
+    """What the dashboard shows of a link. state: connecting, up or down.
+    name: the drone's name, or the drones' names joined by "+" on a shared link."""
 
     name: str
     state: str
     messages: int
     last_message_s: float | None
     counts: dict
+    drones: tuple[str, ...] = ()
 
 
 class Link:
-    """A drone's link. `inbox` receives (name, message, arrival_s) tuples with
-    arrival_s from `clock`; `send(msg)` queues a message for the drone.
+    """A connection carrying one drone, or several told apart by sysid. `inbox`
+    receives (drone name, message, arrival_s) tuples with arrival_s from
+    `clock`; `send(msg, drone)` queues a message for that drone's operator.
 
     identity "vehicle" sends as the drone's own sysid (known once its autopilot
     is heard) with the daemon's compid, so ground stations that show only their
@@ -71,23 +79,31 @@ class Link:
     daemon_sysid / daemon_compid and impersonates nothing.
     """
 
-    def __init__(self, drone: DroneConfig, inbox: queue.Queue, clock, *,
+    def __init__(self, drones, inbox: queue.Queue, clock, *,
                  identity: str = "vehicle", daemon_sysid: int = 250, daemon_compid: int = 196,
                  heartbeat_msg=None,
-                 position_rate_hz: float = 0.0, key: bytes | None = None,
+                 position_rate_hz: float | None = None, key: bytes | None = None,
                  require_signed: bool = False):
-        self.drone = drone
-        self.name = drone.name
+        self.drones: tuple[DroneConfig, ...] = (
+            (drones,) if isinstance(drones, DroneConfig) else tuple(drones))
+        self.drone = self.drones[0]  # url and baud are the link's, the same for all
+        self.name = "+".join(d.name for d in self.drones)
         self.inbox = inbox
         self.clock = clock
-        self.source = SourceFilter(drone.sysid, drone.compid, drone.name)
+        sysids = {d.sysid for d in self.drones}
+        self.sources = {d.name: SourceFilter(d.sysid, d.compid, d.name, siblings=sysids)
+                        for d in self.drones}
         self.heartbeat_msg = heartbeat_msg
-        self.position_rate_hz = position_rate_hz
+        # One rate per drone: its own position_rate_hz unless the caller gives one for all.
+        self.position_rate_hz = {d.name: d.position_rate_hz if position_rate_hz is None
+                                 else position_rate_hz for d in self.drones}
         self.key = key
         self.require_signed = require_signed
         self.counts: Counter = Counter()
         self.messages = 0
         self.last_message_s: float | None = None
+        self.drone_messages: Counter = Counter()
+        self.drone_last_message_s: dict[str, float] = {}
         self.state = "connecting"
         self.identity = identity
         self._encoder = mavlink.MAVLink(None, srcSystem=daemon_sysid,
@@ -104,7 +120,12 @@ class Link:
             threading.Thread(target=self._read_loop, name=f"link-{self.name}-rx", daemon=True),
             threading.Thread(target=self._write_loop, name=f"link-{self.name}-tx", daemon=True),
         ]
-        self._rate_requested = False
+        self._rate_requested: set[str] = set()
+
+    @property
+    def source(self) -> SourceFilter:
+        """The first (on a one-drone link, the only) drone's source filter."""
+        return self.sources[self.drones[0].name]
 
     # --- control -------------------------------------------------------------
 
@@ -120,12 +141,19 @@ class Link:
 
     def status(self) -> LinkStatus:
         return LinkStatus(self.name, self.state, self.messages, self.last_message_s,
-                          dict(self.counts))
+                          dict(self.counts), tuple(self.sources))
 
-    def send(self, msg) -> bool:
-        """Queue a message for the drone; False (and counted) when the queue is full."""
+    def drone_status(self, name: str) -> LinkStatus:
+        """The link as one of its drones sees it: the link's state and counters, that
+        drone's messages."""
+        return LinkStatus(name, self.state, self.drone_messages[name],
+                          self.drone_last_message_s.get(name), dict(self.counts), (name,))
+
+    def send(self, msg, drone: str | None = None) -> bool:
+        """Queue a message for a drone's operator (on a one-drone link, drone may be
+        left out); False (and counted) when the queue is full."""
         try:
-            self._outbox.put_nowait(msg)
+            self._outbox.put_nowait((msg, drone or self.drones[0].name))
             return True
         except queue.Full:
             self.counts["outbox_full"] += 1
@@ -166,7 +194,7 @@ class Link:
                 continue
             with self._conn_lock:
                 self._conn = conn
-            self._rate_requested = False  # a new connection may be a rebooted autopilot
+            self._rate_requested.clear()  # a new connection may be a rebooted autopilot
             self.state = "up"
             log.info("%s: link open (%s)", self.name, self.drone.url)
             failures = 0
@@ -207,26 +235,48 @@ class Link:
             reason = str(getattr(msg, "reason", ""))
             self.counts["bad_signature" if "signature" in reason else "bad_frame"] += 1
             return
-        if not self.source.accepts(msg, arrival):
-            self.counts[self.source.ignore_reason] += 1
+        name = self._drone_of(msg, arrival)
+        if name is None:
             return
         self.messages += 1
         self.last_message_s = arrival
-        if kind == "HEARTBEAT" and self.position_rate_hz > 0 and not self._rate_requested:
-            self._request_position_rate()
+        self.drone_messages[name] += 1
+        self.drone_last_message_s[name] = arrival
+        if (kind == "HEARTBEAT" and self.position_rate_hz[name] > 0
+                and name not in self._rate_requested):
+            self._request_position_rate(name)
         try:
-            self.inbox.put_nowait((self.name, msg, arrival))
+            self.inbox.put_nowait((name, msg, arrival))
         except queue.Full:
             self.counts["inbox_full"] += 1
 
-    def _request_position_rate(self):
+    def _drone_of(self, msg, arrival: float) -> str | None:
+        """The drone whose autopilot sent msg, or None (counted as ignored)."""
+        found = None
+        for name, source in self.sources.items():
+            if source.accepts(msg, arrival) and found is None:
+                found = name
+        if found is None:
+            self.counts[self._ignore_reason(msg)] += 1
+        return found
+
+    def _ignore_reason(self, msg) -> str:
+        if len(self.sources) == 1:
+            return self.source.ignore_reason
+        for source in self.sources.values():  # a shared link: every drone has its sysid
+            if source.sysid == msg.get_srcSystem():
+                return source.ignore_reason
+        return "other_source"
+
+    def _request_position_rate(self, name: str):
         """SET_MESSAGE_INTERVAL for GLOBAL_POSITION_INT: the only command the daemon
         ever sends, and only when configured. It changes a telemetry rate, nothing else."""
-        self._rate_requested = True
+        self._rate_requested.add(name)
+        source = self.sources[name]
         self.send(mavlink.MAVLink_command_long_message(
-            self.source.sysid, self.source.compid, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
-            mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 1e6 / self.position_rate_hz,
-            0, 0, 0, 0, 0))
+            source.sysid, source.compid, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+            mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 1e6 / self.position_rate_hz[name],
+            0, 0, 0, 0, 0), name)
 
     # --- writing -------------------------------------------------------------
 
@@ -235,26 +285,36 @@ class Link:
         while not self._stop.is_set():
             now = time.monotonic()
             if self.heartbeat_msg is not None and now >= next_heartbeat:
-                self._write(self.heartbeat_msg)
+                self._heartbeat()
                 next_heartbeat = now + HEARTBEAT_INTERVAL_S
             try:
-                msg = self._outbox.get(timeout=max(0.0, min(next_heartbeat - now, 0.5)))
+                item = self._outbox.get(timeout=max(0.0, min(next_heartbeat - now, 0.5)))
             except queue.Empty:
                 continue
-            if msg is not None:
-                self._write(msg)
+            if item is not None:
+                self._write(*item)
 
-    def _write(self, msg):
+    def _heartbeat(self):
+        """The daemon's HEARTBEAT: once as the daemon, or as each drone's identity (so a
+        router learns where each of them is)."""
+        if self.identity == "daemon":
+            self._write(self.heartbeat_msg, None)
+            return
+        for name in self.sources:
+            self._write(self.heartbeat_msg, name)
+
+    def _write(self, msg, drone: str | None):
         with self._conn_lock:
             conn = self._conn
         if conn is None:
             self.counts["send_link_down"] += 1
             return
         if self.identity == "vehicle":
-            if not self.source.locked:
+            source = self.sources[drone or self.drones[0].name]
+            if not source.locked:
                 self.counts["send_before_autopilot_heard"] += 1
                 return
-            self._encoder.srcSystem = self.source.sysid
+            self._encoder.srcSystem = source.sysid
         try:
             buf = msg.pack(self._encoder)
             self._encoder.seq = (self._encoder.seq + 1) % 256

@@ -88,20 +88,25 @@ class Service:
 
     def _start_links(self):
         out = self.config.output
-        for drone in self.config.drones:
-            key = signing_key(drone.signing_key) if drone.signing_key else None
-            link = Link(drone, self.inbox, self.clock, identity=out.identity,
+        for drones in link_groups(self.config.drones):
+            first = drones[0]  # a shared url: one connection, the same link settings
+            key = signing_key(first.signing_key) if first.signing_key else None
+            link = Link(drones, self.inbox, self.clock, identity=out.identity,
                         daemon_sysid=out.sysid, daemon_compid=out.compid,
-                        heartbeat_msg=daemon_heartbeat(),
-                        position_rate_hz=drone.position_rate_hz, key=key,
-                        require_signed=drone.require_signed)
-            self.links[drone.name] = link
+                        heartbeat_msg=daemon_heartbeat(), key=key,
+                        require_signed=first.require_signed)
+            for drone in drones:
+                self.links[drone.name] = link
             link.start()
 
     def _stop_links(self):
-        for link in self.links.values():
+        for link in self.unique_links():
             link.stop()
         self.links = {}
+
+    def unique_links(self) -> list[Link]:
+        """Each connection once (drones sharing a url share a Link)."""
+        return list({id(link): link for link in self.links.values()}.values())
 
     # --- control -------------------------------------------------------------
 
@@ -230,17 +235,18 @@ class Service:
             if out.statustext:
                 self._chunk_id = self._chunk_id % 65535 + 1
                 for msg in statustext_messages(notice, self._chunk_id):
-                    link.send(msg)
+                    link.send(msg, notice.drone)
                 log.info("to %s's operator: %s", notice.drone, notice.text,
                          extra={"stca_sent": True})
             if notice.kind.startswith("track_"):
                 continue
             if out.collision:
-                link.send(collision_message(notice, index[notice.other] + 1))
+                link.send(collision_message(notice, index[notice.other] + 1), notice.drone)
             other = tracks.get(notice.other)
             if (out.adsb_vehicle and notice.kind != "clear" and other is not None
                     and other.pos_m is not None and origin is not None):
-                link.send(adsb_vehicle_message(other, index[notice.other], origin))
+                link.send(adsb_vehicle_message(other, index[notice.other], origin),
+                          notice.drone)
 
     def _do_reload(self):
         self._reload.clear()
@@ -268,4 +274,13 @@ class Service:
         self.notify.ready()
 
     def link_statuses(self):
-        return [link.status() for link in self.links.values()]
+        """One status per connection (a shared link once, naming its drones)."""
+        return [link.status() for link in self.unique_links()]
+
+
+def link_groups(drones) -> list[tuple]:
+    """The drones in configuration order, grouped by url: one group per connection."""
+    groups: dict[str, list] = {}
+    for drone in drones:
+        groups.setdefault(drone.url, []).append(drone)
+    return [tuple(g) for g in groups.values()]

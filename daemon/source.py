@@ -34,10 +34,14 @@ FORGET_ABOVE = 1000  # would-be autopilots remembered before the stale ones are 
 class SourceFilter:
     """Locks onto one autopilot per link. `accepts(msg, now_s)` says whether to use it."""
 
-    def __init__(self, sysid: int | None = None, compid: int | None = None, name: str = ""):
+    def __init__(self, sysid: int | None = None, compid: int | None = None, name: str = "",
+                 siblings=()):
+        """siblings: sysids of the other drones on a shared link (not "a second vehicle")."""
         self.sysid = sysid
         self.compid = compid
         self.name = name
+        self._prefix = f"{name}: " if name else ""
+        self._siblings = set(siblings) - {sysid}
         self._first_beat: dict[tuple[int, int], tuple[float, int]] = {}  # last beat, paced
         self._forget_above = FORGET_ABOVE
         self._reported: set[tuple[int, int]] = set()
@@ -57,10 +61,11 @@ class SourceFilter:
         if msg.get_type() == "HEARTBEAT" and self._is_vehicle(msg):
             if not self.locked:
                 self._candidate(src, now_s)
-            elif src != (self.sysid, self.compid) and src not in self._reported:
+            elif (src != (self.sysid, self.compid) and src not in self._reported
+                    and src[0] not in self._siblings):
                 self._reported.add(src)
-                log.warning("%s: a second vehicle (sysid %d, compid %d) on this link is "
-                            "ignored; listening to sysid %d compid %d", self.name, *src,
+                log.warning("%sa second vehicle (sysid %d, compid %d) on this link is "
+                            "ignored; listening to sysid %d compid %d", self._prefix, *src,
                             self.sysid, self.compid)
         return self.locked and src == (self.sysid, self.compid)
 
@@ -75,7 +80,7 @@ class SourceFilter:
         if paced >= BEATS_TO_LOCK:
             self.sysid, self.compid = src
             self._first_beat.clear()
-            log.info("%s: listening to the autopilot sysid %d compid %d", self.name, *src)
+            log.info("%slistening to the autopilot sysid %d compid %d", self._prefix, *src)
             return
         self._first_beat[src] = (now_s, paced)
         if len(self._first_beat) > self._forget_above:
