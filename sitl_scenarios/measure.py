@@ -1,10 +1,12 @@
 """The measured closest approach of two recorded drones, and the check of a
 scenario's expected outcome against the daemon's events.
 
-Closest approach: GLOBAL_POSITION_INT of both tlogs (tlog receive times, MSL
+Closest approach: the positions of both tlogs (tlog receive times, MSL
 altitude, no-fix samples left out) to ENU about the first drone's first fix,
 linearly interpolated onto a common 10 ms grid over the overlap; horizontal
 and vertical distance at the minimum 3-D distance (as scenario.json does).
+Truth is the simulator's own state (SIM_STATE) when both tlogs have it (real
+SITL), else the telemetry (GLOBAL_POSITION_INT), and the result says which.
 """
 
 from __future__ import annotations
@@ -17,16 +19,32 @@ from sitl_scenarios.player import autopilot_messages
 GRID_S = 0.01
 
 
-def positions(path: str) -> np.ndarray:
-    """(t, lat, lon, alt_msl) rows of the link's autopilot."""
-    rows = [(t, msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1e3)
-            for t, msg in autopilot_messages(path)
-            if msg.get_type() == "GLOBAL_POSITION_INT" and (msg.lat or msg.lon)]
+def positions(path: str, kind: str = "GLOBAL_POSITION_INT") -> np.ndarray:
+    """(t, lat, lon, alt_msl) rows of the link's autopilot, from GLOBAL_POSITION_INT
+    or SIM_STATE (the simulator's truth: lat_int/lon_int in 1e-7 deg, alt in m)."""
+    rows = []
+    for t, msg in autopilot_messages(path):
+        if msg.get_type() != kind:
+            continue
+        if kind == "SIM_STATE":
+            if msg.lat_int or msg.lon_int:
+                rows.append((t, msg.lat_int / 1e7, msg.lon_int / 1e7, msg.alt))
+        elif msg.lat or msg.lon:
+            rows.append((t, msg.lat / 1e7, msg.lon / 1e7, msg.alt / 1e3))
     return np.array(rows, dtype=float).reshape(-1, 4)
 
 
 def closest_approach(path_a: str, path_b: str) -> dict | None:
-    a, b = positions(path_a), positions(path_b)
+    """The closest approach from the simulator's truth where both tlogs carry it
+    (with the telemetry's beside it), else from the telemetry."""
+    telemetry = _closest(positions(path_a), positions(path_b))
+    truth = _closest(positions(path_a, "SIM_STATE"), positions(path_b, "SIM_STATE"))
+    if truth is None:
+        return None if telemetry is None else dict(telemetry, truth="telemetry")
+    return dict(truth, truth="sim_state", telemetry=telemetry)
+
+
+def _closest(a: np.ndarray, b: np.ndarray) -> dict | None:
     if len(a) < 2 or len(b) < 2:
         return None
     start, end = max(a[0, 0], b[0, 0]), min(a[-1, 0], b[-1, 0])

@@ -9,6 +9,7 @@ arrival time, which is what an operator behind that autopilot would see.
 
 from __future__ import annotations
 
+import os
 import socket
 import threading
 import time
@@ -34,7 +35,7 @@ def free_udp_port() -> int:
 def autopilot_messages(path: str):
     """(tlog time, message) of the tlog's autopilot (its ground station's frames
     and anything else left out), in order."""
-    source = SourceFilter()
+    source = SourceFilter(name=os.path.basename(path))
     mlog = mavutil.mavlogfile(path)
     try:
         while (msg := mlog.recv_msg()) is not None:

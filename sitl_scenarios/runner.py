@@ -7,6 +7,12 @@ connects, uploads the route as a mission (MissionRaw: TAKEOFF, DO_CHANGE_SPEED,
 WAYPOINTs), arms after the start delay, starts the mission and waits for its
 end. Each vehicle also sends its telemetry to a recorder (the tlog) and, when
 checking, to the live daemon.
+
+`--vehicles ardupilot`: one real ArduCopter SITL per drone, the same mission
+flown in AUTO by a MAVSDK ground station per drone, the daemon wired as a site
+would (sitl_scenarios.sitl_flight); each tlog is what that drone's ground
+station received, and the check includes what reached each operator
+(sitl_scenarios.delivery).
 """
 
 from __future__ import annotations
@@ -14,8 +20,6 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
-import os
-import shutil
 import socket
 import struct
 import threading
@@ -24,6 +28,8 @@ from pathlib import Path
 
 import pymap3d
 
+from sitl_scenarios.ardupilot import NoSitl, find_arducopter
+from sitl_scenarios.delivery import delivery_problems, received_alerts, received_traffic
 from sitl_scenarios.measure import check_outcome, closest_approach, warning_lead_s
 from sitl_scenarios.player import free_udp_port
 from sitl_scenarios.scenario import Scenario
@@ -40,9 +46,8 @@ log = logging.getLogger("uav_stca.runner")
 LINGER_S = 4.0  # after the last mission ends: the daemon's clear, the recorder's tail
 
 
-class NoSitl(Exception):
-    """The requested SITL is not installed here."""
-
+class SkipScenario(Exception):
+    """The scenario cannot be flown this way (its TOML says why)."""
 
 
 class Recorder:
@@ -75,20 +80,29 @@ class Recorder:
         self.file.close()
 
 
-def mission_items(plan, site):
-    """The route as MissionRaw items: takeoff, speed, waypoints (hold in param1)."""
+def mission_items(plan, site, home_item: bool = False):
+    """The route as MissionRaw items: takeoff, speed, waypoints (hold in param1).
+
+    home_item: ArduPilot's mission starts with home (item 0, which it overwrites
+    with its own home), so the route proper starts at item 1. param4 (yaw) is 0,
+    not NaN: MAVSDK's client refuses NaN in an upload to ArduPilot.
+    """
     from mavsdk.plugins.mission_raw import MissionItem
 
     def item(seq, command, p1=0.0, p2=0.0, lat=0, lon=0, z=0.0):
         return MissionItem(seq, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, command, 1 if seq == 0 else 0,
-                           1, p1, p2, 0.0, float("nan"), lat, lon, z, 0)
+                           1, p1, p2, 0.0, 0.0, lat, lon, z, 0)
 
-    items = [item(0, MAV_CMD_NAV_TAKEOFF, z=plan.route[0].height_m),
-             item(1, MAV_CMD_DO_CHANGE_SPEED, 1.0, plan.speed_mps)]
+    def position(east_m, north_m):
+        lat, lon, _ = pymap3d.enu2geodetic(east_m, north_m, 0.0, *site)
+        return {"lat": round(lat * 1e7), "lon": round(lon * 1e7)}
+
+    items = [item(0, MAV_CMD_NAV_WAYPOINT, **position(*plan.home_en_m))] if home_item else []
+    items += [item(len(items), MAV_CMD_NAV_TAKEOFF, z=plan.route[0].height_m),
+              item(len(items) + 1, MAV_CMD_DO_CHANGE_SPEED, 1.0, plan.speed_mps)]
     for w in plan.route:
-        lat, lon, _ = pymap3d.enu2geodetic(w.east_m, w.north_m, 0.0, *site)
         items.append(item(len(items), MAV_CMD_NAV_WAYPOINT, w.hold_s,
-                          lat=round(lat * 1e7), lon=round(lon * 1e7), z=w.height_m))
+                          **position(w.east_m, w.north_m), z=w.height_m))
     return items
 
 
@@ -156,33 +170,35 @@ async def _fly_sim(scenario: Scenario, gcs_ports, rec_ports, daemon_ports, rate_
         await asyncio.gather(*runs, return_exceptions=True)
 
 
-def find_sitl(vehicles: str, sitl_binary: str | None) -> str:
-    """The SITL binary for ardupilot / px4, or NoSitl with what to do."""
-    if vehicles == "ardupilot":
-        path = sitl_binary or os.environ.get("ARDUPILOT_SITL") or shutil.which("arducopter")
-        what = "ArduPilot SITL (arducopter): give --sitl-binary PATH or set $ARDUPILOT_SITL"
-    else:
-        path = sitl_binary or os.environ.get("PX4_SITL") or shutil.which("px4")
-        what = "PX4 SITL (px4): give --sitl-binary PATH or set $PX4_SITL"
-    if not path or not Path(path).exists():
-        raise NoSitl(f"{what}; none is installed here")
-    return path
+PX4_UNSUPPORTED = ("--vehicles px4: not supported: no PX4 SITL was available to build and test "
+                   "this runner against (fly with --vehicles ardupilot or sim)")
 
 
 def run_scenario(scenario: Scenario, record_dir: Path, vehicles: str = "sim",
                  check: bool = False, sitl_binary: str | None = None,
-                 rate_hz: float | None = None) -> dict:
+                 rate_hz: float | None = None, topology: str | None = None,
+                 router_binary: str | None = None, **sitl_options) -> dict:
     """Fly it, record it, measure it; with check, the live daemon listens and its
-    events are checked against the expected outcome. Returns the result dict."""
-    if vehicles == "sim":
-        try:
-            import mavsdk  # noqa: F401
-        except ImportError as exc:
-            raise NoSitl("--vehicles sim needs MAVSDK: pip install 'uav-stca[sim]'") from exc
-    else:
-        find_sitl(vehicles, sitl_binary)
-        raise NoSitl(f"--vehicles {vehicles}: flying real SITL from this runner is not "
-                     "implemented yet; record with the SITL's own tools and use `replay-check`")
+    events are checked against the expected outcome. Returns the result dict.
+
+    vehicles "sim": MAVSDK-simulated vehicles; "ardupilot": real ArduCopter SITL
+    wired as `topology` (sitl_scenarios.sitl_flight), default "second-port".
+    """
+    if vehicles == "px4":
+        raise NoSitl(PX4_UNSUPPORTED)
+    try:
+        import mavsdk  # noqa: F401
+    except ImportError as exc:
+        raise NoSitl(f"--vehicles {vehicles} needs MAVSDK: pip install 'uav-stca[sim]'") from exc
+    if vehicles == "ardupilot":
+        binary = find_arducopter(sitl_binary)
+        if scenario.sitl_skip:
+            raise SkipScenario(f"{scenario.name}: not flown on real SITL: {scenario.sitl_skip}")
+        return _run_ardupilot(scenario, Path(record_dir), binary, check,
+                              topology or "second-port", router_binary, **sitl_options)
+    if topology not in (None, "direct"):
+        raise ValueError("--topology applies to --vehicles ardupilot; sim vehicles send to the "
+                         "daemon directly")
     record_dir.mkdir(parents=True, exist_ok=True)
     n = len(scenario.drones)
     gcs_ports = [free_udp_port() for _ in range(n)]
@@ -190,7 +206,7 @@ def run_scenario(scenario: Scenario, record_dir: Path, vehicles: str = "sim",
     daemon_ports = [free_udp_port() for _ in range(n)] if check else None
     recorders = [Recorder(record_dir / f"{p.name}.tlog", rec_ports[k])
                  for k, p in enumerate(scenario.drones)]
-    daemon = _LiveDaemon(scenario, daemon_ports) if check else None
+    daemon = LiveDaemon(sim_daemon_doc(scenario, daemon_ports)) if check else None
     try:
         asyncio.run(_fly_sim(scenario, gcs_ports, rec_ports, daemon_ports, rate_hz))
     finally:
@@ -198,11 +214,16 @@ def run_scenario(scenario: Scenario, record_dir: Path, vehicles: str = "sim",
             r.close()
         if daemon is not None:
             daemon.stop()
+    return _result(scenario, record_dir, vehicles, daemon)
+
+
+def _result(scenario: Scenario, record_dir: Path, vehicles: str, daemon, extra=None) -> dict:
+    """Measure the recording, check the daemon's events, write closest_approach.json."""
     names = [p.name for p in scenario.drones]
     cpa = closest_approach(str(record_dir / f"{names[0]}.tlog"),
                            str(record_dir / f"{names[1]}.tlog"))
     result = {"scenario": scenario.name, "vehicles": vehicles, "closest_approach": cpa,
-              "tlogs": [f"{name}.tlog" for name in names]}
+              "tlogs": [f"{name}.tlog" for name in names], **(extra or {})}
     if daemon is not None:
         pair = tuple(names[:2])
         result["live"] = {
@@ -211,23 +232,115 @@ def run_scenario(scenario: Scenario, record_dir: Path, vehicles: str = "sim",
             if cpa else ["no closest approach measured: the recording is empty"],
             "warning_lead_s": warning_lead_s(daemon.events, cpa, pair) if cpa else None}
     (record_dir / "closest_approach.json").write_text(json.dumps(
-        {k: v for k, v in result.items() if k != "live"}, indent=1) + "\n")
+        {k: v for k, v in result.items() if k not in ("live", "delivery")}, indent=1) + "\n")
     return result
 
 
-class _LiveDaemon:
-    """The real live service, in this process, listening on one UDP port per drone."""
+def _run_ardupilot(scenario: Scenario, record_dir: Path, binary: str, check: bool,
+                   topology: str, router_binary: str | None, **options) -> dict:
+    from sitl_scenarios.sitl_flight import SitlFlight
 
-    def __init__(self, scenario: Scenario, ports):
+    flight = SitlFlight(scenario, record_dir, binary, topology, check, router_binary, **options)
+    try:
+        flight.start()
+        flight.fly()
+    finally:
+        flight.stop()
+    extra = {"topology": topology, "identity": flight.identity, "faults": flight.fault_log}
+    result = _result(scenario, record_dir, "ardupilot", flight.daemon, extra)
+    if check and flight.faults:
+        # A drone that dies or goes deaf mid-encounter does not fly the scenario: what
+        # is checked is how the daemon and the other operators hear of it.
+        result["live"]["problems"] = fault_problems(flight, result["live"]["events"],
+                                                    record_dir)
+    elif check and result["closest_approach"]:
+        result["delivery"] = _delivery(scenario, record_dir, flight, result)
+        result["live"]["problems"] += result["delivery"]["problems"]
+    flight.cleanup()
+    return result
+
+
+def fault_problems(flight, events: list[dict], record_dir: Path) -> list[str]:
+    """For each injected fault: the track is lost after it and restored after the
+    autopilot (or link) is back, an alert up at the loss ends with reason track_lost,
+    and every other operator's ground station is told both (second-port and router)."""
+    problems = []
+    names = [p.name for p in flight.scenario.drones]
+    if len(flight.fault_log) != len(flight.faults):
+        problems.append(f"{len(flight.faults) - len(flight.fault_log)} fault(s) never "
+                        "happened (no warning to count from?)")
+    for f in flight.fault_log:
+        drone, down, up = f["drone"], f["down_unix_s"], f["up_unix_s"]
+        lost = [e for e in events if e["event"] == "track_lost" and e["drones"] == [drone]
+                and e["time_unix_s"] >= down]
+        restored = [e for e in events if e["event"] == "track_restored"
+                    and e["drones"] == [drone] and e["time_unix_s"] >= up]
+        if not lost:
+            problems.append(f"{f['kind']} {drone}: no track_lost after the fault")
+        if not restored:
+            problems.append(f"{f['kind']} {drone}: no track_restored after it was back")
+        if not lost:
+            continue
+        ended = [e for e in events if e["event"] == "clear" and drone in e["drones"]
+                 and e.get("reason") == "track_lost" and e["time_unix_s"] >= down]
+        active_before = any(e["event"] == "alert" and drone in e["drones"]
+                            and e["time_unix_s"] < lost[0]["time_unix_s"] for e in events)
+        if active_before and not ended:
+            problems.append(f"{f['kind']} {drone}: the alert up at the loss did not end "
+                            "with reason track_lost")
+        if flight.topology == "mavproxy":
+            continue
+        for other in (n for n in names if n != drone):
+            texts = [r.text for r in received_alerts(str(record_dir / f"{other}.tlog"))]
+            for wanted in (f"STCA: {drone} not tracked", f"STCA: {drone} tracked again"):
+                if not any(t.startswith(wanted) for t in texts):
+                    problems.append(f"{other}'s ground station was not told {wanted!r}")
+    return problems
+
+
+def _delivery(scenario: Scenario, record_dir: Path, flight, result) -> dict:
+    """What each operator's ground station received from the daemon."""
+    names = [p.name for p in scenario.drones]
+    received = {n: received_alerts(str(record_dir / f"{n}.tlog")) for n in names}
+    others = {names[0]: names[1], names[1]: names[0]}
+    daemon_sysid = flight.daemon.service.config.output.sysid
+    sysids = {p.name: p.sysid if flight.identity == "vehicle" else daemon_sysid
+              for p in scenario.drones}
+    problems, summary = delivery_problems(scenario.expected.warning, received, others, sysids,
+                                          result["closest_approach"]["time_unix"])
+    for n in names:
+        summary[n]["traffic"] = received_traffic(str(record_dir / f"{n}.tlog"))
+    if flight.topology == "mavproxy":
+        # MAVProxy sends what arrives on an --out only to its master (the autopilot),
+        # which does not send it back on that link: the operators do not get it.
+        # What is checked is that it reached the autopilot, through MAVProxy.
+        problems = []
+        for n in names:
+            reached = received_alerts(str(flight.mavproxy_tlog(n)))
+            summary[n]["reached_autopilot"] = sum(r.text.startswith("CONFLICT") for r in reached)
+            if scenario.expected.warning and not summary[n]["reached_autopilot"]:
+                problems.append(f"{n}: the daemon's CONFLICT never went through MAVProxy")
+            if summary[n]["conflict_text"] is not None:
+                problems.append(f"{n}'s ground station on another --out received "
+                                f"{summary[n]['conflict_text']!r}: MAVProxy now forwards it")
+    return {"problems": problems, "ground_stations": summary}
+
+
+def sim_daemon_doc(scenario: Scenario, ports) -> dict:
+    return {"scan": {"interval_s": 0.25},
+            "model": {"horizontal_m": scenario.expected.horizontal_m,
+                      "vertical_m": scenario.expected.vertical_m},
+            "drones": [{"name": p.name, "url": f"udpin:127.0.0.1:{ports[k]}", "sysid": p.sysid}
+                       for k, p in enumerate(scenario.drones)]}
+
+
+class LiveDaemon:
+    """The real live service, in this process, on the links of a config document."""
+
+    def __init__(self, doc: dict):
         from daemon.config import config_from_dict
         from daemon.service import Service
 
-        doc = {"scan": {"interval_s": 0.25},
-               "model": {"horizontal_m": scenario.expected.horizontal_m,
-                         "vertical_m": scenario.expected.vertical_m},
-               "drones": [{"name": p.name, "url": f"udpin:127.0.0.1:{ports[k]}",
-                           "sysid": p.sysid}
-                          for k, p in enumerate(scenario.drones)]}
         self.events: list[dict] = []
         self.service = Service(config_from_dict(doc), json_out=self)
         self.thread = threading.Thread(target=self.service.run, daemon=True)

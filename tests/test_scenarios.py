@@ -63,15 +63,41 @@ def test_head_on_recorded_by_the_runner_replays_to_a_warning_before_the_closest_
     assert warnings and warnings[0]["time_unix_s"] < cpa["time_unix"] - 3.0
 
 
-@pytest.mark.parametrize("vehicles", ["ardupilot", "px4"])
-def test_real_sitl_modes_say_so_and_exit_2_where_none_is_installed(vehicles, tmp_path):
-    env = {k: v for k, v in ENV.items() if k not in ("ARDUPILOT_SITL", "PX4_SITL")}
-    env["PATH"] = "/usr/bin:/bin"
+def test_ardupilot_without_a_sitl_binary_says_how_to_build_one_and_exits_2(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "sitl_scenarios", "run", "head_on",
-                           "--vehicles", vehicles, "--record", str(tmp_path)],
-                          capture_output=True, text=True, timeout=60, env=env)
+                           "--vehicles", "ardupilot", "--sitl-binary", str(tmp_path / "none"),
+                           "--record", str(tmp_path)],
+                          capture_output=True, text=True, timeout=60, env=ENV)
     assert proc.returncode == 2
-    assert "SITL" in proc.stderr and "--sitl-binary" in proc.stderr
+    assert "./waf configure --board sitl && ./waf copter" in proc.stderr
+
+
+def test_px4_says_it_is_not_supported_here_and_exits_2(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "sitl_scenarios", "run", "head_on",
+                           "--vehicles", "px4", "--record", str(tmp_path)],
+                          capture_output=True, text=True, timeout=60, env=ENV)
+    assert proc.returncode == 2
+    assert "no PX4 SITL" in proc.stderr
+
+
+def test_the_sitl_binary_is_looked_for_in_order_and_missing_says_so(tmp_path, monkeypatch):
+    from sitl_scenarios import ardupilot
+
+    fake = tmp_path / "arducopter"
+    fake.write_text("#!/bin/sh\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(ardupilot, "SHARED_SITL", ())
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    monkeypatch.delenv("ARDUPILOT_SITL", raising=False)
+    with pytest.raises(ardupilot.NoSitl, match="waf copter"):
+        ardupilot.find_arducopter()
+    monkeypatch.setenv("ARDUPILOT_SITL", str(fake))
+    assert ardupilot.find_arducopter() == str(fake)
+    monkeypatch.delenv("ARDUPILOT_SITL")
+    monkeypatch.setattr(ardupilot, "SHARED_SITL", (tmp_path,))
+    assert ardupilot.find_arducopter() == str(fake)
+    with pytest.raises(ardupilot.NoSitl, match="does not exist"):
+        ardupilot.find_arducopter(str(tmp_path / "missing"))
 
 
 def test_an_unknown_scenario_is_refused_with_the_known_ones():
@@ -80,12 +106,15 @@ def test_an_unknown_scenario_is_refused_with_the_known_ones():
     assert proc.returncode == 2 and "head_on" in proc.stderr
 
 
-def test_measured_closest_approach_matches_the_sitl_recording():
+def test_measured_closest_approach_matches_the_sitl_recording_truth_and_telemetry():
     folder = ROOT / "sitl_scenarios" / "recorded" / "a_head_on_same_alt"
-    truth = json.loads((folder / "scenario.json").read_text())["closest_approach"]
+    scenario = json.loads((folder / "scenario.json").read_text())
     cpa = closest_approach(str(folder / "drone1.tlog"), str(folder / "drone2.tlog"))
-    assert cpa["horizontal_m"] == pytest.approx(truth["horizontal_m"], abs=0.05)
-    assert cpa["time_unix"] == pytest.approx(truth["time_unix"], abs=0.05)
+    assert cpa["truth"] == "sim_state"  # the simulator's own state is in the tlogs
+    for measured, recorded in ((cpa, scenario["closest_approach_sim_truth"]),
+                               (cpa["telemetry"], scenario["closest_approach"])):
+        assert measured["horizontal_m"] == pytest.approx(recorded["horizontal_m"], abs=0.05)
+        assert measured["time_unix"] == pytest.approx(recorded["time_unix"], abs=0.05)
 
 
 def test_kinematic_model_respects_speed_and_acceleration_and_arrives():

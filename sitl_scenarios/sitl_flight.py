@@ -1,0 +1,299 @@
+"""Fly a scenario on real ArduCopter SITL, with the daemon wired the way a site would.
+
+One SITL autopilot per drone (its own instance, sysid, working directory, and
+home from the scenario's site and the drone's home offset), flown by a MAVSDK
+ground station per drone (sitl_scenarios.ground_station). Each ground station's
+link is recorded (sitl_scenarios.relay): that tlog is what its operator received.
+
+Topologies (`topology`):
+
+- "second-port": the ground station on the autopilot's SERIAL0, the daemon on
+  SERIAL1 (`tcp:127.0.0.1:5762+10·N`); ArduPilot forwards the daemon's
+  STATUSTEXT to the ground station.
+- "router": every autopilot's SERIAL0 into one mavlink-routerd; the daemon is
+  one UDP endpoint carrying all drones (the [[drones]] share one url, told apart
+  by sysid); each operator's ground station is an endpoint filtered to its
+  own drone's sysid (AllowSrcSysOut).
+- "mavproxy": one MAVProxy per drone on SERIAL0, with the daemon and the ground
+  station on two --out ports.
+
+Faults (`faults`): `Fault("kill", drone, at_s, down_s)` kills that drone's
+autopilot mid-flight and restarts it (same parameters: a reboot);
+`Fault("cut", drone, at_s, down_s)` cuts the daemon's link to it while it flies
+on. at_s counts from the first warning the daemon raises (or from the start of
+the missions when `after="start"`).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import pymap3d
+
+from sitl_scenarios.ardupilot import Autopilot, Home, Router, find_router, free_instances
+from sitl_scenarios.ground_station import Rendezvous, fly
+from sitl_scenarios.player import free_udp_port
+from sitl_scenarios.relay import TcpRelay, UdpRelay
+from sitl_scenarios.scenario import Scenario
+
+log = logging.getLogger("uav_stca.sitl_flight")
+
+TOPOLOGIES = ("second-port", "router", "mavproxy")
+DAEMON_COMPID = 196
+POSITION_RATE_HZ = 10.0
+LINGER_S = 6.0  # after the last mission ends: the daemon's clear reaches the operators
+
+
+@dataclass(frozen=True)
+class Fault:
+    kind: str  # "kill" (the autopilot dies and restarts) or "cut" (the daemon's link dies)
+    drone: str
+    at_s: float
+    down_s: float
+    after: str = "warning"  # "warning": from the daemon's first warning; "start": missions
+
+
+def mavproxy_path() -> str | None:
+    found = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
+    return found if Path(found).exists() else None
+
+
+def router_conf(autopilots, daemon_port: int | None, gcs_ports: dict[int, int],
+                filter_gcs: bool = True, extra_sysids=()) -> str:
+    """mavlink-routerd's configuration: every autopilot's SERIAL0 as a TCP client
+    endpoint, the daemon as one UDP endpoint, each operator's ground station as a
+    UDP endpoint allowed only its own drone's messages (and extra_sysids')."""
+    lines = ["[General]", "TcpServerPort = 0", "ReportStats = false", ""]
+    for ap in autopilots:
+        lines += [f"[TcpEndpoint autopilot{ap.sysid}]", "Address = 127.0.0.1",
+                  f"Port = {ap.serial0_port}", "RetryTimeout = 1", ""]
+    if daemon_port is not None:
+        lines += ["[UdpEndpoint daemon]", "Mode = Normal", "Address = 127.0.0.1",
+                  f"Port = {daemon_port}", ""]
+    for sysid, port in gcs_ports.items():
+        lines += [f"[UdpEndpoint gcs{sysid}]", "Mode = Normal", "Address = 127.0.0.1",
+                  f"Port = {port}"]
+        if filter_gcs:
+            lines.append("AllowSrcSysOut = " + ",".join(str(s) for s in (sysid, *extra_sysids)))
+        lines.append("")
+    return "\n".join(lines)
+
+
+class SitlFlight:
+    """Everything for one flight: autopilots, router / MAVProxy, relays, daemon."""
+
+    def __init__(self, scenario: Scenario, record_dir: Path, binary: str, topology: str,
+                 check: bool, router_binary: str | None = None, identity: str = "vehicle",
+                 faults: tuple[Fault, ...] = (), daemon_doc_extra: dict | None = None):
+        if topology not in TOPOLOGIES:
+            raise ValueError(f"topology must be one of {TOPOLOGIES}, got {topology!r}")
+        self.scenario = scenario
+        self.record_dir = Path(record_dir)
+        self.topology = topology
+        self.check = check
+        self.identity = identity
+        self.faults = faults
+        self.daemon_doc_extra = daemon_doc_extra or {}
+        self.workdir = Path(tempfile.mkdtemp(prefix="uav-stca-flight-"))
+        self.router_binary = find_router(router_binary) if topology == "router" else None
+        instances = free_instances(len(scenario.drones))
+        self.autopilots = {
+            plan.name: Autopilot(binary, instances[k], plan.sysid, self._home(plan),
+                                 self.workdir / plan.name, name=plan.name)
+            for k, plan in enumerate(scenario.drones)}
+        self.relays: dict = {}
+        self.daemon_relays: dict = {}
+        self.procs: list = []
+        self.router: Router | None = None
+        self.daemon = None
+        self.gcs_urls: dict[str, str] = {}
+        self.fault_log: list[dict] = []
+        self.missions_started_s: float | None = None
+
+    def _home(self, plan) -> Home:
+        lat, lon, alt = pymap3d.enu2geodetic(plan.home_en_m[0], plan.home_en_m[1], 0.0,
+                                             *self.scenario.site)
+        return Home(float(lat), float(lon), float(alt), 0.0)
+
+    # --- wiring ----------------------------------------------------------------
+
+    def start(self):
+        self.record_dir.mkdir(parents=True, exist_ok=True)
+        for ap in self.autopilots.values():
+            ap.start()
+        getattr(self, "_wire_" + self.topology.replace("-", "_"))()
+
+    def _gcs_relay_udp(self, name: str) -> UdpRelay:
+        gcs_port = free_udp_port()
+        relay = UdpRelay(gcs_port, self.record_dir / f"{name}.tlog").start()
+        self.relays[name] = relay
+        self.gcs_urls[name] = f"udpin://127.0.0.1:{gcs_port}"
+        return relay
+
+    def _wire_second_port(self):
+        drones = []
+        for name, ap in self.autopilots.items():
+            # The ground station first: SITL boots only once SERIAL0 is connected.
+            relay = TcpRelay(("127.0.0.1", ap.serial0_port),
+                             self.record_dir / f"{name}.tlog").start()
+            self.relays[name] = relay
+            self.gcs_urls[name] = f"tcpout://127.0.0.1:{relay.port}"
+            port = ap.serial1_port
+            if any(f.kind == "cut" and f.drone == name for f in self.faults):
+                cut = TcpRelay(("127.0.0.1", ap.serial1_port),
+                               self.workdir / f"daemon-{name}.tlog").start()
+                self.daemon_relays[name] = cut
+                port = cut.port
+            drones.append({"name": name, "url": f"tcp:127.0.0.1:{port}", "sysid": ap.sysid,
+                           "position_rate_hz": POSITION_RATE_HZ})
+        self._start_daemon(drones)
+
+    def _wire_router(self):
+        daemon_port = free_udp_port()
+        gcs_ports = {ap.sysid: self._gcs_relay_udp(name).port
+                     for name, ap in self.autopilots.items()}
+        extra = (self.daemon_doc_extra.get("output", {}).get("sysid", 250),) \
+            if self.identity == "daemon" else ()
+        conf = router_conf(self.autopilots.values(), daemon_port if self.check else None,
+                           gcs_ports, extra_sysids=extra)
+        self.router = Router(self.router_binary, conf, self.workdir).start()
+        url = f"udpin:127.0.0.1:{daemon_port}"
+        self._start_daemon([{"name": name, "url": url, "sysid": ap.sysid,
+                             "position_rate_hz": POSITION_RATE_HZ}
+                            for name, ap in self.autopilots.items()])
+
+    def _wire_mavproxy(self):
+        mavproxy = mavproxy_path()
+        if mavproxy is None:
+            raise RuntimeError("mavproxy.py not installed (pip install mavproxy)")
+        drones = []
+        for name, ap in self.autopilots.items():
+            relay = self._gcs_relay_udp(name)
+            daemon_port = free_udp_port()
+            state = self.workdir / f"mavproxy-{name}"
+            state.mkdir()
+            self.procs.append(subprocess.Popen(
+                [sys.executable, mavproxy, f"--master=tcp:127.0.0.1:{ap.serial0_port}",
+                 f"--out=udpout:127.0.0.1:{daemon_port}", f"--out=udpout:127.0.0.1:{relay.port}",
+                 "--daemon", "--non-interactive", "--nowait", f"--logfile={state}/mavproxy.tlog",
+                 f"--state-basedir={state}", "--default-modules=link"],
+                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                cwd=state, start_new_session=True))
+            drones.append({"name": name, "url": f"udpin:127.0.0.1:{daemon_port}",
+                           "sysid": ap.sysid})
+        self._start_daemon(drones)
+
+    def mavproxy_tlog(self, name: str) -> Path:
+        return self.workdir / f"mavproxy-{name}" / "mavproxy.tlog"
+
+    def _start_daemon(self, drones: list[dict]):
+        if not self.check:
+            return
+        from sitl_scenarios.runner import LiveDaemon
+
+        e = self.scenario.expected
+        doc = {"scan": {"interval_s": 0.25},
+               "model": {"horizontal_m": e.horizontal_m, "vertical_m": e.vertical_m},
+               "output": {"identity": self.identity}, "drones": drones}
+        for section, table in self.daemon_doc_extra.items():
+            doc.setdefault(section, {}).update(table)
+        self.daemon = LiveDaemon(doc)
+
+    # --- flying ----------------------------------------------------------------
+
+    def fly(self, flight_timeout_s: float | None = None):
+        asyncio.run(self._fly(flight_timeout_s or max(self.scenario.duration_s * 2, 90.0)))
+
+    async def _fly(self, flight_timeout_s: float):
+        from sitl_scenarios.runner import mission_items
+
+        rendezvous = Rendezvous(len(self.scenario.drones))
+        aborted = {name: asyncio.Event() for name in self.autopilots}
+        tasks = [asyncio.create_task(self._fault(f, aborted[f.drone])) for f in self.faults]
+        started = asyncio.create_task(self._note_start(rendezvous))
+        try:
+            await asyncio.gather(*(
+                self._fly_one(plan, mission_items(plan, self.scenario.site, home_item=True),
+                              rendezvous, aborted[plan.name], flight_timeout_s)
+                for plan in self.scenario.drones))
+            await asyncio.gather(*tasks)
+            await asyncio.sleep(LINGER_S)
+        finally:
+            for t in tasks + [started]:
+                t.cancel()
+
+    async def _note_start(self, rendezvous: Rendezvous):
+        await rendezvous.event.wait()
+        self.missions_started_s = time.time()
+
+    async def _fly_one(self, plan, items, rendezvous, aborted: asyncio.Event, timeout_s):
+        flight = asyncio.create_task(fly(plan, items, self.gcs_urls[plan.name], rendezvous,
+                                         flight_timeout_s=timeout_s))
+        stop = asyncio.create_task(aborted.wait())
+        done, _ = await asyncio.wait({flight, stop}, return_when=asyncio.FIRST_COMPLETED)
+        if flight in done:
+            stop.cancel()
+            flight.result()  # raise what went wrong
+            return
+        flight.cancel()  # its autopilot died: this operator's flight is over
+        await asyncio.gather(flight, return_exceptions=True)
+
+    async def _fault(self, fault: Fault, aborted: asyncio.Event):
+        t0 = await self._fault_origin(fault)
+        await asyncio.sleep(max(0.0, t0 + fault.at_s - time.time()))
+        record = {"kind": fault.kind, "drone": fault.drone, "down_unix_s": time.time()}
+        if fault.kind == "kill":
+            aborted.set()
+            ap = self.autopilots[fault.drone]
+            await asyncio.to_thread(ap.kill)
+            await asyncio.sleep(fault.down_s)
+            await asyncio.to_thread(ap.start)
+        else:
+            relay = self.daemon_relays[fault.drone]
+            relay.cut()
+            await asyncio.sleep(fault.down_s)
+            relay.restore()
+        record["up_unix_s"] = time.time()
+        self.fault_log.append(record)
+        log.info("fault: %s", record)
+
+    async def _fault_origin(self, fault: Fault) -> float:
+        while True:
+            if fault.after == "start" and self.missions_started_s is not None:
+                return self.missions_started_s
+            if fault.after == "warning" and self.daemon is not None:
+                warnings = [e for e in self.daemon.events if e.get("event") == "alert"
+                            and e.get("level") == "warning"]
+                if warnings:
+                    return warnings[0]["time_unix_s"]
+            await asyncio.sleep(0.1)
+
+    # --- teardown --------------------------------------------------------------
+
+    def stop(self):
+        if self.daemon is not None:
+            self.daemon.stop()
+        for relay in list(self.relays.values()) + list(self.daemon_relays.values()):
+            relay.stop()
+        for proc in self.procs:
+            proc.terminate()
+        for proc in self.procs:
+            try:
+                proc.wait(5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+        if self.router is not None:
+            self.router.stop()
+        for ap in self.autopilots.values():
+            ap.stop()
+
+    def cleanup(self):
+        shutil.rmtree(self.workdir, ignore_errors=True)

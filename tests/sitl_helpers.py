@@ -1,0 +1,81 @@
+"""For tests that fly real ArduCopter SITL: find it or say how to get it, and run
+several `python -m sitl_scenarios run ... --vehicles ardupilot` flights at once."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+
+from sitl_scenarios.ardupilot import NoSitl, find_arducopter, find_router
+
+ROOT = Path(__file__).resolve().parent.parent
+ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+PARALLEL = 3  # flights at once: 6 autopilots and 3 runners fit on 2 cores
+
+
+def _found(find) -> tuple[str | None, str | None]:
+    try:
+        return find(), None
+    except NoSitl as exc:
+        return None, str(exc)
+
+
+ARDUCOPTER, NO_ARDUCOPTER = _found(find_arducopter)
+ROUTER, NO_ROUTER = _found(find_router)
+
+needs_sitl = pytest.mark.skipif(ARDUCOPTER is None, reason=f"needs ArduCopter SITL: "
+                                f"{NO_ARDUCOPTER}; or set $ARDUPILOT_SITL")
+needs_router = pytest.mark.skipif(ROUTER is None, reason=f"needs mavlink-routerd: {NO_ROUTER}")
+
+
+class Flights:
+    """Flights by name, run as subprocesses at most PARALLEL at a time, started
+    together; `result(name)` waits for one and returns (exit code, stdout, result)."""
+
+    def __init__(self, plans: dict[str, list[str]], out_dir: Path, timeout_s: float = 420):
+        self.plans = plans
+        self.out_dir = out_dir
+        self.timeout_s = timeout_s
+        self.done = {name: threading.Event() for name in plans}
+        self.outcome: dict[str, tuple] = {}
+        self._slots = threading.Semaphore(PARALLEL)
+        self._procs: list[subprocess.Popen] = []
+
+    def start(self):
+        for name in self.plans:
+            threading.Thread(target=self._fly, args=(name,), daemon=True).start()
+        return self
+
+    def _fly(self, name: str):
+        with self._slots:
+            record = self.out_dir / name
+            result_file = self.out_dir / f"{name}.json"
+            cmd = [sys.executable, "-m", "sitl_scenarios", "run", *self.plans[name],
+                   "--vehicles", "ardupilot", "--check", "--record", str(record),
+                   "--result", str(result_file)]
+            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    text=True, env=ENV, cwd=ROOT)
+            self._procs.append(proc)
+            try:
+                out, err = proc.communicate(timeout=self.timeout_s)
+            except subprocess.TimeoutExpired:
+                proc.terminate()  # the runner stops its autopilots on SIGTERM
+                out, err = proc.communicate()
+            result = json.loads(result_file.read_text()) if result_file.exists() else None
+            self.outcome[name] = (proc.returncode, out + err[-4000:], result)
+            self.done[name].set()
+
+    def result(self, name: str):
+        assert self.done[name].wait(self.timeout_s * 3), f"flight {name} never finished"
+        return self.outcome[name]
+
+    def stop(self):
+        for proc in self._procs:
+            if proc.poll() is None:
+                proc.terminate()

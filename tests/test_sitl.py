@@ -1,0 +1,117 @@
+"""Real autopilots in the loop: scenarios flown on ArduCopter SITL by MAVSDK ground
+stations, with the live daemon wired as a site would wire it, and what each
+operator's ground station received, read from its own tlog.
+
+The flights run as `python -m sitl_scenarios run ... --vehicles ardupilot --check`,
+three at a time, all started when the first test here needs one. Skipped, saying
+how to get one, where no ArduCopter SITL is found.
+"""
+
+import pytest
+
+from tests.sitl_helpers import ROOT, ROUTER, Flights, needs_router, needs_sitl
+
+pytestmark = needs_sitl
+
+TRAFFIC = str(ROOT / "tests" / "data" / "collision_adsb.toml")  # COLLISION, ADSB_VEHICLE on
+FLIGHTS = {
+    "head_on-second-port": ["head_on", "--topology", "second-port", "--daemon-config", TRAFFIC],
+    "head_on-router": ["head_on", "--topology", "router", "--daemon-config", TRAFFIC],
+    "parallel_15m-second-port": ["parallel_15m", "--topology", "second-port"],
+    "head_on-mavproxy": ["head_on", "--topology", "mavproxy"],
+    "crossing_same_alt-kill": ["crossing_same_alt", "--fault", "kill:drone2:1:3"],
+    "head_on-cut": ["head_on", "--fault", "cut:drone2:0:4"],
+}
+if ROUTER is None:
+    del FLIGHTS["head_on-router"]
+
+
+@pytest.fixture(scope="module")
+def flights(tmp_path_factory):
+    f = Flights(FLIGHTS, tmp_path_factory.mktemp("sitl")).start()
+    yield f
+    f.stop()
+
+
+def assert_warned_both_operators_then_cleared(result):
+    cpa = result["closest_approach"]
+    assert cpa["truth"] == "sim_state" and cpa["horizontal_m"] < 2.0
+    stations = result["delivery"]["ground_stations"]
+    for me, other, sysid in (("drone1", "drone2", 1), ("drone2", "drone1", 2)):
+        got = stations[me]
+        # CONFLICT at CRITICAL, from the drone's own sysid and the daemon's compid,
+        # forwarded to the operator's ground station before the closest approach.
+        assert got["conflict_text"].startswith(f"CONFLICT {other} ")
+        assert got["conflict_lead_s"] >= 4.0
+        assert [sysid, 196] in got["from"]
+        assert got["clear_text"].startswith(f"CLEAR {other} ")
+        # With collision and adsb_vehicle on, the operator's map gets the other drone too.
+        assert got["traffic"]["COLLISION"] > 0 and got["traffic"]["ADSB_VEHICLE"] > 0
+
+
+def test_head_on_second_port_both_ground_stations_get_the_conflict_and_the_clear(flights):
+    code, out, result = flights.result("head_on-second-port")
+    assert code == 0, out
+    assert "head_on (live, ardupilot, second-port): as expected" in out
+    assert_warned_both_operators_then_cleared(result)
+
+
+@needs_router
+def test_head_on_through_mavlink_router_both_ground_stations_get_the_conflict_and_the_clear(
+        flights):
+    code, out, result = flights.result("head_on-router")
+    assert code == 0, out
+    assert "head_on (live, ardupilot, router): as expected" in out
+    assert_warned_both_operators_then_cleared(result)
+    # Each operator's endpoint is filtered to its drone's sysid: only its own alerts.
+    for me in ("drone1", "drone2"):
+        assert result["delivery"]["ground_stations"][me]["from"] == [[int(me[-1]), 196]]
+
+
+def test_a_safe_encounter_on_real_sitl_raises_no_warning_at_either_ground_station(flights):
+    code, out, result = flights.result("parallel_15m-second-port")
+    assert code == 0, out
+    assert not [e for e in result["live"]["events"] if e["event"] == "alert"
+                and e["level"] == "warning"]
+    for got in result["delivery"]["ground_stations"].values():
+        assert got["conflict_text"] is None
+    assert result["closest_approach"]["horizontal_m"] > 12.0
+
+
+def test_mavproxy_hub_on_real_sitl_takes_the_alert_to_the_autopilot_not_to_another_out(
+        flights):
+    code, out, result = flights.result("head_on-mavproxy")
+    assert code == 0, out
+    for got in result["delivery"]["ground_stations"].values():
+        assert got["reached_autopilot"] > 0  # MAVProxy passed it to its master...
+        assert got["conflict_text"] is None  # ...which did not send it back that way
+
+
+def test_autopilot_killed_mid_encounter_is_lost_then_restored_and_the_other_operator_told(
+        flights):
+    code, out, result = flights.result("crossing_same_alt-kill")
+    assert code == 0, out
+    events = result["live"]["events"]
+    kinds = [(e["event"], e["drones"]) for e in events]
+    lost = kinds.index(("track_lost", ["drone2"]))
+    assert kinds.index(("track_restored", ["drone2"])) > lost
+    ended = [e for e in events if e["event"] == "clear" and e.get("reason") == "track_lost"]
+    assert ended and ended[0]["drones"] == ["drone1", "drone2"]
+    # No stale alert: nothing is raised for the pair after the loss (the rebooted drone
+    # is back on the ground at its home, far from the other).
+    assert not [e for e in events[lost:] if e["event"] == "alert"]
+    assert result["faults"][0]["kind"] == "kill"
+
+
+def test_link_cut_while_flying_loses_the_track_and_alerts_again_once_it_is_back(flights):
+    code, out, result = flights.result("head_on-cut")
+    assert code == 0, out
+    events = result["live"]["events"]
+    kinds = [(e["event"], e["drones"], e.get("level")) for e in events]
+    lost = kinds.index(("track_lost", ["drone2"], None))
+    restored = kinds.index(("track_restored", ["drone2"], None))
+    assert lost < restored
+    # The encounter is still on when the link returns: a fresh warning, then the clear.
+    after = [k for k in kinds[restored:] if k[0] in ("alert", "clear")]
+    assert after[0] == ("alert", ["drone1", "drone2"], "warning")
+    assert after[-1][0] == "clear"
