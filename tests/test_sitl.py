@@ -33,7 +33,7 @@ def flights(tmp_path_factory):
     f.stop()
 
 
-def assert_warned_both_operators_then_cleared(result):
+def assert_warned_both_operators_then_cleared(result, adsb_forwarded: bool):
     cpa = result["closest_approach"]
     assert cpa["truth"] == "sim_state" and cpa["horizontal_m"] < 2.0
     stations = result["delivery"]["ground_stations"]
@@ -45,15 +45,17 @@ def assert_warned_both_operators_then_cleared(result):
         assert got["conflict_lead_s"] >= 4.0
         assert [sysid, 196] in got["from"]
         assert got["clear_text"].startswith(f"CLEAR {other} ")
-        # With collision and adsb_vehicle on, the operator's map gets the other drone too.
-        assert got["traffic"]["COLLISION"] > 0 and got["traffic"]["ADSB_VEHICLE"] > 0
+        # With collision and adsb_vehicle on: COLLISION reaches the operator both ways;
+        # ArduPilot (4.5) does not forward ADSB_VEHICLE from one of its ports to another.
+        assert got["traffic"]["COLLISION"] > 0
+        assert (got["traffic"]["ADSB_VEHICLE"] > 0) == adsb_forwarded
 
 
 def test_head_on_second_port_both_ground_stations_get_the_conflict_and_the_clear(flights):
     code, out, result = flights.result("head_on-second-port")
     assert code == 0, out
     assert "head_on (live, ardupilot, second-port): as expected" in out
-    assert_warned_both_operators_then_cleared(result)
+    assert_warned_both_operators_then_cleared(result, adsb_forwarded=False)
 
 
 @needs_router
@@ -62,7 +64,7 @@ def test_head_on_through_mavlink_router_both_ground_stations_get_the_conflict_an
     code, out, result = flights.result("head_on-router")
     assert code == 0, out
     assert "head_on (live, ardupilot, router): as expected" in out
-    assert_warned_both_operators_then_cleared(result)
+    assert_warned_both_operators_then_cleared(result, adsb_forwarded=True)
     # Each operator's endpoint is filtered to its drone's sysid: only its own alerts.
     for me in ("drone1", "drone2"):
         assert result["delivery"]["ground_stations"][me]["from"] == [[int(me[-1]), 196]]
