@@ -41,8 +41,8 @@ class NoSitl(Exception):
     """The requested SITL (or router) is not installed here; the message says what to do."""
 
 
-def find_tool(name: str, given: str | None, env: str, how: str) -> str:
-    """A test tool's binary: given path, $ENV, ../shared/sitl/NAME, then PATH."""
+def find_tool(name: str, given: str | None, env: str, how: str, flag: str) -> str:
+    """A test tool's binary: given path (flag), $ENV, ../shared/sitl/NAME, then PATH."""
     candidates = [given, os.environ.get(env)]
     candidates += [str(d / name) for d in SHARED_SITL]
     candidates.append(shutil.which(name))
@@ -52,18 +52,18 @@ def find_tool(name: str, given: str | None, env: str, how: str) -> str:
         if path and Path(path).is_file() and os.access(path, os.X_OK):
             return path
     where = f"{given} does not exist or is not executable" if given else (
-        f"none given with --sitl-binary or ${env}, none in ../shared/sitl/, none on PATH")
+        f"none given with {flag} or ${env}, none in ../shared/sitl/, none on PATH")
     raise NoSitl(f"no {name} binary: {where}; {how}")
 
 
 def find_arducopter(given: str | None = None) -> str:
-    return find_tool("arducopter", given, "ARDUPILOT_SITL", BUILD_ARDUPILOT)
+    return find_tool("arducopter", given, "ARDUPILOT_SITL", BUILD_ARDUPILOT, "--sitl-binary")
 
 
 def find_router(given: str | None = None) -> str:
     return find_tool("mavlink-routerd", given, "MAVLINK_ROUTERD",
                      "build it from https://github.com/mavlink-router/mavlink-router "
-                     "(`meson setup build && ninja -C build`)")
+                     "(`meson setup build && ninja -C build`)", "--router-binary")
 
 
 def default_params() -> str | None:
