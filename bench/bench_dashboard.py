@@ -21,21 +21,17 @@ from rich.console import Console
 
 from daemon.config import Config
 from daemon.dashboard import DashboardState, render
-from daemon.replay import read_tlog
 from daemon.scan import ScanLoop
-from daemon.source import SourceFilter
+from sitl_scenarios.player import autopilot_messages
 
 ROOT = Path(__file__).resolve().parent.parent
 FOLDER = ROOT / "sitl_scenarios" / "recorded" / "a_head_on_same_alt"
 
 
 def messages():
-    out = []
-    for name in ("drone1", "drone2"):
-        source = SourceFilter()
-        for t, msg in read_tlog(str(FOLDER / f"{name}.tlog"), {}, {}):
-            if source.accepts(msg, t):
-                out.append((t, name, msg))
+    """(time, drone, message) of both autopilots, in time order."""
+    out = [(t, name, msg) for name in ("drone1", "drone2")
+           for t, msg in autopilot_messages(str(FOLDER / f"{name}.tlog"))]
     out.sort(key=lambda item: item[0])
     return out
 

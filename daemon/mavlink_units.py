@@ -9,14 +9,16 @@ Everything after this module is metres, seconds, m/s, degrees and ENU.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
 
 UINT16_UNKNOWN = 65535
 
 
-@dataclass(frozen=True)
-class Plot:
-    """One position report of one drone, in SI units.
+class Plot(NamedTuple):
+    """One position report of one drone, in SI units (immutable: a NamedTuple, which
+    a replay creates ten times faster per plot than a frozen dataclass).
 
     time_boot_s: the autopilot's own clock (s since boot).
     lat_deg, lon_deg: WGS-84; alt_msl_m: altitude above mean sea level (m);
@@ -37,26 +39,50 @@ class Plot:
     raw_lon: int
 
 
+GLOBAL_POSITION_INT_FIELDS = ("time_boot_ms", "lat", "lon", "alt", "relative_alt", "vx", "vy",
+                              "vz", "hdg")
+GPS_RAW_INT_ACCURACY_FIELDS = ("h_acc", "v_acc", "vel_acc", "eph", "epv")
+
+
 def plot_from_global_position_int(msg) -> Plot:
     """Convert a GLOBAL_POSITION_INT message (pymavlink object or anything with
     its field names) to a `Plot`. NED cm/s becomes ENU m/s: east = vy, north =
     vx, up = -vz."""
-    hdg = msg.hdg
+    return plot_from_fields(*(getattr(msg, f) for f in GLOBAL_POSITION_INT_FIELDS))
+
+
+def plot_from_fields(time_boot_ms: int, lat: int, lon: int, alt: int, relative_alt: int,
+                     vx: int, vy: int, vz: int, hdg: int) -> Plot:
+    """GLOBAL_POSITION_INT's fields as sent (integers, MAVLink units) to a `Plot`."""
     return Plot(
-        time_boot_s=msg.time_boot_ms / 1000.0,
-        lat_deg=msg.lat * 1e-7,
-        lon_deg=msg.lon * 1e-7,
-        alt_msl_m=msg.alt / 1000.0,
-        alt_rel_m=msg.relative_alt / 1000.0,
-        vel_enu_mps=(msg.vy / 100.0, msg.vx / 100.0, -msg.vz / 100.0),
+        time_boot_s=time_boot_ms / 1000.0,
+        lat_deg=lat * 1e-7,
+        lon_deg=lon * 1e-7,
+        alt_msl_m=alt / 1000.0,
+        alt_rel_m=relative_alt / 1000.0,
+        vel_enu_mps=(vy / 100.0, vx / 100.0, -vz / 100.0),
         heading_deg=None if hdg == UINT16_UNKNOWN else hdg / 100.0,
-        raw_lat=msg.lat,
-        raw_lon=msg.lon,
+        raw_lat=lat,
+        raw_lon=lon,
     )
 
 
-@dataclass(frozen=True)
-class GpsAccuracy:
+def plots_from_columns(fields) -> list[Plot]:
+    """Plots of many GLOBAL_POSITION_INT payloads decoded into arrays (daemon.tlog):
+    plot_from_fields' arithmetic, on arrays (the same IEEE operations on the same
+    integers, so the same floats)."""
+    ints = {f: fields[f].astype(np.int64) for f in GLOBAL_POSITION_INT_FIELDS}
+    heading = [None if h == UINT16_UNKNOWN else h / 100.0 for h in ints["hdg"].tolist()]
+    vel = zip((ints["vy"] / 100.0).tolist(), (ints["vx"] / 100.0).tolist(),
+              (-ints["vz"] / 100.0).tolist())
+    return list(map(Plot._make, zip(
+        (ints["time_boot_ms"] / 1000.0).tolist(), (ints["lat"] * 1e-7).tolist(),
+        (ints["lon"] * 1e-7).tolist(), (ints["alt"] / 1000.0).tolist(),
+        (ints["relative_alt"] / 1000.0).tolist(), vel, heading,
+        ints["lat"].tolist(), ints["lon"].tolist())))
+
+
+class GpsAccuracy(NamedTuple):
     """1-sigma accuracy the GPS reports, or None for what it does not send.
 
     horizontal_m, vertical_m: position; speed_mps: velocity. hdop, vdop: the
@@ -72,14 +98,28 @@ class GpsAccuracy:
 
 
 def accuracy_from_gps_raw_int(msg) -> GpsAccuracy:
-    """Convert GPS_RAW_INT's accuracy fields (mm, mm/s, dilution x 100) to SI."""
+    """Convert GPS_RAW_INT's accuracy fields (mm, mm/s, dilution x 100) to SI.
+    h_acc, v_acc and vel_acc are MAVLink 2 extensions: absent means not sent."""
+    return accuracy_from_fields(getattr(msg, "h_acc", 0), getattr(msg, "v_acc", 0),
+                                getattr(msg, "vel_acc", 0), getattr(msg, "eph", UINT16_UNKNOWN),
+                                getattr(msg, "epv", UINT16_UNKNOWN))
 
-    def mm(name):
-        value = getattr(msg, name, 0) or 0
+
+def accuracy_from_fields(h_acc: int, v_acc: int, vel_acc: int, eph: int, epv: int
+                         ) -> GpsAccuracy:
+    """GPS_RAW_INT's accuracy fields as sent to a `GpsAccuracy` (0 / max = not sent)."""
+
+    def mm(value):
+        value = value or 0
         return value / 1000.0 if 0 < value < 0xFFFFFFFF else None
 
-    def dop(name):
-        value = getattr(msg, name, UINT16_UNKNOWN)
+    def dop(value):
         return value / 100.0 if 0 < value < UINT16_UNKNOWN else None
 
-    return GpsAccuracy(mm("h_acc"), mm("v_acc"), mm("vel_acc"), dop("eph"), dop("epv"))
+    return GpsAccuracy(mm(h_acc), mm(v_acc), mm(vel_acc), dop(eph), dop(epv))
+
+
+def accuracies_from_columns(fields) -> list[GpsAccuracy]:
+    """GpsAccuracy of many GPS_RAW_INT payloads decoded into arrays (daemon.tlog)."""
+    columns = [fields[f].astype(np.int64).tolist() for f in GPS_RAW_INT_ACCURACY_FIELDS]
+    return [accuracy_from_fields(*row) for row in zip(*columns)]

@@ -8,26 +8,30 @@ alerts the site would have seen, deterministically.
 
 from __future__ import annotations
 
-import heapq
 import logging
+import mmap
 import os
 import struct
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
 from alerts.engine import AlertEvent
+from daemon import tlog
 from daemon.config import Config
 from daemon.events import summary_dict
-from daemon.mavlink_io import mavutil
+from daemon.geodesy import BatchEnu
+from daemon.mavlink_io import mavlink
+from daemon.mavlink_units import accuracies_from_columns, plots_from_columns
 from daemon.scan import ScanLoop, ScanResult
-from daemon.source import SourceFilter
+from daemon.source import SourceFilter, is_vehicle
 
 log = logging.getLogger("uav_stca.replay")
 
 EARLIEST_US = 946_684_800 * 10**6  # 2000-01-01
 LATEST_US = 4_102_444_800 * 10**6  # 2100-01-01
-MAX_FORWARD_JUMP_S = 86_400.0  # a tlog timestamp leaping further ahead is corrupt
 
 
 class TlogError(ValueError):
@@ -57,37 +61,61 @@ def check_tlog(path: str) -> None:
                         "MAVLink frame at its start)")
 
 
-def read_tlog(path: str, counts: Counter, bytes_read: dict | None = None
-              ) -> Iterator[tuple[float, object]]:
-    """(tlog time in unix s, message) for each frame, in file order.
+HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
+GPS_RAW_INT = mavlink.MAVLINK_MSG_ID_GPS_RAW_INT
+GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 
-    Corrupt frames are counted as bad_frame; timestamps that go backwards or
-    leap more than a day ahead are counted (clock_backwards, bad_timestamp) and
-    their messages dropped. bytes_read[path], if given, follows the position.
-    """
-    mlog = mavutil.mavlogfile(path, robust_parsing=True)
-    last = None
+
+def _heartbeats(fields) -> list[bool]:
+    return [is_vehicle(t, a) for t, a in zip(fields["type"].tolist(),
+                                             fields["autopilot"].tolist())]
+
+
+DECODERS = ((HEARTBEAT, _heartbeats), (GPS_RAW_INT, accuracies_from_columns),
+            (GLOBAL_POSITION_INT, plots_from_columns))
+"""What replay decodes of a tlog: who is the autopilot, GPS accuracy, the plots."""
+
+
+@dataclass
+class Recording:
+    """One drone's tlog, framed (daemon.tlog.Index), with the messages the tracker and
+    the source filter use decoded: at record numbers `rows` (ascending), each with its
+    message id in `kinds` and in `items` a Plot, a GpsAccuracy, or for a HEARTBEAT
+    whether it comes from a vehicle's autopilot."""
+
+    drone: DroneLog
+    index: tlog.Index
+    rows: np.ndarray
+    kinds: np.ndarray
+    items: list
+    bad: int  # decoded frames dropped for a bad CRC
+
+
+def map_tlog(path: str):
+    """The file's bytes, memory-mapped (b"" when empty); TlogError if unreadable."""
     try:
-        while True:
-            if bytes_read is not None:
-                bytes_read[path] = mlog.f.tell()
-            msg = mlog.recv_msg()
-            if msg is None:
-                return
-            if msg.get_type() == "BAD_DATA":
-                counts["bad_frame"] += 1
-                continue
-            t = msg._timestamp
-            if last is not None and t < last:
-                counts["clock_backwards"] += 1
-                continue
-            if last is not None and t - last > MAX_FORWARD_JUMP_S:
-                counts["bad_timestamp"] += 1
-                continue
-            last = t
-            yield t, msg
-    finally:
-        mlog.close()
+        with open(path, "rb") as f:
+            if os.fstat(f.fileno()).st_size == 0:
+                return b""
+            return mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+    except OSError as exc:
+        raise TlogError(f"{path}: cannot read ({exc.strerror or exc})") from exc
+
+
+def load_recording(drone: DroneLog, counts: Counter, decoders=DECODERS) -> Recording:
+    """Frame the drone's tlog and decode what replay uses; bad records counted."""
+    ix = tlog.index(map_tlog(drone.path), counts)
+    before = counts["bad_frame"]
+    rows, kinds, items = [], [], []
+    for msgid, convert in decoders:
+        fields, good = tlog.decode(ix, np.flatnonzero(ix.msgid == msgid), msgid, counts)
+        rows.append(good)
+        kinds.append(np.full(len(good), msgid))
+        items += convert(fields)
+    rows, kinds = np.concatenate(rows), np.concatenate(kinds)
+    order = np.argsort(rows, kind="stable")
+    return Recording(drone, ix, rows[order], kinds[order], [items[k] for k in order.tolist()],
+                     counts["bad_frame"] - before)
 
 
 def replay(drones: list[DroneLog], config: Config,
@@ -98,42 +126,104 @@ def replay(drones: list[DroneLog], config: Config,
 
     on_event gets every event as it happens, on_scan every scan's snapshot,
     on_progress the bytes read so far of all tlogs (every 2000 messages).
+
+    Scans run at start + k·t0 (start: the first record of any tlog) up to the last
+    record and once more after it, each before the first message at or after its
+    time, as if every record were read in time order: the frames the tracker does
+    not read change no state, so only the decoded ones are stepped through, and the
+    others are counted at the end (who sent them, and whether before the lock).
     """
     for d in drones:
         check_tlog(d.path)
-    loop = ScanLoop([d.name for d in drones], config)
+    counts: Counter = Counter()
+    recordings = [load_recording(d, counts) for d in drones]
+    plots = [item for r in recordings for kind, item in zip(r.kinds.tolist(), r.items)
+             if kind == GLOBAL_POSITION_INT]
+    loop = ScanLoop([d.name for d in drones], config, to_enu=BatchEnu(plots))
     filters = {d.name: SourceFilter(d.sysid, d.compid, d.name) for d in drones}
-    frame_counts: Counter = Counter()
+    locked_at = {d.name: -1 if filters[d.name].locked else None for d in drones}
     ignored: Counter = Counter()
-    bytes_read: dict = {}
-    streams = [_tagged(i, d, frame_counts, bytes_read) for i, d in enumerate(drones)]
     interval = config.scan.interval_s
-    start = None
+    spans = [(r.index.time_s[0], r.index.time_s[-1]) for r in recordings if len(r.index)]
+    start = min(s[0] for s in spans) if spans else None
     k = 1
-    messages = 0
-    for t, _, name, msg in heapq.merge(*streams, key=lambda item: (item[0], item[1])):
-        if start is None:
-            start = t
+    done_bytes = [0] * len(recordings)
+    names = [d.name for d in drones]
+    sources = [filters[name] for name in names]
+    for n, (t, i, row, kind, item, sysid, compid) in enumerate(_merged(recordings)):
         while t >= start + k * interval:
             _run_scan(loop, start + k * interval, on_scan, on_event)
             k += 1
-        messages += 1
-        if on_progress is not None and messages % 2000 == 0:
-            on_progress(sum(bytes_read.values()))
-        if filters[name].accepts(msg, t):
-            loop.on_message(name, msg, t)
+        name, source = names[i], sources[i]
+        if kind == HEARTBEAT:
+            was_locked = source.locked
+            accepted = source.accepts_heartbeat(sysid, compid, item, t)
+            if source.locked and not was_locked:
+                locked_at[name] = row
         else:
-            ignored[filters[name].ignore_reason] += 1
+            accepted = source.accepts_source(sysid, compid)
+        if not accepted:
+            ignored[source.ignore_reason] += 1
+        elif kind == GLOBAL_POSITION_INT:
+            loop.on_plot(name, item, t)
+        elif kind == GPS_RAW_INT:
+            loop.tracker.add_accuracy(name, item)
+        if on_progress is not None and n % 2000 == 1999:
+            ix = recordings[i].index
+            done_bytes[i] = int(ix.start[row] + ix.length[row])
+            on_progress(sum(done_bytes))
     if start is not None:
+        end = max(s[1] for s in spans)
+        while end >= start + k * interval:
+            _run_scan(loop, start + k * interval, on_scan, on_event)
+            k += 1
         _run_scan(loop, start + k * interval, on_scan, on_event)
-    rejected = loop.rejected + frame_counts
+    for rec in recordings:
+        ignored += _not_decoded_ignored(rec, filters[rec.drone.name], locked_at[rec.drone.name])
+    messages = sum(len(r.index) - r.bad for r in recordings)
+    rejected = loop.rejected + counts
     return summary_dict(messages, loop.positions, rejected, ignored, loop.alerts,
                         loop.engine.active())
 
 
-def _tagged(index: int, drone: DroneLog, counts: Counter, bytes_read: dict):
-    for t, msg in read_tlog(drone.path, counts, bytes_read):
-        yield t, index, drone.name, msg
+def _merged(recordings: list[Recording]):
+    """(time, recording number, record number, kind, item, sysid, compid) of every
+    decoded message of all recordings, by time, then recording order, then file
+    order (as heapq.merge would)."""
+    times = np.concatenate([r.index.time_s[r.rows] for r in recordings])
+    which = np.concatenate([np.full(len(r.rows), i) for i, r in enumerate(recordings)])
+    local = np.concatenate([np.arange(len(r.rows)) for r in recordings])
+    order = np.lexsort((local, which, times))
+    rows = np.concatenate([r.rows for r in recordings])
+    sysid = np.concatenate([r.index.sysid[r.rows] for r in recordings])
+    compid = np.concatenate([r.index.compid[r.rows] for r in recordings])
+    kinds = np.concatenate([r.kinds for r in recordings])
+    items = [item for r in recordings for item in r.items]
+    return zip(times[order].tolist(), which[order].tolist(), rows[order].tolist(),
+               kinds[order].tolist(), [items[j] for j in order.tolist()],
+               sysid[order].tolist(), compid[order].tolist())
+
+
+def _not_decoded_ignored(rec: Recording, source: SourceFilter, locked_at: int | None) -> Counter:
+    """How the records not decoded would have been counted: before the link's lock
+    (the record number of the HEARTBEAT that locked it), or after it from another
+    sender than the autopilot."""
+    ix = rec.index
+    other = np.ones(len(ix), dtype=bool)
+    other[rec.rows] = False
+    for msgid, _ in DECODERS:  # decodable frames dropped for a bad CRC were counted
+        other &= ix.msgid != msgid
+    numbers = np.arange(len(ix))
+    before = other if locked_at is None else other & (numbers < locked_at)
+    after = other & ~before
+    if source.locked:
+        after &= (ix.sysid != source.sysid) | (ix.compid != source.compid)
+    out = Counter()
+    if before.any():
+        out["before_lock"] = int(before.sum())
+    if after.any():
+        out["other_source"] = int(after.sum())
+    return out
 
 
 def _run_scan(loop: ScanLoop, now_s: float, on_scan, on_event):

@@ -58,7 +58,14 @@ class SourceFilter:
 
     def accepts(self, msg, now_s: float) -> bool:
         src = (msg.get_srcSystem(), msg.get_srcComponent())
-        if msg.get_type() == "HEARTBEAT" and self._is_vehicle(msg):
+        if msg.get_type() == "HEARTBEAT":
+            return self.accepts_heartbeat(*src, is_vehicle(msg.type, msg.autopilot), now_s)
+        return self.accepts_source(*src)
+
+    def accepts_heartbeat(self, sysid: int, compid: int, vehicle: bool, now_s: float) -> bool:
+        """A HEARTBEAT from sysid/compid, of a vehicle's autopilot (vehicle) or not."""
+        src = (sysid, compid)
+        if vehicle:
             if not self.locked:
                 self._candidate(src, now_s)
             elif (src != (self.sysid, self.compid) and src not in self._reported
@@ -68,6 +75,11 @@ class SourceFilter:
                             "ignored; listening to sysid %d compid %d", self._prefix, *src,
                             self.sysid, self.compid)
         return self.locked and src == (self.sysid, self.compid)
+
+    def accepts_source(self, sysid: int, compid: int) -> bool:
+        """For a message that is not a HEARTBEAT, known only by its sender's ids (a
+        tlog frame not decoded): the same answer `accepts` would give."""
+        return self.locked and (sysid, compid) == (self.sysid, self.compid)
 
     def _candidate(self, src, now_s: float):
         if self.sysid is not None and src[0] != self.sysid:
@@ -95,6 +107,7 @@ class SourceFilter:
         # Amortised: look again only once the dict has doubled.
         self._forget_above = max(FORGET_ABOVE, 2 * len(self._first_beat))
 
-    @staticmethod
-    def _is_vehicle(msg) -> bool:
-        return msg.type not in NOT_VEHICLES and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID
+
+def is_vehicle(mav_type: int, autopilot: int) -> bool:
+    """A HEARTBEAT's type and autopilot: a vehicle's autopilot (not a GCS, companion, ...)."""
+    return mav_type not in NOT_VEHICLES and autopilot != mavlink.MAV_AUTOPILOT_INVALID

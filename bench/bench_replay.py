@@ -1,0 +1,88 @@
+"""Replay speed, as whole processes, against pymavlink merely parsing the same files.
+
+In one run, on this machine:
+
+1. an afternoon of a site's flying: the recorded 2-minute SITL head-on encounter
+   (sitl_scenarios/recorded/a_head_on_same_alt) repeated ten times per drone with
+   shifted timestamps (each copy boots afresh: a reboot between flights), 20 minutes
+   per tlog;
+2. `uav-stca replay A B --json` of that pair, against a pymavlink script that does
+   nothing but `recv_match(type=[the messages the tracker and links use])` over the
+   same two files;
+3. `uav-stca evaluate sitl_scenarios/recorded --json`, the whole recorded corpus.
+
+Each command runs `--repeat` times; the median wall time counts. Ratio > 1: replay is
+faster than the parse alone.
+
+    python bench/bench_replay.py [--repeat 5] [--copies 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from tests.afternoon import afternoon  # noqa: E402
+
+SOURCE = ROOT / "sitl_scenarios" / "recorded" / "a_head_on_same_alt"
+TRACKER_MESSAGES = ["GLOBAL_POSITION_INT", "GPS_RAW_INT", "HEARTBEAT"]
+PARSE_ONLY = f"""
+import sys
+from pymavlink import mavutil
+for path in sys.argv[1:]:
+    mlog = mavutil.mavlink_connection(path)
+    while mlog.recv_match(type={TRACKER_MESSAGES!r}) is not None:
+        pass
+"""
+def timed(cmd: list[str], repeat: int) -> float:
+    """Median wall time (s) of running cmd to completion, output discarded."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--copies", type=int, default=10)
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        pair = [afternoon(SOURCE / f"drone{i}.tlog", Path(tmp) / f"drone{i}.tlog", args.copies)
+                for i in (1, 2)]
+        size_mb = sum(p.stat().st_size for p in pair) / 1e6
+        replay = [sys.executable, "-m", "daemon.cli", "replay", "--json", *map(str, pair)]
+        parse = [sys.executable, "-c", PARSE_ONLY, *map(str, pair)]
+        t_parse = timed(parse, args.repeat)
+        t_replay = timed(replay, args.repeat)
+    corpus = ROOT / "sitl_scenarios" / "recorded"
+    evaluate = [sys.executable, "-m", "daemon.cli", "evaluate", "--json", str(corpus)]
+    t_evaluate = timed(evaluate, max(1, args.repeat // 2))
+    corpus_mb = sum(p.stat().st_size for p in corpus.rglob("*.tlog")) / 1e6
+    minutes = args.copies * 2
+    print(f"{args.copies} flights, {minutes} minutes per drone, 2 tlogs, {size_mb:.1f} MB; "
+          f"median of {args.repeat} runs")
+    print()
+    print("| command | wall time | vs pymavlink parse |")
+    print("|---|---:|---:|")
+    print(f"| pymavlink `recv_match(type={TRACKER_MESSAGES})`, both files | {t_parse:.2f} s | "
+          f"1.00 |")
+    print(f"| `uav-stca replay --json`, both files | {t_replay:.2f} s | "
+          f"{t_parse / t_replay:.2f}x faster |")
+    print(f"| `uav-stca evaluate --json sitl_scenarios/recorded` ({corpus_mb:.1f} MB of tlogs) "
+          f"| {t_evaluate:.2f} s | |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

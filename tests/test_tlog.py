@@ -1,0 +1,168 @@
+"""daemon.tlog, the fast tlog reader: on real tlogs it frames every record and
+decodes the wanted messages exactly as pymavlink does; on damaged ones it counts
+what is bad and still finds every good record."""
+
+import struct
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from daemon import tlog
+from daemon.mavlink_io import mavlink, mavutil
+from daemon.mavlink_units import (
+    accuracies_from_columns,
+    accuracy_from_gps_raw_int,
+    plot_from_global_position_int,
+    plots_from_columns,
+)
+from tests.mavlink_fixtures import TlogWriter, gpi, heartbeat, packed
+
+RECORDED = Path(__file__).resolve().parent.parent / "sitl_scenarios" / "recorded"
+TLOGS = sorted(RECORDED.glob("*/drone1.tlog"))
+T0 = 1_797_000_000.0
+GPI = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+
+
+def pymavlink_records(path):
+    """(time, msgid, sysid, compid, message) of every frame, as pymavlink reads it."""
+    mlog = mavutil.mavlogfile(str(path), robust_parsing=True)
+    out = []
+    while (msg := mlog.recv_msg()) is not None:
+        if msg.get_type() != "BAD_DATA":
+            out.append((msg._timestamp, msg.get_msgId(), msg.get_srcSystem(),
+                        msg.get_srcComponent(), msg))
+    mlog.close()
+    return out
+
+
+@pytest.mark.parametrize("path", TLOGS[:6], ids=lambda p: p.parent.name)
+def test_every_record_and_every_wanted_message_as_pymavlink_reads_them(path):
+    data = path.read_bytes()
+    counts = Counter()
+    ix = tlog.index(data, counts)
+    theirs = pymavlink_records(path)
+    assert counts == Counter()
+    assert len(ix) == len(theirs)
+    assert np.array_equal(ix.msgid, [r[1] for r in theirs])
+    assert np.array_equal(ix.sysid, [r[2] for r in theirs])
+    assert np.allclose(ix.time_s, [r[0] for r in theirs], rtol=0, atol=1e-6)
+    # The numpy framing and the record-by-record walk agree.
+    walked = tlog._index_walk(data, Counter())
+    assert np.array_equal(walked[0] + 8, ix.start)
+    for msgid, convert, one in ((GPI, plots_from_columns, plot_from_global_position_int),
+                                (mavlink.MAVLINK_MSG_ID_GPS_RAW_INT, accuracies_from_columns,
+                                 accuracy_from_gps_raw_int)):
+        fields, good = tlog.decode(ix, np.flatnonzero(ix.msgid == msgid), msgid, counts)
+        assert len(good) == sum(r[1] == msgid for r in theirs) and counts == Counter()
+        assert convert(fields) == [one(r[4]) for r in theirs if r[1] == msgid]
+
+
+def write_flight(path, damage=None):
+    """20 s of HEARTBEAT + GLOBAL_POSITION_INT; damage(k, writer) may add bad records."""
+    with TlogWriter(path) as w:
+        for k in range(200):
+            t = T0 + k * 0.1
+            if k % 10 == 0:
+                w.write(t, heartbeat())
+            w.write(t + 0.01, gpi(1000 + k * 100, east_m=k * 0.5))
+            if damage is not None:
+                damage(k, w)
+    return path
+
+
+def good_plots(path):
+    counts = Counter()
+    ix = tlog.index(Path(path).read_bytes(), counts)
+    fields, _ = tlog.decode(ix, np.flatnonzero(ix.msgid == GPI), GPI, counts)
+    return fields["time_boot_ms"].tolist(), counts
+
+
+def test_garbage_and_truncated_frames_are_counted_and_every_good_plot_still_found(tmp_path):
+    def damage(k, w):
+        if k == 50:
+            w.raw(T0 + 5.02, bytes(range(40)))  # garbage
+        if k == 120:
+            w.raw(T0 + 12.02, b"\xfd\x09\x00\x00\x00\x01\x01" + b"\xff" * 5)  # truncated
+    boots, counts = good_plots(write_flight(tmp_path / "a.tlog", damage))
+    assert boots == [1000 + k * 100 for k in range(200)]
+    assert counts["bad_frame"] == 2
+
+
+def test_a_bad_crc_on_a_plot_drops_that_plot_only(tmp_path):
+    def damage(k, w):
+        if k == 70:
+            frame = bytearray(packed(gpi(99_999, east_m=1.0)))
+            frame[12] ^= 0xFF  # a payload byte: the CRC no longer matches
+            w.raw(T0 + 7.05, bytes(frame))
+    boots, counts = good_plots(write_flight(tmp_path / "a.tlog", damage))
+    assert 99_999 not in boots and len(boots) == 200
+    assert counts["bad_frame"] == 1
+
+
+def test_timestamps_going_back_or_leaping_a_day_are_counted_and_dropped(tmp_path):
+    def damage(k, w):
+        if k == 30:
+            w.write(T0 - 50.0, gpi(77_000))  # before the last one
+        if k == 60:
+            w.write(T0 + 2 * 86_400.0, gpi(88_000))  # two days ahead
+    boots, counts = good_plots(write_flight(tmp_path / "a.tlog", damage))
+    assert 77_000 not in boots and 88_000 not in boots and len(boots) == 200
+    assert counts["clock_backwards"] == 1 and counts["bad_timestamp"] == 1
+
+
+def test_an_empty_or_tiny_file_has_no_records(tmp_path):
+    for data in (b"", b"\x00" * 5):
+        counts = Counter()
+        assert len(tlog.index(data, counts)) == 0
+
+
+CLEAN = None
+
+
+def clean_tlog() -> bytes:
+    global CLEAN
+    if CLEAN is None:
+        out = bytearray()
+        for k in range(60):
+            t = T0 + k * 0.1
+            out += struct.pack(">Q", round(t * 1e6)) + packed(gpi(1000 + k * 100, east_m=k))
+        CLEAN = bytes(out)
+    return CLEAN
+
+
+@given(st.lists(st.tuples(st.integers(0, 60 * 52), st.sampled_from(["flip", "cut", "insert"]),
+                          st.binary(min_size=1, max_size=30)), min_size=1, max_size=4))
+def test_any_damage_is_survived_and_records_far_from_it_are_found(edits):
+    """Random byte flips, cuts and insertions: the reader never raises, what it returns
+    are real frames, and every record at least one record away from the damage is
+    found (a damaged region may cost the records it touches and their neighbours)."""
+    data = bytearray(clean_tlog())
+    record = len(data) // 60
+    touched = set()
+    for pos, kind, blob in sorted(edits, reverse=True):  # from the end: offsets stay valid
+        pos = min(pos, len(data))
+        if kind == "flip":
+            for k, b in enumerate(blob[:4]):
+                if pos + k < len(data):
+                    data[pos + k] ^= b or 1
+        elif kind == "cut":
+            del data[pos:pos + len(blob)]
+        else:
+            data[pos:pos] = blob
+        # Edits may chain (a cut reaching into bytes an earlier edit moved): count every
+        # record within reach of all the edits' bytes as touched.
+        touched.update(range(pos // record, (pos + 4 * 30 + 8) // record + 1))
+    counts = Counter()
+    ix = tlog.index(bytes(data), counts)
+    fields, _ = tlog.decode(ix, np.flatnonzero(ix.msgid == GPI), GPI, counts)
+    found = set(fields["time_boot_ms"].tolist())
+    for k in range(60):
+        # Cuts and insertions shift what follows: only records before all damage keep
+        # their offset, but a record is found wherever it is, unless damage reached it.
+        if all(abs(k - j) > 1 for j in touched):
+            assert 1000 + k * 100 in found, (k, sorted(touched), counts)
+    assert found <= {1000 + k * 100 for k in range(60)}  # nothing made up
