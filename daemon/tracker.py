@@ -12,7 +12,6 @@ Every plot is either accepted or rejected with one reason, counted.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 from collections import Counter
@@ -116,8 +115,11 @@ class _Track:
 class Tracker:
     """Tracks for a fixed list of drone names. Not thread-safe: one owner."""
 
-    def __init__(self, names: list[str], config: Config):
+    def __init__(self, names: list[str], config: Config, to_enu=plot_to_enu):
+        """to_enu(plot, origin, altitude_source): plot_to_enu, or a faster equal (replay
+        converts all its plots at once: daemon.geodesy.BatchEnu)."""
         self.config = config
+        self.to_enu = to_enu
         self.tracks = {name: _Track(name, config) for name in names}
         site = config.site
         self.origin: SiteOrigin | None = None
@@ -135,13 +137,13 @@ class Tracker:
         """Accept the plot into the drone's track, or return why it was rejected."""
         track = self.tracks[name]
         if track.clock_frozen:
-            plot = dataclasses.replace(plot, time_boot_s=arrival_s)
-        reason = self._check(track, plot, arrival_s)
+            plot = plot._replace(time_boot_s=arrival_s)
+        reason, pos = self._check(track, plot, arrival_s)
         if reason == "frozen_clock":
             self._note_frozen_clock(track, plot, arrival_s)
         if reason is None:
             track.frozen_plots, track.frozen_since_s = 0, None
-            self._accept(track, plot, arrival_s)
+            self._accept(track, plot, arrival_s, pos)
             self.accepted += 1
             track.plots += 1
             return None
@@ -174,37 +176,41 @@ class Tracker:
             log.warning("%s: time_boot_ms does not advance (%.3f s); timing its plots by "
                         "arrival", track.name, plot.time_boot_s)
 
-    def _check(self, track: _Track, plot: Plot, arrival_s: float) -> str | None:
+    def _check(self, track: _Track, plot: Plot, arrival_s: float
+               ) -> tuple[str | None, tuple | None]:
+        """(why the plot is rejected or None, its ENU position when it got that far)."""
         tc = self.config.tracker
         if plot.raw_lat == 0 and plot.raw_lon == 0:
-            return "no_fix"
-        speed = math.sqrt(sum(c * c for c in plot.vel_enu_mps))
+            return "no_fix", None
+        ve, vn, vu = plot.vel_enu_mps
+        speed = math.sqrt(ve * ve + vn * vn + vu * vu)
         if (abs(plot.lat_deg) > 90 or abs(plot.lon_deg) > 180
                 or not -500 <= plot.alt_msl_m <= 9000 or not -1000 <= plot.alt_rel_m <= 9000
                 or speed > tc.max_speed_mps):
-            return "out_of_range"
+            return "out_of_range", None
+        # Without an origin yet, this plot would become it: its position about itself.
         origin = self.origin or origin_from_plot(plot, self.config.site.altitude_source)
-        pos = plot_to_enu(plot, origin, self.config.site.altitude_source)
+        pos = self.to_enu(plot, origin, self.config.site.altitude_source)
         if math.hypot(pos[0], pos[1]) > tc.max_range_m:
-            return "out_of_range"
+            return "out_of_range", pos
         if track.raw_pos_m is None:
-            return None  # the first plot: nothing to compare with
+            return None, pos  # the first plot: nothing to compare with
         if track.status == STATUS_LOST or track.last_boot_s is None:
             # A fresh start (after a loss or a reboot): the autopilot's clock cannot be
             # compared, but the drone cannot have gone further than it can fly since.
-            return self._jump(pos, track.raw_pos_m, arrival_s - track.last_arrival_s)
+            return self._jump(pos, track.raw_pos_m, arrival_s - track.last_arrival_s), pos
         back_s = track.last_boot_s - plot.time_boot_s
         if back_s == 0:  # the same frame again, or an autopilot clock that does not advance
             moved = math.dist(pos, track.raw_pos_m)
-            return "duplicate" if moved < FROZEN_MOVE_M else "frozen_clock"
+            return ("duplicate" if moved < FROZEN_MOVE_M else "frozen_clock"), pos
         if back_s > tc.reboot_backstep_s:
-            return "reboot"
+            return "reboot", pos
         if back_s > 0:
-            return "out_of_order"
+            return "out_of_order", pos
         dt = -back_s
         if dt > (arrival_s - track.last_arrival_s) + TIME_JUMP_SLACK_S:
-            return "time_jump"
-        return self._jump(pos, track.raw_pos_m, dt)
+            return "time_jump", pos
+        return self._jump(pos, track.raw_pos_m, dt), pos
 
     def _jump(self, pos, last_pos, dt_s: float) -> str | None:
         tc = self.config.tracker
@@ -212,7 +218,9 @@ class Tracker:
             return "jump"
         return None
 
-    def _accept(self, track: _Track, plot: Plot, arrival_s: float):
+    def _accept(self, track: _Track, plot: Plot, arrival_s: float, pos):
+        """Take the plot; pos: its ENU position, from _check (the same origin: the
+        configured one, the one set from an earlier fix, or this plot's own)."""
         if self.origin is None:
             self.origin = origin_from_plot(plot, self.config.site.altitude_source)
             log.info("site origin set from %s's first fix: %.7f, %.7f, %.2f m", track.name,
@@ -220,7 +228,6 @@ class Tracker:
         if track.status == STATUS_LOST:
             track.reset()
             track.restored = True
-        pos = plot_to_enu(plot, self.origin, self.config.site.altitude_source)
         h, v, s = track.sigmas()
         est = track.estimator.update(plot.time_boot_s, pos, plot.vel_enu_mps,
                                      pos_sigma_m=(h, h, v), vel_sigma_mps=s)
@@ -270,7 +277,8 @@ class Tracker:
             plot_time = (track.last_arrival_s if track.last_boot_s is None
                          else track.last_boot_s + track.offset_s)
             dt = max(now_s - plot_time, 0.0)
-            pos = tuple(p + u * dt for p, u in zip(track.pos_m, track.vel_mps))
+            (x, y, z), (ve, vn, vu) = track.pos_m, track.vel_mps
+            pos = (x + ve * dt, y + vn * dt, z + vu * dt)
             # A stale plot grows less certain: velocity error and unseen acceleration.
             growth = s * dt + 0.5 * tc.accel_sigma_mps2 * dt * dt
             out.append(TrackState(track.name, track.status, pos, track.vel_mps,

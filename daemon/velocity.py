@@ -49,34 +49,33 @@ class ReportedEstimator:
 class _Axis:
     """A 2-state (position, velocity) Kalman filter along one axis."""
 
+    __slots__ = ("p", "v", "p00", "p01", "p11")
+
     def __init__(self, p: float, v: float, var_p: float, var_v: float):
         self.p, self.v = p, v
         self.p00, self.p01, self.p11 = var_p, 0.0, var_v
 
-    def predict(self, dt: float, q: float):
-        self.p += self.v * dt
+    def step(self, dt: float, q: float, z: float, var: float, zv: float, var_v: float):
+        """Predict over dt (white acceleration noise of spectral density q), then
+        measure the position z (variance var), then the velocity zv (var_v)."""
+        p = self.p + self.v * dt
         # P = F P F' + Q for white acceleration noise of spectral density q.
         p00 = self.p00 + dt * (2 * self.p01 + dt * self.p11) + q * dt**4 / 4
         p01 = self.p01 + dt * self.p11 + q * dt**3 / 2
-        self.p00, self.p01, self.p11 = p00, p01, self.p11 + q * dt**2
-
-    def measure_position(self, z: float, var: float):
-        s = self.p00 + var
-        k0, k1 = self.p00 / s, self.p01 / s
-        y = z - self.p
-        self.p += k0 * y
-        self.v += k1 * y
-        self.p00, self.p01, self.p11 = (
-            (1 - k0) * self.p00, (1 - k0) * self.p01, self.p11 - k1 * self.p01)
-
-    def measure_velocity(self, z: float, var: float):
-        s = self.p11 + var
-        k0, k1 = self.p01 / s, self.p11 / s
-        y = z - self.v
-        self.p += k0 * y
-        self.v += k1 * y
-        self.p00, self.p01, self.p11 = (
-            self.p00 - k0 * self.p01, (1 - k1) * self.p01, (1 - k1) * self.p11)
+        p11 = self.p11 + q * dt**2
+        v = self.v
+        s = p00 + var
+        k0, k1 = p00 / s, p01 / s
+        y = z - p
+        p += k0 * y
+        v += k1 * y
+        p00, p01, p11 = (1 - k0) * p00, (1 - k0) * p01, p11 - k1 * p01
+        s = p11 + var_v
+        k0, k1 = p01 / s, p11 / s
+        y = zv - v
+        self.p = p + k0 * y
+        self.v = v + k1 * y
+        self.p00, self.p01, self.p11 = p00 - k0 * p01, (1 - k1) * p01, (1 - k1) * p11
 
 
 class FilteredEstimator:
@@ -97,12 +96,13 @@ class FilteredEstimator:
                           for p, v, s in zip(pos_m, reported_vel_mps, pos_sigma_m)]
         else:
             dt = max(t_s - self._t, 0.0)
-            for axis, z, zv, s in zip(self._axes, pos_m, reported_vel_mps, pos_sigma_m):
-                axis.predict(dt, self._q)
-                axis.measure_position(z, s * s)
-                axis.measure_velocity(zv, var_v)
+            (x, y, z), (sx, sy, sz) = self._axes, pos_sigma_m
+            x.step(dt, self._q, pos_m[0], sx * sx, reported_vel_mps[0], var_v)
+            y.step(dt, self._q, pos_m[1], sy * sy, reported_vel_mps[1], var_v)
+            z.step(dt, self._q, pos_m[2], sz * sz, reported_vel_mps[2], var_v)
         self._t = t_s
-        return Estimate(tuple(a.p for a in self._axes), tuple(a.v for a in self._axes))
+        x, y, z = self._axes
+        return Estimate((x.p, y.p, z.p), (x.v, y.v, z.v))
 
 
 def make_estimator(kind: str, accel_sigma_mps2: float):
