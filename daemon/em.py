@@ -17,9 +17,12 @@ cylinder's height).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from daemon import em_scalar
 
 __all__ = [
     "Cylinder",
@@ -28,12 +31,28 @@ __all__ = [
     "Prediction",
     "candidate_pairs",
     "predict",
+    "predict_graded",
     "predict_pairs",
+    "predict_pairs_few",
+    "predict_pairs_graded",
     "predict_sampled",
 ]
 
 GROWTH_STEPS = 16
 """Pieces of the look-ahead over which a growing margin is bounded (see `Margins`)."""
+
+SCALAR_PAIRS_UP_TO = 8
+"""Up to this many pairs (and no growing margin), `predict` works on plain floats
+(daemon.em_scalar, the same arithmetic): numpy's overhead per call would cost more
+than the arithmetic of a few pairs."""
+
+
+def _at(value, k: int) -> float:
+    """Pair k's value of a size given as a scalar or per pair (broadcasting one)."""
+    if isinstance(value, float):
+        return value
+    arr = np.asarray(value, dtype=float)
+    return float(arr) if arr.ndim == 0 else float(arr[k if arr.shape[0] > 1 else 0])
 
 
 def _positive(name: str, value) -> np.ndarray | float:
@@ -74,6 +93,8 @@ class Ellipsoid:
 
     def reach_m(self) -> float:
         """Largest distance from the centre to a point of the volume (m)."""
+        if isinstance(self.horizontal_m, float) and isinstance(self.vertical_m, float):
+            return max(self.horizontal_m, self.vertical_m)  # a scan's: no numpy call
         return float(np.max(np.maximum(self.horizontal_m, self.vertical_m)))
 
     def contains(self, rel_pos_m) -> np.ndarray:
@@ -84,6 +105,10 @@ class Ellipsoid:
 
     def _interval(self, s, v):
         return _ellipsoid_interval(s, v, self.horizontal_m, self.vertical_m)
+
+    def _interval_scalar(self, k: int):
+        """em_scalar's interval function and pair k's semi-axes."""
+        return em_scalar.ellipsoid_interval, _at(self.horizontal_m, k), _at(self.vertical_m, k)
 
 
 @dataclass(frozen=True)
@@ -108,6 +133,8 @@ class Cylinder:
 
     def reach_m(self) -> float:
         """Largest distance from the centre to a point of the volume (m)."""
+        if isinstance(self.radius_m, float) and isinstance(self.half_height_m, float):
+            return float(np.hypot(self.radius_m, self.half_height_m))
         return float(np.max(np.hypot(self.radius_m, self.half_height_m)))
 
     def contains(self, rel_pos_m) -> np.ndarray:
@@ -119,6 +146,10 @@ class Cylinder:
 
     def _interval(self, s, v):
         return _cylinder_interval(s, v, self.radius_m, self.half_height_m)
+
+    def _interval_scalar(self, k: int):
+        """em_scalar's interval function and pair k's radius and half-height."""
+        return em_scalar.cylinder_interval, _at(self.radius_m, k), _at(self.half_height_m, k)
 
 
 @dataclass(frozen=True)
@@ -329,7 +360,7 @@ def _cpa(s, v, lookahead_s):
 
 
 def _check_lookahead(lookahead_s):
-    if not (np.isfinite(lookahead_s) and lookahead_s >= 0):
+    if not (math.isfinite(lookahead_s) and lookahead_s >= 0):
         raise ValueError(f"lookahead_s must be finite and >= 0 (got {lookahead_s!r})")
     return float(lookahead_s)
 
@@ -344,23 +375,52 @@ def predict(rel_pos_m, rel_vel_mps, volume, lookahead_s, margins: Margins | None
     margins: optional inflation of the volume (see `Margins`).
     Returns a `Prediction`.
     """
-    lookahead_s = _check_lookahead(lookahead_s)
+    return predict_graded(rel_pos_m, rel_vel_mps, volume, (lookahead_s,), margins)[0]
+
+
+def predict_graded(rel_pos_m, rel_vel_mps, volume, lookaheads_s,
+                   margins: Margins | None = None) -> tuple[Prediction, ...]:
+    """`predict` for several look-aheads at once (a caution's and a warning's): the
+    conflict interval is solved once and clipped to each. One Prediction per
+    look-ahead, in the order given."""
+    windows = [_check_lookahead(p) for p in lookaheads_s]
     s = _as_components(rel_pos_m, "rel_pos_m")
     v = _as_components(rel_vel_mps, "rel_vel_mps")
     if s.shape != v.shape:
         raise ValueError(f"rel_pos_m {s.T.shape} and rel_vel_mps {v.T.shape} differ in shape")
-    if margins is None or not margins.grows():
-        if margins is not None:
-            volume = volume.inflated(margins.horizontal_m, margins.vertical_m)
+    grows = margins is not None and margins.grows()
+    if margins is not None and not grows:
+        volume = volume.inflated(margins.horizontal_m, margins.vertical_m)
+    if not grows and s.shape[1] <= SCALAR_PAIRS_UP_TO:
+        graded = _predict_few(s.T.tolist(), v.T.tolist(), volume, windows)
+    elif not grows:
         lo, hi, hit = volume._interval(s, v)
-        conflict, t_in, t_out = _clip_to_window(lo, hi, hit, 0.0, lookahead_s, volume.closed)
+        graded = [(*_clip_to_window(lo, hi, hit, 0.0, p, volume.closed), *_cpa(s, v, p))
+                  for p in windows]
     else:
-        conflict, t_in, t_out = _growing_conflict(s, v, volume, lookahead_s, margins)
-    t_cpa, cpa_h, cpa_v = _cpa(s, v, lookahead_s)
-    fields = (conflict, t_in, t_out, t_cpa, cpa_h, cpa_v)
+        graded = [(*_growing_conflict(s, v, volume, p, margins), *_cpa(s, v, p))
+                  for p in windows]
     if np.ndim(rel_pos_m) == 1:  # one pair in, scalars (0-d arrays) out
-        fields = (f.reshape(()) for f in fields)
-    return Prediction(*fields)
+        graded = [[f.reshape(()) for f in fields] for fields in graded]
+    return tuple(Prediction(*fields) for fields in graded)
+
+
+def _predict_few(s, v, volume, windows):
+    """predict_graded's fields per window for a few pairs, pair by pair on floats
+    (daemon.em_scalar)."""
+    rows = [[] for _ in windows]
+    for k, (sk, vk) in enumerate(zip(s, v)):
+        interval, a, c = volume._interval_scalar(k)
+        lo, hi, hit = interval(sk, vk, a, c)
+        for out, p in zip(rows, windows):
+            out.append((*em_scalar.clip_to_window(lo, hi, hit, p, volume.closed),
+                        *em_scalar.cpa(sk, vk, p)))
+    graded = []
+    for out in rows:
+        conflict, t_in, t_out, t_cpa, cpa_h, cpa_v = zip(*out) if out else ((),) * 6
+        graded.append((np.array(conflict, dtype=bool), *(np.array(f, dtype=float) for f in (
+            t_in, t_out, t_cpa, cpa_h, cpa_v))))
+    return graded
 
 
 def _growing_conflict(s, v, volume, lookahead_s, margins):
@@ -414,6 +474,8 @@ def candidate_pairs(pos_m, vel_mps, lookahead_s: float, reach_m: float) -> np.nd
     n = len(pos)
     if n < 2:
         return np.empty((0, 2), dtype=np.intp)
+    if n * (n - 1) // 2 <= SCALAR_PAIRS_UP_TO:
+        return _candidate_pairs_few(pos.tolist(), vel.tolist(), lookahead_s, reach_m)
     if n <= 128:
         pairs = np.column_stack(np.triu_indices(n, k=1))
     else:
@@ -431,6 +493,50 @@ def candidate_pairs(pos_m, vel_mps, lookahead_s: float, reach_m: float) -> np.nd
     return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
 
 
+def _candidate_pairs_few(pos, vel, lookahead_s, reach_m) -> np.ndarray:
+    """candidate_pairs for a few drones, on floats (the same test, in the same order)."""
+    return np.array(_candidates_few(pos, vel, lookahead_s, reach_m),
+                    dtype=np.intp).reshape(-1, 2)
+
+
+def _candidates_few(pos, vel, lookahead_s, reach_m) -> list[tuple[int, int]]:
+    keep = []
+    for i in range(len(pos)):
+        for j in range(i + 1, len(pos)):
+            d = [b - a for a, b in zip(pos[i], pos[j])]
+            dv = [b - a for a, b in zip(vel[i], vel[j])]
+            limit = math.sqrt(dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]) * lookahead_s \
+                + reach_m
+            if math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) <= limit * (1 + 1e-9) + 1e-6:
+                keep.append((i, j))
+    return keep
+
+
+def predict_pairs_few(pos_m, vel_mps, volume, lookaheads_s, pairs=None):
+    """`predict_pairs_graded` for a few drones (no margins), on plain floats and lists,
+    as a scan of a few drones wants it: numpy's overhead per call would be most of it.
+
+    pos_m, vel_mps: per drone an (east, north, up) tuple (m, m/s). pairs: the (i, j)
+    to predict, default those that could conflict within the longest look-ahead.
+    Returns (pairs, graded): graded holds per look-ahead, per pair, the tuple
+    (conflict, t_in_s, t_out_s, t_cpa_s, cpa_horizontal_m, cpa_vertical_m), the same
+    numbers as `predict`'s fields.
+    """
+    windows = [_check_lookahead(p) for p in lookaheads_s]
+    if pairs is None:
+        pairs = _candidates_few(pos_m, vel_mps, max(windows), volume.reach_m())
+    graded = [[] for _ in windows]
+    for i, j in pairs:
+        s = [b - a for a, b in zip(pos_m[i], pos_m[j])]
+        v = [b - a for a, b in zip(vel_mps[i], vel_mps[j])]
+        interval, a, c = volume._interval_scalar(0)
+        lo, hi, hit = interval(s, v, a, c)
+        for out, p in zip(graded, windows):
+            out.append((*em_scalar.clip_to_window(lo, hi, hit, p, volume.closed),
+                        *em_scalar.cpa(s, v, p)))
+    return pairs, graded
+
+
 def predict_pairs(pos_m, vel_mps, volume, lookahead_s, margins: Margins | None = None):
     """Predict every pair of N drones that could conflict within the look-ahead.
 
@@ -441,7 +547,16 @@ def predict_pairs(pos_m, vel_mps, volume, lookahead_s, margins: Margins | None =
     prediction covers those K pairs with L = drone i and M = drone j. Pairs that
     cannot conflict may be left out; a pair in conflict never is.
     """
-    lookahead_s = _check_lookahead(lookahead_s)
+    pairs, (prediction,) = predict_pairs_graded(pos_m, vel_mps, volume, (lookahead_s,), margins)
+    return pairs, prediction
+
+
+def predict_pairs_graded(pos_m, vel_mps, volume, lookaheads_s,
+                         margins: Margins | None = None):
+    """`predict_pairs` for several look-aheads at once: (pairs, one Prediction per
+    look-ahead). Pairs are left out only when they cannot conflict within the
+    longest look-ahead."""
+    longest = max(_check_lookahead(p) for p in lookaheads_s)
     pos = np.asarray(pos_m, dtype=float)
     vel = np.asarray(vel_mps, dtype=float)
     if pos.ndim != 2 or pos.shape[1] != 3 or pos.shape != vel.shape:
@@ -449,9 +564,9 @@ def predict_pairs(pos_m, vel_mps, volume, lookahead_s, margins: Margins | None =
     reach = volume.reach_m()
     if margins is not None:
         # Per-drone shares sum per pair: twice the largest share bounds any pair.
-        reach += 2.0 * margins.max_reach_m(lookahead_s)
-    pairs = candidate_pairs(pos, vel, lookahead_s, reach)
+        reach += 2.0 * margins.max_reach_m(longest)
+    pairs = candidate_pairs(pos, vel, longest, reach)
     pair_margins = margins.for_pairs(pairs) if margins is not None else None
     rel_pos = pos[pairs[:, 1]] - pos[pairs[:, 0]]
     rel_vel = vel[pairs[:, 1]] - vel[pairs[:, 0]]
-    return pairs, predict(rel_pos, rel_vel, volume, lookahead_s, pair_margins)
+    return pairs, predict_graded(rel_pos, rel_vel, volume, lookaheads_s, pair_margins)

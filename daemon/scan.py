@@ -27,6 +27,7 @@ from alerts.engine import (
 from alerts.geometry import relative
 from daemon import em
 from daemon.config import Config
+from daemon.geodesy import plot_to_enu
 from daemon.mavlink_units import accuracy_from_gps_raw_int, plot_from_global_position_int
 from daemon.tracker import STATUS_LOST, STATUS_OK, Tracker, TrackState
 
@@ -80,10 +81,10 @@ def drone_margins(config: Config, tracks: list[TrackState]) -> em.Margins | None
 
 
 class ScanLoop:
-    def __init__(self, names: list[str], config: Config):
+    def __init__(self, names: list[str], config: Config, to_enu=plot_to_enu):
         self.names = list(names)
         self.config = config
-        self.tracker = Tracker(self.names, config)
+        self.tracker = Tracker(self.names, config, to_enu)
         self.engine = AlertEngine(config.alerts)
         self.volume = volume_from_config(config)
         self.positions = 0
@@ -108,11 +109,15 @@ class ScanLoop:
         """Feed one message from the drone's autopilot; returns a rejection reason."""
         kind = msg.get_type()
         if kind == "GLOBAL_POSITION_INT":
-            self.positions += 1
-            return self.tracker.add_plot(name, plot_from_global_position_int(msg), arrival_s)
+            return self.on_plot(name, plot_from_global_position_int(msg), arrival_s)
         if kind == "GPS_RAW_INT":
             self.tracker.add_accuracy(name, accuracy_from_gps_raw_int(msg))
         return None
+
+    def on_plot(self, name: str, plot, arrival_s: float) -> str | None:
+        """Feed one position (already in SI units); returns a rejection reason."""
+        self.positions += 1
+        return self.tracker.add_plot(name, plot, arrival_s)
 
     def scan(self, now_s: float) -> ScanResult:
         """Predict every pair at now_s and advance the alert engine."""
@@ -139,44 +144,64 @@ class ScanLoop:
                           tuple(events))
 
     def _observe(self, ok: list[TrackState]) -> dict[tuple[str, str], PairObservation]:
+        """Each pair of tracked drones that could conflict (and each with an alert up),
+        predicted at the caution and the warning look-ahead."""
         if len(ok) < 2:
             return {}
-        pos = np.array([t.pos_m for t in ok])
-        vel = np.array([t.vel_mps for t in ok])
-        margins = drone_margins(self.config, ok)
-        caution_s = self.config.alerts.caution_lookahead_s
-        warning_s = self.config.model.lookahead_s
-        pairs, caution = em.predict_pairs(pos, vel, self.volume, caution_s, margins)
-        index = {t.name: i for i, t in enumerate(ok)}
-        known = {(ok[i].name, ok[j].name) for i, j in pairs.tolist()}
-        extra = [(index[a], index[b]) for a, b in self.engine.active()
-                 if a in index and b in index and (a, b) not in known]
-        if extra:  # an alert up on a pair pruned as unable to meet: still report it
-            extra_pairs = np.array(extra, dtype=np.intp)
-            extra_pred = em.predict(pos[extra_pairs[:, 1]] - pos[extra_pairs[:, 0]],
-                                    vel[extra_pairs[:, 1]] - vel[extra_pairs[:, 0]],
-                                    self.volume, caution_s, _pair_margins(margins, extra_pairs))
-            pairs = np.concatenate([pairs, extra_pairs])
-            caution = _concat(caution, extra_pred)
-        rel_pos = pos[pairs[:, 1]] - pos[pairs[:, 0]]
-        rel_vel = vel[pairs[:, 1]] - vel[pairs[:, 0]]
-        warning = em.predict(rel_pos, rel_vel, self.volume, warning_s,
-                             _pair_margins(margins, pairs))
-        level = np.where(warning.conflict, WARNING, np.where(caution.conflict, CAUTION, NONE))
-        grounded = np.array([on_ground(t, self.config.alerts.ground_height_m) for t in ok])
-        parked = grounded[pairs[:, 0]] & grounded[pairs[:, 1]]
-        level = np.where(parked, NONE, level)  # two drones on the ground cannot collide
-        inside = warning.conflict & (warning.t_in_s == 0.0) & ~parked
+        pairs, caution, warning = self._predict(ok)
+        grounded = [on_ground(t, self.config.alerts.ground_height_m) for t in ok]
         active = self.engine.active()
         detail_all = len(pairs) <= DETAIL_ALL_PAIRS_UP_TO
         out = {}
-        for k, (i, j) in enumerate(pairs.tolist()):
+        for (i, j), (cautioned, t_in, _, t_cpa, cpa_h, cpa_v), (warned, warning_in, *_) in zip(
+                pairs, caution, warning):
+            parked = grounded[i] and grounded[j]  # two drones on the ground cannot collide
+            level = NONE if parked else WARNING if warned else CAUTION if cautioned else NONE
             key = (ok[i].name, ok[j].name)
-            if level[k] == NONE and not detail_all and key not in active:
+            if level == NONE and not detail_all and key not in active:
                 continue
-            out[key] = PairObservation(int(level[k]), bool(inside[k]),
-                                       _details(ok[i], ok[j], rel_pos[k], caution, k))
+            inside = warned and warning_in == 0.0 and not parked
+            out[key] = PairObservation(level, inside,
+                                       _details(ok[i], ok[j], t_in, cpa_h, cpa_v, t_cpa))
         return out
+
+    def _predict(self, ok: list[TrackState]):
+        """(pairs, caution, warning): the (i, j) of `ok` that could conflict, and those
+        with an alert up although pruned; per pair the fields of its caution and its
+        warning prediction as tuples (em.predict_pairs_few's form)."""
+        windows = (self.config.alerts.caution_lookahead_s, self.config.model.lookahead_s)
+        margins = drone_margins(self.config, ok)
+        index = {t.name: i for i, t in enumerate(ok)}
+        active = [(index[a], index[b]) for a, b in self.engine.active()
+                  if a in index and b in index]
+        if margins is None and len(ok) * (len(ok) - 1) // 2 <= em.SCALAR_PAIRS_UP_TO:
+            pos, vel = [t.pos_m for t in ok], [t.vel_mps for t in ok]
+            pairs, graded = em.predict_pairs_few(pos, vel, self.volume, windows)
+            extra = [p for p in active if p not in pairs]
+            if extra:  # an alert up on a pair pruned as unable to meet: still report it
+                more = em.predict_pairs_few(pos, vel, self.volume, windows, extra)[1]
+                pairs = pairs + extra
+                graded = [g + m for g, m in zip(graded, more)]
+            return pairs, graded[0], graded[1]
+        pos = np.array([t.pos_m for t in ok])
+        vel = np.array([t.vel_mps for t in ok])
+        pairs, graded = em.predict_pairs_graded(pos, vel, self.volume, windows, margins)
+        known = set(map(tuple, pairs.tolist()))
+        extra = [p for p in active if p not in known]
+        if extra:  # an alert up on a pair pruned as unable to meet: still report it
+            extra_pairs = np.array(extra, dtype=np.intp)
+            more = em.predict_graded(pos[extra_pairs[:, 1]] - pos[extra_pairs[:, 0]],
+                                     vel[extra_pairs[:, 1]] - vel[extra_pairs[:, 0]],
+                                     self.volume, windows, _pair_margins(margins, extra_pairs))
+            pairs = np.concatenate([pairs, extra_pairs])
+            graded = [_concat(g, m) for g, m in zip(graded, more)]
+        caution, warning = (list(zip(*(getattr(g, f).tolist() for f in PREDICTION_FIELDS)))
+                            for g in graded)
+        return [tuple(p) for p in pairs.tolist()], caution, warning
+
+
+PREDICTION_FIELDS = ("conflict", "t_in_s", "t_out_s", "t_cpa_s", "cpa_horizontal_m",
+                     "cpa_vertical_m")
 
 
 GROUND_SPEED_MPS = 1.0  # slower than this, below ground_height_m: on the ground
@@ -195,19 +220,21 @@ def _pair_margins(margins: em.Margins | None, pairs: np.ndarray) -> em.Margins |
 
 
 def _concat(a: em.Prediction, b: em.Prediction) -> em.Prediction:
-    return em.Prediction(*(np.concatenate([getattr(a, f), getattr(b, f)]) for f in (
-        "conflict", "t_in_s", "t_out_s", "t_cpa_s", "cpa_horizontal_m", "cpa_vertical_m")))
+    return em.Prediction(*(np.concatenate([getattr(a, f), getattr(b, f)])
+                           for f in PREDICTION_FIELDS))
 
 
-def _details(a: TrackState, b: TrackState, rel_pos, pred: em.Prediction, k: int) -> PairDetails:
-    t_in = pred.t_in_s[k]
+def _details(a: TrackState, b: TrackState, t_in_s: float, cpa_horizontal_m: float,
+             cpa_vertical_m: float, t_cpa_s: float) -> PairDetails:
+    """A pair's details from its caution-look-ahead prediction (t_in_s NaN: none)."""
+    rel = [q - p for p, q in zip(a.pos_m, b.pos_m)]
     return PairDetails(
-        time_to_conflict_s=None if np.isnan(t_in) else float(t_in),
-        horizontal_m=float(np.hypot(rel_pos[0], rel_pos[1])),
-        vertical_m=float(abs(rel_pos[2])),
-        cpa_horizontal_m=float(pred.cpa_horizontal_m[k]),
-        cpa_vertical_m=float(pred.cpa_vertical_m[k]),
-        t_cpa_s=float(pred.t_cpa_s[k]),
+        time_to_conflict_s=None if math.isnan(t_in_s) else t_in_s,
+        horizontal_m=float(np.hypot(rel[0], rel[1])),
+        vertical_m=abs(rel[2]),
+        cpa_horizontal_m=cpa_horizontal_m,
+        cpa_vertical_m=cpa_vertical_m,
+        t_cpa_s=t_cpa_s,
         relative={
             a.name: relative(a.pos_m, a.heading_deg, a.vel_mps, b.pos_m),
             b.name: relative(b.pos_m, b.heading_deg, b.vel_mps, a.pos_m),
