@@ -10,7 +10,7 @@ import sys
 from daemon import __version__
 from daemon.config import Config, ConfigError, load_config, with_overrides
 
-EXIT_OK, EXIT_BAD_INPUT = 0, 2
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 DEFAULT_CONFIG = "/etc/uav-stca/uav-stca.toml"
 
 
@@ -76,6 +76,33 @@ def build_parser() -> argparse.ArgumentParser:
                       help="print every event as a JSON line on stdout (the replay schema)")
     demo.add_argument("--no-dashboard", action="store_true",
                       help="no terminal dashboard, event lines only")
+
+    ev = sub.add_parser(
+        "evaluate", help="judge the alerts of recorded flights against what was flown",
+        description="Replay every encounter folder under DIR (one tlog per drone, named "
+        "after the file) and judge each pair against its flown tracks (SIM_STATE where the "
+        "tlogs have it, else the telemetry): hit, late, missed, nuisance, near or quiet. "
+        "Exit 0 when nothing is missed, late or a nuisance, 1 when something is, 2 on bad "
+        "input.")
+    ev.add_argument("dirs", nargs="+", metavar="DIR",
+                    help="an encounter folder, or a folder of them (searched recursively)")
+    ev.add_argument("--config", metavar="FILE", help="TOML configuration (default: built-in)")
+    ev.add_argument("--json", action="store_true",
+                    help="one JSON object per encounter pair, then a summary line")
+    ev.add_argument("--junit", metavar="FILE",
+                    help="also write JUnit XML: one testcase per encounter pair")
+    ev.add_argument("--min-lead-s", type=float, default=None, metavar="S",
+                    help="a warning must come this long before entry to be a hit "
+                    "(default 3; expected.toml may state its own)")
+    ev.add_argument("--nuisance-factor", type=float, default=None, metavar="K",
+                    help="a warning whose pair stayed outside K times the volume is a "
+                    "nuisance (default 2)")
+    ev.add_argument("--sweep", action="append", default=[], metavar="KEY=V1,V2,...",
+                    help="evaluate every combination of these settings (repeatable)")
+    ev.add_argument("--plot", metavar="FILE",
+                    help="with --sweep: a picture of lead against nuisance rate (.png, .svg)")
+    ev.add_argument("--jobs", type=int, default=None, metavar="N",
+                    help="with --sweep: processes (default: every core)")
 
     cc = sub.add_parser("check-config", help="validate a configuration file")
     cc.add_argument("file")
@@ -324,6 +351,182 @@ class _DashboardFor:
         return False
 
 
+def cmd_evaluate(args) -> int:
+    from daemon import evaluate as ev
+
+    def bad(message: str) -> int:
+        print(f"uav-stca evaluate: {message}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+    min_lead = ev.DEFAULT_MIN_LEAD_S if args.min_lead_s is None else args.min_lead_s
+    factor = ev.DEFAULT_NUISANCE_FACTOR if args.nuisance_factor is None \
+        else args.nuisance_factor
+    if not 0 <= min_lead <= 600:
+        return bad(f"--min-lead-s {min_lead:g}: must be in [0, 600] s")
+    if not 1 <= factor <= 100:
+        return bad(f"--nuisance-factor {factor:g}: must be in [1, 100]")
+    if args.plot and not args.sweep:
+        return bad("--plot draws a sweep: give --sweep KEY=V1,V2,...")
+    if args.jobs is not None and args.jobs < 1:
+        return bad(f"--jobs {args.jobs}: must be at least 1")
+    try:
+        config = load_config(args.config) if args.config else Config()
+        encounters = ev.find_encounters(args.dirs)
+        if args.sweep:
+            return _evaluate_sweep(args, config, encounters, min_lead, factor)
+        results = []
+        with _Bar(len(encounters), "evaluate") as bar:
+            for encounter in encounters:
+                results += ev.evaluate_encounter(encounter, config, min_lead, factor)
+                bar()
+    except (ConfigError, ev.EvaluateError) as exc:
+        return bad(str(exc))
+    summary = ev.summary(results)
+    if args.json:
+        from daemon.events import to_json
+
+        for r in results:
+            print(to_json(r.to_dict()))
+        print(to_json(summary), flush=True)
+    else:
+        _print_verdicts(results, summary, args.dirs)
+    if args.junit:
+        try:
+            with open(args.junit, "w") as f:
+                f.write(ev.junit_xml(results))
+        except OSError as exc:
+            return bad(f"--junit {args.junit}: cannot write ({exc.strerror or exc})")
+    return EXIT_OK if summary["passed"] else EXIT_FAILED
+
+
+def _evaluate_sweep(args, config, encounters, min_lead, factor) -> int:
+    from daemon import sweep
+    from daemon.events import to_json
+
+    grid = sweep.settings(config, args.sweep)
+    if args.plot:
+        if not args.plot.lower().endswith((".png", ".svg")):
+            raise ConfigError([f"--plot {args.plot}: must end in .png or .svg"])
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError as exc:
+            raise ConfigError(["--plot needs matplotlib: pip install 'uav-stca[report]'"]) from exc
+    with _Bar(len(grid) * len(encounters), f"sweep: {len(grid)} settings") as bar:
+        per_setting = sweep.run(encounters, grid, min_lead, factor, args.jobs, bar)
+    rows = [sweep.setting_row(s, r) for s, r in zip(grid, per_setting)]
+    if args.json:
+        for row in rows:
+            print(to_json(row))
+    else:
+        _print_sweep(grid, rows, len(encounters))
+    if args.plot:
+        sweep.plot(rows, [s.label for s in grid], args.plot)
+    return EXIT_OK
+
+
+def _print_verdicts(results, summary, roots):
+    from collections import Counter
+
+    from rich.console import Console
+    from rich.table import Table
+
+    from daemon.evaluate import FAILING
+
+    colour = {"hit": "green", "quiet": "green", "near": "yellow", "late": "red",
+              "missed": "bold red", "nuisance": "red"}
+    table = Table(title="uav-stca evaluate", box=None, pad_edge=False)
+    for col, justify in (("encounter", "left"), ("pair", "left"), ("cpa h m", "right"),
+                         ("v m", "right"), ("x vol", "right"), ("in", "right"),
+                         ("lead s", "right"), ("verdict", "left")):
+        table.add_column(col, justify=justify, no_wrap=col != "encounter")
+    for r in results:
+        missing = r.flown_cpa_horizontal_m is None
+        table.add_row(_short(r.encounter, roots) + (" *" if r.stated else ""),
+                      "/".join(r.drones),
+                      "-" if missing else f"{r.flown_cpa_horizontal_m:.2f}",
+                      "-" if missing else f"{r.flown_cpa_vertical_m:.2f}",
+                      "-" if missing else f"{r.flown_cpa_normalized:.2f}",
+                      str(r.entries) if r.entries else "-",
+                      "-" if r.warning_lead_s is None else f"{r.warning_lead_s:.1f}",
+                      f"[{colour[r.verdict]}]{r.verdict}[/]")
+    kinds = Counter(r.truth for r in results)
+    notes = ("cpa: the flown closest approach (horizontal, vertical, and as a fraction of "
+             "the volume: < 1 inside); in: entries; lead: warning before entry; truth: "
+             + ", ".join(f"{n} from {'SIM_STATE' if k == 'sim_state' else 'telemetry'}"
+                         for k, n in sorted(kinds.items()))
+             + ("; * stated by expected.toml" if any(r.stated for r in results) else ""))
+    console = Console()
+    console.print(table)
+    console.print(notes, style="dim")
+    v = summary["verdicts"]
+    failed = sum(v[k] for k in FAILING)
+    lead = summary["warning_lead_median_s"]
+    console.print(f"{summary['pairs']} pairs in {summary['encounters']} encounters: "
+                  + ", ".join(f"{v[k]} {k}" for k in v if v[k])
+                  + (f"; warning lead median {lead:.1f} s" if lead is not None else "")
+                  + ("; [green]all good[/]" if not failed else f"; [red]{failed} failing[/]"))
+
+
+def _short(folder: str, roots) -> str:
+    """A folder relative to the DIR it was found under (the DIR's own name if it is one)."""
+    for root in roots:
+        rel = os.path.relpath(folder, root)
+        if not rel.startswith(".."):
+            return os.path.basename(os.path.normpath(root)) if rel == "." else rel
+    return folder
+
+
+def _print_sweep(grid, rows, encounters: int):
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"uav-stca evaluate --sweep ({encounters} encounters per setting)",
+                  box=None, pad_edge=False)
+    keys = [key for (_, key), _ in grid[0].values] if grid else []
+    stats = ("missed", "late", "nuisance", "near", "hit", "quiet")
+    for col in (*keys, "miss", "late", "nuis", "near", "hit", "quiet", "med s", "p10 s"):
+        table.add_column(col, justify="right", no_wrap=True)
+
+    def num(x):
+        return "-" if x is None else f"{x:.1f}"
+
+    for s, row in zip(grid, rows):
+        table.add_row(*(f"{v:g}" if isinstance(v, float) else str(v) for _, v in s.values),
+                      *(str(row[k]) for k in stats),
+                      num(row["warning_lead_median_s"]), num(row["warning_lead_p10_s"]))
+    table.caption = ("miss(ed), late, nuis(ance), near, hit, quiet: pairs; med s, p10 s: "
+                     "warning lead before entry, median and 10th percentile")
+    Console().print(table)
+
+
+class _Bar:
+    """A rich progress bar on stderr while work goes on (shown on a terminal)."""
+
+    def __init__(self, total: int, what: str):
+        self.total, self.what = total, what
+        self.progress = None
+
+    def __enter__(self):
+        from rich.console import Console
+        from rich.progress import Progress
+
+        console = Console(stderr=True)
+        if console.is_terminal:
+            self.progress = Progress(console=console, transient=True)
+            self.progress.start()
+            self.task = self.progress.add_task(self.what, total=self.total)
+        return self.advance
+
+    def advance(self):
+        if self.progress is not None:
+            self.progress.advance(self.task)
+
+    def __exit__(self, *exc):
+        if self.progress is not None:
+            self.progress.stop()
+        return False
+
+
 def cmd_check_config(args) -> int:
     try:
         config = load_config(args.file)
@@ -349,6 +552,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_run(args)
     if args.command == "demo":
         return cmd_demo(args)
+    if args.command == "evaluate":
+        return cmd_evaluate(args)
     parser.print_help()
     return EXIT_OK
 

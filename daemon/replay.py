@@ -89,6 +89,7 @@ class Recording:
     kinds: np.ndarray
     items: list
     bad: int  # decoded frames dropped for a bad CRC
+    decoded_ids: tuple[int, ...] = tuple(msgid for msgid, _ in DECODERS)
 
 
 def map_tlog(path: str):
@@ -115,7 +116,7 @@ def load_recording(drone: DroneLog, counts: Counter, decoders=DECODERS) -> Recor
     rows, kinds = np.concatenate(rows), np.concatenate(kinds)
     order = np.argsort(rows, kind="stable")
     return Recording(drone, ix, rows[order], kinds[order], [items[k] for k in order.tolist()],
-                     counts["bad_frame"] - before)
+                     counts["bad_frame"] - before, tuple(msgid for msgid, _ in decoders))
 
 
 def replay(drones: list[DroneLog], config: Config,
@@ -137,6 +138,15 @@ def replay(drones: list[DroneLog], config: Config,
         check_tlog(d.path)
     counts: Counter = Counter()
     recordings = [load_recording(d, counts) for d in drones]
+    return replay_recordings(recordings, config, counts, on_scan, on_event, on_progress)[0]
+
+
+def replay_recordings(recordings: list[Recording], config: Config, counts: Counter,
+                      on_scan=None, on_event=None, on_progress=None
+                      ) -> tuple[dict, dict[str, SourceFilter]]:
+    """`replay` of recordings already loaded (counts: what loading them counted);
+    returns (summary, each drone's source filter: which sender was its autopilot)."""
+    drones = [r.drone for r in recordings]
     plots = [item for r in recordings for kind, item in zip(r.kinds.tolist(), r.items)
              if kind == GLOBAL_POSITION_INT]
     loop = ScanLoop([d.name for d in drones], config, to_enu=BatchEnu(plots))
@@ -144,7 +154,8 @@ def replay(drones: list[DroneLog], config: Config,
     locked_at = {d.name: -1 if filters[d.name].locked else None for d in drones}
     ignored: Counter = Counter()
     interval = config.scan.interval_s
-    spans = [(r.index.time_s[0], r.index.time_s[-1]) for r in recordings if len(r.index)]
+    spans = [(float(r.index.time_s[0]), float(r.index.time_s[-1])) for r in recordings
+             if len(r.index)]
     start = min(s[0] for s in spans) if spans else None
     k = 1
     done_bytes = [0] * len(recordings)
@@ -183,7 +194,7 @@ def replay(drones: list[DroneLog], config: Config,
     messages = sum(len(r.index) - r.bad for r in recordings)
     rejected = loop.rejected + counts
     return summary_dict(messages, loop.positions, rejected, ignored, loop.alerts,
-                        loop.engine.active())
+                        loop.engine.active()), filters
 
 
 def _merged(recordings: list[Recording]):
@@ -211,7 +222,7 @@ def _not_decoded_ignored(rec: Recording, source: SourceFilter, locked_at: int | 
     ix = rec.index
     other = np.ones(len(ix), dtype=bool)
     other[rec.rows] = False
-    for msgid, _ in DECODERS:  # decodable frames dropped for a bad CRC were counted
+    for msgid in rec.decoded_ids:  # decodable frames dropped for a bad CRC were counted
         other &= ix.msgid != msgid
     numbers = np.arange(len(ix))
     before = other if locked_at is None else other & (numbers < locked_at)

@@ -1,0 +1,326 @@
+"""`uav-stca evaluate`: judge the alerts of recorded flights against what was flown.
+
+An encounter is a folder holding one tlog per drone link (the drone named after
+the file). Each is replayed through the real pipeline (daemon.replay) and its
+truth measured from the recording itself (daemon.truth). Per pair, a verdict:
+
+- hit: the volume was entered, and a warning was up at least min_lead_s before;
+- late: entered, but the warning came less than min_lead_s before, or only after;
+- missed: entered, and no warning was up or raised while inside;
+- nuisance: a warning, but the flown closest approach stayed outside K times the
+  volume (normalised distance > K);
+- near: a warning, and the flown closest approach was inside K times the volume
+  but never inside the volume itself: worth hearing about;
+- quiet: no warning and no entry.
+
+A pair that enters several times gets the worst verdict of its entries. An
+optional expected.toml in the folder states the truth instead (a flight judged
+by its crew, a recording whose telemetry is known to be off):
+
+    conflict = true        # the volume was entered (true) or not (false)
+    min_lead_s = 3.0       # this encounter's minimum lead
+    [[pairs]]              # per pair, the same keys, overriding the ones above
+    drones = ["drone1", "drone2"]
+    conflict = false
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections import Counter
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from xml.etree import ElementTree
+
+from daemon import truth as truth_mod
+from daemon.config import Config
+from daemon.events import event_to_dict
+from daemon.replay import DroneLog, TlogError, check_tlog, load_recording, replay_recordings
+from daemon.scan import volume_from_config
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+VERDICTS = ("hit", "late", "missed", "nuisance", "near", "quiet")
+FAILING = ("missed", "late", "nuisance")
+WORST_FIRST = ("missed", "late", "hit")  # over several entries of one pair
+DEFAULT_MIN_LEAD_S = 3.0
+DEFAULT_NUISANCE_FACTOR = 2.0
+EXPECTED_KEYS = {"conflict": bool, "min_lead_s": (int, float)}
+
+
+class EvaluateError(ValueError):
+    """Input that cannot be evaluated; the message is one line for the user."""
+
+
+@dataclass(frozen=True)
+class Encounter:
+    folder: Path
+    tlogs: tuple[Path, ...]
+    expected: dict  # parsed expected.toml, {} without one
+
+    @property
+    def name(self) -> str:
+        return str(self.folder)
+
+    def drones(self) -> list[DroneLog]:
+        return [DroneLog(p.stem, str(p)) for p in self.tlogs]
+
+
+@dataclass(frozen=True)
+class PairResult:
+    """One pair of one encounter: the JSON line of `evaluate --json`."""
+
+    encounter: str
+    drones: tuple[str, str]
+    verdict: str
+    truth: str  # "sim_state" or "telemetry"
+    stated: bool  # expected.toml stated the truth
+    flown_cpa_horizontal_m: float | None
+    flown_cpa_vertical_m: float | None
+    flown_cpa_normalized: float | None
+    flown_cpa_unix_s: float | None
+    first_entry_unix_s: float | None
+    entries: int
+    warnings: int
+    first_warning_unix_s: float | None
+    warning_lead_s: float | None
+    min_lead_s: float
+
+    def to_dict(self) -> dict:
+        out = asdict(self)
+        out["drones"] = list(self.drones)
+        for key, value in out.items():
+            if isinstance(value, float):
+                out[key] = round(value, 3) + 0.0
+        return out
+
+
+# --- finding encounters -------------------------------------------------------
+
+
+def find_encounters(dirs: list[str]) -> list[Encounter]:
+    """Every folder under dirs that holds tlogs, sorted; EvaluateError on bad input."""
+    found = []
+    for d in dirs:
+        root = Path(d)
+        if not root.is_dir():
+            raise EvaluateError(f"{d}: not a folder")
+        for folder, _, files in sorted(os.walk(root)):
+            tlogs = sorted(Path(folder) / f for f in files if f.endswith(".tlog"))
+            if tlogs:
+                found.append(_encounter(Path(folder), tuple(tlogs)))
+    if not found:
+        raise EvaluateError(f"no tlogs under {', '.join(dirs)}")
+    return found
+
+
+def _encounter(folder: Path, tlogs: tuple[Path, ...]) -> Encounter:
+    if len(tlogs) < 2:
+        raise EvaluateError(f"{folder}: one tlog ({tlogs[0].name}); an encounter needs one "
+                            "tlog per drone, at least two")
+    for path in tlogs:
+        try:
+            check_tlog(str(path))
+        except TlogError as exc:
+            raise EvaluateError(str(exc)) from exc
+    return Encounter(folder, tlogs, _expected(folder / "expected.toml"))
+
+
+def _expected(path: Path) -> dict:
+    if not path.exists():
+        return {}
+    try:
+        doc = tomllib.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise EvaluateError(f"{path}: cannot read ({exc})") from exc
+    for where, table in [("", doc)] + [(f"[[pairs]] {i + 1}: ", p)
+                                       for i, p in enumerate(doc.get("pairs", []))]:
+        for key, value in table.items():
+            if key == "pairs" and not where:
+                continue
+            if key == "drones" and where:
+                if not (isinstance(value, list) and len(value) == 2):
+                    raise EvaluateError(f"{path}: {where}drones = {value!r}: must be a list "
+                                        "of two drone names")
+                continue
+            kind = EXPECTED_KEYS.get(key)
+            if kind is None:
+                raise EvaluateError(f"{path}: {where}{key}: unknown key (known: "
+                                    f"{', '.join(EXPECTED_KEYS)}{', pairs' if not where else ''})")
+            if not isinstance(value, kind) or isinstance(value, bool) != (kind is bool):
+                raise EvaluateError(f"{path}: {where}{key} = {value!r}: must be "
+                                    f"{'true or false' if kind is bool else 'a number'}")
+            if key == "min_lead_s" and not 0 <= value <= 600:
+                raise EvaluateError(f"{path}: {where}min_lead_s = {value!r}: must be in [0, 600]")
+    return doc
+
+
+def stated_for(expected: dict, pair: tuple[str, str]) -> dict:
+    """The expected.toml keys that apply to a pair (its [[pairs]] entry over the top)."""
+    out = {k: v for k, v in expected.items() if k != "pairs"}
+    for entry in expected.get("pairs", []):
+        if set(entry.get("drones", ())) == set(pair):
+            out.update({k: v for k, v in entry.items() if k != "drones"})
+    return out
+
+
+# --- judging ----------------------------------------------------------------------
+
+
+def warning_spans(events: list[dict], pair: tuple[str, str]) -> list[tuple[float, float]]:
+    """(start, end) of each time the pair's alert was at the warning level (end: inf
+    while still up at the end of the recording)."""
+    spans, start = [], None
+    for e in events:
+        if tuple(e.get("drones", ())) != pair:
+            continue
+        at_warning = e["event"] == "alert" and e["level"] == "warning"
+        if at_warning and start is None:
+            start = e["time_unix_s"]
+        elif not at_warning and start is not None and e["event"] in ("alert", "clear"):
+            spans.append((start, e["time_unix_s"]))
+            start = None
+    if start is not None:
+        spans.append((start, math.inf))
+    return spans
+
+
+def judge_entry(entry: tuple[float, float], spans, min_lead_s: float
+                ) -> tuple[str, float | None]:
+    """(verdict, lead before entry) for one stay inside the volume."""
+    t_in, t_out = entry
+    up = [s for s, e in spans if s <= t_in < e]
+    if up:
+        lead = t_in - max(up)
+        return ("hit" if lead >= min_lead_s else "late"), lead
+    during = [s for s, _ in spans if t_in < s <= t_out]
+    if during:
+        return "late", t_in - min(during)
+    return "missed", None
+
+
+def judge(pair_truth: truth_mod.PairTruth, spans, min_lead_s: float, nuisance_factor: float,
+          stated: dict) -> tuple[str, tuple, float | None]:
+    """(verdict, entries judged, lead of the first entry) for one pair."""
+    entries = pair_truth.entries
+    if "conflict" in stated:
+        if stated["conflict"] and not entries:  # stated, not measured: at the closest approach
+            t = pair_truth.cpa_time_s
+            entries = ((t, t),) if t is not None else ()
+        elif not stated["conflict"]:
+            entries = ()
+    if entries:
+        judged = [judge_entry(e, spans, min_lead_s) for e in entries]
+        verdict = min((v for v, _ in judged), key=WORST_FIRST.index)
+        return verdict, entries, judged[0][1]
+    if not spans:
+        return "quiet", entries, None
+    d = pair_truth.cpa_normalized
+    return ("nuisance" if d is None or d > nuisance_factor else "near"), entries, None
+
+
+def evaluate_encounter(encounter: Encounter, config: Config,
+                       min_lead_s: float = DEFAULT_MIN_LEAD_S,
+                       nuisance_factor: float = DEFAULT_NUISANCE_FACTOR) -> list[PairResult]:
+    """Replay one encounter and judge each of its pairs."""
+    counts: Counter = Counter()
+    try:
+        recordings = [load_recording(d, counts) for d in encounter.drones()]
+    except TlogError as exc:
+        raise EvaluateError(str(exc)) from exc
+    events = []
+    _, sources = replay_recordings(recordings, config, counts,
+                                   on_event=lambda e: events.append(event_to_dict(e)))
+    kind, tracks = truth_mod.tracks_of(recordings, sources)
+    volume = volume_from_config(config)
+    names = [r.drone.name for r in recordings]
+    out = []
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            pair = (a, b)
+            stated = stated_for(encounter.expected, pair)
+            flown = truth_mod.pair_truth(tracks[a], tracks[b], volume,
+                                         config.alerts.ground_height_m)
+            spans = warning_spans(events, pair)
+            lead_needed = float(stated.get("min_lead_s", min_lead_s))
+            verdict, entries, lead = judge(flown, spans, lead_needed, nuisance_factor, stated)
+            out.append(PairResult(
+                encounter.name, pair, verdict, kind, bool(stated), flown.cpa_horizontal_m,
+                flown.cpa_vertical_m, flown.cpa_normalized, flown.cpa_time_s,
+                entries[0][0] if entries else None, len(entries), len(spans),
+                spans[0][0] if spans else None, lead, lead_needed))
+    return out
+
+
+# --- reporting --------------------------------------------------------------------
+
+
+def percentile(values: list[float], q: float) -> float | None:
+    """The q-th percentile (linear interpolation), None for no values."""
+    if not values:
+        return None
+    values = sorted(values)
+    pos = (len(values) - 1) * q / 100.0
+    lo = math.floor(pos)
+    hi = min(lo + 1, len(values) - 1)
+    return values[lo] + (values[hi] - values[lo]) * (pos - lo)
+
+
+def summary(results: list[PairResult]) -> dict:
+    """The last JSON line: counts per verdict, lead statistics, whether CI passes."""
+    verdicts = Counter(r.verdict for r in results)
+    leads = [r.warning_lead_s for r in results if r.warning_lead_s is not None]
+    safe = sum(verdicts[v] for v in ("nuisance", "near", "quiet"))
+    return {
+        "event": "summary",
+        "encounters": len({r.encounter for r in results}),
+        "pairs": len(results),
+        "verdicts": {v: verdicts[v] for v in VERDICTS},
+        "warning_lead_median_s": _round(percentile(leads, 50)),
+        "warning_lead_p10_s": _round(percentile(leads, 10)),
+        "nuisance_rate": _round(verdicts["nuisance"] / safe) if safe else None,
+        "passed": not any(verdicts[v] for v in FAILING),
+    }
+
+
+def _round(x):
+    return None if x is None else round(x, 3) + 0.0
+
+
+def junit_xml(results: list[PairResult], seconds: float = 0.0) -> str:
+    """JUnit XML: one testsuite, one testcase per encounter pair, a failure for
+    missed, late and nuisance (GitLab and Jenkins render it)."""
+    failures = sum(r.verdict in FAILING for r in results)
+    suite = ElementTree.Element("testsuite", name="uav-stca evaluate", tests=str(len(results)),
+                                failures=str(failures), errors="0", time=f"{seconds:.3f}")
+    for r in results:
+        case = ElementTree.SubElement(suite, "testcase", classname=r.encounter,
+                                      name=" / ".join(r.drones), time="0")
+        text = describe(r)
+        if r.verdict in FAILING:
+            failure = ElementTree.SubElement(case, "failure", type=r.verdict,
+                                             message=f"{r.verdict}: {text}")
+            failure.text = text
+        else:
+            ElementTree.SubElement(case, "system-out").text = f"{r.verdict}: {text}"
+    ElementTree.indent(suite)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ElementTree.tostring(
+        suite, encoding="unicode") + "\n"
+
+
+def describe(r: PairResult) -> str:
+    """One line on what was flown and warned."""
+    if r.flown_cpa_horizontal_m is None:
+        flown = "no overlapping tracks"
+    else:
+        flown = (f"closest {r.flown_cpa_horizontal_m:.2f} m / {r.flown_cpa_vertical_m:.2f} m "
+                 f"({r.flown_cpa_normalized:.2f} of the volume)")
+    if r.first_entry_unix_s is not None:
+        flown += f", entered {r.entries}x"
+    warned = (f"warning {r.warning_lead_s:.1f} s before entry" if r.warning_lead_s is not None
+              else f"{r.warnings} warning(s)" if r.warnings else "no warning")
+    return f"{flown}; {warned} (truth: {r.truth}{', stated' if r.stated else ''})"
