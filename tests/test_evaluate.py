@@ -1,0 +1,242 @@
+"""`uav-stca evaluate`: verdicts on the recorded corpus and on synthetic encounters
+made for each verdict, JUnit XML, exit status, expected.toml, bad input, sweeps."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+from xml.etree import ElementTree
+
+import pytest
+
+from daemon.cli import main
+from tests.mavlink_fixtures import flight
+
+ROOT = Path(__file__).resolve().parent.parent
+RECORDED = ROOT / "sitl_scenarios" / "recorded"
+T0 = 1_797_000_000.0
+
+# What each recorded encounter is, with the default settings (p = 10 s, a warning at
+# least 3 s before entry): tail_climb's climb starts 3 s before the closest approach,
+# and constant velocity warns only 1 s before entry: late.
+RECORDED_VERDICTS = {
+    "a_head_on_same_alt": "hit", "approach_stop_3m": "hit", "b_crossing_90deg_vsep10": "quiet",
+    "c_parallel_15m": "quiet", "circling_opposite": "hit", "crossing_miss_12m": "quiet",
+    "crossing_same_alt": "hit", "crossing_vsep10": "quiet", "d_hover_approach_stop_3m": "hit",
+    "head_on": "hit", "hover_point_pass": "hit", "overtake": "hit", "parallel_15m": "quiet",
+    "sim_head_on_gps_noise": "hit", "tail_climb": "late", "vertical_stack": "quiet",
+    "wing_sides": "quiet",
+}
+
+
+def run(capsys, *argv):
+    code = main(["evaluate", *map(str, argv)])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def lines(out):
+    rows = [json.loads(line) for line in out.splitlines()]
+    return rows[:-1], rows[-1]
+
+
+def test_every_recorded_encounter_gets_its_verdict_and_the_late_one_fails_the_run(capsys):
+    code, out, _ = run(capsys, RECORDED, "--json")
+    pairs, summary = lines(out)
+    assert {Path(p["encounter"]).name: p["verdict"] for p in pairs} == RECORDED_VERDICTS
+    assert code == 1 and summary["passed"] is False and summary["verdicts"]["late"] == 1
+    for p in pairs:
+        assert p["drones"] == ["drone1", "drone2"]
+        assert p["truth"] == ("telemetry" if "sim_" in p["encounter"] else "sim_state")
+        if p["verdict"] == "hit":
+            assert p["warning_lead_s"] >= 3.0 and p["first_entry_unix_s"] is not None
+            assert p["flown_cpa_horizontal_m"] < 5.0
+        if p["verdict"] == "quiet":
+            assert p["first_entry_unix_s"] is None and p["warning_lead_s"] is None
+
+
+def test_a_lower_minimum_lead_passes_the_corpus(capsys):
+    code, out, _ = run(capsys, RECORDED, "--json", "--min-lead-s", "0.5")
+    assert code == 0 and lines(out)[1]["passed"] is True
+
+
+def test_junit_has_one_testcase_per_pair_and_a_failure_for_the_late_one(tmp_path, capsys):
+    junit = tmp_path / "evaluate.xml"
+    code, _, _ = run(capsys, RECORDED, "--junit", junit)
+    suite = ElementTree.parse(junit).getroot()
+    assert code == 1 and suite.tag == "testsuite"
+    cases = suite.findall("testcase")
+    assert len(cases) == len(RECORDED_VERDICTS) == int(suite.get("tests"))
+    failed = [c for c in cases if c.find("failure") is not None]
+    assert [Path(c.get("classname")).name for c in failed] == ["tail_climb"]
+    assert failed[0].find("failure").get("type") == "late"
+    assert suite.get("failures") == "1"
+
+
+def line(start, end, duration_s):
+    """A straight flight from start to end (ENU m) over duration_s."""
+    vel = tuple((e - s) / duration_s for s, e in zip(start, end))
+
+    def at(t):
+        t = min(t, duration_s)
+        return tuple(s + v * t for s, v in zip(start, vel)), vel
+    return at
+
+
+def turn_away(start, vel, turn_at_s, new_vel):
+    """Flies vel until turn_at_s, then new_vel (an instant turn)."""
+    def at(t):
+        if t <= turn_at_s:
+            return tuple(s + v * t for s, v in zip(start, vel)), vel
+        p = [s + v * turn_at_s for s, v in zip(start, vel)]
+        return tuple(q + v * (t - turn_at_s) for q, v in zip(p, new_vel)), new_vel
+    return at
+
+
+def encounter(folder: Path, a, b, duration_s=30.0, truth=False, **kw) -> Path:
+    """Two drones' tlogs in folder (SIM_STATE along the same tracks if truth)."""
+    folder.mkdir(parents=True)
+    for name, track, sysid in (("alpha", a, 1), ("bravo", b, 2)):
+        flight(folder / f"{name}.tlog", T0, track, duration_s, sysid=sysid,
+               truth=(lambda t, track=track: track(t)[0]) if truth else None, **kw.get(name, {}))
+    return folder
+
+
+def verdict_of(capsys, folder, *extra):
+    code, out, err = run(capsys, folder, "--json", *extra)
+    pairs, summary = lines(out)
+    assert len(pairs) == 1, err
+    return code, pairs[0]
+
+
+def test_a_head_on_conflict_is_a_hit_with_its_lead(tmp_path, capsys):
+    folder = encounter(tmp_path / "head_on", line((-60, 0, 10), (60, 0, 10), 24),
+                       line((60, 1, 10), (-60, 1, 10), 24))
+    code, pair = verdict_of(capsys, folder)
+    assert code == 0 and pair["verdict"] == "hit" and pair["truth"] == "telemetry"
+    # Entry when 10 m/s closing brings them within sqrt(24) m of the 1 m miss line.
+    assert pair["first_entry_unix_s"] == pytest.approx(T0 + 0.01 + (120 - math.sqrt(24)) / 10,
+                                                       abs=0.05)
+    assert 3.0 <= pair["warning_lead_s"] <= 10.5
+
+
+def test_the_same_head_on_with_a_higher_minimum_lead_is_late(tmp_path, capsys):
+    folder = encounter(tmp_path / "head_on", line((-60, 0, 10), (60, 0, 10), 24),
+                       line((60, 1, 10), (-60, 1, 10), 24))
+    code, pair = verdict_of(capsys, folder, "--min-lead-s", "15")
+    assert code == 1 and pair["verdict"] == "late" and pair["min_lead_s"] == 15.0
+
+
+def test_warned_then_turned_away_far_is_a_nuisance_and_near_is_near(tmp_path, capsys):
+    # Head-on until 7 s (warned: a conflict 5 s ahead), then both turn away north/south.
+    a = turn_away((-60, 0, 10), (5, 0, 0), 7.0, (5, -4, 0))
+    far = turn_away((60, 0.5, 10), (-5, 0, 0), 7.0, (-5, 4, 0))
+    code, pair = verdict_of(capsys, encounter(tmp_path / "far", a, far))
+    assert pair["verdict"] == "nuisance" and code == 1
+    assert pair["warnings"] >= 1 and pair["flown_cpa_normalized"] > 2.0
+    # Turning away later and more gently, they pass 6-10 m apart: near, not failing.
+    a = turn_away((-60, 0, 10), (5, 0, 0), 9.5, (5, -1.2, 0))
+    close = turn_away((60, 0.5, 10), (-5, 0, 0), 9.5, (-5, 1.2, 0))
+    code, pair = verdict_of(capsys, encounter(tmp_path / "close", a, close))
+    assert pair["verdict"] == "near" and code == 0
+    assert 1.0 < pair["flown_cpa_normalized"] <= 2.0
+
+
+def test_a_conflict_flown_after_the_telemetry_stopped_is_missed(tmp_path, capsys):
+    # SIM_STATE (the truth) goes on; bravo's GLOBAL_POSITION_INT stops at 3 s: the
+    # daemon lost the track and could not warn.
+    folder = encounter(tmp_path / "deaf", line((-60, 0, 10), (60, 0, 10), 24),
+                       line((60, 1, 10), (-60, 1, 10), 24), truth=True,
+                       bravo={"telemetry_until_s": 3.0})
+    code, pair = verdict_of(capsys, folder)
+    assert pair["truth"] == "sim_state" and pair["verdict"] == "missed" and code == 1
+    assert pair["warning_lead_s"] is None and pair["first_entry_unix_s"] is not None
+
+
+def test_a_safe_pass_is_quiet(tmp_path, capsys):
+    folder = encounter(tmp_path / "apart", line((-60, 0, 10), (60, 0, 10), 24),
+                       line((60, 20, 10), (-60, 20, 10), 24))
+    code, pair = verdict_of(capsys, folder)
+    assert code == 0 and pair["verdict"] == "quiet" and pair["warnings"] == 0
+
+
+def test_expected_toml_states_the_truth(tmp_path, capsys):
+    folder = encounter(tmp_path / "head_on", line((-60, 0, 10), (60, 0, 10), 24),
+                       line((60, 1, 10), (-60, 1, 10), 24))
+    (folder / "expected.toml").write_text("conflict = false\n")
+    code, pair = verdict_of(capsys, folder)  # warned, stated no conflict, flown inside
+    assert pair["stated"] is True and pair["verdict"] == "near" and pair["entries"] == 0
+    (folder / "expected.toml").write_text(
+        'min_lead_s = 1.0\n[[pairs]]\ndrones = ["bravo", "alpha"]\nmin_lead_s = 12.0\n')
+    code, pair = verdict_of(capsys, folder)  # the pair's own entry wins
+    assert pair["min_lead_s"] == 12.0 and pair["verdict"] == "late"
+    safe = encounter(tmp_path / "apart", line((-60, 0, 10), (60, 0, 10), 24),
+                     line((60, 20, 10), (-60, 20, 10), 24))
+    (safe / "expected.toml").write_text("conflict = true\n")
+    code, pair = verdict_of(capsys, safe)  # stated a conflict, nothing warned
+    assert pair["verdict"] == "missed" and code == 1
+
+
+@pytest.mark.parametrize("setup, message", [
+    ("one_tlog", "one tlog"),
+    ("not_a_tlog", "not a tlog"),
+    ("bad_expected", "colour: unknown key"),
+    ("bad_expected_value", "conflict = 'yes': must be true or false"),
+    ("no_tlogs", "no tlogs under"),
+    ("missing", "not a folder"),
+])
+def test_bad_input_exits_2_with_one_clear_line(tmp_path, capsys, setup, message):
+    folder = tmp_path / "enc"
+    if setup != "missing":
+        folder.mkdir()
+    good = flight(tmp_path / "good.tlog", T0, line((0, 0, 10), (10, 0, 10), 5), 5)
+    if setup in ("one_tlog", "not_a_tlog", "bad_expected", "bad_expected_value"):
+        (folder / "alpha.tlog").write_bytes(good.read_bytes())
+    if setup != "one_tlog" and setup not in ("no_tlogs", "missing"):
+        (folder / "bravo.tlog").write_bytes(
+            b"not a tlog at all" if setup == "not_a_tlog" else good.read_bytes())
+    if setup == "bad_expected":
+        (folder / "expected.toml").write_text("colour = 'red'\n")
+    if setup == "bad_expected_value":
+        (folder / "expected.toml").write_text("conflict = 'yes'\n")
+    code, out, err = run(capsys, folder)
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and message in err, err
+
+
+def test_folders_of_encounters_are_found_recursively(tmp_path, capsys):
+    encounter(tmp_path / "site" / "monday" / "one", line((-60, 0, 10), (60, 0, 10), 24),
+              line((60, 1, 10), (-60, 1, 10), 24))
+    encounter(tmp_path / "site" / "tuesday", line((-60, 0, 10), (60, 0, 10), 24),
+              line((60, 20, 10), (-60, 20, 10), 24))
+    code, out, _ = run(capsys, tmp_path / "site", "--json")
+    pairs, summary = lines(out)
+    assert [Path(p["encounter"]).name for p in pairs] == ["one", "tuesday"]
+    assert summary["encounters"] == 2 and code == 0
+
+
+def test_a_sweep_runs_every_combination_on_two_cores_and_plots(tmp_path):
+    plot = tmp_path / "sweep.png"
+    proc = subprocess.run(
+        [sys.executable, "-m", "daemon.cli", "evaluate", str(RECORDED / "head_on"),
+         str(RECORDED / "parallel_15m"), "--sweep", "lookahead_s=6,10",
+         "--sweep", "interval_s=0.25,0.5", "--jobs", "2", "--json", "--plot", str(plot)],
+        capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    rows = [json.loads(line) for line in proc.stdout.splitlines()]
+    assert [(r["setting"]["model.lookahead_s"], r["setting"]["scan.interval_s"])
+            for r in rows] == [(6.0, 0.25), (6.0, 0.5), (10.0, 0.25), (10.0, 0.5)]
+    for r in rows:
+        assert r["hit"] == 1 and r["quiet"] == 1 and r["passed"]
+    # A longer look-ahead warns earlier.
+    assert rows[2]["warning_lead_median_s"] > rows[0]["warning_lead_median_s"]
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_sweep_of_an_unknown_key_or_bad_value_names_it(capsys):
+    for sweep, message in (("colour=1,2", "--sweep colour: no such key"),
+                           ("lookahead_s=0.1", "[model] lookahead_s = 0.1"),
+                           ("velocity=psychic", "[tracker] velocity = 'psychic'")):
+        code, _, err = run(capsys, RECORDED / "head_on", "--sweep", sweep)
+        assert code == 2 and message in err, err
