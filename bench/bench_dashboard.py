@@ -21,8 +21,8 @@ from rich.console import Console
 
 from daemon.config import Config
 from daemon.dashboard import DashboardState, render
+from daemon.player import autopilot_messages
 from daemon.scan import ScanLoop
-from sitl_scenarios.player import autopilot_messages
 
 ROOT = Path(__file__).resolve().parent.parent
 FOLDER = ROOT / "sitl_scenarios" / "recorded" / "a_head_on_same_alt"

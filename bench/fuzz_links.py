@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from daemon.config import DroneConfig  # noqa: E402
 from daemon.links import Link  # noqa: E402
 from daemon.mavlink_io import mavlink, mavutil  # noqa: E402
-from sitl_scenarios.player import free_udp_port  # noqa: E402
+from daemon.player import free_udp_port  # noqa: E402
 from tests.hostile import Flood, Hostile, gpi, heartbeat  # noqa: E402
 
 

@@ -1,7 +1,8 @@
 """`uav-stca demo`: the live daemon on two simulated drones, no hardware.
 
 Two vehicles play the recorded ArduPilot SITL head-on encounter shipped with
-the package (sitl_scenarios/recorded/a_head_on_same_alt) as live MAVLink over
+the package (daemon/data/demo_head_on: the autopilots' frames around the closest
+approach of sitl_scenarios/recorded/a_head_on_same_alt) as live MAVLink over
 loopback UDP, at recorded pace, each from its own socket as an autopilot's
 telemetry port would. The daemon is the real one (`uav-stca run`'s Service):
 links, tracker, scan loop, alert engine, STATUSTEXT back to each "vehicle".
@@ -14,11 +15,10 @@ import json
 import threading
 from pathlib import Path
 
-import sitl_scenarios
 from daemon.config import config_from_dict
-from sitl_scenarios.player import free_udp_port
+from daemon.player import TlogPlayer, autopilot_frames, free_udp_port
 
-SCENARIO = Path(sitl_scenarios.__file__).parent / "recorded" / "a_head_on_same_alt"
+ENCOUNTER = Path(__file__).resolve().parent / "data" / "demo_head_on"
 BEFORE_CPA_S, AFTER_CPA_S = 25.0, 8.0
 LINGER_S = 2.0  # after the players finish: let the last scans and the clear go out
 
@@ -35,17 +35,16 @@ def demo_config(ports: list[int]):
 
 def head_on_cpa_unix() -> float:
     """When the recorded head-on encounter's drones were closest (tlog time)."""
-    return json.loads((SCENARIO / "scenario.json").read_text())["closest_approach"]["time_unix"]
+    return json.loads((ENCOUNTER / "encounter.json").read_text())["closest_approach_unix_s"]
 
 
 def players(ports: list[int], before_s: float = BEFORE_CPA_S, after_s: float = AFTER_CPA_S):
     """Two TlogPlayers of the head-on encounter, from before_s before its closest
-    approach to after_s after, sending to the given loopback ports, in step."""
-    from sitl_scenarios.player import TlogPlayer, autopilot_frames
-
+    approach to after_s after (within the 30 s before and 10 s after shipped), sending
+    to the given loopback ports, in step."""
     cpa = head_on_cpa_unix()
     start = cpa - before_s
-    return [TlogPlayer(autopilot_frames(str(SCENARIO / f"drone{i + 1}.tlog"), start,
+    return [TlogPlayer(autopilot_frames(str(ENCOUNTER / f"drone{i + 1}.tlog"), start,
                                         cpa + after_s),
                        ("127.0.0.1", port), tlog_origin=start)
             for i, port in enumerate(ports)]

@@ -16,7 +16,8 @@ def recorded_folder(scenario: Scenario):
         raise ScenarioError(f"{scenario.name}: no recorded tlogs (set recorded = \"folder\")")
     folder = HERE / "recorded" / scenario.recorded
     if not folder.is_dir():
-        raise ScenarioError(f"{scenario.name}: {folder} does not exist")
+        raise ScenarioError(f"{scenario.name}: {folder} does not exist (the recordings are in "
+                            "the source tree, not in an installed wheel: run from a checkout)")
     return folder
 
 

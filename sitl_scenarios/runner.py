@@ -28,10 +28,10 @@ from pathlib import Path
 
 import pymap3d
 
+from daemon.player import free_udp_port
 from sitl_scenarios.ardupilot import NoSitl, find_arducopter
 from sitl_scenarios.delivery import delivery_problems, received_alerts, received_traffic
 from sitl_scenarios.measure import check_outcome, closest_approach, warning_lead_s
-from sitl_scenarios.player import free_udp_port
 from sitl_scenarios.scenario import Scenario
 from sitl_scenarios.sim_vehicle import (
     MAV_CMD_DO_CHANGE_SPEED,

@@ -38,9 +38,9 @@ from pathlib import Path
 
 import pymap3d
 
+from daemon.player import free_udp_port
 from sitl_scenarios.ardupilot import Autopilot, Home, Router, find_router, free_instances
 from sitl_scenarios.ground_station import Rendezvous, fly
-from sitl_scenarios.player import free_udp_port
 from sitl_scenarios.relay import TcpRelay, UdpRelay
 from sitl_scenarios.scenario import Scenario
 

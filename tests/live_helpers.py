@@ -7,8 +7,8 @@ import threading
 import time
 
 from daemon.config import config_from_dict
+from daemon.player import free_udp_port  # noqa: F401 (tests import it from here)
 from daemon.service import Service
-from sitl_scenarios.player import free_udp_port  # noqa: F401 (tests import it from here)
 
 
 def free_tcp_port() -> int:

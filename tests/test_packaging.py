@@ -4,6 +4,7 @@ import configparser
 import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -46,3 +47,17 @@ def test_dockerfile_runs_as_a_numeric_non_root_user():
     users = re.findall(r"^USER\s+(\S+)", text, re.M)
     assert users and users[-1].split(":")[0] not in ("0", "root")
     assert "--network host" in text
+
+
+def test_the_product_imports_neither_its_test_scenarios_nor_alerts_anything_of_daemon():
+    # The demo used to play its tlogs with sitl_scenarios' player, and alerts/ took its
+    # settings types from daemon.config while daemon/ imports alerts/.
+    code = ("import importlib, pkgutil, sys, daemon, alerts\n"
+            "for pkg in (daemon, alerts):\n"
+            "    for m in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + '.'):\n"
+            "        importlib.import_module(m.name)\n"
+            "assert not [m for m in sys.modules if m.startswith('sitl_scenarios')], sys.modules\n")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=60)
+    code = ("import sys, alerts.engine, alerts.operator, alerts.geometry\n"
+            "assert not [m for m in sys.modules if m.startswith('daemon')]\n")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=60)

@@ -1,4 +1,4 @@
-"""Simulated vehicles: a tlog played back as a live MAVLink link.
+"""A tlog played back as a live MAVLink link (the demo's vehicles, and the tests').
 
 `TlogPlayer` sends the autopilot's own frames of one recorded tlog (the ground
 station's frames are left out) over UDP at the recorded pace, optionally faster,
