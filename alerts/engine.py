@@ -14,8 +14,18 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Protocol
 
-from daemon.config import AlertsConfig
+
+class AlertRules(Protocol):
+    """What the engine is told (daemon.config.AlertsConfig is one): a level is raised
+    when raise_scans of the last window_scans scans call for it, and lowered or
+    cleared after hold_s (s) without a call."""
+
+    raise_scans: int
+    window_scans: int
+    hold_s: float
+
 
 LEVELS = ("none", "caution", "warning")
 NONE, CAUTION, WARNING = 0, 1, 2
@@ -75,7 +85,7 @@ class _PairState:
 
 
 class AlertEngine:
-    def __init__(self, config: AlertsConfig):
+    def __init__(self, config: AlertRules):
         self.config = config
         self._pairs: dict[tuple[str, str], _PairState] = {}
 

@@ -12,9 +12,17 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from typing import Protocol
 
 from alerts.engine import AlertEvent, PairDetails
-from daemon.config import OutputConfig
+
+
+class NoticeRules(Protocol):
+    """What the notifier is told (daemon.config.OutputConfig is one): repeat an active
+    alert every repeat_s (s), at most max_per_s messages per link per second."""
+
+    repeat_s: float
+    max_per_s: int
 
 STATUSTEXT_LEN = 50
 
@@ -86,7 +94,7 @@ def statustext_chunks(text: str, chunk_id: int) -> list[tuple[bytes, int, int]]:
 class OperatorNotifier:
     """Turns scans into Notices, with repeats and a per-link rate limit."""
 
-    def __init__(self, config: OutputConfig, names: list[str] = ()):
+    def __init__(self, config: NoticeRules, names: list[str] = ()):
         self.config = config
         self.names = list(names)
         self._last_sent: dict[tuple[str, str], float] = {}
