@@ -215,7 +215,8 @@ def pairs_table(snap: Snapshot) -> Table:
         table.add_row(" / ".join(p.drones), Text(p.level, style=LEVEL_STYLE[p.level]),
                       _num(p.horizontal_m, 1), _num(p.vertical_m, 1),
                       _num(p.time_to_conflict_s, 1),
-                      f"{p.cpa_horizontal_m:.1f}/{p.cpa_vertical_m:.1f}", _num(p.t_cpa_s, 1))
+                      f"{_num(p.cpa_horizontal_m, 1)}/{_num(p.cpa_vertical_m, 1)}",
+                      _num(p.t_cpa_s, 1))
     return table
 
 
@@ -225,7 +226,11 @@ def _table() -> Table:
 
 
 def _num(x, digits) -> str:
-    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+    """x to `digits` decimals; "-" for none; never "-0.0" (a drone 2 cm below its home
+    is at 0.0 m, not at minus nothing)."""
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    return f"{round(x, digits) + 0.0:.{digits}f}"
 
 
 # --- the plan view -----------------------------------------------------------------

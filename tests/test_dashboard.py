@@ -84,3 +84,13 @@ def test_a_lost_drone_is_shown_lost_and_left_off_the_plan():
     assert "up/lost" in body
     text, _ = plan_view(snap, 40, 10)
     assert "bravo" not in text.plain and "alpha" in text.plain
+
+
+def test_a_drone_just_below_its_home_shows_height_0_0_not_minus_0_0():
+    # SITL reports a parked drone at relative_alt -27 mm: the table said "-0.0".
+    drones = (drone("alpha", (-20.0, 0.0, -0.027), (0.0, 0.0, 0.0)),
+              drone("bravo", (20.0, 1.0, -0.04), (0.0, 0.0, -0.01)))
+    pair = PairRow(("alpha", "bravo"), "none", 40.0, 0.013, None, 40.0, 0.013, 0.0)
+    snap = Snapshot(1797124921.0, "uav-stca", 10.0, "ellipsoid", 5.0, 2.0, drones, (pair,), ())
+    text = render_text(snap, 200, 60)
+    assert "-0.0" not in text and "0.0" in text

@@ -57,3 +57,15 @@ def test_a_flood_of_heartbeats_from_thousands_of_ids_cannot_keep_the_autopilot_o
         if step % 1000 == 0:
             f.accepts(beat(1), t)  # the autopilot at 0, 1 and 2 s
     assert (f.sysid, f.compid) == (1, 1)
+
+
+def test_log_lines_name_the_drone_or_start_with_what_happened(caplog):
+    # Found by a new user: a filter without a name logged ": listening to ...".
+    caplog.set_level("INFO", logger="uav_stca.source")
+    for name in ("", "alpha"):
+        f = SourceFilter(name=name)
+        for t in (0.0, 1.0, 2.0):
+            f.accepts(beat(2), t)
+    assert [r.getMessage() for r in caplog.records] == [
+        "listening to the autopilot sysid 2 compid 1",
+        "alpha: listening to the autopilot sysid 2 compid 1"]
