@@ -17,10 +17,14 @@ COPY alerts ./alerts
 COPY sitl_scenarios ./sitl_scenarios
 RUN pip wheel --no-cache-dir --wheel-dir /wheels .
 
+# A virtual environment even in the image: uav-stca's import packages are called
+# daemon and alerts, generic names that other distributions use too (python-daemon).
 FROM python:3.12-slim
-ENV PYTHONUNBUFFERED=1 PYTHONDONTWRITEBYTECODE=1
+ENV PYTHONUNBUFFERED=1 PYTHONDONTWRITEBYTECODE=1 PATH=/opt/uav-stca/bin:$PATH
 COPY --from=build /wheels /wheels
-RUN pip install --no-cache-dir --no-index --find-links /wheels /wheels/uav_stca-*.whl \
+RUN python -m venv /opt/uav-stca \
+    && /opt/uav-stca/bin/pip install --no-cache-dir --no-index --find-links /wheels \
+       /wheels/uav_stca-*.whl \
     && rm -rf /wheels \
     && useradd --system --uid 10001 --user-group --no-create-home --home-dir /nonexistent --shell /usr/sbin/nologin stca \
     && install -d -o 10001 -g 10001 -m 0750 /var/lib/uav-stca

@@ -42,13 +42,17 @@ for path in sys.argv[1:]:
     while mlog.recv_match(type={TRACKER_MESSAGES!r}) is not None:
         pass
 """
-def timed(cmd: list[str], repeat: int) -> float:
-    """Median wall time (s) of running cmd to completion, output discarded."""
+def timed(cmd: list[str], repeat: int, ok=(0,)) -> float:
+    """Median wall time (s) of running cmd to completion, output discarded (stderr too:
+    replay logs its track losses there)."""
     times = []
     for _ in range(repeat):
         start = time.perf_counter()
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
+        proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              cwd=ROOT)
         times.append(time.perf_counter() - start)
+        if proc.returncode not in ok:
+            raise SystemExit(f"{' '.join(cmd[:4])} ... exited {proc.returncode}")
     return statistics.median(times)
 
 
@@ -67,7 +71,7 @@ def main(argv=None) -> int:
         t_replay = timed(replay, args.repeat)
     corpus = ROOT / "sitl_scenarios" / "recorded"
     evaluate = [sys.executable, "-m", "daemon.cli", "evaluate", "--json", str(corpus)]
-    t_evaluate = timed(evaluate, max(1, args.repeat // 2))
+    t_evaluate = timed(evaluate, max(1, args.repeat // 2), ok=(0, 1))  # 1: a late verdict
     corpus_mb = sum(p.stat().st_size for p in corpus.rglob("*.tlog")) / 1e6
     minutes = args.copies * 2
     print(f"{args.copies} flights, {minutes} minutes per drone, 2 tlogs, {size_mb:.1f} MB; "
