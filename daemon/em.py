@@ -31,10 +31,12 @@ __all__ = [
     "Prediction",
     "candidate_pairs",
     "predict",
+    "grown",
     "predict_graded",
     "predict_pairs",
     "predict_pairs_few",
     "predict_pairs_graded",
+    "predict_polyline",
     "predict_sampled",
 ]
 
@@ -440,6 +442,75 @@ def _growing_conflict(s, v, volume, lookahead_s, margins):
         t_in = np.where(c, np.minimum(t_in, ti), t_in)
         t_out = np.where(c, np.maximum(t_out, to), t_out)
     return conflict, np.where(conflict, t_in, np.nan), np.where(conflict, t_out, np.nan)
+
+
+def grown(volume, by_m):
+    """A volume of the same shape containing the given volume grown by by_m in every
+    direction (its Minkowski sum with a ball): the cylinder's radius and half-height
+    grow by by_m; the ellipsoid is scaled by 1 + by_m / (its smaller semi-axis), since
+    growing its semi-axes by by_m alone would not contain that sum."""
+    if isinstance(volume, Cylinder):
+        return volume.inflated(by_m, by_m)
+    scale = 1.0 + np.divide(by_m, np.minimum(volume.horizontal_m, volume.vertical_m))
+    return Ellipsoid(np.multiply(volume.horizontal_m, scale), np.multiply(volume.vertical_m, scale))
+
+
+def predict_polyline(knot_times_s, rel_knots_m, deviation_m, volume,
+                     margins: Margins | None = None) -> Prediction:
+    """Predict conflicts along curved relative paths, exactly and conservatively.
+
+    knot_times_s: (K + 1,) times from 0 to the look-ahead; rel_knots_m: (N, K + 1, 3)
+    position of M minus L at those times (ENU m) for N pairs; deviation_m: (N, K) a bound
+    on how far the true relative path strays from its chord over each piece
+    (daemon.paths.chord_bound). Each piece is solved exactly as `predict` does, in a
+    volume grown by its deviation (`grown`), so a curve that enters the volume is never
+    reported clear. margins: as for `predict`, per pair; a growing one is taken at its
+    size at the end of each piece. K = 1 with no deviation is `predict`.
+
+    Returns a Prediction over the whole look-ahead: conflict in any piece, t_in_s the
+    earliest entry, t_out_s the latest exit, the closest approach over the polyline.
+    """
+    knot_t = np.asarray(knot_times_s, dtype=float)
+    rel = np.asarray(rel_knots_m, dtype=float)
+    dev = np.asarray(deviation_m, dtype=float)
+    n, k = rel.shape[0], len(knot_t) - 1
+    if rel.shape != (n, k + 1, 3) or dev.shape != (n, k) or k < 1:
+        raise ValueError(f"knots {knot_t.shape}, rel_knots_m {rel.shape}, deviation_m "
+                         f"{dev.shape}: need (K+1,), (N, K+1, 3), (N, K)")
+    piece = np.diff(knot_t)
+    if np.any(piece <= 0) or knot_t[0] != 0:
+        raise ValueError("knot_times_s must start at 0 and increase")
+    starts = rel[:, :-1].reshape(-1, 3)
+    steps = np.diff(rel, axis=1).reshape(-1, 3)  # each piece in unit time
+    grow = dev.reshape(-1)
+    if margins is not None:
+        at_end = np.tile(knot_t[1:], n)
+        pair = np.repeat(np.arange(n), k)
+        def pick(x):  # a per-pair margin, per piece
+            return np.asarray(x, dtype=float)[pair] if np.ndim(x) else x
+
+        volume = volume.inflated(
+            np.add(pick(margins.horizontal_m), np.multiply(pick(margins.horizontal_mps), at_end)),
+            np.add(pick(margins.vertical_m), np.multiply(pick(margins.vertical_mps), at_end)))
+    pieces = predict(starts, steps, grown(volume, grow), 1.0)
+    t0 = np.tile(knot_t[:-1], n)
+    length = np.tile(piece, n)
+    hit = pieces.conflict.reshape(n, k)
+    t_in = np.where(pieces.conflict, t0 + pieces.t_in_s * length, np.inf).reshape(n, k)
+    t_out = np.where(pieces.conflict, t0 + pieces.t_out_s * length, -np.inf).reshape(n, k)
+    conflict = hit.any(axis=1)
+    dist = np.hypot(pieces.cpa_horizontal_m, pieces.cpa_vertical_m).reshape(n, k)
+    best = np.argmin(dist, axis=1)
+    rows = np.arange(n)
+    flat = rows * k + best
+    return Prediction(
+        conflict,
+        np.where(conflict, t_in.min(axis=1), np.nan),
+        np.where(conflict, t_out.max(axis=1), np.nan),
+        knot_t[best] + pieces.t_cpa_s[flat] * piece[best],
+        pieces.cpa_horizontal_m[flat],
+        pieces.cpa_vertical_m[flat],
+    )
 
 
 def predict_sampled(rel_pos_m, rel_vel_mps, volume, lookahead_s, n: int) -> np.ndarray:

@@ -1,0 +1,259 @@
+"""Motion state beyond velocity: each drone's acceleration, and from it its turn rate.
+
+Two estimators, both fed the velocity each GLOBAL_POSITION_INT reports (the
+autopilot's EKF velocity: far less noisy than differentiated positions), timed by
+the drone's own clock, ENU m/s:
+
+- `ImmFilter`: the interacting multiple model estimator (Blom & Bar-Shalom) over two
+  models of each axis's [velocity, acceleration]: constant velocity (the acceleration
+  held at zero, the velocity a slow random walk) and constant acceleration (a jerk
+  random walk), with Markov switching between them. It gives the mixed acceleration,
+  its 1-sigma, and the probability that the drone is manoeuvring.
+- `WindowFilter`: the least-squares slope of the velocity over the last WINDOW_S (shrunk
+  to what the last RECENT_S still shows), its 1-sigma from the velocity noise, and the
+  manoeuvre probability from how far the slope stands out of it.
+
+Both are pure Python floats (a plot is a handful of numbers). `turn_and_along` derives the
+horizontal turn rate (the acceleration across the track over the speed: a coordinated
+turn) and the acceleration along it. bench/motion_estimators.py measures both against
+the simulator's truth (SIM_STATE) in the SITL recordings.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+Vec = tuple[float, float, float]
+
+ESTIMATORS = ("imm", "window")
+CV_SOJOURN_S = 8.0  # mean time in straight flight before a manoeuvre
+CA_SOJOURN_S = 3.0  # mean time a manoeuvre lasts
+CV_ACCEL_MPS2 = 0.05  # 1-sigma unmodelled acceleration while flying straight
+CA_JERK_MPS3 = 1.0  # 1-sigma jerk while manoeuvring
+WINDOW_S = 2.0
+RECENT_S = 0.5  # ... and the window that tells whether the acceleration still goes on
+MEAN_VEL_TAU_S = 1.0  # the IMM's mean velocity: an exponential average over about this long
+MIN_SPEED_MPS = 0.5  # slower than this, a course (and a turn rate) means little
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A drone's estimated manoeuvre (ENU, SI). accel_mps2 and accel_sigma_mps2 per axis;
+    manoeuvre_p: the probability it is accelerating or turning (not flying straight
+    and level at a steady speed)."""
+
+    accel_mps2: Vec
+    accel_sigma_mps2: Vec
+    manoeuvre_p: float
+    mean_speed_mps: float | None = None  # horizontal, over the window the accel is from
+    mean_vel_mps: Vec | None = None  # ENU, over the last second or two: where it was going
+
+
+STILL = Motion((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
+
+
+class ImmFilter:
+    """IMM over constant velocity (model 0) and constant acceleration (model 1), per axis a
+    2-state [v, a] Kalman filter, the model probabilities shared by the three axes."""
+
+    def __init__(self):
+        self._t: float | None = None
+        self._mu = [0.9, 0.1]
+        self._mean_vel: Vec | None = None  # velocity averaged over MEAN_VEL_TAU_S
+        # per model, per axis: [v, a, p00, p01, p11]
+        self._x = [[[0.0] * 5 for _ in range(3)] for _ in range(2)]
+
+    def update(self, t_s: float, vel_mps: Vec, vel_sigma_mps: float) -> Motion:
+        r = vel_sigma_mps * vel_sigma_mps
+        if self._t is None or t_s <= self._t:
+            if self._t is None:
+                self._mean_vel = tuple(vel_mps)
+                for model in self._x:
+                    for k, axis in enumerate(model):
+                        axis[:] = [vel_mps[k], 0.0, r, 0.0, 4.0 if model is self._x[1] else 0.0]
+            self._t = t_s if self._t is None else self._t
+            return self._combined()
+        dt = min(t_s - self._t, 1.0)
+        self._t = t_s
+        w = 1.0 - math.exp(-dt / MEAN_VEL_TAU_S)
+        self._mean_vel = tuple(m + w * (v - m) for m, v in zip(self._mean_vel, vel_mps))
+        stay = (math.exp(-dt / CV_SOJOURN_S), math.exp(-dt / CA_SOJOURN_S))
+        pi = ((stay[0], 1.0 - stay[0]), (1.0 - stay[1], stay[1]))  # pi[i][j]: i -> j
+        mu = self._mu
+        c = [pi[0][j] * mu[0] + pi[1][j] * mu[1] for j in (0, 1)]
+        likelihood = [1.0, 1.0]
+        new = [[None] * 3, [None] * 3]
+        for k in range(3):
+            for j in (0, 1):
+                w0, w1 = pi[0][j] * mu[0] / c[j], pi[1][j] * mu[1] / c[j]
+                x0, x1 = self._x[0][k], self._x[1][k]
+                v = w0 * x0[0] + w1 * x1[0]
+                a = w0 * x0[1] + w1 * x1[1]
+                d0v, d0a, d1v, d1a = x0[0] - v, x0[1] - a, x1[0] - v, x1[1] - a
+                p00 = w0 * (x0[2] + d0v * d0v) + w1 * (x1[2] + d1v * d1v)
+                p01 = w0 * (x0[3] + d0v * d0a) + w1 * (x1[3] + d1v * d1a)
+                p11 = w0 * (x0[4] + d0a * d0a) + w1 * (x1[4] + d1a * d1a)
+                if j == 0:  # constant velocity: the acceleration is nothing
+                    q = CV_ACCEL_MPS2 * CV_ACCEL_MPS2
+                    p00, p01, p11, a = p00 + q * dt, 0.0, 0.0, 0.0
+                else:  # constant acceleration, jerk noise
+                    q = CA_JERK_MPS3 * CA_JERK_MPS3
+                    v += a * dt
+                    p00, p01, p11 = (p00 + dt * (2 * p01 + dt * p11) + q * dt**3 / 3,
+                                     p01 + dt * p11 + q * dt * dt / 2, p11 + q * dt)
+                s = p00 + r
+                k0, k1 = p00 / s, p01 / s
+                y = vel_mps[k] - v
+                likelihood[j] *= math.exp(-0.5 * y * y / s) / math.sqrt(2 * math.pi * s)
+                new[j][k] = [v + k0 * y, a + k1 * y, (1 - k0) * p00, (1 - k0) * p01,
+                             p11 - k1 * p01]
+        total = likelihood[0] * c[0] + likelihood[1] * c[1]
+        if total > 0 and math.isfinite(total):
+            self._mu = [likelihood[0] * c[0] / total, likelihood[1] * c[1] / total]
+        else:  # a measurement neither model believes (a glitch): keep the prior
+            self._mu = c
+        self._x = new
+        return self._combined()
+
+    def _combined(self) -> Motion:
+        m0, m1 = self._mu
+        accel, sigma = [], []
+        for k in range(3):
+            x0, x1 = self._x[0][k], self._x[1][k]
+            a = m0 * x0[1] + m1 * x1[1]
+            var = m0 * (x0[4] + (x0[1] - a) ** 2) + m1 * (x1[4] + (x1[1] - a) ** 2)
+            accel.append(a)
+            sigma.append(math.sqrt(max(var, 0.0)))
+        return Motion(tuple(accel), tuple(sigma), m1, None, self._mean_vel)
+
+
+class _SlopeFit:
+    """Least-squares slope of the velocity over the last window_s, from running sums
+    (a plot costs the same however many the window holds)."""
+
+    def __init__(self, window_s: float):
+        self.window_s = window_s
+        self.samples: deque = deque()
+        self._t_ref: float | None = None
+        self._sums = [0.0] * 10  # n, Σt, Σt², Σv (3), Σt·v (3), Σ|v_h|; t from _t_ref
+
+    def add(self, t_s: float, vel_mps: Vec):
+        if self._t_ref is None:
+            self._t_ref = t_s
+        self.samples.append((t_s, vel_mps))
+        self._sum(t_s, vel_mps, 1.0)
+        while t_s - self.samples[0][0] > self.window_s:
+            old_t, old_v = self.samples.popleft()
+            self._sum(old_t, old_v, -1.0)
+
+    def _sum(self, t_s: float, vel_mps: Vec, sign: float):
+        t = t_s - self._t_ref
+        s = self._sums
+        s[0] += sign
+        s[1] += sign * t
+        s[2] += sign * t * t
+        for k in range(3):
+            s[3 + k] += sign * vel_mps[k]
+            s[6 + k] += sign * t * vel_mps[k]
+        s[9] += sign * math.hypot(vel_mps[0], vel_mps[1])
+
+    def fit(self):
+        """(slope m/s² per axis, Σ(t - t̄)², mean velocity, mean horizontal speed), or
+        None with fewer than 3 samples or no spread in time."""
+        n, st, stt, *rest = self._sums
+        if len(self.samples) < 3:
+            return None
+        var_t = stt - st * st / n
+        if var_t <= 1e-9:
+            return None
+        slope = tuple((rest[3 + k] - st * rest[k] / n) / var_t for k in range(3))
+        return slope, var_t, (rest[0] / n, rest[1] / n, rest[2] / n), rest[6] / n
+
+
+class WindowFilter:
+    """The velocity's least-squares slope over the last WINDOW_S, its speed change let go
+    of as soon as the last RECENT_S no longer shows it: a 2 s slope lags the end of an
+    acceleration by a second, and carried on it would speed a drone past the speed it
+    has settled at. The recent slope only ever shrinks the long one (to its share, in
+    [0, 1]), so its noise cannot bend a prediction that the long one does not."""
+
+    def __init__(self):
+        self._long = _SlopeFit(WINDOW_S)
+        self._recent = _SlopeFit(RECENT_S)
+        self._last = STILL
+
+    def update(self, t_s: float, vel_mps: Vec, vel_sigma_mps: float) -> Motion:
+        samples = self._long.samples
+        if samples and t_s <= samples[-1][0]:
+            return self._last
+        self._long.add(t_s, vel_mps)
+        self._recent.add(t_s, vel_mps)
+        self._last = self._motion(vel_mps, vel_sigma_mps)
+        return self._last
+
+    def _motion(self, vel_mps: Vec, vel_sigma_mps: float) -> Motion:
+        fit = self._long.fit()
+        if fit is None:
+            return STILL
+        accel, var_t, mean_vel, mean_speed = fit
+        recent = self._recent.fit()
+        if recent is not None:
+            accel = _let_go(accel, recent[0], vel_mps)
+        sigma = vel_sigma_mps / math.sqrt(var_t)
+        z2 = sum(a * a for a in accel) / (sigma * sigma)
+        # How far the slope stands out of the noise: chi-square with 3 degrees of freedom.
+        p = 1.0 - math.exp(-0.5 * max(z2 - 3.0, 0.0))
+        return Motion(accel, (sigma, sigma, sigma), p, mean_speed, mean_vel)
+
+
+def _share(long: float, recent: float) -> float:
+    return min(max(recent / long, 0.0), 1.0) if long else 1.0
+
+
+def _let_go(accel: Vec, recent: Vec, vel_mps: Vec) -> Vec:
+    """The long slope with its speed change (along the track, and vertically) shrunk to
+    the share the recent slope still shows. The turn (across the track) is kept: a
+    circle flown through waypoints turns at each corner and not between them, and it is
+    the long window's average that is the circle's turn rate."""
+    ae, an, az = accel
+    az *= _share(az, recent[2])
+    speed = math.hypot(vel_mps[0], vel_mps[1])
+    if speed < MIN_SPEED_MPS:  # no track to split along: the horizontal as a whole
+        size2 = ae * ae + an * an
+        share = _share(size2, ae * recent[0] + an * recent[1]) if size2 else 1.0
+        return ae * share, an * share, az
+    ue, un = vel_mps[0] / speed, vel_mps[1] / speed
+    along = ae * ue + an * un
+    cut = along * (1.0 - _share(along, recent[0] * ue + recent[1] * un))
+    return ae - cut * ue, an - cut * un, az
+
+
+def make_motion_filter(kind: str):
+    if kind == "imm":
+        return ImmFilter()
+    if kind == "window":
+        return WindowFilter()
+    raise ValueError(f"motion estimator must be one of {ESTIMATORS}, got {kind!r}")
+
+
+def turn_and_along(vel_mps: Vec, accel_mps2: Vec,
+                   mean_speed_mps: float | None = None) -> tuple[float, float]:
+    """(turn rate rad/s, counterclockwise seen from above; acceleration along the track
+    m/s²) from a horizontal velocity and acceleration: a coordinated turn's
+    acceleration is across the track, ω = a_across / speed. Given the mean speed over
+    the window the acceleration was fitted on, the curvature a_across / mean² is what
+    is kept, ω = curvature × speed: a drone slowing into each corner of a waypoint
+    circle then still flies the circle's radius. Below MIN_SPEED_MPS the turn rate is
+    0 and the along-track acceleration is the horizontal one's size."""
+    ve, vn = vel_mps[0], vel_mps[1]
+    ae, an = accel_mps2[0], accel_mps2[1]
+    speed = math.hypot(ve, vn)
+    if speed < MIN_SPEED_MPS:
+        return 0.0, math.hypot(ae, an)
+    along = (ae * ve + an * vn) / speed
+    across = (an * ve - ae * vn) / speed  # positive: to the left, counterclockwise
+    if mean_speed_mps is not None and mean_speed_mps >= MIN_SPEED_MPS:
+        return across * speed / mean_speed_mps**2, along
+    return across / speed, along

@@ -1,0 +1,178 @@
+"""Predicted paths of drones over the look-ahead: where each drone will be, in closed form.
+
+A path starts at a drone's position with a horizontal speed and course and then flies
+horizontal phases, each with a constant along-track acceleration (m/s²) and a constant
+turn rate ω (rad/s, counterclockwise seen from above, ENU); independently, its height
+follows vertical phases of constant vertical acceleration. The last phase of each lasts
+for ever. Constant velocity is the path of one phase with no acceleration and no turn.
+The position along such a path is elementary, phase by phase:
+
+    x + i·y = z0 + ∫ (v + a·s)·exp(i(θ + ω·s)) ds
+
+(a power series where ω·τ is small and the closed form cancels).
+
+`knots` gives each drone's positions at the knot times of a polyline; `chord_bound` the
+largest distance of the relative path from its chord over a piece (Δ²/8 times the
+largest acceleration: the error bound of linear interpolation, valid because every
+path's velocity is continuous), which daemon.em grows each piece's volume by, so that
+the polyline test is conservative.
+
+Pure functions over numpy arrays: one row per drone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+SERIES_BELOW = 0.05  # |ω·τ| under this: the power series (8 terms) instead of the closed form
+
+
+@dataclass(frozen=True)
+class Paths:
+    """Predicted paths of N drones, ENU, SI.
+
+    pos_m (N, 3): start; speed_mps, course_rad (N,): horizontal speed and direction of
+    travel (math angle: 0 = east, π/2 = north); climb_mps (N,): vertical speed.
+    Horizontal phases (N, P): phase_s durations (the last one's is ignored: it lasts),
+    accel_mps2 along the track, turn_rps. Vertical phases (N, Q): climb_phase_s and
+    climb_accel_mps2, likewise.
+    """
+
+    pos_m: np.ndarray
+    speed_mps: np.ndarray
+    course_rad: np.ndarray
+    climb_mps: np.ndarray
+    phase_s: np.ndarray
+    accel_mps2: np.ndarray
+    turn_rps: np.ndarray
+    climb_phase_s: np.ndarray
+    climb_accel_mps2: np.ndarray
+
+
+def constant_velocity(pos_m, vel_mps) -> Paths:
+    """The paper's prediction as Paths: straight on at the current velocity."""
+    pos = np.asarray(pos_m, dtype=float).reshape(-1, 3)
+    vel = np.asarray(vel_mps, dtype=float).reshape(-1, 3)
+    zeros = np.zeros((len(pos), 1))
+    return Paths(pos, np.hypot(vel[:, 0], vel[:, 1]), np.arctan2(vel[:, 1], vel[:, 0]),
+                 vel[:, 2].copy(), zeros, zeros, zeros, zeros, zeros)
+
+
+def from_phases(pos_m, speed_mps, course_rad, climb_mps, horizontal, vertical) -> Paths:
+    """Paths from per-drone phase lists: horizontal[n] a list of (duration s, along-track
+    acceleration m/s², turn rate rad/s), vertical[n] of (duration s, acceleration m/s²);
+    an empty list is one steady phase. Shorter lists are padded with steady phases of
+    no duration (which change nothing)."""
+    n = len(speed_mps)
+    hp = max([len(h) for h in horizontal] + [1])
+    vp = max([len(v) for v in vertical] + [1])
+    h = np.zeros((n, hp, 3))
+    v = np.zeros((n, vp, 2))
+    for k in range(n):
+        # A drone's last phase lasts for ever: pad before it, not after.
+        rows = list(horizontal[k]) or [(0.0, 0.0, 0.0)]
+        rows = rows[:-1] + [(0.0, 0.0, 0.0)] * (hp - len(rows)) + rows[-1:]
+        h[k] = rows
+        rows = list(vertical[k]) or [(0.0, 0.0)]
+        rows = rows[:-1] + [(0.0, 0.0)] * (vp - len(rows)) + rows[-1:]
+        v[k] = rows
+    return Paths(np.asarray(pos_m, dtype=float).reshape(-1, 3),
+                 np.asarray(speed_mps, dtype=float), np.asarray(course_rad, dtype=float),
+                 np.asarray(climb_mps, dtype=float), h[..., 0], h[..., 1], h[..., 2],
+                 v[..., 0], v[..., 1])
+
+
+def _arc(speed, accel, course, turn, tau):
+    """∫0^τ (v + a s) e^{i(θ + ω s)} ds for arrays (complex)."""
+    x = turn * tau
+    small = np.abs(x) < SERIES_BELOW
+    safe = np.where(small, 1.0, turn)
+    e = np.exp(1j * x)
+    closed = ((speed + accel * tau) * e - speed) / (1j * safe) + accel * (e - 1) / safe**2
+    series = np.zeros(np.shape(x), dtype=complex)
+    term = np.ones(np.shape(x), dtype=complex)  # (iω)^n / n!
+    for n in range(8):
+        series += term * (speed * tau ** (n + 1) / (n + 1) + accel * tau ** (n + 2) / (n + 2))
+        term = term * (1j * turn) / (n + 1)
+    return np.exp(1j * course) * np.where(small, series, closed)
+
+
+def _phase_starts(p: Paths):
+    """Per drone and horizontal phase: start time, speed, course, complex offset."""
+    n, phases = p.phase_s.shape
+    start_t = np.zeros((n, phases))
+    start_v = np.zeros((n, phases))
+    start_c = np.zeros((n, phases))
+    start_z = np.zeros((n, phases), dtype=complex)
+    t, v, c = np.zeros(n), p.speed_mps.astype(float), p.course_rad.astype(float)
+    z = np.zeros(n, dtype=complex)
+    for k in range(phases):
+        start_t[:, k], start_v[:, k], start_c[:, k], start_z[:, k] = t, v, c, z
+        d, a, w = p.phase_s[:, k], p.accel_mps2[:, k], p.turn_rps[:, k]
+        z = z + _arc(v, a, c, w, d)
+        t, v, c = t + d, v + a * d, c + w * d
+    return start_t, start_v, start_c, start_z
+
+
+def knots(p: Paths, times_s) -> np.ndarray:
+    """Each drone's predicted ENU position (N, T, 3) at times_s (T,), from 0."""
+    times = np.asarray(times_s, dtype=float)
+    start_t, start_v, start_c, start_z = _phase_starts(p)
+    n, phases = start_t.shape
+    # The phase each time falls in: the last one that has started (a phase of no
+    # duration is skipped by the next one starting at the same time).
+    phase = (times[None, :, None] >= start_t[:, None, 1:]).sum(axis=2)  # (N, T)
+    rows = np.arange(n)[:, None]
+    tau = times[None, :] - start_t[rows, phase]
+    z = start_z[rows, phase] + _arc(start_v[rows, phase], p.accel_mps2[rows, phase],
+                                    start_c[rows, phase], p.turn_rps[rows, phase], tau)
+    out = np.empty((n, len(times), 3))
+    out[..., 0] = p.pos_m[:, 0:1] + z.real
+    out[..., 1] = p.pos_m[:, 1:2] + z.imag
+    out[..., 2] = p.pos_m[:, 2:3] + _heights(p, times)
+    return out
+
+
+def _heights(p: Paths, times: np.ndarray) -> np.ndarray:
+    """Height gained (N, T) at times: the vertical phases summed."""
+    n, phases = p.climb_phase_s.shape
+    up = np.zeros((n, len(times)))
+    t0, v0 = np.zeros(n), p.climb_mps.astype(float)
+    for k in range(phases):
+        last = k == phases - 1
+        d, a = p.climb_phase_s[:, k], p.climb_accel_mps2[:, k]
+        tau = np.maximum(times[None, :] - t0[:, None], 0.0)
+        if not last:
+            tau = np.minimum(tau, d[:, None])
+        up += v0[:, None] * tau + a[:, None] * tau * tau / 2
+        t0, v0 = t0 + d, v0 + a * d
+    return up
+
+
+def velocities(p: Paths) -> np.ndarray:
+    """(N, 3) ENU velocity at the start of each path."""
+    return np.column_stack([p.speed_mps * np.cos(p.course_rad),
+                            p.speed_mps * np.sin(p.course_rad), p.climb_mps])
+
+
+def largest_accel(p: Paths) -> np.ndarray:
+    """An upper bound (m/s², per drone) of |d²p/dt²| anywhere on the path: along-track
+    and centripetal (ω·v) horizontally, and the vertical acceleration."""
+    start_t, start_v, _, _ = _phase_starts(p)
+    end_v = start_v + p.accel_mps2 * p.phase_s
+    last = p.accel_mps2[:, -1] != 0  # a last phase that accelerates for ever: no bound
+    speed = np.maximum(np.abs(start_v), np.abs(end_v))
+    speed[:, -1] = np.where(last, np.inf, speed[:, -1])
+    along = np.abs(p.accel_mps2).max(axis=1)
+    with np.errstate(invalid="ignore"):
+        centripetal = np.nan_to_num(np.abs(p.turn_rps) * speed, nan=0.0).max(axis=1)
+    up = np.abs(p.climb_accel_mps2).max(axis=1)
+    return np.sqrt(along**2 + centripetal**2 + up**2)
+
+
+def chord_bound(accel_m: np.ndarray, accel_l: np.ndarray, piece_s: np.ndarray) -> np.ndarray:
+    """How far (m) the relative path M - L can be from its chord over pieces of piece_s:
+    Δ²/8 · (|a_M| + |a_L|), per pair and piece."""
+    return np.outer(accel_m + accel_l, np.square(piece_s) / 8.0)

@@ -1,0 +1,219 @@
+"""Curved prediction: daemon.paths' closed form against numeric integration, and
+daemon.em.predict_polyline against a dense sampler of the true curve (never a miss)."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from daemon import em, paths, predict
+
+speed = st.floats(0.0, 12.0)
+angle = st.floats(-math.pi, math.pi)
+turn = st.floats(-1.2, 1.2)
+accel = st.floats(-3.0, 3.0)
+duration = st.floats(0.0, 6.0)
+horizontal = st.lists(st.tuples(duration, accel, turn), min_size=1, max_size=4)
+vertical = st.lists(st.tuples(duration, st.floats(-2.0, 2.0)), min_size=1, max_size=3)
+start = st.tuples(st.floats(-50, 50), st.floats(-50, 50), st.floats(-10, 10))
+
+
+def _usable(speed_mps, phases):
+    """Keep phase lists whose speed never goes negative (a path flies forwards) and
+    whose last phase does not accelerate for ever."""
+    v = speed_mps
+    for d, a, _ in phases[:-1]:
+        v += a * d
+        if v < 0:
+            return None
+    return phases[:-1] + [(0.0, 0.0, phases[-1][2])]
+
+
+def integrate(p: paths.Paths, k: int, times: np.ndarray, per_s: int = 2000) -> np.ndarray:
+    """Drone k's path by small midpoint steps, independent of the closed form: each
+    phase's accelerations held between breakpoints (the output times and the phase
+    ends), so that the only error is the midpoint rule's."""
+    h_ends = np.cumsum(p.phase_s[k])[:-1]
+    v_ends = np.cumsum(p.climb_phase_s[k])[:-1]
+    marks = np.unique(np.concatenate([times, h_ends, v_ends]))
+    marks = marks[(marks >= 0) & (marks <= times[-1])]
+    x, y, z = p.pos_m[k]
+    v, c, w = p.speed_mps[k], p.course_rad[k], p.climb_mps[k]
+    at = {0.0: (x, y, z)}
+    for t0, t1 in zip(marks[:-1], marks[1:]):
+        mid = (t0 + t1) / 2
+        hk = int(np.searchsorted(h_ends, mid, side="right"))
+        vk = int(np.searchsorted(v_ends, mid, side="right"))
+        a, om, az = p.accel_mps2[k, hk], p.turn_rps[k, hk], p.climb_accel_mps2[k, vk]
+        steps = max(int((t1 - t0) * per_s), 1)
+        dt = (t1 - t0) / steps
+        for _ in range(steps):
+            vm, cm = v + a * dt / 2, c + om * dt / 2
+            x += vm * math.cos(cm) * dt
+            y += vm * math.sin(cm) * dt
+            z += (w + az * dt / 2) * dt
+            v, c, w = v + a * dt, c + om * dt, w + az * dt
+        at[float(t1)] = (x, y, z)
+    return np.array([at[float(t)] for t in times])
+
+
+@settings(max_examples=60, deadline=None)
+@given(start, speed, angle, st.floats(-3, 3), horizontal, vertical)
+def test_closed_form_matches_numeric_integration(pos, v, course, climb, h, vz):
+    h = _usable(v, h)
+    if h is None:
+        return
+    vz = vz[:-1] + [(0.0, 0.0)]
+    p = paths.from_phases([pos], [v], [course], [climb], [h], [vz])
+    times = np.linspace(0.0, 12.0, 25)
+    exact = paths.knots(p, times)[0]
+    numeric = integrate(p, 0, times)
+    assert np.allclose(exact, numeric, atol=1e-4 + 1e-6 * np.abs(numeric).max())
+
+
+def test_constant_velocity_is_a_straight_line():
+    p = paths.constant_velocity([[1.0, 2.0, 3.0]], [[3.0, -4.0, 0.5]])
+    at = paths.knots(p, np.array([0.0, 2.0, 10.0]))[0]
+    assert np.allclose(at, [[1, 2, 3], [7, -6, 4], [31, -38, 8]])
+
+
+def test_a_circle_closes_on_itself():
+    """ω = v / r: one full turn in 2πr / v seconds comes back to the start."""
+    v, r = 4.0, 15.0
+    p = paths.from_phases([[0.0, 0.0, 6.0]], [v], [0.0], [0.0], [[(0.0, 0.0, v / r)]], [[]])
+    lap_s = 2 * math.pi * r / v
+    at = paths.knots(p, np.array([0.0, lap_s / 2, lap_s]))[0]
+    assert np.allclose(at[0], at[2], atol=1e-9)
+    assert np.allclose(at[1], [0.0, 2 * r, 6.0], atol=1e-9)  # the far side, left turn
+
+
+@settings(max_examples=60, deadline=None)
+@given(start, speed, angle, horizontal, vertical, st.integers(2, 30))
+def test_chord_bound_holds(pos, v, course, h, vz, pieces):
+    """Between knots, the true path never strays from the chord by more than
+    chord_bound (the bound each polyline piece's volume is grown by)."""
+    h = _usable(v, h)
+    if h is None:
+        return
+    vz = vz[:-1] + [(0.0, 0.0)]
+    p = paths.from_phases([pos], [v], [course], [0.0], [h], [vz])
+    knots_t = np.linspace(0.0, 10.0, pieces + 1)
+    dense_t = np.linspace(0.0, 10.0, pieces * 40 + 1)
+    at_knots = paths.knots(p, knots_t)[0]
+    dense = paths.knots(p, dense_t)[0]
+    bound = paths.chord_bound(paths.largest_accel(p), np.zeros(1), np.diff(knots_t))[0]
+    for k in range(pieces):
+        inside = (dense_t >= knots_t[k]) & (dense_t <= knots_t[k + 1])
+        f = (dense_t[inside] - knots_t[k]) / (knots_t[k + 1] - knots_t[k])
+        chord = at_knots[k] + f[:, None] * (at_knots[k + 1] - at_knots[k])
+        assert np.linalg.norm(dense[inside] - chord, axis=1).max() <= bound[k] + 1e-9
+
+
+# --- the polyline test against the true curve --------------------------------------------
+
+volumes = st.sampled_from([em.Ellipsoid(5.0, 2.0), em.Cylinder(5.0, 2.0),
+                           em.Ellipsoid(3.0, 3.0)])
+
+
+def pair_paths(draw_m, draw_l):
+    (pos_m, v_m, c_m, h_m), (pos_l, v_l, c_l, h_l) = draw_m, draw_l
+    return paths.from_phases([pos_l, pos_m], [v_l, v_m], [c_l, c_m], [0.0, 0.0], [h_l, h_m],
+                             [[], []])
+
+
+drone = st.tuples(start, speed, angle, horizontal)
+
+
+@settings(max_examples=150, deadline=None)
+@given(drone, drone, volumes)
+def test_polyline_never_misses_a_conflict_of_the_true_curve(m, lead, volume):
+    hm, hl = _usable(m[1], m[3]), _usable(lead[1], lead[3])
+    if hm is None or hl is None:
+        return
+    p = pair_paths((m[0], m[1], m[2], hm), (lead[0], lead[1], lead[2], hl))
+    times = predict.knot_times(10.0, 10.0)
+    at = paths.knots(p, times)
+    rel = (at[1] - at[0])[None]
+    accel = paths.largest_accel(p)
+    dev = paths.chord_bound(accel[1:], accel[:1], np.diff(times))
+    got = em.predict_polyline(times, rel, dev, volume)
+    dense_t = np.linspace(0.0, 10.0, 4001)
+    dense = paths.knots(p, dense_t)
+    inside = volume.contains(dense[1] - dense[0])
+    if inside.any():
+        assert got.conflict[0], "the true curve enters the volume; the polyline said clear"
+        assert got.t_in_s[0] <= dense_t[inside].min() + 1e-9
+
+
+margin_rates = st.tuples(st.floats(0.0, 2.0), st.floats(0.0, 1.0), st.floats(0.0, 0.5),
+                         st.floats(0.0, 0.3))
+
+
+@settings(max_examples=100, deadline=None)
+@given(drone, drone, volumes, margin_rates)
+def test_polyline_with_error_margins_never_misses_the_grown_volume(m, lead, volume, rates):
+    """With margins (constant and growing with time), no point of the true curve inside
+    the volume as it has grown at that time goes unreported."""
+    hm, hl = _usable(m[1], m[3]), _usable(lead[1], lead[3])
+    if hm is None or hl is None:
+        return
+    h_m, v_m, h_mps, v_mps = rates
+    p = pair_paths((m[0], m[1], m[2], hm), (lead[0], lead[1], lead[2], hl))
+    times = predict.knot_times(10.0, 10.0)
+    at = paths.knots(p, times)
+    accel = paths.largest_accel(p)
+    dev = paths.chord_bound(accel[1:], accel[:1], np.diff(times))
+    got = em.predict_polyline(times, (at[1] - at[0])[None], dev, volume,
+                              em.Margins(h_m, v_m, h_mps, v_mps))
+    dense_t = np.linspace(0.0, 10.0, 2001)
+    dense = paths.knots(p, dense_t)
+    rel = dense[1] - dense[0]
+    inside = np.array([volume.inflated(h_m + h_mps * t, v_m + v_mps * t).contains(r)
+                       for t, r in zip(dense_t, rel)])
+    if inside.any():
+        assert got.conflict[0], "the curve enters the grown volume; the polyline said clear"
+
+
+def test_polyline_of_one_piece_is_the_straight_line_test():
+    rng = np.random.default_rng(7)
+    s = rng.uniform(-40, 40, (500, 3))
+    v = rng.uniform(-8, 8, (500, 3))
+    vol = em.Ellipsoid(5.0, 2.0)
+    line = em.predict(s, v, vol, 10.0)
+    knots_rel = np.stack([s, s + 10.0 * v], axis=1)
+    poly = em.predict_polyline(np.array([0.0, 10.0]), knots_rel, np.zeros((500, 1)), vol)
+    assert np.array_equal(line.conflict, poly.conflict)
+    hit = line.conflict
+    assert np.allclose(line.t_in_s[hit], poly.t_in_s[hit])
+    assert np.allclose(line.t_out_s[hit], poly.t_out_s[hit])
+    assert np.allclose(line.cpa_horizontal_m, poly.cpa_horizontal_m)
+
+
+def test_circling_drones_conflict_that_a_straight_line_misses():
+    """Two drones circling one airframe in opposite directions meet on the far side:
+    the curved prediction sees it; the constant-velocity lines fly apart."""
+    r, v = 15.0, 4.0
+    p = paths.from_phases([[0.0, -r, 6.0], [0.0, r, 6.0]], [v, v], [0.0, 0.0], [0.0, 0.0],
+                          [[(0.0, 0.0, v / r)], [(0.0, 0.0, -v / r)]], [[], []])
+    times = predict.knot_times(10.0, 10.0)
+    at = paths.knots(p, times)
+    accel = paths.largest_accel(p)
+    dev = paths.chord_bound(accel[1:], accel[:1], np.diff(times))
+    vol = em.Ellipsoid(5.0, 2.0)
+    curved = em.predict_polyline(times, (at[1] - at[0])[None], dev, vol)
+    straight = em.predict(at[1, 0] - at[0, 0], paths.velocities(p)[1] - paths.velocities(p)[0],
+                          vol, 10.0)
+    assert curved.conflict[0] and not straight.conflict
+    # They meet a quarter lap in: (π r / 2) / v = 5.9 s, less the volume's reach.
+    assert 4.5 < curved.t_in_s[0] < 5.9
+
+
+def test_bad_knots_are_refused():
+    with pytest.raises(ValueError, match="start at 0"):
+        em.predict_polyline(np.array([1.0, 2.0]), np.zeros((1, 2, 3)), np.zeros((1, 1)),
+                            em.Ellipsoid(5, 2))
+    with pytest.raises(ValueError, match="need"):
+        em.predict_polyline(np.array([0.0, 2.0]), np.zeros((1, 3, 3)), np.zeros((1, 1)),
+                            em.Ellipsoid(5, 2))
