@@ -11,6 +11,8 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from daemon import predict
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
@@ -59,14 +61,22 @@ class SiteConfig:
     altitude_source: str = _choice("msl", "msl", "relative")
 
 
+MOTIONS = predict.MOTIONS
+
+
 @dataclass(frozen=True)
 class ModelConfig:
-    """The pair's conflict volume and the warning look-ahead p."""
+    """The pair's conflict volume, the warning look-ahead p, and how drones' paths are
+    predicted over it (daemon.predict)."""
 
     shape: str = _choice("ellipsoid", "ellipsoid", "cylinder")
     horizontal_m: float = _num(5.0, 0.1, 1000, "m")
     vertical_m: float = _num(2.0, 0.1, 1000, "m")
     lookahead_s: float = _num(10.0, 0.5, 300, "s")
+    motion: str = _choice("manoeuvre+intent", *MOTIONS)
+    manoeuvre_s: float = _num(1.0, 0, 60, "s")
+    reaction_s: float = _num(1.0, 0, 60, "s")
+    brake_mps2: float = _num(2.5, 0.5, 20, "m/s²")
 
 
 @dataclass(frozen=True)
@@ -91,6 +101,7 @@ class TrackerConfig:
     velocity_sigma_mps: float = _num(0.3, 0.01, 50, "m/s")
     range_error_m: float = _num(3.0, 0.1, 100, "m")
     accel_sigma_mps2: float = _num(5.0, 0.01, 100, "m/s²")
+    motion_estimator: str = _choice("window", "window", "imm")
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,7 @@ class DroneRow:
     plots: int
     rejected: int
     sigma_h_m: float
+    path_m: tuple[tuple[float, float], ...] = ()  # predicted (east, north) over p, if curved
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,9 @@ class DashboardState:
             style = "yellow" if event.event == "track_lost" else LEVEL_STYLE.get(level, "")
             self.add_log(style, log_line(event))
         link_state = {name: link.state for link in links for name in link.drones or (link.name,)}
-        drones = tuple(self._drone_row(t, link_state.get(t.name, "replay"), result.time_s)
+        paths = dict(getattr(result, "paths_m", ()))
+        drones = tuple(self._drone_row(t, link_state.get(t.name, "replay"), result.time_s,
+                                       paths.get(t.name, ()))
                        for t in result.tracks)
         pairs = tuple(_pair_row(p) for p in result.pairs)
         m = self.config.model
@@ -105,7 +108,7 @@ class DashboardState:
                                  m.horizontal_m, m.vertical_m, drones, pairs, log)
         return self.snapshot
 
-    def _drone_row(self, track, link: str, now_s: float) -> DroneRow:
+    def _drone_row(self, track, link: str, now_s: float, path_m=()) -> DroneRow:
         last = self._last.get(track.name)
         if last is not None and now_s > last[0]:
             rate = (track.plots - last[1]) / (now_s - last[0])
@@ -114,7 +117,7 @@ class DashboardState:
         self._last[track.name] = (now_s, track.plots)
         return DroneRow(track.name, link, track.status, track.pos_m, track.vel_mps,
                         track.age_s, self._rates.get(track.name), track.plots, track.rejected,
-                        track.pos_sigma_h_m)
+                        track.pos_sigma_h_m, tuple(path_m))
 
 
 def log_line(event) -> str:
@@ -237,9 +240,10 @@ def _num(x, digits) -> str:
 
 
 def plan_view(snap: Snapshot, cols: int, rows: int) -> tuple[Text, str]:
-    """Top-down ENU: each drone's initial, its predicted segment ('·' over the
-    look-ahead), and for an alerted pair the ring of radius horizontal_m around
-    both drones (the other drone inside the ring = horizontal conflict).
+    """Top-down ENU: each drone's initial, its predicted path ('·' over the
+    look-ahead: the motion model's curve, or constant velocity's segment), and for an
+    alerted pair the ring of radius horizontal_m around both drones (the other drone
+    inside the ring = horizontal conflict).
     Returns the text and its scale."""
     cols, rows = max(cols, 8), max(rows, 3)
     tracked = [d for d in snap.drones if d.pos_m is not None and d.status == "ok"]
@@ -253,10 +257,8 @@ def plan_view(snap: Snapshot, cols: int, rows: int) -> tuple[Text, str]:
             a = k * math.pi / 36
             view.put(grid, x + radius * math.cos(a), y + radius * math.sin(a), "∘", style)
     for d in tracked:
-        for k in range(1, 21):
-            t = snap.lookahead_s * k / 20
-            view.put(grid, d.pos_m[0] + d.vel_mps[0] * t, d.pos_m[1] + d.vel_mps[1] * t,
-                     "·", "cyan")
+        for x, y in _predicted(d, snap.lookahead_s)[1:]:
+            view.put(grid, x, y, "·", "cyan")
     for d in tracked:
         c, r = view.cell(d.pos_m[0], d.pos_m[1])
         label = d.name[: max(1, cols - c - 1)]
@@ -270,6 +272,15 @@ def plan_view(snap: Snapshot, cols: int, rows: int) -> tuple[Text, str]:
         if r < rows - 1:
             text.append("\n")
     return text, f"{view.metres_per_col * 10:.0f} m per 10 columns"
+
+
+def _predicted(d: DroneRow, lookahead_s: float) -> list[tuple[float, float]]:
+    """The drone's predicted (east, north) points over the look-ahead: the motion
+    model's curve where the scan drew one, else the straight segment."""
+    if d.path_m:
+        return list(d.path_m)
+    return [(d.pos_m[0] + d.vel_mps[0] * lookahead_s * k / 20,
+             d.pos_m[1] + d.vel_mps[1] * lookahead_s * k / 20) for k in range(21)]
 
 
 def _rings(snap: Snapshot, by_name: dict) -> list:
@@ -288,8 +299,9 @@ class _Viewport:
     def __init__(self, drones, rings, lookahead_s, cols, rows):
         xs, ys = [], []
         for d in drones:
-            xs += [d.pos_m[0], d.pos_m[0] + d.vel_mps[0] * lookahead_s]
-            ys += [d.pos_m[1], d.pos_m[1] + d.vel_mps[1] * lookahead_s]
+            points = _predicted(d, lookahead_s)
+            xs += [x for x, _ in points]
+            ys += [y for _, y in points]
         for (x, y), radius, _ in rings:
             xs += [x - radius, x + radius]
             ys += [y - radius, y + radius]

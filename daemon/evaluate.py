@@ -36,7 +36,14 @@ from xml.etree import ElementTree
 from daemon import truth as truth_mod
 from daemon.config import Config
 from daemon.events import event_to_dict
-from daemon.replay import DroneLog, TlogError, check_tlog, load_recording, replay_recordings
+from daemon.replay import (
+    DroneLog,
+    TlogError,
+    check_tlog,
+    decoders_for,
+    load_recording,
+    replay_recordings,
+)
 from daemon.scan import volume_from_config
 
 try:
@@ -229,7 +236,7 @@ def evaluate_encounter(encounter: Encounter, config: Config,
     """Replay one encounter and judge each of its pairs."""
     counts: Counter = Counter()
     try:
-        recordings = [load_recording(d, counts) for d in encounter.drones()]
+        recordings = [load_recording(d, counts, decoders_for(config)) for d in encounter.drones()]
     except TlogError as exc:
         raise EvaluateError(str(exc)) from exc
     events = []

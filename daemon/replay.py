@@ -15,6 +15,7 @@ import struct
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -25,6 +26,7 @@ from daemon.events import summary_dict
 from daemon.geodesy import BatchEnu
 from daemon.mavlink_io import mavlink
 from daemon.mavlink_units import accuracies_from_columns, plots_from_columns
+from daemon.predict import uses_intent
 from daemon.scan import ScanLoop, ScanResult
 from daemon.source import SourceFilter, is_vehicle
 
@@ -66,14 +68,50 @@ GPS_RAW_INT = mavlink.MAVLINK_MSG_ID_GPS_RAW_INT
 GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 
 
-def _heartbeats(fields) -> list[bool]:
-    return [is_vehicle(t, a) for t, a in zip(fields["type"].tolist(),
-                                             fields["autopilot"].tolist())]
+class Heartbeat(NamedTuple):
+    """What replay keeps of a HEARTBEAT (field names as pymavlink's)."""
 
+    vehicle: bool  # from a vehicle's autopilot (daemon.source.is_vehicle)
+    type: int
+    autopilot: int
+    custom_mode: int
+
+    def get_type(self) -> str:
+        return "HEARTBEAT"
+
+
+def _heartbeats(fields) -> list[Heartbeat]:
+    return [Heartbeat(is_vehicle(t, a), t, a, m) for t, a, m in zip(
+        fields["type"].tolist(), fields["autopilot"].tolist(), fields["custom_mode"].tolist())]
+
+
+def _messages(name: str, fields_of: tuple[str, ...]):
+    """A decoder turning columns into light messages (field attributes, get_type)."""
+    kind = NamedTuple(name.title().replace("_", ""), [(f, float) for f in fields_of])
+    kind.get_type = lambda self: name
+
+    def convert(fields) -> list:
+        return [kind(*row) for row in zip(*(fields[f].tolist() for f in fields_of))]
+    return convert
+
+
+MISSION_CURRENT = mavlink.MAVLINK_MSG_ID_MISSION_CURRENT
+NAV_CONTROLLER_OUTPUT = mavlink.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT
+POSITION_TARGET_GLOBAL_INT = mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT
 
 DECODERS = ((HEARTBEAT, _heartbeats), (GPS_RAW_INT, accuracies_from_columns),
             (GLOBAL_POSITION_INT, plots_from_columns))
 """What replay decodes of a tlog: who is the autopilot, GPS accuracy, the plots."""
+INTENT_DECODERS = DECODERS + (
+    (MISSION_CURRENT, _messages("MISSION_CURRENT", ("seq", "total"))),
+    (NAV_CONTROLLER_OUTPUT, _messages("NAV_CONTROLLER_OUTPUT", ("target_bearing", "wp_dist"))),
+    (POSITION_TARGET_GLOBAL_INT, _messages("POSITION_TARGET_GLOBAL_INT", (
+        "type_mask", "lat_int", "lon_int", "alt", "coordinate_frame"))))
+"""... and with a motion model that uses intent (daemon.intent), the intent messages."""
+
+
+def decoders_for(config: Config):
+    return INTENT_DECODERS if uses_intent(config.model.motion) else DECODERS
 
 
 @dataclass
@@ -137,7 +175,7 @@ def replay(drones: list[DroneLog], config: Config,
     for d in drones:
         check_tlog(d.path)
     counts: Counter = Counter()
-    recordings = [load_recording(d, counts) for d in drones]
+    recordings = [load_recording(d, counts, decoders_for(config)) for d in drones]
     return replay_recordings(recordings, config, counts, on_scan, on_event, on_progress)[0]
 
 
@@ -161,6 +199,7 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
     done_bytes = [0] * len(recordings)
     names = [d.name for d in drones]
     sources = [filters[name] for name in names]
+    intent = loop.uses_intent
     for n, (t, i, row, kind, item, sysid, compid) in enumerate(_merged(recordings)):
         while t >= start + k * interval:
             _run_scan(loop, start + k * interval, on_scan, on_event)
@@ -168,7 +207,7 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
         name, source = names[i], sources[i]
         if kind == HEARTBEAT:
             was_locked = source.locked
-            accepted = source.accepts_heartbeat(sysid, compid, item, t)
+            accepted = source.accepts_heartbeat(sysid, compid, item.vehicle, t)
             if source.locked and not was_locked:
                 locked_at[name] = row
         else:
@@ -179,6 +218,8 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
             loop.on_plot(name, item, t)
         elif kind == GPS_RAW_INT:
             loop.tracker.add_accuracy(name, item)
+        elif intent:
+            loop.on_message(name, item, t)
         if on_progress is not None and n % 2000 == 1999:
             ix = recordings[i].index
             done_bytes[i] = int(ix.start[row] + ix.length[row])

@@ -25,7 +25,7 @@ from alerts.engine import (
     PairObservation,
 )
 from alerts.geometry import relative
-from daemon import em
+from daemon import em, paths, predict
 from daemon.config import Config
 from daemon.geodesy import plot_to_enu
 from daemon.mavlink_units import accuracy_from_gps_raw_int, plot_from_global_position_int
@@ -53,6 +53,9 @@ class ScanResult:
     pairs: tuple[PairView, ...]
     unavailable: tuple[tuple[str, str], ...]
     events: tuple[AlertEvent, ...]
+    # Per drone with a predicted path (a motion model other than constant velocity):
+    # (name, ENU (east, north) points over the warning look-ahead), for the plan view.
+    paths_m: tuple[tuple[str, tuple[tuple[float, float], ...]], ...] = ()
 
 
 def volume_from_config(config: Config):
@@ -90,6 +93,7 @@ class ScanLoop:
         self.positions = 0
         self.alerts = 0
         self.scans = 0
+        self._paths_m: tuple = ()  # the last scan's predicted paths, for ScanResult
 
     def reconfigure(self, config: Config):
         """Take a new configuration (model, alerting, tracker limits), keeping the
@@ -112,7 +116,13 @@ class ScanLoop:
             return self.on_plot(name, plot_from_global_position_int(msg), arrival_s)
         if kind == "GPS_RAW_INT":
             self.tracker.add_accuracy(name, accuracy_from_gps_raw_int(msg))
+        elif kind in INTENT_MESSAGES and self.uses_intent:
+            return self.tracker.add_intent(name, msg, arrival_s)
         return None
+
+    @property
+    def uses_intent(self) -> bool:
+        return predict.uses_intent(self.config.model.motion)
 
     def on_plot(self, name: str, plot, arrival_s: float) -> str | None:
         """Feed one position (already in SI units); returns a rejection reason."""
@@ -140,40 +150,44 @@ class ScanLoop:
             PairView(key, active.get(key, LEVELS[NONE]), LEVELS[obs.level], obs.details)
             for key, obs in sorted(observations.items())
         )
+        drawn, self._paths_m = self._paths_m, ()
         return ScanResult(now_s, tuple(states), pairs, tuple(sorted(unavailable)),
-                          tuple(events))
+                          tuple(events), drawn)
 
     def _observe(self, ok: list[TrackState]) -> dict[tuple[str, str], PairObservation]:
         """Each pair of tracked drones that could conflict (and each with an alert up),
         predicted at the caution and the warning look-ahead."""
         if len(ok) < 2:
             return {}
-        pairs, caution, warning = self._predict(ok)
+        pairs, caution, warning, inside_now = self._predict(ok)
         grounded = [on_ground(t, self.config.alerts.ground_height_m) for t in ok]
         active = self.engine.active()
         detail_all = len(pairs) <= DETAIL_ALL_PAIRS_UP_TO
         out = {}
-        for (i, j), (cautioned, t_in, _, t_cpa, cpa_h, cpa_v), (warned, warning_in, *_) in zip(
-                pairs, caution, warning):
+        for (i, j), (cautioned, t_in, _, t_cpa, cpa_h, cpa_v), (warned, *_), now in zip(
+                pairs, caution, warning, inside_now):
             parked = grounded[i] and grounded[j]  # two drones on the ground cannot collide
             level = NONE if parked else WARNING if warned else CAUTION if cautioned else NONE
             key = (ok[i].name, ok[j].name)
             if level == NONE and not detail_all and key not in active:
                 continue
-            inside = warned and warning_in == 0.0 and not parked
+            inside = now and not parked
             out[key] = PairObservation(level, inside,
                                        _details(ok[i], ok[j], t_in, cpa_h, cpa_v, t_cpa))
         return out
 
     def _predict(self, ok: list[TrackState]):
-        """(pairs, caution, warning): the (i, j) of `ok` that could conflict, and those
-        with an alert up although pruned; per pair the fields of its caution and its
-        warning prediction as tuples (em.predict_pairs_few's form)."""
+        """(pairs, caution, warning, inside): the (i, j) of `ok` that could conflict, and
+        those with an alert up although pruned; per pair the fields of its caution and
+        its warning prediction as tuples (em.predict_pairs_few's form), and whether it
+        is inside the volume now."""
         windows = (self.config.alerts.caution_lookahead_s, self.config.model.lookahead_s)
         margins = drone_margins(self.config, ok)
         index = {t.name: i for i, t in enumerate(ok)}
         active = [(index[a], index[b]) for a, b in self.engine.active()
                   if a in index and b in index]
+        if self.config.model.motion != "constant-velocity":
+            return self._predict_paths(ok, windows, active, margins)
         if margins is None and len(ok) * (len(ok) - 1) // 2 <= em.SCALAR_PAIRS_UP_TO:
             pos, vel = [t.pos_m for t in ok], [t.vel_mps for t in ok]
             pairs, graded = em.predict_pairs_few(pos, vel, self.volume, windows)
@@ -182,7 +196,7 @@ class ScanLoop:
                 more = em.predict_pairs_few(pos, vel, self.volume, windows, extra)[1]
                 pairs = pairs + extra
                 graded = [g + m for g, m in zip(graded, more)]
-            return pairs, graded[0], graded[1]
+            return pairs, graded[0], graded[1], _inside(graded[1])
         pos = np.array([t.pos_m for t in ok])
         vel = np.array([t.vel_mps for t in ok])
         pairs, graded = em.predict_pairs_graded(pos, vel, self.volume, windows, margins)
@@ -197,11 +211,33 @@ class ScanLoop:
             graded = [_concat(g, m) for g, m in zip(graded, more)]
         caution, warning = (list(zip(*(getattr(g, f).tolist() for f in PREDICTION_FIELDS)))
                             for g in graded)
-        return [tuple(p) for p in pairs.tolist()], caution, warning
+        return [tuple(p) for p in pairs.tolist()], caution, warning, _inside(warning)
 
 
+    def _predict_paths(self, ok: list[TrackState], windows, active, margins):
+        """_predict along predicted paths (daemon.predict) instead of straight lines."""
+        mc = self.config.model
+        pos, vel = [t.pos_m for t in ok], [t.vel_mps for t in ok]
+        drone_paths, _ = predict.drone_paths(ok, mc.motion, mc.manoeuvre_s, mc.brake_mps2)
+        at = paths.knots(drone_paths, np.linspace(0.0, mc.lookahead_s, PATH_POINTS))
+        self._paths_m = tuple((t.name, tuple(map(tuple, xy.round(2).tolist())))
+                              for t, xy in zip(ok, at[:, :, :2]))
+        pairs = predict.candidates(pos, drone_paths, windows, self.volume, active, margins)
+        (caution, warning), inside = predict.pair_predictions(
+            pos, vel, drone_paths, pairs, self.volume, windows, mc.reaction_s, margins)
+        return pairs, caution, warning, inside
+
+
+PATH_POINTS = 21  # points of a drawn predicted path
+INTENT_MESSAGES = ("HEARTBEAT", "MISSION_CURRENT", "POSITION_TARGET_GLOBAL_INT",
+                   "NAV_CONTROLLER_OUTPUT")
 PREDICTION_FIELDS = ("conflict", "t_in_s", "t_out_s", "t_cpa_s", "cpa_horizontal_m",
                      "cpa_vertical_m")
+
+
+def _inside(warning) -> list[bool]:
+    """Per pair: inside the volume now (a warning whose conflict starts at 0)."""
+    return [w[0] and w[1] == 0.0 for w in warning]
 
 
 GROUND_SPEED_MPS = 1.0  # slower than this, below ground_height_m: on the ground

@@ -17,9 +17,12 @@ import math
 from collections import Counter
 from dataclasses import dataclass
 
+from daemon import intent
 from daemon.config import Config
 from daemon.geodesy import SiteOrigin, origin_from_plot, plot_to_enu
 from daemon.mavlink_units import GpsAccuracy, Plot
+from daemon.motion import Motion, make_motion_filter
+from daemon.predict import uses_intent, uses_motion
 from daemon.velocity import make_estimator
 
 log = logging.getLogger("uav_stca.tracker")
@@ -37,6 +40,8 @@ REJECT_REASONS = {
                     "clock does not advance (after 5 over 1 s, plots are timed by arrival)",
     "time_jump": "time_boot_ms ran ahead of the time that passed here by more than 5 s "
                  "(an autopilot's clock never jumps forward)",
+    "bad_intent": "a POSITION_TARGET_GLOBAL_INT or NAV_CONTROLLER_OUTPUT target that is "
+                  f"impossible or over {intent.MAX_RANGE_M:.0f} m from the drone (ignored)",
 }
 TIME_JUMP_SLACK_S = 5.0  # a radio may hold plots back this long and then burst them
 FROZEN_CLOCK_PLOTS = 5  # moved plots with one time_boot_ms before timing by arrival
@@ -66,6 +71,8 @@ class TrackState:
     plots: int
     rejected: int
     height_above_home_m: float | None = None  # relative_alt of the last plot
+    motion: Motion | None = None  # acceleration and manoeuvre (daemon.motion), when asked
+    claim: intent.Claim | None = None  # where its autopilot says it goes, when asked
 
 
 class _Track:
@@ -90,12 +97,17 @@ class _Track:
         self.pos_m = self.vel_mps = self.raw_pos_m = None
         self.heading_deg = None
         self.height_above_home_m = None
+        self.home_msl_m: float | None = None
+        self.intent = intent.IntentState()
 
     def restart_clock(self):
         """The autopilot's clock restarted (a reboot): forget its time base and
         the estimator's history, keep the last position until the next plot."""
         self.estimator = make_estimator(self.config.tracker.velocity,
                                         self.config.tracker.accel_sigma_mps2)
+        self.motion_filter = (make_motion_filter(self.config.tracker.motion_estimator)
+                              if uses_motion(self.config.model.motion) else None)
+        self.motion: Motion | None = None
         self.last_boot_s: float | None = None
         self.offset_s: float | None = None
 
@@ -231,6 +243,8 @@ class Tracker:
         h, v, s = track.sigmas()
         est = track.estimator.update(plot.time_boot_s, pos, plot.vel_enu_mps,
                                      pos_sigma_m=(h, h, v), vel_sigma_mps=s)
+        if track.motion_filter is not None:
+            track.motion = track.motion_filter.update(plot.time_boot_s, plot.vel_enu_mps, s)
         latency = arrival_s - plot.time_boot_s
         if track.offset_s is None:
             track.offset_s = latency
@@ -241,9 +255,69 @@ class Tracker:
         track.pos_m, track.vel_mps = est.pos_m, est.vel_mps
         track.heading_deg = plot.heading_deg
         track.height_above_home_m = plot.alt_rel_m
+        track.home_msl_m = plot.alt_msl_m - plot.alt_rel_m
         track.last_boot_s = plot.time_boot_s
         track.last_arrival_s = arrival_s
         track.status = STATUS_OK
+
+    # --- intent (daemon.intent) --------------------------------------------------
+
+    def add_intent(self, name: str, msg, arrival_s: float) -> str | None:
+        """Feed a HEARTBEAT, MISSION_CURRENT, POSITION_TARGET_GLOBAL_INT or
+        NAV_CONTROLLER_OUTPUT of the drone's autopilot (pymavlink message or anything
+        with its field names); returns a rejection reason for an impossible target."""
+        track = self.tracks[name]
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            track.intent.on_heartbeat(msg.autopilot, msg.type, msg.custom_mode)
+        elif kind == "MISSION_CURRENT":
+            track.intent.on_mission_current(msg.seq, getattr(msg, "total", 0))
+        elif track.raw_pos_m is None or self.origin is None:
+            return None  # no position yet to put a target beside
+        elif kind == "NAV_CONTROLLER_OUTPUT":
+            if msg.wp_dist > intent.MAX_RANGE_M:
+                return self._bad_intent(track)
+            track.intent.on_nav_controller(
+                intent.target_from_bearing(track.raw_pos_m, msg.target_bearing, msg.wp_dist),
+                arrival_s)
+        elif kind == "POSITION_TARGET_GLOBAL_INT":
+            if msg.type_mask & intent.POSITION_IGNORED:
+                return None  # a velocity or acceleration target: no position to go to
+            fields = intent.position_target_fields(msg)
+            target = None if fields is None else self._target_enu(track, *fields)
+            if target is None:
+                return self._bad_intent(track)
+            track.intent.on_target(target, arrival_s)
+        return None
+
+    def _target_enu(self, track: _Track, lat, lon, alt, frame):
+        """A position target in ENU (z None if its altitude frame cannot be placed), or
+        None if farther than intent.MAX_RANGE_M from the drone."""
+        home = track.home_msl_m
+        if frame in intent.FRAMES_MSL:
+            msl, rel = alt, None if home is None else alt - home
+        elif frame in intent.FRAMES_RELATIVE and home is not None:
+            msl, rel = home + alt, alt
+        else:
+            msl = rel = None
+        source = self.config.site.altitude_source
+        usable = (msl if source == "msl" else rel) is not None
+        here = track.raw_pos_m
+        point = Plot(0.0, lat, lon, msl or 0.0, rel or 0.0, (0.0, 0.0, 0.0), None, 0, 0)
+        e, n, u = plot_to_enu(point, self.origin, source)
+        target = (e, n, u if usable else None)
+        if math.dist((e, n), here[:2]) > intent.MAX_RANGE_M or (
+                usable and abs(u - here[2]) > intent.MAX_RANGE_M):
+            return None
+        return target
+
+    def _bad_intent(self, track: _Track) -> str:
+        self.rejected["bad_intent"] += 1
+        n = track.rejected_by["bad_intent"] = track.rejected_by.get("bad_intent", 0) + 1
+        if math.log10(n).is_integer():
+            log.warning("%s: intent ignored (bad_intent: %s); %d so far", track.name,
+                        REJECT_REASONS["bad_intent"], n)
+        return "bad_intent"
 
     # --- output --------------------------------------------------------------
 
@@ -267,6 +341,7 @@ class Tracker:
         """Every track propagated to now_s (constant velocity), in name order given."""
         out = []
         tc = self.config.tracker
+        claims = uses_intent(self.config.model.motion)
         for track in self.tracks.values():
             h, v, s = track.sigmas()
             if track.pos_m is None:
@@ -283,5 +358,6 @@ class Tracker:
             growth = s * dt + 0.5 * tc.accel_sigma_mps2 * dt * dt
             out.append(TrackState(track.name, track.status, pos, track.vel_mps,
                                   track.heading_deg, dt, h + growth, v + growth, s,
-                                  track.plots, track.rejected, track.height_above_home_m))
+                                  track.plots, track.rejected, track.height_above_home_m,
+                                  track.motion, track.intent.claim(now_s) if claims else None))
         return out

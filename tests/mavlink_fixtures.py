@@ -116,3 +116,35 @@ def flight(path, t0_unix, track, duration_s, rate_hz=10.0, sysid=1, truth=None,
             if truth is not None:
                 w.write(t0_unix + t + 0.01, sim_state(*truth(t)), sysid)
     return path
+
+
+COPTER_AUTO, COPTER_GUIDED = 3, 4
+
+
+def heartbeat_mode(custom_mode, autopilot=None, mav_type=None):
+    """An ArduCopter HEARTBEAT in a flight mode (custom_mode: 3 AUTO, 4 GUIDED)."""
+    return mavlink.MAVLink_heartbeat_message(
+        mavlink.MAV_TYPE_QUADROTOR if mav_type is None else mav_type,
+        mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA if autopilot is None else autopilot,
+        mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode, mavlink.MAV_STATE_ACTIVE, 3)
+
+
+def position_target(east_m, north_m, up_m, frame=0, type_mask=0xFDF8, origin=ORIGIN,
+                    time_boot_ms=0):
+    """POSITION_TARGET_GLOBAL_INT at an ENU offset; frame 0/5: alt MSL, 3/6: above home
+    (home at the origin's altitude, as gpi puts it)."""
+    lat, lon, alt = pymap3d.enu2geodetic(east_m, north_m, up_m, *origin)
+    if frame in (3, 6):
+        alt = up_m
+    return mavlink.MAVLink_position_target_global_int_message(
+        int(time_boot_ms), frame, type_mask, round(lat * 1e7), round(lon * 1e7), float(alt),
+        0, 0, 0, 0, 0, 0, 0, 0)
+
+
+def nav_controller(target_bearing_deg, wp_dist_m):
+    return mavlink.MAVLink_nav_controller_output_message(
+        0.0, 0.0, int(target_bearing_deg), int(target_bearing_deg), int(wp_dist_m), 0.0, 0.0, 0.0)
+
+
+def mission_current(seq, total):
+    return mavlink.MAVLink_mission_current_message(seq, total, 3, 1)

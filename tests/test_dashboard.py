@@ -94,3 +94,32 @@ def test_a_drone_just_below_its_home_shows_height_0_0_not_minus_0_0():
     snap = Snapshot(1797124921.0, "uav-stca", 10.0, "ellipsoid", 5.0, 2.0, drones, (pair,), ())
     text = render_text(snap, 200, 60)
     assert "-0.0" not in text and "0.0" in text
+
+
+def test_the_plan_view_draws_a_circling_drones_predicted_curve():
+    """A drone circling at 15 m (coordinated turn): the dots follow its circle, not the
+    tangent; the scan hands the curve to the dashboard."""
+    import math
+
+    from daemon.config import Config, ModelConfig, SiteConfig
+    from daemon.dashboard import DashboardState
+    from daemon.scan import ScanLoop
+    from tests.mavlink_fixtures import ORIGIN, gpi
+
+    cfg = Config(site=SiteConfig(*ORIGIN), model=ModelConfig(motion="coordinated-turn"))
+    loop = ScanLoop(["alpha", "bravo"], cfg)
+    r, v = 15.0, 4.0
+    for k in range(40):
+        t = k / 10
+        a = v / r * t
+        loop.on_message("alpha", gpi(1000 + 100 * k, r * math.cos(a), r * math.sin(a), 6.0,
+                                     vel_enu=(-v * math.sin(a), v * math.cos(a), 0.0)), t)
+        loop.on_message("bravo", gpi(1000 + 100 * k, 60.0, 0.0, 6.0), t)
+    state = DashboardState(cfg)
+    snap = state.update(loop.scan(4.0))
+    alpha = next(d for d in snap.drones if d.name == "alpha")
+    assert len(alpha.path_m) == 21
+    # Every predicted point lies within 2 m of the circle, which the tangent would
+    # have left by 28 m at the end of the look-ahead.
+    assert max(abs(math.hypot(x, y) - r) for x, y in alpha.path_m) < 2.0
+    assert "·" in plan_view(snap, 60, 20)[0].plain

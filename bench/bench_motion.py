@@ -1,0 +1,104 @@
+"""Cost of the motion models, against constant velocity measured in the same run.
+
+    python bench/bench_motion.py [--drones 10] [--scans 400]
+
+N drones circle one airframe (radii 8-30 m, both ways, 2-5 m/s) in AUTO, sending
+GLOBAL_POSITION_INT at 10 Hz and their waypoint targets at 4 Hz; the scan loop runs
+every t0 = 0.25 s. Reported per motion model: the mean cost of one scan (ms), its
+ratio to constant velocity's, and its share of t0; and the cost of feeding one plot
+to the tracker (the motion estimator's share). Not part of the test run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from daemon.config import config_from_dict  # noqa: E402
+from daemon.predict import MOTIONS  # noqa: E402
+from daemon.scan import ScanLoop  # noqa: E402
+from tests.mavlink_fixtures import ORIGIN, gpi, heartbeat_mode, position_target  # noqa: E402
+
+T0_S = 0.25
+
+
+def flights(n: int, seconds: float, seed: int = 1):
+    """Per drone: (times, positions, velocities, targets) at 10 Hz on its circle."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, seconds, 0.1)
+    out = []
+    for _ in range(n):
+        r, v = rng.uniform(8, 30), rng.uniform(2, 5) * rng.choice([-1, 1])
+        phase = rng.uniform(0, 2 * math.pi)
+        a = phase + v / r * t
+        pos = np.column_stack([r * np.cos(a), r * np.sin(a), np.full_like(t, 6.0)])
+        vel = np.column_stack([-v * np.sin(a), v * np.cos(a), np.zeros_like(t)])
+        ahead = a + math.copysign(math.radians(30), v)
+        target = np.column_stack([r * np.cos(ahead), r * np.sin(ahead), np.full_like(t, 6.0)])
+        out.append((t, pos, vel, target))
+    return out
+
+
+def run(motion: str, n: int, scans: int):
+    config = config_from_dict({"model": {"motion": motion},
+                               "site": {"origin_lat_deg": ORIGIN[0], "origin_lon_deg": ORIGIN[1],
+                                        "origin_alt_m": ORIGIN[2]}})
+    names = [f"d{k}" for k in range(n)]
+    loop = ScanLoop(names, config)
+    seconds = scans * T0_S + 1.0
+    plan = flights(n, seconds)
+    messages = []
+    for name, (t, pos, vel, target) in zip(names, plan):
+        for k in range(len(t)):
+            messages.append((t[k], 0, name, gpi(1000 * t[k] + 1000, *pos[k],
+                                                  vel_enu=tuple(vel[k]))))
+            if k % 10 == 0:
+                messages.append((t[k], 1, name, heartbeat_mode(3)))
+            if k % 2 == 0:
+                messages.append((t[k], 1, name, position_target(*target[k])))
+    messages.sort(key=lambda m: (m[0], m[1]))
+    feed_s = scan_s = 0.0
+    plots = 0
+    i = 0
+    for s in range(1, scans + 1):
+        now = s * T0_S
+        start = time.perf_counter()
+        while i < len(messages) and messages[i][0] <= now:
+            _, kind, name, msg = messages[i]
+            loop.on_message(name, msg, messages[i][0] + 0.05)
+            plots += kind == 0
+            i += 1
+        middle = time.perf_counter()
+        loop.scan(now + 0.05)
+        scan_s += time.perf_counter() - middle
+        feed_s += middle - start
+    return scan_s / scans, feed_s / max(plots, 1)
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--drones", type=int, default=10)
+    parser.add_argument("--scans", type=int, default=400)
+    args = parser.parse_args()
+    logging.disable(logging.WARNING)
+    results = {m: run(m, args.drones, args.scans) for m in MOTIONS}
+    base_scan, base_plot = results["constant-velocity"]
+    print(f"{args.drones} drones, {args.scans} scans, t0 = {T0_S} s\n")
+    print("| motion | scan (ms) | × constant velocity | share of t0 | plot fed (µs) "
+          "| × constant velocity |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for motion, (scan_s, plot_s) in results.items():
+        print(f"| {motion} | {scan_s * 1e3:.2f} | {scan_s / base_scan:.1f} | "
+              f"{scan_s / T0_S:.2%} | {plot_s * 1e6:.0f} | {plot_s / base_plot:.2f} |")
+
+
+if __name__ == "__main__":
+    main()

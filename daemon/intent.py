@@ -1,0 +1,100 @@
+"""Intent: where a drone's autopilot says it is going, read passively from its telemetry.
+
+ArduCopter streams, unasked beyond the usual data streams:
+- HEARTBEAT: the flight mode (custom_mode: 3 AUTO, 4 GUIDED);
+- POSITION_TARGET_GLOBAL_INT: the position controller's destination in AUTO and
+  GUIDED (lat/lon 1e-7 deg, alt m in coordinate_frame; type_mask bits 0-2 clear when
+  the position is set);
+- NAV_CONTROLLER_OUTPUT: target_bearing (deg) and wp_dist (m, horizontal) to it;
+- MISSION_CURRENT: seq and total (on the last item, seq == total).
+
+A claim is a target and whether the drone stops there: in GUIDED it does (a guided
+position target is a stop), in AUTO at the mission's last item; an AUTO waypoint
+that is not the last may be flown through, so it only tells where the drone heads.
+Any other mode, an autopilot other than ArduPilot's copter firmware, or a target
+older than MAX_AGE_S: no claim. daemon.predict decides whether a claim is plausible.
+
+The tracker feeds one IntentState per track; the conversion to ENU needs the site
+origin and the track's current position and height above home (see Tracker).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+MAV_AUTOPILOT_ARDUPILOTMEGA = 3
+COPTER_TYPES = {2, 3, 4, 13, 14, 15}  # quad, coaxial, helicopter, hexa, octo, tricopter
+COPTER_AUTO, COPTER_GUIDED = 3, 4
+MAX_AGE_S = 2.0  # ArduPilot sends these at 2-4 Hz: older than this, the claim is stale
+MAX_RANGE_M = 1000.0  # a target farther than this from the drone is not a target here
+FRAMES_MSL = {0, 5}  # MAV_FRAME_GLOBAL, GLOBAL_INT: alt above mean sea level
+FRAMES_RELATIVE = {3, 6}  # GLOBAL_RELATIVE_ALT(_INT): alt above home
+POSITION_IGNORED = 0b111  # type_mask bits: x, y, z ignored
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A drone's claimed destination (ENU m; z None when only the horizontal is
+    known), whether it stops there, and when the claim arrived (host clock s)."""
+
+    target_m: tuple[float, float, float | None]
+    stop: bool
+    arrival_s: float
+
+
+class IntentState:
+    """The latest intent messages of one drone, combined into a Claim on demand."""
+
+    def __init__(self):
+        self.mode: int | None = None  # custom_mode of an ArduPilot copter, else None
+        self.mission_last = False
+        self.target: tuple[tuple[float, float, float | None], float] | None = None
+        self.bearing: tuple[tuple[float, float, float | None], float] | None = None
+
+    def on_heartbeat(self, autopilot: int, mav_type: int, custom_mode: int):
+        copter = autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA and mav_type in COPTER_TYPES
+        mode = custom_mode if copter else None
+        if mode != self.mode:
+            self.target = self.bearing = None  # a new mode: old targets mean nothing
+        self.mode = mode
+
+    def on_mission_current(self, seq: int, total: int):
+        self.mission_last = 0 < total < 0xFFFF and seq >= total
+
+    def on_target(self, target_m, arrival_s: float):
+        """A position target in ENU (z None if its altitude frame is not usable)."""
+        self.target = (target_m, arrival_s)
+
+    def on_nav_controller(self, target_m, arrival_s: float):
+        """The waypoint NAV_CONTROLLER_OUTPUT points at, in ENU (z None)."""
+        self.bearing = (target_m, arrival_s)
+
+    def claim(self, now_s: float) -> Claim | None:
+        if self.mode not in (COPTER_AUTO, COPTER_GUIDED):
+            return None
+        stop = self.mode == COPTER_GUIDED or self.mission_last
+        for found in (self.target, self.bearing):  # the 3D target first
+            if found is not None and now_s - found[1] <= MAX_AGE_S:
+                return Claim(found[0], stop, found[1])
+        return None
+
+
+def target_from_bearing(pos_m, target_bearing_deg: float, wp_dist_m: float):
+    """The horizontal target NAV_CONTROLLER_OUTPUT points at from the drone at pos_m
+    (ENU m): bearing clockwise from north."""
+    b = math.radians(target_bearing_deg)
+    return (pos_m[0] + wp_dist_m * math.sin(b), pos_m[1] + wp_dist_m * math.cos(b), None)
+
+
+def position_target_fields(msg) -> tuple[float, float, float, int] | None:
+    """(lat deg, lon deg, alt m, frame) of a POSITION_TARGET_GLOBAL_INT whose position
+    is set and plausible, else None."""
+    if msg.type_mask & POSITION_IGNORED:
+        return None
+    lat, lon = msg.lat_int * 1e-7, msg.lon_int * 1e-7
+    if not (-90 <= lat <= 90 and -180 <= lon <= 180) or (msg.lat_int == 0 and msg.lon_int == 0):
+        return None
+    if not math.isfinite(msg.alt) or abs(msg.alt) > 20_000:
+        return None
+    return lat, lon, float(msg.alt), int(msg.coordinate_frame)

@@ -1,0 +1,183 @@
+"""Manoeuvre- and intent-aware prediction, as an operator sees it: when the warning
+comes, and when none comes, for drones flown by the kinematic multicopter."""
+
+import math
+
+import numpy as np
+import pytest
+
+from daemon import predict
+from daemon.config import ConfigError, config_from_dict
+from tests.flown import Drone, Leg, closest, config, fly
+
+
+def approach(short_m: float, honest: bool = True, speed_mps: float = 5.0):
+    """b flies at a hovering a from 45 m west and (claims to) stop short_m before it;
+    not honest: it flies on to 20 m past a instead."""
+    return [Drone("a", (0.0, 0.0, 6.0)),
+            Drone("b", (-45.0, 0.0, 6.0), [Leg((-short_m, 0.0, 6.0), speed_mps, True,
+                                               None if honest else (20.0, 0.0, 6.0))],
+                  start_s=2.0)]
+
+
+def test_a_drone_stopping_short_by_plan_raises_no_warning():
+    """Stopping 9 m short (4 m outside the 5 m volume): constant velocity warns for
+    nothing; with the drone's GUIDED target known, a caution at most."""
+    drones = approach(9.0)
+    cv_warning, _, track, times = fly(drones, config("constant-velocity"), 30.0)
+    warning, caution, _, _ = fly(drones, config("manoeuvre+intent"), 30.0)
+    assert closest(track, times, "a", "b")[1] > 1.5  # it did stop outside
+    assert cv_warning is not None
+    assert warning is None
+    assert caution is not None
+
+
+def test_a_stop_claim_the_drone_does_not_keep_is_dropped_in_time():
+    """b claims to stop 9 m short but flies on into a: the claim becomes implausible
+    (it cannot stop in time any more) and the warning comes reaction_s before b enters
+    a's volume, less what the alert engine takes to raise any warning."""
+    cfg = config("manoeuvre+intent")
+    drones = approach(9.0, honest=False)
+    warning, _, track, times = fly(drones, cfg, 30.0)
+    _, _, entry = closest(track, times, "a", "b")
+    assert entry is not None and warning is not None
+    # Scans see t_in at t0 steps, the engine raises after raise_scans, a plot is 0.1 s old.
+    raising_s = cfg.scan.interval_s * cfg.alerts.raise_scans + 0.1
+    assert entry - warning >= cfg.model.reaction_s - raising_s
+
+
+def test_constant_velocity_warnings_within_the_reaction_time_are_never_delayed():
+    """Stopping 5.3 m short (just outside): the claim holds and the curved path stays
+    outside, but while b brakes constant velocity foresees entry in under reaction_s,
+    and that warning is raised."""
+    cfg = config("constant-velocity+intent")
+    warning, _, track, times = fly(approach(5.3), cfg, 30.0)
+    assert closest(track, times, "a", "b")[1] > 1.0  # no conflict was flown
+    assert warning is not None
+    relaxed = config("constant-velocity+intent", reaction_s=0.0)
+    assert fly(approach(5.3), relaxed, 30.0)[0] is None  # the claim alone: no warning
+
+
+def circle(name, start_deg, clockwise, radius_m=15.0, speed_mps=4.0, laps=0.75, step_deg=10):
+    """A drone already circling an airframe at the origin through AUTO waypoints."""
+    sign = 1 if clockwise else -1
+
+    def at(deg):
+        b = math.radians(deg)
+        return (radius_m * math.sin(b), radius_m * math.cos(b), 6.0)
+    legs = [Leg(at(start_deg + sign * k * step_deg), speed_mps, stop=False)
+            for k in range(1, int(360 * laps / step_deg) + 1)]
+    b = math.radians(start_deg)
+    tangent = (sign * speed_mps * math.cos(b), -sign * speed_mps * math.sin(b), 0.0)
+    return Drone(name, at(start_deg), legs, initial_vel=tangent)
+
+
+def test_circling_drones_are_warned_earlier_than_by_constant_velocity():
+    drones = [circle("a", 0, True), circle("b", 180, False)]
+    cv, _, track, times = fly(drones, config("constant-velocity"), 40.0)
+    curved, _, _, _ = fly(drones, config("coordinated-turn"), 40.0)
+    t_cpa, d, entry = closest(track, times, "a", "b")
+    assert entry is not None and cv is not None and curved is not None
+    assert curved < cv < entry
+
+
+def test_concentric_circles_raise_fewer_warnings_than_constant_velocity():
+    """Drones circling one airframe 6-14 m apart in radius (as the alerting study's
+    circle-concentric class) never meet, but constant velocity's tangents cut across
+    the other circle; the turn model follows the circles. Over 16 such pairs (radii,
+    speeds, phases drawn once, fixed) it warns for at most half as many."""
+    rng = np.random.default_rng(12)
+    cv_warned = turn_warned = 0
+    for _ in range(16):
+        r = rng.uniform(8, 14)
+        drones = [circle("a", 0, True, radius_m=r, speed_mps=rng.uniform(2, 5), laps=1.0),
+                  circle("b", rng.uniform(0, 360), bool(rng.integers(2)),
+                         radius_m=r + rng.uniform(6, 14), speed_mps=rng.uniform(2, 5), laps=1.0)]
+        cv, _, track, times = fly(drones, config("constant-velocity"), 30.0)
+        turn = fly(drones, config("coordinated-turn"), 30.0)[0]
+        assert closest(track, times, "a", "b")[1] > 1.2
+        cv_warned += cv is not None
+        turn_warned += turn is not None
+    assert cv_warned >= 3
+    assert turn_warned <= cv_warned / 2
+
+
+def test_the_constant_velocity_model_is_the_papers_and_unchanged():
+    drones = approach(9.0)
+    a = fly(drones, config("constant-velocity"), 20.0)
+    b = fly(drones, config("constant-velocity"), 20.0)
+    assert a[:2] == b[:2]
+
+
+@pytest.mark.parametrize("motion", predict.MOTIONS)
+def test_every_motion_model_warns_a_drone_flying_into_another(motion):
+    warning, _, track, times = fly(approach(0.0), config(motion), 30.0)
+    _, _, entry = closest(track, times, "a", "b")
+    assert warning is not None and entry - warning > 3.0
+
+
+def test_a_bad_motion_value_names_the_key_and_the_choices():
+    with pytest.raises(ConfigError,
+                       match=r"\[model\] motion.*one of constant-velocity.*manoeuvre\+intent"):
+        config_from_dict({"model": {"motion": "kalman"}})
+
+
+@pytest.mark.parametrize("motion", ["constant-velocity", "manoeuvre", "manoeuvre+intent"])
+def test_error_margins_apply_to_every_motion_model(motion):
+    """b passes 8 m from a hovering a (outside the 5 m volume): no warning, until
+    `[margins]` grows the volume past 8 m; then every motion model warns."""
+    import dataclasses
+
+    from daemon.config import MarginsConfig
+
+    drones = [Drone("a", (0.0, 0.0, 6.0)),
+              Drone("b", (-45.0, 8.0, 6.0), [Leg((40.0, 8.0, 6.0), 5.0, False)], start_s=2.0)]
+    plain = config(motion)
+    assert fly(drones, plain, 25.0)[0] is None
+    wide = dataclasses.replace(plain, margins=MarginsConfig(enabled=True, deviation_h_mps=0.6))
+    assert fly(drones, wide, 25.0)[0] is not None
+
+
+@pytest.mark.parametrize("delay_s", [0.0, 1.0, 2.0, 3.0])
+def test_a_drone_that_has_just_stopped_its_climb_is_not_predicted_to_fall(delay_s):
+    """b climbs to a hover 12 m up; a passes 8 m under it just after. A climb braked to
+    a hover ends there: carrying the braking on past zero (the climb's deceleration,
+    still in the estimator's window) predicted b falling onto a (found flying
+    vertical_stack)."""
+    drones = [Drone("a", (-30.0, 0.0, 4.0), [Leg((30.0, 0.0, 4.0), 4.0, False)],
+                    start_s=delay_s),
+              Drone("b", (0.0, 1.0, 0.0), [Leg((0.0, 1.0, 12.0), 3.0, True)])]
+    warning, _, track, times = fly(drones, config("manoeuvre"), 25.0)
+    assert closest(track, times, "a", "b")[1] > 3.0
+    assert warning is None
+
+
+@pytest.mark.parametrize("delay_s", [0.0, 1.0, 2.0, 3.0])
+def test_a_drone_that_has_just_braked_to_a_stop_is_not_predicted_to_fly_back(delay_s):
+    """b flies east and stops at the origin; a crosses 10 m west of it just after. The
+    braking (westward, still in the estimator's window) ends at the stop: b does not
+    set off west."""
+    drones = [Drone("b", (-25.0, 0.0, 6.0), [Leg((0.0, 0.0, 6.0), 5.0, True)]),
+              Drone("a", (-10.0, -30.0, 6.0), [Leg((-10.0, 30.0, 6.0), 5.0, False)],
+                    start_s=delay_s)]
+    warning, _, track, times = fly(drones, config("manoeuvre"), 25.0)
+    assert closest(track, times, "a", "b")[1] > 1.8
+    assert warning is None
+
+
+def test_a_climb_braked_to_a_hover_is_not_carried_on_downwards():
+    """The state vertical_stack flown on the sim vehicles ended in: b has just stopped
+    climbing (its speed a hair below zero, the climb's braking still in the window, the
+    recent vertical speed upwards). Its predicted height stays put; before the fix b
+    was predicted to fall at the braking deceleration (a warning for a drone 8 m below)."""
+    from types import SimpleNamespace
+
+    from daemon import paths
+    from daemon.motion import Motion
+
+    stopped = Motion((0.0, 0.0, -2.85), (0.1, 0.1, 0.1), 1.0, 0.0, (0.0, 0.0, 1.2))
+    b = SimpleNamespace(pos_m=(0.0, 0.0, 12.0), vel_mps=(0.0, 0.0, -0.01), motion=stopped,
+                        claim=None)
+    p, _ = predict.drone_paths([b], "manoeuvre", 1.0)
+    heights = paths.knots(p, np.linspace(0.0, 10.0, 11))[0, :, 2]
+    assert heights.min() > 11.8
