@@ -36,6 +36,9 @@ from daemon.source import SourceFilter
 log = logging.getLogger("uav_stca.links")
 
 HEARTBEAT_INTERVAL_S = 1.0
+INTENT_MESSAGE_IDS = (mavlink.MAVLINK_MSG_ID_MISSION_CURRENT,  # daemon.intent reads these
+                      mavlink.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT,
+                      mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT)
 BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
 OUTBOX_SIZE = 256
 READ_TIMEOUT_S = 0.2
@@ -82,8 +85,8 @@ class Link:
     def __init__(self, drones, inbox: queue.Queue, clock, *,
                  identity: str = "vehicle", daemon_sysid: int = 250, daemon_compid: int = 196,
                  heartbeat_msg=None,
-                 position_rate_hz: float | None = None, key: bytes | None = None,
-                 require_signed: bool = False):
+                 position_rate_hz: float | None = None, intent_rate_hz: float = 0.0,
+                 key: bytes | None = None, require_signed: bool = False):
         self.drones: tuple[DroneConfig, ...] = (
             (drones,) if isinstance(drones, DroneConfig) else tuple(drones))
         self.drone = self.drones[0]  # url and baud are the link's, the same for all
@@ -97,6 +100,8 @@ class Link:
         # One rate per drone: its own position_rate_hz unless the caller gives one for all.
         self.position_rate_hz = {d.name: d.position_rate_hz if position_rate_hz is None
                                  else position_rate_hz for d in self.drones}
+        # With a position rate asked for, the intent messages too (0: not), see _request_rates.
+        self.intent_rate_hz = intent_rate_hz
         self.key = key
         self.require_signed = require_signed
         self.counts: Counter = Counter()
@@ -244,7 +249,7 @@ class Link:
         self.drone_last_message_s[name] = arrival
         if (kind == "HEARTBEAT" and self.position_rate_hz[name] > 0
                 and name not in self._rate_requested):
-            self._request_position_rate(name)
+            self._request_rates(name)
         try:
             self.inbox.put_nowait((name, msg, arrival))
         except queue.Full:
@@ -268,15 +273,20 @@ class Link:
                 return source.ignore_reason
         return "other_source"
 
-    def _request_position_rate(self, name: str):
-        """SET_MESSAGE_INTERVAL for GLOBAL_POSITION_INT: the only command the daemon
-        ever sends, and only when configured. It changes a telemetry rate, nothing else."""
+    def _request_rates(self, name: str):
+        """SET_MESSAGE_INTERVAL for GLOBAL_POSITION_INT and, with intent_rate_hz, for the
+        intent messages (an ArduPilot port streams nothing it was not asked for): the
+        only command the daemon ever sends, and only when configured. It changes
+        telemetry rates, nothing else."""
         self._rate_requested.add(name)
+        rates = [(mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, self.position_rate_hz[name])]
+        if self.intent_rate_hz > 0:
+            rates += [(msgid, self.intent_rate_hz) for msgid in INTENT_MESSAGE_IDS]
         source = self.sources[name]
-        self.send(mavlink.MAVLink_command_long_message(
-            source.sysid, source.compid, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
-            mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 1e6 / self.position_rate_hz[name],
-            0, 0, 0, 0, 0), name)
+        for msgid, rate_hz in rates:
+            self.send(mavlink.MAVLink_command_long_message(
+                source.sysid, source.compid, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                msgid, 1e6 / rate_hz, 0, 0, 0, 0, 0), name)
 
     # --- writing -------------------------------------------------------------
 

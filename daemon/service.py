@@ -36,6 +36,9 @@ INBOX_SIZE = 100_000
 MAX_DRAIN_S = 0.05  # the longest the loop reads the inbox before checking the clock
 LINK_REJECTIONS = ("bad_frame", "bad_signature", "inbox_full")
 LINK_IGNORED = ("other_source", "before_lock")
+# With position_rate_hz set and an intent-aware model: the rate asked for the intent
+# messages (daemon.intent; a claim is stale after 2 s), as a ground station asks for them.
+INTENT_RATE_HZ = 2.0
 
 
 class SteadyClock:
@@ -94,7 +97,8 @@ class Service:
             link = Link(drones, self.inbox, self.clock, identity=out.identity,
                         daemon_sysid=out.sysid, daemon_compid=out.compid,
                         heartbeat_msg=daemon_heartbeat(), key=key,
-                        require_signed=first.require_signed)
+                        require_signed=first.require_signed,
+                        intent_rate_hz=INTENT_RATE_HZ if self.loop.uses_intent else 0.0)
             for drone in drones:
                 self.links[drone.name] = link
             link.start()

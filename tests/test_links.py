@@ -6,6 +6,8 @@ import socket
 import threading
 import time
 
+import pytest
+
 from daemon.config import DroneConfig
 from daemon.links import Link, signing_key
 from daemon.mavlink_io import mavlink
@@ -180,9 +182,21 @@ def test_threads_stop_cleanly():
     assert threading.active_count() <= before
 
 
-def test_position_rate_is_requested_from_the_locked_autopilot_only():
+INTENT_INTERVALS = {mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: 500_000,
+                    mavlink.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT: 500_000,
+                    mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT: 500_000}
+
+
+@pytest.mark.parametrize("motion,intervals", [
+    ("constant-velocity", {}),
+    # An ArduPilot port streams nothing unasked: the intent messages are asked for too,
+    # or a daemon on a second port never sees them (stop_short_8m on SITL needs them).
+    ("manoeuvre+intent", INTENT_INTERVALS),
+])
+def test_position_rate_is_requested_from_the_locked_autopilot_only(motion, intervals):
     ports = [free_udp_port(), free_udp_port()]
     doc = two_drone_doc(ports)
+    doc["model"] = {"motion": motion}
     doc["drones"][0]["position_rate_hz"] = 20.0
     a = SyntheticVehicle(("127.0.0.1", ports[0]), (0, 0, 10), (0, 0, 0), sysid=3)
     b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (0, 0, 0), sysid=4)
@@ -191,11 +205,12 @@ def test_position_rate_is_requested_from_the_locked_autopilot_only():
         time.sleep(4.5)  # the lock comes with the third heartbeat, 2 s in
         a.stop(), b.stop()
     commands = [m for _, m in a.received if m.get_type() == "COMMAND_LONG"]
-    assert len(commands) == 1
-    cmd = commands[0]
-    assert (cmd.command, cmd.target_system, cmd.target_component) == (
-        mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 3, 1)
-    assert (cmd.param1, cmd.param2) == (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 50_000)
+    for cmd in commands:
+        assert (cmd.command, cmd.target_system, cmd.target_component) == (
+            mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 3, 1)
+    asked = {int(cmd.param1): cmd.param2 for cmd in commands}
+    assert len(commands) == len(asked)  # each asked once
+    assert asked == {mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 50_000, **intervals}
     assert not [m for _, m in b.received if m.get_type() == "COMMAND_LONG"]
 
 
