@@ -172,7 +172,66 @@ def largest_accel(p: Paths) -> np.ndarray:
     return np.sqrt(along**2 + centripetal**2 + up**2)
 
 
-def chord_bound(accel_m: np.ndarray, accel_l: np.ndarray, piece_s: np.ndarray) -> np.ndarray:
-    """How far (m) the relative path M - L can be from its chord over pieces of piece_s:
-    Δ²/8 · (|a_M| + |a_L|), per pair and piece."""
-    return np.outer(accel_m + accel_l, np.square(piece_s) / 8.0)
+def piece_accel(p: Paths, times_s) -> np.ndarray:
+    """An upper bound (m/s², per drone and piece between consecutive times_s, (N, K)) of
+    |d²p/dt²| on that piece: as largest_accel, over the phases the piece overlaps."""
+    return _piece_terms(p, times_s)[0]
+
+
+def piece_velocity_change(p: Paths, times_s) -> np.ndarray:
+    """An upper bound (m/s, (N, K)) of how much the velocity changes within each piece:
+    ∫|d²p/dt²| over it. A drone braking for 0.02 s of a 0.5 s piece bends it by that
+    little, not by its peak deceleration over the whole piece."""
+    return _piece_terms(p, times_s)[1]
+
+
+def _piece_terms(p: Paths, times_s):
+    """(peak acceleration, velocity change) per drone and piece, (N, K) each."""
+    times = np.asarray(times_s, dtype=float)
+    lo, hi = times[:-1], times[1:]
+    start_t, start_v, _, _ = _phase_starts(p)
+    end_t = start_t + p.phase_s
+    end_t[:, -1] = np.inf
+    # The speed a phase reaches by the end of the look-ahead at the latest.
+    reach_t = np.minimum(end_t, times[-1]) - start_t
+    speed = np.maximum(np.abs(start_v), np.abs(start_v + p.accel_mps2 * np.maximum(reach_t, 0)))
+    horizontal = np.hypot(p.accel_mps2, p.turn_rps * speed)  # (N, P)
+    h_peak, h_change = _over_pieces(start_t, end_t, p.phase_s, horizontal, lo, hi)
+    v_start = np.zeros_like(p.climb_phase_s)
+    v_start[:, 1:] = np.cumsum(p.climb_phase_s, axis=1)[:, :-1]
+    v_end = v_start + p.climb_phase_s
+    v_end[:, -1] = np.inf
+    v_peak, v_change = _over_pieces(v_start, v_end, p.climb_phase_s,
+                                    np.abs(p.climb_accel_mps2), lo, hi)
+    return np.hypot(h_peak, v_peak), h_change + v_change
+
+
+def _over_pieces(start_t, end_t, duration_s, accel, lo, hi):
+    """Per drone and piece [lo, hi]: the largest accel of the phases under way in it
+    (a last one lasts for ever; others only with a duration), and accel × the time each
+    is under way in it, summed."""
+    lasting = duration_s > 0
+    lasting[:, -1] = True
+    overlap = (np.minimum(end_t[:, :, None], hi[None, None, :])
+               - np.maximum(start_t[:, :, None], lo[None, None, :]))  # (N, P, K)
+    live = lasting[:, :, None] & (overlap > 0)
+    peak = np.where(live, accel[:, :, None], 0.0).max(axis=1)
+    change = np.where(live, accel[:, :, None] * overlap, 0.0).sum(axis=1)
+    return peak, change
+
+
+def chord_bound(accel_m, accel_l, piece_s, change_m=None, change_l=None) -> np.ndarray:
+    """How far (m) the relative path M - L can be from its chord over pieces of piece_s,
+    per pair and piece: Δ²/8 · (|a_M| + |a_L|), the accelerations per pair
+    (largest_accel) or per pair and piece (piece_accel); and, given the velocity
+    changes per piece (piece_velocity_change), at most Δ/4 · (ΔV_M + ΔV_L): a path's
+    distance from its chord is Δ·s(1 - s) times the difference of its mean velocities
+    before and after the point at s of the piece, which the change bounds."""
+    piece_s = np.asarray(piece_s, dtype=float)
+    total = np.add(accel_m, accel_l)
+    if total.ndim == 1:
+        total = total[:, None]
+    bound = total * (np.square(piece_s) / 8.0)
+    if change_m is not None:
+        bound = np.minimum(bound, np.add(change_m, change_l) * (piece_s / 4.0))
+    return bound

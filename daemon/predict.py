@@ -304,11 +304,12 @@ def pair_predictions(pos, vel, drone_paths: paths.Paths, pairs, volume, windows,
           else _cv_graded(pos, vel, volume, looks, pairs, pair_margins))
     times = knot_times(warning_s, caution_s)
     at = paths.knots(drone_paths, times)  # (N, T, 3)
-    accel = paths.largest_accel(drone_paths)
+    accel = paths.piece_accel(drone_paths, times)  # (N, K)
+    change = paths.piece_velocity_change(drone_paths, times)
     i = np.array([p[0] for p in pairs])
     j = np.array([p[1] for p in pairs])
     rel = at[j] - at[i]
-    deviation = paths.chord_bound(accel[j], accel[i], np.diff(times))
+    deviation = paths.chord_bound(accel[j], accel[i], np.diff(times), change[j], change[i])
     k_warn = WARNING_PIECES
     curve_w = em.predict_polyline(times[:k_warn + 1], rel[:, :k_warn + 1],
                                   deviation[:, :k_warn], volume, pair_margins)

@@ -103,12 +103,16 @@ def test_chord_bound_holds(pos, v, course, h, vz, pieces):
     dense_t = np.linspace(0.0, 10.0, pieces * 40 + 1)
     at_knots = paths.knots(p, knots_t)[0]
     dense = paths.knots(p, dense_t)[0]
-    bound = paths.chord_bound(paths.largest_accel(p), np.zeros(1), np.diff(knots_t))[0]
+    whole = paths.chord_bound(paths.largest_accel(p), np.zeros(1), np.diff(knots_t))[0]
+    none = np.zeros((1, pieces))
+    per_piece = paths.chord_bound(paths.piece_accel(p, knots_t), none, np.diff(knots_t),
+                                  paths.piece_velocity_change(p, knots_t), none)[0]
+    assert np.all(per_piece <= whole + 1e-12)
     for k in range(pieces):
         inside = (dense_t >= knots_t[k]) & (dense_t <= knots_t[k + 1])
         f = (dense_t[inside] - knots_t[k]) / (knots_t[k + 1] - knots_t[k])
         chord = at_knots[k] + f[:, None] * (at_knots[k + 1] - at_knots[k])
-        assert np.linalg.norm(dense[inside] - chord, axis=1).max() <= bound[k] + 1e-9
+        assert np.linalg.norm(dense[inside] - chord, axis=1).max() <= per_piece[k] + 1e-9
 
 
 # --- the polyline test against the true curve --------------------------------------------
@@ -126,6 +130,12 @@ def pair_paths(draw_m, draw_l):
 drone = st.tuples(start, speed, angle, horizontal)
 
 
+def deviation(p: paths.Paths, times) -> np.ndarray:
+    """Pair (drone 1 minus drone 0)'s chord bounds per piece, as daemon.predict takes them."""
+    a, dv = paths.piece_accel(p, times), paths.piece_velocity_change(p, times)
+    return paths.chord_bound(a[1:], a[:1], np.diff(times), dv[1:], dv[:1])
+
+
 @settings(max_examples=150, deadline=None)
 @given(drone, drone, volumes)
 def test_polyline_never_misses_a_conflict_of_the_true_curve(m, lead, volume):
@@ -136,8 +146,7 @@ def test_polyline_never_misses_a_conflict_of_the_true_curve(m, lead, volume):
     times = predict.knot_times(10.0, 10.0)
     at = paths.knots(p, times)
     rel = (at[1] - at[0])[None]
-    accel = paths.largest_accel(p)
-    dev = paths.chord_bound(accel[1:], accel[:1], np.diff(times))
+    dev = deviation(p, times)
     got = em.predict_polyline(times, rel, dev, volume)
     dense_t = np.linspace(0.0, 10.0, 4001)
     dense = paths.knots(p, dense_t)
@@ -163,8 +172,7 @@ def test_polyline_with_error_margins_never_misses_the_grown_volume(m, lead, volu
     p = pair_paths((m[0], m[1], m[2], hm), (lead[0], lead[1], lead[2], hl))
     times = predict.knot_times(10.0, 10.0)
     at = paths.knots(p, times)
-    accel = paths.largest_accel(p)
-    dev = paths.chord_bound(accel[1:], accel[:1], np.diff(times))
+    dev = deviation(p, times)
     got = em.predict_polyline(times, (at[1] - at[0])[None], dev, volume,
                               em.Margins(h_m, v_m, h_mps, v_mps))
     dense_t = np.linspace(0.0, 10.0, 2001)
@@ -199,8 +207,7 @@ def test_circling_drones_conflict_that_a_straight_line_misses():
                           [[(0.0, 0.0, v / r)], [(0.0, 0.0, -v / r)]], [[], []])
     times = predict.knot_times(10.0, 10.0)
     at = paths.knots(p, times)
-    accel = paths.largest_accel(p)
-    dev = paths.chord_bound(accel[1:], accel[:1], np.diff(times))
+    dev = deviation(p, times)
     vol = em.Ellipsoid(5.0, 2.0)
     curved = em.predict_polyline(times, (at[1] - at[0])[None], dev, vol)
     straight = em.predict(at[1, 0] - at[0, 0], paths.velocities(p)[1] - paths.velocities(p)[0],

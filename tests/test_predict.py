@@ -181,3 +181,16 @@ def test_a_climb_braked_to_a_hover_is_not_carried_on_downwards():
     p, _ = predict.drone_paths([b], "manoeuvre", 1.0)
     heights = paths.knots(p, np.linspace(0.0, 10.0, 11))[0, :, 2]
     assert heights.min() > 11.8
+
+
+def test_two_drones_holding_just_outside_the_volume_raise_no_warning():
+    """Two drones holding their GUIDED positions 5.3 m apart (the volume is 5 m): the
+    braking of a stop bends only the pieces of the prediction it happens in. Before,
+    the largest acceleration anywhere on the path (a stop's 2.5 m/s²) grew every
+    piece's volume past 5.3 m (found as false warnings in the study's climb-past)."""
+    drones = [Drone("a", (0.0, 0.0, 6.0), [Leg((0.0, 0.0, 6.0), 1.0, True)],
+                    initial_vel=(0.0, 0.1, 0.0)),  # position control's small corrections
+              Drone("b", (5.3, 0.0, 6.0), [Leg((5.3, 0.0, 6.0), 1.0, True)],
+                    initial_vel=(0.0, -0.1, 0.0))]
+    warning, caution, _, _ = fly(drones, config("manoeuvre+intent"), 15.0)
+    assert warning is None and caution is None
