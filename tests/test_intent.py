@@ -84,12 +84,17 @@ def test_the_position_target_is_preferred_to_the_bearing():
     assert claim(tr).target_m[:2] == pytest.approx((0.0, 25.0), abs=0.02)
 
 
+def claim_after(heartbeat):
+    """The claim after a heartbeat and then a position target 20 m east."""
+    tr = tracker()
+    tr.add_intent("a", heartbeat, 1.0)
+    tr.add_intent("a", position_target(20.0, 0.0, 6.0), 1.2)
+    return claim(tr)
+
+
 @pytest.mark.parametrize("mode", [0, 2, 5, 6, 9, 16, 17])  # stabilize, althold, loiter, ...
 def test_other_modes_claim_nothing(mode):
-    tr = tracker()
-    tr.add_intent("a", heartbeat_mode(mode), 1.0)
-    tr.add_intent("a", position_target(20.0, 0.0, 6.0), 1.2)
-    assert claim(tr) is None
+    assert claim_after(heartbeat_mode(mode)) is None
 
 
 def test_a_mode_change_forgets_the_old_target():
@@ -101,12 +106,9 @@ def test_a_mode_change_forgets_the_old_target():
 
 
 def test_other_autopilots_and_vehicles_claim_nothing():
-    for hb in (heartbeat_mode(COPTER_AUTO, autopilot=12),  # PX4: its own mode numbers
-               heartbeat_mode(COPTER_AUTO, mav_type=1)):  # a plane: other mode numbers
-        tr = tracker()
-        tr.add_intent("a", hb, 1.0)
-        tr.add_intent("a", position_target(20.0, 0.0, 6.0), 1.2)
-        assert claim(tr) is None
+    assert claim_after(heartbeat_mode(COPTER_AUTO, autopilot=12)) is None  # PX4: own modes
+    assert claim_after(heartbeat_mode(COPTER_AUTO, mav_type=1)) is None  # a plane: other modes
+    assert claim_after(heartbeat_mode(COPTER_AUTO)) is not None  # an ArduPilot copter does
 
 
 def test_a_stale_claim_is_dropped():
