@@ -196,6 +196,8 @@ def run_scenario(scenario: Scenario, record_dir: Path, vehicles: str = "sim",
             raise SkipScenario(f"{scenario.name}: not flown on real SITL: {scenario.sitl_skip}")
         return _run_ardupilot(scenario, Path(record_dir), binary, check,
                               topology or "second-port", router_binary, **sitl_options)
+    if scenario.sim_skip:
+        raise SkipScenario(f"{scenario.name}: not flown on the sim vehicles: {scenario.sim_skip}")
     if topology not in (None, "direct"):
         raise ValueError("--topology applies to --vehicles ardupilot; sim vehicles send to the "
                          "daemon directly")

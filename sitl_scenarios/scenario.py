@@ -67,6 +67,7 @@ class Scenario:
     duration_s: float = 60.0  # the longest the flight may take
     tags: tuple[str, ...] = field(default_factory=tuple)
     sitl_skip: str | None = None  # why a multicopter SITL cannot fly it (None: it can)
+    sim_skip: str | None = None  # why the simulated vehicles cannot fly it as meant
 
 
 def scenario_names() -> list[str]:
@@ -101,7 +102,7 @@ def _scenario(name: str, doc: dict) -> Scenario:
     return Scenario(name, doc.get("description", ""),
                     (float(site["lat"]), float(site["lon"]), float(site["alt_msl_m"])),
                     drones, expected, doc.get("recorded"), float(doc.get("duration_s", 60.0)),
-                    tuple(doc.get("tags", ())), doc.get("sitl_skip"))
+                    tuple(doc.get("tags", ())), doc.get("sitl_skip"), doc.get("sim_skip"))
 
 
 def _drone(index: int, d: dict) -> DronePlan:

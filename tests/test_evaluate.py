@@ -17,17 +17,23 @@ ROOT = Path(__file__).resolve().parent.parent
 RECORDED = ROOT / "sitl_scenarios" / "recorded"
 T0 = 1_797_000_000.0
 
-# What each recorded encounter is, with the default settings (p = 10 s, a warning at
-# least 3 s before entry): tail_climb's climb starts 3 s before the closest approach,
-# and constant velocity warns only 1 s before entry: late.
+# What each recorded encounter is, with the default settings (p = 10 s, motion
+# "manoeuvre+intent", a warning at least 3 s before entry): tail_climb's climb starts
+# 3 s before the closest approach and even the manoeuvre model warns only 1.8 s before
+# entry: late. stop_short_8m stops 3 m outside the volume by plan (constant velocity
+# warns; the default does not); circling_concentric passes 7.8 m apart and the turn
+# model warns for it: near (a known weakness: waypoint circles of 30 degree steps).
 RECORDED_VERDICTS = {
     "a_head_on_same_alt": "hit", "approach_stop_3m": "hit", "b_crossing_90deg_vsep10": "quiet",
-    "c_parallel_15m": "quiet", "circling_opposite": "hit", "crossing_miss_12m": "quiet",
-    "crossing_same_alt": "hit", "crossing_vsep10": "quiet", "d_hover_approach_stop_3m": "hit",
-    "head_on": "hit", "hover_point_pass": "hit", "overtake": "hit", "parallel_15m": "quiet",
-    "sim_head_on_gps_noise": "hit", "tail_climb": "late", "vertical_stack": "quiet",
+    "c_parallel_15m": "quiet", "circling_concentric": "near", "circling_opposite": "hit",
+    "crossing_miss_12m": "quiet", "crossing_same_alt": "hit", "crossing_vsep10": "quiet",
+    "d_hover_approach_stop_3m": "hit", "head_on": "hit", "hover_point_pass": "hit",
+    "overtake": "hit", "parallel_15m": "quiet", "sim_head_on_gps_noise": "hit",
+    "stop_short_8m": "quiet", "tail_climb": "late", "turn_in": "hit", "vertical_stack": "quiet",
     "wing_sides": "quiet",
 }
+CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late",
+                             "circling_concentric": "quiet"}
 
 
 def run(capsys, *argv):
@@ -54,6 +60,26 @@ def test_every_recorded_encounter_gets_its_verdict_and_the_late_one_fails_the_ru
             assert p["flown_cpa_horizontal_m"] < 5.0
         if p["verdict"] == "quiet":
             assert p["first_entry_unix_s"] is None and p["warning_lead_s"] is None
+
+
+def test_the_default_model_warns_earlier_than_constant_velocity_and_not_for_a_planned_stop(
+        capsys):
+    """Before (the paper's constant velocity) and after (the default manoeuvre+intent)
+    on the recorded SITL flights: the circling, tail-climb, accelerating head-on and
+    turn-in encounters are warned earlier; the drone stopping short by plan is warned
+    for only by constant velocity."""
+    cv_config = ROOT / "tests" / "data" / "constant_velocity.toml"
+    before = {Path(p["encounter"]).name: p
+              for p in lines(run(capsys, RECORDED, "--json", "--config", cv_config)[1])[0]}
+    after = {Path(p["encounter"]).name: p for p in lines(run(capsys, RECORDED, "--json")[1])[0]}
+    changed = {name: before[name]["verdict"] for name in before
+               if before[name]["verdict"] != after[name]["verdict"]}
+    assert changed == CONSTANT_VELOCITY_CHANGES
+    for name in ("circling_opposite", "tail_climb", "head_on", "turn_in"):
+        assert after[name]["warning_lead_s"] > before[name]["warning_lead_s"] + 0.2, name
+    for name, p in after.items():  # and no conflict is warned later
+        if before[name]["warning_lead_s"] is not None:
+            assert p["warning_lead_s"] >= before[name]["warning_lead_s"], name
 
 
 def test_a_lower_minimum_lead_passes_the_corpus(capsys):

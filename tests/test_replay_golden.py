@@ -1,6 +1,8 @@
 """Replay output is pinned, byte for byte, for every recorded encounter and for an
-afternoon of ten flights (reboots between them): the speed work of the tlog reader
-and the scan loop must not change a single event or number. Regenerate the gold
+afternoon of ten flights (reboots between them), with the paper's constant-velocity
+model: the speed work of the tlog reader and the scan loop must not change a single
+event or number. (The default model's replays are checked for determinism and
+outcome in test_replay_motion.py.) Regenerate the gold
 files only for a deliberate change of behaviour:
 
     python tests/test_replay_golden.py --regenerate
@@ -19,11 +21,12 @@ from tests.afternoon import afternoon  # noqa: E402
 
 RECORDED = ROOT / "sitl_scenarios" / "recorded"
 GOLDEN = ROOT / "tests" / "golden"
+CV_CONFIG = ROOT / "tests" / "data" / "constant_velocity.toml"  # the paper's model, pinned
 FOLDERS = sorted(p.name for p in RECORDED.iterdir() if (p / "drone1.tlog").exists())
 
 
 def replay_output(tlogs) -> str:
-    argv = [sys.executable, "-m", "daemon.cli", "replay", "--json",
+    argv = [sys.executable, "-m", "daemon.cli", "replay", "--json", "--config", str(CV_CONFIG),
             *(f"drone{i + 1}={path}" for i, path in enumerate(tlogs))]
     proc = subprocess.run(argv, capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert proc.returncode == 0, proc.stderr

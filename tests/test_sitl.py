@@ -7,6 +7,9 @@ three at a time, all started when the first test here needs one. Skipped, saying
 how to get one, where no ArduCopter SITL is found.
 """
 
+import subprocess
+import sys
+
 import pytest
 
 from tests.sitl_helpers import ROOT, ROUTER, Flights, needs_router, needs_sitl
@@ -21,6 +24,7 @@ FLIGHTS = {
     "head_on-mavproxy": ["head_on", "--topology", "mavproxy"],
     "crossing_same_alt-kill": ["crossing_same_alt", "--fault", "kill:drone2:1:3"],
     "head_on-cut": ["head_on", "--fault", "cut:drone2:0:4"],
+    "stop_short_8m-second-port": ["stop_short_8m", "--topology", "second-port"],
 }
 if ROUTER is None:
     del FLIGHTS["head_on-router"]
@@ -78,6 +82,25 @@ def test_a_safe_encounter_on_real_sitl_raises_no_warning_at_either_ground_statio
     for got in result["delivery"]["ground_stations"].values():
         assert got["conflict_text"] is None
     assert result["closest_approach"]["horizontal_m"] > 12.0
+
+
+def test_a_planned_stop_short_of_the_other_drone_raises_no_warning_live_on_sitl(flights):
+    """drone2 flies at hovering drone1 and stops 8 m short, its mission's last waypoint:
+    the live daemon (default model) reads the intent ArduPilot streams and warns neither
+    operator; constant velocity, replaying the same flight's tlogs, does warn."""
+    code, out, result = flights.result("stop_short_8m-second-port")
+    assert code == 0, out
+    assert not [e for e in result["live"]["events"] if e["event"] == "alert"
+                and e["level"] == "warning"]
+    for got in result["delivery"]["ground_stations"].values():
+        assert got["conflict_text"] is None
+    assert result["closest_approach"]["horizontal_m"] > 6.0
+    record = flights.out_dir / "stop_short_8m-second-port"
+    cv = subprocess.run([sys.executable, "-m", "daemon.cli", "replay", "--json", "--config",
+                         str(ROOT / "tests" / "data" / "constant_velocity.toml"),
+                         f"drone1={record / 'drone1.tlog'}", f"drone2={record / 'drone2.tlog'}"],
+                        capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert '"level": "warning"' in cv.stdout, cv.stdout + cv.stderr
 
 
 def test_mavproxy_hub_on_real_sitl_takes_the_alert_to_the_autopilot_not_to_another_out(

@@ -1,0 +1,45 @@
+"""Replay with the default (manoeuvre- and intent-aware) model is deterministic: the
+same tlogs give the same events, byte for byte, run after run, and the manoeuvring
+recordings give the outcome an operator should see (the turn-in warns, the planned
+stop short of the other drone does not)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+RECORDED = ROOT / "sitl_scenarios" / "recorded"
+MANOEUVRING = ["turn_in", "stop_short_8m", "circling_opposite", "tail_climb", "head_on"]
+
+
+def replay_default(name: str) -> str:
+    folder = RECORDED / name
+    argv = [sys.executable, "-m", "daemon.cli", "replay", "--json",
+            f"drone1={folder / 'drone1.tlog'}", f"drone2={folder / 'drone2.tlog'}"]
+    proc = subprocess.run(argv, capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
+def warnings_raised(output: str) -> list[dict]:
+    events = [json.loads(line) for line in output.splitlines()]
+    return [e for e in events
+            if e["event"] == "alert" and e["level"] == "warning" and e["change"] == "raised"]
+
+
+@pytest.mark.parametrize("name", MANOEUVRING)
+def test_default_model_replay_is_identical_run_after_run(name):
+    first = replay_default(name)
+    assert first == replay_default(name)
+    assert json.loads(first.splitlines()[-1])["event"] == "summary"
+
+
+def test_default_model_warns_on_the_turn_in():
+    assert warnings_raised(replay_default("turn_in"))
+
+
+def test_default_model_stays_quiet_when_a_drone_stops_short_by_plan():
+    assert warnings_raised(replay_default("stop_short_8m")) == []
