@@ -37,6 +37,7 @@ __all__ = [
     "predict_pairs_few",
     "predict_pairs_graded",
     "predict_polyline",
+    "predict_polyline_graded",
     "predict_sampled",
 ]
 
@@ -471,6 +472,16 @@ def predict_polyline(knot_times_s, rel_knots_m, deviation_m, volume,
     earliest entry, t_out_s the latest exit, the closest approach over the polyline.
     """
     knot_t = np.asarray(knot_times_s, dtype=float)
+    return predict_polyline_graded(knot_t, rel_knots_m, deviation_m, volume,
+                                   (float(knot_t[-1]),), margins)[0]
+
+
+def predict_polyline_graded(knot_times_s, rel_knots_m, deviation_m, volume, lookaheads_s,
+                            margins: Margins | None = None) -> tuple[Prediction, ...]:
+    """`predict_polyline` for several look-ahead times at once (each one of the knot
+    times): the pieces are solved once, and each look-ahead's Prediction is taken over
+    the pieces before it."""
+    knot_t = np.asarray(knot_times_s, dtype=float)
     rel = np.asarray(rel_knots_m, dtype=float)
     dev = np.asarray(deviation_m, dtype=float)
     n, k = rel.shape[0], len(knot_t) - 1
@@ -480,6 +491,9 @@ def predict_polyline(knot_times_s, rel_knots_m, deviation_m, volume,
     piece = np.diff(knot_t)
     if np.any(piece <= 0) or knot_t[0] != 0:
         raise ValueError("knot_times_s must start at 0 and increase")
+    ends = [int(np.searchsorted(knot_t, t)) for t in lookaheads_s]
+    if any(e < 1 or e > k or knot_t[e] != t for e, t in zip(ends, lookaheads_s)):
+        raise ValueError(f"look-aheads {lookaheads_s} must be knot times after 0")
     starts = rel[:, :-1].reshape(-1, 3)
     steps = np.diff(rel, axis=1).reshape(-1, 3)  # each piece in unit time
     grow = dev.reshape(-1)
@@ -498,19 +512,24 @@ def predict_polyline(knot_times_s, rel_knots_m, deviation_m, volume,
     hit = pieces.conflict.reshape(n, k)
     t_in = np.where(pieces.conflict, t0 + pieces.t_in_s * length, np.inf).reshape(n, k)
     t_out = np.where(pieces.conflict, t0 + pieces.t_out_s * length, -np.inf).reshape(n, k)
-    conflict = hit.any(axis=1)
     dist = np.hypot(pieces.cpa_horizontal_m, pieces.cpa_vertical_m).reshape(n, k)
-    best = np.argmin(dist, axis=1)
+    t_cpa = pieces.t_cpa_s.reshape(n, k)
+    cpa_h = pieces.cpa_horizontal_m.reshape(n, k)
+    cpa_v = pieces.cpa_vertical_m.reshape(n, k)
     rows = np.arange(n)
-    flat = rows * k + best
-    return Prediction(
-        conflict,
-        np.where(conflict, t_in.min(axis=1), np.nan),
-        np.where(conflict, t_out.max(axis=1), np.nan),
-        knot_t[best] + pieces.t_cpa_s[flat] * piece[best],
-        pieces.cpa_horizontal_m[flat],
-        pieces.cpa_vertical_m[flat],
-    )
+    out = []
+    for e in ends:
+        conflict = hit[:, :e].any(axis=1)
+        best = np.argmin(dist[:, :e], axis=1)
+        out.append(Prediction(
+            conflict,
+            np.where(conflict, t_in[:, :e].min(axis=1), np.nan),
+            np.where(conflict, t_out[:, :e].max(axis=1), np.nan),
+            knot_t[best] + t_cpa[rows, best] * piece[best],
+            cpa_h[rows, best],
+            cpa_v[rows, best],
+        ))
+    return tuple(out)
 
 
 def predict_sampled(rel_pos_m, rel_vel_mps, volume, lookahead_s, n: int) -> np.ndarray:

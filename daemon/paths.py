@@ -86,6 +86,8 @@ def from_phases(pos_m, speed_mps, course_rad, climb_mps, horizontal, vertical) -
 
 def _arc(speed, accel, course, turn, tau):
     """∫0^τ (v + a s) e^{i(θ + ω s)} ds for arrays (complex)."""
+    if not np.any(turn):  # no turn anywhere (the common case): a straight line
+        return np.exp(1j * course) * (speed * tau + accel * tau * tau / 2)
     x = turn * tau
     small = np.abs(x) < SERIES_BELOW
     safe = np.where(small, 1.0, turn)
@@ -99,8 +101,9 @@ def _arc(speed, accel, course, turn, tau):
     return np.exp(1j * course) * np.where(small, series, closed)
 
 
-def _phase_starts(p: Paths):
-    """Per drone and horizontal phase: start time, speed, course, complex offset."""
+def phase_starts(p: Paths):
+    """Per drone and horizontal phase: start time, speed, course, complex offset (pass
+    to knots and piece_bends when both are wanted of one Paths: computed once)."""
     n, phases = p.phase_s.shape
     start_t = np.zeros((n, phases))
     start_v = np.zeros((n, phases))
@@ -116,10 +119,10 @@ def _phase_starts(p: Paths):
     return start_t, start_v, start_c, start_z
 
 
-def knots(p: Paths, times_s) -> np.ndarray:
+def knots(p: Paths, times_s, starts=None) -> np.ndarray:
     """Each drone's predicted ENU position (N, T, 3) at times_s (T,), from 0."""
     times = np.asarray(times_s, dtype=float)
-    start_t, start_v, start_c, start_z = _phase_starts(p)
+    start_t, start_v, start_c, start_z = starts or phase_starts(p)
     n, phases = start_t.shape
     # The phase each time falls in: the last one that has started (a phase of no
     # duration is skipped by the next one starting at the same time).
@@ -151,6 +154,12 @@ def _heights(p: Paths, times: np.ndarray) -> np.ndarray:
     return up
 
 
+def straight(p: Paths) -> bool:
+    """Whether every path is a straight line at constant velocity (no acceleration, no
+    turn, no climb rate change): then the straight-line test is the polyline's."""
+    return not (np.any(p.accel_mps2) or np.any(p.turn_rps) or np.any(p.climb_accel_mps2))
+
+
 def velocities(p: Paths) -> np.ndarray:
     """(N, 3) ENU velocity at the start of each path."""
     return np.column_stack([p.speed_mps * np.cos(p.course_rad),
@@ -160,7 +169,7 @@ def velocities(p: Paths) -> np.ndarray:
 def largest_accel(p: Paths) -> np.ndarray:
     """An upper bound (m/s², per drone) of |d²p/dt²| anywhere on the path: along-track
     and centripetal (ω·v) horizontally, and the vertical acceleration."""
-    start_t, start_v, _, _ = _phase_starts(p)
+    start_t, start_v, _, _ = phase_starts(p)
     end_v = start_v + p.accel_mps2 * p.phase_s
     last = p.accel_mps2[:, -1] != 0  # a last phase that accelerates for ever: no bound
     speed = np.maximum(np.abs(start_v), np.abs(end_v))
@@ -175,21 +184,21 @@ def largest_accel(p: Paths) -> np.ndarray:
 def piece_accel(p: Paths, times_s) -> np.ndarray:
     """An upper bound (m/s², per drone and piece between consecutive times_s, (N, K)) of
     |d²p/dt²| on that piece: as largest_accel, over the phases the piece overlaps."""
-    return _piece_terms(p, times_s)[0]
+    return piece_bends(p, times_s)[0]
 
 
 def piece_velocity_change(p: Paths, times_s) -> np.ndarray:
     """An upper bound (m/s, (N, K)) of how much the velocity changes within each piece:
     ∫|d²p/dt²| over it. A drone braking for 0.02 s of a 0.5 s piece bends it by that
     little, not by its peak deceleration over the whole piece."""
-    return _piece_terms(p, times_s)[1]
+    return piece_bends(p, times_s)[1]
 
 
-def _piece_terms(p: Paths, times_s):
-    """(peak acceleration, velocity change) per drone and piece, (N, K) each."""
+def piece_bends(p: Paths, times_s, starts=None):
+    """(piece_accel, piece_velocity_change) at once, (N, K) each."""
     times = np.asarray(times_s, dtype=float)
     lo, hi = times[:-1], times[1:]
-    start_t, start_v, _, _ = _phase_starts(p)
+    start_t, start_v, _, _ = starts or phase_starts(p)
     end_t = start_t + p.phase_s
     end_t[:, -1] = np.inf
     # The speed a phase reaches by the end of the look-ahead at the latest.

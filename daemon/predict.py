@@ -302,24 +302,23 @@ def pair_predictions(pos, vel, drone_paths: paths.Paths, pairs, volume, windows,
     cv = (em.predict_pairs_few(pos, vel, volume, looks, pairs)[1]
           if margins is None and len(pairs) <= em.SCALAR_PAIRS_UP_TO
           else _cv_graded(pos, vel, volume, looks, pairs, pair_margins))
+    inside = [w[0] and w[1] == 0.0 for w in cv[1]]  # exact: no polyline growth at t = 0
     times = knot_times(warning_s, caution_s)
-    at = paths.knots(drone_paths, times)  # (N, T, 3)
-    accel = paths.piece_accel(drone_paths, times)  # (N, K)
-    change = paths.piece_velocity_change(drone_paths, times)
+    if paths.straight(drone_paths):  # every path a straight line: constant velocity's test
+        return [cv[0], [_either(w, r) for w, r in zip(cv[1], cv[2])]], inside
+    starts = paths.phase_starts(drone_paths)
+    at = paths.knots(drone_paths, times, starts)  # (N, T, 3)
+    accel, change = paths.piece_bends(drone_paths, times, starts)  # (N, K) each
     i = np.array([p[0] for p in pairs])
     j = np.array([p[1] for p in pairs])
     rel = at[j] - at[i]
     deviation = paths.chord_bound(accel[j], accel[i], np.diff(times), change[j], change[i])
-    k_warn = WARNING_PIECES
-    curve_w = em.predict_polyline(times[:k_warn + 1], rel[:, :k_warn + 1],
-                                  deviation[:, :k_warn], volume, pair_margins)
-    curve_c = (curve_w if caution_s <= warning_s
-               else em.predict_polyline(times, rel, deviation, volume, pair_margins))
+    curve_c, curve_w = em.predict_polyline_graded(times, rel, deviation, volume,
+                                                  (times[-1], warning_s), pair_margins)
     caution, warning = [], []
     for k in range(len(pairs)):
         caution.append(_either(_row(curve_c, k), cv[0][k]))
         warning.append(_either(_row(curve_w, k), cv[2][k]))
-    inside = [w[0] and w[1] == 0.0 for w in cv[1]]  # exact: no polyline growth at t = 0
     return [caution, warning], inside
 
 

@@ -187,7 +187,8 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
     drones = [r.drone for r in recordings]
     plots = [item for r in recordings for kind, item in zip(r.kinds.tolist(), r.items)
              if kind == GLOBAL_POSITION_INT]
-    loop = ScanLoop([d.name for d in drones], config, to_enu=BatchEnu(plots))
+    loop = ScanLoop([d.name for d in drones], config, to_enu=BatchEnu(plots),
+                    draw_paths=on_scan is not None)
     filters = {d.name: SourceFilter(d.sysid, d.compid, d.name) for d in drones}
     locked_at = {d.name: -1 if filters[d.name].locked else None for d in drones}
     ignored: Counter = Counter()

@@ -84,8 +84,12 @@ def drone_margins(config: Config, tracks: list[TrackState]) -> em.Margins | None
 
 
 class ScanLoop:
-    def __init__(self, names: list[str], config: Config, to_enu=plot_to_enu):
+    def __init__(self, names: list[str], config: Config, to_enu=plot_to_enu,
+                 draw_paths: bool = True):
+        """draw_paths: put each scan's predicted paths in its ScanResult (for the
+        dashboard's plan view); a replay nobody watches saves the work."""
         self.names = list(names)
+        self.draw_paths = draw_paths
         self.config = config
         self.tracker = Tracker(self.names, config, to_enu)
         self.engine = AlertEngine(config.alerts)
@@ -219,9 +223,10 @@ class ScanLoop:
         mc = self.config.model
         pos, vel = [t.pos_m for t in ok], [t.vel_mps for t in ok]
         drone_paths, _ = predict.drone_paths(ok, mc.motion, mc.manoeuvre_s, mc.brake_mps2)
-        at = paths.knots(drone_paths, np.linspace(0.0, mc.lookahead_s, PATH_POINTS))
-        self._paths_m = tuple((t.name, tuple(map(tuple, xy.round(2).tolist())))
-                              for t, xy in zip(ok, at[:, :, :2]))
+        if self.draw_paths:
+            at = paths.knots(drone_paths, np.linspace(0.0, mc.lookahead_s, PATH_POINTS))
+            self._paths_m = tuple((t.name, tuple(map(tuple, xy.round(2).tolist())))
+                                  for t, xy in zip(ok, at[:, :, :2]))
         pairs = predict.candidates(pos, drone_paths, windows, self.volume, active, margins)
         (caution, warning), inside = predict.pair_predictions(
             pos, vel, drone_paths, pairs, self.volume, windows, mc.reaction_s, margins)
