@@ -18,11 +18,20 @@ Counted per setting:
 - lead: closest-approach time minus the warning's (and the caution's), in s.
 
     python bench/alerting_study.py [--encounters N] [--plot bench/alerting_study.png]
+
+With --motion N, instead: N encounters of each manoeuvring class of bench/encounters.py
+(circles, turn-ins, accelerations, stops short, climbs past; the drones send their
+intent as ArduPilot does) per motion model (--models, default every one of
+daemon.predict.MOTIONS with the default estimator; "manoeuvre+intent:imm" picks the
+estimator, "manoeuvre:reaction_s=2" a [model] key):
+
+    python bench/alerting_study.py --motion 80 [--models a,b,...]
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import logging
 import multiprocessing
 import sys
@@ -34,8 +43,12 @@ import pymap3d
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from daemon.config import config_from_dict  # noqa: E402
+import encounters  # noqa: E402
+
+from daemon.config import TrackerConfig, config_from_dict  # noqa: E402
+from daemon.mavlink_io import mavlink  # noqa: E402
 from daemon.mavlink_units import Plot  # noqa: E402
+from daemon.predict import MOTIONS  # noqa: E402
 from daemon.scan import ScanLoop  # noqa: E402
 
 SITE = (-35.3632, 149.1652, 584.0)
@@ -96,15 +109,20 @@ def truth_of(enc: Encounter):
 
 def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> dict:
     config = config_from_dict({
-        "model": {"horizontal_m": A_M, "vertical_m": C_M, "lookahead_s": setting["p"]},
+        "model": {"horizontal_m": A_M, "vertical_m": C_M, "lookahead_s": setting["p"],
+                  "motion": setting.get("motion", "constant-velocity"),
+                  **setting.get("model_extra", {})},
         "alerts": {"caution_lookahead_s": max(20.0, setting["p"])},
         "scan": {"interval_s": setting["t0"]},
-        "tracker": {"velocity": setting["estimator"]},
+        "tracker": {"velocity": setting["estimator"],
+                    "motion_estimator": setting.get("motion_estimator",
+                                                    TrackerConfig().motion_estimator)},
         "site": {"origin_lat_deg": SITE[0], "origin_lon_deg": SITE[1],
                  "origin_alt_m": SITE[2]},
     })
     loop = ScanLoop(["a", "b"], config)
-    step = int(TRUTH_HZ / RATE_HZ)
+    truth_hz = 1.0 / (enc.truth_t[1] - enc.truth_t[0])
+    step = int(round(truth_hz / RATE_HZ))
     plots = []
     for d, name in enumerate(("a", "b")):
         phase = rng.integers(0, step)
@@ -120,18 +138,51 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
                         tuple(float(x) for x in vel[k]), None, round(lat[k] * 1e7),
                         round(lon[k] * 1e7))
             plots.append((t + latency[k], name, plot))
+    if getattr(enc, "target", None) is not None:
+        plots += intent_messages(enc, rng)
     plots.sort(key=lambda item: item[0])
     first = {"warning": None, "caution": None}
     scan_t, i = setting["t0"], 0
-    while scan_t < DURATION_S:
+    while scan_t < enc.truth_t[-1]:
         while i < len(plots) and plots[i][0] <= scan_t:
-            loop.tracker.add_plot(plots[i][1], plots[i][2], plots[i][0])
+            arrival, name, item = plots[i]
+            if isinstance(item, Plot):
+                loop.tracker.add_plot(name, item, arrival)
+            else:
+                loop.on_message(name, item, arrival)
             i += 1
         for e in loop.scan(scan_t).events:
             if e.event == "alert" and first.get(e.level) is None:
                 first[e.level] = scan_t
         scan_t += setting["t0"]
     return first
+
+
+INTENT_HZ = 4.0  # ArduCopter's NAV_CONTROLLER_OUTPUT / POSITION_TARGET_GLOBAL_INT rate
+
+
+def intent_messages(enc, rng) -> list:
+    """What an ArduCopter streams of its intent while flying enc: a HEARTBEAT a second
+    (GUIDED while flying to a stop, AUTO for a waypoint flown through) and
+    POSITION_TARGET_GLOBAL_INT at INTENT_HZ, each delayed like the plots."""
+    out = []
+    step = int(round(1.0 / (enc.truth_t[1] - enc.truth_t[0]) / INTENT_HZ))
+    per_heartbeat = int(round(INTENT_HZ))
+    for d, name in enumerate(("a", "b")):
+        idx = np.arange(rng.integers(0, step), enc.truth_t.size, step)
+        for n, k in enumerate(idx.tolist()):
+            t = float(enc.truth_t[k]) + float(rng.uniform(0.03, 0.08))
+            target = enc.target[d, k]
+            mode = 4 if enc.stop[d, k] else 3
+            if n % per_heartbeat == 0:
+                out.append((t, name, mavlink.MAVLink_heartbeat_message(2, 3, 217, mode, 4, 3)))
+            if np.isnan(target).any():
+                continue
+            lat, lon, alt = pymap3d.enu2geodetic(*target, *SITE)
+            out.append((t, name, mavlink.MAVLink_position_target_global_int_message(
+                int(1000 * t), 0, 0xFDF8, round(float(lat) * 1e7), round(float(lon) * 1e7),
+                float(alt), 0, 0, 0, 0, 0, 0, 0, 0)))
+    return out
 
 
 def study_one(args) -> list[dict]:
@@ -166,13 +217,123 @@ def summarise(rows: list[dict]) -> dict:
             "caution_lead_median": q(lead_c, 50), "leads": lead}
 
 
+# --- manoeuvring encounters, per motion model -----------------------------------------
+
+MOTION_MODELS = MOTIONS  # every motion model, with the default estimator
+
+
+@dataclass
+class Flown:
+    """An encounters.Encounter as run_encounter reads it."""
+
+    truth_t: np.ndarray
+    truth_pos: np.ndarray
+    truth_vel: np.ndarray
+    target: np.ndarray | None = None  # (2, K, 3) the leg's target, NaN when none
+    stop: np.ndarray | None = None  # (2, K) whether that target is a stop
+
+
+def flown_truth(enc) -> dict:
+    """Closest approach relative to the volume (normalised distance), when, and whether
+    the volume was entered."""
+    rel = enc.pos[1] - enc.pos[0]
+    norm = np.sqrt((np.hypot(rel[:, 0], rel[:, 1]) / A_M) ** 2 + (rel[:, 2] / C_M) ** 2)
+    k = int(np.argmin(norm))
+    return {"t_cpa": float(enc.t[k]), "h": float(np.hypot(rel[k, 0], rel[k, 1])),
+            "v": float(abs(rel[k, 2])), "norm": float(norm[k]), "conflict": bool(norm[k] <= 1.0)}
+
+
+_CHANGED: dict = {}  # module constants a model spec changed: (module, name) -> default
+
+
+def model_setting(spec: str) -> dict:
+    """A study model: "motion[:estimator][:key=value...]", e.g. "manoeuvre:window"; a key
+    module.NAME sets a constant of daemon.module for this model only (exploring)."""
+    for (module, name), value in _CHANGED.items():  # undo the last model's constants
+        setattr(importlib.import_module(f"daemon.{module}"), name, value)
+    motion, *rest = spec.split(":")
+    out = {"motion": motion, "model_extra": {}}
+    for part in rest:
+        if "=" in part:
+            key, value = part.split("=", 1)
+            if "." in key:  # exploring: a module constant, e.g. motion.WINDOW_S=2
+                module, name = key.split(".")
+                mod = importlib.import_module(f"daemon.{module}")
+                _CHANGED.setdefault((module, name), getattr(mod, name))
+                setattr(mod, name, float(value))
+            else:
+                out["model_extra"][key] = float(value)
+        else:
+            out["motion_estimator"] = part
+    return out
+
+
+def motion_one(args) -> list[dict]:
+    kind, model, n, seed = args
+    rng = np.random.default_rng([seed, encounters.CLASSES.index(kind)])  # same per model
+    setting = dict(DEFAULTS, **model_setting(model))
+    out = []
+    for _ in range(n):
+        enc = encounters.make(kind, rng)
+        truth = flown_truth(enc)
+        first = run_encounter(Flown(enc.t, enc.pos, enc.vel, enc.target, enc.stop), setting,
+                              np.random.default_rng(rng.integers(1 << 32)))
+        out.append({**truth, "warning": first["warning"], "caution": first["caution"]})
+    return out
+
+
+def motion_study(n: int, seed: int, models=MOTION_MODELS):
+    jobs = [(kind, model, n, seed) for model in models for kind in encounters.CLASSES]
+    with multiprocessing.Pool() as pool:
+        results = pool.map(motion_one, jobs)
+    table = {}
+    for (kind, model, _, _), rows in zip(jobs, results):
+        table[(kind, model)] = rows
+    return table
+
+
+def print_motion_table(table, models):
+    print("| class | model | conflicts | missed | false (near) | warning lead median / p10 (s) "
+          "| caution lead median (s) |")
+    print("|---|---|---:|---:|---:|---:|---:|")
+    totals = {}
+    for kind in encounters.CLASSES:
+        for model in models:
+            s = summarise(table[(kind, model)])
+            print(f"| {kind} | {model} | {s['conflicts']} | {s['missed']} | {s['false']} "
+                  f"({s['false_near']}) | {s['lead_median']:.1f} / {s['lead_p10']:.1f} | "
+                  f"{s['caution_lead_median']:.1f} |")
+    print()
+    print("| model | encounters | conflicts | missed | false (near) | warning lead median / p10 "
+          "(s) | turning p10 | accelerating p10 |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for model in models:
+        rows = [r for kind in encounters.CLASSES for r in table[(kind, model)]]
+        s = summarise(rows)
+        turning = summarise([r for k in encounters.TURNING for r in table[(k, model)]])
+        accel = summarise([r for k in encounters.ACCELERATING for r in table[(k, model)]])
+        totals[model] = s
+        print(f"| {model} | {s['encounters']} | {s['conflicts']} | {s['missed']} | "
+              f"{s['false']} ({s['false_near']}) | {s['lead_median']:.1f} / {s['lead_p10']:.1f} "
+              f"| {turning['lead_p10']:.1f} | {accel['lead_p10']:.1f} |")
+    return totals
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--encounters", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=2026)
     parser.add_argument("--plot", default=None, help="write the lead-time plot (PNG)")
+    parser.add_argument("--motion", type=int, default=0, metavar="N",
+                        help="instead: N manoeuvring encounters of each class per motion model")
+    parser.add_argument("--models", default=",".join(MOTION_MODELS),
+                        help="with --motion: the motion models, comma-separated")
     args = parser.parse_args()
     logging.disable(logging.WARNING)  # rejections are counted by the tracker, not printed
+    if args.motion:
+        models = args.models.split(",")
+        print_motion_table(motion_study(args.motion, args.seed, models), models)
+        return
     jobs = [(key, value, args.encounters, args.seed) for key, value in SETTINGS]
     with multiprocessing.Pool() as pool:
         results = pool.map(study_one, jobs)

@@ -6,9 +6,9 @@ In one run, on this machine:
    (sitl_scenarios/recorded/a_head_on_same_alt) repeated ten times per drone with
    shifted timestamps (each copy boots afresh: a reboot between flights), 20 minutes
    per tlog;
-2. `uav-stca replay A B --json` of that pair, against a pymavlink script that does
-   nothing but `recv_match(type=[the messages the tracker and links use])` over the
-   same two files;
+2. `uav-stca replay A B --json` of that pair (the default, intent-aware model, and the
+   paper's constant-velocity model), against a pymavlink script that does nothing but
+   `recv_match(type=[the messages the default model reads])` over the same two files;
 3. `uav-stca evaluate sitl_scenarios/recorded --json`, the whole recorded corpus.
 
 Each command runs `--repeat` times; the median wall time counts. Ratio > 1: replay is
@@ -33,7 +33,9 @@ sys.path.insert(0, str(ROOT))
 from tests.afternoon import afternoon  # noqa: E402
 
 SOURCE = ROOT / "sitl_scenarios" / "recorded" / "a_head_on_same_alt"
-TRACKER_MESSAGES = ["GLOBAL_POSITION_INT", "GPS_RAW_INT", "HEARTBEAT"]
+TRACKER_MESSAGES = ["GLOBAL_POSITION_INT", "GPS_RAW_INT", "HEARTBEAT",  # + the intent ones:
+                    "MISSION_CURRENT", "NAV_CONTROLLER_OUTPUT", "POSITION_TARGET_GLOBAL_INT"]
+CV_CONFIG = ROOT / "tests" / "data" / "constant_velocity.toml"
 PARSE_ONLY = f"""
 import sys
 from pymavlink import mavutil
@@ -69,6 +71,7 @@ def main(argv=None) -> int:
         parse = [sys.executable, "-c", PARSE_ONLY, *map(str, pair)]
         t_parse = timed(parse, args.repeat)
         t_replay = timed(replay, args.repeat)
+        t_replay_cv = timed(replay[:4] + ["--config", str(CV_CONFIG)] + replay[4:], args.repeat)
     corpus = ROOT / "sitl_scenarios" / "recorded"
     evaluate = [sys.executable, "-m", "daemon.cli", "evaluate", "--json", str(corpus)]
     t_evaluate = timed(evaluate, max(1, args.repeat // 2), ok=(0, 1))  # 1: a late verdict
@@ -83,6 +86,8 @@ def main(argv=None) -> int:
           f"1.00 |")
     print(f"| `uav-stca replay --json`, both files | {t_replay:.2f} s | "
           f"{t_parse / t_replay:.2f}x faster |")
+    print(f"| ... with `motion = \"constant-velocity\"` | {t_replay_cv:.2f} s | "
+          f"{t_parse / t_replay_cv:.2f}x faster |")
     print(f"| `uav-stca evaluate --json sitl_scenarios/recorded` ({corpus_mb:.1f} MB of tlogs) "
           f"| {t_evaluate:.2f} s | |")
     return 0

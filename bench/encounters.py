@@ -1,0 +1,263 @@
+"""Random two-drone encounters of each manoeuvring class, flown by the kinematic
+multicopter of sitl_scenarios.kinematics (speed and acceleration limits, slowing to
+stop at a stop waypoint, flying through the others), for the alerting study.
+
+Each drone flies a list of legs: (target ENU m, speed m/s, stop: bool, hold s). While a
+leg is flown, the drone's intent is that leg's target, as an autopilot reports it:
+ArduPilot's NAV_CONTROLLER_OUTPUT (the target waypoint, in AUTO) or, for a stop,
+POSITION_TARGET_GLOBAL_INT (a GUIDED position target).
+
+Classes (name: what; conflict or not by the random draw):
+- straight: constant velocity on random headings, the closest approach 0-15 m / 0-5 m;
+- accelerating: as straight, both starting from a hover 8-20 s before;
+- circle-opposite: both circle one airframe in opposite directions, radii 0-3 m apart;
+- circle-concentric: circles about one centre, radii 6-14 m apart (safe);
+- circle-crossing: two circles through one point, passing it up to 8 s apart;
+- turn-in: one flies straight; the other flies a leg, then turns 60-120° at a
+  waypoint into the first one's path;
+- decel-stop: one hovers, the other approaches at 3-6 m/s and stops 1-12 m short;
+- climb-past: one hovers, the other climbs past it 1-9 m beside.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from sitl_scenarios.kinematics import Kinematic, step  # noqa: E402
+
+TRUTH_HZ = 50.0
+DURATION_S = 45.0
+CLASSES = ("straight", "accelerating", "circle-opposite", "circle-concentric", "circle-crossing",
+           "turn-in", "decel-stop", "climb-past")
+TURNING = ("circle-opposite", "circle-concentric", "circle-crossing", "turn-in")
+ACCELERATING = ("accelerating", "decel-stop", "climb-past")
+MAX_ACCEL = 2.5  # m/s², as ArduCopter's WPNAV_ACCEL default
+
+
+@dataclass
+class Leg:
+    target: tuple[float, float, float]
+    speed: float
+    stop: bool = False
+    hold_s: float = 0.0
+
+
+@dataclass
+class Flight:
+    """One drone: start position and legs; start_s: when it starts its first leg."""
+
+    start: tuple[float, float, float]
+    legs: list[Leg]
+    start_s: float = 0.0
+    initial_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass
+class Encounter:
+    kind: str
+    t: np.ndarray  # (K,) s
+    pos: np.ndarray  # (2, K, 3) ENU m
+    vel: np.ndarray  # (2, K, 3) m/s
+    target: np.ndarray  # (2, K, 3): the leg's target (intent), NaN while holding still
+    stop: np.ndarray  # (2, K) bool: that target is a stop
+    extra: dict = field(default_factory=dict)
+
+
+def fly(f: Flight, t: np.ndarray):
+    dt = t[1] - t[0]
+    st = Kinematic(list(f.start), list(f.initial_vel), 12.0, MAX_ACCEL)
+    pos, vel = np.empty((t.size, 3)), np.empty((t.size, 3))
+    target = np.full((t.size, 3), np.nan)
+    stop = np.zeros(t.size, dtype=bool)
+    leg, hold_until = 0, None
+    for k, now in enumerate(t):
+        if now >= f.start_s and leg < len(f.legs):
+            g = f.legs[leg]
+            target[k], stop[k] = g.target, g.stop
+            arrived = step(st, list(g.target), g.speed, dt, g.stop)
+            if arrived and hold_until is None:
+                hold_until = now + g.hold_s
+            if hold_until is not None and now >= hold_until:
+                hold_until, leg = None, leg + 1
+        elif leg >= len(f.legs) or now < f.start_s:
+            if now < f.start_s and any(f.initial_vel):  # flying in before the legs
+                st.pos_m = [p + v * dt for p, v in zip(st.pos_m, st.vel_mps)]
+            else:
+                step(st, list(st.pos_m), 0.0, dt)  # hold: brake to a stop
+        pos[k], vel[k] = st.pos_m, st.vel_mps
+    return pos, vel, target, stop
+
+
+def encounter(kind: str, flights: tuple[Flight, Flight], **extra) -> Encounter:
+    t = np.arange(0.0, DURATION_S, 1.0 / TRUTH_HZ)
+    parts = [fly(f, t) for f in flights]
+    return Encounter(kind, t, np.stack([p[0] for p in parts]), np.stack([p[1] for p in parts]),
+                     np.stack([p[2] for p in parts]), np.stack([p[3] for p in parts]), extra)
+
+
+def _dir(h):
+    return np.array([math.sin(h), math.cos(h), 0.0])
+
+
+def straight(rng, accelerating=False) -> Encounter:
+    t_cpa = 25.0
+    speeds = rng.uniform(1.0, 8.0, 2)
+    heads = rng.uniform(0, 2 * math.pi, 2)
+    vel = [speeds[d] * _dir(heads[d]) for d in range(2)]
+    rel = vel[1] - vel[0]
+    across = np.array([-rel[1], rel[0], 0.0]) / (np.linalg.norm(rel[:2]) + 1e-9)
+    at_cpa = [np.array([0.0, 0.0, 8.0]),
+              np.array([0.0, 0.0, 8.0]) + across * rng.uniform(0, 15) + [0, 0, rng.uniform(0, 5)]]
+    flights = []
+    for d in range(2):
+        if accelerating:
+            lead = rng.uniform(8.0, 20.0)  # starts from a hover this long before the CPA
+            # Accelerating at MAX_ACCEL to speed: the drone is behind a constant-velocity
+            # drone by v²/(2a); start that much further back so it meets as planned.
+            catch_up = speeds[d] ** 2 / (2 * MAX_ACCEL)
+            start = at_cpa[d] - _dir(heads[d]) * (speeds[d] * lead + catch_up)
+            end = at_cpa[d] + _dir(heads[d]) * speeds[d] * 30
+            flights.append(Flight(tuple(start), [Leg(tuple(end), speeds[d])],
+                                  start_s=t_cpa - lead - speeds[d] / MAX_ACCEL))
+        else:
+            start = at_cpa[d] - vel[d] * t_cpa
+            end = at_cpa[d] + vel[d] * 30
+            flights.append(Flight(tuple(start), [Leg(tuple(end), speeds[d])],
+                                  initial_vel=tuple(vel[d])))
+    return encounter("accelerating" if accelerating else "straight", tuple(flights))
+
+
+def circle_legs(centre, radius, height, start_deg, clockwise, speed, degrees, step_deg=10.0):
+    sign = 1 if clockwise else -1
+    legs = []
+    for k in range(1, int(degrees / step_deg) + 1):
+        b = math.radians(start_deg + sign * step_deg * k)
+        legs.append(Leg((centre[0] + radius * math.sin(b), centre[1] + radius * math.cos(b),
+                         height), speed))
+    return legs
+
+
+def on_circle(centre, radius, height, deg):
+    b = math.radians(deg)
+    return (centre[0] + radius * math.sin(b), centre[1] + radius * math.cos(b), height)
+
+
+def circle_opposite(rng) -> Encounter:
+    r = rng.uniform(10, 20)
+    gap = rng.uniform(0, 3)
+    v = rng.uniform(2, 5, 2)
+    meet = rng.uniform(0, 360)
+    # Each flies 60-140° to the meeting point, starting that far round it (so they
+    # start 80-240° apart round the circle, not on top of each other).
+    arcs = rng.uniform(60, 140, 2)
+    flights = []
+    for d, (radius, cw) in enumerate(((r, True), (r + gap, False))):
+        start_deg = meet - arcs[d] if cw else meet + arcs[d]
+        legs = circle_legs((0, 0), radius, 6.0, start_deg, cw, v[d], arcs[d] + 90)
+        flights.append(Flight(on_circle((0, 0), radius, 6.0, start_deg), legs,
+                              start_s=rng.uniform(2, 4) if d else 2.0))
+    return encounter("circle-opposite", tuple(flights))
+
+
+def circle_concentric(rng) -> Encounter:
+    r = rng.uniform(8, 14)
+    gap = rng.uniform(6, 14)
+    v = rng.uniform(2, 5, 2)
+    same = rng.random() < 0.5
+    flights = []
+    for d, radius in enumerate((r, r + gap)):
+        cw = True if same or d == 0 else False
+        start = rng.uniform(0, 360)
+        legs = circle_legs((0, 0), radius, 6.0, start, cw, v[d], 400)
+        flights.append(Flight(on_circle((0, 0), radius, 6.0, start), legs, start_s=2.0))
+    return encounter("circle-concentric", tuple(flights))
+
+
+def circle_crossing(rng) -> Encounter:
+    r = rng.uniform(8, 15)
+    v = rng.uniform(2, 5)
+    sep = rng.uniform(0.8, 1.6) * r  # centres this far apart: the circles cross
+    late_s = rng.uniform(-8, 8)
+    cross = (0.0, math.sqrt(max(r * r - (sep / 2) ** 2, 0.0)))  # a crossing point
+    centres = ((-sep / 2, 0.0), (sep / 2, 0.0))
+    flights = []
+    for d, c in enumerate(centres):
+        deg = math.degrees(math.atan2(cross[0] - c[0], cross[1] - c[1]))
+        cw = d == 0
+        arc = 160.0
+        start_deg = deg - arc if cw else deg + arc
+        legs = circle_legs(c, r, 6.0, start_deg, cw, v, arc + 120)
+        flights.append(Flight(on_circle(c, r, 6.0, start_deg), legs,
+                              start_s=2.0 + (late_s if d else 0.0) + 4.0))
+    return encounter("circle-crossing", tuple(flights))
+
+
+def turn_in(rng) -> Encounter:
+    v = rng.uniform(2, 5, 2)
+    turn = math.radians(rng.uniform(60, 120)) * rng.choice([-1, 1])
+    miss = rng.uniform(0, 12)
+    t_meet = 25.0
+    # Drone 0 flies east along y = 0; drone 1 flies a leg, turns at P, then aims at the
+    # point where drone 0 will be when it gets there (plus a miss across).
+    meet = np.array([0.0, 0.0, 6.0])
+    h1 = math.pi / 2 + turn  # its heading after the turn (drone 0 heads east: pi/2)
+    after = rng.uniform(15, 30)  # metres from the turn to the meeting point
+    p_turn = meet + miss * _dir(h1 + math.pi / 2) - after * _dir(h1)
+    before = rng.uniform(25, 40)
+    h0 = h1 - turn  # before the turn
+    start1 = p_turn - before * _dir(h0)
+    end1 = p_turn + (after + 30) * _dir(h1)
+    # Drone 1 reaches the meeting point at about (before + after) / v + turn slowing.
+    t1 = (before + after) / v[1] + 2.0
+    start0 = meet - np.array([v[0] * t_meet, 0, 0])
+    flights = (Flight(tuple(start0), [Leg((60.0 + v[0] * 20, 0.0, 6.0), v[0])],
+                      initial_vel=(v[0], 0.0, 0.0)),
+               Flight(tuple(start1), [Leg(tuple(p_turn), v[1]), Leg(tuple(end1), v[1])],
+                      start_s=max(t_meet - t1, 0.0)))
+    return encounter("turn-in", flights)
+
+
+def decel_stop(rng) -> Encounter:
+    v = rng.uniform(3, 6)
+    short = rng.uniform(1, 12)
+    head = rng.uniform(0, 2 * math.pi)
+    hover = np.array([0.0, 0.0, 6.0])
+    start = hover - 45 * _dir(head)
+    stop_at = hover - short * _dir(head)
+    back = hover - (short + 15) * _dir(head)
+    flights = (Flight(tuple(hover), [Leg(tuple(hover), 0.1, True, 60)]),
+               Flight(tuple(start), [Leg(tuple(stop_at), v, True, 6.0), Leg(tuple(back), 2.0,
+                                                                            True, 30)],
+                      start_s=8.0))
+    return encounter("decel-stop", flights, short_m=short)
+
+
+def climb_past(rng) -> Encounter:
+    offset = rng.uniform(1, 9)
+    h = 8.0
+    v = rng.uniform(1.5, 3.0)
+    head = rng.uniform(0, 2 * math.pi)
+    hover = np.array([0.0, 0.0, h])
+    base = hover + offset * _dir(head)
+    low, high = base + [0, 0, -6.0], base + [0, 0, 6.0]
+    flights = (Flight(tuple(hover), [Leg(tuple(hover), 0.1, True, 60)]),
+               Flight(tuple(low), [Leg(tuple(low), 1.0, True, rng.uniform(2, 8)),
+                                   Leg(tuple(high), v, True, 20)], start_s=6.0))
+    return encounter("climb-past", flights, offset_m=offset)
+
+
+MAKERS = {"straight": straight, "accelerating": lambda rng: straight(rng, True),
+          "circle-opposite": circle_opposite, "circle-concentric": circle_concentric,
+          "circle-crossing": circle_crossing, "turn-in": turn_in, "decel-stop": decel_stop,
+          "climb-past": climb_past}
+
+
+def make(kind: str, rng) -> Encounter:
+    return MAKERS[kind](rng)
