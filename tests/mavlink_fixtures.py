@@ -78,16 +78,11 @@ def straight_flight(path, t0_unix, start_enu, vel_enu, duration_s, rate_hz=10.0,
                     boot_offset_s=100.0, sysid=1, latency_s=0.01):
     """A tlog of a drone flying a straight line at constant velocity, with a
     HEARTBEAT at 1 Hz. Returns the path."""
-    n = int(duration_s * rate_hz)
-    with TlogWriter(path) as w:
-        for k in range(n + 1):
-            t = k / rate_hz
-            if k % int(rate_hz) == 0:
-                w.write(t0_unix + t, heartbeat(), sysid)
-            pos = [s + v * t for s, v in zip(start_enu, vel_enu)]
-            w.write(t0_unix + t + latency_s,
-                    gpi((boot_offset_s + t) * 1000, *pos, vel_enu=vel_enu), sysid)
-    return path
+    def track(t):
+        return [s + v * t for s, v in zip(start_enu, vel_enu)], vel_enu
+
+    return flight(path, t0_unix, track, duration_s, rate_hz, sysid,
+                  boot_offset_s=boot_offset_s, latency_s=latency_s)
 
 
 def sim_state(east_m=0.0, north_m=0.0, up_m=10.0, origin=ORIGIN):
@@ -99,7 +94,7 @@ def sim_state(east_m=0.0, north_m=0.0, up_m=10.0, origin=ORIGIN):
 
 
 def flight(path, t0_unix, track, duration_s, rate_hz=10.0, sysid=1, truth=None,
-           telemetry_until_s=None, boot_offset_s=100.0):
+           telemetry_until_s=None, boot_offset_s=100.0, latency_s=0.01):
     """A tlog of a drone along track(t) -> ((east, north, up), (ve, vn, vu)): HEARTBEAT at
     1 Hz, GLOBAL_POSITION_INT at rate_hz (until telemetry_until_s), and with truth(t) ->
     (east, north, up) also SIM_STATE, as SITL sends. Returns the path."""
@@ -111,8 +106,8 @@ def flight(path, t0_unix, track, duration_s, rate_hz=10.0, sysid=1, truth=None,
                 w.write(t0_unix + t, heartbeat(), sysid)
             pos, vel = track(t)
             if telemetry_until_s is None or t <= telemetry_until_s:
-                w.write(t0_unix + t + 0.01, gpi((boot_offset_s + t) * 1000, *pos, vel_enu=vel),
-                        sysid)
+                w.write(t0_unix + t + latency_s,
+                        gpi((boot_offset_s + t) * 1000, *pos, vel_enu=vel), sysid)
             if truth is not None:
                 w.write(t0_unix + t + 0.01, sim_state(*truth(t)), sysid)
     return path

@@ -74,13 +74,17 @@ def test_head_on_through_mavlink_router_both_ground_stations_get_the_conflict_an
         assert result["delivery"]["ground_stations"][me]["from"] == [[int(me[-1]), 196]]
 
 
-def test_a_safe_encounter_on_real_sitl_raises_no_warning_at_either_ground_station(flights):
-    code, out, result = flights.result("parallel_15m-second-port")
-    assert code == 0, out
+def assert_no_warning_at_either_ground_station(result):
     assert not [e for e in result["live"]["events"] if e["event"] == "alert"
                 and e["level"] == "warning"]
     for got in result["delivery"]["ground_stations"].values():
         assert got["conflict_text"] is None
+
+
+def test_a_safe_encounter_on_real_sitl_raises_no_warning_at_either_ground_station(flights):
+    code, out, result = flights.result("parallel_15m-second-port")
+    assert code == 0, out
+    assert_no_warning_at_either_ground_station(result)
     assert result["closest_approach"]["horizontal_m"] > 12.0
 
 
@@ -90,10 +94,7 @@ def test_a_planned_stop_short_of_the_other_drone_raises_no_warning_live_on_sitl(
     operator; constant velocity, replaying the same flight's tlogs, does warn."""
     code, out, result = flights.result("stop_short_8m-second-port")
     assert code == 0, out
-    assert not [e for e in result["live"]["events"] if e["event"] == "alert"
-                and e["level"] == "warning"]
-    for got in result["delivery"]["ground_stations"].values():
-        assert got["conflict_text"] is None
+    assert_no_warning_at_either_ground_station(result)
     assert result["closest_approach"]["horizontal_m"] > 6.0
     record = flights.out_dir / "stop_short_8m-second-port"
     cv = subprocess.run([sys.executable, "-m", "daemon.cli", "replay", "--json", "--config",
