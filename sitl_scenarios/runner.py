@@ -26,21 +26,14 @@ import threading
 import time
 from pathlib import Path
 
-import pymap3d
-
 from daemon.player import free_udp_port
 from sitl_scenarios.ardupilot import NoSitl, find_arducopter
 from sitl_scenarios.delivery import delivery_problems, received_alerts, received_traffic
+from sitl_scenarios.live_daemon import LiveDaemon, sim_daemon_doc
 from sitl_scenarios.measure import check_outcome, closest_approach, warning_lead_s
+from sitl_scenarios.mission import mission_items
 from sitl_scenarios.scenario import Scenario
-from sitl_scenarios.sim_vehicle import (
-    MAV_CMD_DO_CHANGE_SPEED,
-    MAV_CMD_NAV_TAKEOFF,
-    MAV_CMD_NAV_WAYPOINT,
-    MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-    SimOptions,
-    SimVehicle,
-)
+from sitl_scenarios.sim_vehicle import SimOptions, SimVehicle
 
 log = logging.getLogger("uav_stca.runner")
 LINGER_S = 4.0  # after the last mission ends: the daemon's clear, the recorder's tail
@@ -78,32 +71,6 @@ class Recorder:
         self.thread.join(2)
         self.sock.close()
         self.file.close()
-
-
-def mission_items(plan, site, home_item: bool = False):
-    """The route as MissionRaw items: takeoff, speed, waypoints (hold in param1).
-
-    home_item: ArduPilot's mission starts with home (item 0, which it overwrites
-    with its own home), so the route proper starts at item 1. param4 (yaw) is 0,
-    not NaN: MAVSDK's client refuses NaN in an upload to ArduPilot.
-    """
-    from mavsdk.plugins.mission_raw import MissionItem
-
-    def item(seq, command, p1=0.0, p2=0.0, lat=0, lon=0, z=0.0):
-        return MissionItem(seq, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, command, 1 if seq == 0 else 0,
-                           1, p1, p2, 0.0, 0.0, lat, lon, z, 0)
-
-    def position(east_m, north_m):
-        lat, lon, _ = pymap3d.enu2geodetic(east_m, north_m, 0.0, *site)
-        return {"lat": round(lat * 1e7), "lon": round(lon * 1e7)}
-
-    items = [item(0, MAV_CMD_NAV_WAYPOINT, **position(*plan.home_en_m))] if home_item else []
-    items += [item(len(items), MAV_CMD_NAV_TAKEOFF, z=plan.route[0].height_m),
-              item(len(items) + 1, MAV_CMD_DO_CHANGE_SPEED, 1.0, plan.speed_mps)]
-    for w in plan.route:
-        items.append(item(len(items), MAV_CMD_NAV_WAYPOINT, w.hold_s,
-                          **position(w.east_m, w.north_m), z=w.height_m))
-    return items
 
 
 async def _ground_station(plan, site, port: int, timeout_s: float, vehicle: SimVehicle):
@@ -326,36 +293,3 @@ def _delivery(scenario: Scenario, record_dir: Path, flight, result) -> dict:
                 problems.append(f"{n}'s ground station on another --out received "
                                 f"{summary[n]['conflict_text']!r}: MAVProxy now forwards it")
     return {"problems": problems, "ground_stations": summary}
-
-
-def sim_daemon_doc(scenario: Scenario, ports) -> dict:
-    return {"scan": {"interval_s": 0.25},
-            "model": {"horizontal_m": scenario.expected.horizontal_m,
-                      "vertical_m": scenario.expected.vertical_m},
-            "drones": [{"name": p.name, "url": f"udpin:127.0.0.1:{ports[k]}", "sysid": p.sysid}
-                       for k, p in enumerate(scenario.drones)]}
-
-
-class LiveDaemon:
-    """The real live service, in this process, on the links of a config document."""
-
-    def __init__(self, doc: dict):
-        from daemon.config import config_from_dict
-        from daemon.service import Service
-
-        self.events: list[dict] = []
-        self.service = Service(config_from_dict(doc), json_out=self)
-        self.thread = threading.Thread(target=self.service.run, daemon=True)
-        self.thread.start()
-
-    def write(self, text: str):  # json_out: one JSON line per event
-        for line in text.splitlines():
-            if line.strip():
-                self.events.append(json.loads(line))
-
-    def flush(self):
-        pass
-
-    def stop(self):
-        self.service.request_stop()
-        self.thread.join(10)

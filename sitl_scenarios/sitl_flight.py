@@ -41,6 +41,8 @@ import pymap3d
 from daemon.player import free_udp_port
 from sitl_scenarios.ardupilot import Autopilot, Home, Router, find_router, free_instances
 from sitl_scenarios.ground_station import Rendezvous, fly
+from sitl_scenarios.live_daemon import LiveDaemon
+from sitl_scenarios.mission import mission_items
 from sitl_scenarios.relay import TcpRelay, UdpRelay
 from sitl_scenarios.scenario import Scenario
 
@@ -197,8 +199,6 @@ class SitlFlight:
     def _start_daemon(self, drones: list[dict]):
         if not self.check:
             return
-        from sitl_scenarios.runner import LiveDaemon
-
         e = self.scenario.expected
         doc = {"scan": {"interval_s": 0.25},
                "model": {"horizontal_m": e.horizontal_m, "vertical_m": e.vertical_m},
@@ -213,7 +213,6 @@ class SitlFlight:
         asyncio.run(self._fly(flight_timeout_s or max(self.scenario.duration_s * 2, 90.0)))
 
     async def _fly(self, flight_timeout_s: float):
-        from sitl_scenarios.runner import mission_items
 
         rendezvous = Rendezvous(len(self.scenario.drones))
         aborted = {name: asyncio.Event() for name in self.autopilots}

@@ -1,0 +1,41 @@
+"""The real live service (daemon.service), run in this process for a flown scenario."""
+
+from __future__ import annotations
+
+import json
+import threading
+
+from sitl_scenarios.scenario import Scenario
+
+
+def sim_daemon_doc(scenario: Scenario, ports) -> dict:
+    return {"scan": {"interval_s": 0.25},
+            "model": {"horizontal_m": scenario.expected.horizontal_m,
+                      "vertical_m": scenario.expected.vertical_m},
+            "drones": [{"name": p.name, "url": f"udpin:127.0.0.1:{ports[k]}", "sysid": p.sysid}
+                       for k, p in enumerate(scenario.drones)]}
+
+
+class LiveDaemon:
+    """The real live service, in this process, on the links of a config document."""
+
+    def __init__(self, doc: dict):
+        from daemon.config import config_from_dict
+        from daemon.service import Service
+
+        self.events: list[dict] = []
+        self.service = Service(config_from_dict(doc), json_out=self)
+        self.thread = threading.Thread(target=self.service.run, daemon=True)
+        self.thread.start()
+
+    def write(self, text: str):  # json_out: one JSON line per event
+        for line in text.splitlines():
+            if line.strip():
+                self.events.append(json.loads(line))
+
+    def flush(self):
+        pass
+
+    def stop(self):
+        self.service.request_stop()
+        self.thread.join(10)
