@@ -11,7 +11,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from daemon import predict
+from daemon.motions import MOTIONS
 
 try:
     import tomllib
@@ -59,9 +59,6 @@ class SiteConfig:
     origin_lon_deg: float | None = _num(None, -180, 180, "deg", optional=True)
     origin_alt_m: float | None = _num(None, -500, 9000, "m MSL", optional=True)
     altitude_source: str = _choice("msl", "msl", "relative")
-
-
-MOTIONS = predict.MOTIONS
 
 
 @dataclass(frozen=True)

@@ -40,9 +40,8 @@ import numpy as np
 
 from daemon import em, paths
 from daemon.motion import STILL, turn_and_along
+from daemon.motions import KINEMATIC, MOTIONS, kinematic, uses_intent, uses_motion  # noqa: F401
 
-KINEMATIC = ("constant-velocity", "constant-acceleration", "coordinated-turn", "manoeuvre")
-MOTIONS = KINEMATIC + tuple(f"{m}+intent" for m in KINEMATIC)
 MANOEUVRE_P = 0.5  # the estimator's manoeuvre probability from which a manoeuvre counts
 SIGNIFICANT_Z = 1.0  # ... and its acceleration must stand this many sigmas out of noise
 ALONG_OVER_ACROSS = 1.0  # "manoeuvre": the speed changes only where it dominates the turn
@@ -58,19 +57,6 @@ FLY_TO_MIN_M = 3.0
 WARNING_PIECES = 20  # polyline pieces over the warning look-ahead
 CAUTION_PIECES = 10  # ... and over the rest of the caution look-ahead
 FOREVER = math.inf
-
-
-def kinematic(motion: str) -> str:
-    return motion.removesuffix("+intent")
-
-
-def uses_intent(motion: str) -> bool:
-    return motion.endswith("+intent")
-
-
-def uses_motion(motion: str) -> bool:
-    """Whether a motion model needs the manoeuvre estimator's state."""
-    return kinematic(motion) != "constant-velocity"
 
 
 def knot_times(warning_s: float, caution_s: float) -> np.ndarray:

@@ -26,7 +26,7 @@ from daemon.events import summary_dict
 from daemon.geodesy import BatchEnu
 from daemon.mavlink_io import mavlink
 from daemon.mavlink_units import accuracies_from_columns, plots_from_columns
-from daemon.predict import uses_intent
+from daemon.motions import uses_intent
 from daemon.scan import ScanLoop, ScanResult
 from daemon.source import SourceFilter, is_vehicle
 

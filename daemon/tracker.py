@@ -22,7 +22,7 @@ from daemon.config import Config
 from daemon.geodesy import SiteOrigin, origin_from_plot, plot_to_enu
 from daemon.mavlink_units import GpsAccuracy, Plot
 from daemon.motion import Motion, make_motion_filter
-from daemon.predict import uses_intent, uses_motion
+from daemon.motions import uses_intent, uses_motion
 from daemon.velocity import make_estimator
 
 log = logging.getLogger("uav_stca.tracker")
