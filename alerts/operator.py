@@ -24,14 +24,11 @@ class NoticeRules(Protocol):
     repeat_s: float
     max_per_s: int
 
-STATUSTEXT_LEN = 50
-
-# MAV_SEVERITY: QGroundControl pops up <= ERROR (3); Mission Planner shows <= WARNING (4).
-SEVERITY_CRITICAL, SEVERITY_WARNING = 2, 4
-SEVERITY = {"warning": SEVERITY_CRITICAL, "caution": SEVERITY_WARNING}
+# How urgent a notice is, in words; the output edge (daemon.outbound) maps them to
+# MAVLink's MAV_SEVERITY: "critical" pops up in QGroundControl, "warning" shows in
+# Mission Planner.
+SEVERITY = {"warning": "critical", "caution": "warning"}
 PREFIX = {"warning": "CONFLICT", "caution": "CAUTION"}
-# MAV_COLLISION_THREAT_LEVEL
-THREAT = {"warning": 2, "caution": 1, None: 0}
 
 
 @dataclass(frozen=True)
@@ -39,7 +36,8 @@ class Notice:
     """One message for one drone's operator, about another drone.
 
     kind: "alert", "repeat", "clear", "track_lost" or "track_restored"; level
-    the alert's level; details the pair's at that scan (None without a pair).
+    the alert's level; severity "critical" or "warning" (alerts.operator.SEVERITY);
+    details the pair's at that scan (None without a pair).
     """
 
     drone: str
@@ -47,7 +45,7 @@ class Notice:
     kind: str
     level: str
     text: str
-    severity: int
+    severity: str
     details: PairDetails | None
 
 
@@ -79,16 +77,6 @@ def clear_text(other: str, details: PairDetails | None, me: str, reason: str) ->
     if reason == "track_lost" or details is None:
         return f"CLEAR {other}: no longer tracked"
     return f"CLEAR {other} {details.relative[me].distance_m:.0f}m apart"
-
-
-def statustext_chunks(text: str, chunk_id: int) -> list[tuple[bytes, int, int]]:
-    """(text, id, chunk_seq) for STATUSTEXT: one message with id 0 when it fits
-    in 50 characters, else MAVLink 2 chunks sharing a non-zero id."""
-    data = text.encode("ascii", "replace")
-    if len(data) <= STATUSTEXT_LEN:
-        return [(data, 0, 0)]
-    chunks = [data[i:i + STATUSTEXT_LEN] for i in range(0, len(data), STATUSTEXT_LEN)]
-    return [(c, chunk_id, seq) for seq, c in enumerate(chunks)]
 
 
 class OperatorNotifier:
@@ -146,7 +134,7 @@ class OperatorNotifier:
         (lost,) = ev.drones
         text = (f"STCA: {lost} not tracked, no alerts for it" if ev.event == "track_lost"
                 else f"STCA: {lost} tracked again")
-        return [Notice(me, lost, ev.event, "caution", text, SEVERITY_WARNING, None)
+        return [Notice(me, lost, ev.event, "caution", text, "warning", None)
                 for me in self.names if me != lost]
 
     def _notice(self, ev: AlertEvent, me: str, other: str) -> Notice:
@@ -155,7 +143,7 @@ class OperatorNotifier:
                           alert_text(ev.level, other, ev.details, me), SEVERITY[ev.level],
                           ev.details)
         return Notice(me, other, "clear", ev.level, clear_text(other, ev.details, me, ev.reason),
-                      SEVERITY_WARNING, ev.details)
+                      "warning", ev.details)
 
     def _allow(self, drone: str, now_s: float) -> bool:
         window = self._sent_times.setdefault(drone, deque())

@@ -1,6 +1,9 @@
 """Notices to MAVLink messages, at the edge: STATUSTEXT (chunked past 50
 characters), and optionally COLLISION and ADSB_VEHICLE so that a ground
-station's map shows the other drone as traffic. Nothing here is a command."""
+station's map shows the other drone as traffic. Nothing here is a command.
+
+alerts/ words a notice and grades it; the MAVLink numbers for those words
+(MAV_SEVERITY, MAV_COLLISION_THREAT_LEVEL) and STATUSTEXT's framing rules are here."""
 
 from __future__ import annotations
 
@@ -8,7 +11,7 @@ import math
 
 import pymap3d
 
-from alerts.operator import THREAT, Notice, statustext_chunks
+from alerts.operator import Notice
 from daemon.geodesy import SiteOrigin
 from daemon.mavlink_io import mavlink
 from daemon.tracker import TrackState
@@ -17,10 +20,28 @@ ADSB_FLAGS = (mavlink.ADSB_FLAGS_VALID_COORDS | mavlink.ADSB_FLAGS_VALID_ALTITUD
               | mavlink.ADSB_FLAGS_VALID_HEADING | mavlink.ADSB_FLAGS_VALID_VELOCITY
               | mavlink.ADSB_FLAGS_VALID_CALLSIGN)
 ICAO_BASE = 0xF10000  # synthetic addresses for the site's drones, one per name index
+STATUSTEXT_LEN = 50  # characters of text in one STATUSTEXT
+# A notice's severity word -> MAV_SEVERITY: QGroundControl pops up <= ERROR (3),
+# Mission Planner shows <= WARNING (4).
+MAV_SEVERITY = {"critical": mavlink.MAV_SEVERITY_CRITICAL, "warning": mavlink.MAV_SEVERITY_WARNING}
+# An alert level (None: cleared) -> MAV_COLLISION_THREAT_LEVEL.
+THREAT = {"warning": mavlink.MAV_COLLISION_THREAT_LEVEL_HIGH,
+          "caution": mavlink.MAV_COLLISION_THREAT_LEVEL_LOW,
+          None: mavlink.MAV_COLLISION_THREAT_LEVEL_NONE}
+
+
+def statustext_chunks(text: str, chunk_id: int) -> list[tuple[bytes, int, int]]:
+    """(text, id, chunk_seq) for STATUSTEXT: one message with id 0 when it fits
+    in 50 characters, else MAVLink 2 chunks sharing a non-zero id."""
+    data = text.encode("ascii", "replace")
+    if len(data) <= STATUSTEXT_LEN:
+        return [(data, 0, 0)]
+    chunks = [data[i:i + STATUSTEXT_LEN] for i in range(0, len(data), STATUSTEXT_LEN)]
+    return [(c, chunk_id, seq) for seq, c in enumerate(chunks)]
 
 
 def statustext_messages(notice: Notice, chunk_id: int) -> list:
-    return [mavlink.MAVLink_statustext_message(notice.severity, text, msg_id, seq)
+    return [mavlink.MAVLink_statustext_message(MAV_SEVERITY[notice.severity], text, msg_id, seq)
             for text, msg_id, seq in statustext_chunks(notice.text, chunk_id)]
 
 
