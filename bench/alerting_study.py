@@ -46,6 +46,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import encounters  # noqa: E402
 
 from daemon.config import TrackerConfig, config_from_dict  # noqa: E402
+from daemon.decode import decode  # noqa: E402
 from daemon.mavlink_io import mavlink  # noqa: E402
 from daemon.mavlink_units import Plot  # noqa: E402
 from daemon.predict import MOTIONS  # noqa: E402
@@ -146,10 +147,7 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
     while scan_t < enc.truth_t[-1]:
         while i < len(plots) and plots[i][0] <= scan_t:
             arrival, name, item = plots[i]
-            if isinstance(item, Plot):
-                loop.tracker.add_plot(name, item, arrival)
-            else:
-                loop.on_message(name, item, arrival)
+            loop.feed(name, item if isinstance(item, Plot) else decode(item), arrival)
             i += 1
         for e in loop.scan(scan_t).events:
             if e.event == "alert" and first.get(e.level) is None:

@@ -21,6 +21,7 @@ from rich.console import Console
 
 from daemon.config import Config
 from daemon.dashboard import DashboardState, render
+from daemon.decode import decode
 from daemon.player import autopilot_messages
 from daemon.scan import ScanLoop
 
@@ -74,7 +75,7 @@ def run(msgs, config, with_dashboard: bool, repeats: int = 3):
                 k += 1
                 if with_dashboard:
                     time.sleep(0.0005)  # let the renderer run as it would between scans
-            loop.on_message(name, msg, t)
+            loop.feed(name, decode(msg), t)
         stop.set()
         if with_dashboard:
             thread.join(1)

@@ -23,6 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from daemon.config import config_from_dict  # noqa: E402
+from daemon.decode import decode  # noqa: E402
 from daemon.predict import MOTIONS  # noqa: E402
 from daemon.scan import ScanLoop  # noqa: E402
 from tests.mavlink_fixtures import ORIGIN, gpi, heartbeat_mode, position_target  # noqa: E402
@@ -73,7 +74,7 @@ def run(motion: str, n: int, scans: int):
         start = time.perf_counter()
         while i < len(messages) and messages[i][0] <= now:
             _, kind, name, msg = messages[i]
-            loop.on_message(name, msg, messages[i][0] + 0.05)
+            loop.feed(name, decode(msg), messages[i][0] + 0.05)
             plots += kind == 0
             i += 1
         middle = time.perf_counter()

@@ -28,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from alerts.operator import OperatorNotifier  # noqa: E402
 from daemon.config import config_from_dict  # noqa: E402
+from daemon.decode import decode  # noqa: E402
 from daemon.eventlog import EventLog  # noqa: E402
 from daemon.events import event_to_dict  # noqa: E402
 from daemon.links import parse_datagram  # noqa: E402
@@ -110,7 +111,7 @@ def soak(minutes: float, drones: int, rate_hz: float, seed: int = 1, events_path
             for frame in frames:
                 for m in parse_datagram(parsers[i], frame):
                     if filters[i].accepts(m, t):
-                        loop.on_message(names[i], m, t + 0.02)
+                        loop.feed(names[i], decode(m), t + 0.02)
         if t + dt >= next_scan - 1e-9:
             result = loop.scan(next_scan)
             next_scan += SCAN_S

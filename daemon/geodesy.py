@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import pymap3d
 
-from daemon.mavlink_units import Plot
+from daemon.observations import Plot
 
 ALTITUDE_SOURCES = ("msl", "relative")
 

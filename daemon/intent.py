@@ -1,6 +1,7 @@
 """Intent: where a drone's autopilot says it is going, read passively from its telemetry.
 
-ArduCopter streams, unasked beyond the usual data streams:
+ArduCopter streams, unasked beyond the usual data streams (decoded at the edge into
+daemon.observations types):
 - HEARTBEAT: the flight mode (custom_mode: 3 AUTO, 4 GUIDED);
 - POSITION_TARGET_GLOBAL_INT: the position controller's destination in AUTO and
   GUIDED (lat/lon 1e-7 deg, alt m in coordinate_frame; type_mask bits 0-2 clear when
@@ -23,6 +24,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from daemon.observations import PositionTarget
+
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 COPTER_TYPES = {2, 3, 4, 13, 14, 15}  # quad, coaxial, helicopter, hexa, octo, tricopter
 COPTER_AUTO, COPTER_GUIDED = 3, 4
@@ -30,7 +33,6 @@ MAX_AGE_S = 2.0  # ArduPilot sends these at 2-4 Hz: older than this, the claim i
 MAX_RANGE_M = 1000.0  # a target farther than this from the drone is not a target here
 FRAMES_MSL = {0, 5}  # MAV_FRAME_GLOBAL, GLOBAL_INT: alt above mean sea level
 FRAMES_RELATIVE = {3, 6}  # GLOBAL_RELATIVE_ALT(_INT): alt above home
-POSITION_IGNORED = 0b111  # type_mask bits: x, y, z ignored
 
 
 @dataclass(frozen=True)
@@ -87,14 +89,10 @@ def target_from_bearing(pos_m, target_bearing_deg: float, wp_dist_m: float):
     return (pos_m[0] + wp_dist_m * math.sin(b), pos_m[1] + wp_dist_m * math.cos(b), None)
 
 
-def position_target_fields(msg) -> tuple[float, float, float, int] | None:
-    """(lat deg, lon deg, alt m, frame) of a POSITION_TARGET_GLOBAL_INT whose position
-    is set and plausible, else None."""
-    if msg.type_mask & POSITION_IGNORED:
-        return None
-    lat, lon = msg.lat_int * 1e-7, msg.lon_int * 1e-7
-    if not (-90 <= lat <= 90 and -180 <= lon <= 180) or (msg.lat_int == 0 and msg.lon_int == 0):
-        return None
-    if not math.isfinite(msg.alt) or abs(msg.alt) > 20_000:
-        return None
-    return lat, lon, float(msg.alt), int(msg.coordinate_frame)
+def plausible_target(target: PositionTarget) -> bool:
+    """Whether a position target's coordinates can be a place (not lat = lon = 0, the
+    "no position" of a target never set, and an altitude within 20 km)."""
+    lat, lon = target.lat_deg, target.lon_deg
+    if not (-90 <= lat <= 90 and -180 <= lon <= 180) or (lat == 0 and lon == 0):
+        return False
+    return math.isfinite(target.alt_m) and abs(target.alt_m) <= 20_000

@@ -1,7 +1,8 @@
 """MAVLink connections, each on its own threads: one per drone, or one shared.
 
 A `Link` opens any pymavlink connection string, reads frames on a reader
-thread and hands each drone's autopilot messages to the scan loop's inbox; a
+thread and hands what each drone's autopilot says, decoded into the project's own
+types (daemon.decode), to the scan loop's inbox; a
 writer thread sends what the daemon has to say (its HEARTBEAT at 1 Hz, alerts)
 from a bounded queue. A link that fails is reopened with backoff; nothing a
 link does can block the scan loop or another link.
@@ -30,6 +31,7 @@ from collections import Counter
 from dataclasses import dataclass
 
 from daemon.config import DroneConfig
+from daemon.decode import decode
 from daemon.mavlink_io import mavlink, mavutil
 from daemon.source import SourceFilter
 
@@ -250,8 +252,11 @@ class Link:
         if (kind == "HEARTBEAT" and self.position_rate_hz[name] > 0
                 and name not in self._rate_requested):
             self._request_rates(name)
+        obs = decode(msg)
+        if obs is None:
+            return  # nothing the tracker reads
         try:
-            self.inbox.put_nowait((name, msg, arrival))
+            self.inbox.put_nowait((name, obs, arrival))
         except queue.Full:
             self.counts["inbox_full"] += 1
 

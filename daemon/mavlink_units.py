@@ -9,34 +9,11 @@ Everything after this module is metres, seconds, m/s, degrees and ENU.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
+from daemon.observations import GpsAccuracy, Plot
+
 UINT16_UNKNOWN = 65535
-
-
-class Plot(NamedTuple):
-    """One position report of one drone, in SI units (immutable: a NamedTuple, which
-    a replay creates ten times faster per plot than a frozen dataclass).
-
-    time_boot_s: the autopilot's own clock (s since boot).
-    lat_deg, lon_deg: WGS-84; alt_msl_m: altitude above mean sea level (m);
-    alt_rel_m: altitude above home (m).
-    vel_enu_mps: reported velocity (east, north, up) in m/s.
-    heading_deg: 0..360 clockwise from north, or None when unknown.
-    raw_lat, raw_lon: the integers as sent (lat = lon = 0 means no fix).
-    """
-
-    time_boot_s: float
-    lat_deg: float
-    lon_deg: float
-    alt_msl_m: float
-    alt_rel_m: float
-    vel_enu_mps: tuple[float, float, float]
-    heading_deg: float | None
-    raw_lat: int
-    raw_lon: int
 
 
 GLOBAL_POSITION_INT_FIELDS = ("time_boot_ms", "lat", "lon", "alt", "relative_alt", "vx", "vy",
@@ -80,21 +57,6 @@ def plots_from_columns(fields) -> list[Plot]:
         (ints["lon"] * 1e-7).tolist(), (ints["alt"] / 1000.0).tolist(),
         (ints["relative_alt"] / 1000.0).tolist(), vel, heading,
         ints["lat"].tolist(), ints["lon"].tolist())))
-
-
-class GpsAccuracy(NamedTuple):
-    """1-sigma accuracy the GPS reports, or None for what it does not send.
-
-    horizontal_m, vertical_m: position; speed_mps: velocity. hdop, vdop: the
-    dilutions (unitless), used with a configured range error when the
-    accuracies are missing.
-    """
-
-    horizontal_m: float | None
-    vertical_m: float | None
-    speed_mps: float | None
-    hdop: float | None
-    vdop: float | None
 
 
 def accuracy_from_gps_raw_int(msg) -> GpsAccuracy:

@@ -15,20 +15,18 @@ import struct
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
 from alerts.engine import AlertEvent
 from daemon import tlog
 from daemon.config import Config
+from daemon.decode import COLUMN_DECODERS, GLOBAL_POSITION_INT, HEARTBEAT, INTENT_COLUMN_DECODERS
 from daemon.events import summary_dict
 from daemon.geodesy import BatchEnu
-from daemon.mavlink_io import mavlink
-from daemon.mavlink_units import accuracies_from_columns, plots_from_columns
 from daemon.motions import uses_intent
 from daemon.scan import ScanLoop, ScanResult
-from daemon.source import SourceFilter, is_vehicle
+from daemon.source import SourceFilter
 
 log = logging.getLogger("uav_stca.replay")
 
@@ -63,63 +61,18 @@ def check_tlog(path: str) -> None:
                         "MAVLink frame at its start)")
 
 
-HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
-GPS_RAW_INT = mavlink.MAVLINK_MSG_ID_GPS_RAW_INT
-GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
-
-
-class Heartbeat(NamedTuple):
-    """What replay keeps of a HEARTBEAT (field names as pymavlink's)."""
-
-    vehicle: bool  # from a vehicle's autopilot (daemon.source.is_vehicle)
-    type: int
-    autopilot: int
-    custom_mode: int
-
-    def get_type(self) -> str:
-        return "HEARTBEAT"
-
-
-def _heartbeats(fields) -> list[Heartbeat]:
-    return [Heartbeat(is_vehicle(t, a), t, a, m) for t, a, m in zip(
-        fields["type"].tolist(), fields["autopilot"].tolist(), fields["custom_mode"].tolist())]
-
-
-def _messages(name: str, fields_of: tuple[str, ...]):
-    """A decoder turning columns into light messages (field attributes, get_type)."""
-    kind = NamedTuple(name.title().replace("_", ""), [(f, float) for f in fields_of])
-    kind.get_type = lambda self: name
-
-    def convert(fields) -> list:
-        return [kind(*row) for row in zip(*(fields[f].tolist() for f in fields_of))]
-    return convert
-
-
-MISSION_CURRENT = mavlink.MAVLINK_MSG_ID_MISSION_CURRENT
-NAV_CONTROLLER_OUTPUT = mavlink.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT
-POSITION_TARGET_GLOBAL_INT = mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT
-
-DECODERS = ((HEARTBEAT, _heartbeats), (GPS_RAW_INT, accuracies_from_columns),
-            (GLOBAL_POSITION_INT, plots_from_columns))
-"""What replay decodes of a tlog: who is the autopilot, GPS accuracy, the plots."""
-INTENT_DECODERS = DECODERS + (
-    (MISSION_CURRENT, _messages("MISSION_CURRENT", ("seq", "total"))),
-    (NAV_CONTROLLER_OUTPUT, _messages("NAV_CONTROLLER_OUTPUT", ("target_bearing", "wp_dist"))),
-    (POSITION_TARGET_GLOBAL_INT, _messages("POSITION_TARGET_GLOBAL_INT", (
-        "type_mask", "lat_int", "lon_int", "alt", "coordinate_frame"))))
-"""... and with a motion model that uses intent (daemon.intent), the intent messages."""
-
-
 def decoders_for(config: Config):
-    return INTENT_DECODERS if uses_intent(config.model.motion) else DECODERS
+    """What replay decodes of a tlog (daemon.decode): the intent messages too when the
+    motion model reads them."""
+    return INTENT_COLUMN_DECODERS if uses_intent(config.model.motion) else COLUMN_DECODERS
 
 
 @dataclass
 class Recording:
     """One drone's tlog, framed (daemon.tlog.Index), with the messages the tracker and
     the source filter use decoded: at record numbers `rows` (ascending), each with its
-    message id in `kinds` and in `items` a Plot, a GpsAccuracy, or for a HEARTBEAT
-    whether it comes from a vehicle's autopilot."""
+    message id in `kinds` and in `items` what it decodes to (daemon.observations; None
+    for a position target without a position), as a live link hands it on."""
 
     drone: DroneLog
     index: tlog.Index
@@ -127,7 +80,7 @@ class Recording:
     kinds: np.ndarray
     items: list
     bad: int  # decoded frames dropped for a bad CRC
-    decoded_ids: tuple[int, ...] = tuple(msgid for msgid, _ in DECODERS)
+    decoded_ids: tuple[int, ...] = tuple(msgid for msgid, _ in COLUMN_DECODERS)
 
 
 def map_tlog(path: str):
@@ -141,7 +94,7 @@ def map_tlog(path: str):
         raise TlogError(f"{path}: cannot read ({exc.strerror or exc})") from exc
 
 
-def load_recording(drone: DroneLog, counts: Counter, decoders=DECODERS) -> Recording:
+def load_recording(drone: DroneLog, counts: Counter, decoders=COLUMN_DECODERS) -> Recording:
     """Frame the drone's tlog and decode what replay uses; bad records counted."""
     ix = tlog.index(map_tlog(drone.path), counts)
     before = counts["bad_frame"]
@@ -200,7 +153,6 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
     done_bytes = [0] * len(recordings)
     names = [d.name for d in drones]
     sources = [filters[name] for name in names]
-    intent = loop.uses_intent
     for n, (t, i, row, kind, item, sysid, compid) in enumerate(_merged(recordings)):
         while t >= start + k * interval:
             _run_scan(loop, start + k * interval, on_scan, on_event)
@@ -213,14 +165,10 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
                 locked_at[name] = row
         else:
             accepted = source.accepts_source(sysid, compid)
-        if not accepted:
+        if accepted:
+            loop.feed(name, item, t)
+        else:
             ignored[source.ignore_reason] += 1
-        elif kind == GLOBAL_POSITION_INT:
-            loop.on_plot(name, item, t)
-        elif kind == GPS_RAW_INT:
-            loop.tracker.add_accuracy(name, item)
-        elif intent:
-            loop.on_message(name, item, t)
         if on_progress is not None and n % 2000 == 1999:
             ix = recordings[i].index
             done_bytes[i] = int(ix.start[row] + ix.length[row])
@@ -236,7 +184,7 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
     messages = sum(len(r.index) - r.bad for r in recordings)
     rejected = loop.rejected + counts
     return summary_dict(messages, loop.positions, rejected, ignored, loop.alerts,
-                        loop.engine.active()), filters
+                        loop.active_alerts()), filters
 
 
 def _merged(recordings: list[Recording]):

@@ -1,7 +1,7 @@
 """The scan loop: every t0, tracks -> EM model -> alert engine.
 
 `ScanLoop` owns a Tracker and an AlertEngine and is driven from outside:
-`on_message` with each telemetry message and its arrival time, `scan` at each
+`feed` with each observation (daemon.observations) and its arrival time, `scan` at each
 scan instant. No clock is read here, so replay (tlog time) and the live
 service (wall time) run exactly the same code.
 """
@@ -28,7 +28,8 @@ from alerts.geometry import relative
 from daemon import em, paths, predict
 from daemon.config import Config
 from daemon.geodesy import plot_to_enu
-from daemon.mavlink_units import accuracy_from_gps_raw_int, plot_from_global_position_int
+from daemon.motions import uses_intent
+from daemon.observations import INTENT_TYPES, GpsAccuracy, Plot
 from daemon.tracker import STATUS_LOST, STATUS_OK, Tracker, TrackState
 
 DETAIL_ALL_PAIRS_UP_TO = 64  # below this many candidate pairs, detail every pair for display
@@ -113,25 +114,35 @@ class ScanLoop:
     def rejected(self) -> Counter:
         return self.tracker.rejected
 
-    def on_message(self, name: str, msg, arrival_s: float) -> str | None:
-        """Feed one message from the drone's autopilot; returns a rejection reason."""
-        kind = msg.get_type()
-        if kind == "GLOBAL_POSITION_INT":
-            return self.on_plot(name, plot_from_global_position_int(msg), arrival_s)
-        if kind == "GPS_RAW_INT":
-            self.tracker.add_accuracy(name, accuracy_from_gps_raw_int(msg))
-        elif kind in INTENT_MESSAGES and self.uses_intent:
-            return self.tracker.add_intent(name, msg, arrival_s)
+    def feed(self, name: str, obs, arrival_s: float) -> str | None:
+        """Feed one observation of the drone's autopilot (daemon.observations, decoded at
+        the MAVLink edge; None is ignored); returns a rejection reason."""
+        kind = type(obs)
+        if kind is Plot:
+            self.positions += 1
+            return self.tracker.add_plot(name, obs, arrival_s)
+        if kind is GpsAccuracy:
+            self.tracker.add_accuracy(name, obs)
+        elif kind in INTENT_TYPES and self.uses_intent:
+            return self.tracker.add_intent(name, obs, arrival_s)
         return None
 
     @property
     def uses_intent(self) -> bool:
-        return predict.uses_intent(self.config.model.motion)
+        return uses_intent(self.config.model.motion)
 
-    def on_plot(self, name: str, plot, arrival_s: float) -> str | None:
-        """Feed one position (already in SI units); returns a rejection reason."""
-        self.positions += 1
-        return self.tracker.add_plot(name, plot, arrival_s)
+    def tracks(self) -> list[str]:
+        """The drones this loop tracks (configured names)."""
+        return list(self.names)
+
+    def origin(self):
+        """The site origin of the local ENU frame (daemon.geodesy.SiteOrigin), or None
+        before the first fix fixed it."""
+        return self.tracker.origin
+
+    def active_alerts(self) -> dict[tuple[str, str], str]:
+        """Pairs with an alert up, and its level."""
+        return self.engine.active()
 
     def scan(self, now_s: float) -> ScanResult:
         """Predict every pair at now_s and advance the alert engine."""
@@ -234,8 +245,6 @@ class ScanLoop:
 
 
 PATH_POINTS = 21  # points of a drawn predicted path
-INTENT_MESSAGES = ("HEARTBEAT", "MISSION_CURRENT", "POSITION_TARGET_GLOBAL_INT",
-                   "NAV_CONTROLLER_OUTPUT")
 PREDICTION_FIELDS = ("conflict", "t_in_s", "t_out_s", "t_cpa_s", "cpa_horizontal_m",
                      "cpa_vertical_m")
 

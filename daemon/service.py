@@ -1,6 +1,6 @@
 """The live service: links in, scan loop, alerts out. `uav-stca run`.
 
-Wiring, top to bottom: one Link per drone feeds (name, message, arrival) into
+Wiring, top to bottom: one Link per drone feeds (name, observation, arrival) into
 an inbox; every t0 the ScanLoop (the same one replay uses) predicts every pair;
 each scan's events go to stdout (--json), the log, the event file and, worded
 per operator, back out on every involved drone's link.
@@ -86,6 +86,7 @@ class Service:
     def _configure(self, config: Config):
         self.config = config
         self.loop = ScanLoop([d.name for d in config.drones], config)
+        self._tracked = set(self.loop.tracks())
         self.notifier = OperatorNotifier(config.output, self.loop.names)
         self.eventlog = EventLog(config.service.events_file)
 
@@ -132,7 +133,7 @@ class Service:
                 elif key in LINK_IGNORED and n:
                     ignored[key] += n
         summary = summary_dict(sum(s.messages for s in links), self.loop.positions, rejected,
-                               ignored, self.loop.alerts, self.loop.engine.active())
+                               ignored, self.loop.alerts, self.loop.active_alerts())
         summary["links"] = {s.name: dict(sorted(s.counts.items())) for s in links}
         if self.eventlog.path is not None:
             summary["event_file"] = {"written": self.eventlog.written,
@@ -196,11 +197,11 @@ class Service:
             if timeout <= 0:
                 return
             try:
-                name, msg, arrival = self.inbox.get(timeout=timeout)
+                name, obs, arrival = self.inbox.get(timeout=timeout)
             except queue.Empty:
                 return
-            if name in self.loop.tracker.tracks:
-                self.loop.on_message(name, msg, arrival)
+            if name in self._tracked:
+                self.loop.feed(name, obs, arrival)
 
     def _scan(self):
         try:
@@ -231,7 +232,7 @@ class Service:
         active = {p.drones: (p.level, p.details) for p in result.pairs if p.level != "none"}
         tracks = {t.name: t for t in result.tracks}
         index = {name: i for i, name in enumerate(self.loop.names)}
-        origin = self.loop.tracker.origin
+        origin = self.loop.origin()
         for notice in self.notifier.notices(result.time_s, result.events, active):
             link = self.links.get(notice.drone)
             if link is None:

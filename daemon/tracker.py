@@ -20,9 +20,16 @@ from dataclasses import dataclass
 from daemon import intent
 from daemon.config import Config
 from daemon.geodesy import SiteOrigin, origin_from_plot, plot_to_enu
-from daemon.mavlink_units import GpsAccuracy, Plot
 from daemon.motion import Motion, make_motion_filter
 from daemon.motions import uses_intent, uses_motion
+from daemon.observations import (
+    GpsAccuracy,
+    MissionProgress,
+    ModeReport,
+    NavTarget,
+    Plot,
+    PositionTarget,
+)
 from daemon.velocity import make_estimator
 
 log = logging.getLogger("uav_stca.tracker")
@@ -262,29 +269,27 @@ class Tracker:
 
     # --- intent (daemon.intent) --------------------------------------------------
 
-    def add_intent(self, name: str, msg, arrival_s: float) -> str | None:
-        """Feed a HEARTBEAT, MISSION_CURRENT, POSITION_TARGET_GLOBAL_INT or
-        NAV_CONTROLLER_OUTPUT of the drone's autopilot (pymavlink message or anything
-        with its field names); returns a rejection reason for an impossible target."""
+    def add_intent(self, name: str, obs, arrival_s: float) -> str | None:
+        """Feed a ModeReport, MissionProgress, PositionTarget or NavTarget of the drone's
+        autopilot (daemon.observations); returns a rejection reason for an impossible
+        target."""
         track = self.tracks[name]
-        kind = msg.get_type()
-        if kind == "HEARTBEAT":
-            track.intent.on_heartbeat(msg.autopilot, msg.type, msg.custom_mode)
-        elif kind == "MISSION_CURRENT":
-            track.intent.on_mission_current(msg.seq, getattr(msg, "total", 0))
+        kind = type(obs)
+        if kind is ModeReport:
+            track.intent.on_heartbeat(obs.autopilot, obs.mav_type, obs.custom_mode)
+        elif kind is MissionProgress:
+            track.intent.on_mission_current(obs.seq, obs.total)
         elif track.raw_pos_m is None or self.origin is None:
             return None  # no position yet to put a target beside
-        elif kind == "NAV_CONTROLLER_OUTPUT":
-            if msg.wp_dist > intent.MAX_RANGE_M:
+        elif kind is NavTarget:
+            if obs.distance_m > intent.MAX_RANGE_M:
                 return self._bad_intent(track)
             track.intent.on_nav_controller(
-                intent.target_from_bearing(track.raw_pos_m, msg.target_bearing, msg.wp_dist),
+                intent.target_from_bearing(track.raw_pos_m, obs.bearing_deg, obs.distance_m),
                 arrival_s)
-        elif kind == "POSITION_TARGET_GLOBAL_INT":
-            if msg.type_mask & intent.POSITION_IGNORED:
-                return None  # a velocity or acceleration target: no position to go to
-            fields = intent.position_target_fields(msg)
-            target = None if fields is None else self._target_enu(track, *fields)
+        elif kind is PositionTarget:
+            target = (self._target_enu(track, *obs) if intent.plausible_target(obs)
+                      else None)
             if target is None:
                 return self._bad_intent(track)
             track.intent.on_target(target, arrival_s)

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass, field
 
 from daemon.config import Config, ModelConfig, SiteConfig, TrackerConfig
+from daemon.decode import decode
 from daemon.scan import ScanLoop
 from sitl_scenarios.kinematics import Kinematic, step
 from tests.mavlink_fixtures import (
@@ -72,13 +73,13 @@ def fly(drones: list[Drone], cfg: Config, duration_s: float):
                 step(s, list(s.pos_m), 0.0, DT_S)
             track[d.name].append(tuple(s.pos_m))
             if n % 5 == 0:
-                loop.on_message(d.name, gpi(1000 * t + 5000, *s.pos_m, vel_enu=tuple(s.vel_mps)),
+                loop.feed(d.name, decode(gpi(1000 * t + 5000, *s.pos_m, vel_enu=tuple(s.vel_mps))),
                                 t + 0.05)
             if n % 12 == 0 and current is not None:
                 mode = COPTER_GUIDED if current.stop else COPTER_AUTO
                 if n % 48 == 0:
-                    loop.on_message(d.name, heartbeat_mode(mode), t + 0.05)
-                loop.on_message(d.name, position_target(*current.target), t + 0.05)
+                    loop.feed(d.name, decode(heartbeat_mode(mode)), t + 0.05)
+                loop.feed(d.name, decode(position_target(*current.target)), t + 0.05)
         times.append(t)
         if n % scan_every == 0 and n:
             for e in loop.scan(t + 0.06).events:

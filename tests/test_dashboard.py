@@ -103,6 +103,7 @@ def test_the_plan_view_draws_a_circling_drones_predicted_curve():
 
     from daemon.config import Config, ModelConfig, SiteConfig
     from daemon.dashboard import DashboardState
+    from daemon.decode import decode
     from daemon.scan import ScanLoop
     from tests.mavlink_fixtures import ORIGIN, gpi
 
@@ -112,9 +113,9 @@ def test_the_plan_view_draws_a_circling_drones_predicted_curve():
     for k in range(40):
         t = k / 10
         a = v / r * t
-        loop.on_message("alpha", gpi(1000 + 100 * k, r * math.cos(a), r * math.sin(a), 6.0,
-                                     vel_enu=(-v * math.sin(a), v * math.cos(a), 0.0)), t)
-        loop.on_message("bravo", gpi(1000 + 100 * k, 60.0, 0.0, 6.0), t)
+        loop.feed("alpha", decode(gpi(1000 + 100 * k, r * math.cos(a), r * math.sin(a), 6.0,
+                                     vel_enu=(-v * math.sin(a), v * math.cos(a), 0.0))), t)
+        loop.feed("bravo", decode(gpi(1000 + 100 * k, 60.0, 0.0, 6.0)), t)
     state = DashboardState(cfg)
     snap = state.update(loop.scan(4.0))
     alpha = next(d for d in snap.drones if d.name == "alpha")

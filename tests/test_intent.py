@@ -5,6 +5,7 @@ import dataclasses
 import pytest
 
 from daemon.config import Config, ModelConfig, SiteConfig
+from daemon.decode import decode
 from daemon.mavlink_units import plot_from_global_position_int
 from daemon.tracker import Tracker
 from tests.mavlink_fixtures import (
@@ -35,8 +36,8 @@ def claim(tr, now=1.5):
 
 def test_guided_target_is_a_stop_in_site_enu():
     tr = tracker()
-    tr.add_intent("a", heartbeat_mode(COPTER_GUIDED), 1.0)
-    assert tr.add_intent("a", position_target(20.0, -5.0, 8.0), 1.2) is None
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
+    assert tr.add_intent("a", decode(position_target(20.0, -5.0, 8.0)), 1.2) is None
     c = claim(tr)
     assert c.stop
     assert c.target_m == pytest.approx((20.0, -5.0, 8.0), abs=0.02)
@@ -44,51 +45,51 @@ def test_guided_target_is_a_stop_in_site_enu():
 
 def test_auto_waypoint_is_flown_through_unless_it_is_the_last():
     tr = tracker()
-    tr.add_intent("a", heartbeat_mode(COPTER_AUTO), 1.0)
-    tr.add_intent("a", mission_current(2, 4), 1.0)
-    tr.add_intent("a", position_target(20.0, 0.0, 6.0), 1.2)
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_AUTO)), 1.0)
+    tr.add_intent("a", decode(mission_current(2, 4)), 1.0)
+    tr.add_intent("a", decode(position_target(20.0, 0.0, 6.0)), 1.2)
     assert not claim(tr).stop
-    tr.add_intent("a", mission_current(4, 4), 1.3)
+    tr.add_intent("a", decode(mission_current(4, 4)), 1.3)
     assert claim(tr).stop
 
 
 @pytest.mark.parametrize("frame", [3, 6])
 def test_relative_altitude_frames_are_placed_above_home(frame):
     tr = tracker()
-    tr.add_intent("a", heartbeat_mode(COPTER_GUIDED), 1.0)
-    tr.add_intent("a", position_target(0.0, 10.0, 12.0, frame=frame), 1.2)
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
+    tr.add_intent("a", decode(position_target(0.0, 10.0, 12.0, frame=frame)), 1.2)
     assert claim(tr).target_m == pytest.approx((0.0, 10.0, 12.0), abs=0.02)
 
 
 def test_terrain_frame_gives_only_the_horizontal_target():
     tr = tracker()
-    tr.add_intent("a", heartbeat_mode(COPTER_GUIDED), 1.0)
-    tr.add_intent("a", position_target(0.0, 10.0, 12.0, frame=11), 1.2)
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
+    tr.add_intent("a", decode(position_target(0.0, 10.0, 12.0, frame=11)), 1.2)
     target = claim(tr).target_m
     assert target[:2] == pytest.approx((0.0, 10.0), abs=0.02) and target[2] is None
 
 
 def test_nav_controller_output_points_at_a_horizontal_target():
     tr = tracker()
-    tr.add_intent("a", heartbeat_mode(COPTER_AUTO), 1.0)
-    tr.add_intent("a", nav_controller(90, 30), 1.2)  # 30 m east
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_AUTO)), 1.0)
+    tr.add_intent("a", decode(nav_controller(90, 30)), 1.2)  # 30 m east
     target = claim(tr).target_m
     assert target[:2] == pytest.approx((30.0, 0.0), abs=0.05) and target[2] is None
 
 
 def test_the_position_target_is_preferred_to_the_bearing():
     tr = tracker()
-    tr.add_intent("a", heartbeat_mode(COPTER_AUTO), 1.0)
-    tr.add_intent("a", nav_controller(90, 30), 1.2)
-    tr.add_intent("a", position_target(0.0, 25.0, 6.0), 1.2)
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_AUTO)), 1.0)
+    tr.add_intent("a", decode(nav_controller(90, 30)), 1.2)
+    tr.add_intent("a", decode(position_target(0.0, 25.0, 6.0)), 1.2)
     assert claim(tr).target_m[:2] == pytest.approx((0.0, 25.0), abs=0.02)
 
 
 def claim_after(heartbeat):
     """The claim after a heartbeat and then a position target 20 m east."""
     tr = tracker()
-    tr.add_intent("a", heartbeat, 1.0)
-    tr.add_intent("a", position_target(20.0, 0.0, 6.0), 1.2)
+    tr.add_intent("a", decode(heartbeat), 1.0)
+    tr.add_intent("a", decode(position_target(20.0, 0.0, 6.0)), 1.2)
     return claim(tr)
 
 
@@ -99,9 +100,9 @@ def test_other_modes_claim_nothing(mode):
 
 def test_a_mode_change_forgets_the_old_target():
     tr = tracker()
-    tr.add_intent("a", heartbeat_mode(COPTER_AUTO), 1.0)
-    tr.add_intent("a", position_target(20.0, 0.0, 6.0), 1.2)
-    tr.add_intent("a", heartbeat_mode(COPTER_GUIDED), 1.3)
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_AUTO)), 1.0)
+    tr.add_intent("a", decode(position_target(20.0, 0.0, 6.0)), 1.2)
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.3)
     assert claim(tr) is None
 
 
@@ -113,16 +114,17 @@ def test_other_autopilots_and_vehicles_claim_nothing():
 
 def test_a_stale_claim_is_dropped():
     tr = tracker()
-    tr.add_intent("a", heartbeat_mode(COPTER_GUIDED), 1.0)
-    tr.add_intent("a", position_target(20.0, 0.0, 6.0), 1.2)
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
+    tr.add_intent("a", decode(position_target(20.0, 0.0, 6.0)), 1.2)
     assert claim(tr, now=3.1) is not None
     assert claim(tr, now=3.3) is None
 
 
 def test_a_velocity_target_is_no_destination():
     tr = tracker()
-    tr.add_intent("a", heartbeat_mode(COPTER_GUIDED), 1.0)
-    assert tr.add_intent("a", position_target(20.0, 0.0, 6.0, type_mask=0xFFC7), 1.2) is None
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
+    velocity_target = decode(position_target(20.0, 0.0, 6.0, type_mask=0xFFC7))
+    assert tr.add_intent("a", velocity_target, 1.2) is None
     assert claim(tr) is None
     assert tr.rejected["bad_intent"] == 0
 
@@ -134,8 +136,8 @@ def test_a_velocity_target_is_no_destination():
 ])
 def test_impossible_targets_are_counted_and_ignored(msg, caplog):
     tr = tracker()
-    tr.add_intent("a", heartbeat_mode(COPTER_GUIDED), 1.0)
-    assert tr.add_intent("a", msg, 1.2) == "bad_intent"
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
+    assert tr.add_intent("a", decode(msg), 1.2) == "bad_intent"
     assert tr.rejected["bad_intent"] == 1
     assert claim(tr) is None
     assert "intent ignored (bad_intent" in caplog.text
@@ -143,22 +145,22 @@ def test_impossible_targets_are_counted_and_ignored(msg, caplog):
 
 def test_a_bad_latitude_is_refused():
     tr = tracker()
-    tr.add_intent("a", heartbeat_mode(COPTER_GUIDED), 1.0)
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
     msg = position_target(20.0, 0.0, 6.0)
     msg.lat_int = 91 * 10**7
-    assert tr.add_intent("a", msg, 1.2) == "bad_intent"
+    assert tr.add_intent("a", decode(msg), 1.2) == "bad_intent"
 
 
 def test_no_claims_without_an_intent_model():
     tr = tracker(motion="constant-velocity")
-    tr.add_intent("a", heartbeat_mode(COPTER_GUIDED), 1.0)
-    tr.add_intent("a", position_target(20.0, 0.0, 6.0), 1.2)
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
+    tr.add_intent("a", decode(position_target(20.0, 0.0, 6.0)), 1.2)
     assert claim(tr) is None
 
 
 def test_targets_before_the_first_fix_wait():
     cfg = Config(site=SITE, model=ModelConfig(motion="constant-velocity+intent"))
     tr = Tracker(["a"], cfg)
-    tr.add_intent("a", heartbeat_mode(COPTER_GUIDED), 1.0)
-    assert tr.add_intent("a", position_target(20.0, 0.0, 6.0), 1.2) is None
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
+    assert tr.add_intent("a", decode(position_target(20.0, 0.0, 6.0)), 1.2) is None
     assert tr.rejected["bad_intent"] == 0

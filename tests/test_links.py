@@ -11,6 +11,7 @@ import pytest
 from daemon.config import DroneConfig
 from daemon.links import Link, signing_key
 from daemon.mavlink_io import mavlink
+from daemon.observations import ModeReport, Plot
 from tests.live_helpers import ServiceThread, SyntheticVehicle, free_tcp_port, free_udp_port
 from tests.mavlink_fixtures import gpi, heartbeat, packed
 
@@ -113,8 +114,8 @@ def test_tcp_link_reconnects_after_the_vehicle_drops_it():
             server.settimeout(10)
             conn, _ = server.accept()
             conn.sendall(packed(heartbeat()) + packed(gpi(1000 + session)))
-            assert inbox.get(timeout=5)[1].get_type() == "HEARTBEAT"
-            assert inbox.get(timeout=5)[1].get_type() == "GLOBAL_POSITION_INT"
+            assert isinstance(inbox.get(timeout=5)[1], ModeReport)  # decoded at the link
+            assert isinstance(inbox.get(timeout=5)[1], Plot)
             conn.close()  # the vehicle goes away; the link must come back by itself
         assert link.counts["link_failures"] >= 1
     finally:

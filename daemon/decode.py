@@ -1,0 +1,99 @@
+"""MAVLink messages to the project's own types (daemon.observations), at the edge.
+
+`decode` takes one pymavlink message from a live link; `COLUMN_DECODERS` take the
+columns of many payloads of one message id (daemon.tlog, for replay) and give the
+same types with the same floats. Either way a message the tracker does not use, or
+a position target with no position in it, decodes to None.
+"""
+
+from __future__ import annotations
+
+from daemon.mavlink_io import mavlink
+from daemon.mavlink_units import (
+    accuracies_from_columns,
+    accuracy_from_gps_raw_int,
+    plot_from_global_position_int,
+    plots_from_columns,
+)
+from daemon.observations import MissionProgress, ModeReport, NavTarget, PositionTarget
+from daemon.source import is_vehicle
+
+POSITION_IGNORED = 0b111  # POSITION_TARGET type_mask bits: x, y, z ignored
+
+
+def mode_report(msg) -> ModeReport:
+    return ModeReport(is_vehicle(msg.type, msg.autopilot), msg.type, msg.autopilot,
+                      msg.custom_mode)
+
+
+def mission_progress(msg) -> MissionProgress:
+    return MissionProgress(msg.seq, getattr(msg, "total", 0))  # total: a MAVLink 2 extension
+
+
+def position_target(msg) -> PositionTarget | None:
+    """lat/lon 1e-7 deg to deg; None for a velocity or acceleration target."""
+    if msg.type_mask & POSITION_IGNORED:
+        return None
+    return PositionTarget(msg.lat_int * 1e-7, msg.lon_int * 1e-7, float(msg.alt),
+                          int(msg.coordinate_frame))
+
+
+def nav_target(msg) -> NavTarget:
+    return NavTarget(msg.target_bearing, msg.wp_dist)
+
+
+DECODE = {
+    "GLOBAL_POSITION_INT": plot_from_global_position_int,
+    "GPS_RAW_INT": accuracy_from_gps_raw_int,
+    "HEARTBEAT": mode_report,
+    "MISSION_CURRENT": mission_progress,
+    "POSITION_TARGET_GLOBAL_INT": position_target,
+    "NAV_CONTROLLER_OUTPUT": nav_target,
+}
+
+
+def decode(msg):
+    """The observation a pymavlink message carries, or None."""
+    convert = DECODE.get(msg.get_type())
+    return None if convert is None else convert(msg)
+
+
+# --- columns of many payloads (replay) -------------------------------------------------
+
+
+def _rows(fields, names):
+    return zip(*(fields[f].tolist() for f in names))
+
+
+def mode_reports(fields) -> list[ModeReport]:
+    return [ModeReport(is_vehicle(t, a), t, a, m)
+            for t, a, m in _rows(fields, ("type", "autopilot", "custom_mode"))]
+
+
+def mission_progresses(fields) -> list[MissionProgress]:
+    return [MissionProgress(*row) for row in _rows(fields, ("seq", "total"))]
+
+
+def position_targets(fields) -> list[PositionTarget | None]:
+    return [None if mask & POSITION_IGNORED else
+            PositionTarget(lat * 1e-7, lon * 1e-7, float(alt), int(frame))
+            for mask, lat, lon, alt, frame in _rows(
+                fields, ("type_mask", "lat_int", "lon_int", "alt", "coordinate_frame"))]
+
+
+def nav_targets(fields) -> list[NavTarget]:
+    return [NavTarget(*row) for row in _rows(fields, ("target_bearing", "wp_dist"))]
+
+
+HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
+GPS_RAW_INT = mavlink.MAVLINK_MSG_ID_GPS_RAW_INT
+GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+
+COLUMN_DECODERS = ((HEARTBEAT, mode_reports), (GPS_RAW_INT, accuracies_from_columns),
+                   (GLOBAL_POSITION_INT, plots_from_columns))
+"""What replay decodes of a tlog: who is the autopilot, GPS accuracy, the plots."""
+INTENT_COLUMN_DECODERS = COLUMN_DECODERS + (
+    (mavlink.MAVLINK_MSG_ID_MISSION_CURRENT, mission_progresses),
+    (mavlink.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT, nav_targets),
+    (mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT, position_targets))
+"""... and with a motion model that uses intent (daemon.intent), the intent messages."""

@@ -1,0 +1,95 @@
+"""What a drone's telemetry tells the tracker, in the project's own types and SI units.
+
+The MAVLink edge (daemon.decode) turns each message the tracker uses into one of
+these, once; nothing past it sees a pymavlink object. Live links and tlog replay
+produce the same types, so both feed the scan loop through the same dispatch.
+NamedTuples: a replay creates millions of them, ten times faster than dataclasses.
+
+Frames: ENU where a vector is given; lat/lon WGS-84 degrees; altitudes metres.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+
+class Plot(NamedTuple):
+    """One position report of one drone, in SI units (immutable: a NamedTuple, which
+    a replay creates ten times faster per plot than a frozen dataclass).
+
+    time_boot_s: the autopilot's own clock (s since boot).
+    lat_deg, lon_deg: WGS-84; alt_msl_m: altitude above mean sea level (m);
+    alt_rel_m: altitude above home (m).
+    vel_enu_mps: reported velocity (east, north, up) in m/s.
+    heading_deg: 0..360 clockwise from north, or None when unknown.
+    raw_lat, raw_lon: the integers as sent (lat = lon = 0 means no fix).
+    """
+
+    time_boot_s: float
+    lat_deg: float
+    lon_deg: float
+    alt_msl_m: float
+    alt_rel_m: float
+    vel_enu_mps: tuple[float, float, float]
+    heading_deg: float | None
+    raw_lat: int
+    raw_lon: int
+
+
+class GpsAccuracy(NamedTuple):
+    """1-sigma accuracy the GPS reports, or None for what it does not send.
+
+    horizontal_m, vertical_m: position; speed_mps: velocity. hdop, vdop: the
+    dilutions (unitless), used with a configured range error when the
+    accuracies are missing.
+    """
+
+    horizontal_m: float | None
+    vertical_m: float | None
+    speed_mps: float | None
+    hdop: float | None
+    vdop: float | None
+
+
+class ModeReport(NamedTuple):
+    """A HEARTBEAT: who sent it and the flight mode it reports.
+
+    vehicle: from a vehicle's autopilot (daemon.source.is_vehicle), not a ground
+    station or a companion; mav_type, autopilot: MAV_TYPE and MAV_AUTOPILOT;
+    custom_mode: the autopilot's own mode number.
+    """
+
+    vehicle: bool
+    mav_type: int
+    autopilot: int
+    custom_mode: int
+
+
+class MissionProgress(NamedTuple):
+    """A MISSION_CURRENT: the item flown now and the mission's item count (0 unknown)."""
+
+    seq: int
+    total: int
+
+
+class PositionTarget(NamedTuple):
+    """A POSITION_TARGET_GLOBAL_INT whose position is set: where the position
+    controller is going. alt_m in the MAV_FRAME `frame` (MSL or above home);
+    not yet checked for plausibility (daemon.intent.plausible_target)."""
+
+    lat_deg: float
+    lon_deg: float
+    alt_m: float
+    frame: int
+
+
+class NavTarget(NamedTuple):
+    """A NAV_CONTROLLER_OUTPUT: the bearing (deg clockwise from north) and the
+    horizontal distance (m) to the waypoint flown to."""
+
+    bearing_deg: float
+    distance_m: float
+
+
+INTENT_TYPES = (ModeReport, MissionProgress, PositionTarget, NavTarget)
+"""What daemon.intent reads (a motion model with "+intent")."""
