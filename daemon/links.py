@@ -75,7 +75,8 @@ class LinkStatus:
 
 class Link:
     """A connection carrying one drone, or several told apart by sysid. `inbox`
-    receives (drone name, message, arrival_s) tuples with arrival_s from
+    receives (drone name, observation, arrival_s) tuples (daemon.observations) with
+    arrival_s from
     `clock`; `send(msg, drone)` queues a message for that drone's operator.
 
     identity "vehicle" sends as the drone's own sysid (known once its autopilot
@@ -234,7 +235,20 @@ class Link:
             msgs = (parse_datagram(conn.mav, data) if kind == "udp"
                     else conn.mav.parse_buffer(bytearray(data)) or [])
             for msg in msgs:
-                self._handle(msg, arrival)
+                try:
+                    self._handle(msg, arrival)
+                except Exception:  # a bug on one message: count it, keep the link
+                    self._internal_error(msg)
+
+    def _internal_error(self, msg):
+        """A message whose handling raised. Reconnecting would meet the same message
+        (or its like) again and loop for ever: the link goes on, the error is counted
+        and logged (the first, then every 100th)."""
+        self.counts["internal_errors"] += 1
+        n = self.counts["internal_errors"]
+        if n == 1 or n % 100 == 0:
+            log.exception("%s: handling a %s failed (%d so far); the link goes on",
+                          self.name, _type_of(msg), n)
 
     def _handle(self, msg, arrival: float):
         kind = msg.get_type()
@@ -338,6 +352,13 @@ class Link:
         except Exception as exc:  # a send must never take the daemon down
             self.counts["send_failed"] += 1
             log.warning("%s: send failed: %s", self.name, exc)
+
+
+def _type_of(msg) -> str:
+    try:
+        return msg.get_type()
+    except Exception:
+        return "message"
 
 
 def link_kind(url: str) -> str:

@@ -201,15 +201,16 @@ class Service:
             except queue.Empty:
                 return
             if name in self._tracked:
-                self.loop.feed(name, obs, arrival)
+                try:
+                    self.loop.feed(name, obs, arrival)
+                except Exception:  # a bug on one observation must not stop the service
+                    self._internal_error("feeding %s" % type(obs).__name__)
 
     def _scan(self):
         try:
             result = self.loop.scan(self.clock())
         except Exception:  # a bug must not stop the alerting of the next scan
-            self.internal_errors += 1
-            if self.internal_errors == 1 or self.internal_errors % 100 == 0:
-                log.exception("scan failed (%d so far); the loop goes on", self.internal_errors)
+            self._internal_error("scan")
             return
         wall = self.clock.wall_offset()
         for event in result.events:
@@ -218,6 +219,12 @@ class Service:
         if self.on_scan is not None:
             self.on_scan(result, self.link_statuses())
         self._send_notices(result)
+
+    def _internal_error(self, what: str):
+        self.internal_errors += 1
+        if self.internal_errors == 1 or self.internal_errors % 100 == 0:
+            log.exception("%s failed (%d internal errors so far); the loop goes on", what,
+                          self.internal_errors)
 
     def _emit(self, event):
         record = event_to_dict(event)

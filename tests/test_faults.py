@@ -88,3 +88,61 @@ def test_a_full_disk_under_the_event_file_does_not_stop_alerting():
         assert st.service.eventlog.failures >= 1 and st.service.eventlog.written == 0
     assert any(t.startswith("CONFLICT bravo") for t in a.texts())
     assert any(t.startswith("CONFLICT alpha") for t in b.texts())
+
+
+def test_a_bug_handling_one_message_neither_reconnects_the_link_nor_stops_the_service(
+        monkeypatch, caplog):
+    """A message whose handling raises (here: every other position's decoding) was taken
+    for a dead link: reopened, met the same kind of message, reopened again, for ever.
+    Now it is counted and logged, and the link and the service go on."""
+    import daemon.links
+
+    real, calls = daemon.links.decode, [0]
+
+    def flaky(msg):
+        if msg.get_type() == "GLOBAL_POSITION_INT":
+            calls[0] += 1
+            if calls[0] % 2:
+                raise RuntimeError("a bug")
+        return real(msg)
+
+    monkeypatch.setattr(daemon.links, "decode", flaky)
+    ports = [free_udp_port(), free_udp_port()]
+    doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}"},
+                      {"name": "bravo", "url": f"udpin:127.0.0.1:{ports[1]}"}],
+           "scan": {"interval_s": 0.1}}
+    a = SyntheticVehicle(("127.0.0.1", ports[0]), (-40, 0, 10), (5, 0, 0), sysid=1)
+    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (-5, 0, 0), sysid=2)
+    with ServiceThread(doc) as st:
+        a.start(), b.start()
+        assert st.wait_for(lambda: any(e.event == "alert" for e in st.events()), 15)
+        a.stop(), b.stop()
+        links = st.service.link_statuses()
+    assert all(s.counts.get("internal_errors", 0) >= 1 for s in links)
+    assert all(s.counts.get("link_failures", 0) == 0 for s in links)
+    assert "the link goes on" in caplog.text
+
+
+def test_a_bug_feeding_the_scan_loop_does_not_stop_the_service(monkeypatch):
+    from daemon.scan import ScanLoop as Loop
+
+    real, calls = Loop.feed, [0]
+
+    def flaky(self, name, obs, arrival_s):
+        calls[0] += 1
+        if calls[0] % 3 == 0:
+            raise RuntimeError("a bug")
+        return real(self, name, obs, arrival_s)
+
+    monkeypatch.setattr(Loop, "feed", flaky)
+    ports = [free_udp_port(), free_udp_port()]
+    doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}"},
+                      {"name": "bravo", "url": f"udpin:127.0.0.1:{ports[1]}"}],
+           "scan": {"interval_s": 0.1}}
+    a = SyntheticVehicle(("127.0.0.1", ports[0]), (-40, 0, 10), (5, 0, 0), sysid=1)
+    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (-5, 0, 0), sysid=2)
+    with ServiceThread(doc) as st:
+        a.start(), b.start()
+        assert st.wait_for(lambda: any(e.event == "alert" for e in st.events()), 15)
+        a.stop(), b.stop()
+        assert st.thread.is_alive() and st.service.internal_errors >= 1
