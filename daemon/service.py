@@ -204,7 +204,7 @@ class Service:
                 try:
                     self.loop.feed(name, obs, arrival)
                 except Exception:  # a bug on one observation must not stop the service
-                    self._internal_error("feeding %s" % type(obs).__name__)
+                    self._internal_error(f"feeding {type(obs).__name__}")
 
     def _scan(self):
         try:
