@@ -24,7 +24,7 @@ class NoticeRules(Protocol):
     repeat_s: float
     max_per_s: int
 
-# How urgent a notice is, in words; the output edge (daemon.outbound) maps them to
+# How urgent a notice is, in words; the output edge (daemon.mav.outbound) maps them to
 # MAVLink's MAV_SEVERITY: "critical" pops up in QGroundControl, "warning" shows in
 # Mission Planner.
 SEVERITY = {"warning": "critical", "caution": "warning"}

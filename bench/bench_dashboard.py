@@ -21,8 +21,8 @@ from rich.console import Console
 
 from daemon.config import Config
 from daemon.dashboard import DashboardState, render
-from daemon.decode import decode
-from daemon.player import autopilot_messages
+from daemon.mav.decode import decode
+from daemon.offline.player import autopilot_messages
 from daemon.scan import ScanLoop
 
 ROOT = Path(__file__).resolve().parent.parent

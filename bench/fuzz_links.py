@@ -24,9 +24,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from daemon.config import DroneConfig  # noqa: E402
-from daemon.links import Link  # noqa: E402
-from daemon.mavlink_io import mavlink, mavutil  # noqa: E402
-from daemon.player import free_udp_port  # noqa: E402
+from daemon.mav.dialect import mavlink, mavutil  # noqa: E402
+from daemon.mav.links import Link  # noqa: E402
+from daemon.offline.player import free_udp_port  # noqa: E402
 from tests.hostile import Flood, Hostile, gpi, heartbeat  # noqa: E402
 
 

@@ -1,7 +1,7 @@
 """Motion estimators and motion models against the simulator's truth in the SITL tlogs.
 
 For every recorded drone (sitl_scenarios/recorded/*/drone*.tlog), each estimator of
-daemon.motion is fed the velocities GLOBAL_POSITION_INT reports, as the tracker does,
+daemon.tracking.motion is fed the velocities GLOBAL_POSITION_INT reports, as the tracker does,
 and compared with SIM_STATE (the simulator's own state, recorded on the same link):
 
 - acceleration error (RMS, m/s², horizontal and vertical) against SIM_STATE's
@@ -31,8 +31,8 @@ sys.path.insert(0, str(ROOT))
 
 from daemon import motion, predict  # noqa: E402
 from daemon.config import ModelConfig  # noqa: E402
-from daemon.mavlink_io import mavutil  # noqa: E402
-from daemon.paths import knots  # noqa: E402
+from daemon.mav.dialect import mavutil  # noqa: E402
+from daemon.model.paths import knots  # noqa: E402
 
 RECORDED = ROOT / "sitl_scenarios" / "recorded"
 HORIZONS_S = (2.0, 5.0)
@@ -87,7 +87,7 @@ def truth_at(f: Flight, t: np.ndarray) -> np.ndarray:
 
 @dataclass
 class State:
-    """What daemon.predict reads of a track."""
+    """What daemon.model.predict reads of a track."""
 
     pos_m: tuple
     vel_mps: tuple

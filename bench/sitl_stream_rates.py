@@ -23,7 +23,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from daemon.mavlink_io import mavlink, mavutil  # noqa: E402
+from daemon.mav.dialect import mavlink, mavutil  # noqa: E402
 from sitl_scenarios.ardupilot import (  # noqa: E402
     Autopilot,
     Home,

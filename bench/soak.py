@@ -28,14 +28,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from alerts.operator import OperatorNotifier  # noqa: E402
 from daemon.config import config_from_dict  # noqa: E402
-from daemon.decode import decode  # noqa: E402
-from daemon.eventlog import EventLog  # noqa: E402
-from daemon.events import event_to_dict  # noqa: E402
-from daemon.links import parse_datagram  # noqa: E402
-from daemon.mavlink_io import mavlink  # noqa: E402
-from daemon.outbound import statustext_messages  # noqa: E402
+from daemon.mav.decode import decode  # noqa: E402
+from daemon.mav.dialect import mavlink  # noqa: E402
+from daemon.mav.links import parse_datagram  # noqa: E402
+from daemon.mav.outbound import statustext_messages  # noqa: E402
+from daemon.mav.source import SourceFilter  # noqa: E402
 from daemon.scan import ScanLoop  # noqa: E402
-from daemon.source import SourceFilter  # noqa: E402
+from daemon.service.eventlog import EventLog  # noqa: E402
+from daemon.service.events import event_to_dict  # noqa: E402
 
 SITE = (-35.3632, 149.1652, 584.0)
 SCAN_S = 0.25

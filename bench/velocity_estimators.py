@@ -21,11 +21,11 @@ import sys
 from pathlib import Path
 
 from daemon.config import Config
-from daemon.mavlink_io import mavutil
-from daemon.mavlink_units import plot_from_global_position_int
-from daemon.replay import DroneLog, replay
-from daemon.source import SourceFilter
-from daemon.tracker import Tracker
+from daemon.mav.dialect import mavutil
+from daemon.mav.source import SourceFilter
+from daemon.mav.units import plot_from_global_position_int
+from daemon.offline.replay import DroneLog, replay
+from daemon.tracking.tracker import Tracker
 
 ROOT = Path(__file__).resolve().parent.parent / "sitl_scenarios" / "recorded"
 ESTIMATORS = ("difference", "reported", "filtered")

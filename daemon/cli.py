@@ -110,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _setup_logging(verbose: int, command: str | None):
-    from daemon.logsetup import setup_logging
+    from daemon.service.logsetup import setup_logging
 
     # The live service says what it does (links up, tracks lost) at INFO by default.
     base = logging.INFO if command in ("run", "demo") else logging.WARNING
@@ -135,8 +135,8 @@ def _config_for_replay(args) -> Config:
 
 
 def cmd_replay(args) -> int:
-    from daemon.events import event_to_dict, event_to_text, to_json
-    from daemon.replay import TlogError, parse_drone_args, replay
+    from daemon.offline.replay import TlogError, parse_drone_args, replay
+    from daemon.service.events import event_to_dict, event_to_text, to_json
 
     try:
         config = _config_for_replay(args)
@@ -145,7 +145,7 @@ def cmd_replay(args) -> int:
         print(f"uav-stca replay: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 
-    from daemon.report import ReportCollector, ReportError, write_report
+    from daemon.offline.report import ReportCollector, ReportError, write_report
 
     if args.report and not args.report.lower().endswith((".html", ".svg", ".png")):
         print(f"uav-stca replay: --report {args.report}: must end in .html, .svg or .png",
@@ -248,7 +248,7 @@ class _progress:
 
 
 def cmd_run(args) -> int:
-    from daemon.service import Service
+    from daemon.service.live import Service
 
     try:
         config = load_config(args.config)
@@ -263,7 +263,7 @@ def cmd_run(args) -> int:
         why = f"drones without url: {', '.join(missing)}" if missing else "no [[drones]]"
         print(f"uav-stca run: {args.config}: {why}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    from daemon.events import to_json
+    from daemon.service.events import to_json
 
     service = Service(config, args.config, json_out=_Stdout() if args.json else None)
     service.install_signal_handlers()
@@ -277,9 +277,9 @@ def cmd_run(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from daemon.demo import run_demo
-    from daemon.events import to_json
-    from daemon.service import Service
+    from daemon.offline.demo import run_demo
+    from daemon.service.events import to_json
+    from daemon.service.live import Service
 
     def make(config):
         service = Service(config, json_out=_Stdout() if args.json else None)
@@ -352,7 +352,7 @@ class _DashboardFor:
 
 
 def cmd_evaluate(args) -> int:
-    from daemon import evaluate as ev
+    from daemon.offline import evaluate as ev
 
     def bad(message: str) -> int:
         print(f"uav-stca evaluate: {message}", file=sys.stderr)
@@ -383,7 +383,7 @@ def cmd_evaluate(args) -> int:
         return bad(str(exc))
     summary = ev.summary(results)
     if args.json:
-        from daemon.events import to_json
+        from daemon.service.events import to_json
 
         for r in results:
             print(to_json(r.to_dict()))
@@ -400,8 +400,8 @@ def cmd_evaluate(args) -> int:
 
 
 def _evaluate_sweep(args, config, encounters, min_lead, factor) -> int:
-    from daemon import sweep
-    from daemon.events import to_json
+    from daemon.offline import sweep
+    from daemon.service.events import to_json
 
     grid = sweep.settings(config, args.sweep)
     if args.plot:
@@ -430,7 +430,7 @@ def _print_verdicts(results, summary, roots):
     from rich.console import Console
     from rich.table import Table
 
-    from daemon.evaluate import FAILING
+    from daemon.offline.evaluate import FAILING
 
     colour = {"hit": "green", "quiet": "green", "near": "yellow", "late": "red",
               "missed": "bold red", "nuisance": "red"}

@@ -11,7 +11,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from daemon.motions import MOTIONS
+from daemon.model.motions import MOTIONS
 
 try:
     import tomllib
@@ -64,7 +64,7 @@ class SiteConfig:
 @dataclass(frozen=True)
 class ModelConfig:
     """The pair's conflict volume, the warning look-ahead p, and how drones' paths are
-    predicted over it (daemon.predict)."""
+    predicted over it (daemon.model.predict)."""
 
     shape: str = _choice("ellipsoid", "ellipsoid", "cylinder")
     horizontal_m: float = _num(5.0, 0.1, 1000, "m")

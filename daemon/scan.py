@@ -1,7 +1,7 @@
 """The scan loop: every t0, tracks -> EM model -> alert engine.
 
 `ScanLoop` owns a Tracker and an AlertEngine and is driven from outside:
-`feed` with each observation (daemon.observations) and its arrival time, `scan` at each
+`feed` with each observation (daemon.tracking.observations) and its arrival time, `scan` at each
 scan instant. No clock is read here, so replay (tlog time) and the live
 service (wall time) run exactly the same code.
 """
@@ -25,12 +25,12 @@ from alerts.engine import (
     PairObservation,
 )
 from alerts.geometry import relative
-from daemon import em, paths, predict
 from daemon.config import Config
-from daemon.geodesy import plot_to_enu
-from daemon.motions import uses_intent
-from daemon.observations import INTENT_TYPES, GpsAccuracy, Plot
-from daemon.tracker import STATUS_LOST, STATUS_OK, Tracker, TrackState
+from daemon.model import em, paths, predict
+from daemon.model.motions import uses_intent
+from daemon.tracking.geodesy import plot_to_enu
+from daemon.tracking.observations import INTENT_TYPES, GpsAccuracy, Plot
+from daemon.tracking.tracker import STATUS_LOST, STATUS_OK, Tracker, TrackState
 
 DETAIL_ALL_PAIRS_UP_TO = 64  # below this many candidate pairs, detail every pair for display
 
@@ -115,7 +115,7 @@ class ScanLoop:
         return self.tracker.rejected
 
     def feed(self, name: str, obs, arrival_s: float) -> str | None:
-        """Feed one observation of the drone's autopilot (daemon.observations, decoded at
+        """Feed one observation of the drone's autopilot (daemon.tracking.observations, decoded at
         the MAVLink edge; None is ignored); returns a rejection reason."""
         kind = type(obs)
         if kind is Plot:
@@ -136,7 +136,7 @@ class ScanLoop:
         return list(self.names)
 
     def origin(self):
-        """The site origin of the local ENU frame (daemon.geodesy.SiteOrigin), or None
+        """The site origin of the local ENU frame (daemon.tracking.geodesy.SiteOrigin), or None
         before the first fix fixed it."""
         return self.tracker.origin
 
@@ -230,7 +230,7 @@ class ScanLoop:
 
 
     def _predict_paths(self, ok: list[TrackState], windows, active, margins):
-        """_predict along predicted paths (daemon.predict) instead of straight lines."""
+        """_predict along predicted paths (daemon.model.predict) instead of straight lines."""
         mc = self.config.model
         pos, vel = [t.pos_m for t in ok], [t.vel_mps for t in ok]
         drone_paths, _ = predict.drone_paths(ok, mc.motion, mc.manoeuvre_s, mc.brake_mps2)

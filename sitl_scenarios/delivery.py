@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from daemon.mavlink_io import mavutil
+from daemon.mav.dialect import mavutil
 
 SEVERITY_CRITICAL = 2
 DAEMON_PREFIXES = ("CONFLICT", "CAUTION", "CLEAR", "STCA:")

@@ -1,4 +1,4 @@
-"""The real live service (daemon.service), run in this process for a flown scenario."""
+"""The real live service (daemon.service.live), run in this process for a flown scenario."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ class LiveDaemon:
 
     def __init__(self, doc: dict):
         from daemon.config import config_from_dict
-        from daemon.service import Service
+        from daemon.service.live import Service
 
         self.events: list[dict] = []
         self.service = Service(config_from_dict(doc), json_out=self)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pymap3d
 
-from daemon.player import autopilot_messages
+from daemon.offline.player import autopilot_messages
 
 GRID_S = 0.01
 

@@ -19,7 +19,7 @@ import threading
 import time
 from pathlib import Path
 
-from daemon.mavlink_io import mavlink
+from daemon.mav.dialect import mavlink
 
 log = logging.getLogger("uav_stca.relay")
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 
 from daemon.config import config_from_dict
-from daemon.events import event_to_dict
-from daemon.replay import DroneLog, replay
+from daemon.offline.replay import DroneLog, replay
+from daemon.service.events import event_to_dict
 from sitl_scenarios.measure import check_outcome, closest_approach, warning_lead_s
 from sitl_scenarios.scenario import HERE, Scenario, ScenarioError
 

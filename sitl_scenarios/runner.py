@@ -26,7 +26,7 @@ import threading
 import time
 from pathlib import Path
 
-from daemon.player import free_udp_port
+from daemon.offline.player import free_udp_port
 from sitl_scenarios.ardupilot import NoSitl, find_arducopter
 from sitl_scenarios.delivery import delivery_problems, received_alerts, received_traffic
 from sitl_scenarios.live_daemon import LiveDaemon, sim_daemon_doc

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import pymap3d
 
-from daemon.player import free_udp_port
+from daemon.offline.player import free_udp_port
 from sitl_scenarios.ardupilot import Autopilot, Home, Router, find_router, free_instances
 from sitl_scenarios.ground_station import Rendezvous, fly
 from sitl_scenarios.live_daemon import LiveDaemon

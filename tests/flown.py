@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, field
 
 from daemon.config import Config, ModelConfig, SiteConfig, TrackerConfig
-from daemon.decode import decode
+from daemon.mav.decode import decode
 from daemon.scan import ScanLoop
 from sitl_scenarios.kinematics import Kinematic, step
 from tests.mavlink_fixtures import (

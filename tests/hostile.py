@@ -15,7 +15,7 @@ import threading
 import time
 from collections import Counter
 
-from daemon.mavlink_io import mavlink
+from daemon.mav.dialect import mavlink
 
 INT32_MAX, INT32_MIN = 2**31 - 1, -(2**31)
 

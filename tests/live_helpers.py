@@ -7,8 +7,8 @@ import threading
 import time
 
 from daemon.config import config_from_dict
-from daemon.player import free_udp_port  # noqa: F401 (tests import it from here)
-from daemon.service import Service
+from daemon.offline.player import free_udp_port  # noqa: F401 (tests import it from here)
+from daemon.service.live import Service
 
 
 def free_tcp_port() -> int:
@@ -57,7 +57,7 @@ class SyntheticVehicle:
 
     def __init__(self, target, start_enu, vel_enu, sysid=1, rate_hz=10.0, boot=None,
                  send_if=None, extra=None, signer=None):
-        from daemon.mavlink_io import mavlink
+        from daemon.mav.dialect import mavlink
         from tests.mavlink_fixtures import gpi, heartbeat
 
         self.mavlink = mavlink

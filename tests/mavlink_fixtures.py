@@ -10,7 +10,7 @@ import struct
 
 import pymap3d
 
-from daemon.mavlink_io import mavlink
+from daemon.mav.dialect import mavlink
 
 ORIGIN = (-35.3632, 149.1652, 584.0)  # lat, lon, alt MSL: the SITL site
 

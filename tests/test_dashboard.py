@@ -103,7 +103,7 @@ def test_the_plan_view_draws_a_circling_drones_predicted_curve():
 
     from daemon.config import Config, ModelConfig, SiteConfig
     from daemon.dashboard import DashboardState
-    from daemon.decode import decode
+    from daemon.mav.decode import decode
     from daemon.scan import ScanLoop
     from tests.mavlink_fixtures import ORIGIN, gpi
 

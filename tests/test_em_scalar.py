@@ -1,4 +1,4 @@
-"""The few-pairs path of daemon.em (plain floats, daemon.em_scalar) gives the same
+"""The few-pairs path of daemon.em (plain floats, daemon.model.em_scalar) gives the same
 numbers as the vectorised path: bit for bit, NaNs included, for both shapes,
 per-pair sizes, constant margins, tangents, starts inside and motionless pairs.
 (Only the sign of a zero may differ: numpy's own SIMD and plain loops disagree on
@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from daemon import em
+from daemon.model import em
 
 COORD = st.one_of(
     st.floats(-200, 200, allow_nan=False),

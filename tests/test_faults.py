@@ -9,9 +9,9 @@ import time
 import pytest
 
 from daemon.config import config_from_dict
-from daemon.mavlink_units import plot_from_global_position_int
+from daemon.mav.units import plot_from_global_position_int
 from daemon.scan import ScanLoop
-from daemon.service import SteadyClock
+from daemon.service.live import SteadyClock
 from tests.live_helpers import ServiceThread, SyntheticVehicle, free_udp_port
 from tests.mavlink_fixtures import ORIGIN, gpi
 
@@ -95,9 +95,9 @@ def test_a_bug_handling_one_message_neither_reconnects_the_link_nor_stops_the_se
     """A message whose handling raises (here: every other position's decoding) was taken
     for a dead link: reopened, met the same kind of message, reopened again, for ever.
     Now it is counted and logged, and the link and the service go on."""
-    import daemon.links
+    import daemon.mav.links
 
-    real, calls = daemon.links.decode, [0]
+    real, calls = daemon.mav.links.decode, [0]
 
     def flaky(msg):
         if msg.get_type() == "GLOBAL_POSITION_INT":
@@ -106,7 +106,7 @@ def test_a_bug_handling_one_message_neither_reconnects_the_link_nor_stops_the_se
                 raise RuntimeError("a bug")
         return real(msg)
 
-    monkeypatch.setattr(daemon.links, "decode", flaky)
+    monkeypatch.setattr(daemon.mav.links, "decode", flaky)
     ports = [free_udp_port(), free_udp_port()]
     doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}"},
                       {"name": "bravo", "url": f"udpin:127.0.0.1:{ports[1]}"}],

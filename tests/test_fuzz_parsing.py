@@ -4,8 +4,8 @@ it never raises, and it never costs the valid frame in the next datagram."""
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from daemon.links import parse_datagram
-from daemon.mavlink_io import mavlink
+from daemon.mav.dialect import mavlink
+from daemon.mav.links import parse_datagram
 from tests.hostile import Hostile, gpi
 
 VALID = bytes(gpi(boot_ms=123456).pack(mavlink.MAVLink(None, srcSystem=1, srcComponent=1)))

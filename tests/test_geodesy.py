@@ -5,8 +5,8 @@ import math
 import pymap3d
 import pytest
 
-from daemon.geodesy import SiteOrigin, geodetic_to_enu, origin_from_plot, plot_to_enu
-from daemon.mavlink_units import Plot
+from daemon.mav.units import Plot
+from daemon.tracking.geodesy import SiteOrigin, geodetic_to_enu, origin_from_plot, plot_to_enu
 
 
 def plot(lat, lon, alt_msl, alt_rel=0.0):

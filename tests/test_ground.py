@@ -2,7 +2,7 @@
 into a parked one is."""
 
 from daemon.config import config_from_dict
-from daemon.mavlink_units import plot_from_global_position_int
+from daemon.mav.units import plot_from_global_position_int
 from daemon.scan import ScanLoop
 from tests.mavlink_fixtures import ORIGIN, gpi
 

@@ -18,9 +18,9 @@ from pathlib import Path
 import pymap3d
 import pytest
 
-from daemon.demo import head_on_cpa_unix
-from daemon.demo import players as head_on_players
-from daemon.links import signing_key
+from daemon.mav.links import signing_key
+from daemon.offline.demo import head_on_cpa_unix
+from daemon.offline.demo import players as head_on_players
 from tests.hostile import Flood, Hostile
 from tests.live_helpers import ServiceThread, SyntheticVehicle, free_udp_port
 from tests.mavlink_fixtures import ORIGIN

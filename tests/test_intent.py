@@ -5,9 +5,9 @@ import dataclasses
 import pytest
 
 from daemon.config import Config, ModelConfig, SiteConfig
-from daemon.decode import decode
-from daemon.mavlink_units import plot_from_global_position_int
-from daemon.tracker import Tracker
+from daemon.mav.decode import decode
+from daemon.mav.units import plot_from_global_position_int
+from daemon.tracking.tracker import Tracker
 from tests.mavlink_fixtures import (
     COPTER_AUTO,
     COPTER_GUIDED,

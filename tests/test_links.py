@@ -9,9 +9,9 @@ import time
 import pytest
 
 from daemon.config import DroneConfig
-from daemon.links import Link, signing_key
-from daemon.mavlink_io import mavlink
-from daemon.observations import ModeReport, Plot
+from daemon.mav.dialect import mavlink
+from daemon.mav.links import Link, signing_key
+from daemon.tracking.observations import ModeReport, Plot
 from tests.live_helpers import ServiceThread, SyntheticVehicle, free_tcp_port, free_udp_port
 from tests.mavlink_fixtures import gpi, heartbeat, packed
 
@@ -218,7 +218,7 @@ def test_position_rate_is_requested_from_the_locked_autopilot_only(motion, inter
 def test_a_badly_signed_frame_from_the_future_does_not_deafen_a_signed_link():
     """pymavlink records a stream's timestamp before checking the signature; one
     forged frame with a late timestamp then makes every genuine frame "old"."""
-    from daemon.links import parse_datagram, verify_signature_first
+    from daemon.mav.links import parse_datagram, verify_signature_first
 
     key, forged_key = signing_key("hangar-7 secret"), bytes(32)
 

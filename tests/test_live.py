@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from daemon.demo import head_on_cpa_unix
-from daemon.demo import players as head_on_players
+from daemon.offline.demo import head_on_cpa_unix
+from daemon.offline.demo import players as head_on_players
 from tests.live_helpers import free_udp_port
 
 ROOT = Path(__file__).resolve().parent.parent

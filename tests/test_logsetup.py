@@ -3,7 +3,7 @@
 import io
 import logging
 
-from daemon.logsetup import setup_logging
+from daemon.service.logsetup import setup_logging
 
 
 def log_once(environ):

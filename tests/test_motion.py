@@ -1,11 +1,17 @@
-"""The motion estimators (daemon.motion) on velocities with known acceleration."""
+"""The motion estimators (daemon.tracking.motion) on velocities with known acceleration."""
 
 import math
 
 import numpy as np
 import pytest
 
-from daemon.motion import ESTIMATORS, STILL, WindowFilter, make_motion_filter, turn_and_along
+from daemon.model.kinematics import turn_and_along
+from daemon.tracking.motion import (
+    ESTIMATORS,
+    STILL,
+    WindowFilter,
+    make_motion_filter,
+)
 
 
 def feed(est, accel, seconds=6.0, noise=0.05, rate_hz=10.0, seed=1, v0=(2.0, 0.0, 0.0)):

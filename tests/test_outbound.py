@@ -2,7 +2,7 @@
 shows (STATUSTEXT severity and 50-character chunks, COLLISION threat levels)."""
 
 from alerts.operator import Notice
-from daemon.outbound import collision_message, statustext_messages
+from daemon.mav.outbound import collision_message, statustext_messages
 
 
 def notice(text: str, severity: str = "critical", kind: str = "alert",

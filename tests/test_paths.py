@@ -1,4 +1,4 @@
-"""Curved prediction: daemon.paths' closed form against numeric integration, and
+"""Curved prediction: daemon.model.paths' closed form against numeric integration, and
 daemon.em.predict_polyline against a dense sampler of the true curve (never a miss)."""
 
 import math
@@ -8,7 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from daemon import em, paths, predict
+from daemon import em
+from daemon.model import paths, predict
 
 speed = st.floats(0.0, 12.0)
 angle = st.floats(-math.pi, math.pi)
@@ -131,7 +132,7 @@ drone = st.tuples(start, speed, angle, horizontal)
 
 
 def deviation(p: paths.Paths, times) -> np.ndarray:
-    """Pair (drone 1 minus drone 0)'s chord bounds per piece, as daemon.predict takes them."""
+    """Pair (drone 1 minus drone 0)'s chord bounds per piece, as daemon.model.predict takes them."""
     a, dv = paths.piece_accel(p, times), paths.piece_velocity_change(p, times)
     return paths.chord_bound(a[1:], a[:1], np.diff(times), dv[1:], dv[:1])
 

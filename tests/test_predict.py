@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from daemon import predict
 from daemon.config import ConfigError, config_from_dict
+from daemon.model import predict
 from tests.flown import Drone, Leg, closest, config, fly
 
 
@@ -172,8 +172,8 @@ def test_a_climb_braked_to_a_hover_is_not_carried_on_downwards():
     was predicted to fall at the braking deceleration (a warning for a drone 8 m below)."""
     from types import SimpleNamespace
 
-    from daemon import paths
-    from daemon.motion import Motion
+    from daemon.model import paths
+    from daemon.model.kinematics import Motion
 
     stopped = Motion((0.0, 0.0, -2.85), (0.1, 0.1, 0.1), 1.0, 0.0, (0.0, 0.0, 1.2))
     b = SimpleNamespace(pos_m=(0.0, 0.0, 12.0), vel_mps=(0.0, 0.0, -0.01), motion=stopped,

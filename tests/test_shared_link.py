@@ -7,7 +7,7 @@ import threading
 import time
 
 from daemon.config import ConfigError, config_from_dict
-from daemon.mavlink_io import mavlink
+from daemon.mav.dialect import mavlink
 from tests.live_helpers import ServiceThread, SyntheticVehicle, free_udp_port
 
 

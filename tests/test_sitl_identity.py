@@ -24,8 +24,8 @@ from pathlib import Path
 
 import pymap3d
 
-from daemon.mavlink_io import mavlink, mavutil
-from daemon.player import free_udp_port
+from daemon.mav.dialect import mavlink, mavutil
+from daemon.offline.player import free_udp_port
 from sitl_scenarios.ardupilot import Autopilot, Home, Router, free_instances
 from sitl_scenarios.live_daemon import LiveDaemon
 from tests.sitl_helpers import ARDUCOPTER, ROUTER, needs_router, needs_sitl

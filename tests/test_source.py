@@ -1,7 +1,7 @@
 """Which sender on a link is the drone's autopilot."""
 
-from daemon.mavlink_io import mavlink
-from daemon.source import SourceFilter
+from daemon.mav.dialect import mavlink
+from daemon.mav.source import SourceFilter
 from tests.mavlink_fixtures import heartbeat
 
 

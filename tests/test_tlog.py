@@ -1,4 +1,4 @@
-"""daemon.tlog, the fast tlog reader: on real tlogs it frames every record and
+"""daemon.mav.tlog, the fast tlog reader: on real tlogs it frames every record and
 decodes the wanted messages exactly as pymavlink does; on damaged ones it counts
 what is bad and still finds every good record."""
 
@@ -11,9 +11,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from daemon import tlog
-from daemon.mavlink_io import mavlink, mavutil
-from daemon.mavlink_units import (
+from daemon.mav import tlog
+from daemon.mav.dialect import mavlink, mavutil
+from daemon.mav.units import (
     accuracies_from_columns,
     accuracy_from_gps_raw_int,
     plot_from_global_position_int,

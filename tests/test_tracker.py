@@ -5,8 +5,8 @@ import dataclasses
 import pytest
 
 from daemon.config import Config, SiteConfig, TrackerConfig
-from daemon.mavlink_units import plot_from_global_position_int
-from daemon.tracker import Tracker
+from daemon.mav.units import plot_from_global_position_int
+from daemon.tracking.tracker import Tracker
 from tests.mavlink_fixtures import ORIGIN, gpi
 
 SITE = SiteConfig(*ORIGIN)

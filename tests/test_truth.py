@@ -1,4 +1,4 @@
-"""daemon.truth: what was flown, measured exactly from two tracks."""
+"""daemon.offline.truth: what was flown, measured exactly from two tracks."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from daemon import em
-from daemon.truth import Track, normalized, pair_truth
+from daemon.offline.truth import Track, normalized, pair_truth
 
 
 def straight(start, vel, t0=1000.0, duration_s=20.0, rate_hz=10.0, height_m=5.0):

@@ -2,8 +2,8 @@
 
 import pytest
 
-from daemon.mavlink_io import mavlink
-from daemon.mavlink_units import accuracy_from_gps_raw_int, plot_from_global_position_int
+from daemon.mav.dialect import mavlink
+from daemon.mav.units import accuracy_from_gps_raw_int, plot_from_global_position_int
 
 
 def test_global_position_int_to_si_and_enu():

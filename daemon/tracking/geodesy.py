@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import pymap3d
 
-from daemon.observations import Plot
+from daemon.tracking.observations import Plot
 
 ALTITUDE_SOURCES = ("msl", "relative")
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from daemon.mavlink_io import mavlink
+from daemon.mav.dialect import mavlink
 
 MAGIC_V2, MAGIC_V1 = 0xFD, 0xFE
 SIGNED = 0x01

@@ -7,7 +7,7 @@ from __future__ import annotations
 import logging
 import os
 
-from daemon.events import to_json
+from daemon.service.events import to_json
 
 log = logging.getLogger("uav_stca.eventlog")
 

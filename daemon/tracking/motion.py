@@ -23,9 +23,8 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
 
-Vec = tuple[float, float, float]
+from daemon.model.kinematics import MIN_SPEED_MPS, STILL, Motion, Vec
 
 ESTIMATORS = ("imm", "window")
 CV_SOJOURN_S = 8.0  # mean time in straight flight before a manoeuvre
@@ -35,23 +34,6 @@ CA_JERK_MPS3 = 1.0  # 1-sigma jerk while manoeuvring
 WINDOW_S = 2.0
 RECENT_S = 0.5  # ... and the window that tells whether the acceleration still goes on
 MEAN_VEL_TAU_S = 1.0  # the IMM's mean velocity: an exponential average over about this long
-MIN_SPEED_MPS = 0.5  # slower than this, a course (and a turn rate) means little
-
-
-@dataclass(frozen=True)
-class Motion:
-    """A drone's estimated manoeuvre (ENU, SI). accel_mps2 and accel_sigma_mps2 per axis;
-    manoeuvre_p: the probability it is accelerating or turning (not flying straight
-    and level at a steady speed)."""
-
-    accel_mps2: Vec
-    accel_sigma_mps2: Vec
-    manoeuvre_p: float
-    mean_speed_mps: float | None = None  # horizontal, over the window the accel is from
-    mean_vel_mps: Vec | None = None  # ENU, over the last second or two: where it was going
-
-
-STILL = Motion((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
 
 
 class ImmFilter:
@@ -236,24 +218,3 @@ def make_motion_filter(kind: str):
     if kind == "window":
         return WindowFilter()
     raise ValueError(f"motion estimator must be one of {ESTIMATORS}, got {kind!r}")
-
-
-def turn_and_along(vel_mps: Vec, accel_mps2: Vec,
-                   mean_speed_mps: float | None = None) -> tuple[float, float]:
-    """(turn rate rad/s, counterclockwise seen from above; acceleration along the track
-    m/s²) from a horizontal velocity and acceleration: a coordinated turn's
-    acceleration is across the track, ω = a_across / speed. Given the mean speed over
-    the window the acceleration was fitted on, the curvature a_across / mean² is what
-    is kept, ω = curvature × speed: a drone slowing into each corner of a waypoint
-    circle then still flies the circle's radius. Below MIN_SPEED_MPS the turn rate is
-    0 and the along-track acceleration is the horizontal one's size."""
-    ve, vn = vel_mps[0], vel_mps[1]
-    ae, an = accel_mps2[0], accel_mps2[1]
-    speed = math.hypot(ve, vn)
-    if speed < MIN_SPEED_MPS:
-        return 0.0, math.hypot(ae, an)
-    along = (ae * ve + an * vn) / speed
-    across = (an * ve - ae * vn) / speed  # positive: to the left, counterclockwise
-    if mean_speed_mps is not None and mean_speed_mps >= MIN_SPEED_MPS:
-        return across * speed / mean_speed_mps**2, along
-    return across / speed, along

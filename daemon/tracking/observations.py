@@ -1,6 +1,6 @@
 """What a drone's telemetry tells the tracker, in the project's own types and SI units.
 
-The MAVLink edge (daemon.decode) turns each message the tracker uses into one of
+The MAVLink edge (daemon.mav.decode) turns each message the tracker uses into one of
 these, once; nothing past it sees a pymavlink object. Live links and tlog replay
 produce the same types, so both feed the scan loop through the same dispatch.
 NamedTuples: a replay creates millions of them, ten times faster than dataclasses.
@@ -54,7 +54,7 @@ class GpsAccuracy(NamedTuple):
 class ModeReport(NamedTuple):
     """A HEARTBEAT: who sent it and the flight mode it reports.
 
-    vehicle: from a vehicle's autopilot (daemon.source.is_vehicle), not a ground
+    vehicle: from a vehicle's autopilot (daemon.mav.source.is_vehicle), not a ground
     station or a companion; mav_type, autopilot: MAV_TYPE and MAV_AUTOPILOT;
     custom_mode: the autopilot's own mode number.
     """
@@ -75,7 +75,7 @@ class MissionProgress(NamedTuple):
 class PositionTarget(NamedTuple):
     """A POSITION_TARGET_GLOBAL_INT whose position is set: where the position
     controller is going. alt_m in the MAV_FRAME `frame` (MSL or above home);
-    not yet checked for plausibility (daemon.intent.plausible_target)."""
+    not yet checked for plausibility (daemon.tracking.intent.plausible_target)."""
 
     lat_deg: float
     lon_deg: float
@@ -92,4 +92,4 @@ class NavTarget(NamedTuple):
 
 
 INTENT_TYPES = (ModeReport, MissionProgress, PositionTarget, NavTarget)
-"""What daemon.intent reads (a motion model with "+intent")."""
+"""What daemon.tracking.intent reads (a motion model with "+intent")."""

@@ -18,7 +18,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 from daemon.config import SECTIONS, Config, ConfigError, with_overrides
-from daemon.evaluate import (
+from daemon.offline.evaluate import (
     FAILING,
     Encounter,
     PairResult,

@@ -14,7 +14,7 @@ The position along such a path is elementary, phase by phase:
 `knots` gives each drone's positions at the knot times of a polyline; `chord_bound` the
 largest distance of the relative path from its chord over a piece (Δ²/8 times the
 largest acceleration: the error bound of linear interpolation, valid because every
-path's velocity is continuous), which daemon.em grows each piece's volume by, so that
+path's velocity is continuous), which daemon.model.em grows each piece's volume by, so that
 the polyline test is conservative.
 
 Pure functions over numpy arrays: one row per drone.

@@ -1,7 +1,7 @@
 """Intent: where a drone's autopilot says it is going, read passively from its telemetry.
 
 ArduCopter streams, unasked beyond the usual data streams (decoded at the edge into
-daemon.observations types):
+daemon.tracking.observations types):
 - HEARTBEAT: the flight mode (custom_mode: 3 AUTO, 4 GUIDED);
 - POSITION_TARGET_GLOBAL_INT: the position controller's destination in AUTO and
   GUIDED (lat/lon 1e-7 deg, alt m in coordinate_frame; type_mask bits 0-2 clear when
@@ -13,7 +13,7 @@ A claim is a target and whether the drone stops there: in GUIDED it does (a guid
 position target is a stop), in AUTO at the mission's last item; an AUTO waypoint
 that is not the last may be flown through, so it only tells where the drone heads.
 Any other mode, an autopilot other than ArduPilot's copter firmware, or a target
-older than MAX_AGE_S: no claim. daemon.predict decides whether a claim is plausible.
+older than MAX_AGE_S: no claim. daemon.model.predict decides whether a claim is plausible.
 
 The tracker feeds one IntentState per track; the conversion to ENU needs the site
 origin and the track's current position and height above home (see Tracker).
@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from daemon.observations import PositionTarget
+from daemon.tracking.observations import PositionTarget
 
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 COPTER_TYPES = {2, 3, 4, 13, 14, 15}  # quad, coaxial, helicopter, hexa, octo, tricopter

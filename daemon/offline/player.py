@@ -15,8 +15,8 @@ import threading
 import time
 from dataclasses import dataclass
 
-from daemon.mavlink_io import mavlink, mavutil
-from daemon.source import SourceFilter
+from daemon.mav.dialect import mavlink, mavutil
+from daemon.mav.source import SourceFilter
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,8 @@
 """`uav-stca evaluate`: judge the alerts of recorded flights against what was flown.
 
 An encounter is a folder holding one tlog per drone link (the drone named after
-the file). Each is replayed through the real pipeline (daemon.replay) and its
-truth measured from the recording itself (daemon.truth). Per pair, a verdict:
+the file). Each is replayed through the real pipeline (daemon.offline.replay) and its
+truth measured from the recording itself (daemon.offline.truth). Per pair, a verdict:
 
 - hit: the volume was entered, and a warning was up at least min_lead_s before;
 - late: entered, but the warning came less than min_lead_s before, or only after;
@@ -33,10 +33,9 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from xml.etree import ElementTree
 
-from daemon import truth as truth_mod
 from daemon.config import Config
-from daemon.events import event_to_dict
-from daemon.replay import (
+from daemon.offline import truth as truth_mod
+from daemon.offline.replay import (
     DroneLog,
     TlogError,
     check_tlog,
@@ -45,6 +44,7 @@ from daemon.replay import (
     replay_recordings,
 )
 from daemon.scan import volume_from_config
+from daemon.service.events import event_to_dict
 
 try:
     import tomllib

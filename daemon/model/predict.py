@@ -9,13 +9,13 @@ Motion models (`[model] motion`):
 - "coordinated-turn": the estimated turn rate goes on for the whole look-ahead at a
   constant speed (a drone circling an airframe goes on circling).
 - "manoeuvre": both.
-- any of these + "+intent": where the autopilot claims a target (daemon.intent) and
+- any of these + "+intent": where the autopilot claims a target (daemon.tracking.intent) and
   the claim is plausible, the path goes there instead: turning towards it at
   TURN_ACCEL_MPS2, straight to it, then (a stop) braking at `brake_mps2` to stop on
   it, or (a waypoint flown through) on as the motion model says.
 
 A manoeuvre enters a kinematic prediction only where the motion estimator
-(daemon.motion) both believes the drone is manoeuvring and the acceleration stands out
+(daemon.tracking.motion) both believes the drone is manoeuvring and the acceleration stands out
 of its own noise: otherwise the path is straight (GPS noise must not bend predictions).
 
 A claim is plausible while the drone behaves as it implies: for a stop, the drone
@@ -25,8 +25,8 @@ waypoint, the drone is not flying away from it (within FLY_TO_HEADING_DEG) and n
 about to pass it (FLY_TO_MIN_S). The moment it is not, the kinematic path is used,
 at that very scan.
 
-Every path is a daemon.paths.Paths; a pair's relative path is tested by
-daemon.em.predict_polyline, exact and conservative. Whatever the model, two things
+Every path is a daemon.model.paths.Paths; a pair's relative path is tested by
+daemon.model.em.predict_polyline, exact and conservative. Whatever the model, two things
 never change: a warning the constant-velocity model gives with less than
 `reaction_s` to go is raised (no model may delay an imminent warning), and the
 caution look-ahead keeps constant velocity's cautions (a heads-up is cheap).
@@ -38,9 +38,9 @@ import math
 
 import numpy as np
 
-from daemon import em, paths
-from daemon.motion import STILL, turn_and_along
-from daemon.motions import KINEMATIC, MOTIONS, kinematic, uses_intent, uses_motion  # noqa: F401
+from daemon.model import em, paths
+from daemon.model.kinematics import STILL, turn_and_along
+from daemon.model.motions import KINEMATIC, MOTIONS, kinematic, uses_intent, uses_motion  # noqa: F401
 
 MANOEUVRE_P = 0.5  # the estimator's manoeuvre probability from which a manoeuvre counts
 SIGNIFICANT_Z = 1.0  # ... and its acceleration must stand this many sigmas out of noise
@@ -224,7 +224,7 @@ def _stop_vertical(climb: float, rise: float, brake_mps2: float) -> list:
 
 def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
                 ) -> tuple[paths.Paths, list[bool]]:
-    """The predicted paths of tracks (daemon.tracker.TrackState, with `motion` and
+    """The predicted paths of tracks (daemon.tracking.tracker.TrackState, with `motion` and
     `claim`), and per track whether its claim shaped the path."""
     model = kinematic(motion)
     if model == "constant-velocity" and not uses_intent(motion):

@@ -2,11 +2,11 @@
 
 A scan of a few drones predicts one to a few pairs, twice; numpy's overhead per
 call (tens of microseconds) is then most of the scan. This is the same
-arithmetic as daemon.em's vectorised functions, operation for operation, on
+arithmetic as daemon.model.em's vectorised functions, operation for operation, on
 floats (IEEE-754 doubles, the same correctly rounded +, -, *, /, sqrt), so the
 results are the same numbers (a zero may differ in sign: numpy's own SIMD and
 plain loops disagree on which of -0.0 and 0.0 a tie gives; they compare equal):
-daemon.em.predict uses it up to
+daemon.model.em.predict uses it up to
 SCALAR_PAIRS_UP_TO pairs, and tests/test_em_scalar.py checks it against the
 vectorised path. Frame ENU, metres, seconds.
 

@@ -2,7 +2,7 @@
 
 A `Link` opens any pymavlink connection string, reads frames on a reader
 thread and hands what each drone's autopilot says, decoded into the project's own
-types (daemon.decode), to the scan loop's inbox; a
+types (daemon.mav.decode), to the scan loop's inbox; a
 writer thread sends what the daemon has to say (its HEARTBEAT at 1 Hz, alerts)
 from a bounded queue. A link that fails is reopened with backoff; nothing a
 link does can block the scan loop or another link.
@@ -31,14 +31,14 @@ from collections import Counter
 from dataclasses import dataclass
 
 from daemon.config import DroneConfig
-from daemon.decode import decode
-from daemon.mavlink_io import mavlink, mavutil
-from daemon.source import SourceFilter
+from daemon.mav.decode import decode
+from daemon.mav.dialect import mavlink, mavutil
+from daemon.mav.source import SourceFilter
 
 log = logging.getLogger("uav_stca.links")
 
 HEARTBEAT_INTERVAL_S = 1.0
-INTENT_MESSAGE_IDS = (mavlink.MAVLINK_MSG_ID_MISSION_CURRENT,  # daemon.intent reads these
+INTENT_MESSAGE_IDS = (mavlink.MAVLINK_MSG_ID_MISSION_CURRENT,  # daemon.tracking.intent reads these
                       mavlink.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT,
                       mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT)
 BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
@@ -75,7 +75,7 @@ class LinkStatus:
 
 class Link:
     """A connection carrying one drone, or several told apart by sysid. `inbox`
-    receives (drone name, observation, arrival_s) tuples (daemon.observations) with
+    receives (drone name, observation, arrival_s) tuples (daemon.tracking.observations) with
     arrival_s from
     `clock`; `send(msg, drone)` queues a message for that drone's operator.
 

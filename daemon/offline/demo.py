@@ -1,7 +1,7 @@
 """`uav-stca demo`: the live daemon on two simulated drones, no hardware.
 
 Two vehicles play the recorded ArduPilot SITL head-on encounter shipped with
-the package (daemon/data/demo_head_on: the autopilots' frames around the closest
+the package (daemon/offline/data/demo_head_on: the autopilots' frames around the closest
 approach of sitl_scenarios/recorded/a_head_on_same_alt) as live MAVLink over
 loopback UDP, at recorded pace, each from its own socket as an autopilot's
 telemetry port would. The daemon is the real one (`uav-stca run`'s Service):
@@ -16,7 +16,7 @@ import threading
 from pathlib import Path
 
 from daemon.config import config_from_dict
-from daemon.player import TlogPlayer, autopilot_frames, free_udp_port
+from daemon.offline.player import TlogPlayer, autopilot_frames, free_udp_port
 
 ENCOUNTER = Path(__file__).resolve().parent / "data" / "demo_head_on"
 BEFORE_CPA_S, AFTER_CPA_S = 25.0, 8.0

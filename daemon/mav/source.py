@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import logging
 
-from daemon.mavlink_io import mavlink
+from daemon.mav.dialect import mavlink
 
 log = logging.getLogger("uav_stca.source")
 

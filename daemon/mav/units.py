@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from daemon.observations import GpsAccuracy, Plot
+from daemon.tracking.observations import GpsAccuracy, Plot
 
 UINT16_UNKNOWN = 65535
 
@@ -45,7 +45,7 @@ def plot_from_fields(time_boot_ms: int, lat: int, lon: int, alt: int, relative_a
 
 
 def plots_from_columns(fields) -> list[Plot]:
-    """Plots of many GLOBAL_POSITION_INT payloads decoded into arrays (daemon.tlog):
+    """Plots of many GLOBAL_POSITION_INT payloads decoded into arrays (daemon.mav.tlog):
     plot_from_fields' arithmetic, on arrays (the same IEEE operations on the same
     integers, so the same floats)."""
     ints = {f: fields[f].astype(np.int64) for f in GLOBAL_POSITION_INT_FIELDS}
@@ -82,6 +82,6 @@ def accuracy_from_fields(h_acc: int, v_acc: int, vel_acc: int, eph: int, epv: in
 
 
 def accuracies_from_columns(fields) -> list[GpsAccuracy]:
-    """GpsAccuracy of many GPS_RAW_INT payloads decoded into arrays (daemon.tlog)."""
+    """GpsAccuracy of many GPS_RAW_INT payloads decoded into arrays (daemon.mav.tlog)."""
     columns = [fields[f].astype(np.int64).tolist() for f in GPS_RAW_INT_ACCURACY_FIELDS]
     return [accuracy_from_fields(*row) for row in zip(*columns)]

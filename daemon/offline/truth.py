@@ -9,7 +9,7 @@ longer than MAX_GAP_S (a lost link, a reboot: nothing is invented there).
 
 For a pair, the relative track is piecewise linear on the union of both drones'
 sample times, so the first entry into the volume is solved exactly per piece
-(daemon.em), and the closest approach relative to the volume (the minimum of
+(daemon.model.em), and the closest approach relative to the volume (the minimum of
 the normalised distance, < 1 inside) is found per piece by golden-section
 search: the normalised distance is convex along a straight piece for both
 shapes. Pure functions over numpy arrays; `tracks_of` reads the recordings.
@@ -24,8 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 import pymap3d
 
-from daemon import em, tlog
-from daemon.mavlink_io import mavlink
+from daemon.mav import tlog
+from daemon.mav.dialect import mavlink
+from daemon.model import em
 
 SIM_STATE = mavlink.MAVLINK_MSG_ID_SIM_STATE
 GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT

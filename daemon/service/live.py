@@ -22,13 +22,13 @@ from collections import Counter
 
 from alerts.operator import OperatorNotifier
 from daemon.config import Config, load_config
-from daemon.eventlog import EventLog
-from daemon.events import event_to_dict, event_to_text, summary_dict, to_json
-from daemon.links import Link, signing_key
-from daemon.mavlink_io import mavlink
-from daemon.notify import Notifier
-from daemon.outbound import adsb_vehicle_message, collision_message, statustext_messages
+from daemon.mav.dialect import mavlink
+from daemon.mav.links import Link, signing_key
+from daemon.mav.outbound import adsb_vehicle_message, collision_message, statustext_messages
 from daemon.scan import ScanLoop, ScanResult
+from daemon.service.eventlog import EventLog
+from daemon.service.events import event_to_dict, event_to_text, summary_dict, to_json
+from daemon.service.notify import Notifier
 
 log = logging.getLogger("uav_stca.service")
 
@@ -37,7 +37,7 @@ MAX_DRAIN_S = 0.05  # the longest the loop reads the inbox before checking the c
 LINK_REJECTIONS = ("bad_frame", "bad_signature", "inbox_full")
 LINK_IGNORED = ("other_source", "before_lock")
 # With position_rate_hz set and an intent-aware model: the rate asked for the intent
-# messages (daemon.intent; a claim is stale after 2 s), as a ground station asks for them.
+# messages (daemon.tracking.intent; a claim is stale after 2 s), as a ground station asks for them.
 INTENT_RATE_HZ = 2.0
 
 

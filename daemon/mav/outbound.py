@@ -12,9 +12,9 @@ import math
 import pymap3d
 
 from alerts.operator import Notice
-from daemon.geodesy import SiteOrigin
-from daemon.mavlink_io import mavlink
-from daemon.tracker import TrackState
+from daemon.mav.dialect import mavlink
+from daemon.tracking.geodesy import SiteOrigin
+from daemon.tracking.tracker import TrackState
 
 ADSB_FLAGS = (mavlink.ADSB_FLAGS_VALID_COORDS | mavlink.ADSB_FLAGS_VALID_ALTITUDE
               | mavlink.ADSB_FLAGS_VALID_HEADING | mavlink.ADSB_FLAGS_VALID_VELOCITY

@@ -19,14 +19,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from alerts.engine import AlertEvent
-from daemon import tlog
 from daemon.config import Config
-from daemon.decode import COLUMN_DECODERS, GLOBAL_POSITION_INT, HEARTBEAT, INTENT_COLUMN_DECODERS
-from daemon.events import summary_dict
-from daemon.geodesy import BatchEnu
-from daemon.motions import uses_intent
+from daemon.mav import tlog
+from daemon.mav.decode import (
+    COLUMN_DECODERS,
+    GLOBAL_POSITION_INT,
+    HEARTBEAT,
+    INTENT_COLUMN_DECODERS,
+)
+from daemon.mav.source import SourceFilter
+from daemon.model.motions import uses_intent
 from daemon.scan import ScanLoop, ScanResult
-from daemon.source import SourceFilter
+from daemon.service.events import summary_dict
+from daemon.tracking.geodesy import BatchEnu
 
 log = logging.getLogger("uav_stca.replay")
 
@@ -62,16 +67,16 @@ def check_tlog(path: str) -> None:
 
 
 def decoders_for(config: Config):
-    """What replay decodes of a tlog (daemon.decode): the intent messages too when the
+    """What replay decodes of a tlog (daemon.mav.decode): the intent messages too when the
     motion model reads them."""
     return INTENT_COLUMN_DECODERS if uses_intent(config.model.motion) else COLUMN_DECODERS
 
 
 @dataclass
 class Recording:
-    """One drone's tlog, framed (daemon.tlog.Index), with the messages the tracker and
+    """One drone's tlog, framed (daemon.mav.tlog.Index), with the messages the tracker and
     the source filter use decoded: at record numbers `rows` (ascending), each with its
-    message id in `kinds` and in `items` what it decodes to (daemon.observations; None
+    message id in `kinds` and in `items` what it decodes to (daemon.tracking.observations; None
     for a position target without a position), as a live link hands it on."""
 
     drone: DroneLog

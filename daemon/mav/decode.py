@@ -1,22 +1,22 @@
-"""MAVLink messages to the project's own types (daemon.observations), at the edge.
+"""MAVLink messages to the project's own types (daemon.tracking.observations), at the edge.
 
 `decode` takes one pymavlink message from a live link; `COLUMN_DECODERS` take the
-columns of many payloads of one message id (daemon.tlog, for replay) and give the
+columns of many payloads of one message id (daemon.mav.tlog, for replay) and give the
 same types with the same floats. Either way a message the tracker does not use, or
 a position target with no position in it, decodes to None.
 """
 
 from __future__ import annotations
 
-from daemon.mavlink_io import mavlink
-from daemon.mavlink_units import (
+from daemon.mav.dialect import mavlink
+from daemon.mav.source import is_vehicle
+from daemon.mav.units import (
     accuracies_from_columns,
     accuracy_from_gps_raw_int,
     plot_from_global_position_int,
     plots_from_columns,
 )
-from daemon.observations import MissionProgress, ModeReport, NavTarget, PositionTarget
-from daemon.source import is_vehicle
+from daemon.tracking.observations import MissionProgress, ModeReport, NavTarget, PositionTarget
 
 POSITION_IGNORED = 0b111  # POSITION_TARGET type_mask bits: x, y, z ignored
 
@@ -96,4 +96,4 @@ INTENT_COLUMN_DECODERS = COLUMN_DECODERS + (
     (mavlink.MAVLINK_MSG_ID_MISSION_CURRENT, mission_progresses),
     (mavlink.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT, nav_targets),
     (mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT, position_targets))
-"""... and with a motion model that uses intent (daemon.intent), the intent messages."""
+"""... and with a motion model that uses intent (daemon.tracking.intent), the intent messages."""

@@ -17,12 +17,12 @@ import math
 from collections import Counter
 from dataclasses import dataclass
 
-from daemon import intent
 from daemon.config import Config
-from daemon.geodesy import SiteOrigin, origin_from_plot, plot_to_enu
-from daemon.motion import Motion, make_motion_filter
-from daemon.motions import uses_intent, uses_motion
-from daemon.observations import (
+from daemon.model.motions import uses_intent, uses_motion
+from daemon.tracking import intent
+from daemon.tracking.geodesy import SiteOrigin, origin_from_plot, plot_to_enu
+from daemon.tracking.motion import Motion, make_motion_filter
+from daemon.tracking.observations import (
     GpsAccuracy,
     MissionProgress,
     ModeReport,
@@ -30,7 +30,7 @@ from daemon.observations import (
     Plot,
     PositionTarget,
 )
-from daemon.velocity import make_estimator
+from daemon.tracking.velocity import make_estimator
 
 log = logging.getLogger("uav_stca.tracker")
 
@@ -78,7 +78,7 @@ class TrackState:
     plots: int
     rejected: int
     height_above_home_m: float | None = None  # relative_alt of the last plot
-    motion: Motion | None = None  # acceleration and manoeuvre (daemon.motion), when asked
+    motion: Motion | None = None  # acceleration and manoeuvre (daemon.tracking.motion), when asked
     claim: intent.Claim | None = None  # where its autopilot says it goes, when asked
 
 
@@ -136,7 +136,7 @@ class Tracker:
 
     def __init__(self, names: list[str], config: Config, to_enu=plot_to_enu):
         """to_enu(plot, origin, altitude_source): plot_to_enu, or a faster equal (replay
-        converts all its plots at once: daemon.geodesy.BatchEnu)."""
+        converts all its plots at once: daemon.tracking.geodesy.BatchEnu)."""
         self.config = config
         self.to_enu = to_enu
         self.tracks = {name: _Track(name, config) for name in names}
@@ -267,11 +267,11 @@ class Tracker:
         track.last_arrival_s = arrival_s
         track.status = STATUS_OK
 
-    # --- intent (daemon.intent) --------------------------------------------------
+    # --- intent (daemon.tracking.intent) --------------------------------------------------
 
     def add_intent(self, name: str, obs, arrival_s: float) -> str | None:
         """Feed a ModeReport, MissionProgress, PositionTarget or NavTarget of the drone's
-        autopilot (daemon.observations); returns a rejection reason for an impossible
+        autopilot (daemon.tracking.observations); returns a rejection reason for an impossible
         target."""
         track = self.tracks[name]
         kind = type(obs)
