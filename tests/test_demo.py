@@ -11,11 +11,14 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
 CMD = [sys.executable, "-m", "daemon.cli", "demo"]
 
 
+@pytest.mark.live
 def test_demo_json_prints_an_alert_and_its_clear_and_exits_0():
     proc = subprocess.run(CMD + ["--duration", "60", "--no-dashboard", "--json"],
                           capture_output=True, text=True, timeout=90, env=ENV)
@@ -35,6 +38,7 @@ def test_demo_json_prints_an_alert_and_its_clear_and_exits_0():
     assert "to drone2's operator: CONFLICT drone1" in proc.stderr
 
 
+@pytest.mark.live
 def test_demo_shows_the_dashboard_with_an_alert_on_a_terminal():
     pid, fd = pty.fork()
     if pid == 0:  # the child: the demo on a pseudo-terminal of 100x30

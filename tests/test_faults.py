@@ -72,6 +72,7 @@ def test_the_scan_clock_does_not_step_with_the_wall_clock():
     assert clock() - start == pytest.approx(2.0)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full")
 def test_a_full_disk_under_the_event_file_does_not_stop_alerting():
     ports = [free_udp_port(), free_udp_port()]
@@ -90,6 +91,7 @@ def test_a_full_disk_under_the_event_file_does_not_stop_alerting():
     assert any(t.startswith("CONFLICT alpha") for t in b.texts())
 
 
+@pytest.mark.slow
 def test_a_bug_handling_one_message_neither_reconnects_the_link_nor_stops_the_service(
         monkeypatch, caplog):
     """A message whose handling raises (here: every other position's decoding) was taken
@@ -123,6 +125,7 @@ def test_a_bug_handling_one_message_neither_reconnects_the_link_nor_stops_the_se
     assert "the link goes on" in caplog.text
 
 
+@pytest.mark.slow
 def test_a_bug_feeding_the_scan_loop_does_not_stop_the_service(monkeypatch):
     from daemon.scan import ScanLoop as Loop
 

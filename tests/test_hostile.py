@@ -25,6 +25,8 @@ from tests.hostile import Flood, Hostile
 from tests.live_helpers import ServiceThread, SyntheticVehicle, free_udp_port
 from tests.mavlink_fixtures import ORIGIN
 
+pytestmark = pytest.mark.slow  # daemons and vehicles on loopback, in real time
+
 ROOT = Path(__file__).resolve().parent.parent
 CPA = head_on_cpa_unix()
 SCAN_S = 0.25

@@ -15,6 +15,8 @@ from daemon.tracking.observations import ModeReport, Plot
 from tests.live_helpers import ServiceThread, SyntheticVehicle, free_tcp_port, free_udp_port
 from tests.mavlink_fixtures import gpi, heartbeat, packed
 
+pytestmark = pytest.mark.slow  # daemons and vehicles on loopback, in real time
+
 
 def two_drone_doc(ports, **sections):
     doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}"},

@@ -21,6 +21,8 @@ from daemon.offline.demo import head_on_cpa_unix
 from daemon.offline.demo import players as head_on_players
 from tests.live_helpers import free_udp_port
 
+pytestmark = pytest.mark.slow  # daemons and vehicles on loopback, in real time
+
 ROOT = Path(__file__).resolve().parent.parent
 SCAN_S = 0.25
 

@@ -22,8 +22,8 @@ from pymavlink import mavutil
 from tests.live_helpers import ServiceThread, SyntheticVehicle, free_udp_port
 
 MAVPROXY = shutil.which("mavproxy.py") or str(Path(sys.executable).parent / "mavproxy.py")
-pytestmark = pytest.mark.skipif(not Path(MAVPROXY).exists(),
-                                reason="mavproxy.py not installed (pip install mavproxy)")
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not Path(MAVPROXY).exists(),
+                                reason="mavproxy.py not installed (pip install mavproxy)")]
 
 
 class Endpoint:

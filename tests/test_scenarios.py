@@ -51,6 +51,7 @@ KNOWN_LIVE_NEAR_WARNINGS = {"crossing_miss_12m": "the manoeuvre model often warn
                             "the 8.5 m miss: the sim vehicles' acceleration ends abruptly"}
 
 
+@pytest.mark.live
 @pytest.mark.parametrize("name", NAMES)
 def test_flown_live_against_sim_vehicles_meets_the_expected_outcome(name, tmp_path):
     if load_scenario(name).sim_skip:
@@ -70,6 +71,7 @@ def test_flown_live_against_sim_vehicles_meets_the_expected_outcome(name, tmp_pa
     assert f"{name} (live): as expected" in proc.stdout
 
 
+@pytest.mark.live
 def test_head_on_recorded_by_the_runner_replays_to_a_warning_before_the_closest_approach(
         tmp_path):
     out = tmp_path / "out"

@@ -6,6 +6,8 @@ import socket
 import threading
 import time
 
+import pytest
+
 from daemon.config import ConfigError, config_from_dict
 from daemon.mav.dialect import mavlink
 from tests.live_helpers import ServiceThread, SyntheticVehicle, free_udp_port
@@ -70,6 +72,7 @@ def statustexts_from(vehicle, sysid):
             and m.get_srcComponent() == 196]
 
 
+@pytest.mark.slow
 def test_two_drones_on_one_url_both_lock_and_each_operator_is_warned_as_its_drone():
     port = free_udp_port()
     url = f"udpin:127.0.0.1:{port}"

@@ -14,7 +14,7 @@ import pytest
 
 from tests.sitl_helpers import ROOT, ROUTER, Flights, needs_router, needs_sitl
 
-pytestmark = needs_sitl
+pytestmark = [needs_sitl, pytest.mark.sitl]
 
 TRAFFIC = str(ROOT / "tests" / "data" / "collision_adsb.toml")  # COLLISION, ADSB_VEHICLE on
 FLIGHTS = {

@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 import pymap3d
+import pytest
 
 from daemon.mav.dialect import mavlink, mavutil
 from daemon.offline.player import free_udp_port
@@ -30,7 +31,7 @@ from sitl_scenarios.ardupilot import Autopilot, Home, Router, free_instances
 from sitl_scenarios.live_daemon import LiveDaemon
 from tests.sitl_helpers import ARDUCOPTER, ROUTER, needs_router, needs_sitl
 
-pytestmark = needs_sitl
+pytestmark = [needs_sitl, pytest.mark.sitl]
 
 SITE = (-35.3632, 149.1652, 584.0)
 FILTERS = {"all": None, "only1": "1", "only1_250": "1,250"}

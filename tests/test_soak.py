@@ -4,6 +4,10 @@ raised alert has its clear or is still active, and the event file holds every ev
 import importlib.util
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # simulated minutes of ten drones at 50 Hz
+
 SOAK = Path(__file__).resolve().parent.parent / "bench" / "soak.py"
 
 
