@@ -11,11 +11,11 @@
 
 FROM python:3.12-slim AS build
 WORKDIR /src
-COPY pyproject.toml README.md ./
+COPY pyproject.toml README.md constraints.txt ./
 COPY daemon ./daemon
 COPY alerts ./alerts
 COPY sitl_scenarios ./sitl_scenarios
-RUN pip wheel --no-cache-dir --wheel-dir /wheels .
+RUN pip wheel --no-cache-dir --wheel-dir /wheels -c constraints.txt .
 
 # A virtual environment even in the image: uav-stca's import packages are called
 # daemon and alerts, generic names that other distributions use too (python-daemon).

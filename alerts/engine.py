@@ -13,6 +13,7 @@ Pure: the scan loop passes the time and what each pair looks like now.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -94,7 +95,7 @@ class AlertEngine:
         return {k: LEVELS[s.level] for k, s in self._pairs.items() if s.level > NONE}
 
     def update(self, now_s: float, observations: dict[tuple[str, str], PairObservation],
-               unavailable: set[tuple[str, str]] = frozenset()) -> list[AlertEvent]:
+               unavailable: AbstractSet[tuple[str, str]] = frozenset()) -> list[AlertEvent]:
         """Advance one scan. observations: every pair predicted this scan (a pair
         absent is taken as no conflict); unavailable: pairs with a lost track."""
         events = []
@@ -130,7 +131,7 @@ class AlertEngine:
                 break
         if obs is not None and obs.inside:
             target = WARNING
-        if target > state.level:
+        if target > state.level and obs is not None:  # raised by what this scan saw
             change = "raised" if state.level == NONE else "escalated"
             state.level = target
             return AlertEvent("alert", now_s, key, LEVELS[target], change=change,

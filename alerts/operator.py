@@ -11,6 +11,7 @@ nothing here commands a drone.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -82,7 +83,7 @@ def clear_text(other: str, details: PairDetails | None, me: str, reason: str) ->
 class OperatorNotifier:
     """Turns scans into Notices, with repeats and a per-link rate limit."""
 
-    def __init__(self, config: NoticeRules, names: list[str] = ()):
+    def __init__(self, config: NoticeRules, names: Sequence[str] = ()):
         self.config = config
         self.names = list(names)
         self._last_sent: dict[tuple[str, str], float] = {}
@@ -138,11 +139,13 @@ class OperatorNotifier:
                 for me in self.names if me != lost]
 
     def _notice(self, ev: AlertEvent, me: str, other: str) -> Notice:
+        level = ev.level or "caution"  # every alert and clear of a pair names its level
         if ev.event == "alert":
-            return Notice(me, other, "alert", ev.level,
-                          alert_text(ev.level, other, ev.details, me), SEVERITY[ev.level],
-                          ev.details)
-        return Notice(me, other, "clear", ev.level, clear_text(other, ev.details, me, ev.reason),
+            assert ev.details is not None, "an alert carries its pair's details (AlertEngine)"
+            return Notice(me, other, "alert", level, alert_text(level, other, ev.details, me),
+                          SEVERITY[level], ev.details)
+        return Notice(me, other, "clear", level,
+                      clear_text(other, ev.details, me, ev.reason or "resolved"),
                       "warning", ev.details)
 
     def _allow(self, drone: str, now_s: float) -> bool:

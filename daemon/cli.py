@@ -7,8 +7,25 @@ import logging
 import os
 import sys
 
-from daemon import __version__
-from daemon.config import Config, ConfigError, load_config, with_overrides
+import daemon
+
+
+def _check_package(package) -> None:
+    """Exit 2 with one clear line when `daemon` is another distribution's package: the
+    name is generic, and python-daemon installed into the same environment overwrites
+    daemon/__init__.py, after which nothing of uav-stca's would import right."""
+    if not getattr(package, "__uav_stca__", False):
+        where = getattr(package, "__file__", None) or "?"
+        print(f"uav-stca: the installed package 'daemon' ({where}) is not uav-stca's "
+              "(python-daemon installed over it?); install uav-stca into a virtual "
+              "environment of its own, as README.md says", file=sys.stderr)
+        raise SystemExit(2)
+
+
+_check_package(daemon)
+
+from daemon import __version__  # noqa: E402
+from daemon.config import Config, ConfigError, load_config, with_overrides  # noqa: E402
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 DEFAULT_CONFIG = "/etc/uav-stca/uav-stca.toml"

@@ -92,3 +92,15 @@ def test_relative_uses_course_when_no_heading():
     assert r.clock == 2 and r.altitude_difference_m == pytest.approx(2.0)
     hover = relative((0, 0, 5), None, (0, 0, 0), (10, 10, 7))
     assert hover.clock is None and hover.bearing_deg == pytest.approx(45.0)
+
+
+def test_a_reload_lowering_raise_scans_does_not_raise_a_pair_seen_no_more():
+    # One call pending (1 of 2), then a SIGHUP reload to raise_scans = 1 and the pair is
+    # not observed in the next scan: it used to be raised there, reading the details of
+    # an observation that did not exist (AttributeError, a failed scan).
+    engine = AlertEngine(AlertsConfig(raise_scans=2, window_scans=3))
+    assert engine.update(0.0, {KEY: obs(WARNING)}) == []
+    engine.config = AlertsConfig(raise_scans=1, window_scans=3)
+    assert engine.update(0.25, {}) == []
+    (event,) = engine.update(0.5, {KEY: obs(WARNING)})
+    assert (event.event, event.level, event.details) == ("alert", "warning", DETAILS)

@@ -61,3 +61,46 @@ def test_the_product_imports_neither_its_test_scenarios_nor_alerts_anything_of_d
     code = ("import sys, alerts.engine, alerts.operator, alerts.geometry\n"
             "assert not [m for m in sys.modules if m.startswith('daemon')]\n")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=60)
+
+
+def test_constraints_pin_every_dependency_the_project_declares():
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    declared = list(project["dependencies"])
+    for extra in project["optional-dependencies"].values():
+        declared += extra
+    pinned = {}
+    for line in (ROOT / "constraints.txt").read_text().splitlines():
+        if line and not line.startswith("#"):
+            name, _, version = line.partition("==")
+            pinned[name.lower().replace("_", "-")] = version
+    missing = []
+    for requirement in declared:
+        name = re.split(r"[<>=!~; \[]", requirement, maxsplit=1)[0].lower().replace("_", "-")
+        if "python_version < '3.11'" in requirement:
+            continue  # tomli: never installed on the Python the constraints were made with
+        if not pinned.get(name):
+            missing.append(name)
+    assert not missing, f"not pinned in constraints.txt: {missing}"
+    major, minor = map(int, pinned["pymavlink"].split(".")[:2])
+    assert (major, minor) < (2, 5)  # within pyproject's bound, which the canaries guard
+
+
+def test_python_daemon_installed_over_uav_stca_gives_one_clear_line_and_exit_2(tmp_path):
+    # python-daemon's files land in the same daemon/ folder and its __init__.py wins.
+    shutil.copytree(ROOT / "daemon", tmp_path / "daemon",
+                    ignore=shutil.ignore_patterns("__pycache__", "data"))
+    (tmp_path / "daemon" / "__init__.py").write_text(
+        '"""Library to implement a well-behaved Unix daemon process."""\n'
+        "from .daemon import DaemonContext\n")
+    (tmp_path / "daemon" / "daemon.py").write_text("class DaemonContext:\n    pass\n")
+    for argv in (["-m", "daemon.cli", "--version"], ["-m", "daemon", "demo"]):
+        proc = subprocess.run([sys.executable, *argv], capture_output=True, text=True,
+                              cwd=tmp_path, env={"PYTHONPATH": str(tmp_path)}, timeout=60)
+        assert proc.returncode == 2, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and "is not uav-stca's" in lines[0], proc.stderr
