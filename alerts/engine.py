@@ -1,7 +1,7 @@
 """The alert engine: predictions in, graded alert events out, without flicker.
 
-Levels: "caution" (conflict predicted within the caution look-ahead) and
-"warning" (within the warning look-ahead p, or separation already lost).
+Levels (alerts.levels, one table): "caution" (conflict predicted within the caution
+look-ahead) and "warning" (within the warning look-ahead p, or separation already lost).
 Hysteresis in the manner of DAIDALUS: a level is raised when at least
 `raise_scans` of the last `window_scans` scans call for it (at once when the
 pair is already inside the volume), and lowered or cleared only when no scan
@@ -17,6 +17,8 @@ from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
 from typing import Protocol
 
+from alerts import levels
+
 
 class AlertRules(Protocol):
     """What the engine is told (daemon.config.AlertsConfig is one): a level is raised
@@ -28,8 +30,8 @@ class AlertRules(Protocol):
     hold_s: float
 
 
-LEVELS = ("none", "caution", "warning")
-NONE, CAUTION, WARNING = 0, 1, 2
+LEVELS = levels.NAMES
+NONE, CAUTION, WARNING = 0, levels.CAUTION.rank, levels.WARNING.rank
 
 
 @dataclass(frozen=True)

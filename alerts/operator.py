@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
+from alerts import levels
 from alerts.engine import AlertEvent, PairDetails
 
 
@@ -25,11 +26,10 @@ class NoticeRules(Protocol):
     repeat_s: float
     max_per_s: int
 
-# How urgent a notice is, in words; the output edge (daemon.mav.outbound) maps them to
-# MAVLink's MAV_SEVERITY: "critical" pops up in QGroundControl, "warning" shows in
-# Mission Planner.
-SEVERITY = {"warning": "critical", "caution": "warning"}
-PREFIX = {"warning": "CONFLICT", "caution": "CAUTION"}
+# How urgent a notice is, in words (alerts.levels); the output edge (daemon.mav.outbound)
+# maps them to MAVLink's MAV_SEVERITY.
+SEVERITY = {level.name: level.severity for level in levels.TABLE}
+PREFIX = {level.name: level.prefix for level in levels.TABLE}
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ Counted per setting:
 With --motion N, instead: N encounters of each manoeuvring class of bench/encounters.py
 (circles, turn-ins, accelerations, stops short, climbs past; the drones send their
 intent as ArduPilot does) per motion model (--models, default every one of
-daemon.model.predict.MOTIONS with the default estimator; "manoeuvre+intent:imm" picks the
+daemon.model.motion_models.MOTIONS with the default estimator; "manoeuvre+intent:imm" picks the
 estimator, "manoeuvre:reaction_s=2" a [model] key):
 
     python bench/alerting_study.py --motion 80 [--models a,b,...]
@@ -49,7 +49,7 @@ from daemon.config import TrackerConfig, config_from_dict  # noqa: E402
 from daemon.mav.decode import decode  # noqa: E402
 from daemon.mav.dialect import mavlink  # noqa: E402
 from daemon.mav.units import Plot  # noqa: E402
-from daemon.model.predict import MOTIONS  # noqa: E402
+from daemon.model.motions import MOTIONS  # noqa: E402
 from daemon.scan import ScanLoop  # noqa: E402
 
 SITE = (-35.3632, 149.1652, 584.0)

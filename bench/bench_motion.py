@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from daemon.config import config_from_dict  # noqa: E402
 from daemon.mav.decode import decode  # noqa: E402
-from daemon.model.predict import MOTIONS  # noqa: E402
+from daemon.model.motions import MOTIONS  # noqa: E402
 from daemon.scan import ScanLoop  # noqa: E402
 from tests.mavlink_fixtures import ORIGIN, gpi, heartbeat_mode, position_target  # noqa: E402
 

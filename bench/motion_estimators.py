@@ -87,7 +87,7 @@ def truth_at(f: Flight, t: np.ndarray) -> np.ndarray:
 
 @dataclass
 class State:
-    """What daemon.model.predict reads of a track."""
+    """What daemon.model.motion_models reads of a track."""
 
     pos_m: tuple
     vel_mps: tuple

@@ -20,7 +20,7 @@ __uav_stca__ = True  # tells this package from python-daemon's (daemon.cli check
 # Modules that moved into subpackages, under their old names, so that code written
 # against them goes on working (with a DeprecationWarning). New code imports the new name.
 MOVED = {f"daemon.{old}": f"daemon.{new}" for old, new in {
-    "em_scalar": "model.em_scalar", "paths": "model.paths", "predict": "model.predict",
+    "em_scalar": "model.em_scalar", "paths": "model.paths", "predict": "model.motion_models",
     "motions": "model.motions",
     "tracker": "tracking.tracker", "velocity": "tracking.velocity",
     "motion": "tracking.motion", "intent": "tracking.intent", "geodesy": "tracking.geodesy",

@@ -64,7 +64,7 @@ class SiteConfig:
 @dataclass(frozen=True)
 class ModelConfig:
     """The pair's conflict volume, the warning look-ahead p, and how drones' paths are
-    predicted over it (daemon.model.predict)."""
+    predicted over it (daemon.model.motion_models)."""
 
     shape: str = _choice("ellipsoid", "ellipsoid", "cylinder")
     horizontal_m: float = _num(5.0, 0.1, 1000, "m")
@@ -270,6 +270,11 @@ def _cross_checks(config: Config) -> list[str]:
         problems.append(
             f"[alerts] caution_lookahead_s = {config.alerts.caution_lookahead_s}: must be >= "
             f"[model] lookahead_s ({config.model.lookahead_s}), caution looks further ahead")
+    if config.model.reaction_s > config.model.lookahead_s:
+        problems.append(
+            f"[model] reaction_s = {config.model.reaction_s}: must be <= [model] lookahead_s "
+            f"({config.model.lookahead_s}): constant velocity's warnings within reaction_s "
+            "are warnings within the warning look-ahead")
     if config.alerts.raise_scans > config.alerts.window_scans:
         problems.append(
             f"[alerts] raise_scans = {config.alerts.raise_scans}: must be <= window_scans "

@@ -14,11 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from alerts import levels
 from alerts.engine import (
-    CAUTION,
     LEVELS,
     NONE,
-    WARNING,
     AlertEngine,
     AlertEvent,
     PairDetails,
@@ -26,8 +25,9 @@ from alerts.engine import (
 )
 from alerts.geometry import relative
 from daemon.config import Config
-from daemon.model import em, paths, predict
+from daemon.model import em, motion_models, paths, pipeline
 from daemon.model.motions import uses_intent
+from daemon.model.pipeline import PairOutlook, PairPrediction
 from daemon.tracking.geodesy import plot_to_enu
 from daemon.tracking.observations import INTENT_TYPES, GpsAccuracy, Plot
 from daemon.tracking.tracker import STATUS_LOST, STATUS_OK, Tracker, TrackState
@@ -95,6 +95,7 @@ class ScanLoop:
         self.tracker = Tracker(self.names, config, to_enu)
         self.engine = AlertEngine(config.alerts)
         self.volume = volume_from_config(config)
+        self.looks = looks(config)
         self.positions = 0
         self.alerts = 0
         self.scans = 0
@@ -109,6 +110,7 @@ class ScanLoop:
             track.config = config
         self.engine.config = config.alerts
         self.volume = volume_from_config(config)
+        self.looks = looks(config)
 
     @property
     def rejected(self) -> Counter:
@@ -171,89 +173,66 @@ class ScanLoop:
 
     def _observe(self, ok: list[TrackState]) -> dict[tuple[str, str], PairObservation]:
         """Each pair of tracked drones that could conflict (and each with an alert up),
-        predicted at the caution and the warning look-ahead."""
+        graded by the level table (alerts.levels) from the pair pipeline's outlook."""
         if len(ok) < 2:
             return {}
-        pairs, caution, warning, inside_now = self._predict(ok)
+        outlooks = self._predict(ok)
         grounded = [on_ground(t, self.config.alerts.ground_height_m) for t in ok]
         active = self.engine.active()
-        detail_all = len(pairs) <= DETAIL_ALL_PAIRS_UP_TO
+        detail_all = len(outlooks) <= DETAIL_ALL_PAIRS_UP_TO
         out = {}
-        for (i, j), (cautioned, t_in, _, t_cpa, cpa_h, cpa_v), (warned, *_), now in zip(
-                pairs, caution, warning, inside_now):
+        for o in outlooks:
+            i, j = o.pair
             parked = grounded[i] and grounded[j]  # two drones on the ground cannot collide
-            level = NONE if parked else WARNING if warned else CAUTION if cautioned else NONE
+            level = NONE if parked else grade(o)
             key = (ok[i].name, ok[j].name)
             if level == NONE and not detail_all and key not in active:
                 continue
-            inside = now and not parked
-            out[key] = PairObservation(level, inside,
-                                       _details(ok[i], ok[j], t_in, cpa_h, cpa_v, t_cpa))
+            out[key] = PairObservation(level, o.inside and not parked,
+                                       _details(ok[i], ok[j], o.caution))
         return out
 
-    def _predict(self, ok: list[TrackState]):
-        """(pairs, caution, warning, inside): the (i, j) of `ok` that could conflict, and
-        those with an alert up although pruned; per pair the fields of its caution and
-        its warning prediction as tuples (em.predict_pairs_few's form), and whether it
-        is inside the volume now."""
-        windows = (self.config.alerts.caution_lookahead_s, self.config.model.lookahead_s)
-        margins = drone_margins(self.config, ok)
+    def _predict(self, ok: list[TrackState]) -> list[PairOutlook]:
+        """The pipeline's outlook of every candidate pair of `ok`, and of those with an
+        alert up although pruned, along the paths the motion model predicts."""
+        mc = self.config.model
         index = {t.name: i for i, t in enumerate(ok)}
         active = [(index[a], index[b]) for a, b in self.engine.active()
                   if a in index and b in index]
-        if self.config.model.motion != "constant-velocity":
-            return self._predict_paths(ok, windows, active, margins)
-        if margins is None and len(ok) * (len(ok) - 1) // 2 <= em.SCALAR_PAIRS_UP_TO:
-            pos, vel = [t.pos_m for t in ok], [t.vel_mps for t in ok]
-            pairs, graded = em.predict_pairs_few(pos, vel, self.volume, windows)
-            extra = [p for p in active if p not in pairs]
-            if extra:  # an alert up on a pair pruned as unable to meet: still report it
-                more = em.predict_pairs_few(pos, vel, self.volume, windows, extra)[1]
-                pairs = pairs + extra
-                graded = [g + m for g, m in zip(graded, more)]
-            return pairs, graded[0], graded[1], _inside(graded[1])
-        pos = np.array([t.pos_m for t in ok])
-        vel = np.array([t.vel_mps for t in ok])
-        pairs, graded = em.predict_pairs_graded(pos, vel, self.volume, windows, margins)
-        known = set(map(tuple, pairs.tolist()))
-        extra = [p for p in active if p not in known]
-        if extra:  # an alert up on a pair pruned as unable to meet: still report it
-            extra_pairs = np.array(extra, dtype=np.intp)
-            more = em.predict_graded(pos[extra_pairs[:, 1]] - pos[extra_pairs[:, 0]],
-                                     vel[extra_pairs[:, 1]] - vel[extra_pairs[:, 0]],
-                                     self.volume, windows, _pair_margins(margins, extra_pairs))
-            pairs = np.concatenate([pairs, extra_pairs])
-            graded = [_concat(g, m) for g, m in zip(graded, more)]
-        caution, warning = (list(zip(*(getattr(g, f).tolist() for f in PREDICTION_FIELDS)))
-                            for g in graded)
-        return [tuple(p) for p in pairs.tolist()], caution, warning, _inside(warning)
-
-
-    def _predict_paths(self, ok: list[TrackState], windows, active, margins):
-        """_predict along predicted paths (daemon.model.predict) instead of straight lines."""
-        mc = self.config.model
         pos, vel = [t.pos_m for t in ok], [t.vel_mps for t in ok]
-        drone_paths, _ = predict.drone_paths(ok, mc.motion, mc.manoeuvre_s, mc.brake_mps2)
-        if self.draw_paths:
-            at = paths.knots(drone_paths, np.linspace(0.0, mc.lookahead_s, PATH_POINTS))
-            self._paths_m = tuple((t.name, tuple(map(tuple, xy.round(2).tolist())))
-                                  for t, xy in zip(ok, at[:, :, :2]))
-        pairs = predict.candidates(pos, drone_paths, windows, self.volume, active, margins)
-        (caution, warning), inside = predict.pair_predictions(
-            pos, vel, drone_paths, pairs, self.volume, windows, mc.reaction_s, margins)
-        return pairs, caution, warning, inside
+        drone_paths = None  # constant velocity: every drone straight on
+        if mc.motion != "constant-velocity":
+            drone_paths, _ = motion_models.drone_paths(ok, mc.motion, mc.manoeuvre_s,
+                                                       mc.brake_mps2)
+            if self.draw_paths:
+                at = paths.knots(drone_paths, np.linspace(0.0, mc.lookahead_s, PATH_POINTS))
+                self._paths_m = tuple((t.name, tuple(map(tuple, xy.round(2).tolist())))
+                                      for t, xy in zip(ok, at[:, :, :2]))
+        return pipeline.predict_pairs(pos, vel, drone_paths, self.volume, self.looks, active,
+                                      drone_margins(self.config, ok))
+
+
+def looks(config: Config) -> pipeline.Looks:
+    """The scan's look-aheads (s), read from the configuration keys the level table
+    (alerts.levels) names."""
+    def value(key: str) -> float:
+        section, _, name = key.partition(".")
+        return getattr(getattr(config, section), name)
+
+    return pipeline.Looks(value(levels.CAUTION.lookahead), value(levels.WARNING.lookahead),
+                          value(levels.WARNING.constant_velocity))
+
+
+def grade(outlook: PairOutlook) -> int:
+    """The most urgent level whose prediction foresees a conflict (alerts.levels), or 0."""
+    by_level = {levels.CAUTION.rank: outlook.caution, levels.WARNING.rank: outlook.warning}
+    for level in reversed(levels.TABLE):
+        if by_level[level.rank].conflict:
+            return level.rank
+    return NONE
 
 
 PATH_POINTS = 21  # points of a drawn predicted path
-PREDICTION_FIELDS = ("conflict", "t_in_s", "t_out_s", "t_cpa_s", "cpa_horizontal_m",
-                     "cpa_vertical_m")
-
-
-def _inside(warning) -> list[bool]:
-    """Per pair: inside the volume now (a warning whose conflict starts at 0)."""
-    return [w[0] and w[1] == 0.0 for w in warning]
-
-
 GROUND_SPEED_MPS = 1.0  # slower than this, below ground_height_m: on the ground
 
 
@@ -265,26 +244,16 @@ def on_ground(track: TrackState, ground_height_m: float) -> bool:
     return track.height_above_home_m < ground_height_m and speed < GROUND_SPEED_MPS
 
 
-def _pair_margins(margins: em.Margins | None, pairs: np.ndarray) -> em.Margins | None:
-    return None if margins is None else margins.for_pairs(pairs)
-
-
-def _concat(a: em.Prediction, b: em.Prediction) -> em.Prediction:
-    return em.Prediction(*(np.concatenate([getattr(a, f), getattr(b, f)])
-                           for f in PREDICTION_FIELDS))
-
-
-def _details(a: TrackState, b: TrackState, t_in_s: float, cpa_horizontal_m: float,
-             cpa_vertical_m: float, t_cpa_s: float) -> PairDetails:
-    """A pair's details from its caution-look-ahead prediction (t_in_s NaN: none)."""
+def _details(a: TrackState, b: TrackState, caution: PairPrediction) -> PairDetails:
+    """A pair's details from its caution-look-ahead prediction."""
     rel = [q - p for p, q in zip(a.pos_m, b.pos_m)]
     return PairDetails(
-        time_to_conflict_s=None if math.isnan(t_in_s) else t_in_s,
+        time_to_conflict_s=None if math.isnan(caution.t_in_s) else caution.t_in_s,
         horizontal_m=float(np.hypot(rel[0], rel[1])),
         vertical_m=abs(rel[2]),
-        cpa_horizontal_m=cpa_horizontal_m,
-        cpa_vertical_m=cpa_vertical_m,
-        t_cpa_s=t_cpa_s,
+        cpa_horizontal_m=caution.cpa_horizontal_m,
+        cpa_vertical_m=caution.cpa_vertical_m,
+        t_cpa_s=caution.t_cpa_s,
         relative={
             a.name: relative(a.pos_m, a.heading_deg, a.vel_mps, b.pos_m),
             b.name: relative(b.pos_m, b.heading_deg, b.vel_mps, a.pos_m),

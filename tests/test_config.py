@@ -119,3 +119,9 @@ def test_any_text_as_a_config_file_is_a_config_or_a_config_error(tmp_path_factor
         load_config(str(path))
     except ConfigError as exc:
         assert exc.problems and all(isinstance(p, str) and p for p in exc.problems)
+
+
+def test_reaction_longer_than_the_warning_look_ahead_is_refused_naming_both_keys():
+    with pytest.raises(ConfigError) as err:
+        config_from_dict({"model": {"lookahead_s": 2.0, "reaction_s": 5.0}})
+    assert "[model] reaction_s = 5.0: must be <= [model] lookahead_s (2.0)" in str(err.value)

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from daemon import em
-from daemon.model import paths, predict
+from daemon.model import paths, pipeline
 
 speed = st.floats(0.0, 12.0)
 angle = st.floats(-math.pi, math.pi)
@@ -132,7 +132,7 @@ drone = st.tuples(start, speed, angle, horizontal)
 
 
 def deviation(p: paths.Paths, times) -> np.ndarray:
-    """Pair (drone 1 minus drone 0)'s chord bounds per piece, as daemon.model.predict takes them."""
+    """Pair (drone 1 minus drone 0)'s chord bounds per piece, as the pipeline takes them."""
     a, dv = paths.piece_accel(p, times), paths.piece_velocity_change(p, times)
     return paths.chord_bound(a[1:], a[:1], np.diff(times), dv[1:], dv[:1])
 
@@ -144,7 +144,7 @@ def test_polyline_never_misses_a_conflict_of_the_true_curve(m, lead, volume):
     if hm is None or hl is None:
         return
     p = pair_paths((m[0], m[1], m[2], hm), (lead[0], lead[1], lead[2], hl))
-    times = predict.knot_times(10.0, 10.0)
+    times = pipeline.knot_times(10.0, 10.0)
     at = paths.knots(p, times)
     rel = (at[1] - at[0])[None]
     dev = deviation(p, times)
@@ -171,7 +171,7 @@ def test_polyline_with_error_margins_never_misses_the_grown_volume(m, lead, volu
         return
     h_m, v_m, h_mps, v_mps = rates
     p = pair_paths((m[0], m[1], m[2], hm), (lead[0], lead[1], lead[2], hl))
-    times = predict.knot_times(10.0, 10.0)
+    times = pipeline.knot_times(10.0, 10.0)
     at = paths.knots(p, times)
     dev = deviation(p, times)
     got = em.predict_polyline(times, (at[1] - at[0])[None], dev, volume,
@@ -206,7 +206,7 @@ def test_circling_drones_conflict_that_a_straight_line_misses():
     r, v = 15.0, 4.0
     p = paths.from_phases([[0.0, -r, 6.0], [0.0, r, 6.0]], [v, v], [0.0, 0.0], [0.0, 0.0],
                           [[(0.0, 0.0, v / r)], [(0.0, 0.0, -v / r)]], [[], []])
-    times = predict.knot_times(10.0, 10.0)
+    times = pipeline.knot_times(10.0, 10.0)
     at = paths.knots(p, times)
     dev = deviation(p, times)
     vol = em.Ellipsoid(5.0, 2.0)

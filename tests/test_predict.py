@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from daemon.config import ConfigError, config_from_dict
-from daemon.model import predict
+from daemon.model import motion_models
 from tests.flown import Drone, Leg, closest, config, fly
 
 
@@ -109,7 +109,7 @@ def test_the_constant_velocity_model_is_the_papers_and_unchanged():
     assert a[:2] == b[:2]
 
 
-@pytest.mark.parametrize("motion", predict.MOTIONS)
+@pytest.mark.parametrize("motion", motion_models.MOTIONS)
 def test_every_motion_model_warns_a_drone_flying_into_another(motion):
     warning, _, track, times = fly(approach(0.0), config(motion), 30.0)
     _, _, entry = closest(track, times, "a", "b")
@@ -178,7 +178,7 @@ def test_a_climb_braked_to_a_hover_is_not_carried_on_downwards():
     stopped = Motion((0.0, 0.0, -2.85), (0.1, 0.1, 0.1), 1.0, 0.0, (0.0, 0.0, 1.2))
     b = SimpleNamespace(pos_m=(0.0, 0.0, 12.0), vel_mps=(0.0, 0.0, -0.01), motion=stopped,
                         claim=None)
-    p, _ = predict.drone_paths([b], "manoeuvre", 1.0)
+    p, _ = motion_models.drone_paths([b], "manoeuvre", 1.0)
     heights = paths.knots(p, np.linspace(0.0, 10.0, 11))[0, :, 2]
     assert heights.min() > 11.8
 

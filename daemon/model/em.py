@@ -585,11 +585,12 @@ def candidate_pairs(pos_m, vel_mps, lookahead_s: float, reach_m: float) -> np.nd
 
 def _candidate_pairs_few(pos, vel, lookahead_s, reach_m) -> np.ndarray:
     """candidate_pairs for a few drones, on floats (the same test, in the same order)."""
-    return np.array(_candidates_few(pos, vel, lookahead_s, reach_m),
+    return np.array(candidates_few(pos, vel, lookahead_s, reach_m),
                     dtype=np.intp).reshape(-1, 2)
 
 
-def _candidates_few(pos, vel, lookahead_s, reach_m) -> list[tuple[int, int]]:
+def candidates_few(pos, vel, lookahead_s, reach_m) -> list[tuple[int, int]]:
+    """candidate_pairs on plain floats and lists, as a list of (i, j)."""
     keep = []
     for i in range(len(pos)):
         for j in range(i + 1, len(pos)):
@@ -614,7 +615,7 @@ def predict_pairs_few(pos_m, vel_mps, volume, lookaheads_s, pairs=None):
     """
     windows = [_check_lookahead(p) for p in lookaheads_s]
     if pairs is None:
-        pairs = _candidates_few(pos_m, vel_mps, max(windows), volume.reach_m())
+        pairs = candidates_few(pos_m, vel_mps, max(windows), volume.reach_m())
     graded = [[] for _ in windows]
     for i, j in pairs:
         s = [b - a for a, b in zip(pos_m[i], pos_m[j])]

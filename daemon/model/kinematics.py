@@ -1,7 +1,7 @@
 """A drone's motion state as the motion models read it (ENU, SI), and the split of a
 horizontal acceleration into a turn rate and a change of speed.
 
-daemon.tracking.motion estimates the state from a track; daemon.model.predict turns it
+daemon.tracking.motion estimates the state from a track; daemon.model.motion_models turns it
 into a predicted path.
 """
 

@@ -1,7 +1,7 @@
 """The names of the motion models (`[model] motion`), and what each needs.
 
 Only names: no numpy, so that reading a configuration does not load the model.
-daemon.model.predict builds the paths each name stands for.
+daemon.model.motion_models builds the paths each name stands for.
 """
 
 from __future__ import annotations

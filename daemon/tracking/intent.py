@@ -13,7 +13,7 @@ A claim is a target and whether the drone stops there: in GUIDED it does (a guid
 position target is a stop), in AUTO at the mission's last item; an AUTO waypoint
 that is not the last may be flown through, so it only tells where the drone heads.
 Any other mode, an autopilot other than ArduPilot's copter firmware, or a target
-older than MAX_AGE_S: no claim. daemon.model.predict decides whether a claim is plausible.
+older than MAX_AGE_S: no claim. daemon.model.motion_models decides whether a claim is plausible.
 
 The tracker feeds one IntentState per track; the conversion to ENU needs the site
 origin and the track's current position and height above home (see Tracker).

@@ -1,4 +1,4 @@
-"""From tracks to predicted paths, and from paths to the pair predictions a scan needs.
+"""The motion models: from a drone's track to its predicted path.
 
 Motion models (`[model] motion`):
 
@@ -25,20 +25,16 @@ waypoint, the drone is not flying away from it (within FLY_TO_HEADING_DEG) and n
 about to pass it (FLY_TO_MIN_S). The moment it is not, the kinematic path is used,
 at that very scan.
 
-Every path is a daemon.model.paths.Paths; a pair's relative path is tested by
-daemon.model.em.predict_polyline, exact and conservative. Whatever the model, two things
-never change: a warning the constant-velocity model gives with less than
-`reaction_s` to go is raised (no model may delay an imminent warning), and the
-caution look-ahead keeps constant velocity's cautions (a heads-up is cheap).
+Every path is a daemon.model.paths.Paths; daemon.model.pipeline tests each pair's
+relative path, exact and conservative, and keeps constant velocity's predictions as the
+alert levels say (alerts.levels).
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from daemon.model import em, paths
+from daemon.model import paths
 from daemon.model.kinematics import STILL, turn_and_along
 from daemon.model.motions import KINEMATIC, MOTIONS, kinematic, uses_intent, uses_motion  # noqa: F401
 
@@ -54,17 +50,7 @@ ARRIVE_M = 1.0
 FLY_TO_HEADING_DEG = 120.0
 FLY_TO_MIN_S = 1.5  # a waypoint closer than this flight time (or FLY_TO_MIN_M) says little
 FLY_TO_MIN_M = 3.0
-WARNING_PIECES = 20  # polyline pieces over the warning look-ahead
-CAUTION_PIECES = 10  # ... and over the rest of the caution look-ahead
 FOREVER = math.inf
-
-
-def knot_times(warning_s: float, caution_s: float) -> np.ndarray:
-    """Polyline knots from 0 to the caution look-ahead, the warning look-ahead among them."""
-    near = np.linspace(0.0, warning_s, WARNING_PIECES + 1)
-    if caution_s <= warning_s:
-        return near
-    return np.concatenate([near, np.linspace(warning_s, caution_s, CAUTION_PIECES + 1)[1:]])
 
 
 # --- one drone's path, as phases ---------------------------------------------------------
@@ -240,91 +226,3 @@ def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
 
 def _vertical(profile: list) -> list:
     return [(0.0 if d == FOREVER else d, a) for d, a in profile]
-
-
-# --- pairs ------------------------------------------------------------------------------
-
-
-def candidates(pos, drone_paths: paths.Paths, windows, volume, active,
-               margins: em.Margins | None = None) -> list[tuple[int, int]]:
-    """The pairs (i < j) whose predicted paths could bring them within the volume over the
-    caution look-ahead, and those in `active`. Up to 128 drones every pair (the polyline
-    test is cheap and tells); above, the straight-line candidate test widened by how far
-    each path strays from its straight line (its knots' largest departure plus its chord
-    bound): a pair can come no closer along its paths than that allows."""
-    n = len(pos)
-    if n < 2:
-        return []
-    if n <= 128:
-        pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
-    else:
-        caution_s = max(windows)
-        times = knot_times(min(windows), caution_s)
-        vel = paths.velocities(drone_paths)
-        straight = np.asarray(pos, dtype=float)[:, None, :] + times[None, :, None] * vel[:, None]
-        stray = np.linalg.norm(paths.knots(drone_paths, times) - straight, axis=2).max(axis=1)
-        bound = paths.largest_accel(drone_paths) * np.diff(times).max() ** 2 / 8.0
-        reach = em.grown(volume, 2.0 * float(bound.max())).reach_m() + 2.0 * float(stray.max())
-        if margins is not None:
-            reach += 2.0 * margins.max_reach_m(caution_s)
-        found = em.candidate_pairs(np.asarray(pos, dtype=float), vel, caution_s, reach)
-        pairs = [tuple(p) for p in found.tolist()]
-    known = set(pairs)
-    return pairs + [p for p in active if p not in known]
-
-
-def pair_predictions(pos, vel, drone_paths: paths.Paths, pairs, volume, windows,
-                     reaction_s: float, margins: em.Margins | None = None):
-    """Per pair (i, j): for each look-ahead in windows (caution, warning), the tuple
-    (conflict, t_in_s, t_out_s, t_cpa_s, cpa_horizontal_m, cpa_vertical_m) along the
-    predicted paths, with constant velocity's cautions and its warnings within
-    reaction_s kept; and whether the pair is inside the volume now. margins: each
-    drone's share of the error margins (daemon.scan.drone_margins), or None."""
-    caution_s, warning_s = windows
-    if not pairs:
-        return [[], []], []
-    looks = (caution_s, warning_s, reaction_s)
-    pair_margins = None if margins is None else margins.for_pairs(np.array(pairs, dtype=np.intp))
-    cv = (em.predict_pairs_few(pos, vel, volume, looks, pairs)[1]
-          if margins is None and len(pairs) <= em.SCALAR_PAIRS_UP_TO
-          else _cv_graded(pos, vel, volume, looks, pairs, pair_margins))
-    inside = [w[0] and w[1] == 0.0 for w in cv[1]]  # exact: no polyline growth at t = 0
-    times = knot_times(warning_s, caution_s)
-    if paths.straight(drone_paths):  # every path a straight line: constant velocity's test
-        return [cv[0], [_either(w, r) for w, r in zip(cv[1], cv[2])]], inside
-    starts = paths.phase_starts(drone_paths)
-    at = paths.knots(drone_paths, times, starts)  # (N, T, 3)
-    accel, change = paths.piece_bends(drone_paths, times, starts)  # (N, K) each
-    i = np.array([p[0] for p in pairs])
-    j = np.array([p[1] for p in pairs])
-    rel = at[j] - at[i]
-    deviation = paths.chord_bound(accel[j], accel[i], np.diff(times), change[j], change[i])
-    curve_c, curve_w = em.predict_polyline_graded(times, rel, deviation, volume,
-                                                  (times[-1], warning_s), pair_margins)
-    caution, warning = [], []
-    for k in range(len(pairs)):
-        caution.append(_either(_row(curve_c, k), cv[0][k]))
-        warning.append(_either(_row(curve_w, k), cv[2][k]))
-    return [caution, warning], inside
-
-
-def _row(p: em.Prediction, k: int) -> tuple:
-    return (bool(p.conflict[k]), float(p.t_in_s[k]), float(p.t_out_s[k]), float(p.t_cpa_s[k]),
-            float(p.cpa_horizontal_m[k]), float(p.cpa_vertical_m[k]))
-
-
-def _either(curve: tuple, cv: tuple) -> tuple:
-    """The curved prediction, or constant velocity's where only it foresees a conflict
-    (its earlier entry where both do)."""
-    if cv[0] and (not curve[0] or cv[1] < curve[1]):
-        return cv[:3] + curve[3:]  # the entry from constant velocity, the CPA from the curve
-    return curve
-
-
-def _cv_graded(pos, vel, volume, windows, pairs, margins=None):
-    pos, vel = np.asarray(pos, dtype=float), np.asarray(vel, dtype=float)
-    idx = np.array(pairs, dtype=np.intp)
-    graded = em.predict_graded(pos[idx[:, 1]] - pos[idx[:, 0]], vel[idx[:, 1]] - vel[idx[:, 0]],
-                               volume, windows, margins)
-    fields = ("conflict", "t_in_s", "t_out_s", "t_cpa_s", "cpa_horizontal_m", "cpa_vertical_m")
-    return [list(zip(*(getattr(g, f).tolist() for f in fields))) for g in graded]

@@ -1,0 +1,196 @@
+"""The pair pipeline: from every drone's predicted path to every pair's graded prediction.
+
+One pipeline for every motion model (ENU, metres, seconds):
+
+1. `candidates`: the pairs (i, j) that could come within the volume over the caution
+   look-ahead, and those with an alert up.
+2. Constant velocity's prediction of each pair, straight on (the paper's, exact): for
+   straight paths that is the answer.
+3. For curved paths, each pair's relative path as a polyline, each piece solved exactly
+   in a volume grown by how far the curve can stray from its chord
+   (daemon.model.em.predict_polyline_graded), so a curve that enters is never missed.
+4. Per level (alerts.levels), the curve's prediction, or constant velocity's where only
+   it foresees a conflict within the level's constant-velocity look-ahead (its earlier
+   entry where both do): no motion model delays an imminent warning, nor drops a caution.
+
+The results are typed (`PairOutlook`, `PairPrediction`), one per pair. A threat against a
+zone is a "pair" of a drone and a fixed volume: it enters at steps 3-4 with its own
+relative path and volume.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from daemon.model import em, paths
+
+WARNING_PIECES = 20  # polyline pieces over the warning look-ahead
+CAUTION_PIECES = 10  # ... and over the rest of the caution look-ahead
+ALL_PAIRS_UP_TO = 128  # curved paths: up to this many drones, every pair is a candidate
+
+
+class PairPrediction(NamedTuple):
+    """One pair at one look-ahead: conflict predicted; t_in_s, t_out_s when it is (s from
+    now, NaN without); the closest approach within the look-ahead, t_cpa_s from now,
+    horizontal and vertical (m)."""
+
+    conflict: bool
+    t_in_s: float
+    t_out_s: float
+    t_cpa_s: float
+    cpa_horizontal_m: float
+    cpa_vertical_m: float
+
+
+@dataclass(frozen=True)
+class PairOutlook:
+    """What one scan predicts of one pair (indices into the scan's tracks, i < j): at the
+    caution and the warning level, and whether the pair is inside the volume now."""
+
+    pair: tuple[int, int]
+    caution: PairPrediction
+    warning: PairPrediction
+    inside: bool
+
+
+@dataclass(frozen=True)
+class Looks:
+    """A scan's look-aheads (s), as the level table names them: caution, warning, and
+    constant velocity's own ones (caution: the caution look-ahead; warning: reaction_s,
+    which must not exceed the warning look-ahead)."""
+
+    caution_s: float
+    warning_s: float
+    reaction_s: float
+
+
+def knot_times(warning_s: float, caution_s: float) -> np.ndarray:
+    """Polyline knots from 0 to the caution look-ahead, the warning look-ahead among them."""
+    near = np.linspace(0.0, warning_s, WARNING_PIECES + 1)
+    if caution_s <= warning_s:
+        return near
+    return np.concatenate([near, np.linspace(warning_s, caution_s, CAUTION_PIECES + 1)[1:]])
+
+
+def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks: Looks,
+                  active=(), margins: em.Margins | None = None) -> list[PairOutlook]:
+    """Every candidate pair's outlook. pos_m, vel_mps: per drone (east, north, up) now;
+    drone_paths: their predicted paths (daemon.model.motion_models), None when every drone
+    flies straight on (constant velocity); active: pairs (i, j) to predict whatever the
+    candidate test says (an alert is up); margins: each drone's share of the error
+    margins, or None."""
+    straight = drone_paths is None or paths.straight(drone_paths)
+    pairs = candidates(pos_m, vel_mps, drone_paths, straight, looks, volume, active, margins)
+    if not pairs:
+        return []
+    if straight:  # constant velocity's test is the answer (reaction_s <= warning_s)
+        caution, warning = straight_predictions(
+            pos_m, vel_mps, volume, (looks.caution_s, looks.warning_s), pairs, margins)
+        return [PairOutlook(p, c, w, _inside(w)) for p, c, w in zip(pairs, caution, warning)]
+    cv_caution, cv_warning, cv_reaction = straight_predictions(
+        pos_m, vel_mps, volume, (looks.caution_s, looks.warning_s, looks.reaction_s), pairs,
+        margins)
+    assert drone_paths is not None  # not straight
+    curve_caution, curve_warning = curve_predictions(drone_paths, pairs, volume, looks,
+                                                     margins)
+    return [PairOutlook(p, _either(cc, c), _either(cw, r), _inside(w))  # inside: exact
+            for p, cc, c, cw, r, w in zip(pairs, curve_caution, cv_caution, curve_warning,
+                                          cv_reaction, cv_warning)]
+
+
+def candidates(pos_m, vel_mps, drone_paths: paths.Paths | None, straight: bool, looks: Looks,
+               volume, active=(), margins: em.Margins | None = None) -> list[tuple[int, int]]:
+    """The pairs (i < j) that could come within the volume over the caution look-ahead,
+    then those in `active` not among them. Straight paths: the straight-line candidate
+    test (daemon.model.em.candidate_pairs). Curved: up to ALL_PAIRS_UP_TO drones every
+    pair (the polyline test is cheap and tells); above, the straight-line test widened by
+    how far each path strays from its straight line (its knots' largest departure plus its
+    chord bound): a pair can come no closer along its paths than that allows."""
+    n = len(pos_m)
+    if n < 2:
+        return []
+    caution_s = looks.caution_s
+    if straight and margins is None and n * (n - 1) // 2 <= em.SCALAR_PAIRS_UP_TO:
+        pairs = em.candidates_few(pos_m, vel_mps, caution_s, volume.reach_m())
+    elif straight or n > ALL_PAIRS_UP_TO:
+        pos = np.asarray(pos_m, dtype=float)
+        if straight or drone_paths is None:
+            vel, reach = np.asarray(vel_mps, dtype=float), volume.reach_m()
+        else:
+            vel = paths.velocities(drone_paths)
+            reach = _curved_reach(pos, vel, drone_paths, looks, volume)
+        if margins is not None:
+            reach += 2.0 * margins.max_reach_m(caution_s)
+        pairs = [tuple(p) for p in em.candidate_pairs(pos, vel, caution_s, reach).tolist()]
+    else:
+        pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+    known = set(pairs)
+    return pairs + [p for p in active if p not in known]
+
+
+def _curved_reach(pos, vel, drone_paths: paths.Paths, looks: Looks, volume) -> float:
+    times = knot_times(looks.warning_s, looks.caution_s)
+    straight = pos[:, None, :] + times[None, :, None] * vel[:, None]
+    stray = np.linalg.norm(paths.knots(drone_paths, times) - straight, axis=2).max(axis=1)
+    bound = paths.largest_accel(drone_paths) * np.diff(times).max() ** 2 / 8.0
+    return em.grown(volume, 2.0 * float(bound.max())).reach_m() + 2.0 * float(stray.max())
+
+
+def straight_predictions(pos_m, vel_mps, volume, windows, pairs,
+                         margins: em.Margins | None = None) -> list[list[PairPrediction]]:
+    """Constant velocity's prediction of each pair, per look-ahead in windows: on plain
+    floats for a few pairs without margins (the same numbers, daemon.model.em_scalar),
+    vectorised otherwise."""
+    if margins is None and len(pairs) <= em.SCALAR_PAIRS_UP_TO:
+        graded = em.predict_pairs_few(pos_m, vel_mps, volume, windows, pairs)[1]
+        return [[PairPrediction._make(row) for row in rows] for rows in graded]
+    pos, vel = np.asarray(pos_m, dtype=float), np.asarray(vel_mps, dtype=float)
+    idx = np.array(pairs, dtype=np.intp)
+    graded = em.predict_graded(pos[idx[:, 1]] - pos[idx[:, 0]], vel[idx[:, 1]] - vel[idx[:, 0]],
+                               volume, windows, None if margins is None else
+                               margins.for_pairs(idx))
+    return [rows_of(g) for g in graded]
+
+
+def curve_predictions(drone_paths: paths.Paths, pairs, volume, looks: Looks,
+                      margins: em.Margins | None = None
+                      ) -> tuple[list[PairPrediction], list[PairPrediction]]:
+    """Each pair's prediction along its relative path, at the caution and the warning
+    look-ahead: a polyline through the paths' knots, each piece's volume grown by the
+    chord bound of the two drones' accelerations over it (daemon.model.paths)."""
+    times = knot_times(looks.warning_s, looks.caution_s)
+    starts = paths.phase_starts(drone_paths)
+    at = paths.knots(drone_paths, times, starts)  # (N, T, 3)
+    accel, change = paths.piece_bends(drone_paths, times, starts)  # (N, K) each
+    i = np.array([p[0] for p in pairs])
+    j = np.array([p[1] for p in pairs])
+    deviation = paths.chord_bound(accel[j], accel[i], np.diff(times), change[j], change[i])
+    pair_margins = None if margins is None else margins.for_pairs(np.array(pairs, dtype=np.intp))
+    caution, warning = em.predict_polyline_graded(times, at[j] - at[i], deviation, volume,
+                                                  (times[-1], looks.warning_s), pair_margins)
+    return rows_of(caution), rows_of(warning)
+
+
+def rows_of(p: em.Prediction) -> list[PairPrediction]:
+    """A vectorised Prediction as one PairPrediction per pair, in plain floats."""
+    return [PairPrediction(bool(c), *rest) for c, *rest in zip(
+        p.conflict.tolist(), p.t_in_s.tolist(), p.t_out_s.tolist(), p.t_cpa_s.tolist(),
+        p.cpa_horizontal_m.tolist(), p.cpa_vertical_m.tolist())]
+
+
+def _either(curve: PairPrediction, cv: PairPrediction) -> PairPrediction:
+    """The curve's prediction, or constant velocity's where only it foresees a conflict
+    (its earlier entry where both do): the entry from constant velocity, the closest
+    approach from the curve."""
+    if cv.conflict and (not curve.conflict or cv.t_in_s < curve.t_in_s):
+        return PairPrediction(cv.conflict, cv.t_in_s, cv.t_out_s, *curve[3:])
+    return curve
+
+
+def _inside(warning: PairPrediction) -> bool:
+    """Inside the volume now: constant velocity's warning conflict starts at 0 (exact: no
+    polyline growth at t = 0)."""
+    return warning.conflict and warning.t_in_s == 0.0
