@@ -204,12 +204,24 @@ class ScanLoop:
         if mc.motion != "constant-velocity":
             drone_paths, _ = motion_models.drone_paths(ok, mc.motion, mc.manoeuvre_s,
                                                        mc.brake_mps2)
-            if self.draw_paths:
-                at = paths.knots(drone_paths, np.linspace(0.0, mc.lookahead_s, PATH_POINTS))
-                self._paths_m = tuple((t.name, tuple(map(tuple, xy.round(2).tolist())))
-                                      for t, xy in zip(ok, at[:, :, :2]))
-        return pipeline.predict_pairs(pos, vel, drone_paths, self.volume, self.looks, active,
-                                      drone_margins(self.config, ok))
+        out = pipeline.predict_pairs(pos, vel, drone_paths, self.volume, self.looks, active,
+                                     drone_margins(self.config, ok))
+        if self.draw_paths and drone_paths is not None:
+            self._paths_m = _drawn(ok, drone_paths, out, mc.lookahead_s)
+        return out.pairs
+
+
+def _drawn(ok: list[TrackState], drone_paths, out: pipeline.ScanOutlook, lookahead_s: float):
+    """Each drone's predicted path over the warning look-ahead as PATH_POINTS (east,
+    north) points, for the plan view: the pipeline's own knots where it computed them."""
+    times = np.linspace(0.0, lookahead_s, PATH_POINTS)
+    if (out.knots_m is not None and out.knot_times_s is not None
+            and np.array_equal(out.knot_times_s[:PATH_POINTS], times)):
+        at = out.knots_m[:, :PATH_POINTS]
+    else:
+        at = paths.knots(drone_paths, times)
+    return tuple((t.name, tuple(map(tuple, xy.round(2).tolist())))
+                 for t, xy in zip(ok, at[:, :, :2]))
 
 
 def looks(config: Config) -> pipeline.Looks:

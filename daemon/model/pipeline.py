@@ -57,6 +57,17 @@ class PairOutlook:
 
 
 @dataclass(frozen=True)
+class ScanOutlook:
+    """All a scan's pipeline predicts: each candidate pair's outlook and, where the paths
+    were curved, each drone's predicted position (N, T, 3) at knot_times_s (T,) from now
+    (None when every path was straight on)."""
+
+    pairs: list[PairOutlook]
+    knot_times_s: np.ndarray | None = None
+    knots_m: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
 class Looks:
     """A scan's look-aheads (s), as the level table names them: caution, warning, and
     constant velocity's own ones (caution: the caution look-ahead; warning: reaction_s,
@@ -76,7 +87,7 @@ def knot_times(warning_s: float, caution_s: float) -> np.ndarray:
 
 
 def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks: Looks,
-                  active=(), margins: em.Margins | None = None) -> list[PairOutlook]:
+                  active=(), margins: em.Margins | None = None) -> ScanOutlook:
     """Every candidate pair's outlook. pos_m, vel_mps: per drone (east, north, up) now;
     drone_paths: their predicted paths (daemon.model.motion_models), None when every drone
     flies straight on (constant velocity); active: pairs (i, j) to predict whatever the
@@ -85,20 +96,25 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks
     straight = drone_paths is None or paths.straight(drone_paths)
     pairs = candidates(pos_m, vel_mps, drone_paths, straight, looks, volume, active, margins)
     if not pairs:
-        return []
+        return ScanOutlook([])
     if straight:  # constant velocity's test is the answer (reaction_s <= warning_s)
         caution, warning = straight_predictions(
             pos_m, vel_mps, volume, (looks.caution_s, looks.warning_s), pairs, margins)
-        return [PairOutlook(p, c, w, _inside(w)) for p, c, w in zip(pairs, caution, warning)]
+        return ScanOutlook([PairOutlook(p, c, w, _inside(w))
+                            for p, c, w in zip(pairs, caution, warning)])
     cv_caution, cv_warning, cv_reaction = straight_predictions(
         pos_m, vel_mps, volume, (looks.caution_s, looks.warning_s, looks.reaction_s), pairs,
         margins)
     assert drone_paths is not None  # not straight
-    curve_caution, curve_warning = curve_predictions(drone_paths, pairs, volume, looks,
-                                                     margins)
-    return [PairOutlook(p, _either(cc, c), _either(cw, r), _inside(w))  # inside: exact
-            for p, cc, c, cw, r, w in zip(pairs, curve_caution, cv_caution, curve_warning,
-                                          cv_reaction, cv_warning)]
+    times = knot_times(looks.warning_s, looks.caution_s)
+    starts = paths.phase_starts(drone_paths)
+    at = paths.knots(drone_paths, times, starts)  # (N, T, 3)
+    curve_caution, curve_warning = curve_predictions(drone_paths, times, starts, at, pairs,
+                                                     volume, looks, margins)
+    return ScanOutlook(
+        [PairOutlook(p, _either(cc, c), _either(cw, r), _inside(w))  # inside: exact
+         for p, cc, c, cw, r, w in zip(pairs, curve_caution, cv_caution, curve_warning,
+                                       cv_reaction, cv_warning)], times, at)
 
 
 def candidates(pos_m, vel_mps, drone_paths: paths.Paths | None, straight: bool, looks: Looks,
@@ -155,15 +171,13 @@ def straight_predictions(pos_m, vel_mps, volume, windows, pairs,
     return [rows_of(g) for g in graded]
 
 
-def curve_predictions(drone_paths: paths.Paths, pairs, volume, looks: Looks,
-                      margins: em.Margins | None = None
+def curve_predictions(drone_paths: paths.Paths, times, starts, at, pairs, volume,
+                      looks: Looks, margins: em.Margins | None = None
                       ) -> tuple[list[PairPrediction], list[PairPrediction]]:
     """Each pair's prediction along its relative path, at the caution and the warning
-    look-ahead: a polyline through the paths' knots, each piece's volume grown by the
-    chord bound of the two drones' accelerations over it (daemon.model.paths)."""
-    times = knot_times(looks.warning_s, looks.caution_s)
-    starts = paths.phase_starts(drone_paths)
-    at = paths.knots(drone_paths, times, starts)  # (N, T, 3)
+    look-ahead: a polyline through the paths' knots `at` (N, T, 3) at `times` (from
+    knot_times; starts: paths.phase_starts), each piece's volume grown by the chord bound
+    of the two drones' accelerations over it (daemon.model.paths)."""
     accel, change = paths.piece_bends(drone_paths, times, starts)  # (N, K) each
     i = np.array([p[0] for p in pairs])
     j = np.array([p[1] for p in pairs])

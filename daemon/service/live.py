@@ -85,7 +85,9 @@ class Service:
 
     def _configure(self, config: Config):
         self.config = config
-        self.loop = ScanLoop([d.name for d in config.drones], config)
+        # Predicted paths are drawn only for a dashboard (on_scan): not in a headless service.
+        self.loop = ScanLoop([d.name for d in config.drones], config,
+                             draw_paths=self.on_scan is not None)
         self._tracked = set(self.loop.tracks())
         self.notifier = OperatorNotifier(config.output, self.loop.names)
         self.eventlog = EventLog(config.service.events_file)
