@@ -9,7 +9,7 @@ For each estimator (difference, reported, filtered) it reports
 2. the alerting outcome of a replay with the acceptance volume (ellipsoid
    5 m / 2 m, p = 10 s): warning lead time before the measured closest approach
    for conflict scenarios, and warnings raised on safe ones (false alerts).
-Prints a markdown table for the README.
+Prints a markdown table for docs/design/telemetry-to-alerts.md.
 """
 
 from __future__ import annotations

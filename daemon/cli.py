@@ -557,6 +557,29 @@ def cmd_check_config(args) -> int:
     return EXIT_OK
 
 
+def reference_markdown() -> str:
+    """The command-line reference (docs/reference/cli.md), from the parser's own help at 100
+    columns: `python docs/generate.py` writes it, tests/test_docs.py checks it is current."""
+    previous = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = "100"
+    try:
+        parser = build_parser()
+        out = ["# Command-line reference", "",
+               "Generated from `daemon/cli.py` by `python docs/generate.py`; do not edit by "
+               "hand. `uav-stca` and `python -m daemon` are the same program.", "",
+               "```text", parser.format_help().rstrip(), "```", ""]
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        for name, command in sub.choices.items():
+            out += [f"## `uav-stca {name}`", "", "```text", command.format_help().rstrip(),
+                    "```", ""]
+        return "\n".join(out)
+    finally:
+        if previous is None:
+            del os.environ["COLUMNS"]
+        else:
+            os.environ["COLUMNS"] = previous
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)

@@ -30,35 +30,42 @@ class ConfigError(ValueError):
         return ConfigError, (self.problems,)
 
 
-def _num(default, lo, hi, unit="", optional=False):
+def _num(default, lo, hi, unit="", optional=False, doc=""):
     return field(default=default, metadata={"kind": "num", "range": (lo, hi), "unit": unit,
-                                            "optional": optional})
+                                            "optional": optional, "doc": doc})
 
 
-def _int(default, lo, hi):
-    return field(default=default, metadata={"kind": "int", "range": (lo, hi), "unit": ""})
+def _int(default, lo, hi, optional=False, doc=""):
+    return field(default=default, metadata={"kind": "int", "range": (lo, hi), "unit": "",
+                                            "optional": optional, "doc": doc})
 
 
-def _choice(default, *choices):
-    return field(default=default, metadata={"kind": "choice", "choices": choices})
+def _choice(default, *choices, doc=""):
+    return field(default=default, metadata={"kind": "choice", "choices": choices, "doc": doc})
 
 
-def _bool(default):
-    return field(default=default, metadata={"kind": "bool"})
+def _bool(default, doc=""):
+    return field(default=default, metadata={"kind": "bool", "doc": doc})
 
 
-def _str(default=None, optional=False):
-    return field(default=default, metadata={"kind": "str", "optional": optional})
+def _str(default=None, optional=False, doc=""):
+    return field(default=default, metadata={"kind": "str", "optional": optional, "doc": doc})
 
 
 @dataclass(frozen=True)
 class SiteConfig:
     """Origin of the local ENU frame; without one, the first valid fix is used."""
 
-    origin_lat_deg: float | None = _num(None, -90, 90, "deg", optional=True)
-    origin_lon_deg: float | None = _num(None, -180, 180, "deg", optional=True)
-    origin_alt_m: float | None = _num(None, -500, 9000, "m MSL", optional=True)
-    altitude_source: str = _choice("msl", "msl", "relative")
+    origin_lat_deg: float | None = _num(None, -90, 90, "deg", optional=True,
+        doc=("latitude of the local frame's origin (WGS-84); give all three origin keys or none "
+             "(none: the first valid fix of any drone)"))
+    origin_lon_deg: float | None = _num(None, -180, 180, "deg", optional=True,
+        doc="longitude of the origin")
+    origin_alt_m: float | None = _num(None, -500, 9000, "m MSL", optional=True,
+        doc="altitude of the origin above mean sea level")
+    altitude_source: str = _choice("msl", "msl", "relative",
+        doc=("heights from GLOBAL_POSITION_INT alt (MSL) or relative_alt (above home: right when "
+             "every home is on one floor level)"))
 
 
 @dataclass(frozen=True)
@@ -66,97 +73,144 @@ class ModelConfig:
     """The pair's conflict volume, the warning look-ahead p, and how drones' paths are
     predicted over it (daemon.model.motion_models)."""
 
-    shape: str = _choice("ellipsoid", "ellipsoid", "cylinder")
-    horizontal_m: float = _num(5.0, 0.1, 1000, "m")
-    vertical_m: float = _num(2.0, 0.1, 1000, "m")
-    lookahead_s: float = _num(10.0, 0.5, 300, "s")
-    motion: str = _choice("manoeuvre+intent", *MOTIONS)
-    manoeuvre_s: float = _num(1.0, 0, 60, "s")
-    reaction_s: float = _num(1.0, 0, 60, "s")
-    brake_mps2: float = _num(2.5, 0.5, 20, "m/s²")
+    shape: str = _choice("ellipsoid", "ellipsoid", "cylinder",
+        doc=("the pair's conflict volume: the paper's ellipsoid (eq. 9, closed) or the STCA "
+             "cylinder (eq. 1, open)"))
+    horizontal_m: float = _num(5.0, 0.1, 1000, "m",
+        doc="ellipsoid semi-axis a / cylinder radius HM")
+    vertical_m: float = _num(2.0, 0.1, 1000, "m",
+        doc="ellipsoid semi-axis c / cylinder half-height VM")
+    lookahead_s: float = _num(10.0, 0.5, 300, "s", doc="the warning look-ahead p")
+    motion: str = _choice("manoeuvre+intent", *MOTIONS,
+        doc=("how each drone's path is predicted: constant velocity (the paper's straight line), "
+             "constant acceleration, coordinated turn, manoeuvre (turn or speed change, whichever "
+             "dominates), each also +intent (the autopilot's own target, read passively)"))
+    manoeuvre_s: float = _num(1.0, 0, 60, "s", doc="how long a measured speed change is carried on")
+    reaction_s: float = _num(1.0, 0, 60, "s",
+        doc=("a warning constant velocity gives with less than this to go is raised whatever the "
+             "model; at most lookahead_s"))
+    brake_mps2: float = _num(2.5, 0.5, 20, "m/s²",
+        doc=("how hard a drone brakes to stop at its target (ArduCopter's WPNAV_ACCEL); a claimed "
+             "stop needing more than 1.5 times this is not believed"))
 
 
 @dataclass(frozen=True)
 class ScanConfig:
     """t0, the interval between predictions."""
 
-    interval_s: float = _num(0.25, 0.02, 10, "s")
+    interval_s: float = _num(0.25, 0.02, 10, "s",
+        doc="t0, the time between two scans (predictions of every pair)")
 
 
 @dataclass(frozen=True)
 class TrackerConfig:
     """How plots become tracks: velocity estimate, rejection limits, uncertainty."""
 
-    velocity: str = _choice("filtered", "difference", "reported", "filtered")
-    stale_after_s: float = _num(3.0, 0.2, 600, "s")
-    max_speed_mps: float = _num(30.0, 1, 300, "m/s")
-    jump_tolerance_m: float = _num(2.0, 0, 1000, "m")
-    reboot_backstep_s: float = _num(2.0, 0.1, 3600, "s")
-    max_range_m: float = _num(20000.0, 10, 1e6, "m")
-    position_sigma_h_m: float = _num(1.0, 0.01, 100, "m")
-    position_sigma_v_m: float = _num(1.5, 0.01, 100, "m")
-    velocity_sigma_mps: float = _num(0.3, 0.01, 50, "m/s")
-    range_error_m: float = _num(3.0, 0.1, 100, "m")
-    accel_sigma_mps2: float = _num(5.0, 0.01, 100, "m/s²")
-    motion_estimator: str = _choice("window", "window", "imm")
+    velocity: str = _choice("filtered", "difference", "reported", "filtered",
+        doc=("velocity estimate: difference of plots (paper eq. 11-12), the autopilot's reported "
+             "vx/vy/vz, or a Kalman filter over both"))
+    stale_after_s: float = _num(3.0, 0.2, 600, "s", doc="no plot for this long: the track is lost")
+    max_speed_mps: float = _num(30.0, 1, 300, "m/s",
+        doc="faster reported or implied motion is rejected")
+    jump_tolerance_m: float = _num(2.0, 0, 1000, "m",
+        doc="slack on the implied-speed test, for GPS noise")
+    reboot_backstep_s: float = _num(2.0, 0.1, 3600, "s",
+        doc="the autopilot's time_boot going back further than this is a reboot")
+    max_range_m: float = _num(20000.0, 10, 1e6, "m",
+        doc="plots further than this from the origin are rejected")
+    position_sigma_h_m: float = _num(1.0, 0.01, 100, "m",
+        doc="1-sigma horizontal position error when the drone sends no GPS_RAW_INT accuracy")
+    position_sigma_v_m: float = _num(1.5, 0.01, 100, "m", doc="the same, vertical")
+    velocity_sigma_mps: float = _num(0.3, 0.01, 50, "m/s", doc="the same, velocity")
+    range_error_m: float = _num(3.0, 0.1, 100, "m",
+        doc="GPS range error that multiplies HDOP/VDOP when h_acc/v_acc are not sent")
+    accel_sigma_mps2: float = _num(5.0, 0.01, 100, "m/s²",
+        doc=("unmodelled acceleration, for the filtered estimator and the growth of a stale plot's"
+             " uncertainty"))
+    motion_estimator: str = _choice("window", "window", "imm",
+        doc=("acceleration and turn rate for [model] motion: least squares over 2 s (window) or an"
+             " interacting multiple model (imm)"))
 
 
 @dataclass(frozen=True)
 class MarginsConfig:
     """Error margins (paper eq. 3): volumes inflated by z x the tracks' sigmas."""
 
-    enabled: bool = _bool(False)
-    z: float = _num(2.0, 0, 10)
-    deviation_h_mps: float = _num(0.0, 0, 50, "m/s")
-    deviation_v_mps: float = _num(0.0, 0, 50, "m/s")
+    enabled: bool = _bool(False,
+        doc="inflate every volume by the tracks' uncertainty (paper eq. 3)")
+    z: float = _num(2.0, 0, 10, doc="z-score applied to each drone's 1-sigma errors")
+    deviation_h_mps: float = _num(0.0, 0, 50, "m/s",
+        doc="per drone, horizontal deviation growth O(t)/t")
+    deviation_v_mps: float = _num(0.0, 0, 50, "m/s", doc="the same, vertical")
 
 
 @dataclass(frozen=True)
 class AlertsConfig:
     """Graded alerts and their hysteresis (M of N scans to raise, a hold to lower)."""
 
-    caution_lookahead_s: float = _num(20.0, 0.5, 600, "s")
-    raise_scans: int = _int(2, 1, 100)
-    window_scans: int = _int(3, 1, 100)
-    hold_s: float = _num(2.0, 0, 600, "s")
-    ground_height_m: float = _num(0.5, 0, 100, "m")
+    caution_lookahead_s: float = _num(20.0, 0.5, 600, "s",
+        doc="the caution look-ahead; at least [model] lookahead_s")
+    raise_scans: int = _int(2, 1, 100,
+        doc=("scans that must call for a level, out of window_scans, to raise it; at most "
+             "window_scans"))
+    window_scans: int = _int(3, 1, 100, doc="the recent scans raise_scans counts in")
+    hold_s: float = _num(2.0, 0, 600, "s",
+        doc="a level is lowered or cleared after this long without a scan calling for it")
+    ground_height_m: float = _num(0.5, 0, 100, "m",
+        doc=("a drone below this height above its home and slower than 1 m/s is on the ground; a "
+             "pair with both on the ground is not alerted (0: off)"))
 
 
 @dataclass(frozen=True)
 class OutputConfig:
     """What the daemon sends back into each drone's link for its operator."""
 
-    statustext: bool = _bool(True)
-    identity: str = _choice("vehicle", "vehicle", "daemon")
-    sysid: int = _int(250, 1, 255)
-    compid: int = _int(196, 1, 255)
-    repeat_s: float = _num(5.0, 0.5, 600, "s")
-    max_per_s: int = _int(4, 1, 50)
-    collision: bool = _bool(False)
-    adsb_vehicle: bool = _bool(False)
+    statustext: bool = _bool(True,
+        doc=("send STATUSTEXT alerts into each drone's link, e.g. CONFLICT bravo 4s 12m 2 o'clock "
+             "2m above"))
+    identity: str = _choice("vehicle", "vehicle", "daemon",
+        doc=("send as the drone's own sysid with compid (QGroundControl shows it), or as "
+             "sysid/compid (impersonates nothing)"))
+    sysid: int = _int(250, 1, 255, doc="the daemon's own system id (identity daemon)")
+    compid: int = _int(196, 1, 255,
+        doc="the daemon's component id (both identities; 196 is MAV_COMP_ID_OBSTACLE_AVOIDANCE)")
+    repeat_s: float = _num(5.0, 0.5, 600, "s", doc="repeat an active alert this often")
+    max_per_s: int = _int(4, 1, 50, doc="most messages per link per second, level changes first")
+    collision: bool = _bool(False,
+        doc="also send COLLISION (#247, action REPORT) with the threat level")
+    adsb_vehicle: bool = _bool(False,
+        doc="also send ADSB_VEHICLE (#246) for the other drone (map traffic)")
 
 
 @dataclass(frozen=True)
 class ServiceConfig:
     """The running service: the event file."""
 
-    events_file: str | None = _str(optional=True)
+    events_file: str | None = _str(optional=True,
+        doc="append every event to this file as a JSON line (none: no file)")
 
 
 @dataclass(frozen=True)
 class DroneConfig:
     """One drone's link: its name and a pymavlink connection string."""
 
-    name: str = _str()
-    url: str | None = _str(optional=True)
-    sysid: int | None = field(default=None, metadata={"kind": "int", "range": (1, 255),
-                                                      "unit": "", "optional": True})
-    compid: int | None = field(default=None, metadata={"kind": "int", "range": (0, 255),
-                                                       "unit": "", "optional": True})
-    baud: int = _int(57600, 1200, 4_000_000)
-    position_rate_hz: float = _num(0.0, 0, 50, "Hz")
-    signing_key: str | None = _str(optional=True)
-    require_signed: bool = _bool(False)
+    name: str = _str(doc="the drone's name, shown to operators; unique")
+    url: str | None = _str(optional=True,
+        doc=("pymavlink connection string: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, "
+             "tcpin:HOST:PORT or a serial device path; drones sharing one url share one "
+             "connection, told apart by sysid"))
+    sysid: int | None = _int(None, 1, 255, optional=True,
+        doc="the autopilot's system id to listen to (default: the first autopilot heard)")
+    compid: int | None = _int(None, 0, 255, optional=True, doc="its component id, likewise")
+    baud: int = _int(57600, 1200, 4_000_000, doc="serial devices only")
+    position_rate_hz: float = _num(0.0, 0, 50, "Hz",
+        doc=("ask for GLOBAL_POSITION_INT (and the intent messages) at this rate with "
+             "SET_MESSAGE_INTERVAL, the one command ever sent (0: never ask)"))
+    signing_key: str | None = _str(optional=True,
+        doc=("MAVLink 2 signing: 64 hex digits, or a passphrase (its SHA-256, as MAVProxy's "
+             "signing setup); signs what the daemon sends"))
+    require_signed: bool = _bool(False,
+        doc="drop unsigned or badly signed input (needs signing_key)")
 
 
 SECTIONS = {
@@ -380,3 +434,68 @@ def with_overrides(config: Config, overrides: dict[tuple[str, str], object]) -> 
     data["drones"] = [{k: v for k, v in dataclasses.asdict(d).items() if v is not None}
                       for d in config.drones]
     return config_from_dict(data)
+
+
+# --- the configuration reference (docs/reference/configuration.md) ---------------------
+
+
+def _default_text(f: dataclasses.Field) -> str:
+    if f.default is None or f.default is dataclasses.MISSING:
+        return "none" if f.metadata.get("optional") else "required"
+    if isinstance(f.default, bool):
+        return "true" if f.default else "false"
+    if isinstance(f.default, str):
+        return f'"{f.default}"'
+    return f"{f.default:g}" if isinstance(f.default, float) else str(f.default)
+
+
+def _accepts_text(meta: dict) -> str:
+    kind = meta["kind"]
+    if kind in ("num", "int"):
+        lo, hi = meta["range"]
+        what = "number" if kind == "num" else "integer"
+        unit = f" {meta['unit']}" if meta.get("unit") else ""
+        return f"{what} in [{lo:g}, {hi:g}]{unit}"
+    if kind == "choice":
+        return " \\| ".join(f'"{c}"' for c in meta["choices"])
+    return {"bool": "true \\| false", "str": "non-empty string"}[kind]
+
+
+def reference_markdown() -> str:
+    """The configuration reference, generated from each key's own metadata above (and the
+    alert levels from alerts.levels) by `python docs/generate.py`; tests/test_docs.py fails
+    when the committed docs/reference/configuration.md is not what this returns."""
+    from alerts import levels
+
+    out = ["# Configuration reference", "",
+           "Generated from `daemon/config.py` by `python -m daemon.config`; do not edit by "
+           "hand. A TOML file; `uav-stca check-config FILE` validates one (each problem names "
+           "the key and its accepted range; unknown keys are errors). Units are SI, the frame "
+           "ENU about the site origin. `configs/uav-stca.example.toml` is a commented example.",
+           ""]
+    tables = [(f"[{name}]", cls) for name, cls in SECTIONS.items()] + [("[[drones]]",
+                                                                        DroneConfig)]
+    for title, cls in tables:
+        out += [f"## `{title}`", "", (cls.__doc__ or "").strip().replace("\n    ", " "), "",
+                "| key | accepts | default | meaning |", "|---|---|---|---|"]
+        for f in dataclasses.fields(cls):
+            out.append(f"| `{f.name}` | {_accepts_text(f.metadata)} | {_default_text(f)} | "
+                       f"{f.metadata['doc']} |")
+        out.append("")
+    out += ["## Checks across keys", "",
+            "- `[alerts] caution_lookahead_s` >= `[model] lookahead_s`",
+            "- `[model] reaction_s` <= `[model] lookahead_s`",
+            "- `[alerts] raise_scans` <= `[alerts] window_scans`",
+            "- `[site] origin_lat_deg`, `origin_lon_deg`, `origin_alt_m`: all three or none",
+            "- `[[drones]]`: names unique; `require_signed` needs `signing_key`; drones sharing "
+            "a url each give their own `sysid` and the same `baud`, `signing_key`, "
+            "`require_signed`; two urls may not listen on one port",
+            "", "## Alert levels", "",
+            "What each level looks ahead and what raises it (`alerts/levels.py`, read by the "
+            "scan, the alert engine and the operator's messages).", "",
+            "| level | look-ahead | constant velocity always raises it within | notice starts | "
+            "severity | raised by |", "|---|---|---|---|---|---|"]
+    for level in levels.TABLE:
+        out.append(f"| {level.name} | `{level.lookahead}` | `{level.constant_velocity}` | "
+                   f"`{level.prefix}` | {level.severity} | {level.raised_by} |")
+    return "\n".join(out) + "\n"

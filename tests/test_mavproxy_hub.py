@@ -6,7 +6,7 @@ Topology: vehicle --udp--> MAVProxy master; MAVProxy --out--> daemon and
 --out only to its master, so the daemon's STATUSTEXT reaches the vehicle (and
 MAVProxy's tlog) but not a ground station on another --out. ArduPilot does not
 send a broadcast back on the link it came from, so with this topology the
-operator does not see the alert; README's compatibility table says so and
+operator does not see the alert; the compatibility table (docs/guide/run.md) says so and
 what to do instead. This test pins down that behaviour.
 """
 

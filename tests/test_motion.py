@@ -27,7 +27,7 @@ def feed(est, accel, seconds=6.0, noise=0.05, rate_hz=10.0, seed=1, v0=(2.0, 0.0
 @pytest.mark.parametrize("kind", ESTIMATORS)
 def test_a_steady_acceleration_is_found(kind):
     m = feed(make_motion_filter(kind), (0.8, -0.4, 0.5))
-    # The IMM mixes in its straight-flight model's zero: it lags (README: measured).
+    # The IMM mixes in its straight-flight model's zero: it lags (measured: docs/design/).
     assert m.accel_mps2 == pytest.approx((0.8, -0.4, 0.5), abs=0.15 if kind == "window" else 0.3)
     assert m.manoeuvre_p > 0.9
 

@@ -1,6 +1,6 @@
 """Events as JSON objects (one per line) and as readable lines.
 
-The JSON schema is the product's interface (README: "Event schema"); replay
+The JSON schema is the product's interface (docs/reference/events.md); replay
 and the live service print the same objects. Floats are rounded to mm / ms so
 that the same input always gives byte-identical output.
 """
