@@ -91,6 +91,23 @@ def test_a_full_disk_under_the_event_file_does_not_stop_alerting():
     assert any(t.startswith("CONFLICT alpha") for t in b.texts())
 
 
+def head_on_through_the_service():
+    """Two drones closing head-on through a running service, until its first alert;
+    returns (the service, whether its loop was still running then, its links' statuses
+    then)."""
+    ports = [free_udp_port(), free_udp_port()]
+    doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}"},
+                      {"name": "bravo", "url": f"udpin:127.0.0.1:{ports[1]}"}],
+           "scan": {"interval_s": 0.1}}
+    a = SyntheticVehicle(("127.0.0.1", ports[0]), (-40, 0, 10), (5, 0, 0), sysid=1)
+    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (-5, 0, 0), sysid=2)
+    with ServiceThread(doc) as st:
+        a.start(), b.start()
+        assert st.wait_for(lambda: any(e.event == "alert" for e in st.events()), 15)
+        a.stop(), b.stop()
+        return st.service, st.thread.is_alive(), st.service.link_statuses()
+
+
 @pytest.mark.slow
 def test_a_bug_handling_one_message_neither_reconnects_the_link_nor_stops_the_service(
         monkeypatch, caplog):
@@ -109,17 +126,8 @@ def test_a_bug_handling_one_message_neither_reconnects_the_link_nor_stops_the_se
         return real(msg)
 
     monkeypatch.setattr(daemon.mav.links, "decode", flaky)
-    ports = [free_udp_port(), free_udp_port()]
-    doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}"},
-                      {"name": "bravo", "url": f"udpin:127.0.0.1:{ports[1]}"}],
-           "scan": {"interval_s": 0.1}}
-    a = SyntheticVehicle(("127.0.0.1", ports[0]), (-40, 0, 10), (5, 0, 0), sysid=1)
-    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (-5, 0, 0), sysid=2)
-    with ServiceThread(doc) as st:
-        a.start(), b.start()
-        assert st.wait_for(lambda: any(e.event == "alert" for e in st.events()), 15)
-        a.stop(), b.stop()
-        links = st.service.link_statuses()
+    _, _, links = head_on_through_the_service()
+    assert len(links) == 2
     assert all(s.counts.get("internal_errors", 0) >= 1 for s in links)
     assert all(s.counts.get("link_failures", 0) == 0 for s in links)
     assert "the link goes on" in caplog.text
@@ -138,14 +146,5 @@ def test_a_bug_feeding_the_scan_loop_does_not_stop_the_service(monkeypatch):
         return real(self, name, obs, arrival_s)
 
     monkeypatch.setattr(Loop, "feed", flaky)
-    ports = [free_udp_port(), free_udp_port()]
-    doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}"},
-                      {"name": "bravo", "url": f"udpin:127.0.0.1:{ports[1]}"}],
-           "scan": {"interval_s": 0.1}}
-    a = SyntheticVehicle(("127.0.0.1", ports[0]), (-40, 0, 10), (5, 0, 0), sysid=1)
-    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (-5, 0, 0), sysid=2)
-    with ServiceThread(doc) as st:
-        a.start(), b.start()
-        assert st.wait_for(lambda: any(e.event == "alert" for e in st.events()), 15)
-        a.stop(), b.stop()
-        assert st.thread.is_alive() and st.service.internal_errors >= 1
+    service, alive, _ = head_on_through_the_service()
+    assert alive and service.internal_errors >= 1

@@ -18,7 +18,7 @@ from pathlib import Path
 import pymap3d
 import pytest
 
-from daemon.mav.links import signing_key
+from daemon.mav.signing import signing_key
 from daemon.offline.demo import head_on_cpa_unix
 from daemon.offline.demo import players as head_on_players
 from tests.hostile import Flood, Hostile

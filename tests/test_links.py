@@ -10,7 +10,8 @@ import pytest
 
 from daemon.config import DroneConfig
 from daemon.mav.dialect import mavlink
-from daemon.mav.links import Link, signing_key
+from daemon.mav.links import Link
+from daemon.mav.signing import signing_key
 from daemon.tracking.observations import ModeReport, Plot
 from tests.live_helpers import ServiceThread, SyntheticVehicle, free_tcp_port, free_udp_port
 from tests.mavlink_fixtures import gpi, heartbeat, packed
@@ -220,7 +221,8 @@ def test_position_rate_is_requested_from_the_locked_autopilot_only(motion, inter
 def test_a_badly_signed_frame_from_the_future_does_not_deafen_a_signed_link():
     """pymavlink records a stream's timestamp before checking the signature; one
     forged frame with a late timestamp then makes every genuine frame "old"."""
-    from daemon.mav.links import parse_datagram, verify_signature_first
+    from daemon.mav.links import parse_datagram
+    from daemon.mav.signing import verify_signature_first
 
     key, forged_key = signing_key("hangar-7 secret"), bytes(32)
 

@@ -19,12 +19,9 @@ keeps a partial frame across reads).
 
 from __future__ import annotations
 
-import hashlib
-import hmac
 import logging
 import queue
 import select
-import struct
 import threading
 import time
 from collections import Counter
@@ -33,6 +30,7 @@ from dataclasses import dataclass
 from daemon.config import DroneConfig
 from daemon.mav.decode import decode
 from daemon.mav.dialect import mavlink, mavutil
+from daemon.mav.signing import signing_timestamp, verify_signature_first
 from daemon.mav.source import SourceFilter
 
 log = logging.getLogger("uav_stca.links")
@@ -46,18 +44,6 @@ OUTBOX_SIZE = 256
 READ_TIMEOUT_S = 0.2
 UDP_SCHEMES = ("udpin:", "udpout:", "udp:", "udpbcast:")
 URL_SCHEMES = UDP_SCHEMES + ("tcp:", "tcpin:")
-
-
-def signing_key(text: str) -> bytes:
-    """A 32-byte MAVLink 2 secret key: 64 hex digits as they are, else the
-    SHA-256 of the passphrase (as MAVProxy's `signing setup` does)."""
-    try:
-        raw = bytes.fromhex(text)
-        if len(raw) == 32:
-            return raw
-    except ValueError:
-        pass
-    return hashlib.sha256(text.encode()).digest()
 
 
 @dataclass(frozen=True)
@@ -119,7 +105,7 @@ class Link:
         if key is not None:
             self._encoder.signing.secret_key = key
             self._encoder.signing.sign_outgoing = True
-            self._encoder.signing.timestamp = _signing_timestamp()
+            self._encoder.signing.timestamp = signing_timestamp()
         self._outbox: queue.Queue = queue.Queue(maxsize=OUTBOX_SIZE)
         self._conn = None
         self._conn_lock = threading.Lock()
@@ -397,39 +383,6 @@ def _read_chunk(conn, kind: str) -> bytes:
     return data
 
 
-SIGNATURE_TIMESTAMP = struct.Struct("<IH")  # 48-bit little-endian, 10 µs units
-NEW_STREAM_SLACK = 6000 * 1000  # a new stream may be one minute behind our timestamp
-
-
-def verify_signature_first(mav):
-    """Check a frame's signature before its timestamp.
-
-    pymavlink (2.4.x) records a stream's timestamp before it checks the signature,
-    so one badly signed frame with a future timestamp makes every genuine frame of
-    that stream "old" and the link goes deaf: a denial of service by anyone who
-    can send to it. Here the timestamp is recorded only for a valid signature.
-    """
-    signing = mav.signing
-
-    def check_signature(msgbuf, src_system, src_component) -> bool:
-        digest = hashlib.sha256(signing.secret_key + bytes(msgbuf[:-6])).digest()[:6]
-        if not hmac.compare_digest(digest, bytes(msgbuf[-6:])):
-            return False
-        low, high = SIGNATURE_TIMESTAMP.unpack(bytes(msgbuf[-12:-6]))
-        timestamp = low + (high << 32)
-        stream = (msgbuf[-13], src_system, src_component)
-        last = signing.stream_timestamps.get(stream)
-        if last is not None and timestamp <= last:
-            return False  # a replay
-        if last is None and timestamp + NEW_STREAM_SLACK < signing.timestamp:
-            return False  # a new stream from the past: a replay
-        signing.stream_timestamps[stream] = timestamp
-        signing.timestamp = max(signing.timestamp, timestamp)
-        return True
-
-    mav.check_signature = check_signature
-
-
 def parse_datagram(mav, data: bytes) -> list:
     """The messages of one UDP datagram (BAD_DATA for what is not a frame). A
     datagram holds whole frames, so a partial frame at its end is garbage and is
@@ -446,8 +399,3 @@ def _reset_parser(mav):
     mav.buf_index = 0
     mav.expected_length = mavlink.HEADER_LEN_V1 + 2
     mav.have_prefix_error = False
-
-
-def _signing_timestamp() -> int:
-    """MAVLink 2 signing time: 10 µs units since 2015-01-01."""
-    return int((time.time() - 1_420_070_400) * 100_000)

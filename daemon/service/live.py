@@ -23,8 +23,9 @@ from collections import Counter
 from alerts.operator import OperatorNotifier
 from daemon.config import Config, load_config
 from daemon.mav.dialect import mavlink
-from daemon.mav.links import Link, signing_key
+from daemon.mav.links import Link
 from daemon.mav.outbound import adsb_vehicle_message, collision_message, statustext_messages
+from daemon.mav.signing import signing_key
 from daemon.scan import ScanLoop, ScanResult
 from daemon.service.eventlog import EventLog
 from daemon.service.events import event_to_dict, event_to_text, summary_dict, to_json
