@@ -11,8 +11,8 @@ from daemon.config import config_from_dict
 from daemon.mav.dialect import mavlink
 from daemon.mav.links import Link, parse_datagram
 from daemon.service.live import Service
+from tests.import_graph import ROOT, layer, module_name
 from tests.mavlink_fixtures import ORIGIN, gpi, packed
-from tests.test_layers import ROOT, layer, module_name
 
 DOC = {"site": dict(zip(("origin_lat_deg", "origin_lon_deg", "origin_alt_m"), ORIGIN)),
        "alerts": {"raise_scans": 1, "window_scans": 1},

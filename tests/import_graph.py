@@ -1,0 +1,104 @@
+"""The project's import graph, read from the source (every import, at module level or inside
+a function), and the rooms of the house bottom up (daemon/__init__.py says what each is).
+Used by tests/test_layers.py and tests/test_message_path.py."""
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("daemon", "alerts", "sitl_scenarios")
+
+# Bottom up: a module may import its own room and the rooms below it, never one above.
+LAYERS = (
+    ("alerts",),
+    ("daemon.model",),
+    ("daemon.em", "daemon.config"),
+    ("daemon.tracking",),
+    ("daemon.mav",),
+    ("daemon.scan",),
+    ("daemon.service",),
+    ("daemon.offline",),
+    ("daemon.dashboard",),
+    ("daemon.cli", "daemon.__main__"),
+    ("sitl_scenarios",),
+)
+BASE = ("daemon",)  # daemon/__init__.py: the version and the moved-module names, no imports
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def project_modules() -> dict[str, Path]:
+    return {module_name(p): p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")}
+
+
+def imports_of(path: Path, name: str, known) -> set[str]:
+    """The project modules a file imports (resolving `from package import module`)."""
+    tree = ast.parse(path.read_text(), str(path))
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = ".".join(package.split(".")[:len(package.split(".")) - node.level + 1]
+                                + ([base] if base else []))
+            targets = [f"{base}.{a.name}" for a in node.names] + [base]
+        else:
+            continue
+        for target in targets:
+            while target and target not in known:
+                target = target.rpartition(".")[0]
+            if target and target != name:
+                found.add(target)
+    return found
+
+
+def graph() -> dict[str, set[str]]:
+    modules = project_modules()
+    return {name: imports_of(path, name, modules) for name, path in modules.items()}
+
+
+def layer(name: str) -> int:
+    for rank, rooms in enumerate(LAYERS):
+        if any(name == r or name.startswith(r + ".") for r in rooms):
+            return rank
+    assert name in BASE, f"{name}: in no room of tests/test_layers.py LAYERS; give it one"
+    return -1
+
+
+def cycles(g: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in g.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(g):
+        if v not in index:
+            visit(v)
+    return out
