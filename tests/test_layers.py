@@ -6,7 +6,6 @@ round. daemon/__init__.py says what each room is."""
 from tests.import_graph import cycles, graph, layer
 
 
-
 def test_no_room_imports_a_room_above_it():
     wrong = [f"{a} (room {layer(a)}) imports {b} (room {layer(b)})"
              for a, deps in sorted(graph().items()) for b in sorted(deps)
