@@ -236,10 +236,10 @@ def looks(config: Config) -> pipeline.Looks:
 
 
 def grade(outlook: PairOutlook) -> int:
-    """The most urgent level whose prediction foresees a conflict (alerts.levels), or 0."""
-    by_level = {levels.CAUTION.rank: outlook.caution, levels.WARNING.rank: outlook.warning}
+    """The most urgent level whose prediction foresees a conflict, or 0: the outlook holds
+    one prediction per level of the table (alerts.levels), named as the level."""
     for level in reversed(levels.TABLE):
-        if by_level[level.rank].conflict:
+        if getattr(outlook, level.name).conflict:
             return level.rank
     return NONE
 

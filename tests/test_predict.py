@@ -194,3 +194,14 @@ def test_two_drones_holding_just_outside_the_volume_raise_no_warning():
                     initial_vel=(0.0, -0.1, 0.0))]
     warning, caution, _, _ = fly(drones, config("manoeuvre+intent"), 15.0)
     assert warning is None and caution is None
+
+
+def test_the_pair_outlook_has_one_prediction_per_alert_level():
+    # The scan grades a pair by reading the outlook's prediction named as each level.
+    import dataclasses
+
+    from alerts import levels
+    from daemon.model.pipeline import PairOutlook
+
+    names = {f.name for f in dataclasses.fields(PairOutlook)}
+    assert {level.name for level in levels.TABLE} <= names
