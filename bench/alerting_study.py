@@ -22,7 +22,7 @@ Counted per setting:
 With --motion N, instead: N encounters of each manoeuvring class of bench/encounters.py
 (circles, turn-ins, accelerations, stops short, climbs past; the drones send their
 intent as ArduPilot does) per motion model (--models, default every one of
-daemon.model.motion_models.MOTIONS with the default estimator; "manoeuvre+intent:imm" picks the
+daemon.model.motions.MOTIONS with the default estimator; "manoeuvre+intent:imm" picks the
 estimator, "manoeuvre:reaction_s=2" a [model] key):
 
     python bench/alerting_study.py --motion 80 [--models a,b,...]

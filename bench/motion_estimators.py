@@ -29,10 +29,12 @@ import pymap3d
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from daemon import motion, predict  # noqa: E402
 from daemon.config import ModelConfig  # noqa: E402
 from daemon.mav.dialect import mavutil  # noqa: E402
+from daemon.model import motion_models  # noqa: E402
+from daemon.model.motions import KINEMATIC  # noqa: E402
 from daemon.model.paths import knots  # noqa: E402
+from daemon.tracking import motion  # noqa: E402
 
 RECORDED = ROOT / "sitl_scenarios" / "recorded"
 HORIZONS_S = (2.0, 5.0)
@@ -97,7 +99,7 @@ class State:
 
 def run(flights, kind: str):
     acc_err_h, acc_err_v, turn_err = [], [], []
-    pred_err = {(m, h): [] for m in predict.KINEMATIC for h in HORIZONS_S}
+    pred_err = {(m, h): [] for m in KINEMATIC for h in HORIZONS_S}
     for f in flights:
         est = motion.make_motion_filter(kind)
         ta = truth_accel(f, f.t_s)
@@ -116,8 +118,8 @@ def run(flights, kind: str):
                 turn_err.append(math.degrees(est_turn - true_turn))
             state = State(tuple(f.pos_m[k]), tuple(v), m)
             ahead = truth_at(f, f.t_s[k] + np.array(HORIZONS_S))
-            for model in predict.KINEMATIC:
-                p, _ = predict.drone_paths([state], model, MANOEUVRE_S)
+            for model in KINEMATIC:
+                p, _ = motion_models.drone_paths([state], model, MANOEUVRE_S)
                 at = knots(p, np.array(HORIZONS_S))[0]
                 for h, e in zip(HORIZONS_S, np.linalg.norm(at - ahead, axis=1)):
                     pred_err[(model, h)].append(e)
@@ -145,7 +147,7 @@ def main():
     print(f"| estimator | motion model | {heads} |")
     print("|---|---|" + "---:|" * len(HORIZONS_S))
     for kind, r in results.items():
-        for model in predict.KINEMATIC:
+        for model in KINEMATIC:
             cells = " | ".join("{:.2f} / {:.2f}".format(*r["prediction"][(model, h)])
                                for h in HORIZONS_S)
             print(f"| {kind} | {model} | {cells} |")

@@ -8,6 +8,7 @@ import pytest
 
 from daemon.config import ConfigError, config_from_dict
 from daemon.model import motion_models
+from daemon.model.motions import MOTIONS
 from tests.flown import Drone, Leg, closest, config, fly
 
 
@@ -109,7 +110,7 @@ def test_the_constant_velocity_model_is_the_papers_and_unchanged():
     assert a[:2] == b[:2]
 
 
-@pytest.mark.parametrize("motion", motion_models.MOTIONS)
+@pytest.mark.parametrize("motion", MOTIONS)
 def test_every_motion_model_warns_a_drone_flying_into_another(motion):
     warning, _, track, times = fly(approach(0.0), config(motion), 30.0)
     _, _, entry = closest(track, times, "a", "b")

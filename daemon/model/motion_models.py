@@ -36,7 +36,7 @@ import math
 
 from daemon.model import paths
 from daemon.model.kinematics import STILL, turn_and_along
-from daemon.model.motions import KINEMATIC, MOTIONS, kinematic, uses_intent, uses_motion  # noqa: F401
+from daemon.model.motions import kinematic, uses_intent
 
 MANOEUVRE_P = 0.5  # the estimator's manoeuvre probability from which a manoeuvre counts
 SIGNIFICANT_Z = 1.0  # ... and its acceleration must stand this many sigmas out of noise
