@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT))
 
 from daemon.config import ModelConfig  # noqa: E402
 from daemon.mav.dialect import mavutil  # noqa: E402
-from daemon.model import motion_models  # noqa: E402
+from daemon.model import kinematics, motion_models  # noqa: E402
 from daemon.model.motions import KINEMATIC  # noqa: E402
 from daemon.model.paths import knots  # noqa: E402
 from daemon.tracking import motion  # noqa: E402
@@ -93,7 +93,7 @@ class State:
 
     pos_m: tuple
     vel_mps: tuple
-    motion: motion.Motion | None
+    motion: kinematics.Motion | None
     claim: None = None
 
 
@@ -113,8 +113,8 @@ def run(flights, kind: str):
             acc_err_h.append(np.hypot(*(a[:2] - ta[k, :2])))
             acc_err_v.append(a[2] - ta[k, 2])
             if speed > 1.5:
-                true_turn, _ = motion.turn_and_along(tuple(v), tuple(ta[k]))
-                est_turn, _ = motion.turn_and_along(tuple(v), tuple(a))
+                true_turn, _ = kinematics.turn_and_along(tuple(v), tuple(ta[k]))
+                est_turn, _ = kinematics.turn_and_along(tuple(v), tuple(a))
                 turn_err.append(math.degrees(est_turn - true_turn))
             state = State(tuple(f.pos_m[k]), tuple(v), m)
             ahead = truth_at(f, f.t_s[k] + np.array(HORIZONS_S))
