@@ -104,3 +104,21 @@ def test_python_daemon_installed_over_uav_stca_gives_one_clear_line_and_exit_2(t
         assert proc.returncode == 2, proc.stderr
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and "is not uav-stca's" in lines[0], proc.stderr
+
+
+def test_old_module_paths_still_import_as_the_module_they_moved_to():
+    code = ("import warnings, importlib\n"
+            "warnings.simplefilter('error', DeprecationWarning)\n"
+            "try:\n"
+            "    import daemon.replay\n"
+            "except DeprecationWarning as w:\n"
+            "    assert 'daemon.replay moved to daemon.offline.replay' in str(w), w\n"
+            "else:\n"
+            "    raise SystemExit('no DeprecationWarning')\n"
+            "warnings.simplefilter('ignore', DeprecationWarning)\n"
+            "from daemon.tracker import Tracker\n"
+            "from daemon.tracking.tracker import Tracker as New\n"
+            "assert Tracker is New\n"
+            "import daemon.em, daemon.model.em\n"
+            "assert daemon.em.predict is daemon.model.em.predict\n")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=60)
