@@ -22,11 +22,15 @@ Pure functions over numpy arrays: one row per drone.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 SERIES_BELOW = 0.05  # |ω·τ| under this: the power series (8 terms) instead of the closed form
+# The series' coefficients (8 terms): 1 / (n! (n + 1)) and 1 / (n! (n + 2)).
+_SERIES_V = tuple(1.0 / (math.factorial(n) * (n + 1)) for n in range(8))
+_SERIES_A = tuple(1.0 / (math.factorial(n) * (n + 2)) for n in range(8))
 
 
 @dataclass(frozen=True)
@@ -93,11 +97,14 @@ def _arc(speed, accel, course, turn, tau):
     safe = np.where(small, 1.0, turn)
     e = np.exp(1j * x)
     closed = ((speed + accel * tau) * e - speed) / (1j * safe) + accel * (e - 1) / safe**2
-    series = np.zeros(np.shape(x), dtype=complex)
-    term = np.ones(np.shape(x), dtype=complex)  # (iω)^n / n!
-    for n in range(8):
-        series += term * (speed * tau ** (n + 1) / (n + 1) + accel * tau ** (n + 2) / (n + 2))
-        term = term * (1j * turn) / (n + 1)
+    if not np.any(small):
+        return np.exp(1j * course) * closed
+    # The power series, by Horner in ix = iωτ: τ·(v·Σ (ix)^n / (n!(n+1)) + aτ·Σ (ix)^n / (n!(n+2))).
+    ix = 1j * x
+    along, accel_part = _SERIES_V[-1], _SERIES_A[-1]
+    for cv, ca in zip(_SERIES_V[-2::-1], _SERIES_A[-2::-1]):
+        along, accel_part = along * ix + cv, accel_part * ix + ca
+    series = tau * (speed * along + accel * tau * accel_part)
     return np.exp(1j * course) * np.where(small, series, closed)
 
 

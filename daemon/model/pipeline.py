@@ -102,9 +102,8 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks
             pos_m, vel_mps, volume, (looks.caution_s, looks.warning_s), pairs, margins)
         return ScanOutlook([PairOutlook(p, c, w, _inside(w))
                             for p, c, w in zip(pairs, caution, warning)])
-    cv_caution, cv_warning, cv_reaction = straight_predictions(
-        pos_m, vel_mps, volume, (looks.caution_s, looks.warning_s, looks.reaction_s), pairs,
-        margins)
+    cv_caution, cv_reaction = straight_predictions(
+        pos_m, vel_mps, volume, (looks.caution_s, looks.reaction_s), pairs, margins)
     assert drone_paths is not None  # not straight
     times = knot_times(looks.warning_s, looks.caution_s)
     starts = paths.phase_starts(drone_paths)
@@ -112,9 +111,9 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks
     curve_caution, curve_warning = curve_predictions(drone_paths, times, starts, at, pairs,
                                                      volume, looks, margins)
     return ScanOutlook(
-        [PairOutlook(p, _either(cc, c), _either(cw, r), _inside(w))  # inside: exact
-         for p, cc, c, cw, r, w in zip(pairs, curve_caution, cv_caution, curve_warning,
-                                       cv_reaction, cv_warning)], times, at)
+        [PairOutlook(p, _either(cc, c), _either(cw, r), _inside(c))  # inside: exact
+         for p, cc, c, cw, r in zip(pairs, curve_caution, cv_caution, curve_warning,
+                                    cv_reaction)], times, at)
 
 
 def candidates(pos_m, vel_mps, drone_paths: paths.Paths | None, straight: bool, looks: Looks,
@@ -204,7 +203,7 @@ def _either(curve: PairPrediction, cv: PairPrediction) -> PairPrediction:
     return curve
 
 
-def _inside(warning: PairPrediction) -> bool:
-    """Inside the volume now: constant velocity's warning conflict starts at 0 (exact: no
-    polyline growth at t = 0)."""
-    return warning.conflict and warning.t_in_s == 0.0
+def _inside(straight: PairPrediction) -> bool:
+    """Inside the volume now: constant velocity's conflict starts at 0, at any look-ahead
+    (exact: no polyline growth at t = 0)."""
+    return straight.conflict and straight.t_in_s == 0.0
