@@ -11,36 +11,7 @@ ENU, metres, seconds, m/s. The implementation lives in daemon.model.em; this mod
 names what users call, and keeps its import path.
 """
 
-from daemon.model.em import (
-    Cylinder,
-    Ellipsoid,
-    Margins,
-    Prediction,
-    candidate_pairs,
-    grown,
-    predict,
-    predict_graded,
-    predict_pairs,
-    predict_pairs_few,
-    predict_pairs_graded,
-    predict_polyline,
-    predict_polyline_graded,
-    predict_sampled,
-)
+from daemon.model import em as _em
+from daemon.model.em import *  # noqa: F403  (the names below, one list: daemon.model.em's)
 
-__all__ = [
-    "Cylinder",
-    "Ellipsoid",
-    "Margins",
-    "Prediction",
-    "candidate_pairs",
-    "grown",
-    "predict",
-    "predict_graded",
-    "predict_pairs",
-    "predict_pairs_few",
-    "predict_pairs_graded",
-    "predict_polyline",
-    "predict_polyline_graded",
-    "predict_sampled",
-]
+__all__ = list(_em.__all__)
