@@ -122,3 +122,25 @@ def test_old_module_paths_still_import_as_the_module_they_moved_to():
             "import daemon.em, daemon.model.em\n"
             "assert daemon.em.predict is daemon.model.em.predict\n")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=60)
+
+
+@pytest.mark.slow
+def test_the_wheel_carries_every_package_and_the_demo_data(tmp_path):
+    # Packages are found (pyproject packages.find), not listed by hand: a new subpackage
+    # cannot be left out of the wheel silently.
+    import zipfile
+
+    source = tmp_path / "src"  # a clean copy: a build/ left in the checkout would hide a gap
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
+        ".git", "build", "dist", "*.egg-info", "__pycache__", ".venv", "recorded", "golden"))
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w",
+                    str(tmp_path), str(source)], check=True, timeout=300, capture_output=True)
+    (wheel,) = tmp_path.glob("uav_stca-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    packages = sorted(str(p.parent.relative_to(ROOT)) for top in ("daemon", "alerts",
+                                                                  "sitl_scenarios")
+                      for p in (ROOT / top).rglob("__init__.py"))
+    missing = [p for p in packages if f"{p}/__init__.py" not in names]
+    assert not missing, missing
+    assert any(n.startswith("daemon/offline/data/demo_head_on/") and n.endswith(".tlog")
+               for n in names)
