@@ -30,8 +30,8 @@ def test_readme_is_a_short_front_door():
     assert len((ROOT / "README.md").read_text().splitlines()) <= 200
 
 
-@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
-def test_every_link_resolves(page):
+def broken_links(page: Path) -> list[str]:
+    """The links of a Markdown page to files (and headings) that do not exist."""
     broken = []
     for target in LINK.findall(page.read_text()):
         if re.match(r"[a-z]+:", target):
@@ -42,14 +42,19 @@ def test_every_link_resolves(page):
             broken.append(target)
         elif anchor and resolved.suffix == ".md" and anchor not in anchors(resolved):
             broken.append(target)
-    assert not broken, f"{page.relative_to(ROOT)}: {broken}"
+    return broken
 
 
-def test_the_link_checker_finds_a_broken_link(tmp_path):
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_link_resolves(page):
+    assert broken_links(page) == []
+
+
+def test_the_link_checker_finds_a_broken_file_and_a_broken_heading(tmp_path):
     page = tmp_path / "page.md"
-    page.write_text("[there](missing.md) [here](page.md) [web](https://example.org)")
-    assert [t for t in LINK.findall(page.read_text())
-            if not re.match(r"[a-z]+:", t) and not (tmp_path / t).exists()] == ["missing.md"]
+    page.write_text("# Here\n[there](missing.md) [here](page.md#here) [nowhere](page.md#gone) "
+                    "[web](https://example.org)\n")
+    assert broken_links(page) == ["missing.md", "page.md#gone"]
 
 
 @pytest.mark.parametrize("name", sorted(generate.PAGES))

@@ -6,6 +6,7 @@ lists."""
 
 import sys
 import time
+from pathlib import Path
 
 from daemon.config import config_from_dict
 from daemon.mav.dialect import mavlink
@@ -56,8 +57,6 @@ def follow_one_position():
 
 
 def _module(filename: str) -> str | None:
-    from pathlib import Path
-
     path = Path(filename)
     return module_name(path) if path.is_relative_to(ROOT) and "tests" not in path.parts \
         else None

@@ -21,6 +21,7 @@ relative path and volume.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -77,6 +78,11 @@ class Looks:
     warning_s: float
     reaction_s: float
 
+    @cached_property
+    def knot_times_s(self) -> np.ndarray:
+        """The polyline's knots (knot_times), once per configuration, not per scan."""
+        return knot_times(self.warning_s, self.caution_s)
+
 
 def knot_times(warning_s: float, caution_s: float) -> np.ndarray:
     """Polyline knots from 0 to the caution look-ahead, the warning look-ahead among them."""
@@ -105,7 +111,7 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks
     cv_caution, cv_reaction = straight_predictions(
         pos_m, vel_mps, volume, (looks.caution_s, looks.reaction_s), pairs, margins)
     assert drone_paths is not None  # not straight
-    times = knot_times(looks.warning_s, looks.caution_s)
+    times = looks.knot_times_s
     starts = paths.phase_starts(drone_paths)
     at = paths.knots(drone_paths, times, starts)  # (N, T, 3)
     curve_caution, curve_warning = curve_predictions(drone_paths, times, starts, at, pairs,
@@ -147,7 +153,7 @@ def candidates(pos_m, vel_mps, drone_paths: paths.Paths | None, straight: bool, 
 
 
 def _curved_reach(pos, vel, drone_paths: paths.Paths, looks: Looks, volume) -> float:
-    times = knot_times(looks.warning_s, looks.caution_s)
+    times = looks.knot_times_s
     straight = pos[:, None, :] + times[None, :, None] * vel[:, None]
     stray = np.linalg.norm(paths.knots(drone_paths, times) - straight, axis=2).max(axis=1)
     bound = paths.largest_accel(drone_paths) * np.diff(times).max() ** 2 / 8.0
