@@ -13,6 +13,7 @@ Pure: the scan loop passes the time and what each pair looks like now.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Mapping
 from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -50,7 +51,7 @@ class PairDetails:
     cpa_horizontal_m: float
     cpa_vertical_m: float
     t_cpa_s: float
-    relative: dict
+    relative: Mapping  # drone name -> Relative
 
 
 @dataclass(frozen=True)

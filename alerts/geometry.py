@@ -7,6 +7,7 @@ position is relative to the drone's heading (12 = dead ahead, 3 = right).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 MIN_TRACK_SPEED_MPS = 1.0  # below this a course over ground says nothing about heading
@@ -51,3 +52,29 @@ def relative(own_pos_m, own_heading_deg, own_vel_mps, other_pos_m) -> Relative:
         altitude_difference_m=other_pos_m[2] - own_pos_m[2],
         distance_m=math.dist(own_pos_m, other_pos_m),
     )
+
+
+class Relatives(Mapping):
+    """Per drone name, where the other drone of a pair is (a Relative), worked out when
+    read. a, b: (name, ENU position m, heading deg or None, ENU velocity m/s or None).
+    A scan details every pair for display, but reads these only for an alert: working
+    out both views of every pair cost a 10-drone scan a fifth of its time."""
+
+    def __init__(self, a, b):
+        self._drones = {a[0]: (a, b), b[0]: (b, a)}
+        self._views: dict[str, Relative] = {}
+
+    def __getitem__(self, name: str) -> Relative:
+        if name not in self._views:
+            (_, pos, heading, vel), (_, other_pos, _, _) = self._drones[name]
+            self._views[name] = relative(pos, heading, vel, other_pos)
+        return self._views[name]
+
+    def __iter__(self):
+        return iter(self._drones)
+
+    def __len__(self) -> int:
+        return len(self._drones)
+
+    def __repr__(self) -> str:
+        return repr(dict(self))

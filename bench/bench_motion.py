@@ -1,6 +1,6 @@
 """Cost of the motion models, against constant velocity measured in the same run.
 
-    python bench/bench_motion.py [--drones 10] [--scans 400]
+    python bench/bench_motion.py [--drones 10] [--scans 400] [--rounds 3]
 
 N drones circle one airframe (radii 8-30 m, both ways, 2-5 m/s) in AUTO, sending
 GLOBAL_POSITION_INT at 10 Hz and their waypoint targets at 4 Hz; the scan loop runs
@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -48,12 +49,10 @@ def flights(n: int, seconds: float, seed: int = 1):
     return out
 
 
-def run(motion: str, n: int, scans: int):
-    config = config_from_dict({"model": {"motion": motion},
-                               "site": {"origin_lat_deg": ORIGIN[0], "origin_lon_deg": ORIGIN[1],
-                                        "origin_alt_m": ORIGIN[2]}})
+def messages_of(n: int, scans: int):
+    """The flights' messages, (time s, kind 0 plot / 1 other, drone name, message) in
+    time order: made once, fed to every model."""
     names = [f"d{k}" for k in range(n)]
-    loop = ScanLoop(names, config)
     seconds = scans * T0_S + 1.0
     plan = flights(n, seconds)
     messages = []
@@ -66,6 +65,15 @@ def run(motion: str, n: int, scans: int):
             if k % 2 == 0:
                 messages.append((t[k], 1, name, position_target(*target[k])))
     messages.sort(key=lambda m: (m[0], m[1]))
+    return names, messages
+
+
+def run(motion: str, names, messages, scans: int):
+    """Mean cost (s) of one scan and of feeding one plot, with this motion model."""
+    config = config_from_dict({"model": {"motion": motion},
+                               "site": {"origin_lat_deg": ORIGIN[0], "origin_lon_deg": ORIGIN[1],
+                                        "origin_alt_m": ORIGIN[2]}})
+    loop = ScanLoop(names, config)
     feed_s = scan_s = 0.0
     plots = 0
     i = 0
@@ -88,17 +96,29 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--drones", type=int, default=10)
     parser.add_argument("--scans", type=int, default=400)
+    parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
     logging.disable(logging.WARNING)
-    results = {m: run(m, args.drones, args.scans) for m in MOTIONS}
-    base_scan, base_plot = results["constant-velocity"]
-    print(f"{args.drones} drones, {args.scans} scans, t0 = {T0_S} s\n")
+    names, messages = messages_of(args.drones, args.scans)
+    # Rounds of every model, each round in another order, so that a machine that slows
+    # down during the run (seen here: shared cores) weighs on every model alike; ratios
+    # are taken within a round, then the median over rounds.
+    rounds = []
+    for r in range(args.rounds):
+        order = MOTIONS[r % len(MOTIONS):] + MOTIONS[:r % len(MOTIONS)]
+        rounds.append({m: run(m, names, messages, args.scans) for m in order})
+    print(f"{args.drones} drones, {args.scans} scans, t0 = {T0_S} s, median of "
+          f"{args.rounds} rounds\n")
     print("| motion | scan (ms) | × constant velocity | share of t0 | plot fed (µs) "
           "| × constant velocity |")
     print("|---|---:|---:|---:|---:|---:|")
-    for motion, (scan_s, plot_s) in results.items():
-        print(f"| {motion} | {scan_s * 1e3:.2f} | {scan_s / base_scan:.1f} | "
-              f"{scan_s / T0_S:.2%} | {plot_s * 1e6:.0f} | {plot_s / base_plot:.2f} |")
+    for motion in MOTIONS:
+        scan_s = statistics.median(r[motion][0] for r in rounds)
+        plot_s = statistics.median(r[motion][1] for r in rounds)
+        scan_x = statistics.median(r[motion][0] / r["constant-velocity"][0] for r in rounds)
+        plot_x = statistics.median(r[motion][1] / r["constant-velocity"][1] for r in rounds)
+        print(f"| {motion} | {scan_s * 1e3:.2f} | {scan_x:.2f} | "
+              f"{scan_s / T0_S:.2%} | {plot_s * 1e6:.0f} | {plot_x:.2f} |")
 
 
 if __name__ == "__main__":

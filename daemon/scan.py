@@ -23,7 +23,7 @@ from alerts.engine import (
     PairDetails,
     PairObservation,
 )
-from alerts.geometry import relative
+from alerts.geometry import Relatives
 from daemon.config import Config
 from daemon.model import em, motion_models, paths, pipeline
 from daemon.model.motions import uses_intent
@@ -261,13 +261,12 @@ def _details(a: TrackState, b: TrackState, caution: PairPrediction) -> PairDetai
     rel = [q - p for p, q in zip(a.pos_m, b.pos_m)]
     return PairDetails(
         time_to_conflict_s=None if math.isnan(caution.t_in_s) else caution.t_in_s,
-        horizontal_m=float(np.hypot(rel[0], rel[1])),
+        horizontal_m=math.hypot(rel[0], rel[1]),
         vertical_m=abs(rel[2]),
         cpa_horizontal_m=caution.cpa_horizontal_m,
         cpa_vertical_m=caution.cpa_vertical_m,
         t_cpa_s=caution.t_cpa_s,
-        relative={
-            a.name: relative(a.pos_m, a.heading_deg, a.vel_mps, b.pos_m),
-            b.name: relative(b.pos_m, b.heading_deg, b.vel_mps, a.pos_m),
-        },
+        relative=Relatives((a.name, a.pos_m, a.heading_deg, a.vel_mps),
+                           (b.name, b.pos_m, b.heading_deg, b.vel_mps)),
     )
+

@@ -104,3 +104,16 @@ def test_a_reload_lowering_raise_scans_does_not_raise_a_pair_seen_no_more():
     assert engine.update(0.25, {}) == []
     (event,) = engine.update(0.5, {KEY: obs(WARNING)})
     assert (event.event, event.level, event.details) == ("alert", "warning", DETAILS)
+
+
+def test_a_pairs_relative_views_read_as_the_eager_ones():
+    """Each drone's view of the other, worked out when read (alerts.geometry.Relatives),
+    reads as the dict of both views that the details held before."""
+    from alerts.geometry import Relatives, relative
+
+    a = ("alpha", (0.0, 0.0, 10.0), 90.0, (3.0, 0.0, 0.0))
+    b = ("bravo", (30.0, 40.0, 12.0), None, (0.0, 0.0, 0.0))
+    views = Relatives(a, b)
+    assert views == {"alpha": relative(*a[1:], b[1]), "bravo": relative(*b[1:], a[1])}
+    assert views["alpha"].clock == 10 and views["bravo"].clock is None
+    assert sorted(views) == ["alpha", "bravo"] and len(views) == 2

@@ -5,6 +5,7 @@ tests/test_tracker.py; hostile floods: tests/test_hostile.py.)"""
 
 import os
 import time
+from collections import Counter
 
 import pytest
 
@@ -116,12 +117,14 @@ def test_a_bug_handling_one_message_neither_reconnects_the_link_nor_stops_the_se
     Now it is counted and logged, and the link and the service go on."""
     import daemon.mav.links
 
-    real, calls = daemon.mav.links.decode, [0]
+    real, calls = daemon.mav.links.decode, Counter()
 
     def flaky(msg):
         if msg.get_type() == "GLOBAL_POSITION_INT":
-            calls[0] += 1
-            if calls[0] % 2:
+            # Counted per drone: one count over both links, with their messages taking
+            # turns, once made every raise fall on one link (a flaky test).
+            calls[msg.get_srcSystem()] += 1
+            if calls[msg.get_srcSystem()] % 2:
                 raise RuntimeError("a bug")
         return real(msg)
 

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from daemon import em
@@ -225,3 +225,38 @@ def test_bad_knots_are_refused():
     with pytest.raises(ValueError, match="need"):
         em.predict_polyline(np.array([0.0, 2.0]), np.zeros((1, 3, 3)), np.zeros((1, 1)),
                             em.Ellipsoid(5, 2))
+
+
+near = st.tuples(st.floats(-25, 25), st.floats(-25, 25), st.floats(-4, 4))
+turning = st.lists(st.tuples(duration, accel, st.floats(-1.2, 1.2).filter(lambda w: abs(w) > 0.2)),
+                   min_size=1, max_size=3)
+circling = [([0.0, -15.0, 6.0], 4.0, 0.0, [(0.0, 0.0, 4.0 / 15.0)]),  # opposite ways round
+            ([0.0, 15.0, 6.0], 4.0, 0.0, [(0.0, 0.0, -4.0 / 15.0)]),  # one airframe: meet
+            ([200.0, 0.0, 6.0], 4.0, 0.0, [(0.0, 0.0, 0.0)])]  # far away
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.one_of(drone, st.tuples(near, speed, angle, turning)), vertical),
+                min_size=2, max_size=5), volumes)
+@example([(d, [(0.0, 0.0)]) for d in circling], em.Ellipsoid(5.0, 2.0))
+def test_curved_candidate_pruning_never_drops_a_pair_whose_true_curves_meet(drones, volume):
+    """The pipeline prunes pairs of curved paths by how far each strays from its straight
+    line: no pair whose true curves come within the volume over the caution look-ahead
+    may be pruned."""
+    usable = [(d, _usable(d[1], d[3]), vz[:-1] + [(0.0, 0.0)]) for d, vz in drones]
+    if any(h is None for _, h, _ in usable):
+        return
+    p = paths.from_phases([d[0] for d, _, _ in usable], [d[1] for d, _, _ in usable],
+                          [d[2] for d, _, _ in usable], [0.0] * len(usable),
+                          [h for _, h, _ in usable], [vz for _, _, vz in usable])
+    looks = pipeline.Looks(caution_s=10.0, warning_s=6.0, reaction_s=4.0)
+    starts = paths.phase_starts(p)
+    at = paths.knots(p, looks.knot_times_s, starts)
+    kept = set(pipeline.candidates(p.pos_m, paths.velocities(p), (p, starts, at), looks,
+                                   volume))
+    dense = paths.knots(p, np.linspace(0.0, 10.0, 2001))
+    n = len(usable)
+    for i in range(n):
+        for j in range(i + 1, n):
+            if volume.contains(dense[j] - dense[i]).any():
+                assert (i, j) in kept, f"pair {(i, j)} meets along its curves but was pruned"

@@ -173,10 +173,11 @@ def velocities(p: Paths) -> np.ndarray:
                             p.speed_mps * np.sin(p.course_rad), p.climb_mps])
 
 
-def largest_accel(p: Paths) -> np.ndarray:
+def largest_accel(p: Paths, starts=None) -> np.ndarray:
     """An upper bound (m/s², per drone) of |d²p/dt²| anywhere on the path: along-track
-    and centripetal (ω·v) horizontally, and the vertical acceleration."""
-    start_t, start_v, _, _ = phase_starts(p)
+    and centripetal (ω·v) horizontally, and the vertical acceleration (starts: as for
+    knots)."""
+    start_t, start_v, _, _ = starts or phase_starts(p)
     end_v = start_v + p.accel_mps2 * p.phase_s
     last = p.accel_mps2[:, -1] != 0  # a last phase that accelerates for ever: no bound
     speed = np.maximum(np.abs(start_v), np.abs(end_v))

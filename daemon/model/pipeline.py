@@ -100,20 +100,28 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks
     candidate test says (an alert is up); margins: each drone's share of the error
     margins, or None."""
     straight = drone_paths is None or paths.straight(drone_paths)
-    pairs = candidates(pos_m, vel_mps, drone_paths, straight, looks, volume, active, margins)
-    if not pairs:
-        return ScanOutlook([])
     if straight:  # constant velocity's test is the answer (reaction_s <= warning_s)
+        pairs = candidates(pos_m, vel_mps, None, looks, volume, active, margins)
+        if not pairs:
+            return ScanOutlook([])
         caution, warning = straight_predictions(
             pos_m, vel_mps, volume, (looks.caution_s, looks.warning_s), pairs, margins)
         return ScanOutlook([PairOutlook(p, c, w, _inside(w))
                             for p, c, w in zip(pairs, caution, warning)])
-    cv_caution, cv_reaction = straight_predictions(
-        pos_m, vel_mps, volume, (looks.caution_s, looks.reaction_s), pairs, margins)
     assert drone_paths is not None  # not straight
     times = looks.knot_times_s
     starts = paths.phase_starts(drone_paths)
     at = paths.knots(drone_paths, times, starts)  # (N, T, 3)
+    n = len(pos_m)
+    if n <= ALL_PAIRS_UP_TO:  # the polyline test is cheaper than pruning few pairs
+        pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+    else:
+        pairs = candidates(pos_m, vel_mps, (drone_paths, starts, at), looks, volume, active,
+                           margins)
+    if not pairs:
+        return ScanOutlook([], times, at)
+    cv_caution, cv_reaction = straight_predictions(
+        pos_m, vel_mps, volume, (looks.caution_s, looks.reaction_s), pairs, margins)
     curve_caution, curve_warning = curve_predictions(drone_paths, times, starts, at, pairs,
                                                      volume, looks, margins)
     return ScanOutlook(
@@ -122,41 +130,42 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks
                                     cv_reaction)], times, at)
 
 
-def candidates(pos_m, vel_mps, drone_paths: paths.Paths | None, straight: bool, looks: Looks,
+def candidates(pos_m, vel_mps, curved: tuple[paths.Paths, tuple, np.ndarray] | None,
+               looks: Looks,
                volume, active=(), margins: em.Margins | None = None) -> list[tuple[int, int]]:
     """The pairs (i < j) that could come within the volume over the caution look-ahead,
-    then those in `active` not among them. Straight paths: the straight-line candidate
-    test (daemon.model.em.candidate_pairs). Curved: up to ALL_PAIRS_UP_TO drones every
-    pair (the polyline test is cheap and tells); above, the straight-line test widened by
-    how far each path strays from its straight line (its knots' largest departure plus its
-    chord bound): a pair can come no closer along its paths than that allows."""
+    then those in `active` not among them. Straight paths (curved None): the
+    straight-line candidate test (daemon.model.em.candidate_pairs). Curved: (paths, their
+    phase_starts, their knots (N, T, 3) at looks.knot_times_s); the straight-line test
+    widened by how far each path strays from its straight line (its knots' largest
+    departure plus its chord bound): a pair can come no closer along its paths than that
+    allows."""
     n = len(pos_m)
     if n < 2:
         return []
     caution_s = looks.caution_s
-    if straight and margins is None and n * (n - 1) // 2 <= em.SCALAR_PAIRS_UP_TO:
+    if curved is None and margins is None and n * (n - 1) // 2 <= em.SCALAR_PAIRS_UP_TO:
         pairs = em.candidates_few(pos_m, vel_mps, caution_s, volume.reach_m())
-    elif straight or n > ALL_PAIRS_UP_TO:
+    else:
         pos = np.asarray(pos_m, dtype=float)
-        if straight or drone_paths is None:
+        if curved is None:
             vel, reach = np.asarray(vel_mps, dtype=float), volume.reach_m()
         else:
-            vel = paths.velocities(drone_paths)
-            reach = _curved_reach(pos, vel, drone_paths, looks, volume)
+            vel = paths.velocities(curved[0])
+            reach = _curved_reach(pos, vel, *curved, looks, volume)
         if margins is not None:
             reach += 2.0 * margins.max_reach_m(caution_s)
         pairs = [tuple(p) for p in em.candidate_pairs(pos, vel, caution_s, reach).tolist()]
-    else:
-        pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
     known = set(pairs)
     return pairs + [p for p in active if p not in known]
 
 
-def _curved_reach(pos, vel, drone_paths: paths.Paths, looks: Looks, volume) -> float:
+def _curved_reach(pos, vel, drone_paths: paths.Paths, starts, at, looks: Looks,
+                  volume) -> float:
     times = looks.knot_times_s
     straight = pos[:, None, :] + times[None, :, None] * vel[:, None]
-    stray = np.linalg.norm(paths.knots(drone_paths, times) - straight, axis=2).max(axis=1)
-    bound = paths.largest_accel(drone_paths) * np.diff(times).max() ** 2 / 8.0
+    stray = np.linalg.norm(at - straight, axis=2).max(axis=1)
+    bound = paths.largest_accel(drone_paths, starts) * np.diff(times).max() ** 2 / 8.0
     return em.grown(volume, 2.0 * float(bound.max())).reach_m() + 2.0 * float(stray.max())
 
 
