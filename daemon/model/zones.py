@@ -1,0 +1,334 @@
+"""Site zones as volumes, and when a predicted path enters (or leaves) one: exact per piece.
+
+Local ENU frame (m), times (s) from now. A path is a polyline through knots `pts_m`
+(T, 3) at `times_s` (T,), each piece k widened by a margin: `grow_h_m[k]` horizontally
+and `grow_v_m[k]` vertically (how far the true path may stray from the chord, plus the
+track's error margins at the piece's end, plus the zone's own margin). A path that
+enters the widened zone is never reported clear:
+
+- Box (heading rotated about the vertical), cylinder and floor (the safe height) are
+  convex: each piece's line meets the widened shape in one interval of its parameter,
+  solved in closed form (slabs, a quadratic). Widening a box horizontally by r along
+  both axes holds the true Minkowski sum (rounded corners): a little early at corners,
+  never late.
+- Polygon prisms may be concave: a piece enters the widened polygon where it starts
+  inside it or where it first meets a capsule (the points within r of an edge): every
+  way into the inside crosses the boundary, and the capsules cover the boundary.
+
+Keep-in zones are the same shapes narrowed by the margins instead; `exit_time_s` is the
+first time a piece leaves the narrowed shape. No I/O, no clocks.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+EPS = 1e-12
+
+
+@dataclass(frozen=True)
+class Box:
+    """center_m (east, north, up) of the box's centre; size_m (length, width, height);
+    heading_deg: the length axis, degrees clockwise from north."""
+
+    center_m: tuple[float, float, float]
+    size_m: tuple[float, float, float]
+    heading_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """A vertical cylinder: center_m (east, north), radius_m, from lower_m to upper_m."""
+
+    center_m: tuple[float, float]
+    radius_m: float
+    lower_m: float
+    upper_m: float
+
+
+@dataclass(frozen=True)
+class Prism:
+    """A vertical prism over a simple polygon vertices_m ((east, north), ...), from
+    lower_m to upper_m."""
+
+    vertices_m: tuple[tuple[float, float], ...]
+    lower_m: float
+    upper_m: float
+
+
+@dataclass(frozen=True)
+class Floor:
+    """Everything below height_m: the site's safe height, as a volume to keep out of."""
+
+    height_m: float
+
+
+Shape = Box | Cylinder | Prism | Floor
+
+
+def entry_time_s(shape: Shape, times_s, pts_m, grow_h_m, grow_v_m) -> float:
+    """The first time (s) the path is inside the shape widened per piece, or NaN."""
+    t, p0, d = _pieces(times_s, pts_m)
+    gh, gv = np.asarray(grow_h_m, float), np.asarray(grow_v_m, float)
+    if isinstance(shape, Prism):
+        u = _prism_entry(shape, p0, d, gh, gv)
+    else:
+        lo, hi = _convex_interval(shape, p0, d, gh, gv)
+        lo, hi = np.maximum(lo, 0.0), np.minimum(hi, 1.0)
+        u = np.where(lo <= hi, lo, np.inf)
+    return _first(t, u)
+
+
+def exit_time_s(shape: Shape, times_s, pts_m, shrink_h_m, shrink_v_m) -> float:
+    """The first time (s) the path is outside the shape narrowed per piece (a keep-in
+    zone), or NaN while it stays inside over the whole path."""
+    t, p0, d = _pieces(times_s, pts_m)
+    sh, sv = np.asarray(shrink_h_m, float), np.asarray(shrink_v_m, float)
+    if isinstance(shape, Prism):
+        u = _prism_exit(shape, p0, d, sh, sv)
+    else:
+        lo, hi = _convex_interval(shape, p0, d, -sh, -sv)
+        inside_at_start = (lo <= 0.0) & (hi >= 0.0)
+        u = np.where(inside_at_start, np.where(hi < 1.0, hi, np.inf), 0.0)
+    return _first(t, u)
+
+
+def _pieces(times_s, pts_m):
+    t = np.asarray(times_s, dtype=float)
+    p = np.asarray(pts_m, dtype=float)
+    if t.ndim != 1 or len(t) < 2 or p.shape != (len(t), 3):
+        raise ValueError("times_s (T,) with T >= 2 and pts_m (T, 3) are needed")
+    return t, p[:-1], p[1:] - p[:-1]
+
+
+def _first(t: np.ndarray, u: np.ndarray) -> float:
+    """The first piece's time at parameter u (inf: not in this piece), or NaN."""
+    hit = np.flatnonzero(np.isfinite(u))
+    if not len(hit):
+        return math.nan
+    k = int(hit[0])
+    return float(t[k] + u[k] * (t[k + 1] - t[k]))
+
+
+def _slab(p0, d, lo_b, hi_b):
+    """The interval of u where lo_b <= p0 + u d <= hi_b (arrays (K,)); empty: lo > hi."""
+    still = np.abs(d) < EPS
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        a, b = (lo_b - p0) / d, (hi_b - p0) / d
+    inside = (p0 >= lo_b) & (p0 <= hi_b)
+    lo = np.where(still, np.where(inside, -np.inf, np.inf), np.minimum(a, b))
+    hi = np.where(still, np.where(inside, np.inf, -np.inf), np.maximum(a, b))
+    return lo, hi
+
+
+def _disk(p0, d, center, radius):
+    """The interval of u where |p0 + u d - center| <= radius (2-D, arrays (K, 2),
+    radius (K,)); empty: lo > hi."""
+    q = p0 - center
+    a = (d * d).sum(axis=-1)
+    b = 2.0 * (q * d).sum(axis=-1)
+    c = (q * q).sum(axis=-1) - radius * np.abs(radius)  # a negative radius: empty
+    disc = b * b - 4.0 * a * c
+    still = a < EPS
+    root = np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lo = np.where(disc >= 0, (-b - root) / (2 * a), np.inf)
+        hi = np.where(disc >= 0, (-b + root) / (2 * a), -np.inf)
+    ok_still = (c <= 0) & (radius >= 0)
+    lo = np.where(still, np.where(ok_still, -np.inf, np.inf), lo)
+    hi = np.where(still, np.where(ok_still, np.inf, -np.inf), hi)
+    return lo, hi
+
+
+def _convex_interval(shape, p0, d, grow_h, grow_v):
+    """Per piece, the interval of u (the line's parameter) inside the convex shape
+    widened by grow_h horizontally and grow_v vertically (negative: narrowed)."""
+    if isinstance(shape, Floor):
+        return _slab(p0[:, 2], d[:, 2], -np.inf, shape.height_m + grow_v)
+    if isinstance(shape, Cylinder):
+        c = np.asarray(shape.center_m, dtype=float)
+        lo, hi = _disk(p0[:, :2], d[:, :2], c, shape.radius_m + grow_h)
+        zlo, zhi = _slab(p0[:, 2], d[:, 2], shape.lower_m - grow_v, shape.upper_m + grow_v)
+        return np.maximum(lo, zlo), np.minimum(hi, zhi)
+    if isinstance(shape, Box):
+        h = math.radians(shape.heading_deg)
+        along, across = np.array([math.sin(h), math.cos(h)]), np.array([math.cos(h), -math.sin(h)])
+        c = np.asarray(shape.center_m, dtype=float)
+        q = p0 - c
+        half = np.asarray(shape.size_m, dtype=float) / 2.0
+        lo, hi = np.full(len(p0), -np.inf), np.full(len(p0), np.inf)
+        for axis, (qa, da, r) in enumerate((
+                (q[:, :2] @ along, d[:, :2] @ along, grow_h),
+                (q[:, :2] @ across, d[:, :2] @ across, grow_h),
+                (q[:, 2], d[:, 2], grow_v))):
+            a, b = _slab(qa, da, -half[axis] - r, half[axis] + r)
+            lo, hi = np.maximum(lo, a), np.minimum(hi, b)
+        return lo, hi
+    raise TypeError(f"not a convex zone shape: {shape!r}")
+
+
+def _edges(shape: Prism):
+    v = np.asarray(shape.vertices_m, dtype=float)
+    return v, np.roll(v, -1, axis=0)
+
+
+def inside_polygon(points_m, vertices_m) -> np.ndarray:
+    """Whether each (east, north) point (..., 2) is inside the polygon (crossing number;
+    points on the boundary may go either way: callers cover the boundary)."""
+    pts = np.asarray(points_m, dtype=float)
+    a = np.asarray(vertices_m, dtype=float)
+    b = np.roll(a, -1, axis=0)
+    x, y = pts[..., None, 0], pts[..., None, 1]
+    straddle = (a[:, 1] > y) != (b[:, 1] > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_cross = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    return (straddle & (x < x_cross)).sum(axis=-1) % 2 == 1
+
+
+def _capsule_start(p0, d, a, b, r, u_from, u_to):
+    """Per piece (K,), the first u in [u_from, u_to] where the 2-D line p0 + u d comes
+    within r (K,) of any edge a_i b_i (V, 2), or inf."""
+    K, V = len(p0), len(a)
+    p0k, dk = p0[:, None, :], d[:, None, :]
+    edge = b - a
+    length = np.linalg.norm(edge, axis=1)
+    t_hat = edge / np.maximum(length, EPS)[:, None]
+    n_hat = np.column_stack([-t_hat[:, 1], t_hat[:, 0]])
+    q = p0k - a[None]
+    rr = np.broadcast_to(r[:, None], (K, V))
+    # The edge's rectangle: along the edge in [0, length], across it within r.
+    lo1, hi1 = _slab((q * t_hat).sum(-1), (dk * t_hat).sum(-1), 0.0, length[None, :])
+    lo2, hi2 = _slab((q * n_hat).sum(-1), (dk * n_hat).sum(-1), -rr, rr)
+    lo, hi = np.maximum(lo1, lo2), np.minimum(hi1, hi2)
+    # ... and the disk at the edge's first vertex (every vertex is some edge's first).
+    dlo, dhi = _disk(np.broadcast_to(p0k, (K, V, 2)), np.broadcast_to(dk, (K, V, 2)),
+                     a[None], rr)
+    best = np.full(K, np.inf)
+    for s, e in ((lo, hi), (dlo, dhi)):
+        s = np.maximum(s, u_from[:, None])
+        e = np.minimum(e, u_to[:, None])
+        best = np.minimum(best, np.where(s <= e, s, np.inf).min(axis=1))
+    return best
+
+
+def _prism_entry(shape: Prism, p0, d, grow_h, grow_v):
+    zlo, zhi = _slab(p0[:, 2], d[:, 2], shape.lower_m - grow_v, shape.upper_m + grow_v)
+    u_from, u_to = np.maximum(zlo, 0.0), np.minimum(zhi, 1.0)
+    open_ = u_from <= u_to
+    a, b = _edges(shape)
+    start = p0[:, :2] + np.where(open_, u_from, 0.0)[:, None] * d[:, :2]
+    inside = inside_polygon(start, a)
+    crossing = _capsule_start(p0[:, :2], d[:, :2], a, b, np.maximum(grow_h, 0.0),
+                              u_from, u_to)
+    return np.where(open_, np.where(inside, u_from, crossing), np.inf)
+
+
+def _prism_exit(shape: Prism, p0, d, shrink_h, shrink_v):
+    zlo, zhi = _slab(p0[:, 2], d[:, 2], shape.lower_m + shrink_v, shape.upper_m - shrink_v)
+    z_inside_at_start = (zlo <= 0.0) & (zhi >= 0.0)
+    z_exit = np.where(z_inside_at_start, np.where(zhi < 1.0, zhi, np.inf), 0.0)
+    a, b = _edges(shape)
+    inside = inside_polygon(p0[:, :2], a)
+    band = _capsule_start(p0[:, :2], d[:, :2], a, b, np.maximum(shrink_h, 0.0),
+                          np.zeros(len(p0)), np.ones(len(p0)))
+    h_exit = np.where(inside, band, 0.0)
+    return np.minimum(z_exit, h_exit)
+
+
+def contains(shape: Shape, points_m, grow_h_m: float = 0.0, grow_v_m: float = 0.0
+             ) -> np.ndarray:
+    """Whether each ENU point (..., 3) is inside the shape widened by grow_h_m
+    horizontally and grow_v_m vertically (negative: narrowed). For tests and display:
+    by distances, independent of the interval solvers above."""
+    p = np.asarray(points_m, dtype=float)
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+    if isinstance(shape, Floor):
+        return z <= shape.height_m + grow_v_m
+    if isinstance(shape, Cylinder):
+        dh = np.hypot(x - shape.center_m[0], y - shape.center_m[1])
+        return ((dh <= shape.radius_m + grow_h_m) & (z >= shape.lower_m - grow_v_m)
+                & (z <= shape.upper_m + grow_v_m))
+    if isinstance(shape, Box):
+        h = math.radians(shape.heading_deg)
+        qx, qy, qz = x - shape.center_m[0], y - shape.center_m[1], z - shape.center_m[2]
+        along = qx * math.sin(h) + qy * math.cos(h)
+        across = qx * math.cos(h) - qy * math.sin(h)
+        L, W, H = (s / 2.0 for s in shape.size_m)
+        return ((np.abs(along) <= L + grow_h_m) & (np.abs(across) <= W + grow_h_m)
+                & (np.abs(qz) <= H + grow_v_m))
+    if isinstance(shape, Prism):
+        dist = _polygon_boundary_distance(p[..., :2], shape.vertices_m)
+        inside = inside_polygon(p[..., :2], shape.vertices_m)
+        h_ok = (inside & (dist >= -grow_h_m)) if grow_h_m < 0 else (inside | (dist <= grow_h_m))
+        return h_ok & (z >= shape.lower_m - grow_v_m) & (z <= shape.upper_m + grow_v_m)
+    raise TypeError(f"not a zone shape: {shape!r}")
+
+
+def _polygon_boundary_distance(points, vertices) -> np.ndarray:
+    """Distance (m) from each 2-D point (..., 2) to the polygon's boundary."""
+    a = np.asarray(vertices, dtype=float)
+    b = np.roll(a, -1, axis=0)
+    q = np.asarray(points, dtype=float)[..., None, :] - a
+    e = b - a
+    f = np.clip((q * e).sum(-1) / np.maximum((e * e).sum(-1), EPS), 0.0, 1.0)
+    return np.linalg.norm(q - f[..., None] * e, axis=-1).min(axis=-1)
+
+
+def nearest_point_m(shape: Shape, point_m) -> tuple[float, float, float]:
+    """The point of the shape (boundary or inside) nearest an ENU point; the point
+    itself when inside."""
+    x, y, z = (float(c) for c in point_m)
+    if isinstance(shape, Floor):
+        return (x, y, min(z, shape.height_m))
+    if isinstance(shape, Cylinder):
+        cx, cy = shape.center_m
+        dh = math.hypot(x - cx, y - cy)
+        f = 1.0 if dh <= shape.radius_m else shape.radius_m / dh
+        return (cx + (x - cx) * f, cy + (y - cy) * f, min(max(z, shape.lower_m), shape.upper_m))
+    if isinstance(shape, Box):
+        h = math.radians(shape.heading_deg)
+        sa, ca = math.sin(h), math.cos(h)
+        qx, qy = x - shape.center_m[0], y - shape.center_m[1]
+        L, W, H = (s / 2.0 for s in shape.size_m)
+        along = min(max(qx * sa + qy * ca, -L), L)
+        across = min(max(qx * ca - qy * sa, -W), W)
+        up = min(max(z - shape.center_m[2], -H), H)
+        return (shape.center_m[0] + along * sa + across * ca,
+                shape.center_m[1] + along * ca - across * sa, shape.center_m[2] + up)
+    if isinstance(shape, Prism):
+        zc = min(max(z, shape.lower_m), shape.upper_m)
+        if inside_polygon(np.array([x, y]), shape.vertices_m):
+            return (x, y, zc)
+        a = np.asarray(shape.vertices_m, dtype=float)
+        e = np.roll(a, -1, axis=0) - a
+        q = np.array([x, y]) - a
+        f = np.clip((q * e).sum(-1) / np.maximum((e * e).sum(-1), EPS), 0.0, 1.0)
+        on = a + f[:, None] * e
+        k = int(np.argmin(np.linalg.norm(on - [x, y], axis=1)))
+        return (float(on[k, 0]), float(on[k, 1]), zc)
+    raise TypeError(f"not a zone shape: {shape!r}")
+
+
+def bounds_m(shape: Shape) -> tuple[np.ndarray, np.ndarray]:
+    """The shape's axis-aligned bounding box (lo (3,), hi (3,)), for pruning."""
+    if isinstance(shape, Floor):
+        return np.array([-np.inf, -np.inf, -np.inf]), np.array([np.inf, np.inf, shape.height_m])
+    if isinstance(shape, Cylinder):
+        cx, cy = shape.center_m
+        r = shape.radius_m
+        return np.array([cx - r, cy - r, shape.lower_m]), np.array([cx + r, cy + r, shape.upper_m])
+    if isinstance(shape, Box):
+        h = math.radians(shape.heading_deg)
+        L, W, H = (s / 2.0 for s in shape.size_m)
+        ex = abs(L * math.sin(h)) + abs(W * math.cos(h))
+        ny = abs(L * math.cos(h)) + abs(W * math.sin(h))
+        c = np.asarray(shape.center_m, dtype=float)
+        return c - [ex, ny, H], c + [ex, ny, H]
+    if isinstance(shape, Prism):
+        v = np.asarray(shape.vertices_m, dtype=float)
+        return (np.array([*v.min(axis=0), shape.lower_m]),
+                np.array([*v.max(axis=0), shape.upper_m]))
+    raise TypeError(f"not a zone shape: {shape!r}")

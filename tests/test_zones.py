@@ -1,0 +1,158 @@
+"""Zone volumes (daemon.model.zones): entry and exit times of a polyline path against a
+dense sampler of the same path, for every shape, with margins: never a missed entry,
+never a late one, and no earlier than the widened zone itself."""
+
+import math
+
+import numpy as np
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
+
+from daemon.model import zones
+
+coord = st.floats(-30, 30)
+height = st.floats(0, 12)
+size = st.floats(0.5, 20)
+margin = st.floats(0.0, 2.0)
+
+boxes = st.builds(lambda c, z, s, h: zones.Box((c[0], c[1], z), s, h),
+                  st.tuples(coord, coord), height, st.tuples(size, size, size),
+                  st.floats(-180, 360))
+cylinders = st.builds(lambda c, r, lo, dh: zones.Cylinder(c, r, lo, lo + dh),
+                      st.tuples(coord, coord), size, height, size)
+floors = st.builds(zones.Floor, st.floats(0.0, 5.0))
+
+
+@st.composite
+def prisms(draw):
+    """Star-shaped simple polygons (concave ones among them), either orientation."""
+    n = draw(st.integers(3, 8))
+    cx, cy = draw(coord), draw(coord)
+    angles = sorted(draw(st.lists(st.floats(0, 2 * math.pi - 0.01), min_size=n, max_size=n,
+                                  unique=True)))
+    if min(np.diff(angles + [angles[0] + 2 * math.pi])) < 0.2:
+        angles = list(np.linspace(0, 2 * math.pi, n, endpoint=False))
+    radii = draw(st.lists(st.floats(2, 20), min_size=n, max_size=n))
+    v = [(cx + r * math.cos(a), cy + r * math.sin(a)) for a, r in zip(angles, radii)]
+    if draw(st.booleans()):
+        v = v[::-1]
+    lo = draw(height)
+    return zones.Prism(tuple(v), lo, lo + draw(size))
+
+
+shapes = st.one_of(boxes, cylinders, floors, prisms())
+point = st.tuples(st.floats(-45, 45), st.floats(-45, 45), st.floats(-3, 18))
+
+
+@st.composite
+def polylines(draw):
+    """Knots at uneven times over 10 s, and each piece's horizontal and vertical margin."""
+    k = draw(st.integers(1, 6))
+    pts = np.array(draw(st.lists(point, min_size=k + 1, max_size=k + 1)))
+    times = np.concatenate([[0.0], np.sort(draw(st.lists(st.floats(0.05, 9.95), min_size=k - 1,
+                                                          max_size=k - 1, unique=True))), [10.0]])
+    gh = np.array(draw(st.lists(margin, min_size=k, max_size=k)))
+    gv = np.array(draw(st.lists(margin, min_size=k, max_size=k)))
+    return times, pts, gh, gv
+
+
+def dense(times, pts, gh, gv, per_piece=600):
+    """Every piece sampled densely: (t, point, its piece's margins)."""
+    for k in range(len(times) - 1):
+        u = np.linspace(0.0, 1.0, per_piece)
+        yield (times[k] + u * (times[k + 1] - times[k]),
+               pts[k] + u[:, None] * (pts[k + 1] - pts[k]), gh[k], gv[k])
+
+
+def first_sampled(shape, path, widen: int):
+    """The first sampled time inside the widened (widen=1) or outside the narrowed
+    (widen=-1) shape, or None."""
+    times, pts, gh, gv = path
+    for t, p, h, v in dense(times, pts, gh, gv):
+        inside = zones.contains(shape, p, widen * h, widen * v)
+        hit = inside if widen > 0 else ~inside
+        if hit.any():
+            return t[np.argmax(hit)]
+    return None
+
+
+@settings(max_examples=400, deadline=None)
+@given(shapes, polylines())
+@example(zones.Prism(((0, 0), (10, 0), (10, 10), (5, 2), (0, 10)), 0, 5),  # concave: the notch
+         (np.array([0.0, 10.0]), np.array([[5.0, 8.0, 2.0], [5.0, -5.0, 2.0]]),
+          np.zeros(1), np.zeros(1)))
+def test_entry_is_never_missed_nor_late(shape, path):
+    times, pts, gh, gv = path
+    got = zones.entry_time_s(shape, times, pts, gh, gv)
+    sampled = first_sampled(shape, path, +1)
+    if sampled is not None:
+        assert not math.isnan(got), "the path enters the widened zone; reported clear"
+        assert got <= sampled + 1e-9
+    if not math.isnan(got):  # and not early: at the reported time it is inside (or on)
+        k = int(np.searchsorted(times, got, side="right") - 1)
+        k = min(k, len(times) - 2)
+        u = (got - times[k]) / (times[k + 1] - times[k])
+        at = pts[k] + u * (pts[k + 1] - pts[k])
+        assert zones.contains(shape, at, gh[k] + 1e-6, gv[k] + 1e-6)
+
+
+keep_in = st.one_of(boxes, cylinders, prisms())
+
+
+@settings(max_examples=400, deadline=None)
+@given(keep_in, polylines())
+def test_exit_from_a_keep_in_zone_is_never_missed_nor_late(shape, path):
+    times, pts, gh, gv = path
+    got = zones.exit_time_s(shape, times, pts, gh, gv)
+    sampled = first_sampled(shape, path, -1)
+    if sampled is not None:
+        assert not math.isnan(got), "the path leaves the narrowed keep-in zone; reported in"
+        assert got <= sampled + 1e-9
+    if not math.isnan(got):
+        k = min(int(np.searchsorted(times, got, side="right") - 1), len(times) - 2)
+        u = (got - times[k]) / (times[k + 1] - times[k])
+        at = pts[k] + u * (pts[k + 1] - pts[k])
+        assert not zones.contains(shape, at, -gh[k] - 1e-6, -gv[k] - 1e-6)
+
+
+def test_a_drone_flying_at_the_aircraft_enters_its_box_when_it_reaches_it():
+    fuselage = zones.Box((0.0, 0.0, 2.0), (30.0, 4.0, 4.0), heading_deg=90.0)  # east-west
+    # 20 m south of the fuselage's side (2 m half width), flying north at 4 m/s.
+    t = zones.entry_time_s(fuselage, [0.0, 10.0], [[5.0, -20.0, 2.0], [5.0, 20.0, 2.0]],
+                           [0.0], [0.0])
+    assert math.isclose(t, 18.0 / 4.0)
+    t = zones.entry_time_s(fuselage, [0.0, 10.0], [[5.0, -20.0, 2.0], [5.0, 20.0, 2.0]],
+                           [1.0], [0.0])
+    assert math.isclose(t, 17.0 / 4.0)  # a 1 m margin: 0.25 s earlier
+
+
+def test_a_pass_alongside_the_fuselage_is_clear():
+    fuselage = zones.Box((0.0, 0.0, 2.0), (30.0, 4.0, 4.0), heading_deg=90.0)
+    t = zones.entry_time_s(fuselage, [0.0, 10.0], [[-30.0, 6.0, 2.0], [30.0, 6.0, 2.0]],
+                           [1.0], [1.0])
+    assert math.isnan(t)
+
+
+def test_a_climb_leaves_the_hangar_through_its_ceiling():
+    hangar = zones.Box((0.0, 0.0, 7.5), (60.0, 40.0, 15.0))
+    t = zones.exit_time_s(hangar, [0.0, 10.0], [[0.0, 0.0, 5.0], [0.0, 0.0, 25.0]],
+                          [0.5], [1.0])
+    assert math.isclose(t, (14.0 - 5.0) / 2.0)  # ceiling at 15 m, 1 m in: at 14 m
+
+
+def test_sinking_below_the_safe_height():
+    t = zones.entry_time_s(zones.Floor(2.0), [0.0, 10.0], [[0, 0, 6.0], [0, 0, -4.0]],
+                           [0.0], [0.5])
+    assert math.isclose(t, (6.0 - 2.5) / 1.0)
+
+
+def test_bounds_hold_every_point_of_the_shape():
+    rng = np.random.default_rng(3)
+    for shape in (zones.Box((3.0, -2.0, 4.0), (20.0, 6.0, 8.0), 33.0),
+                  zones.Cylinder((1.0, 2.0), 5.0, 0.0, 9.0),
+                  zones.Prism(((0, 0), (10, 0), (10, 10), (5, 2), (0, 10)), 1.0, 4.0)):
+        lo, hi = zones.bounds_m(shape)
+        pts = rng.uniform(-40, 40, (20000, 3))
+        inside = zones.contains(shape, pts)
+        assert inside.any()
+        assert np.all((pts[inside] >= lo - 1e-9) & (pts[inside] <= hi + 1e-9))
