@@ -55,17 +55,37 @@ class PairDetails:
 
 
 @dataclass(frozen=True)
+class ZoneDetails:
+    """What an alert says about a drone and a zone, at the scan that produced it.
+
+    time_to_entry_s: until the drone enters the zone (a keep-in zone: leaves it; 0 =
+    already), or None; distance_m: from the drone to the zone's nearest point now (0
+    inside); height_m: the drone's height above the origin now; relative: where that
+    nearest point is, as an alerts.geometry.Relative seen from the drone.
+    """
+
+    zone: str
+    zone_kind: str
+    time_to_entry_s: float | None
+    distance_m: float
+    height_m: float
+    relative: object | None = None
+
+
+@dataclass(frozen=True)
 class PairObservation:
     """One pair at one scan: the level the prediction calls for, and details."""
 
     level: int
     inside: bool
-    details: PairDetails
+    details: PairDetails | ZoneDetails
 
 
 @dataclass(frozen=True)
 class AlertEvent:
     """event: "alert" | "clear" | "track_lost" | "track_restored".
+
+    A zone alert names one drone and the zone (zone, zone_kind); a pair alert two drones.
 
     For alerts, change is "raised", "escalated" or "downgraded"; for clears,
     reason is "resolved" or "track_lost" (the alert ends because a drone of the
@@ -78,7 +98,9 @@ class AlertEvent:
     level: str | None = None
     change: str | None = None
     reason: str | None = None
-    details: PairDetails | None = None
+    details: PairDetails | ZoneDetails | None = None
+    zone: str | None = None  # a zone alert: the zone's name (drones: the one drone)
+    zone_kind: str | None = None
 
 
 @dataclass

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from alerts import levels
-from alerts.engine import AlertEvent, PairDetails
+from alerts.engine import AlertEvent, PairDetails, ZoneDetails
 
 
 class NoticeRules(Protocol):
@@ -47,7 +47,7 @@ class Notice:
     level: str
     text: str
     severity: str
-    details: PairDetails | None
+    details: PairDetails | ZoneDetails | None
 
 
 def _direction(rel) -> str:
@@ -80,15 +80,64 @@ def clear_text(other: str, details: PairDetails | None, me: str, reason: str) ->
     return f"CLEAR {other} {details.relative[me].distance_m:.0f}m apart"
 
 
+ZONE_PREFIX = {"obstacle": "OBSTACLE", "restricted": "ZONE", "keep-in": "KEEP-IN",
+               "low": "LOW"}
+TEXT_LIMIT = 50  # characters of one STATUSTEXT
+
+
+def zone_alert_text(details: ZoneDetails, safe_height_m: float | None = None) -> str:
+    """`OBSTACLE fuselage 4s 6m 2 o'clock`, `ZONE paint bay 5s`, `KEEP-IN hangar 3s`,
+    `LOW 1.2m in 3s` (below the safe height in 3 s): within one STATUSTEXT, the zone's
+    name shortened where it must be."""
+    ttc = details.time_to_entry_s
+    when = "NOW" if ttc is not None and ttc <= 0 else f"{ttc:.0f}s" if ttc is not None else ""
+    kind = details.zone_kind
+    if kind == "low":
+        floor = f"{safe_height_m:.1f}m" if safe_height_m is not None else "safe height"
+        return f"LOW {floor} NOW" if when == "NOW" else f"LOW {floor} in {when}".strip()
+    tail = [when]
+    if kind == "obstacle":
+        tail.append(f"{details.distance_m:.0f}m")
+        rel = details.relative
+        if rel is not None and details.distance_m > 0:
+            tail.append(_direction(rel))
+    rest = " ".join(p for p in tail if p)
+    room = TEXT_LIMIT - len(ZONE_PREFIX[kind]) - len(rest) - 2
+    name = details.zone if len(details.zone) <= room else details.zone[:max(room - 1, 1)] + "~"
+    return " ".join(p for p in (ZONE_PREFIX[kind], name, rest) if p)
+
+
+def zone_clear_text(zone: str, kind: str | None, reason: str) -> str:
+    what = "LOW" if kind == "low" else zone[:TEXT_LIMIT - 22]
+    if reason == "track_lost":
+        return f"CLEAR {what}: no longer tracked"
+    return f"CLEAR {what}"
+
+
 class OperatorNotifier:
     """Turns scans into Notices, with repeats and a per-link rate limit."""
 
-    def __init__(self, config: NoticeRules, names: Sequence[str] = ()):
+    def __init__(self, config: NoticeRules, names: Sequence[str] = (),
+                 safe_height_m: float | None = None):
+        """safe_height_m: the site's, for LOW notices (None: not set)."""
         self.config = config
         self.names = list(names)
+        self.safe_height_m = safe_height_m
         self._last_sent: dict[tuple[str, str], float] = {}
         self._sent_times: dict[str, deque] = {}
         self.dropped = 0
+
+    def _zone_notice(self, ev: AlertEvent) -> Notice:
+        me, zone = ev.drones[0], ev.zone or ""
+        details = ev.details if isinstance(ev.details, ZoneDetails) else None
+        if ev.event == "alert" and details is not None:
+            text = zone_alert_text(details, self.safe_height_m)
+        else:
+            text = zone_clear_text(zone, ev.zone_kind, ev.reason or "resolved")
+        level = ev.level or "caution"
+        if ev.event == "alert":
+            return Notice(me, zone, "alert", level, text, SEVERITY[level], details)
+        return Notice(me, zone, "clear", level, text, "warning", details)
 
     def notices(self, now_s: float, events: tuple[AlertEvent, ...],
                 active: dict[tuple[str, str], tuple[str, PairDetails]]) -> list[Notice]:
@@ -99,6 +148,10 @@ class OperatorNotifier:
         for ev in events:
             if ev.event in ("track_lost", "track_restored"):
                 urgent += self._track_notices(ev)
+                continue
+            if ev.zone is not None and ev.event in ("alert", "clear"):
+                changed.add((ev.drones[0], ev.zone))
+                urgent.append(self._zone_notice(ev))
                 continue
             if ev.event not in ("alert", "clear") or len(ev.drones) != 2:
                 continue
@@ -111,6 +164,13 @@ class OperatorNotifier:
                 urgent.append(self._notice(ev, me, other))
         for pair, (level, details) in sorted(active.items()):
             if pair in changed:
+                continue
+            if isinstance(details, ZoneDetails):
+                me, zone = pair
+                if now_s - self._last_sent.get((me, zone), -1e18) >= self.config.repeat_s:
+                    repeats.append(Notice(me, zone, "repeat", level,
+                                          zone_alert_text(details, self.safe_height_m),
+                                          SEVERITY[level], details))
                 continue
             for me, other in (pair, pair[::-1]):
                 if now_s - self._last_sent.get((me, other), -1e18) >= self.config.repeat_s:
@@ -141,12 +201,12 @@ class OperatorNotifier:
     def _notice(self, ev: AlertEvent, me: str, other: str) -> Notice:
         level = ev.level or "caution"  # every alert and clear of a pair names its level
         if ev.event == "alert":
-            assert ev.details is not None, "an alert carries its pair's details (AlertEngine)"
+            assert isinstance(ev.details, PairDetails), "an alert carries its pair's details"
             return Notice(me, other, "alert", level, alert_text(level, other, ev.details, me),
                           SEVERITY[level], ev.details)
+        pair = ev.details if isinstance(ev.details, PairDetails) else None
         return Notice(me, other, "clear", level,
-                      clear_text(other, ev.details, me, ev.reason or "resolved"),
-                      "warning", ev.details)
+                      clear_text(other, pair, me, ev.reason or "resolved"), "warning", pair)
 
     def _allow(self, drone: str, now_s: float) -> bool:
         window = self._sent_times.setdefault(drone, deque())

@@ -52,6 +52,12 @@ def _str(default=None, optional=False, doc=""):
     return field(default=default, metadata={"kind": "str", "optional": optional, "doc": doc})
 
 
+def _numbers(default=None, doc=""):
+    """A list of numbers, or of lists of numbers (vertices); its length is checked with the
+    keys it goes with."""
+    return field(default=default, metadata={"kind": "numbers", "optional": True, "doc": doc})
+
+
 @dataclass(frozen=True)
 class SiteConfig:
     """Origin of the local ENU frame; without one, the first valid fix is used."""
@@ -66,6 +72,51 @@ class SiteConfig:
     altitude_source: str = _choice("msl", "msl", "relative",
         doc=("heights from GLOBAL_POSITION_INT alt (MSL) or relative_alt (above home: right when "
              "every home is on one floor level)"))
+    min_height_m: float = _num(0.0, 0, 500, "m",
+        doc=("warn before a flying drone sinks below this height above the origin (0: off); "
+             "not while it takes off or lands within home_radius_m of its home, nor in LAND"))
+    home_radius_m: float = _num(3.0, 0, 100, "m",
+        doc=("below min_height_m this close (horizontally) to where the drone was first seen on "
+             "the ground is taking off or landing at home"))
+
+
+ZONE_KINDS = ("obstacle", "restricted", "keep-in", "area")
+ZONE_SHAPES = ("box", "cylinder", "polygon")
+SHAPE_KEYS = {"box": ("center_m", "size_m", "heading_deg"),
+              "cylinder": ("center_m", "radius_m", "lower_m", "upper_m"),
+              "polygon": ("vertices_m", "vertices_deg", "lower_m", "upper_m")}
+
+
+@dataclass(frozen=True)
+class ZoneConfig:
+    """One site zone (`[[zones]]`): the aircraft on the stand, a restricted area, the
+    hangar's inside, or an area of denser traffic. Heights are metres above the site
+    origin, in the frame of the tracks."""
+
+    name: str = _str(doc="unique among zones; shown to operators")
+    kind: str = _choice("obstacle", *ZONE_KINDS,
+        doc=("obstacle and restricted warn before entry; keep-in (the hangar's inside) before "
+             "exit; area raises nothing and gives pairs with a drone inside its look-aheads"))
+    shape: str = _choice("box", *ZONE_SHAPES, doc="box, cylinder or polygon (a vertical prism)")
+    center_m: tuple | None = _numbers(
+        doc="box: [east, north, up] of its centre; cylinder: [east, north] of its axis (m)")
+    size_m: tuple | None = _numbers(doc="box: [length, width, height] (m)")
+    heading_deg: float = _num(0.0, -360, 360, "deg",
+        doc="box: its length axis, degrees clockwise from north")
+    radius_m: float | None = _num(None, 0, 1e5, "m", optional=True, doc="cylinder: radius")
+    lower_m: float | None = _num(None, -1000, 10000, "m", optional=True,
+        doc="cylinder, polygon: bottom height above the origin")
+    upper_m: float | None = _num(None, -1000, 10000, "m", optional=True,
+        doc="cylinder, polygon: top height above the origin")
+    vertices_m: tuple | None = _numbers(doc="polygon: [[east, north], ...] (m), at least 3")
+    vertices_deg: tuple | None = _numbers(
+        doc="polygon: [[lat, lon], ...] (deg, WGS-84) instead, with the site origin given")
+    margin_m: float = _num(0.0, 0, 100, "m",
+        doc="clearance added around the zone (obstacle, restricted) or inside it (keep-in)")
+    lookahead_s: float | None = _num(None, 0.5, 300, "s", optional=True,
+        doc="the zone's warning look-ahead (default [model] lookahead_s)")
+    caution_lookahead_s: float | None = _num(None, 0.5, 600, "s", optional=True,
+        doc="the zone's caution look-ahead (default [alerts] caution_lookahead_s)")
 
 
 @dataclass(frozen=True)
@@ -236,6 +287,7 @@ class Config:
     output: OutputConfig = OutputConfig()
     service: ServiceConfig = ServiceConfig()
     drones: tuple[DroneConfig, ...] = ()
+    zones: tuple[ZoneConfig, ...] = ()
 
 
 def _check(where: str, meta: dict, value):
@@ -263,15 +315,34 @@ def _check(where: str, meta: dict, value):
         if isinstance(value, bool):
             return value, None
         return None, f"{where} = {value!r}: must be true or false"
+    if kind == "numbers":
+        converted = _as_numbers(value)
+        if converted is not None:
+            return converted, None
+        return None, f"{where} = {value!r}: must be a list of numbers (or of [a, b] pairs)"
     if isinstance(value, str) and value:
         return value, None
     return None, f"{where} = {value!r}: must be a non-empty string"
 
 
+def _as_numbers(value):
+    """A TOML list of finite numbers, or of lists of them, as tuples; None if not."""
+    def number(x):
+        return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+    if not isinstance(value, (list, tuple)) or not value:
+        return None
+    if all(number(x) for x in value):
+        return tuple(float(x) for x in value)
+    if all(isinstance(x, (list, tuple)) and x and all(number(y) for y in x) for x in value):
+        return tuple(tuple(float(y) for y in x) for x in value)
+    return None
+
+
 def _build(cls, where: str, table, problems: list[str]):
     if not isinstance(table, dict):
         problems.append(f"{where}: must be a table")
-        return cls() if where != "[[drones]]" else None
+        return cls() if not where.startswith("[[") else None
     fields = {f.name: f for f in dataclasses.fields(cls)}
     values = {}
     for key, value in table.items():
@@ -297,8 +368,9 @@ def config_from_dict(data: dict) -> Config:
     for key, table in data.items():
         if key in SECTIONS:
             sections[key] = _build(SECTIONS[key], f"[{key}]", table, problems)
-        elif key != "drones":
-            problems.append(f"[{key}]: unknown section (known: {', '.join(SECTIONS)}, drones)")
+        elif key not in ("drones", "zones"):
+            problems.append(f"[{key}]: unknown section (known: {', '.join(SECTIONS)}, drones, "
+                            "zones)")
     drones = []
     raw_drones = data.get("drones", [])
     if not isinstance(raw_drones, list):
@@ -311,8 +383,18 @@ def config_from_dict(data: dict) -> Config:
     names = [d.name for d in drones]
     for name in sorted({n for n in names if names.count(n) > 1}):
         problems.append(f"[[drones]] name = {name!r}: names must be unique")
-    config = Config(**sections, drones=tuple(drones))
+    zones = []
+    raw_zones = data.get("zones", [])
+    if not isinstance(raw_zones, list):
+        problems.append("[[zones]]: must be an array of tables ([[zones]])")
+        raw_zones = []
+    for entry in raw_zones:
+        zone = _build(ZoneConfig, "[[zones]]", entry, problems)
+        if zone is not None:
+            zones.append(zone)
+    config = Config(**sections, drones=tuple(drones), zones=tuple(zones))
     problems += _cross_checks(config)
+    problems += _zone_checks(config)
     if problems:
         raise ConfigError(problems)
     return config
@@ -350,6 +432,108 @@ def _cross_checks(config: Config) -> list[str]:
 
 
 LINK_SETTINGS = ("baud", "signing_key", "require_signed")  # one connection, one value
+
+
+def _zone_checks(config: Config) -> list[str]:
+    """Each zone's geometry: the keys its shape needs and no others, sizes positive,
+    lower below upper, polygons simple with 3 or more vertices (shapely), degrees only
+    with a site origin, and every zone within [tracker] max_range_m of the origin."""
+    problems = []
+    names = [z.name for z in config.zones]
+    for name in sorted({n for n in names if names.count(n) > 1}):
+        problems.append(f"[[zones]] name = {name!r}: names must be unique")
+    for z in config.zones:
+        problems += [f"[[zones]] {z.name!r} {p}" for p in _zone_geometry(z, config)]
+    return problems
+
+
+def _zone_geometry(z: ZoneConfig, config: Config) -> list[str]:
+    need = SHAPE_KEYS[z.shape]
+    given = {k for k in ("center_m", "size_m", "radius_m", "lower_m", "upper_m", "vertices_m",
+                         "vertices_deg") if getattr(z, k) is not None}
+    if z.heading_deg != 0.0:
+        given.add("heading_deg")
+    out = [f"{k}: does not apply to shape {z.shape!r} (its keys: {', '.join(need)})"
+           for k in sorted(given - set(need))]
+    required = {"box": ("center_m", "size_m"), "cylinder": ("center_m", "radius_m", "lower_m",
+                "upper_m"), "polygon": ("lower_m", "upper_m")}[z.shape]
+    out += [f"{k}: required for shape {z.shape!r}" for k in required if getattr(z, k) is None]
+    if z.kind == "area":
+        out.append("kind = 'area': graded look-aheads for the pairs inside an area are not "
+                   "built yet; leave the zone out for now")
+    if out:
+        return out
+    if z.shape == "box":
+        if not _flat(z.center_m, 3):
+            out.append(f"center_m = {list(z.center_m)}: must be [east, north, up] (m)")
+        if not _flat(z.size_m, 3) or min(z.size_m) <= 0:
+            out.append(f"size_m = {list(z.size_m)}: must be [length, width, height], each > 0 m")
+        reach = math.hypot(*z.center_m[:2]) if _flat(z.center_m, 3) else 0.0
+    elif z.shape == "cylinder":
+        if not _flat(z.center_m, 2):
+            out.append(f"center_m = {list(z.center_m)}: must be [east, north] (m)")
+        if z.radius_m <= 0:
+            out.append(f"radius_m = {z.radius_m}: must be > 0 m")
+        reach = math.hypot(*z.center_m) if _flat(z.center_m, 2) else 0.0
+    else:
+        reach, polygon_problems = _polygon_checks(z, config)
+        out += polygon_problems
+    if z.lower_m is not None and z.upper_m is not None and z.lower_m >= z.upper_m:
+        out.append(f"lower_m = {z.lower_m}: must be below upper_m ({z.upper_m})")
+    if (z.lookahead_s is not None and z.caution_lookahead_s is not None
+            and z.caution_lookahead_s < z.lookahead_s):
+        out.append(f"caution_lookahead_s = {z.caution_lookahead_s}: must be >= lookahead_s "
+                   f"({z.lookahead_s})")
+    if reach > config.tracker.max_range_m:
+        out.append(f"is {reach:.0f} m from the site origin: beyond [tracker] max_range_m "
+                   f"({config.tracker.max_range_m:g}), where no drone is tracked")
+    return out
+
+
+def _flat(value, n: int) -> bool:
+    return isinstance(value, tuple) and len(value) == n and all(isinstance(x, float) for x in value)
+
+
+def _polygon_checks(z: ZoneConfig, config: Config) -> tuple[float, list[str]]:
+    """(the furthest vertex from the origin (m), problems) of a polygon zone."""
+    from shapely.geometry import Polygon  # validity of simple polygons, not by hand
+
+    key = "vertices_m" if z.vertices_m is not None else "vertices_deg"
+    if (z.vertices_m is None) == (z.vertices_deg is None):
+        return 0.0, ["give vertices_m or vertices_deg (one of them)"]
+    vertices = getattr(z, key)
+    if not all(isinstance(v, tuple) and len(v) == 2 for v in vertices):
+        return 0.0, [f"{key}: must be a list of [a, b] pairs"]
+    if len(set(vertices)) < 3:
+        return 0.0, [f"{key}: {len(set(vertices))} distinct vertices; a polygon needs at least 3"]
+    if key == "vertices_deg":
+        site = config.site
+        if site.origin_lat_deg is None:
+            return 0.0, ["vertices_deg: needs the site origin ([site] origin_lat_deg, "
+                         "origin_lon_deg, origin_alt_m) to place degrees in the local frame"]
+        bad = [v for v in vertices if not (-90 <= v[0] <= 90 and -180 <= v[1] <= 180)]
+        if bad:
+            return 0.0, [f"vertices_deg: {list(bad[0])} is not a [lat, lon] in degrees"]
+        vertices = zone_vertices_m(z, config)
+    poly = Polygon(vertices)
+    if not poly.is_valid or poly.area <= 0:
+        return 0.0, [f"{key}: the polygon is not simple (its edges cross or touch)"]
+    return max(math.hypot(*v) for v in vertices), []
+
+
+def zone_vertices_m(z: ZoneConfig, config: Config) -> tuple[tuple[float, float], ...]:
+    """A polygon zone's vertices (east, north) in the local frame (m)."""
+    if z.vertices_m is not None:
+        return z.vertices_m
+    import pymap3d  # geodetic -> local ENU, as daemon.tracking.geodesy
+
+    site = config.site
+    out = []
+    for lat, lon in z.vertices_deg:
+        e, n, _ = pymap3d.geodetic2enu(lat, lon, site.origin_alt_m, site.origin_lat_deg,
+                                       site.origin_lon_deg, site.origin_alt_m)
+        out.append((float(e), float(n)))
+    return tuple(out)
 
 
 def _shared_url_checks(drones) -> list[str]:
@@ -433,6 +617,8 @@ def with_overrides(config: Config, overrides: dict[tuple[str, str], object]) -> 
             del table[key]
     data["drones"] = [{k: v for k, v in dataclasses.asdict(d).items() if v is not None}
                       for d in config.drones]
+    data["zones"] = [{k: v for k, v in dataclasses.asdict(z).items() if v is not None}
+                     for z in config.zones]
     return config_from_dict(data)
 
 
@@ -458,7 +644,8 @@ def _accepts_text(meta: dict) -> str:
         return f"{what} in [{lo:g}, {hi:g}]{unit}"
     if kind == "choice":
         return " \\| ".join(f'"{c}"' for c in meta["choices"])
-    return {"bool": "true \\| false", "str": "non-empty string"}[kind]
+    return {"bool": "true \\| false", "str": "non-empty string",
+            "numbers": "list of numbers"}[kind]
 
 
 def reference_markdown() -> str:
@@ -473,8 +660,8 @@ def reference_markdown() -> str:
            "the key and its accepted range; unknown keys are errors). Units are SI, the frame "
            "ENU about the site origin. `configs/uav-stca.example.toml` is a commented example.",
            ""]
-    tables = [(f"[{name}]", cls) for name, cls in SECTIONS.items()] + [("[[drones]]",
-                                                                        DroneConfig)]
+    tables = [(f"[{name}]", cls) for name, cls in SECTIONS.items()] + [
+        ("[[drones]]", DroneConfig), ("[[zones]]", ZoneConfig)]
     for title, cls in tables:
         out += [f"## `{title}`", "", (cls.__doc__ or "").strip().replace("\n    ", " "), "",
                 "| key | accepts | default | meaning |", "|---|---|---|---|"]
@@ -490,6 +677,11 @@ def reference_markdown() -> str:
             "- `[[drones]]`: names unique; `require_signed` needs `signing_key`; drones sharing "
             "a url each give their own `sysid` and the same `baud`, `signing_key`, "
             "`require_signed`; two urls may not listen on one port",
+            "- `[[zones]]`: names unique; each shape takes its own keys only (box: `center_m`, "
+            "`size_m`, `heading_deg`; cylinder: `center_m`, `radius_m`, `lower_m`, `upper_m`; "
+            "polygon: `vertices_m` or `vertices_deg`, `lower_m`, `upper_m`); sizes and radius "
+            "> 0; `lower_m` < `upper_m`; a polygon has 3 or more vertices and is simple; "
+            "`vertices_deg` needs the site origin; every zone within `[tracker] max_range_m`",
             "", "## Alert levels", "",
             "What each level looks ahead and what raises it (`alerts/levels.py`, read by the "
             "scan, the alert engine and the operator's messages).", "",

@@ -8,6 +8,7 @@ service (wall time) run exactly the same code.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import Counter
 from dataclasses import dataclass
@@ -22,14 +23,16 @@ from alerts.engine import (
     AlertEvent,
     PairDetails,
     PairObservation,
+    ZoneDetails,
 )
-from alerts.geometry import Relatives
+from alerts.geometry import Relatives, relative
 from daemon.config import Config
-from daemon.model import em, motion_models, paths, pipeline
+from daemon.model import em, motion_models, paths, pipeline, zones
 from daemon.model.motions import uses_intent
-from daemon.model.pipeline import PairOutlook, PairPrediction
+from daemon.model.pipeline import PairOutlook, PairPrediction, ZoneThreat
+from daemon.site.zones import LOW, site_zones
 from daemon.tracking.geodesy import plot_to_enu
-from daemon.tracking.observations import INTENT_TYPES, GpsAccuracy, Plot
+from daemon.tracking.observations import INTENT_TYPES, GpsAccuracy, ModeReport, Plot
 from daemon.tracking.tracker import STATUS_LOST, STATUS_OK, Tracker, TrackState
 
 DETAIL_ALL_PAIRS_UP_TO = 64  # below this many candidate pairs, detail every pair for display
@@ -57,6 +60,20 @@ class ScanResult:
     # Per drone with a predicted path (a motion model other than constant velocity):
     # (name, ENU (east, north) points over the warning look-ahead), for the plan view.
     paths_m: tuple[tuple[str, tuple[tuple[float, float], ...]], ...] = ()
+    zones: tuple[ZoneView, ...] = ()  # drones against the site's zones, alerts up first
+
+
+@dataclass(frozen=True)
+class ZoneView:
+    """A drone against a zone as the dashboard shows it: the alert level up, the level
+    this scan predicts, and the details."""
+
+    drone: str
+    zone: str
+    zone_kind: str
+    level: str
+    predicted: str
+    details: ZoneDetails
 
 
 def volume_from_config(config: Config):
@@ -94,8 +111,11 @@ class ScanLoop:
         self.config = config
         self.tracker = Tracker(self.names, config, to_enu)
         self.engine = AlertEngine(config.alerts)
+        self.zone_engine = AlertEngine(config.alerts)  # keyed (drone, zone name)
         self.volume = volume_from_config(config)
         self.looks = looks(config)
+        self._set_zones(config)
+        self._homes: dict[str, tuple[float, float]] = {}  # where each was seen on the ground
         self.positions = 0
         self.alerts = 0
         self.scans = 0
@@ -109,8 +129,15 @@ class ScanLoop:
         for track in self.tracker.tracks.values():
             track.config = config
         self.engine.config = config.alerts
+        self.zone_engine.config = config.alerts
         self.volume = volume_from_config(config)
         self.looks = looks(config)
+        self._set_zones(config)
+
+    def _set_zones(self, config: Config):
+        self.zones = site_zones(config)
+        self.threats = [ZoneThreat(z.shape, z.keep_in, z.margin_m, z.lookahead_s,
+                                   z.caution_lookahead_s) for z in self.zones]
 
     @property
     def rejected(self) -> Counter:
@@ -125,8 +152,8 @@ class ScanLoop:
             return self.tracker.add_plot(name, obs, arrival_s)
         if kind is GpsAccuracy:
             self.tracker.add_accuracy(name, obs)
-        elif kind in INTENT_TYPES and self.uses_intent:
-            return self.tracker.add_intent(name, obs, arrival_s)
+        elif kind in INTENT_TYPES and (self.uses_intent or kind is ModeReport):
+            return self.tracker.add_intent(name, obs, arrival_s)  # modes: LAND is no low
         return None
 
     @property
@@ -143,8 +170,8 @@ class ScanLoop:
         return self.tracker.origin
 
     def active_alerts(self) -> dict[tuple[str, str], str]:
-        """Pairs with an alert up, and its level."""
-        return self.engine.active()
+        """Pairs with an alert up, and its level; then (drone, zone name) with one up."""
+        return {**self.engine.active(), **self.zone_engine.active()}
 
     def scan(self, now_s: float) -> ScanResult:
         """Predict every pair at now_s and advance the alert engine."""
@@ -167,9 +194,72 @@ class ScanLoop:
             PairView(key, active.get(key, LEVELS[NONE]), LEVELS[obs.level], obs.details)
             for key, obs in sorted(observations.items())
         )
+        zone_views, zone_events = self._zone_scan(now_s, ok, lost)
+        events += zone_events
         drawn, self._paths_m = self._paths_m, ()
         return ScanResult(now_s, tuple(states), pairs, tuple(sorted(unavailable)),
-                          tuple(events), drawn)
+                          tuple(events), drawn, zone_views)
+
+    def _zone_scan(self, now_s: float, ok: list[TrackState], lost: set[str]):
+        """Every tracked drone against the site's zones: (views, events)."""
+        if not self.threats:
+            return (), []
+        kinds = {z.name: z.kind for z in self.zones}
+        observations = self._observe_zones(ok)
+        unavailable = {(name, z.name) for name in lost for z in self.zones}
+        events = []
+        for ev in self.zone_engine.update(now_s, observations, unavailable):
+            drone, zone = ev.drones
+            events.append(dataclasses.replace(ev, drones=(drone,), zone=zone,
+                                              zone_kind=kinds[zone]))
+        self.alerts += sum(e.event == "alert" for e in events)
+        active = self.zone_engine.active()
+        views = tuple(
+            ZoneView(key[0], key[1], kinds[key[1]], active.get(key, LEVELS[NONE]),
+                     LEVELS[obs.level], obs.details)  # type: ignore[arg-type]
+            for key, obs in sorted(observations.items(), key=lambda kv: (
+                kv[0] not in active, kv[0])))
+        return views, events
+
+    def _observe_zones(self, ok: list[TrackState]) -> dict[tuple[str, str], PairObservation]:
+        """Each drone and zone whose entry (keep-in: exit) the pipeline foresees within
+        a level's look-ahead, and each with an alert up, graded by the level table."""
+        flying = [t for t in ok if not self._exempt_from_zones(t)]
+        if not flying:
+            return {}
+        mc = self.config.model
+        drone_paths = None
+        if mc.motion != "constant-velocity":
+            drone_paths, _ = motion_models.drone_paths(flying, mc.motion, mc.manoeuvre_s,
+                                                       mc.brake_mps2)
+        outlooks = pipeline.predict_zones([t.pos_m for t in flying], [t.vel_mps for t in flying],
+                                          drone_paths, self.threats, mc.reaction_s,
+                                          drone_margins(self.config, flying))
+        out = {}
+        for o in outlooks:
+            track, zone = flying[o.drone], self.zones[o.zone]
+            if zone.kind == LOW and self._landing(track):
+                continue
+            out[(track.name, zone.name)] = PairObservation(
+                grade(o), o.inside, _zone_details(track, zone, o.caution))
+        return out
+
+    def _exempt_from_zones(self, track: TrackState) -> bool:
+        """On the ground (parked): no zone alert. Remembers where, as the drone's home."""
+        if on_ground(track, self.config.alerts.ground_height_m):
+            if track.name not in self._homes and track.pos_m is not None:
+                self._homes[track.name] = (track.pos_m[0], track.pos_m[1])
+            return True
+        return False
+
+    def _landing(self, track: TrackState) -> bool:
+        """Below the safe height is taking off or landing, not sinking: in LAND mode, or
+        within [site] home_radius_m of where the drone was seen on the ground."""
+        if track.mode == ARDUCOPTER_LAND:
+            return True
+        home = self._homes.get(track.name)
+        return (home is not None and track.pos_m is not None and math.hypot(
+            track.pos_m[0] - home[0], track.pos_m[1] - home[1]) <= self.config.site.home_radius_m)
 
     def _observe(self, ok: list[TrackState]) -> dict[tuple[str, str], PairObservation]:
         """Each pair of tracked drones that could conflict (and each with an alert up),
@@ -254,6 +344,22 @@ def on_ground(track: TrackState, ground_height_m: float) -> bool:
         return False
     speed = math.sqrt(sum(v * v for v in track.vel_mps))
     return track.height_above_home_m < ground_height_m and speed < GROUND_SPEED_MPS
+
+
+ARDUCOPTER_LAND = 9  # ArduCopter's LAND custom mode (HEARTBEAT custom_mode)
+
+
+def _zone_details(track: TrackState, zone, caution: PairPrediction) -> ZoneDetails:
+    """A drone's details against a zone, from its caution-look-ahead prediction."""
+    pos = track.pos_m
+    near = zones.nearest_point_m(zone.shape, pos)
+    return ZoneDetails(
+        zone=zone.name, zone_kind=zone.kind,
+        time_to_entry_s=None if math.isnan(caution.t_in_s) else caution.t_in_s,
+        distance_m=math.dist(pos, near) if zone.kind != "keep-in" else 0.0,
+        height_m=pos[2],
+        relative=relative(pos, track.heading_deg, track.vel_mps, near),
+    )
 
 
 def _details(a: TrackState, b: TrackState, caution: PairPrediction) -> PairDetails:

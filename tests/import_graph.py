@@ -14,6 +14,7 @@ LAYERS = (
     ("daemon.model",),
     ("daemon.em", "daemon.config"),
     ("daemon.tracking",),
+    ("daemon.site",),
     ("daemon.mav",),
     ("daemon.scan",),
     ("daemon.service",),

@@ -14,19 +14,21 @@ One pipeline for every motion model (ENU, metres, seconds):
    entry where both do): no motion model delays an imminent warning, nor drops a caution.
 
 The results are typed (`PairOutlook`, `PairPrediction`), one per pair. A threat against a
-zone is a "pair" of a drone and a fixed volume: it enters at steps 3-4 with its own
-relative path and volume.
+zone (`predict_zones`) is a "pair" of a drone and a fixed volume: the same steps, with the
+drone's own path (straight on, and curved where its model curves it) against the zone's
+shape (daemon.model.zones), and the same per-level rule.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
 
-from daemon.model import em, paths
+from daemon.model import em, paths, zones
 
 WARNING_PIECES = 20  # polyline pieces over the warning look-ahead
 CAUTION_PIECES = 10  # ... and over the rest of the caution look-ahead
@@ -222,3 +224,128 @@ def _inside(straight: PairPrediction) -> bool:
     """Inside the volume now: constant velocity's conflict starts at 0, at any look-ahead
     (exact: no polyline growth at t = 0)."""
     return straight.conflict and straight.t_in_s == 0.0
+
+
+# --- drones against zones -----------------------------------------------------------------
+
+
+class ZoneThreat(NamedTuple):
+    """What the pipeline needs of a zone: its shape (daemon.model.zones), whether the
+    drone must stay inside (keep-in) rather than out, the zone's margin (m) and its
+    warning and caution look-aheads (s)."""
+
+    shape: zones.Shape
+    keep_in: bool
+    margin_m: float
+    warning_s: float
+    caution_s: float
+
+
+@dataclass(frozen=True)
+class ZoneOutlook:
+    """What one scan predicts of one drone against one zone (indices into the scan's
+    tracks and zones): per level, whether it enters (a keep-in zone: leaves) within the
+    level's look-ahead and when (t_in_s); inside: it already has."""
+
+    drone: int
+    zone: int
+    caution: PairPrediction
+    warning: PairPrediction
+    inside: bool
+
+
+def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, threats, reaction_s: float,
+                  margins: em.Margins | None = None) -> list[ZoneOutlook]:
+    """Every drone against every zone it can reach within the zone's caution look-ahead.
+    pos_m, vel_mps: per drone now (ENU); drone_paths as for predict_pairs (None:
+    straight on); margins: each drone's own share of the error margins, or None. Per
+    level, the curved path's entry or constant velocity's, the earlier (constant
+    velocity's only within reaction_s for the warning): as for pairs."""
+    pos = np.asarray(pos_m, dtype=float).reshape(-1, 3)
+    vel = np.asarray(vel_mps, dtype=float).reshape(-1, 3)
+    curved = drone_paths is not None and not paths.straight(drone_paths)
+    share = _shares(margins, len(pos))
+    out = []
+    by_looks: dict[tuple[float, float], tuple] = {}
+    for z, threat in enumerate(threats):
+        w, c = threat.warning_s, max(threat.caution_s, threat.warning_s)
+        if curved and (w, c) not in by_looks:
+            by_looks[(w, c)] = _curve_knots(drone_paths, w, c)
+        lo, hi = zones.bounds_m(threat.shape)
+        for i in range(len(pos)):
+            straight_t = np.array([0.0, c])
+            straight_at = np.stack([pos[i], pos[i] + c * vel[i]])
+            if not threat.keep_in and not _may_reach(straight_at, lo, hi, threat, share[i], c,
+                                                     by_looks.get((w, c)), i):
+                continue
+            t_line = _zone_time(threat, straight_t, straight_at, np.zeros(1), share[i])
+            t_curve = t_line
+            if curved:
+                times, at, dev = by_looks[(w, c)]
+                t_curve = _zone_time(threat, times, at[i], dev[i], share[i])
+            caution = _zone_level(t_curve, c, t_line, c)
+            warning = _zone_level(t_curve, w, t_line, min(reaction_s, w))
+            if caution.conflict or warning.conflict:
+                out.append(ZoneOutlook(i, z, caution, warning, t_line == 0.0))
+    return out
+
+
+def _curve_knots(drone_paths, warning_s: float, caution_s: float):
+    """(times (T,), every drone's knots (N, T, 3), its chord bound per piece (N, K))."""
+    times = knot_times(warning_s, caution_s)
+    starts = paths.phase_starts(drone_paths)
+    at = paths.knots(drone_paths, times, starts)
+    accel, change = paths.piece_bends(drone_paths, times, starts)
+    none = np.zeros_like(accel)
+    dev = paths.chord_bound(accel, none, np.diff(times), change, none)
+    return times, at, dev
+
+
+def _shares(margins: em.Margins | None, n: int) -> list[tuple[float, float, float, float]]:
+    """Per drone, its margins (horizontal m, vertical m, horizontal m/s, vertical m/s)."""
+    if margins is None:
+        return [(0.0, 0.0, 0.0, 0.0)] * n
+    cols = [np.broadcast_to(np.asarray(x, dtype=float), (n,)) for x in (
+        margins.horizontal_m, margins.vertical_m, margins.horizontal_mps, margins.vertical_mps)]
+    return [tuple(float(c[i]) for c in cols) for i in range(n)]  # type: ignore[misc]
+
+
+def _growth(threat: ZoneThreat, times, dev, share):
+    """Per piece, how far (m) the zone widens (keep-in: narrows) horizontally and
+    vertically: the zone's margin, the chord bound, the track's margins at the piece's
+    end."""
+    h_m, v_m, h_mps, v_mps = share
+    end = np.asarray(times[1:], dtype=float)
+    return (threat.margin_m + dev + h_m + h_mps * end,
+            threat.margin_m + dev + v_m + v_mps * end)
+
+
+def _zone_time(threat: ZoneThreat, times, at, dev, share) -> float:
+    h, v = _growth(threat, times, dev, share)
+    if threat.keep_in:
+        return zones.exit_time_s(threat.shape, times, at, h, v)
+    return zones.entry_time_s(threat.shape, times, at, h, v)
+
+
+def _may_reach(straight_at, lo, hi, threat: ZoneThreat, share, caution_s: float, curve,
+               i: int) -> bool:
+    """Whether the drone's path (its bounding box, widened by every margin) can meet the
+    zone's bounding box: a zone it cannot is pruned, never one it can. curve: the
+    curved knots (_curve_knots) or None."""
+    pts = straight_at if curve is None else np.vstack([straight_at, curve[1][i]])
+    h_m, v_m, h_mps, v_mps = share
+    grow = (threat.margin_m + (float(curve[2][i].max()) if curve is not None else 0.0)
+            + max(h_m + h_mps * caution_s, v_m + v_mps * caution_s))
+    return bool(np.all(pts.min(axis=0) - grow <= hi) and np.all(pts.max(axis=0) + grow >= lo))
+
+
+def _zone_level(t_curve: float, look_s: float, t_line: float, line_look_s: float
+                ) -> PairPrediction:
+    """One level: the curve's entry within look_s, or the straight line's within
+    line_look_s, the earlier."""
+    hits = [t for t, look in ((t_curve, look_s), (t_line, line_look_s))
+            if not math.isnan(t) and t <= look]
+    nan = math.nan
+    if not hits:
+        return PairPrediction(False, nan, nan, nan, nan, nan)
+    return PairPrediction(True, min(hits), nan, nan, nan, nan)

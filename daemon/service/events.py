@@ -11,7 +11,7 @@ import json
 import math
 from datetime import datetime, timezone
 
-from alerts.engine import AlertEvent
+from alerts.engine import AlertEvent, PairDetails, ZoneDetails
 
 
 def _r(x, digits=3):
@@ -28,7 +28,14 @@ def event_to_dict(event: AlertEvent) -> dict:
     if event.reason is not None:
         out["reason"] = event.reason
     d = event.details
-    if d is not None:
+    if event.zone is not None:
+        out.update(zone=event.zone, zone_kind=event.zone_kind, time_to_entry_s=None,
+                   distance_m=None, height_m=None)
+        if isinstance(d, ZoneDetails):
+            out.update(time_to_entry_s=_r(d.time_to_entry_s) if event.event == "alert" else None,
+                       distance_m=_r(d.distance_m), height_m=_r(d.height_m))
+        return out
+    if isinstance(d, PairDetails):
         out.update(
             time_to_conflict_s=_r(d.time_to_conflict_s) if event.event == "alert" else None,
             horizontal_m=_r(d.horizontal_m),
@@ -69,7 +76,16 @@ def event_to_text(event: AlertEvent) -> str:
     else:
         tag = f"{'CLEAR':<8} {event.reason:<10}"
     line = head + f"{tag} {who}"
-    if d is None:
+    if event.zone is not None:
+        line += f"  {event.zone_kind} {event.zone!r}"
+        if isinstance(d, ZoneDetails):
+            if event.event == "alert" and d.time_to_entry_s is not None:
+                line += (" reached" if d.time_to_entry_s == 0
+                         else f"  {'exit' if d.zone_kind == 'keep-in' else 'entry'} in "
+                         f"{d.time_to_entry_s:.1f} s")
+            line += f", now {d.distance_m:.1f} m away at {d.height_m:.1f} m height"
+        return line
+    if not isinstance(d, PairDetails):
         return line
     if event.event == "alert" and d.time_to_conflict_s is not None:
         line += (" separation lost" if d.time_to_conflict_s == 0

@@ -90,7 +90,8 @@ class Service:
         self.loop = ScanLoop([d.name for d in config.drones], config,
                              draw_paths=self.on_scan is not None)
         self._tracked = set(self.loop.tracks())
-        self.notifier = OperatorNotifier(config.output, self.loop.names)
+        self.notifier = OperatorNotifier(config.output, self.loop.names,
+                                         config.site.min_height_m or None)
         self.eventlog = EventLog(config.service.events_file)
 
     def _start_links(self):
@@ -240,6 +241,8 @@ class Service:
     def _send_notices(self, result: ScanResult):
         out = self.config.output
         active = {p.drones: (p.level, p.details) for p in result.pairs if p.level != "none"}
+        active.update({(z.drone, z.zone): (z.level, z.details) for z in result.zones
+                       if z.level != "none"})
         tracks = {t.name: t for t in result.tracks}
         index = {name: i for i, name in enumerate(self.loop.names)}
         origin = self.loop.origin()
@@ -253,8 +256,8 @@ class Service:
                     link.send(msg, notice.drone)
                 log.info("to %s's operator: %s", notice.drone, notice.text,
                          extra={"stca_sent": True})
-            if notice.kind.startswith("track_"):
-                continue
+            if notice.kind.startswith("track_") or notice.other not in index:
+                continue  # COLLISION and ADSB_VEHICLE tell of another drone, not of a zone
             if out.collision:
                 link.send(collision_message(notice, index[notice.other] + 1), notice.drone)
             other = tracks.get(notice.other)
@@ -276,7 +279,8 @@ class Service:
             # Same links: keep them and the tracks, take the new model and alerting.
             self.config = config
             self.loop.reconfigure(config)
-            self.notifier = OperatorNotifier(config.output, self.loop.names)
+            self.notifier = OperatorNotifier(config.output, self.loop.names,
+                                         config.site.min_height_m or None)
             self.eventlog.close()
             self.eventlog = EventLog(config.service.events_file)
         else:

@@ -80,6 +80,7 @@ class TrackState:
     height_above_home_m: float | None = None  # relative_alt of the last plot
     motion: Motion | None = None  # acceleration and manoeuvre (daemon.tracking.motion), when asked
     claim: intent.Claim | None = None  # where its autopilot says it goes, when asked
+    mode: int | None = None  # an ArduPilot copter's flight mode (HEARTBEAT custom_mode)
 
 
 class _Track:
@@ -364,5 +365,6 @@ class Tracker:
             out.append(TrackState(track.name, track.status, pos, track.vel_mps,
                                   track.heading_deg, dt, h + growth, v + growth, s,
                                   track.plots, track.rejected, track.height_above_home_m,
-                                  track.motion, track.intent.claim(now_s) if claims else None))
+                                  track.motion, track.intent.claim(now_s) if claims else None,
+                                  track.intent.mode))
         return out
