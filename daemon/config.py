@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from daemon.model.motions import MOTIONS
 
@@ -52,6 +53,10 @@ def _str(default=None, optional=False, doc=""):
     return field(default=default, metadata={"kind": "str", "optional": optional, "doc": doc})
 
 
+def _paths(doc=""):
+    return field(default=(), metadata={"kind": "paths", "doc": doc})
+
+
 def _numbers(default=None, doc=""):
     """A list of numbers, or of lists of numbers (vertices); its length is checked with the
     keys it goes with."""
@@ -75,6 +80,9 @@ class SiteConfig:
     min_height_m: float = _num(0.0, 0, 500, "m",
         doc=("warn before a flying drone sinks below this height above the origin (0: off); "
              "not while it takes off or lands within home_radius_m of its home, nor in LAND"))
+    zones_files: tuple = _paths(
+        doc=("zone files the site has (GeoJSON / ED-318, QGroundControl .plan geofences, QGC WPL "
+             "110 fence files), relative to this file; read as [[zones]]"))
     home_radius_m: float = _num(3.0, 0, 100, "m",
         doc=("below min_height_m this close (horizontally) to where the drone was first seen on "
              "the ground is taking off or landing at home"))
@@ -83,7 +91,7 @@ class SiteConfig:
 ZONE_KINDS = ("obstacle", "restricted", "keep-in", "area")
 ZONE_SHAPES = ("box", "cylinder", "polygon")
 SHAPE_KEYS = {"box": ("center_m", "size_m", "heading_deg"),
-              "cylinder": ("center_m", "radius_m", "lower_m", "upper_m"),
+              "cylinder": ("center_m", "center_deg", "radius_m", "lower_m", "upper_m"),
               "polygon": ("vertices_m", "vertices_deg", "lower_m", "upper_m")}
 
 
@@ -100,6 +108,8 @@ class ZoneConfig:
     shape: str = _choice("box", *ZONE_SHAPES, doc="box, cylinder or polygon (a vertical prism)")
     center_m: tuple | None = _numbers(
         doc="box: [east, north, up] of its centre; cylinder: [east, north] of its axis (m)")
+    center_deg: tuple | None = _numbers(
+        doc="cylinder: [lat, lon] of its axis (deg, WGS-84) instead, with the site origin given")
     size_m: tuple | None = _numbers(doc="box: [length, width, height] (m)")
     heading_deg: float = _num(0.0, -360, 360, "deg",
         doc="box: its length axis, degrees clockwise from north")
@@ -288,6 +298,12 @@ class Config:
     service: ServiceConfig = ServiceConfig()
     drones: tuple[DroneConfig, ...] = ()
     zones: tuple[ZoneConfig, ...] = ()
+    file_zones: tuple[ZoneConfig, ...] = ()  # read from [site] zones_files
+    source_dir: str | None = field(default=None, compare=False)  # where zones_files are
+
+    @property
+    def all_zones(self) -> tuple[ZoneConfig, ...]:
+        return self.zones + self.file_zones
 
 
 def _check(where: str, meta: dict, value):
@@ -315,6 +331,10 @@ def _check(where: str, meta: dict, value):
         if isinstance(value, bool):
             return value, None
         return None, f"{where} = {value!r}: must be true or false"
+    if kind == "paths":
+        if isinstance(value, (list, tuple)) and all(isinstance(x, str) and x for x in value):
+            return tuple(value), None
+        return None, f"{where} = {value!r}: must be a list of file paths"
     if kind == "numbers":
         converted = _as_numbers(value)
         if converted is not None:
@@ -361,8 +381,9 @@ def _build(cls, where: str, table, problems: list[str]):
     return cls(**values)
 
 
-def config_from_dict(data: dict) -> Config:
-    """Validate a parsed TOML document; raise ConfigError listing every problem."""
+def config_from_dict(data: dict, base_dir=None) -> Config:
+    """Validate a parsed TOML document; raise ConfigError listing every problem.
+    base_dir: where [site] zones_files are relative to (default: the working directory)."""
     problems: list[str] = []
     sections = {}
     for key, table in data.items():
@@ -392,7 +413,11 @@ def config_from_dict(data: dict) -> Config:
         zone = _build(ZoneConfig, "[[zones]]", entry, problems)
         if zone is not None:
             zones.append(zone)
-    config = Config(**sections, drones=tuple(drones), zones=tuple(zones))
+    site = sections.get("site") or SiteConfig()
+    file_zones = _file_zones(site, base_dir, problems)
+    config = Config(**sections, drones=tuple(drones), zones=tuple(zones),
+                    file_zones=tuple(file_zones),
+                    source_dir=None if base_dir is None else str(base_dir))
     problems += _cross_checks(config)
     problems += _zone_checks(config)
     if problems:
@@ -434,29 +459,50 @@ def _cross_checks(config: Config) -> list[str]:
 LINK_SETTINGS = ("baud", "signing_key", "require_signed")  # one connection, one value
 
 
+def _file_zones(site: SiteConfig, base_dir, problems: list[str]) -> list[ZoneConfig]:
+    """The zones of [site] zones_files, each checked as a [[zones]] table."""
+    from daemon.site.files import ZoneFileError, read_zone_file
+
+    out = []
+    for name in site.zones_files:
+        path = Path(base_dir or ".") / name
+        try:
+            tables = read_zone_file(path, site.origin_alt_m)
+        except ZoneFileError as exc:
+            problems.append(f"[site] zones_files: {exc}")
+            continue
+        for table in tables:
+            zone = _build(ZoneConfig, f"[site] zones_files {path}: zone {table.get('name')!r}",
+                          table, problems)
+            if zone is not None:
+                out.append(zone)
+    return out
+
+
 def _zone_checks(config: Config) -> list[str]:
     """Each zone's geometry: the keys its shape needs and no others, sizes positive,
     lower below upper, polygons simple with 3 or more vertices (shapely), degrees only
     with a site origin, and every zone within [tracker] max_range_m of the origin."""
     problems = []
-    names = [z.name for z in config.zones]
+    names = [z.name for z in config.all_zones]
     for name in sorted({n for n in names if names.count(n) > 1}):
-        problems.append(f"[[zones]] name = {name!r}: names must be unique")
-    for z in config.zones:
+        problems.append(f"[[zones]] name = {name!r}: names must be unique (zones_files "
+                        "included)")
+    for z in config.all_zones:
         problems += [f"[[zones]] {z.name!r} {p}" for p in _zone_geometry(z, config)]
     return problems
 
 
 def _zone_geometry(z: ZoneConfig, config: Config) -> list[str]:
     need = SHAPE_KEYS[z.shape]
-    given = {k for k in ("center_m", "size_m", "radius_m", "lower_m", "upper_m", "vertices_m",
-                         "vertices_deg") if getattr(z, k) is not None}
+    given = {k for k in ("center_m", "center_deg", "size_m", "radius_m", "lower_m", "upper_m",
+                         "vertices_m", "vertices_deg") if getattr(z, k) is not None}
     if z.heading_deg != 0.0:
         given.add("heading_deg")
     out = [f"{k}: does not apply to shape {z.shape!r} (its keys: {', '.join(need)})"
            for k in sorted(given - set(need))]
-    required = {"box": ("center_m", "size_m"), "cylinder": ("center_m", "radius_m", "lower_m",
-                "upper_m"), "polygon": ("lower_m", "upper_m")}[z.shape]
+    required = {"box": ("center_m", "size_m"), "cylinder": ("radius_m", "lower_m", "upper_m"),
+                "polygon": ("lower_m", "upper_m")}[z.shape]
     out += [f"{k}: required for shape {z.shape!r}" for k in required if getattr(z, k) is None]
     if z.kind == "area":
         out.append("kind = 'area': graded look-aheads for the pairs inside an area are not "
@@ -470,11 +516,21 @@ def _zone_geometry(z: ZoneConfig, config: Config) -> list[str]:
             out.append(f"size_m = {list(z.size_m)}: must be [length, width, height], each > 0 m")
         reach = math.hypot(*z.center_m[:2]) if _flat(z.center_m, 3) else 0.0
     elif z.shape == "cylinder":
-        if not _flat(z.center_m, 2):
+        reach = 0.0
+        if (z.center_m is None) == (z.center_deg is None):
+            out.append("give center_m or center_deg (one of them)")
+        elif z.center_m is not None and not _flat(z.center_m, 2):
             out.append(f"center_m = {list(z.center_m)}: must be [east, north] (m)")
+        elif z.center_deg is not None and not (_flat(z.center_deg, 2) and -90 <= z.center_deg[0]
+                                               <= 90 and -180 <= z.center_deg[1] <= 180):
+            out.append(f"center_deg = {list(z.center_deg)}: must be [lat, lon] in degrees")
+        elif z.center_deg is not None and config.site.origin_lat_deg is None:
+            out.append("center_deg: needs the site origin ([site] origin_lat_deg, "
+                       "origin_lon_deg, origin_alt_m) to place degrees in the local frame")
+        else:
+            reach = math.hypot(*zone_center_m(z, config))
         if z.radius_m <= 0:
             out.append(f"radius_m = {z.radius_m}: must be > 0 m")
-        reach = math.hypot(*z.center_m) if _flat(z.center_m, 2) else 0.0
     else:
         reach, polygon_problems = _polygon_checks(z, config)
         out += polygon_problems
@@ -491,7 +547,8 @@ def _zone_geometry(z: ZoneConfig, config: Config) -> list[str]:
 
 
 def _flat(value, n: int) -> bool:
-    return isinstance(value, tuple) and len(value) == n and all(isinstance(x, float) for x in value)
+    return (isinstance(value, tuple) and len(value) == n
+            and all(isinstance(x, float) for x in value))
 
 
 def _polygon_checks(z: ZoneConfig, config: Config) -> tuple[float, list[str]]:
@@ -525,15 +582,23 @@ def zone_vertices_m(z: ZoneConfig, config: Config) -> tuple[tuple[float, float],
     """A polygon zone's vertices (east, north) in the local frame (m)."""
     if z.vertices_m is not None:
         return z.vertices_m
+    return tuple(_east_north(lat, lon, config) for lat, lon in z.vertices_deg)
+
+
+def zone_center_m(z: ZoneConfig, config: Config) -> tuple[float, float]:
+    """A cylinder zone's axis (east, north) in the local frame (m)."""
+    if z.center_m is not None:
+        return (z.center_m[0], z.center_m[1])
+    return _east_north(z.center_deg[0], z.center_deg[1], config)
+
+
+def _east_north(lat: float, lon: float, config: Config) -> tuple[float, float]:
     import pymap3d  # geodetic -> local ENU, as daemon.tracking.geodesy
 
     site = config.site
-    out = []
-    for lat, lon in z.vertices_deg:
-        e, n, _ = pymap3d.geodetic2enu(lat, lon, site.origin_alt_m, site.origin_lat_deg,
-                                       site.origin_lon_deg, site.origin_alt_m)
-        out.append((float(e), float(n)))
-    return tuple(out)
+    e, n, _ = pymap3d.geodetic2enu(lat, lon, site.origin_alt_m, site.origin_lat_deg,
+                                   site.origin_lon_deg, site.origin_alt_m)
+    return (float(e), float(n))
 
 
 def _shared_url_checks(drones) -> list[str]:
@@ -604,7 +669,7 @@ def load_config(path) -> Config:
         raise ConfigError([f"{path}: cannot read ({exc.strerror or exc})"]) from exc
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError([f"{path}: not valid TOML ({exc})"]) from exc
-    return config_from_dict(data)
+    return config_from_dict(data, Path(path).parent)
 
 
 def with_overrides(config: Config, overrides: dict[tuple[str, str], object]) -> Config:
@@ -619,7 +684,7 @@ def with_overrides(config: Config, overrides: dict[tuple[str, str], object]) -> 
                       for d in config.drones]
     data["zones"] = [{k: v for k, v in dataclasses.asdict(z).items() if v is not None}
                      for z in config.zones]
-    return config_from_dict(data)
+    return config_from_dict(data, config.source_dir)
 
 
 # --- the configuration reference (docs/reference/configuration.md) ---------------------
@@ -645,7 +710,7 @@ def _accepts_text(meta: dict) -> str:
     if kind == "choice":
         return " \\| ".join(f'"{c}"' for c in meta["choices"])
     return {"bool": "true \\| false", "str": "non-empty string",
-            "numbers": "list of numbers"}[kind]
+            "numbers": "list of numbers", "paths": "list of file paths"}[kind]
 
 
 def reference_markdown() -> str:

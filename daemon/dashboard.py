@@ -26,8 +26,11 @@ from rich.panel import Panel
 from rich.table import Table
 from rich.text import Text
 
+from daemon.site.zones import outline_m, site_zones
+
 LEVEL_STYLE = {"none": "green", "caution": "bold yellow", "warning": "bold white on red"}
 RING_STYLE = {"caution": "yellow", "warning": "red"}
+ZONE_STYLE = {"obstacle": "red", "restricted": "magenta", "keep-in": "blue"}
 LOG_LINES = 50
 
 
@@ -59,6 +62,18 @@ class PairRow:
 
 
 @dataclass(frozen=True)
+class ZoneRow:
+    """A drone against a zone: the level up (or predicted), distance now, time to entry."""
+
+    drone: str
+    zone: str
+    kind: str
+    level: str
+    distance_m: float
+    time_to_entry_s: float | None
+
+
+@dataclass(frozen=True)
 class Snapshot:
     """What the dashboard draws; ENU metres about the site origin."""
 
@@ -71,6 +86,9 @@ class Snapshot:
     drones: tuple[DroneRow, ...]
     pairs: tuple[PairRow, ...]
     log: tuple[tuple[str, str], ...]  # (style, line), newest first
+    zones: tuple[ZoneRow, ...] = ()
+    # The site's zones from above: (name, kind, closed (east, north) outline in m).
+    outlines: tuple[tuple[str, str, tuple[tuple[float, float], ...]], ...] = ()
 
 
 class DashboardState:
@@ -79,6 +97,8 @@ class DashboardState:
     def __init__(self, config, title="uav-stca"):
         self.config = config
         self.title = title
+        self._outlines = tuple((z.name, z.kind, outline_m(z.shape)) for z in site_zones(config)
+                               if outline_m(z.shape))
         self._log: deque[tuple[str, str]] = deque(maxlen=LOG_LINES)
         self._rates: dict[str, float] = {}
         self._last: dict[str, tuple[float, int]] = {}
@@ -101,11 +121,16 @@ class DashboardState:
                                        paths.get(t.name, ()))
                        for t in result.tracks)
         pairs = tuple(_pair_row(p) for p in result.pairs)
+        zones = tuple(ZoneRow(z.drone, z.zone, z.zone_kind,
+                              z.level if z.level != "none" else z.predicted,
+                              z.details.distance_m, z.details.time_to_entry_s)
+                      for z in getattr(result, "zones", ()))
         m = self.config.model
         with self._lock:
             log = tuple(self._log)
         self.snapshot = Snapshot(result.time_s, self.title, m.lookahead_s, m.shape,
-                                 m.horizontal_m, m.vertical_m, drones, pairs, log)
+                                 m.horizontal_m, m.vertical_m, drones, pairs, log, zones,
+                                 self._outlines)
         return self.snapshot
 
     def _drone_row(self, track, link: str, now_s: float, path_m=()) -> DroneRow:
@@ -125,6 +150,13 @@ def log_line(event) -> str:
     clock = time.strftime("%H:%M:%S", time.gmtime(event.time_s))
     who = "/".join(event.drones)
     d = event.details
+    if getattr(event, "zone", None) is not None:
+        what = f"{who} {event.zone_kind} {event.zone}"
+        if event.event == "clear":
+            return f"{clock} CLEAR {what} ({event.reason})"
+        t = getattr(d, "time_to_entry_s", None)
+        when = "" if t is None else " now" if t == 0 else f" in {t:.1f} s"
+        return f"{clock} {event.level.upper()} {what}{when} ({event.change})"
     if event.event == "alert":
         when = ("inside now" if d and d.time_to_conflict_s == 0.0 else
                 f"in {d.time_to_conflict_s:.1f} s" if d and d.time_to_conflict_s is not None
@@ -150,7 +182,7 @@ def _pair_row(p) -> PairRow:
 def render(snap: Snapshot, width: int, height: int) -> Layout:
     """The whole screen for a console of width x height cells."""
     layout = Layout()
-    table_rows = max(1, len(snap.drones)) + max(1, len(snap.pairs))
+    table_rows = max(1, len(snap.drones)) + max(1, len(snap.pairs) + len(snap.zones))
     tables_h = min(table_rows + 5, max(7, height // 2))  # two headings, two rules, a gap
     top_h = max(6, height - 1 - tables_h)
     layout.split_column(Layout(_header(snap), name="header", size=1),
@@ -167,7 +199,8 @@ def render(snap: Snapshot, width: int, height: int) -> Layout:
 
 
 def _header(snap: Snapshot) -> Text:
-    worst = max((p.level for p in snap.pairs), key=_rank, default="none")
+    worst = max([p.level for p in snap.pairs] + [z.level for z in snap.zones], key=_rank,
+                default="none")
     text = Text(f" {snap.title}  ", style="bold")
     text.append(f"{snap.shape} {snap.horizontal_m:g} m / {snap.vertical_m:g} m, "
                 f"p = {snap.lookahead_s:g} s  ")
@@ -220,6 +253,9 @@ def pairs_table(snap: Snapshot) -> Table:
                       _num(p.time_to_conflict_s, 1),
                       f"{_num(p.cpa_horizontal_m, 1)}/{_num(p.cpa_vertical_m, 1)}",
                       _num(p.t_cpa_s, 1))
+    for z in sorted(snap.zones, key=lambda z: -_rank(z.level)):  # a zone: entry time, distance
+        table.add_row(f"{z.drone} ▸ {z.zone}", Text(z.level, style=LEVEL_STYLE[z.level]),
+                      _num(z.distance_m, 1), "-", _num(z.time_to_entry_s, 1), "-", "-")
     return table
 
 
@@ -241,9 +277,10 @@ def _num(x, digits) -> str:
 
 def plan_view(snap: Snapshot, cols: int, rows: int) -> tuple[Text, str]:
     """Top-down ENU: each drone's initial, its predicted path ('·' over the
-    look-ahead: the motion model's curve, or constant velocity's segment), and for an
+    look-ahead: the motion model's curve, or constant velocity's segment), for an
     alerted pair the ring of radius horizontal_m around both drones (the other drone
-    inside the ring = horizontal conflict).
+    inside the ring = horizontal conflict), and the site's zones ('░', by kind; in the
+    alert's colour while one is up).
     Returns the text and its scale."""
     cols, rows = max(cols, 8), max(rows, 3)
     tracked = [d for d in snap.drones if d.pos_m is not None and d.status == "ok"]
@@ -252,6 +289,14 @@ def plan_view(snap: Snapshot, cols: int, rows: int) -> tuple[Text, str]:
     rings = _rings(snap, {d.name: d for d in tracked})
     view = _Viewport(tracked, rings, snap.lookahead_s, cols, rows)
     grid = [[(" ", "")] * cols for _ in range(rows)]
+    alerted = {z.zone: z.level for z in snap.zones if z.level in RING_STYLE}
+    for name, kind, points in snap.outlines:  # the site's zones, under everything else
+        style = RING_STYLE.get(alerted.get(name, ""), ZONE_STYLE.get(kind, "dim"))
+        for (x0, y0), (x1, y1) in zip(points[:-1], points[1:]):
+            steps = max(2, int(math.hypot(x1 - x0, y1 - y0) / view.metres_per_col * 2))
+            for k in range(steps):
+                view.put(grid, x0 + (x1 - x0) * k / steps, y0 + (y1 - y0) * k / steps, "░",
+                         style)
     for (x, y), radius, style in rings:
         for k in range(72):
             a = k * math.pi / 36

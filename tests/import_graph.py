@@ -12,9 +12,8 @@ PACKAGES = ("daemon", "alerts", "sitl_scenarios")
 LAYERS = (
     ("alerts",),
     ("daemon.model",),
-    ("daemon.em", "daemon.config"),
+    ("daemon.em", "daemon.config", "daemon.site"),  # the site: zones the config names
     ("daemon.tracking",),
-    ("daemon.site",),
     ("daemon.mav",),
     ("daemon.scan",),
     ("daemon.service",),

@@ -124,3 +124,39 @@ def test_the_plan_view_draws_a_circling_drones_predicted_curve():
     # have left by 28 m at the end of the look-ahead.
     assert max(abs(math.hypot(x, y) - r) for x, y in alpha.path_m) < 2.0
     assert "·" in plan_view(snap, 60, 20)[0].plain
+
+
+def test_the_dashboard_draws_the_site_zones_and_lists_a_zone_alert():
+    """A drone flying at the parked aircraft: the plan view draws the aircraft's outline,
+    in the warning's colour once it is warned; the table lists drone ▸ zone; the log
+    says which zone."""
+    from daemon.config import config_from_dict
+    from daemon.dashboard import DashboardState
+    from daemon.mav.decode import decode
+    from daemon.scan import ScanLoop
+    from tests.mavlink_fixtures import ORIGIN, gpi
+
+    cfg = config_from_dict({
+        "site": {"origin_lat_deg": ORIGIN[0], "origin_lon_deg": ORIGIN[1],
+                 "origin_alt_m": ORIGIN[2]},
+        "zones": [{"name": "aircraft", "kind": "obstacle", "shape": "box",
+                   "center_m": [0.0, 0.0, 2.0], "size_m": [30.0, 4.0, 4.0],
+                   "heading_deg": 90.0}]})
+    loop = ScanLoop(["alpha", "bravo"], cfg)
+    state = DashboardState(cfg)
+    snap = None
+    for k in range(40):
+        t = k / 10
+        loop.feed("alpha", decode(gpi(1000 + 100 * k, 5.0, -20.0 + 3.0 * t, 2.0,
+                                     vel_enu=(0.0, 3.0, 0.0))), t)
+        loop.feed("bravo", decode(gpi(1000 + 100 * k, 40.0, 30.0, 6.0)), t)
+        if k % 2:
+            snap = state.update(loop.scan(t + 0.01))
+    assert snap is not None and [z.zone for z in snap.zones] == ["aircraft"]
+    assert snap.zones[0].level == "warning"
+    plan = plan_view(snap, 60, 20)[0]
+    assert "░" in plan.plain
+    assert any("red" in str(span.style) for span in plan.spans)
+    text = render_text(snap, 120, 40)
+    assert "alpha ▸ aircraft" in text
+    assert "WARNING alpha obstacle aircraft in " in text

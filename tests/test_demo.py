@@ -27,11 +27,18 @@ def test_demo_json_prints_an_alert_and_its_clear_and_exits_0():
     kinds = [e["event"] for e in events]
     assert "alert" in kinds and "clear" in kinds
     assert kinds.index("alert") < kinds.index("clear")
-    alerts = [e for e in events if e["event"] == "alert"]
+    alerts = [e for e in events if e["event"] == "alert" and "zone" not in e]
     assert {e["level"] for e in alerts} == {"caution", "warning"}
     assert all(e["drones"] == ["drone1", "drone2"] for e in alerts)
-    clear = next(e for e in events if e["event"] == "clear")
+    clear = next(e for e in events if e["event"] == "clear" and "zone" not in e)
     assert clear["reason"] == "resolved"
+    # ... and the parked aircraft's obstacle warning, for drone1 alone, before its clear.
+    obstacle = [e for e in events if e.get("zone") == "aircraft"]
+    assert [e["event"] for e in obstacle][-1] == "clear"
+    assert any(e["event"] == "alert" and e["level"] == "warning" and e["drones"] == ["drone1"]
+               and e["zone_kind"] == "obstacle" and e["time_to_entry_s"] > 0 for e in obstacle)
+    assert "to drone1's operator: OBSTACLE aircraft" in proc.stderr
+    assert "to drone2's operator: OBSTACLE" not in proc.stderr
     assert kinds[-1] == "summary" and events[-1]["active_at_end"] == []
     # The operators were told, on their own links (the log says what was sent).
     assert "to drone1's operator: CONFLICT drone2" in proc.stderr

@@ -6,7 +6,9 @@ approach of sitl_scenarios/recorded/a_head_on_same_alt) as live MAVLink over
 loopback UDP, at recorded pace, each from its own socket as an autopilot's
 telemetry port would. The daemon is the real one (`uav-stca run`'s Service):
 links, tracker, scan loop, alert engine, STATUSTEXT back to each "vehicle".
-About 25 s of quiet approach, a caution and a warning, the pass, the clear.
+The site has an aircraft parked on the stand (AIRCRAFT below): drone1, after take-off,
+heads for its nose and is warned of the obstacle before it turns away; then about 25 s of
+approach, a caution and a warning of the pair, the pass, the clear.
 """
 
 from __future__ import annotations
@@ -24,8 +26,19 @@ LINGER_S = 2.0  # after the players finish: let the last scans and the clear go 
 
 
 
+# The recording's site (drone1's home, on the ground) and an aircraft parked on the stand
+# beside it: its nose 4 m west and 7 m north of that home, as high as the drones fly (5 m);
+# drone1, climbing away from home, heads for it.
+SITE = {"origin_lat_deg": -35.3632113, "origin_lon_deg": 149.1648533, "origin_alt_m": 584.04,
+        "min_height_m": 1.5}
+AIRCRAFT = {"name": "aircraft", "kind": "obstacle", "shape": "box", "center_m": [-22.0, 9.0, 2.5],
+            "size_m": [36.0, 4.0, 5.0], "heading_deg": 90.0, "margin_m": 1.0}
+
+
 def demo_config(ports: list[int]):
     return config_from_dict({
+        "site": SITE,
+        "zones": [AIRCRAFT],
         "scan": {"interval_s": 0.25},
         "output": {"collision": True, "adsb_vehicle": True},
         "drones": [{"name": f"drone{i + 1}", "url": f"udpin:127.0.0.1:{port}"}

@@ -4,9 +4,10 @@ ENU frame (m), with its kind, margin and look-aheads resolved."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-from daemon.config import Config, ZoneConfig, zone_vertices_m
+from daemon.config import Config, ZoneConfig, zone_center_m, zone_vertices_m
 from daemon.model import zones
 
 LOW = "low"  # the kind of the safe-height zone
@@ -35,7 +36,7 @@ def site_zones(config: Config) -> tuple[SiteZone, ...]:
     """Every zone that raises alerts (not "area"), then the safe height when set."""
     out = []
     warning_s, caution_s = config.model.lookahead_s, config.alerts.caution_lookahead_s
-    for z in config.zones:
+    for z in config.all_zones:
         if z.kind == "area":
             continue
         look = z.lookahead_s if z.lookahead_s is not None else warning_s
@@ -55,6 +56,29 @@ def shape_of(z: ZoneConfig, config: Config) -> zones.Shape:
         return zones.Box(tuple(z.center_m), tuple(z.size_m), z.heading_deg)  # type: ignore[arg-type]
     assert z.lower_m is not None and z.upper_m is not None
     if z.shape == "cylinder":
-        assert z.center_m is not None and z.radius_m is not None
-        return zones.Cylinder(tuple(z.center_m), z.radius_m, z.lower_m, z.upper_m)  # type: ignore[arg-type]
+        assert z.radius_m is not None
+        return zones.Cylinder(zone_center_m(z, config), z.radius_m, z.lower_m, z.upper_m)
     return zones.Prism(zone_vertices_m(z, config), z.lower_m, z.upper_m)
+
+
+def outline_m(shape: zones.Shape, arc_points: int = 36) -> tuple[tuple[float, float], ...]:
+    """The zone's outline seen from above, (east, north) m, closed (the first point
+    again at the end); none for the safe height (it is everywhere)."""
+    if isinstance(shape, zones.Floor):
+        return ()
+    if isinstance(shape, zones.Cylinder):
+        cx, cy = shape.center_m
+        return tuple((cx + shape.radius_m * math.cos(2 * math.pi * k / arc_points),
+                      cy + shape.radius_m * math.sin(2 * math.pi * k / arc_points))
+                     for k in range(arc_points + 1))
+    if isinstance(shape, zones.Box):
+        h = math.radians(shape.heading_deg)
+        along, across = (math.sin(h), math.cos(h)), (math.cos(h), -math.sin(h))
+        half_l, half_w = shape.size_m[0] / 2, shape.size_m[1] / 2
+        cx, cy = shape.center_m[0], shape.center_m[1]
+        corners = [(cx + a * half_l * along[0] + b * half_w * across[0],
+                    cy + a * half_l * along[1] + b * half_w * across[1])
+                   for a, b in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
+        return tuple(corners + corners[:1])
+    vertices = list(shape.vertices_m)
+    return tuple(vertices + vertices[:1])
