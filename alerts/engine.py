@@ -13,10 +13,11 @@ Pure: the scan loop passes the time and what each pair looks like now.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
-from typing import Protocol
+from functools import cached_property
+from typing import Any, Protocol
 
 from alerts import levels
 
@@ -59,17 +60,30 @@ class ZoneDetails:
     """What an alert says about a drone and a zone, at the scan that produced it.
 
     time_to_entry_s: until the drone enters the zone (a keep-in zone: leaves it; 0 =
-    already), or None; distance_m: from the drone to the zone's nearest point now (0
-    inside); height_m: the drone's height above the origin now; relative: where that
-    nearest point is, as an alerts.geometry.Relative seen from the drone.
+    already), or None; height_m: the drone's height above the origin now; where: worked
+    out when first read (most scans' details are never shown), the distance (m) from the
+    drone to the zone's nearest point now (0 inside) and where that point is, as an
+    alerts.geometry.Relative seen from the drone.
     """
 
     zone: str
     zone_kind: str
     time_to_entry_s: float | None
-    distance_m: float
     height_m: float
-    relative: object | None = None
+    where: Callable[[], tuple[float, Any]] = field(repr=False, compare=False,
+                                                    default=lambda: (0.0, None))
+
+    @cached_property
+    def _where(self) -> tuple[float, Any]:
+        return self.where()
+
+    @property
+    def distance_m(self) -> float:
+        return self._where[0]
+
+    @property
+    def relative(self):
+        return self._where[1]
 
 
 @dataclass(frozen=True)

@@ -116,6 +116,7 @@ class ScanLoop:
         self.looks = looks(config)
         self._set_zones(config)
         self._homes: dict[str, tuple[float, float]] = {}  # where each was seen on the ground
+        self._scan_paths: tuple[list[str], paths.Paths | None] = ([], None)  # this scan's
         self.positions = 0
         self.alerts = 0
         self.scans = 0
@@ -136,8 +137,10 @@ class ScanLoop:
 
     def _set_zones(self, config: Config):
         self.zones = site_zones(config)
-        self.threats = [ZoneThreat(z.shape, z.keep_in, z.margin_m, z.lookahead_s,
-                                   z.caution_lookahead_s) for z in self.zones]
+        self._zone_kinds = {z.name: z.kind for z in self.zones}
+        self.zone_set = pipeline.ZoneSet(
+            ZoneThreat(z.shape, z.keep_in, z.margin_m, z.lookahead_s, z.caution_lookahead_s)
+            for z in self.zones)
 
     @property
     def rejected(self) -> Counter:
@@ -194,6 +197,8 @@ class ScanLoop:
             PairView(key, active.get(key, LEVELS[NONE]), LEVELS[obs.level], obs.details)
             for key, obs in sorted(observations.items())
         )
+        if len(ok) < 2:
+            self._scan_paths = ([], None)  # no pair predicted: no paths of this scan
         zone_views, zone_events = self._zone_scan(now_s, ok, lost)
         events += zone_events
         drawn, self._paths_m = self._paths_m, ()
@@ -202,9 +207,9 @@ class ScanLoop:
 
     def _zone_scan(self, now_s: float, ok: list[TrackState], lost: set[str]):
         """Every tracked drone against the site's zones: (views, events)."""
-        if not self.threats:
+        if not len(self.zone_set):
             return (), []
-        kinds = {z.name: z.kind for z in self.zones}
+        kinds = self._zone_kinds
         observations = self._observe_zones(ok)
         unavailable = {(name, z.name) for name in lost for z in self.zones}
         events = []
@@ -230,10 +235,9 @@ class ScanLoop:
         mc = self.config.model
         drone_paths = None
         if mc.motion != "constant-velocity":
-            drone_paths, _ = motion_models.drone_paths(flying, mc.motion, mc.manoeuvre_s,
-                                                       mc.brake_mps2)
+            drone_paths = self._paths_of(flying)
         outlooks = pipeline.predict_zones([t.pos_m for t in flying], [t.vel_mps for t in flying],
-                                          drone_paths, self.threats, mc.reaction_s,
+                                          drone_paths, self.zone_set, mc.reaction_s,
                                           drone_margins(self.config, flying))
         out = {}
         for o in outlooks:
@@ -243,6 +247,17 @@ class ScanLoop:
             out[(track.name, zone.name)] = PairObservation(
                 grade(o), o.inside, _zone_details(track, zone, o.caution))
         return out
+
+    def _paths_of(self, tracks: list[TrackState]) -> paths.Paths:
+        """The motion model's paths of these tracks: the pair pipeline's of this scan
+        where it made them (the same tracks, the same model), else made now."""
+        names, made = self._scan_paths
+        if made is not None and all(t.name in names for t in tracks):
+            rows = np.array([names.index(t.name) for t in tracks])
+            return paths.Paths(*(np.asarray(getattr(made, f.name))[rows]
+                                 for f in dataclasses.fields(made)))
+        mc = self.config.model
+        return motion_models.drone_paths(tracks, mc.motion, mc.manoeuvre_s, mc.brake_mps2)[0]
 
     def _exempt_from_zones(self, track: TrackState) -> bool:
         """On the ground (parked): no zone alert. Remembers where, as the drone's home."""
@@ -294,6 +309,7 @@ class ScanLoop:
         if mc.motion != "constant-velocity":
             drone_paths, _ = motion_models.drone_paths(ok, mc.motion, mc.manoeuvre_s,
                                                        mc.brake_mps2)
+        self._scan_paths = ([t.name for t in ok], drone_paths)
         out = pipeline.predict_pairs(pos, vel, drone_paths, self.volume, self.looks, active,
                                      drone_margins(self.config, ok))
         if self.draw_paths and drone_paths is not None:
@@ -352,14 +368,15 @@ ARDUCOPTER_LAND = 9  # ArduCopter's LAND custom mode (HEARTBEAT custom_mode)
 def _zone_details(track: TrackState, zone, caution: PairPrediction) -> ZoneDetails:
     """A drone's details against a zone, from its caution-look-ahead prediction."""
     pos = track.pos_m
-    near = zones.nearest_point_m(zone.shape, pos)
-    return ZoneDetails(
-        zone=zone.name, zone_kind=zone.kind,
-        time_to_entry_s=None if math.isnan(caution.t_in_s) else caution.t_in_s,
-        distance_m=math.dist(pos, near) if zone.kind != "keep-in" else 0.0,
-        height_m=pos[2],
-        relative=relative(pos, track.heading_deg, track.vel_mps, near),
-    )
+
+    def where():
+        near = zones.nearest_point_m(zone.shape, pos)
+        return (math.dist(pos, near) if zone.kind != "keep-in" else 0.0,
+                relative(pos, track.heading_deg, track.vel_mps, near))
+
+    return ZoneDetails(zone=zone.name, zone_kind=zone.kind,
+                       time_to_entry_s=None if math.isnan(caution.t_in_s) else caution.t_in_s,
+                       height_m=pos[2], where=where)
 
 
 def _details(a: TrackState, b: TrackState, caution: PairPrediction) -> PairDetails:

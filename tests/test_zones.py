@@ -156,3 +156,62 @@ def test_bounds_hold_every_point_of_the_shape():
         inside = zones.contains(shape, pts)
         assert inside.any()
         assert np.all((pts[inside] >= lo - 1e-9) & (pts[inside] <= hi + 1e-9))
+
+
+# --- the pipeline's pruning of zones ------------------------------------------------------
+
+from daemon.model import paths, pipeline  # noqa: E402
+
+phase = st.tuples(st.floats(0.0, 5.0), st.floats(-2.0, 2.0), st.floats(-0.8, 0.8))
+drones = st.lists(st.tuples(point, st.floats(0.0, 8.0), st.floats(-math.pi, math.pi),
+                            st.floats(-1.5, 1.5), st.lists(phase, min_size=1, max_size=3)),
+                  min_size=1, max_size=4)
+threat = st.builds(pipeline.ZoneThreat, st.one_of(boxes, cylinders, prisms(), floors),
+                   st.booleans(), margin, st.sampled_from([5.0, 10.0]),
+                   st.sampled_from([10.0, 20.0]))
+
+
+@settings(max_examples=150, deadline=None)
+@given(drones, st.lists(threat, min_size=1, max_size=6), st.booleans())
+@example([((0.0, 0.0, 5.0), 5.0, 0.0, 0.0, [(0.0, 0.0, 0.5)])],  # east, turning north:
+         [pipeline.ZoneThreat(zones.Cylinder((10.0, 10.0), 2.0, 0.0, 10.0), False, 0.0, 10.0,
+                              20.0)], True)  # its circle runs through the mast, its line not
+def test_pruning_zones_never_drops_a_reachable_one(drone_list, threats, curved):
+    """predict_zones with its bounding-box pruning says exactly what it says testing every
+    drone against every zone."""
+    threats = [t._replace(keep_in=False) if isinstance(t.shape, zones.Floor) else t
+               for t in threats]
+    pos = [d[0] for d in drone_list]
+    speed, course, climb = ([d[i] for d in drone_list] for i in (1, 2, 3))
+    horizontal = [d[4][:-1] + [(0.0, 0.0, d[4][-1][2])] for d in drone_list]
+    p = paths.from_phases(pos, speed, course, climb, horizontal if curved else
+                          [[] for _ in drone_list], [[] for _ in drone_list])
+    vel = paths.velocities(p)
+    zone_set = pipeline.ZoneSet(threats)
+    got = pipeline.predict_zones(pos, vel, p, zone_set, 4.0)
+    brute = pipeline.predict_zones(pos, vel, p, zone_set, 4.0, prune=False)
+    assert [(o.drone, o.zone, o.caution.conflict, o.warning.conflict) for o in got] == \
+        [(o.drone, o.zone, o.caution.conflict, o.warning.conflict) for o in brute]
+    assert [o.caution.t_in_s for o in got] == [o.caution.t_in_s for o in brute]
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.one_of(boxes, cylinders, floors, prisms()), polylines()),
+                min_size=1, max_size=6))
+def test_many_entries_at_once_are_each_ones_entry(cases):
+    """zones.entry_times_s (every test of one kind in one numpy call) gives what
+    entry_time_s gives test by test, padding included."""
+    k = max(len(path[0]) - 1 for _, path in cases)
+    m = len(cases)
+    t0, t1 = np.zeros((m, k)), np.ones((m, k))
+    p0, d = np.zeros((m, k, 3)), np.zeros((m, k, 3))
+    gh, gv = np.zeros((m, k)), np.zeros((m, k))
+    live = np.zeros((m, k), dtype=bool)
+    for row, (_, (times, pts, h, v)) in enumerate(cases):
+        n = len(times) - 1
+        t0[row, :n], t1[row, :n] = times[:-1], times[1:]
+        p0[row, :n], d[row, :n] = pts[:-1], pts[1:] - pts[:-1]
+        gh[row, :n], gv[row, :n], live[row, :n] = h, v, True
+    got = zones.entry_times_s([shape for shape, _ in cases], t0, t1, p0, d, gh, gv, live)
+    want = [zones.entry_time_s(shape, *path) for shape, path in cases]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)

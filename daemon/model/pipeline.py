@@ -32,6 +32,7 @@ from daemon.model import em, paths, zones
 
 WARNING_PIECES = 20  # polyline pieces over the warning look-ahead
 CAUTION_PIECES = 10  # ... and over the rest of the caution look-ahead
+PRUNE_SLACK_M = 1e-6  # bounding boxes meet a little early: rounding never prunes a touch
 ALL_PAIRS_UP_TO = 128  # curved paths: up to this many drones, every pair is a candidate
 
 
@@ -254,39 +255,116 @@ class ZoneOutlook:
     inside: bool
 
 
-def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, threats, reaction_s: float,
-                  margins: em.Margins | None = None) -> list[ZoneOutlook]:
+class ZoneSet:
+    """The site's zones as the pipeline prunes them: each ZoneThreat, its bounding box
+    (lo, hi (Z, 3) m) and its look-aheads grouped, made once per configuration."""
+
+    def __init__(self, threats):
+        self.threats = list(threats)
+        boxes = [zones.bounds_m(t.shape) for t in self.threats]
+        self.lo = np.array([b[0] for b in boxes]).reshape(-1, 3)
+        self.hi = np.array([b[1] for b in boxes]).reshape(-1, 3)
+        self.margin_m = np.array([t.margin_m for t in self.threats])
+        self.keep_in = np.array([t.keep_in for t in self.threats], dtype=bool)
+        self.groups: dict[tuple[float, float], np.ndarray] = {}
+        for z, t in enumerate(self.threats):
+            key = (t.warning_s, max(t.caution_s, t.warning_s))
+            self.groups.setdefault(key, np.zeros(len(self.threats), dtype=bool))[z] = True
+
+    def __len__(self) -> int:
+        return len(self.threats)
+
+
+def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: ZoneSet,
+                  reaction_s: float, margins: em.Margins | None = None, prune: bool = True
+                  ) -> list[ZoneOutlook]:
     """Every drone against every zone it can reach within the zone's caution look-ahead.
     pos_m, vel_mps: per drone now (ENU); drone_paths as for predict_pairs (None:
     straight on); margins: each drone's own share of the error margins, or None. Per
     level, the curved path's entry or constant velocity's, the earlier (constant
-    velocity's only within reaction_s for the warning): as for pairs."""
+    velocity's only within reaction_s for the warning): as for pairs.
+
+    Pruned by bounding boxes (each drone's whole path, then each piece, widened by every
+    margin, against each zone's) and solved for all remaining drone-zone tests of one
+    shape kind at once (daemon.model.zones.entry_times_s); keep-in zones, never pruned,
+    one by one. prune=False tests every drone against every zone along every piece (the
+    same answer, slower: for tests)."""
     pos = np.asarray(pos_m, dtype=float).reshape(-1, 3)
     vel = np.asarray(vel_mps, dtype=float).reshape(-1, 3)
     curved = drone_paths is not None and not paths.straight(drone_paths)
-    share = _shares(margins, len(pos))
+    rates = np.array(_shares(margins, len(pos)), dtype=float).reshape(-1, 4)
     out = []
-    by_looks: dict[tuple[float, float], tuple] = {}
-    for z, threat in enumerate(threats):
-        w, c = threat.warning_s, max(threat.caution_s, threat.warning_s)
-        if curved and (w, c) not in by_looks:
-            by_looks[(w, c)] = _curve_knots(drone_paths, w, c)
-        lo, hi = zones.bounds_m(threat.shape)
-        for i in range(len(pos)):
-            straight_t = np.array([0.0, c])
-            straight_at = np.stack([pos[i], pos[i] + c * vel[i]])
-            if not threat.keep_in and not _may_reach(straight_at, lo, hi, threat, share[i], c,
-                                                     by_looks.get((w, c)), i):
-                continue
-            t_line = _zone_time(threat, straight_t, straight_at, np.zeros(1), share[i])
-            t_curve = t_line
-            if curved:
-                times, at, dev = by_looks[(w, c)]
-                t_curve = _zone_time(threat, times, at[i], dev[i], share[i])
-            caution = _zone_level(t_curve, c, t_line, c)
-            warning = _zone_level(t_curve, w, t_line, min(reaction_s, w))
+    for (w, c), members in zone_set.groups.items():
+        line = (np.array([0.0, c]), np.stack([pos, pos + c * vel], axis=1),
+                np.zeros((len(pos), 1)))
+        curve = _curve_knots(drone_paths, w, c) if curved else line
+        reach = (_drones_reaching(zone_set, members, line, curve, rates, c) if prune
+                 else np.broadcast_to(members[None, :], (len(pos), len(zone_set))))
+        i, z = np.nonzero(reach)
+        t_line = _entry_or_exit(zone_set, i, z, line, rates, prune)
+        t_curve = _entry_or_exit(zone_set, i, z, curve, rates, prune) if curved else t_line
+        for k in range(len(i)):
+            caution = _zone_level(t_curve[k], c, t_line[k], c)
+            warning = _zone_level(t_curve[k], w, t_line[k], min(reaction_s, w))
             if caution.conflict or warning.conflict:
-                out.append(ZoneOutlook(i, z, caution, warning, t_line == 0.0))
+                out.append(ZoneOutlook(int(i[k]), int(z[k]), caution, warning,
+                                       bool(t_line[k] == 0.0)))
+    out.sort(key=lambda o: (o.drone, o.zone))
+    return out
+
+
+def _grow(rates, times, dev):
+    """Per drone and piece (N, K): the track's margins at the piece's end (horizontal,
+    vertical) plus the chord bound dev (N, K)."""
+    end = np.asarray(times[1:], dtype=float)[None, :]
+    return (rates[:, 0:1] + rates[:, 2:3] * end + dev,
+            rates[:, 1:2] + rates[:, 3:4] * end + dev)
+
+
+def _drones_reaching(zone_set: ZoneSet, members, line, curve, rates, caution_s) -> np.ndarray:
+    """(N, Z): whether each drone's path (the bounding box of its straight segment and its
+    curve, widened by its chord bound and margins) can meet each zone of the group (its
+    bounding box widened by its margin); keep-in zones always."""
+    pts = np.concatenate([line[1], curve[1]], axis=1)  # (N, T, 3)
+    grow = (np.maximum(rates[:, 0] + rates[:, 2] * caution_s, rates[:, 1] + rates[:, 3]
+                       * caution_s) + curve[2].max(axis=1))
+    g = grow[:, None, None] + zone_set.margin_m[None, :, None] + PRUNE_SLACK_M
+    meet = np.all((pts.min(axis=1)[:, None, :] - g <= zone_set.hi[None]) &
+                  (pts.max(axis=1)[:, None, :] + g >= zone_set.lo[None]), axis=2)
+    return (meet | zone_set.keep_in[None, :]) & members[None, :]
+
+
+def _entry_or_exit(zone_set: ZoneSet, i, z, path, rates, prune: bool = True) -> np.ndarray:
+    """Per drone-zone test (drone i[k], zone z[k]): when the drone's path (times, knots
+    (N, T, 3), chord bound (N, K)) enters the zone (keep-in: leaves it), or NaN. Only the
+    pieces whose widened bounding box meets the zone's are solved."""
+    times, at, dev = path
+    out = np.full(len(i), np.nan)
+    if not len(i):
+        return out
+    gh, gv = _grow(rates, times, dev)  # (N, K)
+    margin = zone_set.margin_m[z][:, None]
+    gh, gv = gh[i] + margin, gv[i] + margin  # (M, K)
+    p0, d = at[i, :-1], at[i, 1:] - at[i, :-1]  # (M, K, 3)
+    g = np.maximum(gh, gv)[..., None] + PRUNE_SLACK_M
+    live = np.all((np.minimum(p0, p0 + d) - g <= zone_set.hi[z][:, None]) &
+                  (np.maximum(p0, p0 + d) + g >= zone_set.lo[z][:, None]), axis=2)
+    if not prune:
+        live = np.ones_like(live)
+    keep_in = zone_set.keep_in[z]
+    enter = np.flatnonzero(~keep_in & live.any(axis=1))
+    if len(enter):
+        t0 = np.broadcast_to(times[:-1], p0.shape[:2])
+        t1 = np.broadcast_to(times[1:], p0.shape[:2])
+        out[enter] = zones.entry_times_s([zone_set.threats[z[k]].shape for k in enter],
+                                         t0[enter], t1[enter], p0[enter], d[enter],
+                                         gh[enter], gv[enter], live[enter])
+    for k in np.flatnonzero(keep_in):
+        shape = zone_set.threats[z[k]].shape
+        if isinstance(shape, (zones.Box, zones.Cylinder)) and zones.contains(
+                shape, at[i[k]], -gh[k].max(), -gv[k].max()).all():
+            continue  # convex: every knot deep enough inside, so every chord: no exit
+        out[k] = zones.exit_time_s(shape, times, at[i[k]], gh[k], gv[k])
     return out
 
 
@@ -308,35 +386,6 @@ def _shares(margins: em.Margins | None, n: int) -> list[tuple[float, float, floa
     cols = [np.broadcast_to(np.asarray(x, dtype=float), (n,)) for x in (
         margins.horizontal_m, margins.vertical_m, margins.horizontal_mps, margins.vertical_mps)]
     return [tuple(float(c[i]) for c in cols) for i in range(n)]  # type: ignore[misc]
-
-
-def _growth(threat: ZoneThreat, times, dev, share):
-    """Per piece, how far (m) the zone widens (keep-in: narrows) horizontally and
-    vertically: the zone's margin, the chord bound, the track's margins at the piece's
-    end."""
-    h_m, v_m, h_mps, v_mps = share
-    end = np.asarray(times[1:], dtype=float)
-    return (threat.margin_m + dev + h_m + h_mps * end,
-            threat.margin_m + dev + v_m + v_mps * end)
-
-
-def _zone_time(threat: ZoneThreat, times, at, dev, share) -> float:
-    h, v = _growth(threat, times, dev, share)
-    if threat.keep_in:
-        return zones.exit_time_s(threat.shape, times, at, h, v)
-    return zones.entry_time_s(threat.shape, times, at, h, v)
-
-
-def _may_reach(straight_at, lo, hi, threat: ZoneThreat, share, caution_s: float, curve,
-               i: int) -> bool:
-    """Whether the drone's path (its bounding box, widened by every margin) can meet the
-    zone's bounding box: a zone it cannot is pruned, never one it can. curve: the
-    curved knots (_curve_knots) or None."""
-    pts = straight_at if curve is None else np.vstack([straight_at, curve[1][i]])
-    h_m, v_m, h_mps, v_mps = share
-    grow = (threat.margin_m + (float(curve[2][i].max()) if curve is not None else 0.0)
-            + max(h_m + h_mps * caution_s, v_m + v_mps * caution_s))
-    return bool(np.all(pts.min(axis=0) - grow <= hi) and np.all(pts.max(axis=0) + grow >= lo))
 
 
 def _zone_level(t_curve: float, look_s: float, t_line: float, line_look_s: float

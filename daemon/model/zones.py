@@ -69,17 +69,25 @@ class Floor:
 Shape = Box | Cylinder | Prism | Floor
 
 
-def entry_time_s(shape: Shape, times_s, pts_m, grow_h_m, grow_v_m) -> float:
-    """The first time (s) the path is inside the shape widened per piece, or NaN."""
+def entry_time_s(shape: Shape, times_s, pts_m, grow_h_m, grow_v_m, pieces=None) -> float:
+    """The first time (s) the path is inside the shape widened per piece, or NaN.
+    pieces: a mask (K,) of the pieces that can meet it at all (the others are skipped:
+    a caller's pruning), or None for every piece."""
     t, p0, d = _pieces(times_s, pts_m)
     gh, gv = np.asarray(grow_h_m, float), np.asarray(grow_v_m, float)
+    if pieces is not None:
+        t0, t1 = t[:-1][pieces], t[1:][pieces]
+        p0, d, gh, gv = p0[pieces], d[pieces], gh[pieces], gv[pieces]
+        return _first_of(t0, t1, _entry_u(shape, p0, d, gh, gv))
+    return _first(t, _entry_u(shape, p0, d, gh, gv))
+
+
+def _entry_u(shape: Shape, p0, d, gh, gv) -> np.ndarray:
     if isinstance(shape, Prism):
-        u = _prism_entry(shape, p0, d, gh, gv)
-    else:
-        lo, hi = _convex_interval(shape, p0, d, gh, gv)
-        lo, hi = np.maximum(lo, 0.0), np.minimum(hi, 1.0)
-        u = np.where(lo <= hi, lo, np.inf)
-    return _first(t, u)
+        return _prism_entry(shape, p0, d, gh, gv)
+    lo, hi = _convex_interval(shape, p0, d, gh, gv)
+    lo, hi = np.maximum(lo, 0.0), np.minimum(hi, 1.0)
+    return np.where(lo <= hi, lo, np.inf)
 
 
 def exit_time_s(shape: Shape, times_s, pts_m, shrink_h_m, shrink_v_m) -> float:
@@ -106,11 +114,16 @@ def _pieces(times_s, pts_m):
 
 def _first(t: np.ndarray, u: np.ndarray) -> float:
     """The first piece's time at parameter u (inf: not in this piece), or NaN."""
+    return _first_of(t[:-1], t[1:], u)
+
+
+def _first_of(t0: np.ndarray, t1: np.ndarray, u: np.ndarray) -> float:
+    """As _first, for pieces from t0 to t1 (in time order)."""
     hit = np.flatnonzero(np.isfinite(u))
     if not len(hit):
         return math.nan
     k = int(hit[0])
-    return float(t[k] + u[k] * (t[k + 1] - t[k]))
+    return float(t0[k] + u[k] * (t1[k] - t0[k]))
 
 
 def _slab(p0, d, lo_b, hi_b):
@@ -332,3 +345,118 @@ def bounds_m(shape: Shape) -> tuple[np.ndarray, np.ndarray]:
         return (np.array([*v.min(axis=0), shape.lower_m]),
                 np.array([*v.max(axis=0), shape.upper_m]))
     raise TypeError(f"not a zone shape: {shape!r}")
+
+
+# --- many drone-zone tests at once -----------------------------------------------------------
+
+
+def entry_times_s(shapes, t0, t1, p0, d, grow_h, grow_v, live) -> np.ndarray:
+    """Entry times (M,) of M paths into M shapes at once (as entry_time_s each; NaN: no
+    entry): path m's pieces from p0[m, k] (M, K, 3) along d[m, k] over [t0[m, k],
+    t1[m, k]], widened per piece by grow_h, grow_v (M, K); live (M, K): the pieces that
+    can meet the shape at all (padding and pruned pieces are not, and are not solved).
+    Shapes of one kind go through numpy together: one call per kind, not per test."""
+    m = len(shapes)
+    u = np.full(t0.shape, np.inf)
+    kinds: dict[type, list[int]] = {}
+    for k, shape in enumerate(shapes):
+        kinds.setdefault(type(shape), []).append(k)
+    for kind, rows in kinds.items():
+        ix = np.array(rows)
+        r, piece = np.nonzero(live[ix])  # the live pieces of these rows, flat
+        if len(r):
+            at = (ix[r], piece)
+            u[at] = _BATCH[kind]([shapes[j] for j in rows], r, p0[at], d[at], grow_h[at],
+                                 grow_v[at])
+    first = np.argmax(np.isfinite(u), axis=1)
+    each = np.arange(m)
+    uf = u[each, first]
+    return np.where(np.isfinite(uf), t0[each, first] + uf * (t1[each, first] - t0[each, first]),
+                    np.nan)
+
+
+def _clip(lo, hi):
+    lo, hi = np.maximum(lo, 0.0), np.minimum(hi, 1.0)
+    return np.where(lo <= hi, lo, np.inf)
+
+
+# Each kind: (its shapes, the shape row of each piece (L,), pieces p0, d (L, 3), their
+# widening gh, gv (L,)) -> the parameter u (L,) of each piece's entry, inf for none.
+
+
+def _floors(shapes, row, p0, d, gh, gv):
+    h = np.array([s.height_m for s in shapes])[row]
+    return _clip(*_slab(p0[:, 2], d[:, 2], -np.inf, h + gv))
+
+
+def _cylinders(shapes, row, p0, d, gh, gv):
+    c = np.array([s.center_m for s in shapes], dtype=float)[row]
+    r = np.array([s.radius_m for s in shapes])[row]
+    lower = np.array([s.lower_m for s in shapes])[row]
+    upper = np.array([s.upper_m for s in shapes])[row]
+    lo, hi = _disk(p0[:, :2], d[:, :2], c, r + gh)
+    zlo, zhi = _slab(p0[:, 2], d[:, 2], lower - gv, upper + gv)
+    return _clip(np.maximum(lo, zlo), np.minimum(hi, zhi))
+
+
+def _boxes(shapes, row, p0, d, gh, gv):
+    h = np.radians([s.heading_deg for s in shapes])[row]
+    along = np.column_stack([np.sin(h), np.cos(h)])
+    across = np.column_stack([np.cos(h), -np.sin(h)])
+    q = p0 - np.array([s.center_m for s in shapes], dtype=float)[row]
+    half = np.array([s.size_m for s in shapes], dtype=float)[row] / 2.0
+    lo = hi = None
+    for axis, (qa, da, r) in enumerate((
+            ((q[:, :2] * along).sum(-1), (d[:, :2] * along).sum(-1), gh),
+            ((q[:, :2] * across).sum(-1), (d[:, :2] * across).sum(-1), gh),
+            (q[:, 2], d[:, 2], gv))):
+        a, b = _slab(qa, da, -half[:, axis] - r, half[:, axis] + r)
+        lo = a if lo is None else np.maximum(lo, a)
+        hi = b if hi is None else np.minimum(hi, b)
+    return _clip(lo, hi)
+
+
+def _prisms(shapes, row, p0, d, gh, gv):
+    """Polygons padded to the most vertices (the last repeated: edges of no length,
+    which meet nothing but their end's disk)."""
+    most = max(len(s.vertices_m) for s in shapes)
+    a = np.array([list(s.vertices_m) + [s.vertices_m[-1]] * (most - len(s.vertices_m))
+                  for s in shapes], dtype=float)[row]  # (L, V, 2)
+    b = np.array([list(s.vertices_m[1:]) + [s.vertices_m[-1]] * (most - len(s.vertices_m))
+                  + [s.vertices_m[0]] for s in shapes], dtype=float)[row]
+    lower = np.array([s.lower_m for s in shapes])[row]
+    upper = np.array([s.upper_m for s in shapes])[row]
+    zlo, zhi = _slab(p0[:, 2], d[:, 2], lower - gv, upper + gv)
+    u_from, u_to = np.maximum(zlo, 0.0), np.minimum(zhi, 1.0)
+    open_ = u_from <= u_to
+    start = p0[:, :2] + np.where(open_, u_from, 0.0)[:, None] * d[:, :2]  # (L, 2)
+    x, y = start[:, None, 0], start[:, None, 1]  # (L, 1)
+    ay, by = a[..., 1], b[..., 1]
+    straddle = (ay > y) != (by > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_cross = a[..., 0] + (y - ay) * (b[..., 0] - a[..., 0]) / (by - ay)
+    inside = (straddle & (x < x_cross)).sum(axis=-1) % 2 == 1
+    # The capsules: each edge's rectangle (edges with a length) and its first vertex's disk.
+    edge = b - a
+    length = np.linalg.norm(edge, axis=-1)  # (L, V)
+    t_hat = edge / np.maximum(length, EPS)[..., None]
+    n_hat = np.stack([-t_hat[..., 1], t_hat[..., 0]], axis=-1)
+    q = p0[:, None, :2] - a  # (L, V, 2)
+    dk = d[:, None, :2]
+    r = np.maximum(gh, 0.0)[:, None]  # (L, 1)
+    lo1, hi1 = _slab((q * t_hat).sum(-1), (dk * t_hat).sum(-1), 0.0, length)
+    lo2, hi2 = _slab((q * n_hat).sum(-1), (dk * n_hat).sum(-1), -r, r)
+    has_length = length > EPS
+    lo = np.where(has_length, np.maximum(lo1, lo2), np.inf)
+    hi = np.where(has_length, np.minimum(hi1, hi2), -np.inf)
+    dlo, dhi = _disk(np.broadcast_to(p0[:, None, :2], q.shape), np.broadcast_to(dk, q.shape),
+                     a, np.broadcast_to(r, lo.shape))
+    best = np.full(u_from.shape, np.inf)
+    for s_, e_ in ((lo, hi), (dlo, dhi)):
+        s_ = np.maximum(s_, u_from[:, None])
+        e_ = np.minimum(e_, u_to[:, None])
+        best = np.minimum(best, np.where(s_ <= e_, s_, np.inf).min(axis=-1))
+    return np.where(open_, np.where(inside, u_from, best), np.inf)
+
+
+_BATCH = {Floor: _floors, Cylinder: _cylinders, Box: _boxes, Prism: _prisms}
