@@ -272,6 +272,11 @@ class DroneConfig:
              "signing setup); signs what the daemon sends"))
     require_signed: bool = _bool(False,
         doc="drop unsigned or badly signed input (needs signing_key)")
+    fence: bool = _bool(False,
+        doc=("read this autopilot's own geofence over MAVLink (mission protocol, FENCE_* "
+             "parameters; read-only) and warn before the drone crosses it"))
+    fence_poll_s: float = _num(30.0, 5, 3600, "s",
+        doc="read the fence again this often (autopilots do not announce a change)")
 
 
 SECTIONS = {
@@ -477,6 +482,18 @@ def _file_zones(site: SiteConfig, base_dir, problems: list[str]) -> list[ZoneCon
             if zone is not None:
                 out.append(zone)
     return out
+
+
+def zone_from_table(table: dict, config: Config, where: str) -> ZoneConfig:
+    """One zone table (as `[[zones]]`), checked as the configuration checks its zones;
+    ConfigError naming `where` and the key."""
+    problems: list[str] = []
+    zone = _build(ZoneConfig, f"{where}: zone {table.get('name')!r}", table, problems)
+    if zone is not None:
+        problems += [f"{where}: zone {zone.name!r} {p}" for p in _zone_geometry(zone, config)]
+    if problems or zone is None:
+        raise ConfigError(problems or [f"{where}: not a zone"])
+    return zone
 
 
 def _zone_checks(config: Config) -> list[str]:

@@ -9,6 +9,7 @@ service (wall time) run exactly the same code.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 from collections import Counter
 from dataclasses import dataclass
@@ -30,10 +31,19 @@ from daemon.config import Config
 from daemon.model import em, motion_models, paths, pipeline, zones
 from daemon.model.motions import uses_intent
 from daemon.model.pipeline import PairOutlook, PairPrediction, ZoneThreat
-from daemon.site.zones import LOW, site_zones
+from daemon.site.files import fence_items_to_zones
+from daemon.site.zones import LOW, fence_zones, site_zones
 from daemon.tracking.geodesy import plot_to_enu
-from daemon.tracking.observations import INTENT_TYPES, GpsAccuracy, ModeReport, Plot
+from daemon.tracking.observations import (
+    INTENT_TYPES,
+    FenceReport,
+    GpsAccuracy,
+    ModeReport,
+    Plot,
+)
 from daemon.tracking.tracker import STATUS_LOST, STATUS_OK, Tracker, TrackState
+
+log = logging.getLogger(__name__)
 
 DETAIL_ALL_PAIRS_UP_TO = 64  # below this many candidate pairs, detail every pair for display
 
@@ -114,8 +124,11 @@ class ScanLoop:
         self.zone_engine = AlertEngine(config.alerts)  # keyed (drone, zone name)
         self.volume = volume_from_config(config)
         self.looks = looks(config)
+        self._fence_zones: dict[str, tuple] = {}  # each drone's own fence, as zones
+        self.fence_status: dict[str, str] = {}  # and what became of its last read
         self._set_zones(config)
         self._homes: dict[str, tuple[float, float]] = {}  # where each was seen on the ground
+        self._homes_m: dict[str, tuple[float, float, float]] = {}  # ... and its height
         self._scan_paths: tuple[list[str], paths.Paths | None] = ([], None)  # this scan's
         self.positions = 0
         self.alerts = 0
@@ -136,11 +149,50 @@ class ScanLoop:
         self._set_zones(config)
 
     def _set_zones(self, config: Config):
-        self.zones = site_zones(config)
+        self.site_zones = site_zones(config)
+        self._place_zones()
+
+    def _place_zones(self):
+        """The zones the scan predicts against: the site's, then each drone's own fence."""
+        self.zones = self.site_zones + tuple(z for name in sorted(self._fence_zones)
+                                             for z in self._fence_zones[name])
         self._zone_kinds = {z.name: z.kind for z in self.zones}
         self.zone_set = pipeline.ZoneSet(
-            ZoneThreat(z.shape, z.keep_in, z.margin_m, z.lookahead_s, z.caution_lookahead_s)
-            for z in self.zones)
+            ZoneThreat(z.shape, z.keep_in, z.margin_m, z.lookahead_s, z.caution_lookahead_s,
+                       z.drone) for z in self.zones)
+
+    def _on_fence(self, name: str, report: FenceReport):
+        """A drone's own fence, read from its autopilot: its zones replace the last read's;
+        a fence that could not be read (or placed) keeps none, and says why."""
+        zones_of, problems = (), [report.reason] if report.reason else []
+        if report.reason is None:
+            config = self._with_origin()
+            home = self._homes_m.get(name)
+            if config is None:
+                problems.append("no site origin yet to place the fence")
+            else:
+                tables = fence_items_to_zones(list(report.tables), name, f"{name}'s fence") \
+                    if report.tables else []
+                zones_of, more = fence_zones(name, tables, dict(report.params), config, home)
+                problems += more
+        self._fence_zones[name] = zones_of
+        self.fence_status[name] = (f"{len(zones_of)} zones" + (f"; {problems[0]}" if problems
+                                                               else "")
+                                   if zones_of or not problems else f"not used: {problems[0]}")
+        log.log(logging.WARNING if problems else logging.INFO, "%s's fence: %s", name,
+                self.fence_status[name])
+        self._place_zones()
+
+    def _with_origin(self) -> Config | None:
+        """The configuration with a site origin: its own, or the tracker's first fix."""
+        if self.config.site.origin_lat_deg is not None:
+            return self.config
+        origin = self.tracker.origin
+        if origin is None:
+            return None
+        site = dataclasses.replace(self.config.site, origin_lat_deg=origin.lat_deg,
+                                   origin_lon_deg=origin.lon_deg, origin_alt_m=origin.alt_msl_m)
+        return dataclasses.replace(self.config, site=site)
 
     @property
     def rejected(self) -> Counter:
@@ -155,6 +207,8 @@ class ScanLoop:
             return self.tracker.add_plot(name, obs, arrival_s)
         if kind is GpsAccuracy:
             self.tracker.add_accuracy(name, obs)
+        elif kind is FenceReport:
+            self._on_fence(name, obs)
         elif kind in INTENT_TYPES and (self.uses_intent or kind is ModeReport):
             return self.tracker.add_intent(name, obs, arrival_s)  # modes: LAND is no low
         return None
@@ -238,7 +292,8 @@ class ScanLoop:
             drone_paths = self._paths_of(flying)
         outlooks = pipeline.predict_zones([t.pos_m for t in flying], [t.vel_mps for t in flying],
                                           drone_paths, self.zone_set, mc.reaction_s,
-                                          drone_margins(self.config, flying))
+                                          drone_margins(self.config, flying),
+                                          names=[t.name for t in flying])
         out = {}
         for o in outlooks:
             track, zone = flying[o.drone], self.zones[o.zone]
@@ -264,6 +319,7 @@ class ScanLoop:
         if on_ground(track, self.config.alerts.ground_height_m):
             if track.name not in self._homes and track.pos_m is not None:
                 self._homes[track.name] = (track.pos_m[0], track.pos_m[1])
+                self._homes_m[track.name] = tuple(track.pos_m)  # type: ignore[assignment]
             return True
         return False
 

@@ -140,3 +140,41 @@ def test_zone_names_are_unique_and_degrees_need_an_origin():
     problems = "\n".join(err.value.problems)
     assert "name = 'fuselage': names must be unique" in problems
     assert "'bay' vertices_deg: needs the site origin" in problems
+
+
+def test_a_drones_own_fence_warns_that_drone_only():
+    """alpha's autopilot has an exclusion circle ahead of it (read from its fence); bravo
+    flies the same way through the same place but its autopilot has no fence there."""
+    import pymap3d
+
+    from daemon.site.files import CIRCLE_EXCLUSION
+    from daemon.tracking.observations import FenceReport
+    from tests.mavlink_fixtures import ORIGIN
+
+    config = config_from_dict({"site": SITE})
+    loop = ScanLoop(["alpha", "bravo"], config)
+    lat, lon, _ = pymap3d.enu2geodetic(0.0, 20.0, 0.0, *ORIGIN)
+    loop.feed("alpha", FenceReport(((CIRCLE_EXCLUSION, 4.0, lat, lon),),
+                                   (("FENCE_ENABLE", 1.0), ("FENCE_TYPE", 4.0)), None), 0.0)
+    assert "1 zones" in loop.fence_status["alpha"]
+    events = []
+    for k in range(60):
+        t = k / 10
+        for name, east in (("alpha", 0.0), ("bravo", 1.0)):
+            loop.feed(name, decode(gpi(1000 + 100 * k, east, 3.0 * t, 5.0,
+                                       vel_enu=(0.0, 3.0, 0.0))), t)
+        if k % 2:
+            events += [e for e in loop.scan(t + 0.01).events if e.zone is not None]
+    alerts = [e for e in events if e.event == "alert"]
+    assert alerts and {e.drones for e in alerts} == {("alpha",)}
+    assert alerts[0].zone == "alpha circle 1" and alerts[0].zone_kind == "restricted"
+
+
+def test_an_unreadable_fence_says_why_and_keeps_the_site_zones():
+    from daemon.tracking.observations import FenceReport
+
+    config = config_from_dict({"site": SITE, "zones": [FUSELAGE]})
+    loop = ScanLoop(["alpha", "bravo"], config)
+    loop.feed("alpha", FenceReport((), (), "no answer for MISSION_COUNT after 3 requests"), 0.0)
+    assert loop.fence_status["alpha"] == "not used: no answer for MISSION_COUNT after 3 requests"
+    assert [z.name for z in loop.zones] == ["fuselage"]

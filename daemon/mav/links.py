@@ -28,10 +28,12 @@ from collections import Counter
 from dataclasses import dataclass
 
 from daemon.config import DroneConfig
+from daemon.mav import fence
 from daemon.mav.decode import decode
 from daemon.mav.dialect import mavlink, mavutil
 from daemon.mav.signing import signing_timestamp, verify_signature_first
 from daemon.mav.source import SourceFilter
+from daemon.tracking.observations import FenceReport
 
 log = logging.getLogger("uav_stca.links")
 
@@ -115,6 +117,12 @@ class Link:
             threading.Thread(target=self._write_loop, name=f"link-{self.name}-tx", daemon=True),
         ]
         self._rate_requested: set[str] = set()
+        self._daemon_sysid = daemon_sysid
+        # Drones whose own fence is read (daemon.mav.fence): the read under way, if any,
+        # and when to read again.
+        self._fence_drones = {d.name: d.fence_poll_s for d in self.drones if d.fence}
+        self._fence_reads: dict[str, fence.FenceRead | None] = {}
+        self._fence_next_s: dict[str, float] = {}
 
     @property
     def source(self) -> SourceFilter:
@@ -143,11 +151,12 @@ class Link:
         return LinkStatus(name, self.state, self.drone_messages[name],
                           self.drone_last_message_s.get(name), dict(self.counts), (name,))
 
-    def send(self, msg, drone: str | None = None) -> bool:
+    def send(self, msg, drone: str | None = None, as_daemon: bool = False) -> bool:
         """Queue a message for a drone's operator (on a one-drone link, drone may be
-        left out); False (and counted) when the queue is full."""
+        left out); as_daemon: as the daemon's own sysid whatever the identity (a request
+        the autopilot answers to its sender); False (and counted) when the queue is full."""
         try:
-            self._outbox.put_nowait((msg, drone or self.drones[0].name))
+            self._outbox.put_nowait((msg, drone or self.drones[0].name, as_daemon))
             return True
         except queue.Full:
             self.counts["outbox_full"] += 1
@@ -252,6 +261,8 @@ class Link:
         if (kind == "HEARTBEAT" and self.position_rate_hz[name] > 0
                 and name not in self._rate_requested):
             self._request_rates(name)
+        if name in self._fence_drones:
+            self._fence_step(name, msg, kind, arrival)
         obs = decode(msg)
         if obs is None:
             return  # nothing the tracker reads
@@ -293,6 +304,50 @@ class Link:
                 source.sysid, source.compid, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
                 msgid, 1e6 / rate_hz, 0, 0, 0, 0, 0), name)
 
+    def _fence_step(self, name: str, msg, kind: str, arrival: float):
+        """Advance the reading of this drone's own fence (daemon.mav.fence): start one at
+        lock and every fence_poll_s, feed it the autopilot's answers to the daemon, send
+        its requests as the daemon; a finished read goes to the inbox as a FenceReport."""
+        read = self._fence_reads.get(name)
+        if read is None:
+            if arrival < self._fence_next_s.get(name, 0.0) or not self.sources[name].locked:
+                return
+            if msg.get_msgbuf()[:1] == b"\xfe":
+                self._fence_done(name, None, "MAVLink 1 link: reading a fence needs "
+                                 "MAVLink 2 (the mission protocol's mission_type)", arrival)
+                return
+            source = self.sources[name]
+            read = self._fence_reads[name] = fence.FenceRead(source.sysid, source.compid)
+            replies = read.start(arrival)
+        else:
+            replies = []
+            if kind in fence.MESSAGES and getattr(msg, "target_system",
+                                                  self._daemon_sysid) == self._daemon_sysid:
+                replies = read.on_message(msg, arrival)
+            replies += read.tick(arrival)
+        for reply in replies:
+            self.send(reply, name, as_daemon=True)
+        if read.done or read.failed:
+            self._fence_done(name, read, read.reason if read.failed else None, arrival)
+
+    def _fence_done(self, name: str, read, reason: str | None, arrival: float):
+        self._fence_reads[name] = None
+        self._fence_next_s[name] = arrival + self._fence_drones[name]
+        if reason is None and read is not None and not read.enabled:
+            reason = "FENCE_ENABLE is 0: the autopilot's fence is off"
+        self.counts["fence_reads" if reason is None else "fence_unreadable"] += 1
+        if reason is None:
+            log.info("%s: %s's fence read: %d items", self.name, name, len(read.items))
+        else:
+            log.warning("%s: %s's fence not used: %s", self.name, name, reason)
+        report = FenceReport(tuple(read.items) if read is not None and reason is None else (),
+                             tuple(sorted(read.params.items())) if read is not None else (),
+                             reason)
+        try:
+            self.inbox.put_nowait((name, report, arrival))
+        except queue.Full:
+            self.counts["inbox_full"] += 1
+
     # --- writing -------------------------------------------------------------
 
     def _write_loop(self):
@@ -318,13 +373,15 @@ class Link:
         for name in self.sources:
             self._write(self.heartbeat_msg, name)
 
-    def _write(self, msg, drone: str | None):
+    def _write(self, msg, drone: str | None, as_daemon: bool = False):
         with self._conn_lock:
             conn = self._conn
         if conn is None:
             self.counts["send_link_down"] += 1
             return
-        if self.identity == "vehicle":
+        if as_daemon:
+            self._encoder.srcSystem = self._daemon_sysid
+        elif self.identity == "vehicle":
             source = self.sources[drone or self.drones[0].name]
             if not source.locked:
                 self.counts["send_before_autopilot_heard"] += 1

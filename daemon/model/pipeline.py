@@ -240,6 +240,7 @@ class ZoneThreat(NamedTuple):
     margin_m: float
     warning_s: float
     caution_s: float
+    drone: str | None = None  # one drone's own (its autopilot's fence), or every drone's
 
 
 @dataclass(frozen=True)
@@ -266,6 +267,7 @@ class ZoneSet:
         self.hi = np.array([b[1] for b in boxes]).reshape(-1, 3)
         self.margin_m = np.array([t.margin_m for t in self.threats])
         self.keep_in = np.array([t.keep_in for t in self.threats], dtype=bool)
+        self.drone = [t.drone for t in self.threats]
         self.groups: dict[tuple[float, float], np.ndarray] = {}
         for z, t in enumerate(self.threats):
             key = (t.warning_s, max(t.caution_s, t.warning_s))
@@ -276,8 +278,8 @@ class ZoneSet:
 
 
 def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: ZoneSet,
-                  reaction_s: float, margins: em.Margins | None = None, prune: bool = True
-                  ) -> list[ZoneOutlook]:
+                  reaction_s: float, margins: em.Margins | None = None, prune: bool = True,
+                  names: list[str] | None = None) -> list[ZoneOutlook]:
     """Every drone against every zone it can reach within the zone's caution look-ahead.
     pos_m, vel_mps: per drone now (ENU); drone_paths as for predict_pairs (None:
     straight on); margins: each drone's own share of the error margins, or None. Per
@@ -288,7 +290,8 @@ def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: Zon
     margin, against each zone's) and solved for all remaining drone-zone tests of one
     shape kind at once (daemon.model.zones.entry_times_s); keep-in zones, never pruned,
     one by one. prune=False tests every drone against every zone along every piece (the
-    same answer, slower: for tests)."""
+    same answer, slower: for tests). names: the drones' names, for zones of one drone
+    only (ZoneThreat.drone)."""
     pos = np.asarray(pos_m, dtype=float).reshape(-1, 3)
     vel = np.asarray(vel_mps, dtype=float).reshape(-1, 3)
     curved = drone_paths is not None and not paths.straight(drone_paths)
@@ -300,6 +303,10 @@ def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: Zon
         curve = _curve_knots(drone_paths, w, c) if curved else line
         reach = (_drones_reaching(zone_set, members, line, curve, rates, c) if prune
                  else np.broadcast_to(members[None, :], (len(pos), len(zone_set))))
+        if any(d is not None for d in zone_set.drone):
+            own = np.array([[d is None or (names is not None and d == name)
+                             for d in zone_set.drone] for name in (names or [""] * len(pos))])
+            reach = reach & own
         i, z = np.nonzero(reach)
         t_line = _entry_or_exit(zone_set, i, z, line, rates, prune)
         t_curve = _entry_or_exit(zone_set, i, z, curve, rates, prune) if curved else t_line

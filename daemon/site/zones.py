@@ -26,6 +26,7 @@ class SiteZone:
     margin_m: float
     lookahead_s: float
     caution_lookahead_s: float
+    drone: str | None = None  # an autopilot's own fence: that drone's alone
 
     @property
     def keep_in(self) -> bool:
@@ -47,6 +48,40 @@ def site_zones(config: Config) -> tuple[SiteZone, ...]:
         out.append(SiteZone(SAFE_HEIGHT, LOW, zones.Floor(config.site.min_height_m), 0.0,
                             warning_s, caution_s))
     return tuple(out)
+
+
+def fence_zones(drone: str, tables, params: dict, config: Config,
+                home_m: tuple[float, float, float] | None):
+    """A drone's own fence (daemon.mav.fence, as zone tables in degrees, and its FENCE_*
+    parameters) as that drone's zones: (zones, problems). config: with the site origin
+    (the tracker's, where the file gives none); home_m: the drone's home (ENU m), for
+    ArduPilot's circle fence about home and its ceiling FENCE_ALT_MAX above it."""
+    from daemon.config import ConfigError, zone_from_table
+
+    out, problems = [], []
+    look, caution = config.model.lookahead_s, config.alerts.caution_lookahead_s
+    margin = 0.0  # the site's [margins] apply; the autopilot's FENCE_MARGIN is its own
+    for table in tables:
+        try:
+            z = zone_from_table(table, config, where=f"{drone}'s fence")
+        except ConfigError as exc:
+            problems += exc.problems
+            continue
+        out.append(SiteZone(z.name, z.kind, shape_of(z, config), margin, look, caution, drone))
+    kind = int(params.get("FENCE_TYPE", 0))
+    circle = bool(kind & 2) and params.get("FENCE_RADIUS", 0.0) > 0
+    ceiling = bool(kind & 1) and params.get("FENCE_ALT_MAX", 0.0) > 0
+    if circle or ceiling:
+        if home_m is None:
+            problems.append(f"{drone}'s fence: its circle and ceiling are about home, not yet "
+                            "seen (the drone on the ground)")
+        else:
+            radius = params["FENCE_RADIUS"] if circle else config.tracker.max_range_m
+            upper = home_m[2] + params["FENCE_ALT_MAX"] if ceiling else 1e4
+            out.append(SiteZone(f"{drone} fence {'circle' if circle else 'ceiling'}", "keep-in",
+                                zones.Cylinder((home_m[0], home_m[1]), radius, -1e3, upper),
+                                margin, look, caution, drone))
+    return tuple(out), problems
 
 
 def shape_of(z: ZoneConfig, config: Config) -> zones.Shape:

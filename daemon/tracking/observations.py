@@ -93,3 +93,13 @@ class NavTarget(NamedTuple):
 
 INTENT_TYPES = (ModeReport, MissionProgress, PositionTarget, NavTarget)
 """What daemon.tracking.intent reads (a motion model with "+intent")."""
+
+
+class FenceReport(NamedTuple):
+    """A drone's own geofence as its autopilot gave it (daemon.mav.fence): zone tables
+    (`[[zones]]` keys, degrees) of its polygons and circles, its FENCE_* parameters; or,
+    when it could not be read, why (reason; tables empty)."""
+
+    tables: tuple
+    params: tuple  # (name, value) pairs
+    reason: str | None

@@ -1,0 +1,165 @@
+"""Reading an autopilot's own fence (daemon.mav.fence), read-only, against a scripted
+autopilot: the whole fence and its parameters; and, from a hostile one (endless counts,
+items out of order, silence, garbage), a read that ends, in bounded time and memory, with
+the reason."""
+
+import random
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from daemon.config import config_from_dict
+from daemon.mav import fence
+from daemon.mav.dialect import mavlink
+from daemon.site.files import CIRCLE_EXCLUSION, POLYGON_INCLUSION, fence_items_to_zones
+from daemon.site.zones import fence_zones
+
+SQUARE = [(-35.3630, 149.1650), (-35.3630, 149.1660), (-35.3640, 149.1660),
+          (-35.3640, 149.1650)]
+PARAMS = {"FENCE_ENABLE": 1.0, "FENCE_TYPE": 7.0, "FENCE_ALT_MAX": 12.0, "FENCE_RADIUS": 80.0}
+
+
+def items():
+    out = [(POLYGON_INCLUSION, 4.0, lat, lon) for lat, lon in SQUARE]
+    return out + [(CIRCLE_EXCLUSION, 5.0, -35.3635, 149.1655)]
+
+
+class Autopilot:
+    """Answers as ArduPilot does; `mischief` bends one kind of answer."""
+
+    def __init__(self, fence_items, params, mischief=None, rng=None):
+        self.items, self.params, self.mischief = fence_items, params, mischief
+        self.rng = rng or random.Random(1)
+        self.sent = []  # what the reader sent, by type
+
+    def answer(self, msg):
+        kind = msg.get_type()
+        self.sent.append(kind)
+        m = self.mischief
+        if m == "silence":
+            return []
+        if kind == "MISSION_REQUEST_LIST":
+            count = 65535 if m == "endless" else len(self.items)
+            return [mavlink.MAVLink_mission_count_message(250, 196, count, fence.FENCE)]
+        if kind == "MISSION_REQUEST_INT":
+            seq = msg.seq
+            if m == "out_of_order" and self.rng.random() < 0.5:
+                seq = (seq + 1) % len(self.items)
+            if m == "denied":
+                return [mavlink.MAVLink_mission_ack_message(
+                    250, 196, mavlink.MAV_MISSION_DENIED, fence.FENCE)]
+            command, p1, lat, lon = self.items[seq]
+            if m == "garbage":
+                command = 16  # a waypoint, not a fence item
+            return [mavlink.MAVLink_mission_item_int_message(
+                250, 196, seq, mavlink.MAV_FRAME_GLOBAL, command, 0, 1, p1, 0, 0, 0,
+                round(lat * 1e7), round(lon * 1e7), 0, fence.FENCE)]
+        if kind == "PARAM_REQUEST_READ":
+            name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
+            name = name.rstrip("\x00")
+            if name in self.params:
+                return [mavlink.MAVLink_param_value_message(
+                    name.encode(), self.params[name], mavlink.MAV_PARAM_TYPE_REAL32,
+                    len(self.params), 0)]
+        return []
+
+
+def run(autopilot, step_s=0.1, limit_s=60.0):
+    """The read driven to its end against the autopilot (each reply as the next message,
+    time in steps); returns (the read, seconds taken, messages the reader sent)."""
+    read = fence.FenceRead(1, 1)
+    now = 0.0
+    pending = list(read.start(now))
+    while not (read.done or read.failed) and now < limit_s:
+        replies = []
+        for msg in pending:
+            replies += autopilot.answer(_wire(msg))
+        pending = []
+        for reply in replies:
+            pending += read.on_message(_wire(reply), now)
+        now += step_s
+        pending += read.tick(now)
+    return read, now, len(autopilot.sent)
+
+
+def _wire(msg):
+    """Through bytes and back, as a link hands it on."""
+    mav = mavlink.MAVLink(None, 250, 196)
+    return mav.parse_char(msg.pack(mav))
+
+
+def test_the_whole_fence_and_its_parameters_are_read_and_placed():
+    read, seconds, _ = run(Autopilot(items(), PARAMS))
+    assert read.done and not read.failed and read.enabled and seconds < 2
+    config = config_from_dict({"site": {"origin_lat_deg": -35.3632, "origin_lon_deg": 149.1652,
+                                        "origin_alt_m": 584.0}})
+    zones, problems = fence_zones("alpha", fence_items_to_zones(read.items, "alpha", "test"),
+                                  read.params, config, (0.0, 0.0, 0.0))
+    assert problems == []
+    by_name = {z.name: z for z in zones}
+    assert by_name["alpha polygon 1"].kind == "keep-in" and by_name["alpha polygon 1"].drone \
+        == "alpha"
+    assert len(by_name["alpha polygon 1"].shape.vertices_m) == 4
+    assert by_name["alpha circle 1"].kind == "restricted"
+    circle = by_name["alpha fence circle"].shape
+    assert circle.radius_m == 80.0 and circle.upper_m == 12.0
+
+
+def test_the_reader_only_asks():
+    autopilot = Autopilot(items(), PARAMS)
+    run(autopilot)
+    assert set(autopilot.sent) <= {"MISSION_REQUEST_LIST", "MISSION_REQUEST_INT",
+                                   "MISSION_ACK", "PARAM_REQUEST_READ"}
+
+
+def test_a_disabled_fence_reads_as_disabled():
+    read, _, _ = run(Autopilot(items(), {**PARAMS, "FENCE_ENABLE": 0.0}))
+    assert read.done and not read.enabled
+
+
+@pytest.mark.parametrize("mischief,needle", [
+    ("endless", "MISSION_COUNT 65535: more than 256 fence items"),
+    ("silence", "no answer for MISSION_COUNT after 3 requests"),
+    ("garbage", "fence item 0: command 16 is not a fence item"),
+    ("denied", "the autopilot refused the read (MISSION_ACK type"),
+])
+def test_a_hostile_autopilot_ends_the_read_with_the_reason(mischief, needle):
+    read, seconds, sent = run(Autopilot(items(), PARAMS, mischief))
+    assert read.failed and needle in read.reason
+    assert seconds <= fence.DEADLINE_S + 1 and sent < 50
+
+
+def test_items_out_of_order_are_asked_for_again():
+    read, _, _ = run(Autopilot(items(), PARAMS, "out_of_order"))
+    assert read.done, read.reason
+    assert [i[2:] for i in read.items[:4]] == [pytest.approx(p) for p in SQUARE]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ACK",
+                                           "PARAM_VALUE"]),
+                          st.integers(0, 70000), st.integers(0, 70000),
+                          st.floats(allow_nan=True, allow_infinity=True, width=32),
+                          st.integers(-2**31, 2**31 - 1)), max_size=400))
+def test_any_stream_of_answers_costs_bounded_memory_and_ends(answers):
+    """Whatever arrives, in whatever order: at most MAX_ITEMS items held, and the read
+    has ended by its deadline."""
+    read = fence.FenceRead(1, 1)
+    read.start(0.0)
+    for k, (kind, a, b, f, x) in enumerate(answers):
+        now = k * 0.05
+        if kind == "MISSION_COUNT":
+            msg = mavlink.MAVLink_mission_count_message(250, 196, a % 65536, b % 3)
+        elif kind == "MISSION_ITEM_INT":
+            msg = mavlink.MAVLink_mission_item_int_message(
+                250, 196, a % 65536, 0, b % 65536, 0, 1, f, 0, 0, 0, x, x, 0, 1)
+        elif kind == "MISSION_ACK":
+            msg = mavlink.MAVLink_mission_ack_message(250, 196, a % 256, b % 3)
+        else:
+            msg = mavlink.MAVLink_param_value_message(b"FENCE_TYPE", f, 9, 4, 0)
+        read.on_message(_wire(msg), now)
+        read.tick(now)
+        assert len(read.items) <= fence.MAX_ITEMS
+    read.tick(fence.DEADLINE_S + 1)
+    assert read.done or read.failed

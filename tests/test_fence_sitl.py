@@ -1,0 +1,109 @@
+"""A real ArduCopter's own fence, read by the daemon's link on a second port: a ground
+station on SERIAL0 uploads a fence (an inclusion polygon and an exclusion circle); the
+daemon (`fence = true`) on SERIAL1 reads it, read-only, and its scan places the zones of
+that drone. Skipped, saying how to get it, where no ArduCopter SITL is found."""
+
+import math
+import queue
+import time
+
+import pymap3d
+import pytest
+
+from daemon.config import DroneConfig, config_from_dict
+from daemon.mav.dialect import mavlink, mavutil
+from daemon.mav.links import Link
+from daemon.scan import ScanLoop
+from daemon.site.files import CIRCLE_EXCLUSION, POLYGON_INCLUSION
+from daemon.tracking.observations import FenceReport
+from sitl_scenarios.ardupilot import Autopilot, Home, free_instances
+from tests.sitl_helpers import ARDUCOPTER, needs_sitl
+
+pytestmark = [needs_sitl, pytest.mark.sitl]
+HOME = Home(-35.3632621, 149.1652374, 584.0)
+CORNERS_M = [(-60, -60), (60, -60), (60, 60), (-60, 60)]
+
+
+def _at(east_m, north_m):
+    lat, lon, _ = pymap3d.enu2geodetic(east_m, north_m, 0.0, HOME.lat_deg, HOME.lon_deg,
+                                       HOME.alt_msl_m)
+    return float(lat), float(lon)
+
+
+def fence_items():
+    items = [(POLYGON_INCLUSION, 4.0, *_at(e, n)) for e, n in CORNERS_M]
+    return items + [(CIRCLE_EXCLUSION, 6.0, *_at(20, 0))]
+
+
+def upload(gcs, items, timeout_s=20.0):
+    """The ground station's fence upload (mission protocol, mission_type FENCE)."""
+    gcs.mav.mission_count_send(1, 1, len(items), mavlink.MAV_MISSION_TYPE_FENCE)
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        msg = gcs.recv_match(type=["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"],
+                             blocking=True, timeout=1)
+        if msg is None:
+            continue
+        if msg.get_type() == "MISSION_ACK":
+            assert msg.type == mavlink.MAV_MISSION_ACCEPTED, msg
+            return
+        command, p1, lat, lon = items[msg.seq]
+        gcs.mav.mission_item_int_send(1, 1, msg.seq, mavlink.MAV_FRAME_GLOBAL, command, 0, 1,
+                                      p1, 0, 0, 0, round(lat * 1e7), round(lon * 1e7), 0,
+                                      mavlink.MAV_MISSION_TYPE_FENCE)
+    raise AssertionError("the fence upload did not finish")
+
+
+def test_the_daemon_reads_a_real_autopilots_fence_read_only(tmp_path):
+    autopilot = Autopilot(ARDUCOPTER, free_instances(1)[0], 1, HOME, tmp_path / "ap").start()
+    link = None
+    try:
+        gcs = mavutil.mavlink_connection(f"tcp:127.0.0.1:{autopilot.serial0_port}",
+                                         source_system=255, source_component=190)
+        assert gcs.wait_heartbeat(timeout=30) is not None
+        upload(gcs, fence_items())
+        for name, value in (("FENCE_ACTION", 0), ("FENCE_ENABLE", 1)):  # report only, on
+            gcs.mav.param_set_send(1, 1, name.encode(), value, mavlink.MAV_PARAM_TYPE_INT8)
+            assert gcs.recv_match(type="PARAM_VALUE", blocking=True, timeout=5) is not None
+        inbox: queue.Queue = queue.Queue()
+        drone = DroneConfig(name="alpha", url=f"tcp:127.0.0.1:{autopilot.serial1_port}",
+                            fence=True)
+        link = Link(drone, inbox, time.monotonic)
+        link.start()
+        report = None
+        end = time.monotonic() + 40
+        while report is None and time.monotonic() < end:
+            try:
+                name, obs, _ = inbox.get(timeout=1)
+            except queue.Empty:
+                continue
+            if isinstance(obs, FenceReport):
+                report = obs
+        assert report is not None, f"no fence read; link counts {dict(link.counts)}"
+        assert report.reason is None, report.reason
+        commands = [item[0] for item in report.tables]
+        assert commands == [POLYGON_INCLUSION] * 4 + [CIRCLE_EXCLUSION]
+        assert all(math.isclose(a, b, abs_tol=1e-6)
+                   for got, want in zip(report.tables, fence_items()) for a, b in zip(got, want))
+        params = dict(report.params)
+        assert params["FENCE_ENABLE"] == 1.0 and "FENCE_TYPE" in params
+        assert link.counts["fence_reads"] == 1
+        # Read-only: the ground station still reads back the fence it uploaded.
+        gcs.mav.mission_request_list_send(1, 1, mavlink.MAV_MISSION_TYPE_FENCE)
+        count = gcs.recv_match(type="MISSION_COUNT", blocking=True, timeout=5)
+        assert count is not None and count.count == len(fence_items())
+        # The scan places them as alpha's own zones.
+        config = config_from_dict({"site": {"origin_lat_deg": HOME.lat_deg,
+                                            "origin_lon_deg": HOME.lon_deg,
+                                            "origin_alt_m": HOME.alt_msl_m}})
+        loop = ScanLoop(["alpha", "bravo"], config)
+        loop.feed("alpha", report, 0.0)
+        placed = {z.name: z for z in loop.zones}
+        assert placed["alpha polygon 1"].kind == "keep-in" and placed["alpha polygon 1"].drone \
+            == "alpha"
+        assert placed["alpha circle 1"].kind == "restricted"
+        assert math.isclose(placed["alpha circle 1"].shape.center_m[0], 20.0, abs_tol=0.05)
+    finally:
+        if link is not None:
+            link.stop()
+        autopilot.stop()
