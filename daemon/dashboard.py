@@ -100,6 +100,7 @@ class DashboardState:
         self._outlines = tuple((z.name, z.kind, outline_m(z.shape)) for z in site_zones(config)
                                if outline_m(z.shape))
         self._log: deque[tuple[str, str]] = deque(maxlen=LOG_LINES)
+        self._fences: dict[str, str] = {}
         self._rates: dict[str, float] = {}
         self._last: dict[str, tuple[float, int]] = {}
         self._lock = threading.Lock()
@@ -115,6 +116,11 @@ class DashboardState:
             level = event.level if event.event == "alert" else "none"
             style = "yellow" if event.event == "track_lost" else LEVEL_STYLE.get(level, "")
             self.add_log(style, log_line(event))
+        for name, status in getattr(result, "fences", ()):
+            if self._fences.get(name) != status:  # each autopilot's fence, as it was read
+                self._fences[name] = status
+                self.add_log("yellow" if status.startswith("not used") else "",
+                             f"{name}'s fence: {status}")
         link_state = {name: link.state for link in links for name in link.drones or (link.name,)}
         paths = dict(getattr(result, "paths_m", ()))
         drones = tuple(self._drone_row(t, link_state.get(t.name, "replay"), result.time_s,

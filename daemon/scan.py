@@ -71,6 +71,7 @@ class ScanResult:
     # (name, ENU (east, north) points over the warning look-ahead), for the plan view.
     paths_m: tuple[tuple[str, tuple[tuple[float, float], ...]], ...] = ()
     zones: tuple[ZoneView, ...] = ()  # drones against the site's zones, alerts up first
+    fences: tuple[tuple[str, str], ...] = ()  # (drone, what became of its fence's last read)
 
 
 @dataclass(frozen=True)
@@ -257,7 +258,8 @@ class ScanLoop:
         events += zone_events
         drawn, self._paths_m = self._paths_m, ()
         return ScanResult(now_s, tuple(states), pairs, tuple(sorted(unavailable)),
-                          tuple(events), drawn, zone_views)
+                          tuple(events), drawn, zone_views,
+                          tuple(sorted(self.fence_status.items())))
 
     def _zone_scan(self, now_s: float, ok: list[TrackState], lost: set[str]):
         """Every tracked drone against the site's zones: (views, events)."""

@@ -160,3 +160,16 @@ def test_the_dashboard_draws_the_site_zones_and_lists_a_zone_alert():
     text = render_text(snap, 120, 40)
     assert "alpha ▸ aircraft" in text
     assert "WARNING alpha obstacle aircraft in " in text
+
+
+def test_the_dashboard_says_what_became_of_each_autopilots_fence():
+    from daemon.config import Config
+    from daemon.dashboard import DashboardState
+    from daemon.scan import ScanLoop
+    from daemon.tracking.observations import FenceReport
+
+    loop = ScanLoop(["alpha", "bravo"], Config())
+    loop.feed("alpha", FenceReport((), (), "MAVLink 1 link: reading a fence needs MAVLink 2"),
+              0.0)
+    snap = DashboardState(Config()).update(loop.scan(1.0))
+    assert any("alpha's fence: not used: MAVLink 1 link" in line for _, line in snap.log)
