@@ -388,7 +388,9 @@ def cmd_evaluate(args) -> int:
         return bad(f"--jobs {args.jobs}: must be at least 1")
     try:
         config = load_config(args.config) if args.config else Config()
-        encounters = ev.find_encounters(args.dirs)
+        from daemon.site.zones import site_zones
+
+        encounters = ev.find_encounters(args.dirs, single=bool(site_zones(config)))
         if args.sweep:
             return _evaluate_sweep(args, config, encounters, min_lead, factor)
         results = []
@@ -459,7 +461,7 @@ def _print_verdicts(results, summary, roots):
     for r in results:
         missing = r.flown_cpa_horizontal_m is None
         table.add_row(_short(r.encounter, roots) + (" *" if r.stated else ""),
-                      "/".join(r.drones),
+                      (f"{r.drones[0]} ▸ {r.zone}" if hasattr(r, "zone") else "/".join(r.drones)),
                       "-" if missing else f"{r.flown_cpa_horizontal_m:.2f}",
                       "-" if missing else f"{r.flown_cpa_vertical_m:.2f}",
                       "-" if missing else f"{r.flown_cpa_normalized:.2f}",
@@ -478,7 +480,9 @@ def _print_verdicts(results, summary, roots):
     v = summary["verdicts"]
     failed = sum(v[k] for k in FAILING)
     lead = summary["warning_lead_median_s"]
-    console.print(f"{summary['pairs']} pairs in {summary['encounters']} encounters: "
+    zones = (f" and {summary['drone_zone_pairs']} drone-zone pairs"
+             if summary.get("drone_zone_pairs") else "")
+    console.print(f"{summary['pairs']} pairs{zones} in {summary['encounters']} encounters: "
                   + ", ".join(f"{v[k]} {k}" for k in v if v[k])
                   + (f"; warning lead median {lead:.1f} s" if lead is not None else "")
                   + ("; [green]all good[/]" if not failed else f"; [red]{failed} failing[/]"))

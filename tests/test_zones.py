@@ -215,3 +215,18 @@ def test_many_entries_at_once_are_each_ones_entry(cases):
     got = zones.entry_times_s([shape for shape, _ in cases], t0, t1, p0, d, gh, gv, live)
     want = [zones.entry_time_s(shape, *path) for shape, path in cases]
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.one_of(boxes, cylinders, floors, prisms()), point)
+def test_signed_distance_agrees_with_contains(shape, p):
+    """Negative exactly inside; and a point is inside the shape widened by g exactly when
+    its distance is at most g (outside, where widening is the Minkowski sum's, for
+    convex shapes: boxes widened by a box, checked only where unambiguous)."""
+    d = float(zones.signed_distance_m(shape, np.array(p)))
+    inside = bool(zones.contains(shape, np.array(p)))
+    if abs(d) > 1e-9:
+        assert (d < 0) == inside
+    near = zones.nearest_point_m(shape, p)
+    if d > 1e-9 and not isinstance(shape, zones.Floor):
+        assert math.isclose(d, math.dist(p, near), rel_tol=1e-6, abs_tol=1e-6)

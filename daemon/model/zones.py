@@ -460,3 +460,31 @@ def _prisms(shapes, row, p0, d, gh, gv):
 
 
 _BATCH = {Floor: _floors, Cylinder: _cylinders, Box: _boxes, Prism: _prisms}
+
+
+def signed_distance_m(shape: Shape, points_m) -> np.ndarray:
+    """Each ENU point's (..., 3) distance (m) to the shape: positive outside, negative
+    inside (how deep); for judging flown paths."""
+    p = np.asarray(points_m, dtype=float)
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+    if isinstance(shape, Floor):
+        return z - shape.height_m
+    if isinstance(shape, Box):
+        h = math.radians(shape.heading_deg)
+        qx, qy = x - shape.center_m[0], y - shape.center_m[1]
+        q = np.stack([np.abs(qx * math.sin(h) + qy * math.cos(h)),
+                      np.abs(qx * math.cos(h) - qy * math.sin(h)),
+                      np.abs(z - shape.center_m[2])], axis=-1)
+        over = q - np.asarray(shape.size_m, dtype=float) / 2.0
+        outside = np.linalg.norm(np.maximum(over, 0.0), axis=-1)
+        return np.where(outside > 0, outside, over.max(axis=-1))
+    if isinstance(shape, Cylinder):
+        dh = np.hypot(x - shape.center_m[0], y - shape.center_m[1]) - shape.radius_m
+    elif isinstance(shape, Prism):
+        db = _polygon_boundary_distance(p[..., :2], shape.vertices_m)
+        dh = np.where(inside_polygon(p[..., :2], shape.vertices_m), -db, db)
+    else:
+        raise TypeError(f"not a zone shape: {shape!r}")
+    dz = np.maximum(shape.lower_m - z, z - shape.upper_m)
+    outside = np.hypot(np.maximum(dh, 0.0), np.maximum(dz, 0.0))
+    return np.where(outside > 0, outside, np.maximum(dh, dz))

@@ -13,7 +13,11 @@ truth measured from the recording itself (daemon.offline.truth). Per pair, a ver
   but never inside the volume itself: worth hearing about;
 - quiet: no warning and no entry.
 
-A pair that enters several times gets the worst verdict of its entries. An
+A pair that enters several times gets the worst verdict of its entries. With site zones
+(`--config SITE.toml`), each drone and zone is judged alike against the flown path: entry
+into the zone widened by its margin (a keep-in zone: leaving it), warnings of that zone for
+that drone; nuisance when the flown path stayed more than ZONE_NEAR_M clear of the zone;
+and a folder may then hold a single drone's tlog. An
 optional expected.toml in the folder states the truth instead (a flight judged
 by its crew, a recording whose telemetry is known to be off):
 
@@ -45,6 +49,7 @@ from daemon.offline.replay import (
 )
 from daemon.scan import volume_from_config
 from daemon.service.events import event_to_dict
+from daemon.site.zones import site_zones
 
 try:
     import tomllib
@@ -57,6 +62,7 @@ WORST_FIRST = ("missed", "late", "hit")  # over several entries of one pair
 DEFAULT_MIN_LEAD_S = 3.0
 DEFAULT_NUISANCE_FACTOR = 2.0
 EXPECTED_KEYS = {"conflict": bool, "min_lead_s": (int, float)}
+ZONE_NEAR_M = 3.0  # a zone warning for a path that came this close (m) is near, not nuisance
 
 
 class EvaluateError(ValueError):
@@ -106,11 +112,45 @@ class PairResult:
         return out
 
 
+@dataclass(frozen=True)
+class ZoneResult:
+    """One drone against one zone of one encounter: the JSON line of `evaluate --json`."""
+
+    encounter: str
+    zone: str
+    zone_kind: str
+    drones: tuple[str]
+    verdict: str
+    truth: str
+    flown_min_clearance_m: float | None
+    first_entry_unix_s: float | None
+    entries: int
+    warnings: int
+    first_warning_unix_s: float | None
+    warning_lead_s: float | None
+    min_lead_s: float
+    stated: bool = False
+    # As a pair's row shows them (none: a zone has no closest approach of two drones).
+    flown_cpa_horizontal_m = None
+    flown_cpa_vertical_m = None
+    flown_cpa_normalized = None
+
+    def to_dict(self) -> dict:
+        out = asdict(self)
+        out["drones"] = list(self.drones)
+        del out["stated"]
+        for key, value in out.items():
+            if isinstance(value, float):
+                out[key] = round(value, 3) + 0.0
+        return out
+
+
 # --- finding encounters -------------------------------------------------------
 
 
-def find_encounters(dirs: list[str]) -> list[Encounter]:
-    """Every folder under dirs that holds tlogs, sorted; EvaluateError on bad input."""
+def find_encounters(dirs: list[str], single: bool = False) -> list[Encounter]:
+    """Every folder under dirs that holds tlogs, sorted; EvaluateError on bad input.
+    single: a folder may hold one drone's tlog (judged against the site's zones)."""
     found = []
     for d in dirs:
         root = Path(d)
@@ -119,16 +159,16 @@ def find_encounters(dirs: list[str]) -> list[Encounter]:
         for folder, _, files in sorted(os.walk(root)):
             tlogs = sorted(Path(folder) / f for f in files if f.endswith(".tlog"))
             if tlogs:
-                found.append(_encounter(Path(folder), tuple(tlogs)))
+                found.append(_encounter(Path(folder), tuple(tlogs), single))
     if not found:
         raise EvaluateError(f"no tlogs under {', '.join(dirs)}")
     return found
 
 
-def _encounter(folder: Path, tlogs: tuple[Path, ...]) -> Encounter:
-    if len(tlogs) < 2:
+def _encounter(folder: Path, tlogs: tuple[Path, ...], single: bool = False) -> Encounter:
+    if len(tlogs) < 2 and not single:
         raise EvaluateError(f"{folder}: one tlog ({tlogs[0].name}); an encounter needs one "
-                            "tlog per drone, at least two")
+                            "tlog per drone, at least two (or site zones: --config)")
     for path in tlogs:
         try:
             check_tlog(str(path))
@@ -242,7 +282,10 @@ def evaluate_encounter(encounter: Encounter, config: Config,
     events = []
     _, sources = replay_recordings(recordings, config, counts,
                                    on_event=lambda e: events.append(event_to_dict(e)))
-    kind, tracks = truth_mod.tracks_of(recordings, sources)
+    site = config.site
+    origin = (None if site.origin_lat_deg is None else
+              (site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m))
+    kind, tracks = truth_mod.tracks_of(recordings, sources, origin)
     volume = volume_from_config(config)
     names = [r.drone.name for r in recordings]
     out = []
@@ -260,6 +303,33 @@ def evaluate_encounter(encounter: Encounter, config: Config,
                 flown.cpa_vertical_m, flown.cpa_normalized, flown.cpa_time_s,
                 entries[0][0] if entries else None, len(entries), len(spans),
                 spans[0][0] if spans else None, lead, lead_needed))
+    return out + _zone_results(encounter, config, names, tracks, kind, events, min_lead_s)
+
+
+def _zone_results(encounter: Encounter, config: Config, names, tracks, kind: str, events,
+                  min_lead_s: float) -> list[ZoneResult]:
+    """Each drone against each of the site's zones, judged against its flown path."""
+    out = []
+    for zone in site_zones(config):
+        for name in names:
+            flown = truth_mod.zone_truth(tracks[name], zone, config.alerts.ground_height_m,
+                                         config.site.home_radius_m)
+            spans = warning_spans([e for e in events if e.get("zone") == zone.name],
+                                  (name,))
+            if flown.entries:
+                judged = [judge_entry(e, spans, min_lead_s) for e in flown.entries]
+                verdict = min((v for v, _ in judged), key=WORST_FIRST.index)
+                lead = judged[0][1]
+            else:
+                clearance = flown.min_clearance_m
+                verdict = ("quiet" if not spans else "near" if clearance is not None
+                           and clearance <= ZONE_NEAR_M else "nuisance")
+                lead = None
+            out.append(ZoneResult(
+                encounter.name, zone.name, zone.kind, (name,), verdict, kind,
+                flown.min_clearance_m, flown.entries[0][0] if flown.entries else None,
+                len(flown.entries), len(spans), spans[0][0] if spans else None, lead,
+                min_lead_s))
     return out
 
 
@@ -285,7 +355,8 @@ def summary(results: list[PairResult]) -> dict:
     return {
         "event": "summary",
         "encounters": len({r.encounter for r in results}),
-        "pairs": len(results),
+        "pairs": sum(not isinstance(r, ZoneResult) for r in results),
+        "drone_zone_pairs": sum(isinstance(r, ZoneResult) for r in results),
         "verdicts": {v: verdicts[v] for v in VERDICTS},
         "warning_lead_median_s": _round(percentile(leads, 50)),
         "warning_lead_p10_s": _round(percentile(leads, 10)),
@@ -305,8 +376,10 @@ def junit_xml(results: list[PairResult], seconds: float = 0.0) -> str:
     suite = ElementTree.Element("testsuite", name="uav-stca evaluate", tests=str(len(results)),
                                 failures=str(failures), errors="0", time=f"{seconds:.3f}")
     for r in results:
-        case = ElementTree.SubElement(suite, "testcase", classname=r.encounter,
-                                      name=" / ".join(r.drones), time="0")
+        label = (f"{r.drones[0]} / zone {r.zone}" if isinstance(r, ZoneResult)
+                 else " / ".join(r.drones))
+        case = ElementTree.SubElement(suite, "testcase", classname=r.encounter, name=label,
+                                      time="0")
         text = describe(r)
         if r.verdict in FAILING:
             failure = ElementTree.SubElement(case, "failure", type=r.verdict,
@@ -319,9 +392,12 @@ def junit_xml(results: list[PairResult], seconds: float = 0.0) -> str:
         suite, encoding="unicode") + "\n"
 
 
-def describe(r: PairResult) -> str:
+def describe(r) -> str:
     """One line on what was flown and warned."""
-    if r.flown_cpa_horizontal_m is None:
+    if isinstance(r, ZoneResult):
+        flown = ("no track" if r.flown_min_clearance_m is None else
+                 f"closest {r.flown_min_clearance_m:.2f} m to {r.zone_kind} {r.zone!r}")
+    elif r.flown_cpa_horizontal_m is None:
         flown = "no overlapping tracks"
     else:
         flown = (f"closest {r.flown_cpa_horizontal_m:.2f} m / {r.flown_cpa_vertical_m:.2f} m "

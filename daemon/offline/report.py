@@ -63,6 +63,7 @@ class ReportCollector:
         self.tracks: dict[str, tuple[list, list, list]] = {}
         self.pairs: dict[tuple[str, str], PairSeries] = {}
         self.alert_points: list[dict] = []
+        self.zone_alerts: list[dict] = []  # drone-zone alerts and clears, in order
         self.t0: float | None = None
 
     def __call__(self, result):
@@ -79,6 +80,13 @@ class ReportCollector:
             series = self.pairs.setdefault(pair.drones, PairSeries(pair.drones))
             series.add(t, pair.details, pair.level, self.interval_s)
         for event in result.events:
+            if getattr(event, "zone", None) is not None:
+                d = event.details
+                self.zone_alerts.append({
+                    "time_s": round(t, 3), "event": event.event, "level": event.level,
+                    "drone": event.drones[0], "zone": event.zone, "zone_kind": event.zone_kind,
+                    "time_to_entry_s": getattr(d, "time_to_entry_s", None)})
+                continue
             if event.event == "alert":
                 self.alert_points.append({
                     "time_s": t, "level": event.level, "change": event.change,
@@ -98,7 +106,8 @@ class ReportCollector:
     def series_dict(self, config) -> dict:
         out = {"start_unix_s": self.t0, "shape": config.model.shape,
                "horizontal_m": config.model.horizontal_m, "vertical_m": config.model.vertical_m,
-               "lookahead_s": config.model.lookahead_s, "pairs": [], "alerts": self.alert_points}
+               "lookahead_s": config.model.lookahead_s, "pairs": [], "alerts": self.alert_points,
+               "zone_alerts": self.zone_alerts}
         for s in self.reported_pairs():
             t, h, v = s.closest_point
             out["pairs"].append({
@@ -229,6 +238,15 @@ def _html(title, svg, data, collector, config) -> str:
         rows.append(f"<tr><td>{html.escape(' / '.join(p['drones']))}</td>"
                     f"<td>{cl['horizontal_m']:.1f} m / {cl['vertical_m']:.1f} m at "
                     f"{cl['time_s']:.1f} s</td><td>{first}</td><td>{lead}</td></tr>")
+    zone_rows = "".join(
+        f"<tr><td>{z['time_s']:.1f} s</td><td>{html.escape(z['drone'])}</td>"
+        f"<td>{html.escape(z['zone_kind'] or '')} {html.escape(z['zone'])}</td>"
+        f"<td>{z['event']} {z['level'] or ''}</td><td>"
+        + ("-" if z["time_to_entry_s"] is None else f"{z['time_to_entry_s']:.1f} s")
+        + "</td></tr>" for z in collector.zone_alerts)
+    zones_table = ("<h2>Zone alerts</h2><table><tr><th>time</th><th>drone</th><th>zone</th>"
+                   f"<th>alert</th><th>entry in</th></tr>{zone_rows}</table>"
+                   if collector.zone_alerts else "")
     m = config.model
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>
@@ -241,6 +259,7 @@ p = {m.lookahead_s:g} s, scan interval {config.scan.interval_s:g} s. Times from
 <table><tr><th>pair</th><th>closest approach</th><th>first alert</th>
 <th>alert lead before closest</th></tr>
 {''.join(rows)}</table>
+{zones_table}
 {svg}
 <script type="application/json" id="uav-stca-series">{data}</script>
 </body></html>

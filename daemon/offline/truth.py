@@ -103,15 +103,17 @@ def samples(rec, source, kind: int) -> tuple[np.ndarray, np.ndarray]:
     return ix.time_s[rows][fix], geo
 
 
-def tracks_of(recordings, sources) -> tuple[str, dict[str, Track]]:
+def tracks_of(recordings, sources, origin=None) -> tuple[str, dict[str, Track]]:
     """("sim_state" or "telemetry", drone name -> Track) for an encounter's recordings
-    (replay.Recording) and their source filters after the replay."""
+    (replay.Recording) and their source filters after the replay. origin: (lat, lon, alt
+    MSL) of the ENU frame, the site's (zones are placed in it); default the first sample."""
     kind, truth = SIM_STATE, "sim_state"
     raw = {r.drone.name: samples(r, sources[r.drone.name], SIM_STATE) for r in recordings}
     if any(len(t) < 2 for t, _ in raw.values()):
         kind, truth = GLOBAL_POSITION_INT, "telemetry"
         raw = {r.drone.name: samples(r, sources[r.drone.name], kind) for r in recordings}
-    origin = next((geo[0] for _, geo in raw.values() if len(geo)), None)
+    if origin is None:
+        origin = next((geo[0] for _, geo in raw.values() if len(geo)), None)
     tracks = {}
     for rec in recordings:
         name = rec.drone.name
@@ -218,3 +220,54 @@ def _chunks(start, dur, rel, vel, size: int = 100_000):
     idx = range(0, len(start), size)
     return ([start[i:i + size] for i in idx], [dur[i:i + size] for i in idx],
             [rel[i:i + size] for i in idx], [vel[i:i + size] for i in idx])
+
+
+# --- a drone against a zone -------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ZoneTruth:
+    """What one drone flew against one zone. entries: (entry, exit) of each stay inside the
+    zone widened by its margin (a keep-in zone: outside it narrowed by its margin), unix s;
+    min_clearance_m: the closest the flown path came to the zone itself (negative: inside;
+    a keep-in zone: to its boundary from inside, negative: outside); None without a track.
+    Samples on the ground are left out, and for the safe height those within home_radius_m
+    of where the drone started (taking off and landing at home). Entries are found at the
+    samples (10 Hz: 0.5 m apart at 5 m/s), their times exactly on the piece before."""
+
+    entries: tuple[tuple[float, float], ...]
+    min_clearance_m: float | None
+
+
+def zone_truth(track: Track, zone, ground_height_m: float, home_radius_m: float) -> ZoneTruth:
+    from daemon.model import zones
+
+    t, pos = track.time_s, track.pos_m
+    if len(t) < 2:
+        return ZoneTruth((), None)
+    flying = track.height_at(t) >= ground_height_m if ground_height_m > 0 else np.ones(len(t),
+                                                                                       bool)
+    if zone.kind == "low":
+        flying &= np.hypot(pos[:, 0] - pos[0, 0], pos[:, 1] - pos[0, 1]) > home_radius_m
+    d = zones.signed_distance_m(zone.shape, pos)
+    keep_in = zone.kind == "keep-in"
+    clearance = -d if keep_in else d
+    if not flying.any():
+        return ZoneTruth((), None)
+    bad = (clearance < zone.margin_m) & flying  # inside the widened zone, or out of keep-in
+    stays: list[list[float]] = []
+    for k in range(len(t)):
+        if not bad[k]:
+            continue
+        if stays and stays[-1][1] >= t[k - 1] and bad[k - 1]:
+            stays[-1][1] = t[k]
+            continue
+        enter = float(t[k])
+        if k > 0 and flying[k - 1]:  # the crossing, exactly, on the piece before
+            m = [zone.margin_m]
+            cross = (zones.exit_time_s if keep_in else zones.entry_time_s)(
+                zone.shape, t[k - 1:k + 1], pos[k - 1:k + 1], m, m)
+            if not math.isnan(cross):
+                enter = float(cross)
+        stays.append([enter, float(t[k])])
+    return ZoneTruth(tuple((a, b) for a, b in stays), float(clearance[flying].min()))
