@@ -521,9 +521,6 @@ def _zone_geometry(z: ZoneConfig, config: Config) -> list[str]:
     required = {"box": ("center_m", "size_m"), "cylinder": ("radius_m", "lower_m", "upper_m"),
                 "polygon": ("lower_m", "upper_m")}[z.shape]
     out += [f"{k}: required for shape {z.shape!r}" for k in required if getattr(z, k) is None]
-    if z.kind == "area":
-        out.append("kind = 'area': graded look-aheads for the pairs inside an area are not "
-                   "built yet; leave the zone out for now")
     if out:
         return out
     if z.shape == "box":

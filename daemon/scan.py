@@ -32,7 +32,7 @@ from daemon.model import em, motion_models, paths, pipeline, zones
 from daemon.model.motions import uses_intent
 from daemon.model.pipeline import PairOutlook, PairPrediction, ZoneThreat
 from daemon.site.files import fence_items_to_zones
-from daemon.site.zones import LOW, fence_zones, site_zones
+from daemon.site.zones import LOW, area_zones, fence_zones, site_zones
 from daemon.tracking.geodesy import plot_to_enu
 from daemon.tracking.observations import (
     INTENT_TYPES,
@@ -151,6 +151,8 @@ class ScanLoop:
 
     def _set_zones(self, config: Config):
         self.site_zones = site_zones(config)
+        self.areas = area_zones(config)
+        self._area_looks: dict[tuple, pipeline.Looks] = {}  # made once per look-aheads
         self._place_zones()
 
     def _place_zones(self):
@@ -368,11 +370,47 @@ class ScanLoop:
             drone_paths, _ = motion_models.drone_paths(ok, mc.motion, mc.manoeuvre_s,
                                                        mc.brake_mps2)
         self._scan_paths = ([t.name for t in ok], drone_paths)
+        margins = drone_margins(self.config, ok)
         out = pipeline.predict_pairs(pos, vel, drone_paths, self.volume, self.looks, active,
-                                     drone_margins(self.config, ok))
+                                     margins)
         if self.draw_paths and drone_paths is not None:
             self._paths_m = _drawn(ok, drone_paths, out, mc.lookahead_s)
-        return out.pairs
+        graded = self._graded_pairs(ok)
+        if not graded:
+            return out.pairs
+        pairs = {o.pair: o for o in out.pairs}
+        for looks, chosen in graded.items():  # pairs in an area: its own look-aheads
+            again = pipeline.predict_pairs(pos, vel, drone_paths, self.volume, looks,
+                                           sorted(chosen), margins)
+            for o in again.pairs:
+                if o.pair in chosen:
+                    pairs[o.pair] = o
+            for pair in chosen - {o.pair for o in again.pairs}:
+                pairs.pop(pair, None)  # pruned under the area's look-aheads: no conflict
+        return [pairs[p] for p in sorted(pairs)]
+
+    def _graded_pairs(self, ok: list[TrackState]) -> dict[pipeline.Looks, set]:
+        """The pairs with a drone inside an `area` zone, by the look-aheads they take: the
+        longest of every area either drone is in (the paper's graded look-ahead)."""
+        if not self.areas:
+            return {}
+        looks_of = {}
+        for k, t in enumerate(ok):
+            inside = [a for a in self.areas if zones.contains(a.shape, np.array(t.pos_m))]
+            if inside:
+                looks_of[k] = (max(a.lookahead_s for a in inside),
+                               max(a.caution_lookahead_s for a in inside))
+        out: dict[pipeline.Looks, set] = {}
+        reaction = self.config.model.reaction_s
+        for i in range(len(ok)):
+            for j in range(i + 1, len(ok)):
+                mine = [looks_of[k] for k in (i, j) if k in looks_of]
+                if mine:
+                    w, c = max(m[0] for m in mine), max(m[1] for m in mine)
+                    key = (max(c, w), w, min(reaction, w))
+                    looks = self._area_looks.setdefault(key, pipeline.Looks(*key))
+                    out.setdefault(looks, set()).add((i, j))
+        return out
 
 
 def _drawn(ok: list[TrackState], drone_paths, out: pipeline.ScanOutlook, lookahead_s: float):

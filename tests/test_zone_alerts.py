@@ -178,3 +178,39 @@ def test_an_unreadable_fence_says_why_and_keeps_the_site_zones():
     loop.feed("alpha", FenceReport((), (), "no answer for MISSION_COUNT after 3 requests"), 0.0)
     assert loop.fence_status["alpha"] == "not used: no answer for MISSION_COUNT after 3 requests"
     assert [z.name for z in loop.zones] == ["fuselage"]
+
+
+def head_on_first_alerts(zones, seconds=16.0):
+    """Two drones closing head-on at 4 m/s each from 120 m: the time of the first caution
+    and of the first warning of the pair."""
+    config = config_from_dict({"site": SITE, "zones": zones,
+                               "model": {"motion": "constant-velocity"}})
+    loop = ScanLoop(["alpha", "bravo"], config)
+    first = {}
+    for k in range(int(seconds * 10)):
+        t = k / 10
+        loop.feed("alpha", decode(gpi(1000 + 100 * k, -60.0 + 4.0 * t, 0.0, 6.0,
+                                      vel_enu=(4.0, 0.0, 0.0))), t)
+        loop.feed("bravo", decode(gpi(1000 + 100 * k, 60.0 - 4.0 * t, 0.0, 6.0,
+                                      vel_enu=(-4.0, 0.0, 0.0))), t)
+        if k % 2:
+            for e in loop.scan(t + 0.01).events:
+                if e.event == "alert" and e.zone is None:
+                    first.setdefault(e.level, t)
+    return first
+
+
+def test_pairs_inside_an_area_take_its_own_look_aheads():
+    """The paper's graded look-ahead: in a busy bay (an `area` with 4 s / 6 s), the pair is
+    warned later, within 4 s of entry, not 10 s; an area elsewhere changes nothing."""
+    bay = {"name": "busy bay", "kind": "area", "shape": "box", "center_m": [0.0, 0.0, 5.0],
+           "size_m": [200.0, 40.0, 20.0], "heading_deg": 90.0, "lookahead_s": 4.0,
+           "caution_lookahead_s": 6.0}
+    elsewhere = dict(bay, name="far bay", center_m=[0.0, 300.0, 5.0])
+    plain = head_on_first_alerts([])
+    graded = head_on_first_alerts([bay])
+    assert head_on_first_alerts([elsewhere]) == plain
+    entry_s = (120.0 - 5.0) / 8.0  # the ellipsoid's 5 m horizontal semi-axis, 8 m/s closing
+    assert entry_s - plain["warning"] > 8.0
+    assert 2.0 < entry_s - graded["warning"] <= 4.0 + 0.5
+    assert entry_s - graded["caution"] <= 6.0 + 0.5

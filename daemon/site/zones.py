@@ -50,6 +50,19 @@ def site_zones(config: Config) -> tuple[SiteZone, ...]:
     return tuple(out)
 
 
+def area_zones(config: Config) -> tuple[SiteZone, ...]:
+    """The `area` zones: places whose pairs take the area's own look-aheads."""
+    warning_s, caution_s = config.model.lookahead_s, config.alerts.caution_lookahead_s
+    out = []
+    for z in config.all_zones:
+        if z.kind == "area":
+            look = z.lookahead_s if z.lookahead_s is not None else warning_s
+            caution = z.caution_lookahead_s if z.caution_lookahead_s is not None else max(
+                caution_s, look)
+            out.append(SiteZone(z.name, z.kind, shape_of(z, config), 0.0, look, caution))
+    return tuple(out)
+
+
 def fence_zones(drone: str, tables, params: dict, config: Config,
                 home_m: tuple[float, float, float] | None):
     """A drone's own fence (daemon.mav.fence, as zone tables in degrees, and its FENCE_*
