@@ -107,3 +107,108 @@ def test_the_daemon_reads_a_real_autopilots_fence_read_only(tmp_path):
         if link is not None:
             link.stop()
         autopilot.stop()
+
+
+def _param(gcs, name: str, value: float):
+    gcs.mav.param_set_send(1, 1, name.encode(), value, mavlink.MAV_PARAM_TYPE_REAL32)
+    end = time.monotonic() + 5
+    while time.monotonic() < end:
+        msg = gcs.recv_match(type="PARAM_VALUE", blocking=True, timeout=1)
+        if msg is not None and msg.param_id.rstrip("\x00") == name:
+            return
+    raise AssertionError(f"{name} not set")
+
+
+def _command(gcs, command: int, *params, timeout_s: float = 3.0) -> bool:
+    gcs.mav.command_long_send(1, 1, command, 0, *(list(params) + [0] * (7 - len(params))))
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        ack = gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.5)
+        if ack is not None and ack.command == command:
+            return ack.result == mavlink.MAV_RESULT_ACCEPTED
+    return False
+
+
+def _wait(gcs, kind: str, test, timeout_s: float):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        msg = gcs.recv_match(type=kind, blocking=True, timeout=0.5)
+        if msg is not None and test(msg):
+            return msg
+    raise AssertionError(f"no {kind} as waited for within {timeout_s} s")
+
+
+@pytest.mark.live
+def test_flying_at_the_autopilots_own_fence_is_warned_5_s_before_ardupilot_reports_it(
+        tmp_path):
+    """The ground station uploads a 40 m inclusion square (FENCE_ACTION report only) and
+    flies the drone east out of it at 5 m/s in GUIDED (velocity setpoints); the daemon,
+    reading that fence on SERIAL1, warns alpha's operator at least 5 s before ArduPilot's
+    FENCE_STATUS reports the breach."""
+    from tests.live_helpers import ServiceThread
+
+    autopilot = Autopilot(ARDUCOPTER, free_instances(1)[0], 1, HOME, tmp_path / "ap").start()
+    try:
+        gcs = mavutil.mavlink_connection(f"tcp:127.0.0.1:{autopilot.serial0_port}",
+                                         source_system=255, source_component=190)
+        assert gcs.wait_heartbeat(timeout=30) is not None
+        square = [(POLYGON_INCLUSION, 4.0, *_at(e, n))
+                  for e, n in [(-40, -40), (40, -40), (40, 40), (-40, 40)]]
+        upload(gcs, square)
+        for name, value in (("FENCE_TYPE", 4), ("FENCE_ACTION", 0), ("AVOID_ENABLE", 0),
+                            ("WPNAV_SPEED", 500), ("FENCE_ENABLE", 1)):
+            _param(gcs, name, value)
+        gcs.mav.request_data_stream_send(1, 1, mavlink.MAV_DATA_STREAM_ALL, 4, 1)
+        _command(gcs, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 162, 2e5)  # FENCE_STATUS, 5 Hz
+        doc = {"site": {"origin_lat_deg": HOME.lat_deg, "origin_lon_deg": HOME.lon_deg,
+                        "origin_alt_m": HOME.alt_msl_m},
+               "drones": [{"name": "alpha", "url": f"tcp:127.0.0.1:{autopilot.serial1_port}",
+                           "position_rate_hz": 10, "fence": True}],
+               "scan": {"interval_s": 0.25}}
+        with ServiceThread(doc) as st:
+            _wait(gcs, "GLOBAL_POSITION_INT", lambda m: m.lat != 0, 90)
+            gcs.mav.set_mode_send(1, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4)  # GUIDED
+            end = time.monotonic() + 90
+            while not _command(gcs, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1):
+                assert time.monotonic() < end, "the copter would not arm"
+                time.sleep(1)
+                gcs.mav.set_mode_send(1, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4)
+            assert _command(gcs, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 6)
+            _wait(gcs, "GLOBAL_POSITION_INT", lambda m: m.relative_alt > 5000, 40)
+            assert st.service.loop.fence_status.get("alpha", "").startswith("1 zones"), \
+                st.service.loop.fence_status
+            # East at 5 m/s as a velocity target (ArduPilot refuses a position target outside
+            # its fence), sent again every 0.5 s as a script streaming setpoints does.
+            def east():
+                gcs.mav.set_position_target_global_int_send(
+                    0, 1, 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0b110111000111, 0, 0, 0,
+                    0.0, 5.0, 0.0, 0, 0, 0, 0, 0)
+            east()
+            last_sent = time.monotonic()
+            warned = breach = None
+            seen, where = 0, None
+            end = time.monotonic() + 40
+            while breach is None and time.monotonic() < end:
+                msg = gcs.recv_match(type=["FENCE_STATUS", "GLOBAL_POSITION_INT"], blocking=True,
+                                     timeout=0.1)
+                now = time.time()
+                if msg is not None and msg.get_type() == "GLOBAL_POSITION_INT":
+                    where = (msg.lat / 1e7, msg.lon / 1e7, msg.relative_alt / 1e3)
+                    msg = None
+                seen += msg is not None
+                if time.monotonic() - last_sent > 0.5:
+                    east()
+                    last_sent = time.monotonic()
+                if warned is None and any(e.event == "alert" and e.level == "warning"
+                                          and e.zone == "alpha polygon 1"
+                                          for e in st.events()):
+                    warned = now
+                if msg is not None and msg.breach_status:
+                    breach = now
+        assert breach is not None, (f"ArduPilot never reported the breach ({seen} "
+                                    f"FENCE_STATUS, last at {where}, warned {warned})")
+        assert warned is not None, "the daemon never warned of the fence"
+        print(f"fence warning {breach - warned:.1f} s before ArduPilot's breach")
+        assert breach - warned >= 5.0, f"warned only {breach - warned:.1f} s before the breach"
+    finally:
+        autopilot.stop()
