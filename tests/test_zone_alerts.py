@@ -214,3 +214,12 @@ def test_pairs_inside_an_area_take_its_own_look_aheads():
     assert entry_s - plain["warning"] > 8.0
     assert 2.0 < entry_s - graded["warning"] <= 4.0 + 0.5
     assert entry_s - graded["caution"] <= 6.0 + 0.5
+
+
+def test_taking_off_from_the_hangar_floor_is_no_keep_in_exit():
+    """Found flying real SITL: a drone climbing off the floor of the hangar (a keep-in box
+    from 0 m with a 1 m margin) was warned of leaving it, through its floor."""
+    legs = [(3.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), (3.0, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0))]
+    events, _ = fly(legs, [HANGAR], "constant-velocity")
+    # A caution of the ceiling, 13 s ahead at this climb, is right; a warning is not.
+    assert [e for e in events if e.event == "alert" and e.level == "warning"] == []

@@ -4,6 +4,7 @@ ENU frame (m), with its kind, margin and look-aheads resolved."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -43,11 +44,31 @@ def site_zones(config: Config) -> tuple[SiteZone, ...]:
         look = z.lookahead_s if z.lookahead_s is not None else warning_s
         caution = z.caution_lookahead_s if z.caution_lookahead_s is not None else max(
             caution_s, look)
-        out.append(SiteZone(z.name, z.kind, shape_of(z, config), z.margin_m, look, caution))
+        shape = shape_of(z, config)
+        if z.kind == "keep-in":
+            shape = open_floor(shape)
+        out.append(SiteZone(z.name, z.kind, shape, z.margin_m, look, caution))
     if config.site.min_height_m > 0:
         out.append(SiteZone(SAFE_HEIGHT, LOW, zones.Floor(config.site.min_height_m), 0.0,
                             warning_s, caution_s))
     return tuple(out)
+
+
+FLOOR_BELOW_M = -1000.0  # a keep-in zone's floor, moved out of the way
+
+
+def open_floor(shape: zones.Shape) -> zones.Shape:
+    """A keep-in zone without its floor: drones take off from the hangar's floor and land
+    on it, and cannot leave through it (sinking too low is the safe height's to warn of);
+    its walls and ceiling stay."""
+    if isinstance(shape, zones.Box):
+        top = shape.center_m[2] + shape.size_m[2] / 2.0
+        return zones.Box((shape.center_m[0], shape.center_m[1], (top + FLOOR_BELOW_M) / 2.0),
+                         (shape.size_m[0], shape.size_m[1], top - FLOOR_BELOW_M),
+                         shape.heading_deg)
+    if isinstance(shape, (zones.Cylinder, zones.Prism)):
+        return dataclasses.replace(shape, lower_m=min(shape.lower_m, FLOOR_BELOW_M))
+    return shape
 
 
 def area_zones(config: Config) -> tuple[SiteZone, ...]:

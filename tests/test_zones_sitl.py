@@ -1,0 +1,118 @@
+"""Site zones flown on a real ArduCopter SITL, with the live daemon on SERIAL1: one flight
+of legs, each an encounter with a zone. Every entry is warned before it happens and every
+safe leg is quiet, judged against the positions the ground station received. Skipped,
+saying how to get it, where no ArduCopter SITL is found."""
+
+import time
+
+import numpy as np
+import pytest
+
+from daemon.mav.dialect import mavlink, mavutil
+from daemon.model import zones
+from sitl_scenarios.ardupilot import Autopilot, free_instances
+from tests.sitl_helpers import ARDUCOPTER, needs_sitl
+from tests.test_fence_sitl import HOME, _command, _param, _wait
+
+pytestmark = [needs_sitl, pytest.mark.sitl, pytest.mark.live]
+
+SITE = {"origin_lat_deg": HOME.lat_deg, "origin_lon_deg": HOME.lon_deg,
+        "origin_alt_m": HOME.alt_msl_m, "min_height_m": 2.0}
+ZONES = [
+    {"name": "paint bay", "kind": "restricted", "shape": "polygon",
+     "vertices_m": [[30.0, -10.0], [45.0, -10.0], [45.0, 10.0], [30.0, 10.0]],
+     "lower_m": 0.0, "upper_m": 20.0},
+    {"name": "fuselage", "kind": "obstacle", "shape": "box", "center_m": [-10.0, 15.0, 2.5],
+     "size_m": [30.0, 4.0, 5.0], "heading_deg": 90.0, "margin_m": 1.0},
+    {"name": "hangar", "kind": "keep-in", "shape": "box", "center_m": [0.0, 0.0, 12.5],
+     "size_m": [150.0, 100.0, 25.0], "margin_m": 1.0},  # an airliner's hangar: 25 m high
+]
+# (what the leg is, velocity east, north, up m/s, how long s)
+LEGS = [
+    ("alongside the fuselage, 10 m clear, westwards", (-4.0, 0.0, 0.0), 8.0),
+    ("back east, into the paint bay", (5.0, 0.0, 0.0), 15.0),
+    ("out of it northwards, and hover", (0.0, 5.0, 0.0), 4.0),
+    ("down, below the safe height away from home", (0.0, 0.0, -1.0), 5.0),
+    ("a climb through the ceiling", (0.0, 0.0, 2.5), 12.0),
+]
+
+
+def test_zone_encounters_flown_on_real_sitl_are_warned_before_entry(tmp_path):
+    from daemon.config import config_from_dict
+    from daemon.site.zones import site_zones
+    from tests.live_helpers import ServiceThread
+
+    autopilot = Autopilot(ARDUCOPTER, free_instances(1)[0], 1, HOME, tmp_path / "ap").start()
+    try:
+        gcs = mavutil.mavlink_connection(f"tcp:127.0.0.1:{autopilot.serial0_port}",
+                                         source_system=255, source_component=190)
+        assert gcs.wait_heartbeat(timeout=30) is not None
+        _param(gcs, "AVOID_ENABLE", 0)
+        gcs.mav.request_data_stream_send(1, 1, mavlink.MAV_DATA_STREAM_ALL, 10, 1)
+        doc = {"site": SITE, "zones": ZONES, "scan": {"interval_s": 0.25},
+               "drones": [{"name": "alpha", "url": f"tcp:127.0.0.1:{autopilot.serial1_port}",
+                           "position_rate_hz": 10}]}
+        placed = {z.name: z for z in site_zones(config_from_dict(doc))}
+        flown = []  # (host time, ENU position) as the ground station received them
+        with ServiceThread(doc) as st:
+            _wait(gcs, "GLOBAL_POSITION_INT", lambda m: m.lat != 0, 90)
+            gcs.mav.set_mode_send(1, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4)  # GUIDED
+            end = time.monotonic() + 90
+            while not _command(gcs, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1):
+                assert time.monotonic() < end, "the copter would not arm"
+                time.sleep(1)
+                gcs.mav.set_mode_send(1, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4)
+            takeoff_s = time.time()
+            assert _command(gcs, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 6)
+            _wait(gcs, "GLOBAL_POSITION_INT", lambda m: m.relative_alt > 5500, 40)
+            takeoff_events = [e for e in st.events() if e.zone is not None]
+            _fly(gcs, 0.0, 0.0, 0.0, 4.0, flown)  # hover: the take-off's alerts clear
+            starts = {}
+            for leg, (ve, vn, vu), seconds in LEGS:
+                starts[leg] = time.time()
+                _fly(gcs, ve, vn, vu, seconds, flown)
+            _fly(gcs, 0.0, 0.0, 0.0, 3.0, flown)  # hover: let the alerts clear
+            events = [e for e in st.events() if e.zone is not None]
+        # Taking off at home is not sinking below the safe height. (The default model does
+        # warn of the hangar's ceiling during the take-off climb: it carries the climb's
+        # acceleration on; predicting along the autopilot's plan is the next issue's.)
+        assert [e for e in takeoff_events if e.event == "alert" and e.zone_kind == "low"] == []
+        t = np.array([f[0] for f in flown])
+        pos = np.array([f[1] for f in flown])
+        for name, kind, leg in (("paint bay", "restricted", LEGS[1][0]),
+                                ("safe height", "low", LEGS[3][0]),
+                                ("hangar", "keep-in", LEGS[4][0])):
+            zone = placed[name]
+            d = zones.signed_distance_m(zone.shape, pos)
+            entered = ((d > 0) if kind == "keep-in" else (d < 0)) & (t >= starts[leg])
+            assert entered.any(), f"the flight never reached {name}"
+            entry = t[np.argmax(entered)]
+            warnings = [e.time_s for e in events if e.zone == name and e.event == "alert"
+                        and e.level == "warning" and e.time_s >= starts[leg]]
+            assert warnings, f"{name}: entered at +{entry - takeoff_s:.1f} s, never warned"
+            assert warnings[0] < entry, f"{name}: warned {warnings[0] - entry:.1f} s late"
+            print(f"{name}: warned {entry - warnings[0]:.1f} s before entry")
+        # The pass alongside the fuselage, 10 m clear of its side, was quiet.
+        assert not [e for e in events if e.zone == "fuselage" and e.event == "alert"
+                    and e.level == "warning"]
+    finally:
+        autopilot.stop()
+
+
+def _fly(gcs, ve: float, vn: float, vu: float, seconds: float, flown: list):
+    """Velocity setpoints (NED) for this long, recording the positions received."""
+    end = time.monotonic() + seconds
+    last = 0.0
+    while time.monotonic() < end:
+        if time.monotonic() - last > 0.3:
+            gcs.mav.set_position_target_global_int_send(
+                0, 1, 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0b110111000111, 0, 0, 0,
+                vn, ve, -vu, 0, 0, 0, 0, 0)
+            last = time.monotonic()
+        msg = gcs.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=0.1)
+        if msg is not None:
+            import pymap3d
+
+            e, n, _ = pymap3d.geodetic2enu(msg.lat / 1e7, msg.lon / 1e7, HOME.alt_msl_m,
+                                           HOME.lat_deg, HOME.lon_deg, HOME.alt_msl_m)
+            flown.append((time.time(), (float(e), float(n), msg.relative_alt / 1e3)))
