@@ -1,7 +1,10 @@
 """Site zones flown on a real ArduCopter SITL, with the live daemon on SERIAL1: one flight
-of legs, each an encounter with a zone. Every entry is warned before it happens and every
-safe leg is quiet, judged against the positions the ground station received. Skipped,
-saying how to get it, where no ArduCopter SITL is found."""
+of legs, each an encounter with a zone, the last one out of the autopilot's own fence
+(uploaded by the ground station, FENCE_ACTION report only, read by the daemon with
+`fence = true`). Every entry is warned before it happens (the fence at least 5 s before
+ArduPilot's FENCE_STATUS reports the breach) and the safe pass is quiet, judged against
+the positions the ground station received. Skipped, saying how to get it, where no
+ArduCopter SITL is found."""
 
 import time
 
@@ -10,9 +13,10 @@ import pytest
 
 from daemon.mav.dialect import mavlink, mavutil
 from daemon.model import zones
+from daemon.site.files import POLYGON_INCLUSION
 from sitl_scenarios.ardupilot import Autopilot, free_instances
 from tests.sitl_helpers import ARDUCOPTER, needs_sitl
-from tests.test_fence_sitl import HOME, _command, _param, _wait
+from tests.test_fence_sitl import HOME, _at, _command, _param, _wait, upload
 
 pytestmark = [needs_sitl, pytest.mark.sitl, pytest.mark.live]
 
@@ -34,10 +38,12 @@ LEGS = [
     ("out of it northwards, and hover", (0.0, 5.0, 0.0), 4.0),
     ("down, below the safe height away from home", (0.0, 0.0, -1.0), 5.0),
     ("a climb through the ceiling", (0.0, 0.0, 2.5), 12.0),
+    ("east, out of the autopilot's own fence", (5.0, 0.0, 0.0), 16.0),
 ]
+FENCE_M = [(-60, -40), (100, -40), (100, 60), (-60, 60)]  # the autopilot's inclusion fence
 
 
-def test_zone_encounters_flown_on_real_sitl_are_warned_before_entry(tmp_path):
+def test_zone_encounters_flown_on_real_sitl_are_warned_before_entry(tmp_path):  # noqa: C901
     from daemon.config import config_from_dict
     from daemon.site.zones import site_zones
     from tests.live_helpers import ServiceThread
@@ -47,13 +53,18 @@ def test_zone_encounters_flown_on_real_sitl_are_warned_before_entry(tmp_path):
         gcs = mavutil.mavlink_connection(f"tcp:127.0.0.1:{autopilot.serial0_port}",
                                          source_system=255, source_component=190)
         assert gcs.wait_heartbeat(timeout=30) is not None
-        _param(gcs, "AVOID_ENABLE", 0)
+        upload(gcs, [(POLYGON_INCLUSION, 4.0, *_at(e, n)) for e, n in FENCE_M])
+        for name, value in (("FENCE_TYPE", 4), ("FENCE_ACTION", 0), ("AVOID_ENABLE", 0),
+                            ("FENCE_ENABLE", 1)):
+            _param(gcs, name, value)
         gcs.mav.request_data_stream_send(1, 1, mavlink.MAV_DATA_STREAM_ALL, 10, 1)
+        _command(gcs, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 162, 2e5)  # FENCE_STATUS, 5 Hz
         doc = {"site": SITE, "zones": ZONES, "scan": {"interval_s": 0.25},
                "drones": [{"name": "alpha", "url": f"tcp:127.0.0.1:{autopilot.serial1_port}",
-                           "position_rate_hz": 10}]}
+                           "position_rate_hz": 10, "fence": True}]}
         placed = {z.name: z for z in site_zones(config_from_dict(doc))}
         flown = []  # (host time, ENU position) as the ground station received them
+        breaches: list[float] = []  # host times FENCE_STATUS said breached
         with ServiceThread(doc) as st:
             _wait(gcs, "GLOBAL_POSITION_INT", lambda m: m.lat != 0, 90)
             gcs.mav.set_mode_send(1, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4)  # GUIDED
@@ -66,12 +77,12 @@ def test_zone_encounters_flown_on_real_sitl_are_warned_before_entry(tmp_path):
             assert _command(gcs, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 6)
             _wait(gcs, "GLOBAL_POSITION_INT", lambda m: m.relative_alt > 5500, 40)
             takeoff_events = [e for e in st.events() if e.zone is not None]
-            _fly(gcs, 0.0, 0.0, 0.0, 4.0, flown)  # hover: the take-off's alerts clear
+            _fly(gcs, 0.0, 0.0, 0.0, 4.0, flown, breaches)  # hover: take-off's alerts clear
+            fence_read = st.service.loop.fence_status.get("alpha", "")
             starts = {}
             for leg, (ve, vn, vu), seconds in LEGS:
                 starts[leg] = time.time()
-                _fly(gcs, ve, vn, vu, seconds, flown)
-            _fly(gcs, 0.0, 0.0, 0.0, 3.0, flown)  # hover: let the alerts clear
+                _fly(gcs, ve, vn, vu, seconds, flown, breaches)
             events = [e for e in st.events() if e.zone is not None]
         # Taking off at home is not sinking below the safe height. (The default model does
         # warn of the hangar's ceiling during the take-off climb: it carries the climb's
@@ -92,6 +103,18 @@ def test_zone_encounters_flown_on_real_sitl_are_warned_before_entry(tmp_path):
             assert warnings, f"{name}: entered at +{entry - takeoff_s:.1f} s, never warned"
             assert warnings[0] < entry, f"{name}: warned {warnings[0] - entry:.1f} s late"
             print(f"{name}: warned {entry - warnings[0]:.1f} s before entry")
+        # The autopilot's own fence: read, and its breach warned at least 5 s before.
+        assert fence_read.startswith("1 zones"), fence_read
+        last = LEGS[-1][0]
+        breach = [b for b in breaches if b >= starts[last]]
+        assert breach, "ArduPilot never reported the breach"
+        fence_warnings = [e.time_s for e in events if e.zone == "alpha polygon 1"
+                          and e.event == "alert" and e.level == "warning"
+                          and e.time_s >= starts[last]]
+        assert fence_warnings, "the daemon never warned of the autopilot's fence"
+        lead = breach[0] - fence_warnings[0]
+        print(f"the autopilot's fence: warned {lead:.1f} s before ArduPilot's breach")
+        assert lead >= 5.0
         # The pass alongside the fuselage, 10 m clear of its side, was quiet.
         assert not [e for e in events if e.zone == "fuselage" and e.event == "alert"
                     and e.level == "warning"]
@@ -99,8 +122,9 @@ def test_zone_encounters_flown_on_real_sitl_are_warned_before_entry(tmp_path):
         autopilot.stop()
 
 
-def _fly(gcs, ve: float, vn: float, vu: float, seconds: float, flown: list):
-    """Velocity setpoints (NED) for this long, recording the positions received."""
+def _fly(gcs, ve: float, vn: float, vu: float, seconds: float, flown: list, breaches: list):
+    """Velocity setpoints (NED) for this long, recording the positions received and when
+    FENCE_STATUS says breached."""
     end = time.monotonic() + seconds
     last = 0.0
     while time.monotonic() < end:
@@ -109,8 +133,12 @@ def _fly(gcs, ve: float, vn: float, vu: float, seconds: float, flown: list):
                 0, 1, 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0b110111000111, 0, 0, 0,
                 vn, ve, -vu, 0, 0, 0, 0, 0)
             last = time.monotonic()
-        msg = gcs.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=0.1)
-        if msg is not None:
+        msg = gcs.recv_match(type=["GLOBAL_POSITION_INT", "FENCE_STATUS"], blocking=True,
+                             timeout=0.1)
+        if msg is not None and msg.get_type() == "FENCE_STATUS":
+            if msg.breach_status:
+                breaches.append(time.time())
+        elif msg is not None:
             import pymap3d
 
             e, n, _ = pymap3d.geodetic2enu(msg.lat / 1e7, msg.lon / 1e7, HOME.alt_msl_m,
