@@ -92,6 +92,15 @@ def run(motion: str, names, messages, scans: int):
     return scan_s / scans, feed_s / max(plots, 1)
 
 
+def in_rounds(cases, measure, rounds: int) -> list[dict]:
+    """Per round, {case: measure(case)} for every case, each round in another order, so
+    that a machine that slows down during the run (seen here: shared cores) weighs on
+    every case alike; take ratios within a round, then the median over rounds."""
+    cases = list(cases)
+    return [{c: measure(c) for c in cases[r % len(cases):] + cases[:r % len(cases)]}
+            for r in range(rounds)]
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--drones", type=int, default=10)
@@ -100,13 +109,7 @@ def main():
     args = parser.parse_args()
     logging.disable(logging.WARNING)
     names, messages = messages_of(args.drones, args.scans)
-    # Rounds of every model, each round in another order, so that a machine that slows
-    # down during the run (seen here: shared cores) weighs on every model alike; ratios
-    # are taken within a round, then the median over rounds.
-    rounds = []
-    for r in range(args.rounds):
-        order = MOTIONS[r % len(MOTIONS):] + MOTIONS[:r % len(MOTIONS)]
-        rounds.append({m: run(m, names, messages, args.scans) for m in order})
+    rounds = in_rounds(MOTIONS, lambda m: run(m, names, messages, args.scans), args.rounds)
     print(f"{args.drones} drones, {args.scans} scans, t0 = {T0_S} s, median of "
           f"{args.rounds} rounds\n")
     print("| motion | scan (ms) | × constant velocity | share of t0 | plot fed (µs) "

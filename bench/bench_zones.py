@@ -25,7 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_motion import T0_S, messages_of  # noqa: E402
+from bench_motion import T0_S, in_rounds, messages_of  # noqa: E402
 
 from daemon.config import config_from_dict  # noqa: E402
 from daemon.mav.decode import decode  # noqa: E402
@@ -103,10 +103,8 @@ def main():
     cases = {"pairs only": [], "100 zones within 60 m": site_zones(100, 60.0),
              "1000 zones over 600 m": site_zones(1000, 600.0)}
     labels = list(cases)
-    rounds = []
-    for r in range(args.rounds):
-        order = labels[r % len(labels):] + labels[:r % len(labels)]
-        rounds.append({c: run(cases[c], names, messages, args.scans) for c in order})
+    rounds = in_rounds(labels, lambda c: run(cases[c], names, messages, args.scans),
+                       args.rounds)
     print(f"{args.drones} drones, default model, {args.scans} scans, t0 = {T0_S} s, median of "
           f"{args.rounds} rounds\n")
     print("| site | scan (ms) | × pairs only | share of t0 | drone-zone tests per scan |")

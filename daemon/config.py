@@ -397,27 +397,11 @@ def config_from_dict(data: dict, base_dir=None) -> Config:
         elif key not in ("drones", "zones"):
             problems.append(f"[{key}]: unknown section (known: {', '.join(SECTIONS)}, drones, "
                             "zones)")
-    drones = []
-    raw_drones = data.get("drones", [])
-    if not isinstance(raw_drones, list):
-        problems.append("[[drones]]: must be an array of tables ([[drones]])")
-        raw_drones = []
-    for entry in raw_drones:
-        drone = _build(DroneConfig, "[[drones]]", entry, problems)
-        if drone is not None:
-            drones.append(drone)
+    drones = _array_of_tables(data, "drones", DroneConfig, problems)
     names = [d.name for d in drones]
     for name in sorted({n for n in names if names.count(n) > 1}):
         problems.append(f"[[drones]] name = {name!r}: names must be unique")
-    zones = []
-    raw_zones = data.get("zones", [])
-    if not isinstance(raw_zones, list):
-        problems.append("[[zones]]: must be an array of tables ([[zones]])")
-        raw_zones = []
-    for entry in raw_zones:
-        zone = _build(ZoneConfig, "[[zones]]", entry, problems)
-        if zone is not None:
-            zones.append(zone)
+    zones = _array_of_tables(data, "zones", ZoneConfig, problems)
     site = sections.get("site") or SiteConfig()
     file_zones = _file_zones(site, base_dir, problems)
     config = Config(**sections, drones=tuple(drones), zones=tuple(zones),
@@ -462,6 +446,16 @@ def _cross_checks(config: Config) -> list[str]:
 
 
 LINK_SETTINGS = ("baud", "signing_key", "require_signed")  # one connection, one value
+
+
+def _array_of_tables(data: dict, key: str, cls, problems: list[str]) -> list:
+    """The checked entries of `[[key]]` (an array of tables), each as cls."""
+    raw = data.get(key, [])
+    if not isinstance(raw, list):
+        problems.append(f"[[{key}]]: must be an array of tables ([[{key}]])")
+        raw = []
+    built = (_build(cls, f"[[{key}]]", entry, problems) for entry in raw)
+    return [b for b in built if b is not None]
 
 
 def _file_zones(site: SiteConfig, base_dir, problems: list[str]) -> list[ZoneConfig]:

@@ -97,8 +97,8 @@ class DashboardState:
     def __init__(self, config, title="uav-stca"):
         self.config = config
         self.title = title
-        self._outlines = tuple((z.name, z.kind, outline_m(z.shape)) for z in site_zones(config)
-                               if outline_m(z.shape))
+        outlines = ((z.name, z.kind, outline_m(z.shape)) for z in site_zones(config))
+        self._outlines = tuple(o for o in outlines if o[2])  # the safe height has none
         self._log: deque[tuple[str, str]] = deque(maxlen=LOG_LINES)
         self._fences: dict[str, str] = {}
         self._rates: dict[str, float] = {}

@@ -128,8 +128,7 @@ class ScanLoop:
         self._fence_zones: dict[str, tuple] = {}  # each drone's own fence, as zones
         self.fence_status: dict[str, str] = {}  # and what became of its last read
         self._set_zones(config)
-        self._homes: dict[str, tuple[float, float]] = {}  # where each was seen on the ground
-        self._homes_m: dict[str, tuple[float, float, float]] = {}  # ... and its height
+        self._homes_m: dict[str, tuple[float, float, float]] = {}  # seen on the ground here
         self._scan_paths: tuple[list[str], paths.Paths | None] = ([], None)  # this scan's
         self.positions = 0
         self.alerts = 0
@@ -321,9 +320,8 @@ class ScanLoop:
     def _exempt_from_zones(self, track: TrackState) -> bool:
         """On the ground (parked): no zone alert. Remembers where, as the drone's home."""
         if on_ground(track, self.config.alerts.ground_height_m):
-            if track.name not in self._homes and track.pos_m is not None:
-                self._homes[track.name] = (track.pos_m[0], track.pos_m[1])
-                self._homes_m[track.name] = tuple(track.pos_m)  # type: ignore[assignment]
+            if track.name not in self._homes_m and track.pos_m is not None:
+                self._homes_m[track.name] = track.pos_m
             return True
         return False
 
@@ -332,7 +330,7 @@ class ScanLoop:
         within [site] home_radius_m of where the drone was seen on the ground."""
         if track.mode == ARDUCOPTER_LAND:
             return True
-        home = self._homes.get(track.name)
+        home = self._homes_m.get(track.name)
         return (home is not None and track.pos_m is not None and math.hypot(
             track.pos_m[0] - home[0], track.pos_m[1] - home[1]) <= self.config.site.home_radius_m)
 

@@ -11,30 +11,7 @@ from xml.etree import ElementTree
 
 ROOT = Path(__file__).resolve().parent.parent
 HEAD_ON = ROOT / "sitl_scenarios" / "recorded" / "a_head_on_same_alt"
-# The recording's frame: drone1's home on the ground (as the demo's site).
-SITE = """[site]
-origin_lat_deg = -35.3632113
-origin_lon_deg = 149.1648533
-origin_alt_m = 584.04
-
-[[zones]]
-name = "pillar"            # across the route both drones fly, east-west at 5 m
-kind = "obstacle"
-shape = "cylinder"
-center_m = [46.0, 1.5]
-radius_m = 1.0
-lower_m = 0.0
-upper_m = 12.0
-
-[[zones]]
-name = "mast"              # 30 m north of the route
-kind = "obstacle"
-shape = "cylinder"
-center_m = [30.0, 32.0]
-radius_m = 1.0
-lower_m = 0.0
-upper_m = 12.0
-"""
+SITE = ROOT / "tests" / "data" / "head_on_zones.toml"  # a pillar on the route, a mast off it
 
 
 def evaluate(folder: Path, site: Path, *extra):
@@ -46,8 +23,7 @@ def evaluate(folder: Path, site: Path, *extra):
 
 
 def test_each_drone_is_judged_against_each_zone(tmp_path):
-    site = tmp_path / "site.toml"
-    site.write_text(SITE)
+    site = SITE
     junit = tmp_path / "junit.xml"
     proc, rows = evaluate(HEAD_ON, site, "--junit", str(junit))
     assert proc.returncode in (0, 1), proc.stderr[-2000:]
@@ -67,8 +43,7 @@ def test_each_drone_is_judged_against_each_zone(tmp_path):
 
 
 def test_a_folder_with_one_drones_tlog_is_judged_against_the_zones(tmp_path):
-    site = tmp_path / "site.toml"
-    site.write_text(SITE)
+    site = SITE
     alone = tmp_path / "drone1_alone"
     alone.mkdir()
     shutil.copy(HEAD_ON / "drone1.tlog", alone / "drone1.tlog")

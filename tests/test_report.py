@@ -59,21 +59,7 @@ def test_a_report_with_a_bad_suffix_is_refused_before_replaying(tmp_path, capsys
 
 
 def test_the_report_lists_the_zone_alerts(tmp_path):
-    site = tmp_path / "site.toml"
-    site.write_text("""[site]
-origin_lat_deg = -35.3632113
-origin_lon_deg = 149.1648533
-origin_alt_m = 584.04
-
-[[zones]]
-name = "pillar"
-kind = "obstacle"
-shape = "cylinder"
-center_m = [46.0, 1.5]
-radius_m = 1.0
-lower_m = 0.0
-upper_m = 12.0
-""")
+    site = Path(__file__).resolve().parent / "data" / "head_on_zones.toml"
     out = tmp_path / "head_on.html"
     assert main(["replay", *tlogs("a_head_on_same_alt"), "--config", str(site),
                  "--report", str(out)]) == 0

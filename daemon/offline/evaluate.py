@@ -104,12 +104,7 @@ class PairResult:
     min_lead_s: float
 
     def to_dict(self) -> dict:
-        out = asdict(self)
-        out["drones"] = list(self.drones)
-        for key, value in out.items():
-            if isinstance(value, float):
-                out[key] = round(value, 3) + 0.0
-        return out
+        return _row(self)
 
 
 @dataclass(frozen=True)
@@ -136,13 +131,17 @@ class ZoneResult:
     flown_cpa_normalized = None
 
     def to_dict(self) -> dict:
-        out = asdict(self)
-        out["drones"] = list(self.drones)
-        del out["stated"]
-        for key, value in out.items():
-            if isinstance(value, float):
-                out[key] = round(value, 3) + 0.0
-        return out
+        return _row(self, leave_out=("stated",))
+
+
+def _row(result, leave_out=()) -> dict:
+    """A result as its JSON line: drones a list, floats to the millimetre (no -0.0)."""
+    out = {k: v for k, v in asdict(result).items() if k not in leave_out}
+    out["drones"] = list(result.drones)
+    for key, value in out.items():
+        if isinstance(value, float):
+            out[key] = round(value, 3) + 0.0
+    return out
 
 
 # --- finding encounters -------------------------------------------------------

@@ -26,7 +26,7 @@ import pymap3d
 
 from daemon.mav import tlog
 from daemon.mav.dialect import mavlink
-from daemon.model import em
+from daemon.model import em, zones
 
 SIM_STATE = mavlink.MAVLINK_MSG_ID_SIM_STATE
 GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
@@ -240,8 +240,6 @@ class ZoneTruth:
 
 
 def zone_truth(track: Track, zone, ground_height_m: float, home_radius_m: float) -> ZoneTruth:
-    from daemon.model import zones
-
     t, pos = track.time_s, track.pos_m
     if len(t) < 2:
         return ZoneTruth((), None)

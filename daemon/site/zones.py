@@ -8,7 +8,14 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from daemon.config import Config, ZoneConfig, zone_center_m, zone_vertices_m
+from daemon.config import (
+    Config,
+    ConfigError,
+    ZoneConfig,
+    zone_center_m,
+    zone_from_table,
+    zone_vertices_m,
+)
 from daemon.model import zones
 
 LOW = "low"  # the kind of the safe-height zone
@@ -37,21 +44,25 @@ class SiteZone:
 def site_zones(config: Config) -> tuple[SiteZone, ...]:
     """Every zone that raises alerts (not "area"), then the safe height when set."""
     out = []
-    warning_s, caution_s = config.model.lookahead_s, config.alerts.caution_lookahead_s
     for z in config.all_zones:
         if z.kind == "area":
             continue
-        look = z.lookahead_s if z.lookahead_s is not None else warning_s
-        caution = z.caution_lookahead_s if z.caution_lookahead_s is not None else max(
-            caution_s, look)
         shape = shape_of(z, config)
         if z.kind == "keep-in":
             shape = open_floor(shape)
-        out.append(SiteZone(z.name, z.kind, shape, z.margin_m, look, caution))
+        out.append(SiteZone(z.name, z.kind, shape, z.margin_m, *_looks(z, config)))
     if config.site.min_height_m > 0:
         out.append(SiteZone(SAFE_HEIGHT, LOW, zones.Floor(config.site.min_height_m), 0.0,
-                            warning_s, caution_s))
+                            config.model.lookahead_s, config.alerts.caution_lookahead_s))
     return tuple(out)
+
+
+def _looks(z: ZoneConfig, config: Config) -> tuple[float, float]:
+    """A zone's (warning, caution) look-aheads (s): its own, else the pairs' ones."""
+    look = z.lookahead_s if z.lookahead_s is not None else config.model.lookahead_s
+    caution = (z.caution_lookahead_s if z.caution_lookahead_s is not None
+               else max(config.alerts.caution_lookahead_s, look))
+    return look, caution
 
 
 FLOOR_BELOW_M = -1000.0  # a keep-in zone's floor, moved out of the way
@@ -73,15 +84,8 @@ def open_floor(shape: zones.Shape) -> zones.Shape:
 
 def area_zones(config: Config) -> tuple[SiteZone, ...]:
     """The `area` zones: places whose pairs take the area's own look-aheads."""
-    warning_s, caution_s = config.model.lookahead_s, config.alerts.caution_lookahead_s
-    out = []
-    for z in config.all_zones:
-        if z.kind == "area":
-            look = z.lookahead_s if z.lookahead_s is not None else warning_s
-            caution = z.caution_lookahead_s if z.caution_lookahead_s is not None else max(
-                caution_s, look)
-            out.append(SiteZone(z.name, z.kind, shape_of(z, config), 0.0, look, caution))
-    return tuple(out)
+    return tuple(SiteZone(z.name, z.kind, shape_of(z, config), 0.0, *_looks(z, config))
+                 for z in config.all_zones if z.kind == "area")
 
 
 def fence_zones(drone: str, tables, params: dict, config: Config,
@@ -90,8 +94,6 @@ def fence_zones(drone: str, tables, params: dict, config: Config,
     parameters) as that drone's zones: (zones, problems). config: with the site origin
     (the tracker's, where the file gives none); home_m: the drone's home (ENU m), for
     ArduPilot's circle fence about home and its ceiling FENCE_ALT_MAX above it."""
-    from daemon.config import ConfigError, zone_from_table
-
     out, problems = [], []
     look, caution = config.model.lookahead_s, config.alerts.caution_lookahead_s
     margin = 0.0  # the site's [margins] apply; the autopilot's FENCE_MARGIN is its own
