@@ -163,3 +163,12 @@ def test_any_stream_of_answers_costs_bounded_memory_and_ends(answers):
         assert len(read.items) <= fence.MAX_ITEMS
     read.tick(fence.DEADLINE_S + 1)
     assert read.done or read.failed
+
+
+def test_a_fence_whose_polygon_runs_do_not_add_up_fails_the_read_with_the_reason():
+    """Each item may be a fence item and the whole still no fence: a polygon that says 4
+    vertices with 3 of them. Before, the read 'succeeded' and placing it raised in the
+    scan loop; now the read fails, saying why, and the site's zones go on."""
+    broken = [(POLYGON_INCLUSION, 4.0, lat, lon) for lat, lon in SQUARE[:3]]
+    read, _, _ = run(Autopilot(broken, PARAMS))
+    assert read.failed and "malformed fence" in read.reason and "a polygon of 4" in read.reason

@@ -25,6 +25,8 @@ from daemon.site.files import (
     POLYGON_EXCLUSION,
     POLYGON_INCLUSION,
     RETURN_POINT,
+    ZoneFileError,
+    fence_items_to_zones,
 )
 
 FENCE = mavlink.MAV_MISSION_TYPE_FENCE
@@ -95,6 +97,10 @@ class FenceRead:
                 return self._fail(f"fence item {msg.seq}: {problem}")
             self.items.append((msg.command, float(msg.param1), msg.x / 1e7, msg.y / 1e7))
             if len(self.items) == self.count:
+                try:  # every item a fence item, and together a fence?
+                    fence_items_to_zones(self.items, "fence", "the fence")
+                except ZoneFileError as exc:
+                    return self._fail(f"malformed fence: {exc}")
                 self._waiting = "params"
                 return [self._ack()] + self._ask(now_s, first=True)
             return self._ask(now_s, first=True)
