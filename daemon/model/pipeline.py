@@ -268,6 +268,8 @@ class ZoneSet:
         self.margin_m = np.array([t.margin_m for t in self.threats])
         self.keep_in = np.array([t.keep_in for t in self.threats], dtype=bool)
         self.drone = [t.drone for t in self.threats]
+        self.table = zones.ShapeTable([t.shape for t in self.threats])
+        self.has_own = any(d is not None for d in self.drone)
         self.groups: dict[tuple[float, float], np.ndarray] = {}
         for z, t in enumerate(self.threats):
             key = (t.warning_s, max(t.caution_s, t.warning_s))
@@ -303,21 +305,56 @@ def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: Zon
         curve = _curve_knots(drone_paths, w, c) if curved else line
         reach = (_drones_reaching(zone_set, members, line, curve, rates, c) if prune
                  else np.broadcast_to(members[None, :], (len(pos), len(zone_set))))
-        if any(d is not None for d in zone_set.drone):
+        if zone_set.has_own:
             own = np.array([[d is None or (names is not None and d == name)
                              for d in zone_set.drone] for name in (names or [""] * len(pos))])
             reach = reach & own
         i, z = np.nonzero(reach)
-        t_line = _entry_or_exit(zone_set, i, z, line, rates, prune)
-        t_curve = _entry_or_exit(zone_set, i, z, curve, rates, prune) if curved else t_line
-        for k in range(len(i)):
-            caution = _zone_level(t_curve[k], c, t_line[k], c)
-            warning = _zone_level(t_curve[k], w, t_line[k], min(reaction_s, w))
-            if caution.conflict or warning.conflict:
-                out.append(ZoneOutlook(int(i[k]), int(z[k]), caution, warning,
-                                       bool(t_line[k] == 0.0)))
+        if not len(i):
+            continue
+        if curved:
+            t_line, t_curve = _line_and_curve(zone_set, i, z, pos, vel, curve, rates, prune)
+        else:
+            t_line = t_curve = _entry_or_exit(zone_set, i, z, line, rates, prune)
+        out += _zone_outlooks(i, z, t_line, t_curve, w, c, min(reaction_s, w))
     out.sort(key=lambda o: (o.drone, o.zone))
     return out
+
+
+def _line_and_curve(zone_set: ZoneSet, i, z, pos, vel, curve, rates, prune: bool):
+    """(straight line's, curve's) entry times per test, solved in one call: the line
+    sampled at the curve's knot times (the same line; no chord bound) stacked under it."""
+    times, at, dev = curve
+    n = len(pos)
+    line_at = pos[:, None, :] + times[None, :, None] * vel[:, None, :]
+    both = (times, np.concatenate([line_at, at]), np.concatenate([np.zeros_like(dev), dev]))
+    t = _entry_or_exit(zone_set, np.concatenate([i, i + n]), np.concatenate([z, z]), both,
+                       np.concatenate([rates, rates]), prune)
+    return t[:len(i)], t[len(i):]
+
+
+def _zone_outlooks(i, z, t_line, t_curve, warning_s: float, caution_s: float,
+                   line_warning_s: float) -> list[ZoneOutlook]:
+    """The tests that enter within a level's look-ahead, graded, every test at
+    once: per level the curve's entry within the look-ahead or the
+    straight line's within its own, the earlier."""
+    def level(look_s, line_look_s):
+        with np.errstate(invalid="ignore"):
+            curve_hit = t_curve <= look_s
+            line_hit = t_line <= line_look_s
+        t = np.fmin(np.where(curve_hit, t_curve, np.nan), np.where(line_hit, t_line, np.nan))
+        return curve_hit | line_hit, t
+
+    c_hit, c_t = level(caution_s, caution_s)
+    w_hit, w_t = level(warning_s, line_warning_s)
+    nan = math.nan
+    none = PairPrediction(False, nan, nan, nan, nan, nan)
+    return [ZoneOutlook(int(i[k]), int(z[k]),
+                        PairPrediction(True, float(c_t[k]), nan, nan, nan, nan) if c_hit[k]
+                        else none,
+                        PairPrediction(True, float(w_t[k]), nan, nan, nan, nan) if w_hit[k]
+                        else none, bool(t_line[k] == 0.0))
+            for k in np.flatnonzero(c_hit | w_hit)]
 
 
 def _grow(rates, times, dev):
@@ -363,15 +400,19 @@ def _entry_or_exit(zone_set: ZoneSet, i, z, path, rates, prune: bool = True) -> 
     if len(enter):
         t0 = np.broadcast_to(times[:-1], p0.shape[:2])
         t1 = np.broadcast_to(times[1:], p0.shape[:2])
-        out[enter] = zones.entry_times_s([zone_set.threats[z[k]].shape for k in enter],
-                                         t0[enter], t1[enter], p0[enter], d[enter],
-                                         gh[enter], gv[enter], live[enter])
-    for k in np.flatnonzero(keep_in):
-        shape = zone_set.threats[z[k]].shape
-        if isinstance(shape, (zones.Box, zones.Cylinder)) and zones.contains(
-                shape, at[i[k]], -gh[k].max(), -gv[k].max()).all():
-            continue  # convex: every knot deep enough inside, so every chord: no exit
-        out[k] = zones.exit_time_s(shape, times, at[i[k]], gh[k], gv[k])
+        out[enter] = zones.table_entry_times_s(zone_set.table, z[enter], t0[enter],
+                                               t1[enter], p0[enter], d[enter], gh[enter],
+                                               gv[enter], live[enter])
+    for zone in np.unique(z[keep_in]):
+        shape = zone_set.threats[zone].shape
+        rows = np.flatnonzero(z == zone)
+        if isinstance(shape, (zones.Box, zones.Cylinder)):
+            # Convex: every knot deep enough inside, so every chord: no exit.
+            deep = zones.contains(shape, at[i[rows]], -gh[rows].max(axis=1)[:, None],
+                                  -gv[rows].max(axis=1)[:, None]).all(axis=1)
+            rows = rows[~deep]
+        for k in rows:
+            out[k] = zones.exit_time_s(shape, times, at[i[k]], gh[k], gv[k])
     return out
 
 
@@ -393,15 +434,3 @@ def _shares(margins: em.Margins | None, n: int) -> list[tuple[float, float, floa
     cols = [np.broadcast_to(np.asarray(x, dtype=float), (n,)) for x in (
         margins.horizontal_m, margins.vertical_m, margins.horizontal_mps, margins.vertical_mps)]
     return [tuple(float(c[i]) for c in cols) for i in range(n)]  # type: ignore[misc]
-
-
-def _zone_level(t_curve: float, look_s: float, t_line: float, line_look_s: float
-                ) -> PairPrediction:
-    """One level: the curve's entry within look_s, or the straight line's within
-    line_look_s, the earlier."""
-    hits = [t for t, look in ((t_curve, look_s), (t_line, line_look_s))
-            if not math.isnan(t) and t <= look]
-    nan = math.nan
-    if not hits:
-        return PairPrediction(False, nan, nan, nan, nan, nan)
-    return PairPrediction(True, min(hits), nan, nan, nan, nan)

@@ -254,8 +254,9 @@ def _prism_exit(shape: Prism, p0, d, shrink_h, shrink_v):
 def contains(shape: Shape, points_m, grow_h_m: float = 0.0, grow_v_m: float = 0.0
              ) -> np.ndarray:
     """Whether each ENU point (..., 3) is inside the shape widened by grow_h_m
-    horizontally and grow_v_m vertically (negative: narrowed). For tests and display:
-    by distances, independent of the interval solvers above."""
+    horizontally and grow_v_m vertically (negative: narrowed; for a box, cylinder or
+    floor also arrays that broadcast against the points' (...)). For tests, display and
+    the keep-in shortcut: by distances, independent of the interval solvers above."""
     p = np.asarray(points_m, dtype=float)
     x, y, z = p[..., 0], p[..., 1], p[..., 2]
     if isinstance(shape, Floor):
@@ -350,24 +351,51 @@ def bounds_m(shape: Shape) -> tuple[np.ndarray, np.ndarray]:
 # --- many drone-zone tests at once -----------------------------------------------------------
 
 
+class ShapeTable:
+    """Shapes packed by kind into numpy arrays once (a site's zones: per configuration),
+    so that many drone-zone tests are solved without touching a shape object: kind[j]
+    the kind of shape j, slot[j] its row in that kind's arrays (params[kind])."""
+
+    def __init__(self, shapes):
+        self.shapes = list(shapes)
+        self.kind = [type(s) for s in self.shapes]
+        self.slot = np.zeros(len(self.shapes), dtype=int)
+        self.params: dict[type, dict[str, np.ndarray]] = {}
+        by_kind: dict[type, list[int]] = {}
+        for j, kind in enumerate(self.kind):
+            by_kind.setdefault(kind, []).append(j)
+        for kind, members in by_kind.items():
+            self.slot[members] = np.arange(len(members))
+            self.params[kind] = _PACK[kind]([self.shapes[j] for j in members])
+        self.kind_of = np.array([_KINDS.index(k) for k in self.kind], dtype=int)
+
+
 def entry_times_s(shapes, t0, t1, p0, d, grow_h, grow_v, live) -> np.ndarray:
     """Entry times (M,) of M paths into M shapes at once (as entry_time_s each; NaN: no
     entry): path m's pieces from p0[m, k] (M, K, 3) along d[m, k] over [t0[m, k],
     t1[m, k]], widened per piece by grow_h, grow_v (M, K); live (M, K): the pieces that
-    can meet the shape at all (padding and pruned pieces are not, and are not solved).
-    Shapes of one kind go through numpy together: one call per kind, not per test."""
-    m = len(shapes)
+    can meet the shape at all (padding and pruned pieces are not, and are not solved)."""
+    return table_entry_times_s(ShapeTable(shapes), np.arange(len(shapes)), t0, t1, p0, d,
+                               grow_h, grow_v, live)
+
+
+def table_entry_times_s(table: ShapeTable, which, t0, t1, p0, d, grow_h, grow_v, live
+                        ) -> np.ndarray:
+    """As entry_times_s, path m against the table's shape which[m] (M,). Shapes of one
+    kind go through numpy together: one call per kind, not per test."""
+    which = np.asarray(which, dtype=int)
+    m = len(which)
     u = np.full(t0.shape, np.inf)
-    kinds: dict[type, list[int]] = {}
-    for k, shape in enumerate(shapes):
-        kinds.setdefault(type(shape), []).append(k)
-    for kind, rows in kinds.items():
-        ix = np.array(rows)
-        r, piece = np.nonzero(live[ix])  # the live pieces of these rows, flat
+    kind_of = table.kind_of[which]
+    for k, kind in enumerate(_KINDS):
+        rows = np.flatnonzero(kind_of == k)
+        if not len(rows):
+            continue
+        r, piece = np.nonzero(live[rows])  # the live pieces of these rows, flat
         if len(r):
-            at = (ix[r], piece)
-            u[at] = _BATCH[kind]([shapes[j] for j in rows], r, p0[at], d[at], grow_h[at],
-                                 grow_v[at])
+            at = (rows[r], piece)
+            u[at] = _BATCH[kind](table.params[kind], table.slot[which[rows[r]]], p0[at],
+                                 d[at], grow_h[at], grow_v[at])
     first = np.argmax(np.isfinite(u), axis=1)
     each = np.arange(m)
     uf = u[each, first]
@@ -380,31 +408,61 @@ def _clip(lo, hi):
     return np.where(lo <= hi, lo, np.inf)
 
 
-# Each kind: (its shapes, the shape row of each piece (L,), pieces p0, d (L, 3), their
-# widening gh, gv (L,)) -> the parameter u (L,) of each piece's entry, inf for none.
+# Each kind: its packed parameters (_PACK), the slot of each piece's shape (L,), pieces
+# p0, d (L, 3), their widening gh, gv (L,)) -> the parameter u (L,) of each piece's entry,
+# inf for none.
 
 
-def _floors(shapes, row, p0, d, gh, gv):
-    h = np.array([s.height_m for s in shapes])[row]
-    return _clip(*_slab(p0[:, 2], d[:, 2], -np.inf, h + gv))
+def _pack_floors(shapes):
+    return {"height": np.array([s.height_m for s in shapes], dtype=float)}
 
 
-def _cylinders(shapes, row, p0, d, gh, gv):
-    c = np.array([s.center_m for s in shapes], dtype=float)[row]
-    r = np.array([s.radius_m for s in shapes])[row]
-    lower = np.array([s.lower_m for s in shapes])[row]
-    upper = np.array([s.upper_m for s in shapes])[row]
-    lo, hi = _disk(p0[:, :2], d[:, :2], c, r + gh)
-    zlo, zhi = _slab(p0[:, 2], d[:, 2], lower - gv, upper + gv)
+def _pack_cylinders(shapes):
+    return {"center": np.array([s.center_m for s in shapes], dtype=float).reshape(-1, 2),
+            "radius": np.array([s.radius_m for s in shapes], dtype=float),
+            "lower": np.array([s.lower_m for s in shapes], dtype=float),
+            "upper": np.array([s.upper_m for s in shapes], dtype=float)}
+
+
+def _pack_boxes(shapes):
+    h = np.radians([s.heading_deg for s in shapes])
+    return {"along": np.column_stack([np.sin(h), np.cos(h)]),
+            "across": np.column_stack([np.cos(h), -np.sin(h)]),
+            "center": np.array([s.center_m for s in shapes], dtype=float).reshape(-1, 3),
+            "half": np.array([s.size_m for s in shapes], dtype=float).reshape(-1, 3) / 2.0}
+
+
+def _pack_prisms(shapes):
+    """Polygons padded to the most vertices (the last repeated: edges of no length,
+    which meet nothing but their end's disk)."""
+    most = max(len(s.vertices_m) for s in shapes)
+    a = np.array([list(s.vertices_m) + [s.vertices_m[-1]] * (most - len(s.vertices_m))
+                  for s in shapes], dtype=float)  # (S, V, 2)
+    b = np.array([list(s.vertices_m[1:]) + [s.vertices_m[-1]] * (most - len(s.vertices_m))
+                  + [s.vertices_m[0]] for s in shapes], dtype=float)
+    edge = b - a
+    length = np.linalg.norm(edge, axis=-1)  # (S, V)
+    t_hat = edge / np.maximum(length, EPS)[..., None]
+    return {"a": a, "b": b, "length": length, "t_hat": t_hat,
+            "n_hat": np.stack([-t_hat[..., 1], t_hat[..., 0]], axis=-1),
+            "lower": np.array([s.lower_m for s in shapes], dtype=float),
+            "upper": np.array([s.upper_m for s in shapes], dtype=float)}
+
+
+def _floors(P, row, p0, d, gh, gv):
+    return _clip(*_slab(p0[:, 2], d[:, 2], -np.inf, P["height"][row] + gv))
+
+
+def _cylinders(P, row, p0, d, gh, gv):
+    lo, hi = _disk(p0[:, :2], d[:, :2], P["center"][row], P["radius"][row] + gh)
+    zlo, zhi = _slab(p0[:, 2], d[:, 2], P["lower"][row] - gv, P["upper"][row] + gv)
     return _clip(np.maximum(lo, zlo), np.minimum(hi, zhi))
 
 
-def _boxes(shapes, row, p0, d, gh, gv):
-    h = np.radians([s.heading_deg for s in shapes])[row]
-    along = np.column_stack([np.sin(h), np.cos(h)])
-    across = np.column_stack([np.cos(h), -np.sin(h)])
-    q = p0 - np.array([s.center_m for s in shapes], dtype=float)[row]
-    half = np.array([s.size_m for s in shapes], dtype=float)[row] / 2.0
+def _boxes(P, row, p0, d, gh, gv):
+    along, across = P["along"][row], P["across"][row]
+    q = p0 - P["center"][row]
+    half = P["half"][row]
     lo = hi = None
     for axis, (qa, da, r) in enumerate((
             ((q[:, :2] * along).sum(-1), (d[:, :2] * along).sum(-1), gh),
@@ -416,17 +474,9 @@ def _boxes(shapes, row, p0, d, gh, gv):
     return _clip(lo, hi)
 
 
-def _prisms(shapes, row, p0, d, gh, gv):
-    """Polygons padded to the most vertices (the last repeated: edges of no length,
-    which meet nothing but their end's disk)."""
-    most = max(len(s.vertices_m) for s in shapes)
-    a = np.array([list(s.vertices_m) + [s.vertices_m[-1]] * (most - len(s.vertices_m))
-                  for s in shapes], dtype=float)[row]  # (L, V, 2)
-    b = np.array([list(s.vertices_m[1:]) + [s.vertices_m[-1]] * (most - len(s.vertices_m))
-                  + [s.vertices_m[0]] for s in shapes], dtype=float)[row]
-    lower = np.array([s.lower_m for s in shapes])[row]
-    upper = np.array([s.upper_m for s in shapes])[row]
-    zlo, zhi = _slab(p0[:, 2], d[:, 2], lower - gv, upper + gv)
+def _prisms(P, row, p0, d, gh, gv):
+    a, b = P["a"][row], P["b"][row]  # (L, V, 2)
+    zlo, zhi = _slab(p0[:, 2], d[:, 2], P["lower"][row] - gv, P["upper"][row] + gv)
     u_from, u_to = np.maximum(zlo, 0.0), np.minimum(zhi, 1.0)
     open_ = u_from <= u_to
     start = p0[:, :2] + np.where(open_, u_from, 0.0)[:, None] * d[:, :2]  # (L, 2)
@@ -437,10 +487,7 @@ def _prisms(shapes, row, p0, d, gh, gv):
         x_cross = a[..., 0] + (y - ay) * (b[..., 0] - a[..., 0]) / (by - ay)
     inside = (straddle & (x < x_cross)).sum(axis=-1) % 2 == 1
     # The capsules: each edge's rectangle (edges with a length) and its first vertex's disk.
-    edge = b - a
-    length = np.linalg.norm(edge, axis=-1)  # (L, V)
-    t_hat = edge / np.maximum(length, EPS)[..., None]
-    n_hat = np.stack([-t_hat[..., 1], t_hat[..., 0]], axis=-1)
+    length, t_hat, n_hat = P["length"][row], P["t_hat"][row], P["n_hat"][row]
     q = p0[:, None, :2] - a  # (L, V, 2)
     dk = d[:, None, :2]
     r = np.maximum(gh, 0.0)[:, None]  # (L, 1)
@@ -459,7 +506,9 @@ def _prisms(shapes, row, p0, d, gh, gv):
     return np.where(open_, np.where(inside, u_from, best), np.inf)
 
 
+_KINDS = (Floor, Cylinder, Box, Prism)
 _BATCH = {Floor: _floors, Cylinder: _cylinders, Box: _boxes, Prism: _prisms}
+_PACK = {Floor: _pack_floors, Cylinder: _pack_cylinders, Box: _pack_boxes, Prism: _pack_prisms}
 
 
 def signed_distance_m(shape: Shape, points_m) -> np.ndarray:
