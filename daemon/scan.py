@@ -34,6 +34,7 @@ from daemon.model.pipeline import PairOutlook, PairPrediction, ZoneThreat
 from daemon.site.files import fence_items_to_zones
 from daemon.site.zones import LOW, area_zones, fence_zones, site_zones
 from daemon.tracking.geodesy import plot_to_enu
+from daemon.tracking.intent import COPTER_LAND
 from daemon.tracking.observations import (
     INTENT_TYPES,
     FenceReport,
@@ -456,7 +457,7 @@ def on_ground(track: TrackState, ground_height_m: float) -> bool:
     return track.height_above_home_m < ground_height_m and speed < GROUND_SPEED_MPS
 
 
-ARDUCOPTER_LAND = 9  # ArduCopter's LAND custom mode (HEARTBEAT custom_mode)
+ARDUCOPTER_LAND = COPTER_LAND  # ArduCopter's LAND custom mode (HEARTBEAT)
 
 
 def _zone_details(track: TrackState, zone, caution: PairPrediction) -> ZoneDetails:

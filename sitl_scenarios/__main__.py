@@ -81,8 +81,9 @@ def main(argv=None) -> int:
         if args.command == "list":
             for name in scenario_names():
                 s = load_scenario(name)
-                print(f"{name:24} {'warning' if s.expected.warning else 'no warning':10} "
-                      f"{s.description}")
+                outcome = ("zones" if len(s.drones) < 2 else
+                           "warning" if s.expected.warning else "no warning")
+                print(f"{name:24} {outcome:10} {s.description}")
             return 0
         if args.command == "run":
             return _run(args)
@@ -120,12 +121,19 @@ def _run(args) -> int:
     if args.result:
         Path(args.result).write_text(json.dumps(result, indent=1) + "\n")
     cpa = result["closest_approach"]
-    if cpa is None:
+    if cpa is None and len(scenario.drones) >= 2:
         print(f"{scenario.name}: nothing recorded in {record}", file=sys.stderr)
         return 1
-    print(f"{scenario.name}: recorded {', '.join(result['tlogs'])} in {record}; closest "
-          f"approach {cpa['horizontal_m']:.2f} m / {cpa['vertical_m']:.2f} m "
-          f"({cpa['truth'].replace('_', ' ')})")
+    print(f"{scenario.name}: recorded {', '.join(result['tlogs'])} in {record}" + (
+        "" if cpa is None else f"; closest approach {cpa['horizontal_m']:.2f} m / "
+        f"{cpa['vertical_m']:.2f} m ({cpa['truth'].replace('_', ' ')})"))
+    for row in result.get("live", {}).get("zones", []):
+        lead = row["warning_lead_s"]
+        print(f"  {row['drones'][0]} / {row['zone']}: {row['verdict']}"
+              + (f", warned {lead:.1f} s before the entry" if lead is not None else ""))
+    for what, got in result.get("delivery", {}).get("zones", {}).items():
+        print(f"  {what}: the ground station got {got['text']!r}"
+              + (f" {got['lead_s']:.1f} s before the entry" if got["lead_s"] is not None else ""))
     for name, got in result.get("delivery", {}).get("ground_stations", {}).items():
         lead = got["conflict_lead_s"]
         print(f"  {name}'s ground station: {got['conflict_text'] or 'no CONFLICT'}"

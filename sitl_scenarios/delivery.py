@@ -16,7 +16,8 @@ from dataclasses import dataclass
 from daemon.mav.dialect import mavutil
 
 SEVERITY_CRITICAL = 2
-DAEMON_PREFIXES = ("CONFLICT", "CAUTION", "CLEAR", "STCA:")
+DAEMON_PREFIXES = ("CONFLICT", "CAUTION", "CLEAR", "STCA:", "OBSTACLE", "ZONE", "KEEP-IN",
+                   "LOW")
 
 
 @dataclass(frozen=True)
@@ -100,4 +101,41 @@ def delivery_problems(warning_expected: bool, received: dict[str, list[Received]
                             f"{warning.time_unix - cpa_time_unix:.1f} s after the closest approach")
         if clear is None:
             problems.append(f"{name}'s ground station received no CLEAR {other} after the warning")
+    return problems, summary
+
+
+def zone_text_prefix(zone: str, kind: str) -> str:
+    """How the daemon's notice of this zone begins (alerts.operator.zone_alert_text)."""
+    from alerts.operator import ZONE_PREFIX
+
+    return "LOW " if kind == "low" else f"{ZONE_PREFIX[kind]} {zone}"
+
+
+def zone_delivery_problems(expected, received: dict[str, list[Received]],
+                           sysids: dict[str, int], rows: list[dict]) -> tuple[list[str], dict]:
+    """(problems, per drone and zone what its ground station received) for the
+    scenario's [[expected.zones]]: the warning's notice from the drone's sysid before the
+    entry (rows: the zones' evaluate rows, with first_entry_unix_s), none where none is
+    expected."""
+    problems, summary = [], {}
+    by_key = {(r["zone"], r["drones"][0]): r for r in rows}
+    for x in expected:
+        row = by_key[(x.zone, x.drone)]
+        prefix = zone_text_prefix(x.zone, row["zone_kind"])
+        got = [r for r in received[x.drone] if r.text.startswith(prefix)
+               and r.sysid == sysids[x.drone]]
+        entry = row["first_entry_unix_s"]
+        summary[f"{x.drone} / {x.zone}"] = {
+            "text": got[0].text if got else None,
+            "lead_s": None if not got or entry is None else entry - got[0].time_unix}
+        if x.warning and not got:
+            problems.append(f"{x.drone}'s ground station received no {prefix!r} notice from "
+                            f"sysid {sysids[x.drone]}")
+        elif x.warning and entry is not None and got[0].time_unix >= entry:
+            problems.append(f"{x.drone}'s ground station received {got[0].text!r} only "
+                            f"{got[0].time_unix - entry:.1f} s after the entry")
+        elif not x.warning and (critical := [r for r in got
+                                             if r.severity <= SEVERITY_CRITICAL]):
+            problems.append(f"{x.drone}'s ground station received {critical[0].text!r} where "
+                            "no warning is expected")
     return problems, summary

@@ -5,13 +5,11 @@ from __future__ import annotations
 import json
 import threading
 
-from sitl_scenarios.scenario import Scenario
+from sitl_scenarios.scenario import Scenario, daemon_doc
 
 
 def sim_daemon_doc(scenario: Scenario, ports) -> dict:
-    return {"scan": {"interval_s": 0.25},
-            "model": {"horizontal_m": scenario.expected.horizontal_m,
-                      "vertical_m": scenario.expected.vertical_m},
+    return {"scan": {"interval_s": 0.25}, **daemon_doc(scenario),
             "drones": [{"name": p.name, "url": f"udpin:127.0.0.1:{ports[k]}", "sysid": p.sysid}
                        for k, p in enumerate(scenario.drones)]}
 

@@ -99,3 +99,58 @@ def warning_lead_s(events: list[dict], cpa: dict, pair) -> float | None:
 def _warnings(events: list[dict], pair) -> list[dict]:
     return [e for e in events if e.get("event") == "alert" and e.get("level") == "warning"
             and tuple(e.get("drones", ())) == tuple(pair)]
+
+
+# --- a drone against the site's zones ----------------------------------------------------
+
+
+def zone_outcome(scenario, record_dir, events: list[dict] | None = None
+                 ) -> tuple[list[str], list[dict]]:
+    """Each drone against each of the scenario's zones, judged as `uav-stca evaluate`
+    judges (daemon.offline.evaluate: the flown path, SIM_STATE where recorded, against the
+    zone widened by its margin), then against the scenario's [[expected.zones]]; any other
+    drone-zone pair must be quiet or warned before its entry. events: the live daemon's
+    (None: the recording replayed). Returns (problems, evaluate's JSON rows)."""
+    from pathlib import Path
+
+    from daemon.config import config_from_dict
+    from daemon.offline.evaluate import Encounter, ZoneResult, evaluate_encounter
+    from sitl_scenarios.scenario import daemon_doc
+
+    folder = Path(record_dir)
+    tlogs = tuple(folder / f"{d.name}.tlog" for d in scenario.drones)
+    results = [r for r in evaluate_encounter(Encounter(folder, tlogs, {}),
+                                             config_from_dict(daemon_doc(scenario)),
+                                             min_lead_s=0.0, events=events)
+               if isinstance(r, ZoneResult)]
+    by_key = {(r.zone, r.drones[0]): r for r in results}
+    problems = []
+    for x in scenario.zone_expected:
+        r = by_key[(x.zone, x.drone)]
+        what = f"{x.drone} / {x.zone}: {_zone_verdict(r)}"
+        if x.warning and r.verdict != "hit":
+            problems.append(f"{what}; a warning before the entry is expected")
+        elif x.warning and r.warning_lead_s < x.min_lead_s:
+            problems.append(f"{what}; at least {x.min_lead_s:g} s expected")
+        elif not x.warning and r.verdict != "quiet":
+            problems.append(f"{what}; no warning is expected")
+        if x.max_warnings is not None and r.warnings > x.max_warnings:
+            problems.append(f"{x.drone} / {x.zone}: {r.warnings} warnings, at most "
+                            f"{x.max_warnings} expected")
+    stated = {(x.zone, x.drone) for x in scenario.zone_expected}
+    for key, r in by_key.items():
+        if key not in stated and r.verdict not in ("hit", "quiet"):
+            problems.append(f"{key[1]} / {key[0]}: {_zone_verdict(r)}")
+    return problems, [r.to_dict() for r in results]
+
+
+def _zone_verdict(r) -> str:
+    if r.verdict == "hit":
+        return f"warned {r.warning_lead_s:.1f} s before the entry"
+    if r.verdict in ("late", "missed"):
+        return f"{r.verdict} (entered; {r.warnings} warning(s))"
+    if r.verdict == "quiet":
+        return "quiet" + ("" if r.flown_min_clearance_m is None
+                          else f", {r.flown_min_clearance_m:.1f} m clear")
+    return (f"{r.warnings} warning(s) ({r.verdict}) though it stayed "
+            f"{r.flown_min_clearance_m:.1f} m clear")

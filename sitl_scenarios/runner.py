@@ -28,11 +28,21 @@ from pathlib import Path
 
 from daemon.offline.player import free_udp_port
 from sitl_scenarios.ardupilot import NoSitl, find_arducopter
-from sitl_scenarios.delivery import delivery_problems, received_alerts, received_traffic
+from sitl_scenarios.delivery import (
+    delivery_problems,
+    received_alerts,
+    received_traffic,
+    zone_delivery_problems,
+)
 from sitl_scenarios.live_daemon import LiveDaemon, sim_daemon_doc
-from sitl_scenarios.measure import check_outcome, closest_approach, warning_lead_s
+from sitl_scenarios.measure import (
+    check_outcome,
+    closest_approach,
+    warning_lead_s,
+    zone_outcome,
+)
 from sitl_scenarios.mission import mission_items
-from sitl_scenarios.scenario import Scenario
+from sitl_scenarios.scenario import Scenario, site_toml
 from sitl_scenarios.sim_vehicle import SimOptions, SimVehicle
 
 log = logging.getLogger("uav_stca.runner")
@@ -187,19 +197,29 @@ def run_scenario(scenario: Scenario, record_dir: Path, vehicles: str = "sim",
 
 
 def _result(scenario: Scenario, record_dir: Path, vehicles: str, daemon, extra=None) -> dict:
-    """Measure the recording, check the daemon's events, write closest_approach.json."""
+    """Measure the recording, check the daemon's events (the pair's closest approach,
+    each drone against each zone), write closest_approach.json."""
     names = [p.name for p in scenario.drones]
+    pair = len(names) >= 2
     cpa = closest_approach(str(record_dir / f"{names[0]}.tlog"),
-                           str(record_dir / f"{names[1]}.tlog"))
+                           str(record_dir / f"{names[1]}.tlog")) if pair else None
     result = {"scenario": scenario.name, "vehicles": vehicles, "closest_approach": cpa,
               "tlogs": [f"{name}.tlog" for name in names], **(extra or {})}
     if daemon is not None:
-        pair = tuple(names[:2])
+        problems: list[str] = []
+        if pair:
+            problems = (check_outcome(scenario.expected, daemon.events, cpa, tuple(names[:2]))
+                        if cpa else ["no closest approach measured: the recording is empty"])
         result["live"] = {
-            "events": daemon.events,
-            "problems": check_outcome(scenario.expected, daemon.events, cpa, pair)
-            if cpa else ["no closest approach measured: the recording is empty"],
-            "warning_lead_s": warning_lead_s(daemon.events, cpa, pair) if cpa else None}
+            "events": daemon.events, "problems": problems,
+            "warning_lead_s": warning_lead_s(daemon.events, cpa, tuple(names[:2]))
+            if cpa else None}
+        if scenario.has_zones:
+            zone_problems, rows = zone_outcome(scenario, record_dir, daemon.events)
+            result["live"]["problems"] += zone_problems
+            result["live"]["zones"] = rows
+    if scenario.has_zones:  # the recording carries its site, for uav-stca evaluate
+        (record_dir / "site.toml").write_text(site_toml(scenario))
     (record_dir / "closest_approach.json").write_text(json.dumps(
         {k: v for k, v in result.items() if k not in ("live", "delivery")}, indent=1) + "\n")
     return result
@@ -222,7 +242,7 @@ def _run_ardupilot(scenario: Scenario, record_dir: Path, binary: str, check: boo
         # is checked is how the daemon and the other operators hear of it.
         result["live"]["problems"] = fault_problems(flight, result["live"]["events"],
                                                     record_dir)
-    elif check and result["closest_approach"]:
+    elif check and (result["closest_approach"] or scenario.has_zones):
         result["delivery"] = _delivery(scenario, record_dir, flight, result)
         result["live"]["problems"] += result["delivery"]["problems"]
     flight.cleanup()
@@ -271,15 +291,21 @@ def _delivery(scenario: Scenario, record_dir: Path, flight, result) -> dict:
     """What each operator's ground station received from the daemon."""
     names = [p.name for p in scenario.drones]
     received = {n: received_alerts(str(record_dir / f"{n}.tlog")) for n in names}
-    others = {names[0]: names[1], names[1]: names[0]}
     daemon_sysid = flight.daemon.service.config.output.sysid
     sysids = {p.name: p.sysid if flight.identity == "vehicle" else daemon_sysid
               for p in scenario.drones}
-    problems, summary = delivery_problems(scenario.expected.warning, received, others, sysids,
-                                          result["closest_approach"]["time_unix"])
-    for n in names:
-        summary[n]["traffic"] = received_traffic(str(record_dir / f"{n}.tlog"))
-    if flight.topology == "mavproxy":
+    problems, summary, zone_summary = [], {}, {}
+    if len(names) >= 2:
+        others = {names[0]: names[1], names[1]: names[0]}
+        problems, summary = delivery_problems(scenario.expected.warning, received, others,
+                                              sysids, result["closest_approach"]["time_unix"])
+        for n in names:
+            summary[n]["traffic"] = received_traffic(str(record_dir / f"{n}.tlog"))
+    if scenario.zone_expected:
+        zone_problems, zone_summary = zone_delivery_problems(
+            scenario.zone_expected, received, sysids, result["live"]["zones"])
+        problems += zone_problems
+    if flight.topology == "mavproxy" and len(names) >= 2:
         # MAVProxy sends what arrives on an --out only to its master (the autopilot),
         # which does not send it back on that link: the operators do not get it.
         # What is checked is that it reached the autopilot, through MAVProxy.
@@ -292,4 +318,4 @@ def _delivery(scenario: Scenario, record_dir: Path, flight, result) -> dict:
             if summary[n]["conflict_text"] is not None:
                 problems.append(f"{n}'s ground station on another --out received "
                                 f"{summary[n]['conflict_text']!r}: MAVProxy now forwards it")
-    return {"problems": problems, "ground_stations": summary}
+    return {"problems": problems, "ground_stations": summary, "zones": zone_summary}

@@ -44,7 +44,7 @@ from sitl_scenarios.ground_station import Rendezvous, fly
 from sitl_scenarios.live_daemon import LiveDaemon
 from sitl_scenarios.mission import mission_items
 from sitl_scenarios.relay import TcpRelay, UdpRelay
-from sitl_scenarios.scenario import Scenario
+from sitl_scenarios.scenario import Scenario, daemon_doc
 
 log = logging.getLogger("uav_stca.sitl_flight")
 
@@ -199,9 +199,7 @@ class SitlFlight:
     def _start_daemon(self, drones: list[dict]):
         if not self.check:
             return
-        e = self.scenario.expected
-        doc = {"scan": {"interval_s": 0.25},
-               "model": {"horizontal_m": e.horizontal_m, "vertical_m": e.vertical_m},
+        doc = {"scan": {"interval_s": 0.25}, **daemon_doc(self.scenario),
                "output": {"identity": self.identity}, "drones": drones}
         for section, table in self.daemon_doc_extra.items():
             doc.setdefault(section, {}).update(table)

@@ -32,6 +32,12 @@ RECORDED_VERDICTS = {
     "stop_short_8m": "quiet", "tail_climb": "late", "turn_in": "hit", "vertical_stack": "quiet",
     "wing_sides": "quiet",
 }
+# The single-drone zone recordings (each folder carries its site.toml): (encounter, zone).
+RECORDED_ZONE_VERDICTS = {
+    ("zones_crossing", "paint bay"): "hit", ("zones_crossing", "fuselage"): "quiet",
+    ("zones_crossing", "safe height"): "hit", ("zones_stop_short", "fuselage"): "quiet",
+    ("zones_stop_short", "safe height"): "quiet",
+}
 CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late",
                              "circling_concentric": "quiet"}
 
@@ -43,14 +49,21 @@ def run(capsys, *argv):
 
 
 def lines(out):
+    """(pair rows, summary); zone rows are left out (zone_lines)."""
     rows = [json.loads(line) for line in out.splitlines()]
-    return rows[:-1], rows[-1]
+    return [r for r in rows[:-1] if "zone" not in r], rows[-1]
+
+
+def zone_lines(out):
+    rows = [json.loads(line) for line in out.splitlines()]
+    return {(Path(r["encounter"]).name, r["zone"]): r for r in rows if "zone" in r}
 
 
 def test_every_recorded_encounter_gets_its_verdict_and_the_late_one_fails_the_run(capsys):
     code, out, _ = run(capsys, RECORDED, "--json")
     pairs, summary = lines(out)
     assert {Path(p["encounter"]).name: p["verdict"] for p in pairs} == RECORDED_VERDICTS
+    assert {k: z["verdict"] for k, z in zone_lines(out).items()} == RECORDED_ZONE_VERDICTS
     assert code == 1 and summary["passed"] is False and summary["verdicts"]["late"] == 1
     for p in pairs:
         assert p["drones"] == ["drone1", "drone2"]
@@ -93,7 +106,8 @@ def test_junit_has_one_testcase_per_pair_and_a_failure_for_the_late_one(tmp_path
     suite = ElementTree.parse(junit).getroot()
     assert code == 1 and suite.tag == "testsuite"
     cases = suite.findall("testcase")
-    assert len(cases) == len(RECORDED_VERDICTS) == int(suite.get("tests"))
+    assert len(cases) == len(RECORDED_VERDICTS) + len(RECORDED_ZONE_VERDICTS) \
+        == int(suite.get("tests"))
     failed = [c for c in cases if c.find("failure") is not None]
     assert [Path(c.get("classname")).name for c in failed] == ["tail_climb"]
     assert failed[0].find("failure").get("type") == "late"

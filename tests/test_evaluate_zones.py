@@ -56,3 +56,59 @@ def test_a_folder_with_one_drones_tlog_is_judged_against_the_zones(tmp_path):
     plain.write_text("")
     proc, _ = evaluate(alone, plain)
     assert proc.returncode == 2 and "at least two" in proc.stderr
+
+
+RECORDED = ROOT / "sitl_scenarios" / "recorded"
+
+
+def _zone_rows(folder: Path, *extra):
+    proc = subprocess.run([sys.executable, "-m", "daemon.cli", "evaluate", "--json",
+                           str(folder), *extra],
+                          capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert proc.returncode in (0, 1), proc.stderr[-2000:]
+    return proc, {r["zone"]: r for r in map(json.loads, proc.stdout.splitlines())
+                  if "zone" in r}
+
+
+def test_a_folder_carrying_its_own_site_is_judged_against_its_zones_without_config():
+    """The zones_crossing recording (one drone, real SITL) with its site.toml: the paint
+    bay entered twice and warned before each entry, the fuselage passed 13 m clear and
+    quiet, the descent below the safe height away from home warned (within the lead its
+    expected.toml states), the landing at home not counted as sinking."""
+    proc, zones = _zone_rows(RECORDED / "zones_crossing")
+    assert proc.returncode == 0, proc.stdout[-2000:]
+    assert zones["paint bay"]["verdict"] == "hit" and zones["paint bay"]["entries"] == 2
+    assert zones["fuselage"]["verdict"] == "quiet"
+    assert zones["fuselage"]["flown_min_clearance_m"] > 12
+    low = zones["safe height"]
+    assert low["verdict"] == "hit" and low["entries"] == 1 and low["warnings"] == 1
+
+
+def test_a_landing_its_operator_commanded_away_from_home_is_not_sinking_in_the_truth():
+    """zones_stop_short: the drone stops 4.6 m short of the fuselage by its mission, then
+    its operator lands it there (LAND). The daemon is quiet, and the truth does not count
+    the LAND descent below the safe height as an entry (it did: 'missed')."""
+    proc, zones = _zone_rows(RECORDED / "zones_stop_short")
+    assert zones["safe height"]["verdict"] == "quiet" and zones["safe height"]["entries"] == 0
+    assert zones["fuselage"]["verdict"] == "quiet"
+    assert 3.0 < zones["fuselage"]["flown_min_clearance_m"] < 6.0
+
+
+def test_stopping_short_of_the_fuselage_by_plan_is_quiet_where_constant_velocity_warns():
+    _, cv = _zone_rows(RECORDED / "zones_stop_short", "--config",
+                       str(ROOT / "tests" / "data" / "constant_velocity.toml"))
+    assert cv["fuselage"]["verdict"] in ("nuisance", "near"), cv["fuselage"]
+    assert cv["fuselage"]["warnings"] >= 1
+
+
+def test_a_bad_site_file_in_a_folder_exits_2_naming_it(tmp_path):
+    folder = tmp_path / "enc"
+    folder.mkdir()
+    shutil.copy(RECORDED / "zones_crossing" / "drone1.tlog", folder)
+    (folder / "site.toml").write_text('[[zones]]\nname = "x"\nkind = "obstacle"\n'
+                                      'shape = "cylinder"\ncenter_m = [0, 0]\nradius_m = -1\n'
+                                      'lower_m = 0\nupper_m = 5\n')
+    proc = subprocess.run([sys.executable, "-m", "daemon.cli", "evaluate", str(folder)],
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert proc.returncode == 2
+    assert "site.toml" in proc.stderr and "radius_m" in proc.stderr

@@ -156,3 +156,71 @@ def test_kinematic_model_respects_speed_and_acceleration_and_arrives():
         t += 0.02
     assert arrived and abs(state.pos_m[0] - 40.0) < 0.5
     assert max(speeds) == pytest.approx(5.0, abs=0.01)
+
+
+def _scenario_file(tmp_path, zone_lines: str, expected_lines: str) -> str:
+    path = tmp_path / "zoned.toml"
+    path.write_text(f"""
+[site]
+lat = -35.3632
+lon = 149.1652
+alt_msl_m = 584.0
+
+[[zones]]
+name = "paint bay"
+kind = "restricted"
+shape = "polygon"
+{zone_lines}
+lower_m = 0
+upper_m = 20
+
+{expected_lines}
+
+[[drones]]
+name = "drone1"
+home_m = [0, 0]
+speed_mps = 5
+route = [[45, 0, 5]]
+""")
+    return str(path)
+
+
+def test_a_scenario_takes_the_site_zone_keys_and_one_drone(tmp_path):
+    from sitl_scenarios.scenario import daemon_doc
+
+    s = load_scenario(_scenario_file(
+        tmp_path, "vertices_m = [[20, -10], [30, -10], [30, 10], [20, 10]]",
+        '[[expected.zones]]\nzone = "paint bay"\ndrone = "drone1"\nwarning = true'))
+    assert len(s.drones) == 1 and s.has_zones
+    assert s.zone_expected[0].zone == "paint bay" and s.zone_expected[0].warning
+    doc = daemon_doc(s)
+    assert doc["site"]["origin_lat_deg"] == -35.3632 and doc["zones"][0]["name"] == "paint bay"
+
+
+@pytest.mark.parametrize("zone_lines, expected_lines, says", [
+    ("vertices_m = [[20, -10], [30, -10]]", "", "vertices_m"),  # fewer than 3 vertices
+    ("vertices_m = [[20, -10], [30, 10], [30, -10], [20, 10]]", "", "not simple"),
+    ("vertices_m = [[20, -10], [30, -10], [30, 10]]",
+     '[[expected.zones]]\nzone = "hangar"\ndrone = "drone1"\nwarning = true', "'hangar'"),
+    ("vertices_m = [[20, -10], [30, -10], [30, 10]]",
+     '[[expected.zones]]\nzone = "paint bay"\ndrone = "drone9"\nwarning = true', "'drone9'"),
+    ("vertices_m = [[20, -10], [30, -10], [30, 10]]",
+     '[[expected.zones]]\nzone = "paint bay"\ndrone = "drone1"\nwarn = true', "warn"),
+])
+def test_a_bad_zone_in_a_scenario_is_refused_naming_it(tmp_path, zone_lines, expected_lines,
+                                                       says):
+    from sitl_scenarios.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match=says):
+        load_scenario(_scenario_file(tmp_path, zone_lines, expected_lines))
+
+
+def test_one_drone_without_zones_is_not_a_scenario(tmp_path):
+    from sitl_scenarios.scenario import ScenarioError
+
+    path = tmp_path / "alone.toml"
+    path.write_text('[site]\nlat = 0\nlon = 0\nalt_msl_m = 0\n[expected]\nwarning = false\n'
+                    '[[drones]]\nname = "a"\nhome_m = [0, 0]\nspeed_mps = 1\n'
+                    'route = [[1, 0, 5]]\n')
+    with pytest.raises(ScenarioError, match="at least two"):
+        load_scenario(str(path))

@@ -7,6 +7,7 @@ three at a time, all started when the first test here needs one. Skipped, saying
 how to get one, where no ArduCopter SITL is found.
 """
 
+import json
 import subprocess
 import sys
 
@@ -25,6 +26,8 @@ FLIGHTS = {
     "crossing_same_alt-kill": ["crossing_same_alt", "--fault", "kill:drone2:1:3"],
     "head_on-cut": ["head_on", "--fault", "cut:drone2:0:4"],
     "stop_short_8m-second-port": ["stop_short_8m", "--topology", "second-port"],
+    "zones_crossing-second-port": ["zones_crossing", "--topology", "second-port"],
+    "zones_stop_short-second-port": ["zones_stop_short", "--topology", "second-port"],
 }
 if ROUTER is None:
     del FLIGHTS["head_on-router"]
@@ -141,3 +144,39 @@ def test_link_cut_while_flying_loses_the_track_and_alerts_again_once_it_is_back(
     after = [k for k in kinds[restored:] if k[0] in ("alert", "clear")]
     assert after[0] == ("alert", ["drone1", "drone2"], "warning")
     assert after[-1][0] == "clear"
+
+
+def test_zone_scenarios_on_real_sitl_warn_before_each_entry_and_reach_the_operator(flights):
+    """zones_crossing flown in AUTO: the paint bay (both ways) and the descent below the
+    safe height away from home are warned before the entry, and the operator's ground
+    station gets `ZONE paint bay ...` and `LOW ...` from the drone before it; the pass
+    alongside the fuselage and the landing at home are quiet."""
+    code, out, result = flights.result("zones_crossing-second-port")
+    assert code == 0, out
+    rows = {r["zone"]: r for r in result["live"]["zones"]}
+    assert rows["paint bay"]["verdict"] == "hit" and rows["paint bay"]["entries"] == 2
+    assert rows["safe height"]["verdict"] == "hit" and rows["safe height"]["warnings"] == 1
+    assert rows["fuselage"]["verdict"] == "quiet"
+    got = result["delivery"]["zones"]
+    assert got["drone1 / paint bay"]["text"].startswith("ZONE paint bay ")
+    assert got["drone1 / paint bay"]["lead_s"] > 0
+    assert got["drone1 / safe height"]["text"].startswith("LOW 2.0m ")
+    assert got["drone1 / fuselage"]["text"] is None
+
+
+def test_stopping_short_of_the_aircraft_by_plan_on_real_sitl_raises_no_warning(flights):
+    """zones_stop_short: the mission's last waypoint 4 m short of the fuselage's margin,
+    then LAND there, away from home: no warning of the fuselage nor of the safe height
+    (the operator's landing); constant velocity, replaying the same flight, warns."""
+    code, out, result = flights.result("zones_stop_short-second-port")
+    assert code == 0, out
+    rows = {r["zone"]: r for r in result["live"]["zones"]}
+    assert rows["fuselage"]["verdict"] == "quiet" and rows["safe height"]["verdict"] == "quiet"
+    assert rows["fuselage"]["flown_min_clearance_m"] < 6.0
+    record = flights.out_dir / "zones_stop_short-second-port"
+    cv = subprocess.run([sys.executable, "-m", "daemon.cli", "evaluate", "--json", "--config",
+                         str(ROOT / "tests" / "data" / "constant_velocity.toml"), str(record)],
+                        capture_output=True, text=True, cwd=ROOT, timeout=120)
+    fuselage = [json.loads(line) for line in cv.stdout.splitlines()
+                if '"zone": "fuselage"' in line]
+    assert fuselage and fuselage[0]["verdict"] in ("nuisance", "near"), cv.stdout + cv.stderr

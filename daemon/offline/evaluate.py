@@ -17,7 +17,10 @@ A pair that enters several times gets the worst verdict of its entries. With sit
 (`--config SITE.toml`), each drone and zone is judged alike against the flown path: entry
 into the zone widened by its margin (a keep-in zone: leaving it), warnings of that zone for
 that drone; nuisance when the flown path stayed more than ZONE_NEAR_M clear of the zone;
-and a folder may then hold a single drone's tlog. An
+and a folder may then hold a single drone's tlog. A folder may carry its own site:
+`site.toml` beside the tlogs (a site configuration; its [site] and [[zones]] are used for
+that encounter in place of the --config's, the rest comes from --config), and may then
+hold a single drone's tlog too. An
 optional expected.toml in the folder states the truth instead (a flight judged
 by its crew, a recording whose telemetry is known to be off):
 
@@ -30,6 +33,7 @@ by its crew, a recording whose telemetry is known to be off):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections import Counter
@@ -37,7 +41,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from xml.etree import ElementTree
 
-from daemon.config import Config
+from daemon.config import Config, ConfigError, load_config
 from daemon.offline import truth as truth_mod
 from daemon.offline.replay import (
     DroneLog,
@@ -62,6 +66,7 @@ WORST_FIRST = ("missed", "late", "hit")  # over several entries of one pair
 DEFAULT_MIN_LEAD_S = 3.0
 DEFAULT_NUISANCE_FACTOR = 2.0
 EXPECTED_KEYS = {"conflict": bool, "min_lead_s": (int, float)}
+SITE_FILE = "site.toml"  # an encounter's own site and zones, beside its tlogs
 ZONE_NEAR_M = 3.0  # a zone warning for a path that came this close (m) is near, not nuisance
 
 
@@ -74,6 +79,7 @@ class Encounter:
     folder: Path
     tlogs: tuple[Path, ...]
     expected: dict  # parsed expected.toml, {} without one
+    site: Config | None = None  # the folder's own site.toml (its site and zones), or None
 
     @property
     def name(self) -> str:
@@ -165,15 +171,37 @@ def find_encounters(dirs: list[str], single: bool = False) -> list[Encounter]:
 
 
 def _encounter(folder: Path, tlogs: tuple[Path, ...], single: bool = False) -> Encounter:
-    if len(tlogs) < 2 and not single:
+    site = _site(folder / SITE_FILE)
+    if len(tlogs) < 2 and not (single or (site is not None and site_zones(site))):
         raise EvaluateError(f"{folder}: one tlog ({tlogs[0].name}); an encounter needs one "
-                            "tlog per drone, at least two (or site zones: --config)")
+                            f"tlog per drone, at least two (or site zones: --config, or a "
+                            f"{SITE_FILE} in the folder)")
     for path in tlogs:
         try:
             check_tlog(str(path))
         except TlogError as exc:
             raise EvaluateError(str(exc)) from exc
-    return Encounter(folder, tlogs, _expected(folder / "expected.toml"))
+    return Encounter(folder, tlogs, _expected(folder / "expected.toml"), site)
+
+
+def _site(path: Path) -> Config | None:
+    """The encounter folder's own site (site.toml), or None without one."""
+    if not path.exists():
+        return None
+    try:
+        return load_config(path)
+    except ConfigError as exc:
+        raise EvaluateError(f"{path}: {exc}") from exc
+
+
+def with_site(config: Config, encounter: Encounter) -> Config:
+    """The configuration an encounter is judged with: its own site and zones (site.toml)
+    in place of config's, where it has them."""
+    if encounter.site is None:
+        return config
+    s = encounter.site
+    return dataclasses.replace(config, site=s.site, zones=s.zones, file_zones=s.file_zones,
+                               source_dir=s.source_dir)
 
 
 def _expected(path: Path) -> dict:
@@ -271,16 +299,21 @@ def judge(pair_truth: truth_mod.PairTruth, spans, min_lead_s: float, nuisance_fa
 
 def evaluate_encounter(encounter: Encounter, config: Config,
                        min_lead_s: float = DEFAULT_MIN_LEAD_S,
-                       nuisance_factor: float = DEFAULT_NUISANCE_FACTOR) -> list[PairResult]:
-    """Replay one encounter and judge each of its pairs."""
+                       nuisance_factor: float = DEFAULT_NUISANCE_FACTOR,
+                       events: list[dict] | None = None) -> list[PairResult]:
+    """Replay one encounter and judge each of its pairs (and each drone against each
+    zone). events: judge these instead of the replay's (a live daemon's event dicts, on
+    the tlogs' clock: a flown scenario checked as it was flown)."""
+    config = with_site(config, encounter)
     counts: Counter = Counter()
     try:
         recordings = [load_recording(d, counts, decoders_for(config)) for d in encounter.drones()]
     except TlogError as exc:
         raise EvaluateError(str(exc)) from exc
-    events = []
+    replayed: list[dict] = []
     _, sources = replay_recordings(recordings, config, counts,
-                                   on_event=lambda e: events.append(event_to_dict(e)))
+                                   on_event=lambda e: replayed.append(event_to_dict(e)))
+    events = replayed if events is None else events
     site = config.site
     origin = (None if site.origin_lat_deg is None else
               (site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m))
@@ -302,7 +335,8 @@ def evaluate_encounter(encounter: Encounter, config: Config,
                 flown.cpa_vertical_m, flown.cpa_normalized, flown.cpa_time_s,
                 entries[0][0] if entries else None, len(entries), len(spans),
                 spans[0][0] if spans else None, lead, lead_needed))
-    return out + _zone_results(encounter, config, names, tracks, kind, events, min_lead_s)
+    zone_lead_s = float(encounter.expected.get("min_lead_s", min_lead_s))  # as stated
+    return out + _zone_results(encounter, config, names, tracks, kind, events, zone_lead_s)
 
 
 def _zone_results(encounter: Encounter, config: Config, names, tracks, kind: str, events,

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pymap3d
@@ -27,9 +27,11 @@ import pymap3d
 from daemon.mav import tlog
 from daemon.mav.dialect import mavlink
 from daemon.model import em, zones
+from daemon.tracking import intent
 
 SIM_STATE = mavlink.MAVLINK_MSG_ID_SIM_STATE
 GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
 MAX_GAP_S = 1.0  # samples further apart are not joined: the track has a hole there
 GROUND_SPEED_MPS = 1.0  # as daemon.scan's: slower, and low, is parked
 GOLDEN_STEPS = 60  # golden-section iterations per piece: 0.618**60 ~ 3e-13 of its length
@@ -40,17 +42,26 @@ class Track:
     """One drone's flown positions: time_s (unix, host time line, ascending) and
     pos_m (ENU about the encounter's origin), shape (N,) and (N, 3); and its height
     above home (m) as its autopilot reports it (GLOBAL_POSITION_INT relative_alt),
-    at height_time_s: what tells a drone parked on the ground."""
+    at height_time_s: what tells a drone parked on the ground; land_time_s, landing:
+    at each of its autopilot's HEARTBEATs, whether it was in ArduCopter's LAND mode."""
 
     time_s: np.ndarray
     pos_m: np.ndarray
     height_time_s: np.ndarray
     height_m: np.ndarray
+    land_time_s: np.ndarray = field(default_factory=lambda: np.empty(0))
+    landing: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=bool))
 
     def height_at(self, t: np.ndarray) -> np.ndarray:
         if len(self.height_time_s) == 0:
             return np.full(len(t), np.inf)  # unknown: not on the ground
         return np.interp(t, self.height_time_s, self.height_m)
+
+    def landing_at(self, t: np.ndarray) -> np.ndarray:
+        """Whether the last HEARTBEAT before each time said LAND."""
+        k = np.searchsorted(self.land_time_s, t, side="right") - 1
+        return (k >= 0) & self.landing[np.maximum(k, 0)] if len(self.landing) else \
+            np.zeros(len(t), dtype=bool)
 
 
 @dataclass(frozen=True)
@@ -88,6 +99,15 @@ def heights(rec, source) -> tuple[np.ndarray, np.ndarray]:
     return rec.index.time_s[rows][fix], fields["relative_alt"][fix] / 1000.0
 
 
+def landing(rec, source) -> tuple[np.ndarray, np.ndarray]:
+    """(time_s, in LAND) at each HEARTBEAT of the autopilot: an ArduPilot copter's
+    custom_mode LAND (as the scan reads it: daemon.tracking.intent)."""
+    fields, rows = _decode_autopilot(rec, source, HEARTBEAT)
+    copter = ((fields["autopilot"] == intent.MAV_AUTOPILOT_ARDUPILOTMEGA)
+              & np.isin(fields["type"], list(intent.COPTER_TYPES)))
+    return rec.index.time_s[rows], copter & (fields["custom_mode"] == intent.COPTER_LAND)
+
+
 def samples(rec, source, kind: int) -> tuple[np.ndarray, np.ndarray]:
     """(time_s, (lat deg, lon deg, alt m MSL) rows) of the autopilot's GLOBAL_POSITION_INT
     or SIM_STATE in a replay.Recording; source: its SourceFilter after the replay."""
@@ -119,12 +139,13 @@ def tracks_of(recordings, sources, origin=None) -> tuple[str, dict[str, Track]]:
         name = rec.drone.name
         t, geo = raw[name]
         ht, hm = heights(rec, sources[name])
+        lt, land = landing(rec, sources[name])
         if len(t) and origin is not None:
             order = np.argsort(t, kind="stable")
             e, n, u = pymap3d.geodetic2enu(geo[order, 0], geo[order, 1], geo[order, 2], *origin)
-            tracks[name] = Track(t[order], np.column_stack([e, n, u]), ht, hm)
+            tracks[name] = Track(t[order], np.column_stack([e, n, u]), ht, hm, lt, land)
         else:
-            tracks[name] = Track(np.empty(0), np.empty((0, 3)), ht, hm)
+            tracks[name] = Track(np.empty(0), np.empty((0, 3)), ht, hm, lt, land)
     return truth, tracks
 
 
@@ -232,7 +253,8 @@ class ZoneTruth:
     min_clearance_m: the closest the flown path came to the zone itself (negative: inside;
     a keep-in zone: to its boundary from inside, negative: outside); None without a track.
     Samples on the ground are left out, and for the safe height those within home_radius_m
-    of where the drone started (taking off and landing at home). Entries are found at the
+    of where the drone started (taking off and landing at home) and those in LAND mode
+    (a landing its operator commanded), as the scan leaves them out. Entries are found at the
     samples (10 Hz: 0.5 m apart at 5 m/s), their times exactly on the piece before."""
 
     entries: tuple[tuple[float, float], ...]
@@ -247,6 +269,7 @@ def zone_truth(track: Track, zone, ground_height_m: float, home_radius_m: float)
                                                                                        bool)
     if zone.kind == "low":
         flying &= np.hypot(pos[:, 0] - pos[0, 0], pos[:, 1] - pos[0, 1]) > home_radius_m
+        flying &= ~track.landing_at(t)  # the operator's landing (LAND), wherever it is
     d = zones.signed_distance_m(zone.shape, pos)
     keep_in = zone.kind == "keep-in"
     clearance = -d if keep_in else d

@@ -29,6 +29,7 @@ from daemon.tracking.observations import PositionTarget
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 COPTER_TYPES = {2, 3, 4, 13, 14, 15}  # quad, coaxial, helicopter, hexa, octo, tricopter
 COPTER_AUTO, COPTER_GUIDED = 3, 4
+COPTER_LAND = 9  # LAND: the operator's landing, where the drone is (custom_mode)
 MAX_AGE_S = 2.0  # ArduPilot sends these at 2-4 Hz: older than this, the claim is stale
 MAX_RANGE_M = 1000.0  # a target farther than this from the drone is not a target here
 FRAMES_MSL = {0, 5}  # MAV_FRAME_GLOBAL, GLOBAL_INT: alt above mean sea level
