@@ -81,6 +81,12 @@ def first_sampled(shape, path, widen: int):
 @example(zones.Prism(((0, 0), (10, 0), (10, 10), (5, 2), (0, 10)), 0, 5),  # concave: the notch
          (np.array([0.0, 10.0]), np.array([[5.0, 8.0, 2.0], [5.0, -5.0, 2.0]]),
           np.zeros(1), np.zeros(1)))
+# Found by hypothesis: a piece that barely moves vertically (1e-105 m) and ends on the
+# floor of the zone; its start, 1e-105 m below, was taken for the whole piece: missed.
+@example(zones.Prism(((2.0, 0.0), (1.755, 0.959), (1.081, 1.683), (0.141, 1.995),
+                      (-0.832, 1.819)), 0.0, 1.0),
+         (np.array([0.0, 10.0]), np.array([[0.0, 0.0, -1.73429344e-105], [0.0, 0.0, 0.0]]),
+          np.array([2.0]), np.array([0.0])))
 def test_entry_is_never_missed_nor_late(shape, path):
     times, pts, gh, gv = path
     got = zones.entry_time_s(shape, times, pts, gh, gv)

@@ -127,11 +127,13 @@ def _first_of(t0: np.ndarray, t1: np.ndarray, u: np.ndarray) -> float:
 
 
 def _slab(p0, d, lo_b, hi_b):
-    """The interval of u where lo_b <= p0 + u d <= hi_b (arrays (K,)); empty: lo > hi."""
+    """The interval of u where lo_b <= p0 + u d <= hi_b (arrays (K,)); empty: lo > hi.
+    A piece that does not move along the axis (|d| < EPS) is inside all along when it is
+    within EPS of the slab: its end may be inside where its start is not (never late)."""
     still = np.abs(d) < EPS
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         a, b = (lo_b - p0) / d, (hi_b - p0) / d
-    inside = (p0 >= lo_b) & (p0 <= hi_b)
+    inside = (p0 >= lo_b - EPS) & (p0 <= hi_b + EPS)
     lo = np.where(still, np.where(inside, -np.inf, np.inf), np.minimum(a, b))
     hi = np.where(still, np.where(inside, np.inf, -np.inf), np.maximum(a, b))
     return lo, hi
@@ -324,6 +326,43 @@ def nearest_point_m(shape: Shape, point_m) -> tuple[float, float, float]:
         k = int(np.argmin(np.linalg.norm(on - [x, y], axis=1)))
         return (float(on[k, 0]), float(on[k, 1]), zc)
     raise TypeError(f"not a zone shape: {shape!r}")
+
+
+def face_of(shape: Shape, point_m) -> str:
+    """The face of a keep-in shape nearest a point inside it (where a predicted path
+    leaves it): "ceiling", "floor", or a wall; a box's walls by the compass side they
+    face ("north wall"), other walls "wall"."""
+    x, y, z = (float(c) for c in point_m)
+    if isinstance(shape, Floor):
+        return "floor"
+    if isinstance(shape, Box):
+        h = math.radians(shape.heading_deg)
+        qx, qy = x - shape.center_m[0], y - shape.center_m[1]
+        along = qx * math.sin(h) + qy * math.cos(h)
+        across = qx * math.cos(h) - qy * math.sin(h)
+        L, W, H = (s / 2.0 for s in shape.size_m)
+        up = z - shape.center_m[2]
+        gaps = {"ceiling": H - up, "floor": H + up, "along": L - abs(along),
+                "across": W - abs(across)}
+        face = min(gaps, key=gaps.__getitem__)
+        if face in ("ceiling", "floor"):
+            return face
+        # The wall's outward normal, as a compass bearing (degrees clockwise from north).
+        bearing = shape.heading_deg + (0.0 if face == "along" else 90.0)
+        if (along if face == "along" else across) < 0:
+            bearing += 180.0
+        return f"{_COMPASS[round(bearing / 90.0) % 4]} wall"
+    if isinstance(shape, Cylinder):
+        side = shape.radius_m - math.hypot(x - shape.center_m[0], y - shape.center_m[1])
+    elif isinstance(shape, Prism):
+        side = float(_polygon_boundary_distance(np.array([x, y]), shape.vertices_m))
+    else:
+        raise TypeError(f"not a zone shape: {shape!r}")
+    gaps = {"ceiling": shape.upper_m - z, "floor": z - shape.lower_m, "wall": side}
+    return min(gaps, key=gaps.__getitem__)
+
+
+_COMPASS = ("north", "east", "south", "west")
 
 
 def bounds_m(shape: Shape) -> tuple[np.ndarray, np.ndarray]:
