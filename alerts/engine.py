@@ -70,6 +70,7 @@ class ZoneDetails:
     zone_kind: str
     time_to_entry_s: float | None
     height_m: float
+    face: str | None = None  # a keep-in zone: the face it is left by ("ceiling", "east wall")
     where: Callable[[], tuple[float, Any]] = field(repr=False, compare=False,
                                                     default=lambda: (0.0, None))
 

@@ -86,7 +86,7 @@ TEXT_LIMIT = 50  # characters of one STATUSTEXT
 
 
 def zone_alert_text(details: ZoneDetails, safe_height_m: float | None = None) -> str:
-    """`OBSTACLE fuselage 4s 6m 2 o'clock`, `ZONE paint bay 5s`, `KEEP-IN hangar 3s`,
+    """`OBSTACLE fuselage 4s 6m 2 o'clock`, `ZONE paint bay 5s`, `KEEP-IN hangar ceiling 3s`,
     `LOW 1.2m in 3s` (below the safe height in 3 s): within one STATUSTEXT, the zone's
     name shortened where it must be."""
     ttc = details.time_to_entry_s
@@ -101,6 +101,8 @@ def zone_alert_text(details: ZoneDetails, safe_height_m: float | None = None) ->
         rel = details.relative
         if rel is not None and details.distance_m > 0:
             tail.append(_direction(rel))
+    if kind == "keep-in" and details.face:
+        tail.insert(0, details.face)  # KEEP-IN hangar ceiling 3s
     rest = " ".join(p for p in tail if p)
     room = TEXT_LIMIT - len(ZONE_PREFIX[kind]) - len(rest) - 2
     name = details.zone if len(details.zone) <= room else details.zone[:max(room - 1, 1)] + "~"

@@ -304,7 +304,7 @@ class ScanLoop:
             if zone.kind == LOW and self._landing(track):
                 continue
             out[(track.name, zone.name)] = PairObservation(
-                grade(o), o.inside, _zone_details(track, zone, o.caution))
+                grade(o), o.inside, _zone_details(track, zone, o))
         return out
 
     def _paths_of(self, tracks: list[TrackState]) -> paths.Paths:
@@ -460,9 +460,12 @@ def on_ground(track: TrackState, ground_height_m: float) -> bool:
 ARDUCOPTER_LAND = COPTER_LAND  # ArduCopter's LAND custom mode (HEARTBEAT)
 
 
-def _zone_details(track: TrackState, zone, caution: PairPrediction) -> ZoneDetails:
-    """A drone's details against a zone, from its caution-look-ahead prediction."""
-    pos = track.pos_m
+def _zone_details(track: TrackState, zone, outlook: pipeline.ZoneOutlook) -> ZoneDetails:
+    """A drone's details against a zone, from its caution-look-ahead prediction (and for a
+    keep-in zone, the face its predicted path leaves by)."""
+    pos, caution = track.pos_m, outlook.caution
+    face = (zones.face_of(zone.shape, outlook.point_m)
+            if zone.kind == "keep-in" and outlook.point_m is not None else None)
 
     def where():
         near = zones.nearest_point_m(zone.shape, pos)
@@ -471,7 +474,7 @@ def _zone_details(track: TrackState, zone, caution: PairPrediction) -> ZoneDetai
 
     return ZoneDetails(zone=zone.name, zone_kind=zone.kind,
                        time_to_entry_s=None if math.isnan(caution.t_in_s) else caution.t_in_s,
-                       height_m=pos[2], where=where)
+                       height_m=pos[2], face=face, where=where)
 
 
 def _details(a: TrackState, b: TrackState, caution: PairPrediction) -> PairDetails:

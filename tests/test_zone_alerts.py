@@ -80,7 +80,19 @@ def test_a_climb_towards_the_ceiling_is_warned_before_the_drone_leaves_the_hanga
     warnings = [e for e in events if e.event == "alert" and e.level == "warning"]
     assert warnings and warnings[0].zone == "hangar" and warnings[0].zone_kind == "keep-in"
     assert warnings[0].time_s <= 10.0 - 3.0  # the ceiling less 1 m: 14 m, reached at 10 s
-    assert any(n.text.startswith("KEEP-IN hangar ") for n in notices)
+    assert any(n.text.startswith("KEEP-IN hangar ceiling ") for n in notices), \
+        [n.text for n in notices]
+
+
+@pytest.mark.parametrize("vel, face", [((4.0, 0.0, 0.0), "east wall"),
+                                       ((0.0, -4.0, 0.0), "south wall"),
+                                       ((0.0, 0.0, 1.5), "ceiling")])
+def test_a_keep_in_notice_names_the_face_the_drone_will_leave_by(vel, face):
+    # The hangar: 80 m along north, 60 m along east: 30 m to the east wall, 40 m to the
+    # south wall, 10 m below its ceiling less the margin.
+    events, notices = fly([(30.0, (0.0, 0.0, 4.0), vel)], [HANGAR], "constant-velocity")
+    texts = [n.text for n in notices if n.text.startswith("KEEP-IN")]
+    assert texts and all(t.startswith(f"KEEP-IN hangar {face} ") for t in texts), texts
 
 
 def descent(start_e: float):

@@ -21,6 +21,7 @@ shape (daemon.model.zones), and the same per-level rule.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -247,13 +248,15 @@ class ZoneThreat(NamedTuple):
 class ZoneOutlook:
     """What one scan predicts of one drone against one zone (indices into the scan's
     tracks and zones): per level, whether it enters (a keep-in zone: leaves) within the
-    level's look-ahead and when (t_in_s); inside: it already has."""
+    level's look-ahead and when (t_in_s); inside: it already has; point_m, for a keep-in
+    zone: the point (ENU m) where the earlier level's path leaves it."""
 
     drone: int
     zone: int
     caution: PairPrediction
     warning: PairPrediction
     inside: bool
+    point_m: tuple[float, float, float] | None = None  # keep-in: where the path leaves it
 
 
 class ZoneSet:
@@ -316,7 +319,9 @@ def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: Zon
             t_line, t_curve = _line_and_curve(zone_set, i, z, pos, vel, curve, rates, prune)
         else:
             t_line = t_curve = _entry_or_exit(zone_set, i, z, line, rates, prune)
-        out += _zone_outlooks(i, z, t_line, t_curve, w, c, min(reaction_s, w))
+        found = _zone_outlooks(i, z, t_line, t_curve, w, c, min(reaction_s, w))
+        out += [_with_exit_point(o, t_line, t_curve, i, z, pos, vel, curve)
+                if zone_set.keep_in[o.zone] else o for o in found]
     out.sort(key=lambda o: (o.drone, o.zone))
     return out
 
@@ -355,6 +360,19 @@ def _zone_outlooks(i, z, t_line, t_curve, warning_s: float, caution_s: float,
                         PairPrediction(True, float(w_t[k]), nan, nan, nan, nan) if w_hit[k]
                         else none, bool(t_line[k] == 0.0))
             for k in np.flatnonzero(c_hit | w_hit)]
+
+
+def _with_exit_point(o: ZoneOutlook, t_line, t_curve, i, z, pos, vel, curve) -> ZoneOutlook:
+    """o with the point where its caution-level path (the curve's through its knots, or
+    the straight line) leaves the zone."""
+    k = int(np.flatnonzero((i == o.drone) & (z == o.zone))[0])
+    t = o.caution.t_in_s if o.caution.conflict else o.warning.t_in_s
+    times, at, _ = curve
+    if t_curve[k] == t and len(times) > 2:
+        x, y, h = (float(np.interp(t, times, at[o.drone, :, axis])) for axis in range(3))
+    else:
+        x, y, h = (float(p + t * v) for p, v in zip(pos[o.drone], vel[o.drone]))
+    return dataclasses.replace(o, point_m=(x, y, h))
 
 
 def _grow(rates, times, dev):
