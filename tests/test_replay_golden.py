@@ -26,7 +26,8 @@ CONFIGS = {
     "constant_velocity": ROOT / "tests" / "data" / "constant_velocity.toml",
     "default": None,
 }
-FOLDERS = sorted(p.name for p in RECORDED.iterdir() if (p / "drone1.tlog").exists())
+FOLDERS = sorted(p.name for p in RECORDED.iterdir()  # the pairs (zone recordings: one drone)
+                 if (p / "drone1.tlog").exists() and (p / "drone2.tlog").exists())
 
 
 def replay_output(tlogs, config: Path | None) -> str:
