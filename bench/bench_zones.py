@@ -7,7 +7,8 @@ The drones of bench/bench_motion.py (circling one airframe in AUTO, 10 Hz positi
 default manoeuvre+intent model, t0 = 0.25 s) on a site of 100 zones (boxes, cylinders,
 polygons, a keep-in hangar) within 60 m, and of 1000 zones over 600 m (a large site: most
 far from every drone, so pruned). Reported: the mean cost of one scan (ms), its ratio to
-the pairs-only scan, its share of t0, and the drone-zone tests the bounding boxes left of
+the pairs-only scan, its share of t0, the zones' own share (the scan less the pairs-only
+scan of the same round), and the drone-zone tests the bounding boxes left of
 N x Z. Rounds of every case, each in another order; medians. Not part of the test run.
 """
 
@@ -107,15 +108,17 @@ def main():
                        args.rounds)
     print(f"{args.drones} drones, default model, {args.scans} scans, t0 = {T0_S} s, median of "
           f"{args.rounds} rounds\n")
-    print("| site | scan (ms) | × pairs only | share of t0 | drone-zone tests per scan |")
-    print("|---|---:|---:|---:|---:|")
+    print("| site | scan (ms) | × pairs only | share of t0 | zones' own share of t0 | "
+          "drone-zone tests per scan |")
+    print("|---|---:|---:|---:|---:|---:|")
     for c in labels:
         scan_s = statistics.median(r[c][0] for r in rounds)
         ratio = statistics.median(r[c][0] / r["pairs only"][0] for r in rounds)
+        own_s = statistics.median(r[c][0] - r["pairs only"][0] for r in rounds)
         tested = statistics.median(r[c][1] for r in rounds)
         of = args.drones * len(cases[c])
         print(f"| {c} | {scan_s * 1e3:.2f} | {ratio:.2f} | {scan_s / T0_S:.2%} | "
-              f"{tested:.0f} of {of} |")
+              f"{own_s / T0_S:.2%} | {tested:.0f} of {of} |")
 
 
 if __name__ == "__main__":
