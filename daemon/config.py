@@ -277,6 +277,12 @@ class DroneConfig:
              "parameters; read-only) and warn before the drone crosses it"))
     fence_poll_s: float = _num(30.0, 5, 3600, "s",
         doc="read the fence again this often (autopilots do not announce a change)")
+    mission: bool = _bool(False,
+        doc=("read this autopilot's mission and WPNAV_* parameters over MAVLink (mission "
+             "protocol; read-only): a waypoint it holds at is a stop"))
+    mission_poll_s: float = _num(10.0, 2, 3600, "s",
+        doc=("read the mission again this often, and at once when MISSION_CURRENT points "
+             "past what was read or its total changes"))
 
 
 SECTIONS = {

@@ -34,12 +34,13 @@ from daemon.model.pipeline import PairOutlook, PairPrediction, ZoneThreat
 from daemon.site.files import fence_items_to_zones
 from daemon.site.zones import LOW, area_zones, fence_zones, site_zones
 from daemon.tracking.geodesy import plot_to_enu
-from daemon.tracking.intent import COPTER_LAND
+from daemon.tracking.intent import COPTER_LAND, plan_stops
 from daemon.tracking.observations import (
     INTENT_TYPES,
     FenceReport,
     GpsAccuracy,
     ModeReport,
+    PlanReport,
     Plot,
 )
 from daemon.tracking.tracker import STATUS_LOST, STATUS_OK, Tracker, TrackState
@@ -128,6 +129,7 @@ class ScanLoop:
         self.looks = looks(config)
         self._fence_zones: dict[str, tuple] = {}  # each drone's own fence, as zones
         self.fence_status: dict[str, str] = {}  # and what became of its last read
+        self.plan_status: dict[str, str] = {}  # each drone's mission read (daemon.mav.plan)
         self._set_zones(config)
         self._homes_m: dict[str, tuple[float, float, float]] = {}  # seen on the ground here
         self._scan_paths: tuple[list[str], paths.Paths | None] = ([], None)  # this scan's
@@ -186,6 +188,20 @@ class ScanLoop:
                 self.fence_status[name])
         self._place_zones()
 
+    def _on_plan(self, name: str, report: PlanReport):
+        """A drone's mission, read from its autopilot: its stops shape the intent claims
+        (daemon.tracking.intent); one that could not be read says why."""
+        if report.reason is None:
+            stops = sorted(plan_stops(report.items))
+            self.plan_status[name] = (f"{len(report.items)} items, stops at "
+                                      f"{', '.join(map(str, stops)) or 'none'}")
+        else:
+            self.plan_status[name] = f"not used: {report.reason}"
+        log.log(logging.WARNING if report.reason else logging.INFO, "%s's mission: %s", name,
+                self.plan_status[name])
+        if self.uses_intent:
+            self.tracker.add_intent(name, report, 0.0)
+
     def _with_origin(self) -> Config | None:
         """The configuration with a site origin: its own, or the tracker's first fix."""
         if self.config.site.origin_lat_deg is not None:
@@ -212,6 +228,8 @@ class ScanLoop:
             self.tracker.add_accuracy(name, obs)
         elif kind is FenceReport:
             self._on_fence(name, obs)
+        elif kind is PlanReport:
+            self._on_plan(name, obs)
         elif kind in INTENT_TYPES and (self.uses_intent or kind is ModeReport):
             return self.tracker.add_intent(name, obs, arrival_s)  # modes: LAND is no low
         return None

@@ -19,6 +19,7 @@ from tests.mavlink_fixtures import (
     ORIGIN,
     gpi,
     heartbeat_mode,
+    mission_current,
     position_target,
 )
 
@@ -31,6 +32,9 @@ class Leg:
     speed_mps: float
     stop: bool = True  # GUIDED to a stop, else an AUTO waypoint flown through
     flies_to: tuple[float, float, float] | None = None  # where it really goes (a lie)
+    seq: int | None = None  # AUTO: the mission item (MISSION_CURRENT seq, total) it flies
+    total: int = 0
+    auto: bool = False  # in AUTO even where it stops (a mission item it holds at)
 
 
 @dataclass
@@ -41,6 +45,7 @@ class Drone:
     start_s: float = 0.0
     max_accel_mps2: float = 2.5
     initial_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)  # already flying
+    plan: object = None  # a PlanReport fed at the start (its mission, as read)
 
 
 def config(motion: str, **model) -> Config:
@@ -59,6 +64,9 @@ def fly(drones: list[Drone], cfg: Config, duration_s: float):
     first = {"warning": None, "caution": None}
     track = {d.name: [] for d in drones}
     times = []
+    for d in drones:
+        if d.plan is not None:
+            loop.feed(d.name, d.plan, 0.0)
     steps = int(round(duration_s / DT_S))
     scan_every = int(round(cfg.scan.interval_s / DT_S))
     for n in range(steps):
@@ -76,9 +84,12 @@ def fly(drones: list[Drone], cfg: Config, duration_s: float):
                 loop.feed(d.name, decode(gpi(1000 * t + 5000, *s.pos_m, vel_enu=tuple(s.vel_mps))),
                                 t + 0.05)
             if n % 12 == 0 and current is not None:
-                mode = COPTER_GUIDED if current.stop else COPTER_AUTO
+                mode = COPTER_GUIDED if current.stop and not current.auto else COPTER_AUTO
                 if n % 48 == 0:
                     loop.feed(d.name, decode(heartbeat_mode(mode)), t + 0.05)
+                if current.seq is not None:
+                    loop.feed(d.name, decode(mission_current(current.seq, current.total)),
+                              t + 0.05)
                 loop.feed(d.name, decode(position_target(*current.target)), t + 0.05)
         times.append(t)
         if n % scan_every == 0 and n:

@@ -1,7 +1,8 @@
 """A real ArduCopter's own fence, read by the daemon's link on a second port: a ground
 station on SERIAL0 uploads a fence (an inclusion polygon and an exclusion circle); the
 daemon (`fence = true`) on SERIAL1 reads it, read-only, and its scan places the zones of
-that drone. Skipped, saying how to get it, where no ArduCopter SITL is found."""
+that drone; and the mission the ground station uploaded (`mission = true`), with its
+WPNAV_* parameters. Skipped, saying how to get it, where no ArduCopter SITL is found."""
 
 import math
 import queue
@@ -15,7 +16,8 @@ from daemon.mav.dialect import mavlink, mavutil
 from daemon.mav.links import Link
 from daemon.scan import ScanLoop
 from daemon.site.files import CIRCLE_EXCLUSION, POLYGON_INCLUSION
-from daemon.tracking.observations import FenceReport
+from daemon.tracking.intent import plan_stops
+from daemon.tracking.observations import FenceReport, PlanReport
 from sitl_scenarios.ardupilot import Autopilot, Home, free_instances
 from tests.sitl_helpers import ARDUCOPTER, needs_sitl
 
@@ -35,9 +37,18 @@ def fence_items():
     return items + [(CIRCLE_EXCLUSION, 6.0, *_at(20, 0))]
 
 
-def upload(gcs, items, timeout_s=20.0):
-    """The ground station's fence upload (mission protocol, mission_type FENCE)."""
-    gcs.mav.mission_count_send(1, 1, len(items), mavlink.MAV_MISSION_TYPE_FENCE)
+def mission_items():
+    """A ground station's mission: home, take-off to 5 m, a waypoint, one held 5 s, the last."""
+    return [(16, 0.0, *_at(0, 0), 0.0), (22, 0.0, 0.0, 0.0, 5.0), (16, 0.0, *_at(10, 0), 5.0),
+            (16, 5.0, *_at(10, 10), 5.0), (16, 0.0, *_at(0, 10), 5.0)]
+
+
+def upload(gcs, items, timeout_s=20.0, mission_type=mavlink.MAV_MISSION_TYPE_FENCE):
+    """The ground station's upload (mission protocol): fence items (command, param1, lat,
+    lon), or with mission_type MISSION items (command, param1, lat, lon, height m)."""
+    frame = (mavlink.MAV_FRAME_GLOBAL if mission_type == mavlink.MAV_MISSION_TYPE_FENCE
+             else mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT)
+    gcs.mav.mission_count_send(1, 1, len(items), mission_type)
     end = time.monotonic() + timeout_s
     while time.monotonic() < end:
         msg = gcs.recv_match(type=["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"],
@@ -47,11 +58,11 @@ def upload(gcs, items, timeout_s=20.0):
         if msg.get_type() == "MISSION_ACK":
             assert msg.type == mavlink.MAV_MISSION_ACCEPTED, msg
             return
-        command, p1, lat, lon = items[msg.seq]
-        gcs.mav.mission_item_int_send(1, 1, msg.seq, mavlink.MAV_FRAME_GLOBAL, command, 0, 1,
-                                      p1, 0, 0, 0, round(lat * 1e7), round(lon * 1e7), 0,
-                                      mavlink.MAV_MISSION_TYPE_FENCE)
-    raise AssertionError("the fence upload did not finish")
+        command, p1, lat, lon, *z = items[msg.seq]
+        gcs.mav.mission_item_int_send(1, 1, msg.seq, frame, command, 0, 1, p1, 0, 0, 0,
+                                      round(lat * 1e7), round(lon * 1e7), z[0] if z else 0,
+                                      mission_type)
+    raise AssertionError("the upload did not finish")
 
 
 def test_the_daemon_reads_a_real_autopilots_fence_read_only(tmp_path):
@@ -62,24 +73,34 @@ def test_the_daemon_reads_a_real_autopilots_fence_read_only(tmp_path):
                                          source_system=255, source_component=190)
         assert gcs.wait_heartbeat(timeout=30) is not None
         upload(gcs, fence_items())
+        upload(gcs, mission_items(), mission_type=mavlink.MAV_MISSION_TYPE_MISSION)
         for name, value in (("FENCE_ACTION", 0), ("FENCE_ENABLE", 1)):  # report only, on
             gcs.mav.param_set_send(1, 1, name.encode(), value, mavlink.MAV_PARAM_TYPE_INT8)
             assert gcs.recv_match(type="PARAM_VALUE", blocking=True, timeout=5) is not None
         inbox: queue.Queue = queue.Queue()
         drone = DroneConfig(name="alpha", url=f"tcp:127.0.0.1:{autopilot.serial1_port}",
-                            fence=True)
+                            fence=True, mission=True)
         link = Link(drone, inbox, time.monotonic)
         link.start()
-        report = None
+        report = mission = None
         end = time.monotonic() + 40
-        while report is None and time.monotonic() < end:
+        while (report is None or mission is None) and time.monotonic() < end:
             try:
                 name, obs, _ = inbox.get(timeout=1)
             except queue.Empty:
                 continue
             if isinstance(obs, FenceReport):
                 report = obs
+            if isinstance(obs, PlanReport):
+                mission = obs
         assert report is not None, f"no fence read; link counts {dict(link.counts)}"
+        # The mission too (mission = true), at the same time, and its WPNAV_* parameters:
+        # the held waypoint (seq 3) and the last (seq 4) are its stops.
+        assert mission is not None and mission.reason is None, mission
+        assert [item[1] for item in mission.items] == [16, 22, 16, 16, 16]
+        assert mission.items[3][3] == 5.0 and plan_stops(mission.items) == {3, 4}
+        assert dict(mission.params)["WPNAV_SPEED"] > 0
+        assert link.counts["mission_reads"] == 1
         assert report.reason is None, report.reason
         commands = [item[0] for item in report.tables]
         assert commands == [POLYGON_INCLUSION] * 4 + [CIRCLE_EXCLUSION]

@@ -8,6 +8,8 @@ a position target with no position in it, decodes to None.
 
 from __future__ import annotations
 
+import math
+
 from daemon.mav.dialect import mavlink
 from daemon.mav.source import is_vehicle
 from daemon.mav.units import (
@@ -19,6 +21,8 @@ from daemon.mav.units import (
 from daemon.tracking.observations import MissionProgress, ModeReport, NavTarget, PositionTarget
 
 POSITION_IGNORED = 0b111  # POSITION_TARGET type_mask bits: x, y, z ignored
+VELOCITY_IGNORED = 0b111000  # ... vx, vy, vz ignored
+MOVING_MPS = 0.2  # a target whose velocity is set and faster than this moves
 
 
 def mode_report(msg) -> ModeReport:
@@ -31,11 +35,18 @@ def mission_progress(msg) -> MissionProgress:
 
 
 def position_target(msg) -> PositionTarget | None:
-    """lat/lon 1e-7 deg to deg; None for a velocity or acceleration target."""
+    """lat/lon 1e-7 deg to deg; None for a velocity or acceleration target; moving: its
+    velocity is set too, and not zero (a trajectory followed, not a place to stop)."""
     if msg.type_mask & POSITION_IGNORED:
         return None
     return PositionTarget(msg.lat_int * 1e-7, msg.lon_int * 1e-7, float(msg.alt),
-                          int(msg.coordinate_frame))
+                          int(msg.coordinate_frame),
+                          _moving(msg.type_mask, msg.vx, msg.vy, msg.vz))
+
+
+def _moving(type_mask: int, vx: float, vy: float, vz: float) -> bool:
+    speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+    return not type_mask & VELOCITY_IGNORED and math.isfinite(speed) and speed > MOVING_MPS
 
 
 def nav_target(msg) -> NavTarget:
@@ -76,9 +87,11 @@ def mission_progresses(fields) -> list[MissionProgress]:
 
 def position_targets(fields) -> list[PositionTarget | None]:
     return [None if mask & POSITION_IGNORED else
-            PositionTarget(lat * 1e-7, lon * 1e-7, float(alt), int(frame))
-            for mask, lat, lon, alt, frame in _rows(
-                fields, ("type_mask", "lat_int", "lon_int", "alt", "coordinate_frame"))]
+            PositionTarget(lat * 1e-7, lon * 1e-7, float(alt), int(frame),
+                           _moving(int(mask), float(vx), float(vy), float(vz)))
+            for mask, lat, lon, alt, frame, vx, vy, vz in _rows(
+                fields, ("type_mask", "lat_int", "lon_int", "alt", "coordinate_frame", "vx",
+                         "vy", "vz"))]
 
 
 def nav_targets(fields) -> list[NavTarget]:

@@ -28,12 +28,12 @@ from collections import Counter
 from dataclasses import dataclass
 
 from daemon.config import DroneConfig
-from daemon.mav import fence
+from daemon.mav import fence, plan
 from daemon.mav.decode import decode
 from daemon.mav.dialect import mavlink, mavutil
 from daemon.mav.signing import signing_timestamp, verify_signature_first
 from daemon.mav.source import SourceFilter
-from daemon.tracking.observations import FenceReport
+from daemon.tracking.observations import FenceReport, PlanReport
 
 log = logging.getLogger("uav_stca.links")
 
@@ -43,6 +43,7 @@ INTENT_MESSAGE_IDS = (mavlink.MAVLINK_MSG_ID_MISSION_CURRENT,  # daemon.tracking
                       mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT)
 BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
 OUTBOX_SIZE = 256
+MISSION_REREAD_S = 2.0  # a mission read again for a MISSION_CURRENT past it: not sooner
 READ_TIMEOUT_S = 0.2
 UDP_SCHEMES = ("udpin:", "udpout:", "udp:", "udpbcast:")
 URL_SCHEMES = UDP_SCHEMES + ("tcp:", "tcpin:")
@@ -118,11 +119,15 @@ class Link:
         ]
         self._rate_requested: set[str] = set()
         self._daemon_sysid = daemon_sysid
-        # Drones whose own fence is read (daemon.mav.fence): the read under way, if any,
-        # and when to read again.
-        self._fence_drones = {d.name: d.fence_poll_s for d in self.drones if d.fence}
-        self._fence_reads: dict[str, fence.FenceRead | None] = {}
-        self._fence_next_s: dict[str, float] = {}
+        # What is read of each drone's autopilot (daemon.mav.fence, daemon.mav.plan): per
+        # kind, the drones and how often, the read under way, if any, and when to read
+        # again; of the mission, how many items the last read had.
+        self._read_drones = {
+            "fence": {d.name: d.fence_poll_s for d in self.drones if d.fence},
+            "mission": {d.name: d.mission_poll_s for d in self.drones if d.mission}}
+        self._reads: dict[str, dict] = {"fence": {}, "mission": {}}
+        self._read_next_s: dict[str, dict[str, float]] = {"fence": {}, "mission": {}}
+        self._mission_read: dict[str, tuple[tuple[int, ...], float]] = {}  # seqs, when
 
     @property
     def source(self) -> SourceFilter:
@@ -261,8 +266,11 @@ class Link:
         if (kind == "HEARTBEAT" and self.position_rate_hz[name] > 0
                 and name not in self._rate_requested):
             self._request_rates(name)
-        if name in self._fence_drones:
-            self._fence_step(name, msg, kind, arrival)
+        for what, drones in self._read_drones.items():
+            if name in drones:
+                if what == "mission" and kind == "MISSION_CURRENT":
+                    self._mission_moved(name, msg)
+                self._read_step(what, name, msg, kind, arrival)
         obs = decode(msg)
         if obs is None:
             return  # nothing the tracker reads
@@ -304,20 +312,22 @@ class Link:
                 source.sysid, source.compid, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
                 msgid, 1e6 / rate_hz, 0, 0, 0, 0, 0), name)
 
-    def _fence_step(self, name: str, msg, kind: str, arrival: float):
-        """Advance the reading of this drone's own fence (daemon.mav.fence): start one at
-        lock and every fence_poll_s, feed it the autopilot's answers to the daemon, send
-        its requests as the daemon; a finished read goes to the inbox as a FenceReport."""
-        read = self._fence_reads.get(name)
+    def _read_step(self, what: str, name: str, msg, kind: str, arrival: float):
+        """Advance the reading of this drone's own fence or mission: start one at lock and
+        every poll period, feed it the autopilot's answers to the daemon, send its requests
+        as the daemon; a finished read goes to the inbox (FenceReport, PlanReport)."""
+        read = self._reads[what].get(name)
         if read is None:
-            if arrival < self._fence_next_s.get(name, 0.0) or not self.sources[name].locked:
+            if (arrival < self._read_next_s[what].get(name, 0.0)
+                    or not self.sources[name].locked):
                 return
             if msg.get_msgbuf()[:1] == b"\xfe":
-                self._fence_done(name, None, "MAVLink 1 link: reading a fence needs "
-                                 "MAVLink 2 (the mission protocol's mission_type)", arrival)
+                self._read_done(what, name, None, f"MAVLink 1 link: reading a {what} needs "
+                                "MAVLink 2 (the mission protocol's mission_type)", arrival)
                 return
             source = self.sources[name]
-            read = self._fence_reads[name] = fence.FenceRead(source.sysid, source.compid)
+            make = fence.FenceRead if what == "fence" else plan.PlanRead
+            read = self._reads[what][name] = make(source.sysid, source.compid)
             replies = read.start(arrival)
         else:
             replies = []
@@ -328,21 +338,35 @@ class Link:
         for reply in replies:
             self.send(reply, name, as_daemon=True)
         if read.done or read.failed:
-            self._fence_done(name, read, read.reason if read.failed else None, arrival)
+            self._read_done(what, name, read, read.reason if read.failed else None, arrival)
 
-    def _fence_done(self, name: str, read, reason: str | None, arrival: float):
-        self._fence_reads[name] = None
-        self._fence_next_s[name] = arrival + self._fence_drones[name]
-        if reason is None and read is not None and not read.enabled:
+    def _mission_moved(self, name: str, msg):
+        """MISSION_CURRENT: read the mission again soon (MISSION_REREAD_S after the last
+        read, not in a loop) when it points at an item the last read did not have: the
+        plan changed (ArduCopter announces no change of plan)."""
+        read = self._mission_read.get(name)
+        if read is None or self._reads["mission"].get(name) is not None:
+            return
+        seqs, done_s = read
+        if msg.seq not in seqs:
+            next_s = self._read_next_s["mission"]
+            next_s[name] = min(next_s.get(name, 0.0), done_s + MISSION_REREAD_S)
+
+    def _read_done(self, what: str, name: str, read, reason: str | None, arrival: float):
+        self._reads[what][name] = None
+        self._read_next_s[what][name] = arrival + self._read_drones[what][name]
+        if what == "fence" and reason is None and read is not None and not read.enabled:
             reason = "FENCE_ENABLE is 0: the autopilot's fence is off"
-        self.counts["fence_reads" if reason is None else "fence_unreadable"] += 1
+        self.counts[f"{what}_reads" if reason is None else f"{what}_unreadable"] += 1
+        items = tuple(read.items) if read is not None and reason is None else ()
         if reason is None:
-            log.info("%s: %s's fence read: %d items", self.name, name, len(read.items))
+            log.info("%s: %s's %s read: %d items", self.name, name, what, len(items))
         else:
-            log.warning("%s: %s's fence not used: %s", self.name, name, reason)
-        report = FenceReport(tuple(read.items) if read is not None and reason is None else (),
-                             tuple(sorted(read.params.items())) if read is not None else (),
-                             reason)
+            log.warning("%s: %s's %s not used: %s", self.name, name, what, reason)
+        if what == "mission":
+            self._mission_read[name] = (tuple(item[0] for item in items), arrival)
+        params = tuple(sorted(read.params.items())) if read is not None else ()
+        report = (FenceReport if what == "fence" else PlanReport)(items, params, reason)
         try:
             self.inbox.put_nowait((name, report, arrival))
         except queue.Full:

@@ -46,6 +46,7 @@ SLOW_MPS = 0.5  # slower than this a drone has no course of its own
 TURN_ACCEL_MPS2 = 2.5  # how hard a drone turns towards a new target (ArduCopter's WPNAV_ACCEL)
 STOP_HEADING_DEG = 30.0
 STOP_MARGIN = 1.5
+SPEED_OVER_PLAN = 1.2  # faster than the mission's speed by this: not flying the plan
 ARRIVE_M = 1.0
 FLY_TO_HEADING_DEG = 120.0
 FLY_TO_MIN_S = 1.5  # a waypoint closer than this flight time (or FLY_TO_MIN_M) says little
@@ -139,6 +140,7 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     bearing = math.atan2(ty - y, tx - x)
     off = abs(_angle(bearing, k.course)) if k.speed >= SLOW_MPS else 0.0
     _speed_up_only_to(k, dist)
+    _speed_up_capped(k, claim.max_speed_mps)
     if claim.stop:
         # Position control and GPS put a stopping drone within ARRIVE_M of its target.
         need = k.speed * k.speed / (2 * (dist + ARRIVE_M))
@@ -174,6 +176,18 @@ def _speed_up_only_to(k: _Kinematic, dist: float):
     (lasts, a), *_ = k.along
     if a > 0 and k.speed * lasts + a * lasts * lasts / 2 > dist:
         k.along = [(FOREVER, 0.0)]
+
+
+def _speed_up_capped(k: _Kinematic, max_speed_mps: float | None):
+    """A drone speeding up in AUTO goes no faster than its mission's speed (the last
+    DO_CHANGE_SPEED, else WPNAV_SPEED): the speed-up ends there. Not applied to a drone
+    already faster than that by SPEED_OVER_PLAN: it is not flying as the plan says."""
+    if max_speed_mps is None or k.speed > max_speed_mps * SPEED_OVER_PLAN:
+        return
+    (lasts, a), *_ = k.along
+    if a > 0 and k.speed + a * lasts > max_speed_mps:
+        until = max(max_speed_mps - k.speed, 0.0) / a
+        k.along = [(until, a), (FOREVER, 0.0)] if until > 0 else [(FOREVER, 0.0)]
 
 
 def _stop_profile(speed: float, along: list, dist: float, brake: float) -> list:

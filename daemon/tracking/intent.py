@@ -10,8 +10,11 @@ daemon.tracking.observations types):
 - MISSION_CURRENT: seq and total (on the last item, seq == total).
 
 A claim is a target and whether the drone stops there: in GUIDED it does (a guided
-position target is a stop), in AUTO at the mission's last item; an AUTO waypoint
-that is not the last may be flown through, so it only tells where the drone heads.
+position target is a stop, unless it carries a velocity too: a trajectory streamed by a
+companion or script, SET_POSITION_TARGET_*, followed and never a place to stop); in AUTO
+at the mission's last item and, where the mission was read (`[[drones]] mission = true`,
+daemon.mav.plan), at an item it holds at (a waypoint with a hold time, a loiter, a land);
+any other AUTO waypoint may be flown through, so it only tells where the drone heads.
 Any other mode, an autopilot other than ArduPilot's copter firmware, or a target
 older than MAX_AGE_S: no claim. daemon.model.motion_models decides whether a claim is plausible.
 
@@ -30,6 +33,12 @@ MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 COPTER_TYPES = {2, 3, 4, 13, 14, 15}  # quad, coaxial, helicopter, hexa, octo, tricopter
 COPTER_AUTO, COPTER_GUIDED = 3, 4
 COPTER_LAND = 9  # LAND: the operator's landing, where the drone is (custom_mode)
+# Mission commands (MAV_CMD): those that move the drone, and those it stops at.
+NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LAND = 16, 17, 18, 19, 21
+DO_CHANGE_SPEED = 178  # param1 speed type (0 air, 1 ground), param2 m/s
+NAV_COMMANDS = {NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LAND,
+                22, 82}  # ... and TAKEOFF, SPLINE_WAYPOINT
+STOP_COMMANDS = {NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LAND}
 MAX_AGE_S = 2.0  # ArduPilot sends these at 2-4 Hz: older than this, the claim is stale
 MAX_RANGE_M = 1000.0  # a target farther than this from the drone is not a target here
 FRAMES_MSL = {0, 5}  # MAV_FRAME_GLOBAL, GLOBAL_INT: alt above mean sea level
@@ -44,15 +53,22 @@ class Claim:
     target_m: tuple[float, float, float | None]
     stop: bool
     arrival_s: float
+    max_speed_mps: float | None = None  # AUTO with the mission read: the plan's speed
 
 
 class IntentState:
-    """The latest intent messages of one drone, combined into a Claim on demand."""
+    """The latest intent messages of one drone, combined into a Claim on demand; and, where
+    its mission was read (daemon.mav.plan), the items of it that the drone stops at."""
 
     def __init__(self):
         self.mode: int | None = None  # custom_mode of an ArduPilot copter, else None
         self.mission_last = False
+        self.mission_seq: int | None = None
+        self.plan_stops: frozenset[int] = frozenset()  # seqs of the read mission's stops
+        self.plan_speeds: tuple[tuple[int, float], ...] = ()  # (seq, m/s) of speed changes
+        self.wpnav_speed_mps: float | None = None  # WPNAV_SPEED, the mission's default
         self.target: tuple[tuple[float, float, float | None], float] | None = None
+        self.target_moving = False  # the target carries a velocity: a trajectory, no stop
         self.bearing: tuple[tuple[float, float, float | None], float] | None = None
 
     def on_heartbeat(self, autopilot: int, mav_type: int, custom_mode: int):
@@ -64,23 +80,60 @@ class IntentState:
 
     def on_mission_current(self, seq: int, total: int):
         self.mission_last = 0 < total < 0xFFFF and seq >= total
+        self.mission_seq = seq
 
-    def on_target(self, target_m, arrival_s: float):
-        """A position target in ENU (z None if its altitude frame is not usable)."""
+    def on_plan(self, items, params=()):
+        """The mission as read from the autopilot (PlanReport items and (name, value)
+        parameters; () when unread)."""
+        self.plan_stops = plan_stops(items)
+        self.plan_speeds = tuple((item[0], item[4]) for item in items
+                                 if item[1] == DO_CHANGE_SPEED and item[3] in (0.0, 1.0)
+                                 and math.isfinite(item[4]) and item[4] > 0)
+        wpnav = dict(params).get("WPNAV_SPEED")  # cm/s
+        self.wpnav_speed_mps = wpnav / 100.0 if wpnav and items else None
+
+    def planned_speed_mps(self) -> float | None:
+        """The horizontal speed the mission flies the current item at: the last speed
+        change before it, else WPNAV_SPEED; None without a read mission."""
+        if self.mission_seq is None:
+            return None
+        before = [v for seq, v in self.plan_speeds if seq <= self.mission_seq]
+        return before[-1] if before else self.wpnav_speed_mps
+
+    def on_target(self, target_m, arrival_s: float, moving: bool = False):
+        """A position target in ENU (z None if its altitude frame is not usable); moving:
+        it carries a velocity (a setpoint stream the drone follows), so it is no stop."""
         self.target = (target_m, arrival_s)
+        self.target_moving = moving
 
     def on_nav_controller(self, target_m, arrival_s: float):
-        """The waypoint NAV_CONTROLLER_OUTPUT points at, in ENU (z None)."""
-        self.bearing = (target_m, arrival_s)
+        """The waypoint NAV_CONTROLLER_OUTPUT points at, in ENU (z None); None: it points
+        at none (wp_dist 0)."""
+        self.bearing = None if target_m is None else (target_m, arrival_s)
 
     def claim(self, now_s: float) -> Claim | None:
         if self.mode not in (COPTER_AUTO, COPTER_GUIDED):
             return None
-        stop = self.mode == COPTER_GUIDED or self.mission_last
+        stop = (self.mode == COPTER_GUIDED or self.mission_last
+                or (self.mission_seq is not None and self.mission_seq in self.plan_stops))
+        speed = self.planned_speed_mps() if self.mode == COPTER_AUTO else None
         for found in (self.target, self.bearing):  # the 3D target first
             if found is not None and now_s - found[1] <= MAX_AGE_S:
-                return Claim(found[0], stop, found[1])
+                moving = found is self.target and self.target_moving
+                return Claim(found[0], stop and not moving, found[1], speed)
         return None
+
+
+def plan_stops(items) -> frozenset[int]:
+    """The seqs of a mission's items (PlanReport items: seq, command, frame, param1, ...)
+    where a copter stops: a waypoint with a hold time (param1 > 0 s), a loiter, a land,
+    and the last navigation item (after it, the mission ends). Item 0 is ArduPilot's home."""
+    nav = [item for item in items if item[0] > 0 and item[1] in NAV_COMMANDS]
+    stops = {item[0] for item in nav
+             if item[1] in STOP_COMMANDS or (item[1] == NAV_WAYPOINT and item[3] > 0)}
+    if nav:
+        stops.add(nav[-1][0])
+    return frozenset(stops)
 
 
 def target_from_bearing(pos_m, target_bearing_deg: float, wp_dist_m: float):

@@ -81,6 +81,7 @@ class PositionTarget(NamedTuple):
     lon_deg: float
     alt_m: float
     frame: int
+    moving: bool = False  # its velocity is set too: a trajectory followed (streamed setpoints)
 
 
 class NavTarget(NamedTuple):
@@ -91,8 +92,17 @@ class NavTarget(NamedTuple):
     distance_m: float
 
 
-INTENT_TYPES = (ModeReport, MissionProgress, PositionTarget, NavTarget)
 """What daemon.tracking.intent reads (a motion model with "+intent")."""
+
+
+class PlanReport(NamedTuple):
+    """A drone's mission as its autopilot gave it (daemon.mav.plan): items (seq, command,
+    frame, param1..4, lat deg, lon deg, z m) and its WPNAV_* parameters; or, when it
+    could not be read, why (reason; items empty)."""
+
+    items: tuple
+    params: tuple  # (name, value) pairs
+    reason: str | None
 
 
 class FenceReport(NamedTuple):
@@ -103,3 +113,6 @@ class FenceReport(NamedTuple):
     tables: tuple
     params: tuple  # (name, value) pairs
     reason: str | None
+
+
+INTENT_TYPES = (ModeReport, MissionProgress, PositionTarget, NavTarget, PlanReport)

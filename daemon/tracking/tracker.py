@@ -27,6 +27,7 @@ from daemon.tracking.observations import (
     MissionProgress,
     ModeReport,
     NavTarget,
+    PlanReport,
     Plot,
     PositionTarget,
 )
@@ -278,6 +279,9 @@ class Tracker:
         kind = type(obs)
         if kind is ModeReport:
             track.intent.on_heartbeat(obs.autopilot, obs.mav_type, obs.custom_mode)
+        elif kind is PlanReport:
+            read = obs.reason is None  # a failed read: no plan (its stops are not known)
+            track.intent.on_plan(obs.items if read else (), obs.params if read else ())
         elif kind is MissionProgress:
             track.intent.on_mission_current(obs.seq, obs.total)
         elif track.raw_pos_m is None or self.origin is None:
@@ -285,15 +289,21 @@ class Tracker:
         elif kind is NavTarget:
             if obs.distance_m > intent.MAX_RANGE_M:
                 return self._bad_intent(track)
+            if obs.distance_m <= 0:
+                # ArduCopter's wp_dist is 0 where no waypoint is flown (GUIDED following a
+                # stream of velocity or position+velocity setpoints): no target, not a stop
+                # where the drone is.
+                track.intent.on_nav_controller(None, arrival_s)
+                return None
             track.intent.on_nav_controller(
                 intent.target_from_bearing(track.raw_pos_m, obs.bearing_deg, obs.distance_m),
                 arrival_s)
         elif kind is PositionTarget:
-            target = (self._target_enu(track, *obs) if intent.plausible_target(obs)
-                      else None)
+            target = (self._target_enu(track, obs.lat_deg, obs.lon_deg, obs.alt_m, obs.frame)
+                      if intent.plausible_target(obs) else None)
             if target is None:
                 return self._bad_intent(track)
-            track.intent.on_target(target, arrival_s)
+            track.intent.on_target(target, arrival_s, obs.moving)
         return None
 
     def _target_enu(self, track: _Track, lat, lon, alt, frame):

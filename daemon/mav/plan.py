@@ -1,0 +1,51 @@
+"""Reading one autopilot's mission and the parameters that shape how it flies it, over
+MAVLink, read-only, as a ground station does.
+
+The mission protocol with mission_type MISSION (daemon.mav.mission_protocol, the client
+the fence read uses) and ArduCopter's WPNAV_* parameters (waypoint speed, acceleration,
+climb and descent speeds, cm/s and cm/s², and the waypoint radius, cm). Nothing is ever
+uploaded and no parameter is set. `PlanRead`'s `items` are (seq, command, frame, param1,
+param2, param3, param4, lat deg, lon deg, z m) as the autopilot holds them (item 0 is
+ArduPilot's home). A hostile or broken autopilot costs bounded memory and time: at most
+MAX_ITEMS items, DEADLINE_S for the whole read.
+"""
+
+from __future__ import annotations
+
+import math
+
+from daemon.mav.dialect import mavlink
+from daemon.mav.mission_protocol import MESSAGES, ItemsRead, position_problem
+
+MISSION = mavlink.MAV_MISSION_TYPE_MISSION
+PARAMS = ("WPNAV_SPEED", "WPNAV_ACCEL", "WPNAV_SPEED_UP", "WPNAV_SPEED_DN", "WPNAV_RADIUS")
+MAX_ITEMS = 1024  # more than a copter's mission storage holds
+DEADLINE_S = 30.0
+MAX_FRAME = 21  # MAV_FRAME values defined
+__all__ = ["MESSAGES", "MISSION", "PlanRead"]
+
+
+class PlanRead(ItemsRead):
+    """One read of the mission of the autopilot at (sysid, compid)."""
+
+    mission_type = MISSION
+    what = "mission"
+    wanted = PARAMS
+    params_label = "the WPNAV_* parameters"
+    params_needed = frozenset()  # an autopilot without them (not ArduCopter): the items only
+    max_items = MAX_ITEMS
+    deadline_s = DEADLINE_S
+
+    def _item(self, msg) -> tuple | str:
+        if not 0 <= msg.frame <= MAX_FRAME:
+            return f"frame {msg.frame} is not a MAV_FRAME"
+        problem = position_problem(msg)
+        if problem:
+            return problem
+        if not math.isfinite(msg.z) or abs(msg.z) > 20_000:
+            return f"z {msg.z} is not a height"
+        params = tuple(float(p) for p in (msg.param1, msg.param2, msg.param3, msg.param4))
+        if any(math.isinf(p) for p in params):  # NaN is allowed: "unchanged"
+            return f"params {params} are not numbers"
+        return (msg.seq, msg.command, msg.frame, *params, msg.x / 1e7, msg.y / 1e7,
+                float(msg.z))

@@ -1,0 +1,289 @@
+"""Reading an autopilot's mission (daemon.mav.plan), read-only, against a scripted
+autopilot: the whole mission and its WPNAV_* parameters; from a hostile one (endless
+counts, items out of order, silence, garbage), a read that ends, in bounded time and
+memory, with the reason; and what the plan tells the intent claims: a waypoint the drone
+holds at is a stop."""
+
+import math
+import random
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from daemon.mav import plan
+from daemon.mav.decode import decode
+from daemon.mav.dialect import mavlink
+from daemon.tracking import intent
+from daemon.tracking.observations import PlanReport
+from tests.mavlink_fixtures import COPTER_AUTO, heartbeat_mode, mission_current, position_target
+from tests.test_fence import _wire
+from tests.test_intent import claim, tracker
+
+WAYPOINT, TAKEOFF, CHANGE_SPEED, LOITER_TIME = 16, 22, 178, 19
+# ArduPilot's: home, take-off, a speed change, waypoints (the second held 5 s), a loiter.
+MISSION = [(WAYPOINT, 0.0, -35.3632, 149.1652, 0.0), (TAKEOFF, 0.0, 0.0, 0.0, 5.0),
+           (CHANGE_SPEED, 1.0, 0.0, 0.0, 0.0), (WAYPOINT, 0.0, -35.3630, 149.1652, 5.0),
+           (WAYPOINT, 5.0, -35.3630, 149.1656, 5.0), (WAYPOINT, 0.0, -35.3634, 149.1656, 5.0),
+           (LOITER_TIME, 10.0, -35.3634, 149.1652, 5.0), (WAYPOINT, 0.0, -35.3632, 149.1652,
+                                                          5.0)]
+PARAMS = {"WPNAV_SPEED": 500.0, "WPNAV_ACCEL": 250.0, "WPNAV_SPEED_UP": 250.0,
+          "WPNAV_SPEED_DN": 150.0, "WPNAV_RADIUS": 200.0}
+
+
+class Autopilot:
+    """Answers as ArduPilot does; `mischief` bends one kind of answer."""
+
+    def __init__(self, items, params, mischief=None):
+        self.items, self.params, self.mischief = items, params, mischief
+        self.rng = random.Random(3)
+        self.sent = []
+
+    def answer(self, msg):
+        kind = msg.get_type()
+        self.sent.append(kind)
+        m = self.mischief
+        if m == "silence":
+            return []
+        if kind == "MISSION_REQUEST_LIST":
+            count = 65535 if m == "endless" else len(self.items)
+            return [mavlink.MAVLink_mission_count_message(250, 196, count, plan.MISSION)]
+        if kind == "MISSION_REQUEST_INT":
+            seq = msg.seq
+            if m == "out_of_order" and self.rng.random() < 0.5:
+                seq = (seq + 1) % len(self.items)
+            if m == "denied":
+                return [mavlink.MAVLink_mission_ack_message(
+                    250, 196, mavlink.MAV_MISSION_DENIED, plan.MISSION)]
+            command, p1, lat, lon, z = self.items[seq]
+            if m == "garbage":
+                lat = 123.0  # no latitude
+            return [mavlink.MAVLink_mission_item_int_message(
+                250, 196, seq, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, command, 0, 1, p1, 0, 0,
+                0, round(lat * 1e7), round(lon * 1e7), z, plan.MISSION)]
+        if kind == "PARAM_REQUEST_READ":
+            name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
+            name = name.rstrip("\x00")
+            if name in self.params:
+                return [mavlink.MAVLink_param_value_message(
+                    name.encode(), self.params[name], mavlink.MAV_PARAM_TYPE_REAL32,
+                    len(self.params), 0)]
+        return []
+
+
+def run(autopilot, step_s=0.1, limit_s=60.0):
+    """The read driven to its end: (the read, seconds taken, messages the reader sent)."""
+    read = plan.PlanRead(1, 1)
+    now = 0.0
+    pending = list(read.start(now))
+    while not (read.done or read.failed) and now < limit_s:
+        replies = []
+        for msg in pending:
+            replies += autopilot.answer(_wire(msg))
+        pending = []
+        for reply in replies:
+            pending += read.on_message(_wire(reply), now)
+        now += step_s
+        pending += read.tick(now)
+    return read, now, len(autopilot.sent)
+
+
+def test_the_whole_mission_and_its_parameters_are_read():
+    read, _, _ = run(Autopilot(MISSION, PARAMS))
+    assert read.done, read.reason
+    assert [item[0] for item in read.items] == list(range(len(MISSION)))
+    assert [item[1] for item in read.items] == [m[0] for m in MISSION]
+    held = read.items[4]
+    assert held[3] == 5.0 and held[7:9] == pytest.approx((-35.3630, 149.1656))
+    assert held[9] == 5.0
+    assert read.params == PARAMS
+
+
+def test_the_reader_only_asks():
+    autopilot = Autopilot(MISSION, PARAMS)
+    run(autopilot)
+    assert set(autopilot.sent) <= {"MISSION_REQUEST_LIST", "MISSION_REQUEST_INT",
+                                   "MISSION_ACK", "PARAM_REQUEST_READ"}
+
+
+def test_an_autopilot_without_the_wpnav_parameters_gives_the_mission_alone():
+    read, seconds, _ = run(Autopilot(MISSION, {}))
+    assert read.done and len(read.items) == len(MISSION) and read.params == {}
+    assert seconds < plan.DEADLINE_S
+
+
+@pytest.mark.parametrize("mischief,needle", [
+    ("endless", "MISSION_COUNT 65535: more than 1024 mission items"),
+    ("silence", "no answer for MISSION_COUNT after 3 requests"),
+    ("garbage", "mission item 0: (123.0, 149.1652) is not a position"),
+    ("denied", "the autopilot refused the read (MISSION_ACK type"),
+])
+def test_a_hostile_autopilot_ends_the_read_with_the_reason(mischief, needle):
+    read, seconds, sent = run(Autopilot(MISSION, PARAMS, mischief))
+    assert read.failed and needle in read.reason
+    assert seconds <= plan.DEADLINE_S + 1 and sent < 50
+
+
+def test_items_out_of_order_are_asked_for_again():
+    read, _, _ = run(Autopilot(MISSION, PARAMS, "out_of_order"))
+    assert read.done, read.reason
+    assert [item[0] for item in read.items] == list(range(len(MISSION)))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ACK",
+                                           "PARAM_VALUE"]),
+                          st.integers(0, 70000), st.integers(0, 70000),
+                          st.floats(allow_nan=True, allow_infinity=True, width=32),
+                          st.integers(-2**31, 2**31 - 1)), max_size=400))
+def test_any_stream_of_answers_costs_bounded_memory_and_ends(answers):
+    read = plan.PlanRead(1, 1)
+    read.start(0.0)
+    for k, (kind, a, b, f, x) in enumerate(answers):
+        now = k * 0.05
+        if kind == "MISSION_COUNT":
+            msg = mavlink.MAVLink_mission_count_message(250, 196, a % 65536, b % 3)
+        elif kind == "MISSION_ITEM_INT":
+            msg = mavlink.MAVLink_mission_item_int_message(
+                250, 196, a % 65536, b % 30, b % 65536, 0, 1, f, f, 0, 0, x, x, f, b % 3)
+        elif kind == "MISSION_ACK":
+            msg = mavlink.MAVLink_mission_ack_message(250, 196, a % 256, b % 3)
+        else:
+            msg = mavlink.MAVLink_param_value_message(b"WPNAV_SPEED", f, 9, 5, 0)
+        read.on_message(_wire(msg), now)
+        read.tick(now)
+        assert len(read.items) <= plan.MAX_ITEMS
+    read.tick(plan.DEADLINE_S + 1)
+    assert read.done or read.failed
+
+
+def _items():
+    read, _, _ = run(Autopilot(MISSION, PARAMS))
+    return tuple(read.items)
+
+
+def test_the_plan_stops_at_held_waypoints_loiters_and_its_last_item():
+    assert intent.plan_stops(_items()) == {4, 6, 7}
+    assert intent.plan_stops(()) == frozenset()
+
+
+def test_a_held_waypoint_in_the_middle_of_the_mission_is_a_stop_once_the_mission_is_read():
+    """In AUTO at item 4 (a waypoint held 5 s, not the last): without the mission read it
+    may be flown through; with it, the drone is claimed to stop there."""
+    tr = tracker()
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_AUTO)), 1.0)
+    tr.add_intent("a", decode(mission_current(4, 7)), 1.0)
+    tr.add_intent("a", decode(position_target(20.0, 0.0, 6.0)), 1.2)
+    assert not claim(tr).stop
+    tr.add_intent("a", PlanReport(_items(), tuple(PARAMS.items()), None), 1.3)
+    assert claim(tr).stop
+    tr.add_intent("a", decode(mission_current(5, 7)), 1.4)  # on to the next leg
+    assert not claim(tr).stop
+    # A mission that could not be read tells nothing.
+    tr.add_intent("a", decode(mission_current(4, 7)), 1.45)
+    tr.add_intent("a", PlanReport((), (), "no answer for MISSION_COUNT"), 1.45)
+    assert not claim(tr).stop
+
+
+def test_nan_params_are_unchanged_not_garbage():
+    items = [(WAYPOINT, math.nan, -35.3632, 149.1652, 5.0)]
+    read, _, _ = run(Autopilot(items, PARAMS))
+    assert read.done and math.isnan(read.items[0][3])
+
+
+def test_the_planned_speed_is_the_last_speed_change_before_the_item_else_wpnav_speed():
+    state = intent.IntentState()
+    items = _items()  # a speed change to 0.0 m/s type 1 at seq 2 is no speed: left out
+    with_change = items[:3] + ((3, CHANGE_SPEED, 3, 1.0, 4.0, -1.0, 0.0, 0.0, 0.0, 0.0),) \
+        + items[4:]
+    state.on_plan(with_change, tuple(PARAMS.items()))
+    state.on_mission_current(2, 7)
+    assert state.planned_speed_mps() == 5.0  # WPNAV_SPEED 500 cm/s, before the change
+    state.on_mission_current(5, 7)
+    assert state.planned_speed_mps() == 4.0
+    state.on_plan((), ())
+    assert state.planned_speed_mps() is None
+
+
+def _path_speeds(max_speed_mps):
+    """A drone at 3 m/s, speeding up at 2 m/s² towards a waypoint 80 m east in AUTO: its
+    predicted speeds over 10 s (the manoeuvre+intent model)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+    from daemon.model.kinematics import Motion
+
+    speeding = Motion((2.0, 0.0, 0.0), (0.1, 0.1, 0.1), 1.0, 0.0, (3.0, 0.0, 0.0))
+    claim_ = intent.Claim((80.0, 0.0, 5.0), False, 0.0, max_speed_mps)
+    d = SimpleNamespace(pos_m=(0.0, 0.0, 5.0), vel_mps=(3.0, 0.0, 0.0), motion=speeding,
+                        claim=claim_)
+    p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+    assert used == [True]
+    east = paths.knots(p, np.linspace(0.0, 10.0, 101))[0, :, 0]
+    return np.diff(east) / 0.1
+
+
+def test_a_speed_up_in_auto_is_capped_at_the_missions_speed():
+    assert _path_speeds(None).max() > 8.0  # carried on for manoeuvre_s: 3 + 2 x 3 m/s
+    assert _path_speeds(5.0).max() <= 5.0 + 1e-6
+    assert _path_speeds(5.0).max() > 4.9  # ... up to it
+    assert _path_speeds(2.0).max() > 8.0  # already faster than the plan: not flying it
+
+
+def test_a_drone_holding_at_a_mid_mission_waypoint_short_of_another_is_not_warned_for():
+    """b flies its mission in AUTO at hovering a from 45 m west; item 4, a waypoint held
+    5 s 9 m short of a (not the mission's last), stops it. Without its mission read, that
+    waypoint may be flown through, and the default model warns; with it, b is known to
+    stop there: no warning. Constant velocity warns either way."""
+    from tests.flown import Drone, Leg, closest, config, fly
+
+    def drones(plan_read):
+        report = PlanReport(_items(), tuple(PARAMS.items()), None) if plan_read else None
+        return [Drone("a", (0.0, 0.0, 6.0)),
+                Drone("b", (-45.0, 0.0, 6.0), [Leg((-9.0, 0.0, 6.0), 5.0, True, seq=4,
+                                                   total=7, auto=True)],
+                      start_s=2.0, plan=report)]
+
+    unread, _, track, times = fly(drones(False), config("manoeuvre+intent"), 30.0)
+    read, caution, _, _ = fly(drones(True), config("manoeuvre+intent"), 30.0)
+    cv, _, _, _ = fly(drones(True), config("constant-velocity"), 30.0)
+    assert closest(track, times, "a", "b")[1] > 1.5  # it did stop outside the volume
+    assert unread is not None and cv is not None
+    assert read is None
+
+
+def test_a_streamed_setpoint_that_carries_a_velocity_is_never_a_stop():
+    """GUIDED, a position target with its velocity set (an orbit or follow script streaming
+    SET_POSITION_TARGET_GLOBAL_INT): a trajectory the drone follows, not a place it stops
+    at; the same target without a velocity (ArduCopter's own, 0xFDF8) is a stop."""
+    from tests.mavlink_fixtures import COPTER_GUIDED
+
+    tr = tracker()
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
+    tr.add_intent("a", decode(position_target(20.0, 0.0, 6.0)), 1.2)
+    assert claim(tr).stop
+    moving = position_target(20.0, 0.0, 6.0, type_mask=0xFC00 | 0b111000000)  # pos + vel
+    moving.vx, moving.vy = 3.0, -1.0
+    tr.add_intent("a", decode(moving), 1.3)
+    c = claim(tr)
+    assert c is not None and not c.stop
+    still = position_target(20.0, 0.0, 6.0, type_mask=0xFC00 | 0b111000000)  # vel set, zero
+    tr.add_intent("a", decode(still), 1.4)
+    assert claim(tr).stop
+
+
+def test_a_nav_controller_output_with_no_waypoint_distance_is_no_stop_where_the_drone_is():
+    """Measured on ArduCopter 4.5 SITL: while a script streams position+velocity setpoints
+    in GUIDED, the autopilot sends no POSITION_TARGET_GLOBAL_INT and NAV_CONTROLLER_OUTPUT
+    says wp_dist 0. That was read as a GUIDED stop right where the drone is (a plausible
+    one at 2 m/s), bending its path to a halt while it flew on; now it claims nothing."""
+    from tests.mavlink_fixtures import COPTER_GUIDED, nav_controller
+
+    tr = tracker()
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
+    tr.add_intent("a", decode(nav_controller(90.0, 20)), 1.1)
+    assert claim(tr) is not None and claim(tr).stop  # a guided waypoint 20 m east
+    tr.add_intent("a", decode(nav_controller(90.0, 0)), 1.2)
+    assert claim(tr) is None
