@@ -16,7 +16,7 @@ from sitl_scenarios.ardupilot import NoSitl, find_arducopter, find_router
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
-PARALLEL = 3  # flights at once: 6 autopilots and 3 runners fit on 2 cores
+PARALLEL = 4  # flights at once: at most 8 autopilots and 4 runners on 2 cores (CI time)
 
 
 def _found(find) -> tuple[str | None, str | None]:

@@ -1,9 +1,11 @@
-"""Site zones flown on a real ArduCopter SITL, with the live daemon on SERIAL1: one flight
-of legs, each an encounter with a zone, the last one out of the autopilot's own fence
+"""Site zones flown on a real ArduCopter SITL in GUIDED, with the live daemon on SERIAL1:
+a climb through the hangar's ceiling (keep-in), then out of the autopilot's own fence
 (uploaded by the ground station, FENCE_ACTION report only, read by the daemon with
-`fence = true`). Every entry is warned before it happens (the fence at least 5 s before
-ArduPilot's FENCE_STATUS reports the breach) and the safe pass is quiet, judged against
-the positions the ground station received. Skipped, saying how to get it, where no
+`fence = true`). Each exit is warned before it happens (the fence at least 5 s before
+ArduPilot's FENCE_STATUS reports the breach), judged against the positions the ground
+station received; the take-off at home is not below the safe height. (The zone scenarios
+flown in AUTO, tests/test_sitl.py, fly the restricted area, the safe height away from home
+and the safe passes.) Skipped, saying how to get it, where no
 ArduCopter SITL is found."""
 
 import time
@@ -32,15 +34,14 @@ ZONES = [
      "size_m": [150.0, 100.0, 25.0], "margin_m": 1.0},  # an airliner's hangar: 25 m high
 ]
 # (what the leg is, velocity east, north, up m/s, how long s)
+# The restricted paint bay, the pass alongside the fuselage and the descent below the safe
+# height are flown in AUTO by the zones_crossing scenario (tests/test_sitl.py): here, in
+# GUIDED, what it does not fly.
 LEGS = [
-    ("alongside the fuselage, 10 m clear, westwards", (-4.0, 0.0, 0.0), 8.0),
-    ("back east, into the paint bay", (5.0, 0.0, 0.0), 15.0),
-    ("out of it northwards, and hover", (0.0, 5.0, 0.0), 4.0),
-    ("down, below the safe height away from home", (0.0, 0.0, -1.0), 5.0),
     ("a climb through the ceiling", (0.0, 0.0, 2.5), 12.0),
     ("east, out of the autopilot's own fence", (5.0, 0.0, 0.0), 16.0),
 ]
-FENCE_M = [(-60, -40), (100, -40), (100, 60), (-60, 60)]  # the autopilot's inclusion fence
+FENCE_M = [(-60, -40), (60, -40), (60, 60), (-60, 60)]  # the autopilot's inclusion fence
 
 
 def test_zone_encounters_flown_on_real_sitl_are_warned_before_entry(tmp_path):  # noqa: C901
@@ -90,9 +91,7 @@ def test_zone_encounters_flown_on_real_sitl_are_warned_before_entry(tmp_path):  
         assert [e for e in takeoff_events if e.event == "alert" and e.zone_kind == "low"] == []
         t = np.array([f[0] for f in flown])
         pos = np.array([f[1] for f in flown])
-        for name, kind, leg in (("paint bay", "restricted", LEGS[1][0]),
-                                ("safe height", "low", LEGS[3][0]),
-                                ("hangar", "keep-in", LEGS[4][0])):
+        for name, kind, leg in (("hangar", "keep-in", LEGS[0][0]),):
             zone = placed[name]
             d = zones.signed_distance_m(zone.shape, pos)
             entered = ((d > 0) if kind == "keep-in" else (d < 0)) & (t >= starts[leg])
@@ -115,7 +114,7 @@ def test_zone_encounters_flown_on_real_sitl_are_warned_before_entry(tmp_path):  
         lead = breach[0] - fence_warnings[0]
         print(f"the autopilot's fence: warned {lead:.1f} s before ArduPilot's breach")
         assert lead >= 5.0
-        # The pass alongside the fuselage, 10 m clear of its side, was quiet.
+        # The fuselage, far from both legs, was quiet.
         assert not [e for e in events if e.zone == "fuselage" and e.event == "alert"
                     and e.level == "warning"]
     finally:
