@@ -142,8 +142,9 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
     if getattr(enc, "target", None) is not None:
         plots += intent_messages(enc, rng)
     plots.sort(key=lambda item: item[0])
-    first = {"warning": None, "caution": None}
+    first: dict = {"warning": None, "caution": None, "rewarned_s": []}
     scan_t, i = setting["t0"], 0
+    lowered = False  # a warning was up and has been lowered (to a caution or cleared)
     while scan_t < enc.truth_t[-1]:
         while i < len(plots) and plots[i][0] <= scan_t:
             arrival, name, item = plots[i]
@@ -152,6 +153,13 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
         for e in loop.scan(scan_t).events:
             if e.event == "alert" and first.get(e.level) is None:
                 first[e.level] = scan_t
+            elif e.event == "alert" and e.level == "warning" and lowered:
+                first["rewarned_s"].append(scan_t)  # raised again after it was lowered
+            if first["warning"] is not None and (e.event == "clear" or (
+                    e.event == "alert" and e.level != "warning")):
+                lowered = True
+            elif e.event == "alert" and e.level == "warning":
+                lowered = False
         scan_t += setting["t0"]
     return first
 
@@ -209,8 +217,11 @@ def summarise(rows: list[dict]) -> dict:
     lead = [r["t_cpa"] - r["warning"] for r in conflicts if r not in missed]
     lead_c = [r["t_cpa"] - min(x for x in (r["caution"], r["warning"]) if x is not None)
               for r in conflicts if r["caution"] is not None or r["warning"] is not None]
+    # Issue 18's defect: a warning lowered and raised again before the closest approach.
+    rewarned = [r for r in rows if r.get("rewarned", 0) > 0]
     return {"encounters": len(rows), "conflicts": len(conflicts), "missed": len(missed),
             "false": len(false), "false_near": len(near), "safe": len(safe),
+            "rewarned": len(rewarned),
             "lead_median": q(lead, 50), "lead_p10": q(lead, 10),
             "caution_lead_median": q(lead_c, 50), "leads": lead}
 
@@ -276,7 +287,8 @@ def motion_one(args) -> list[dict]:
         truth = flown_truth(enc)
         first = run_encounter(Flown(enc.t, enc.pos, enc.vel, enc.target, enc.stop), setting,
                               np.random.default_rng(rng.integers(1 << 32)))
-        out.append({**truth, "warning": first["warning"], "caution": first["caution"]})
+        out.append({**truth, "warning": first["warning"], "caution": first["caution"],
+                    "rewarned": sum(t < truth["t_cpa"] for t in first["rewarned_s"])})
     return out
 
 
@@ -292,19 +304,19 @@ def motion_study(n: int, seed: int, models=MOTION_MODELS):
 
 def print_motion_table(table, models):
     print("| class | model | conflicts | missed | false (near) | warning lead median / p10 (s) "
-          "| caution lead median (s) |")
-    print("|---|---|---:|---:|---:|---:|---:|")
+          "| caution lead median (s) | warning lowered, raised again |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|")
     totals = {}
     for kind in encounters.CLASSES:
         for model in models:
             s = summarise(table[(kind, model)])
             print(f"| {kind} | {model} | {s['conflicts']} | {s['missed']} | {s['false']} "
                   f"({s['false_near']}) | {s['lead_median']:.1f} / {s['lead_p10']:.1f} | "
-                  f"{s['caution_lead_median']:.1f} |")
+                  f"{s['caution_lead_median']:.1f} | {s['rewarned']} |")
     print()
     print("| model | encounters | conflicts | missed | false (near) | warning lead median / p10 "
-          "(s) | turning p10 | accelerating p10 |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+          "(s) | turning p10 | accelerating p10 | warning lowered, raised again |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for model in models:
         rows = [r for kind in encounters.CLASSES for r in table[(kind, model)]]
         s = summarise(rows)
@@ -313,7 +325,7 @@ def print_motion_table(table, models):
         totals[model] = s
         print(f"| {model} | {s['encounters']} | {s['conflicts']} | {s['missed']} | "
               f"{s['false']} ({s['false_near']}) | {s['lead_median']:.1f} / {s['lead_p10']:.1f} "
-              f"| {turning['lead_p10']:.1f} | {accel['lead_p10']:.1f} |")
+              f"| {turning['lead_p10']:.1f} | {accel['lead_p10']:.1f} | {s['rewarned']} |")
     return totals
 
 

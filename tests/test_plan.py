@@ -287,3 +287,63 @@ def test_a_nav_controller_output_with_no_waypoint_distance_is_no_stop_where_the_
     assert claim(tr) is not None and claim(tr).stop  # a guided waypoint 20 m east
     tr.add_intent("a", decode(nav_controller(90.0, 0)), 1.2)
     assert claim(tr) is None
+
+
+def _mission_at(points_enu, stop_last=True):
+    """PlanReport items for waypoints at ENU points (MSL frame, the fixtures' origin)."""
+    import pymap3d
+
+    from tests.mavlink_fixtures import ORIGIN
+
+    items = [(0, WAYPOINT, 0, 0.0, 0.0, 0.0, 0.0, ORIGIN[0], ORIGIN[1], ORIGIN[2])]
+    for seq, (e, n, u) in enumerate(points_enu, start=1):
+        lat, lon, alt = pymap3d.enu2geodetic(e, n, u, *ORIGIN)
+        items.append((seq, WAYPOINT, 0, 0.0, 0.0, 0.0, 0.0, float(lat), float(lon),
+                      float(alt)))
+    return PlanReport(tuple(items), tuple(PARAMS.items()), None)
+
+
+def test_a_drone_turning_at_its_missions_corner_is_not_predicted_straight_on_into_another():
+    """b flies its mission in AUTO, east along a leg to a corner at (30, 0), then north;
+    a hovers 12 m past the corner, on the leg's line. Without the mission read the leg's
+    end is flown through and then straight on (the warning: a is on that line); with it,
+    the path turns north at the corner, as b does: no warning."""
+    from tests.flown import Drone, Leg, closest, config, fly
+
+    def drones(plan_read):
+        legs = [Leg((30.0, 0.0, 6.0), 5.0, False, seq=1, total=2, auto=True),
+                Leg((30.0, 30.0, 6.0), 5.0, True, seq=2, total=2, auto=True)]
+        return [Drone("a", (42.0, 0.0, 6.0)),
+                Drone("b", (-30.0, 0.0, 6.0), legs, start_s=2.0,
+                      plan=_mission_at([(30.0, 0.0, 6.0), (30.0, 30.0, 6.0)])
+                      if plan_read else None)]
+
+    unread, _, track, times = fly(drones(False), config("manoeuvre+intent"), 30.0)
+    read, _, _, _ = fly(drones(True), config("manoeuvre+intent"), 30.0)
+    assert closest(track, times, "a", "b")[1] > 1.5  # b turned well clear of a
+    assert unread is not None
+    assert read is None
+
+
+def test_the_path_along_the_mission_passes_its_next_waypoints():
+    """The predicted path (manoeuvre+intent) of a drone at 5 m/s heading for a waypoint
+    20 m east, then one 20 m north of it, then a stop 20 m west of that: it rounds each
+    corner within a few metres of the waypoint and stops at the last."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+
+    claim_ = intent.Claim((20.0, 0.0, 5.0), False, 0.0, None,
+                          ((20.0, 20.0, 5.0), (0.0, 20.0, 5.0)), True)
+    d = SimpleNamespace(pos_m=(0.0, 0.0, 5.0), vel_mps=(5.0, 0.0, 0.0), motion=None,
+                        claim=claim_)
+    p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+    assert used == [True]
+    at = paths.knots(p, np.linspace(0.0, 20.0, 401))[0]
+    for corner in ((20.0, 0.0), (20.0, 20.0)):
+        # The fillet of radius v² / a = 10 m passes 4.1 m inside a right-angled corner.
+        assert np.hypot(at[:, 0] - corner[0], at[:, 1] - corner[1]).min() < 4.5
+    assert np.hypot(at[-1, 0] - 0.0, at[-1, 1] - 20.0) < 1.5  # stopped at the last
+    assert np.hypot(*(at[-1, :2] - at[-20, :2])) < 0.1

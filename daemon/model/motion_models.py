@@ -32,6 +32,7 @@ alert levels say (alerts.levels).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from daemon.model import paths
@@ -45,6 +46,7 @@ TURN_S = math.inf  # how long a kinematic turn goes on
 SLOW_MPS = 0.5  # slower than this a drone has no course of its own
 TURN_ACCEL_MPS2 = 2.5  # how hard a drone turns towards a new target (ArduCopter's WPNAV_ACCEL)
 STOP_HEADING_DEG = 30.0
+TURN_TO_STOP_DEG = 90.0  # on its mission: a stop this far off its course is turned to
 STOP_MARGIN = 1.5
 SPEED_OVER_PLAN = 1.2  # faster than the mission's speed by this: not flying the plan
 ARRIVE_M = 1.0
@@ -145,7 +147,16 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
         # Position control and GPS put a stopping drone within ARRIVE_M of its target.
         need = k.speed * k.speed / (2 * (dist + ARRIVE_M))
         heading_off = off > math.radians(STOP_HEADING_DEG) and dist > ARRIVE_M
-        if heading_off or need > STOP_MARGIN * brake_mps2:
+        if need > STOP_MARGIN * brake_mps2:
+            return False
+        if heading_off and claim.on_plan and off <= math.radians(TURN_TO_STOP_DEG) and \
+                dist > max(FLY_TO_MIN_M, FLY_TO_MIN_S * k.speed):
+            # Its mission's next item, just after a corner: it turns towards it and stops.
+            _along_the_mission(k, (x, y), bearing, dist,
+                               dataclasses.replace(claim, then_m=(), then_stop=True),
+                               brake_mps2)
+            return True
+        if heading_off:
             return False
         k.course = bearing
         exact = k.speed * k.speed / (2 * dist) if dist > 0 else 0.0  # to stop right on it
@@ -154,8 +165,18 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
         if tz is not None:
             k.vertical = _stop_vertical(k.climb, tz - z, brake_mps2)
         return True
-    if off > math.radians(FLY_TO_HEADING_DEG) or dist < max(FLY_TO_MIN_M, FLY_TO_MIN_S * k.speed):
+    passing = dist < max(FLY_TO_MIN_M, FLY_TO_MIN_S * k.speed)
+    if passing and claim.then_m:  # about to pass it, and the mission says where next
+        (tx, ty, tz), then = claim.then_m[0], claim.then_m[1:]
+        dist, bearing = math.hypot(tx - x, ty - y), math.atan2(ty - y, tx - x)
+        off = abs(_angle(bearing, k.course)) if k.speed >= SLOW_MPS else 0.0
+        passing = dist < max(FLY_TO_MIN_M, FLY_TO_MIN_S * k.speed)
+        claim = dataclasses.replace(claim, target_m=(tx, ty, tz), then_m=then)
+    if off > math.radians(FLY_TO_HEADING_DEG) or passing:
         return False  # flying away from it, or about to pass it: where next is unknown
+    if claim.then_m:
+        _along_the_mission(k, (x, y), bearing, dist, claim, brake_mps2)
+        return True
     speed = max(k.speed, SLOW_MPS)
     turning = _angle(bearing, k.course) if k.speed >= SLOW_MPS else 0.0
     omega = math.copysign(TURN_ACCEL_MPS2 / speed, turning)
@@ -166,6 +187,50 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     after = k.turn[-1][1]  # past the waypoint: on as the motion model says
     k.turn = [(turn_s, omega), (straight_s, 0.0), (FOREVER, after)]
     return True
+
+
+def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
+                       brake_mps2: float):
+    """k's horizontal profiles along the mission: a turn towards the target (as a lone
+    target's), then each leg to the next waypoints, its corners rounded as a turn at
+    TURN_ACCEL_MPS2 (the radius v²/a, less where the legs are short: a fillet tangent to
+    both legs, so the path cuts the corner inside, as ArduCopter's does), at the drone's
+    speed; ending in a stop on the last if the mission stops there (braking at
+    brake_mps2), else straight on. Heights: as the motion model says."""
+    speed = max(k.speed, SLOW_MPS)
+    turning = _angle(bearing, k.course) if k.speed >= SLOW_MPS else 0.0
+    omega = math.copysign(TURN_ACCEL_MPS2 / speed, turning)
+    turn_s = abs(turning) / abs(omega) if turning else 0.0
+    if k.speed < SLOW_MPS:
+        k.course = bearing
+    points = [here, claim.target_m[:2]] + [p[:2] for p in claim.then_m]
+    legs = [(math.hypot(b[0] - a[0], b[1] - a[1]), math.atan2(b[1] - a[1], b[0] - a[0]))
+            for a, b in zip(points, points[1:])]
+    legs[0] = (dist, bearing)
+    profile = [(turn_s, omega)]
+    radius = speed * speed / TURN_ACCEL_MPS2
+    cut_in = max(speed * turn_s, 0.0)  # the first leg's length the turn towards it takes
+    for j, (length, course) in enumerate(legs):
+        cut_out = 0.0
+        arc = None
+        if j + 1 < len(legs):
+            theta = _angle(legs[j + 1][1], course)
+            half = math.tan(abs(theta) / 2.0)
+            if abs(theta) > 1e-3 and half < 1e3:
+                cut_out = min(radius * half, length / 2.0, legs[j + 1][0] / 2.0)
+                r = cut_out / half
+                arc = (r * abs(theta) / speed, math.copysign(speed / r, theta))
+        profile.append((max(length - cut_in - cut_out, 0.0) / speed, 0.0))
+        if arc is not None:
+            profile.append(arc)
+        cut_in = cut_out
+    profile.append((FOREVER, 0.0))
+    k.turn = profile
+    if claim.then_stop:
+        total = sum(d * speed for d, _ in profile[:-1])  # the path's length to the stop
+        k.along = _stop_profile(k.speed, [(FOREVER, 0.0)], total, brake_mps2)
+    else:
+        k.along = [(FOREVER, 0.0)]
 
 
 def _speed_up_only_to(k: _Kinematic, dist: float):

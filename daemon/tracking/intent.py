@@ -39,6 +39,7 @@ DO_CHANGE_SPEED = 178  # param1 speed type (0 air, 1 ground), param2 m/s
 NAV_COMMANDS = {NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LAND,
                 22, 82}  # ... and TAKEOFF, SPLINE_WAYPOINT
 STOP_COMMANDS = {NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LAND}
+MAX_NEXT = 8  # the mission's next waypoints a claim carries
 MAX_AGE_S = 2.0  # ArduPilot sends these at 2-4 Hz: older than this, the claim is stale
 MAX_RANGE_M = 1000.0  # a target farther than this from the drone is not a target here
 FRAMES_MSL = {0, 5}  # MAV_FRAME_GLOBAL, GLOBAL_INT: alt above mean sea level
@@ -54,6 +55,12 @@ class Claim:
     stop: bool
     arrival_s: float
     max_speed_mps: float | None = None  # AUTO with the mission read: the plan's speed
+    # AUTO with the mission read and placed: the next items' positions after the target
+    # (ENU m; z None where unknown), up to the first the drone stops at, and whether the
+    # last of them is such a stop.
+    then_m: tuple[tuple[float, float, float | None], ...] = ()
+    then_stop: bool = False
+    on_plan: bool = False  # AUTO, and the mission was read and placed
 
 
 class IntentState:
@@ -67,6 +74,8 @@ class IntentState:
         self.plan_stops: frozenset[int] = frozenset()  # seqs of the read mission's stops
         self.plan_speeds: tuple[tuple[int, float], ...] = ()  # (seq, m/s) of speed changes
         self.wpnav_speed_mps: float | None = None  # WPNAV_SPEED, the mission's default
+        self.plan_items: tuple = ()  # the read mission's items, to be placed in ENU
+        self.plan_points: tuple[tuple[int, tuple[float, float, float | None]], ...] = ()
         self.target: tuple[tuple[float, float, float | None], float] | None = None
         self.target_moving = False  # the target carries a velocity: a trajectory, no stop
         self.bearing: tuple[tuple[float, float, float | None], float] | None = None
@@ -86,6 +95,8 @@ class IntentState:
         """The mission as read from the autopilot (PlanReport items and (name, value)
         parameters; () when unread)."""
         self.plan_stops = plan_stops(items)
+        self.plan_items = tuple(items)
+        self.plan_points = ()  # placed by the tracker (daemon.tracking.tracker) once it can
         self.plan_speeds = tuple((item[0], item[4]) for item in items
                                  if item[1] == DO_CHANGE_SPEED and item[3] in (0.0, 1.0)
                                  and math.isfinite(item[4]) and item[4] > 0)
@@ -116,12 +127,33 @@ class IntentState:
             return None
         stop = (self.mode == COPTER_GUIDED or self.mission_last
                 or (self.mission_seq is not None and self.mission_seq in self.plan_stops))
-        speed = self.planned_speed_mps() if self.mode == COPTER_AUTO else None
+        auto = self.mode == COPTER_AUTO
+        speed = self.planned_speed_mps() if auto else None
+        then, then_stop = self.next_points() if auto and not stop else ((), False)
+        on_plan = auto and bool(self.plan_points)
         for found in (self.target, self.bearing):  # the 3D target first
             if found is not None and now_s - found[1] <= MAX_AGE_S:
                 moving = found is self.target and self.target_moving
-                return Claim(found[0], stop and not moving, found[1], speed)
+                return Claim(found[0], stop and not moving, found[1], speed, then, then_stop,
+                             on_plan)
         return None
+
+    def next_points(self) -> tuple[tuple, bool]:
+        """The placed positions of the mission's navigation items after the current one, up
+        to (and with) the first the drone stops at, at most MAX_NEXT; and whether it ends
+        at such a stop. ((), False) without a placed plan or past an item with no place."""
+        if self.mission_seq is None or not self.plan_points:
+            return (), False
+        out = []
+        for seq, point in self.plan_points:
+            if seq <= self.mission_seq:
+                continue
+            if point is None or len(out) >= MAX_NEXT:
+                return tuple(out), False
+            out.append(point)
+            if seq in self.plan_stops:
+                return tuple(out), True
+        return tuple(out), False
 
 
 def plan_stops(items) -> frozenset[int]:

@@ -282,11 +282,14 @@ class Tracker:
         elif kind is PlanReport:
             read = obs.reason is None  # a failed read: no plan (its stops are not known)
             track.intent.on_plan(obs.items if read else (), obs.params if read else ())
+            self._place_plan(track)
         elif kind is MissionProgress:
             track.intent.on_mission_current(obs.seq, obs.total)
         elif track.raw_pos_m is None or self.origin is None:
             return None  # no position yet to put a target beside
-        elif kind is NavTarget:
+        if track.intent.plan_items and not track.intent.plan_points:
+            self._place_plan(track)
+        if kind is NavTarget:
             if obs.distance_m > intent.MAX_RANGE_M:
                 return self._bad_intent(track)
             if obs.distance_m <= 0:
@@ -305,6 +308,22 @@ class Tracker:
                 return self._bad_intent(track)
             track.intent.on_target(target, arrival_s, obs.moving)
         return None
+
+    def _place_plan(self, track: _Track):
+        """The read mission's navigation items in ENU (intent.plan_points), once there is
+        an origin and a position to put them beside; items with no place (lat = lon = 0:
+        "here", as a take-off), or too far, are None."""
+        items = track.intent.plan_items
+        if not items or track.raw_pos_m is None or self.origin is None:
+            return
+        points = []
+        for seq, command, frame, *_, lat, lon, z in items:
+            if seq == 0 or command not in intent.NAV_COMMANDS:
+                continue  # ArduPilot's home, and the DO_/CONDITION_ commands
+            placed = None if lat == 0 and lon == 0 else self._target_enu(track, lat, lon, z,
+                                                                          frame)
+            points.append((seq, placed))
+        track.intent.plan_points = tuple(points)
 
     def _target_enu(self, track: _Track, lat, lon, alt, frame):
         """A position target in ENU (z None if its altitude frame cannot be placed), or
