@@ -63,9 +63,12 @@ class Hostile:
         return kind.__name__, kind()
 
     def _valid(self, v1=None) -> bytes:
-        enc = self.own_v1 if (self.rng.random() < 0.5 if v1 is None else v1) else self.own
+        v1 = self.rng.random() < 0.5 if v1 is None else v1
+        enc = self.own_v1 if v1 else self.own
         msg = self.rng.choice([gpi(*self.near[:2], self.near[2]), heartbeat()])
-        return bytes(msg.pack(enc))
+        # pymavlink encodes MAVLink 1 only when told so per frame (the encoder's settings
+        # alone still gave MAVLink 2: the fuzzing had no MAVLink 1 frames).
+        return bytes(msg.pack(enc, force_mavlink1=v1))
 
     def random_bytes(self) -> bytes:
         head = self.rng.choice([b"", b"\xfd", b"\xfe"])

@@ -53,3 +53,11 @@ def test_every_hostile_kind_parses_without_raising(seed):
         kind, datagram = hostile.next()
         for msg in parse_datagram(mav, datagram):
             msg.get_type()
+
+
+def test_the_hostile_frames_are_mavlink_1_and_2_alike():
+    """Both versions are fuzzed: the valid frames the hostile kinds bend start with 0xFE
+    about half the time (before, pymavlink's encoder settings alone gave MAVLink 2 only)."""
+    hostile = Hostile(seed=5)
+    markers = [hostile._valid()[0] for _ in range(200)]
+    assert 60 < markers.count(0xFE) < 140 and markers.count(0xFE) + markers.count(0xFD) == 200

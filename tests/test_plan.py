@@ -347,3 +347,77 @@ def test_the_path_along_the_mission_passes_its_next_waypoints():
         assert np.hypot(at[:, 0] - corner[0], at[:, 1] - corner[1]).min() < 4.5
     assert np.hypot(at[-1, 0] - 0.0, at[-1, 1] - 20.0) < 1.5  # stopped at the last
     assert np.hypot(*(at[-1, :2] - at[-20, :2])) < 0.1
+
+
+class _LinkAutopilot:
+    """An ArduCopter as a link hears it: heartbeats and MISSION_CURRENT from 1/1 (MAVLink 2,
+    or 1), and the mission read's answers (tests' Autopilot)."""
+
+    def __init__(self, v1: bool = False):
+        self.mav = mavlink.MAVLink(None, 1, 1)
+        self.v1 = v1
+        self.answers = Autopilot(MISSION, PARAMS)
+
+    def frame(self, msg):
+        return mavlink.MAVLink(None, 250, 196).parse_char(
+            msg.pack(self.mav, force_mavlink1=self.v1))
+
+
+def _link_and_beats(v1=False):
+    import queue
+
+    from daemon.config import DroneConfig
+    from daemon.mav.links import Link
+
+    link = Link(DroneConfig(name="alpha", url="udpin:127.0.0.1:1", mission=True,
+                            mission_poll_s=10.0), queue.Queue(), lambda: 0.0)
+    ap = _LinkAutopilot(v1)
+    beat = mavlink.MAVLink_heartbeat_message(2, 3, 0, 3, 4, 3)
+    for t in (0.0, 1.0, 2.0):
+        link._handle(ap.frame(beat), t)
+    return link, ap
+
+
+def _sent(link):
+    out = []
+    while not link._outbox.empty():
+        out.append(link._outbox.get_nowait()[0])
+    return out
+
+
+def _serve(link, ap, now):
+    """Answer what the link asked until it asks nothing more (the read ends)."""
+    for _ in range(100):
+        asked = _sent(link)
+        if not asked:
+            return
+        for msg in asked:
+            for reply in ap.answers.answer(_wire(msg)):
+                link._handle(ap.frame(reply), now)
+
+
+def test_the_link_reads_the_mission_at_lock_and_again_when_mission_current_moves_past_it():
+    link, ap = _link_and_beats()
+    _serve(link, ap, 2.0)
+    reports = [obs for _, obs, _ in list(link.inbox.queue) if isinstance(obs, PlanReport)]
+    assert len(reports) == 1 and reports[0].reason is None
+    assert len(reports[0].items) == len(MISSION) and link.counts["mission_reads"] == 1
+    # MISSION_CURRENT at an item the read had: nothing; at one it did not: read again, but
+    # not sooner than 2 s after the last read.
+    link._handle(ap.frame(mavlink.MAVLink_mission_current_message(3, 7, 3, 1)), 2.5)
+    assert not _sent(link)
+    link._handle(ap.frame(mavlink.MAVLink_mission_current_message(12, 13, 3, 1)), 3.0)
+    assert not _sent(link)
+    link._handle(ap.frame(mavlink.MAVLink_mission_current_message(12, 13, 3, 1)), 4.1)
+    assert [m.get_type() for m in _sent(link)] == ["MISSION_REQUEST_LIST"]
+
+
+def test_a_mavlink_1_link_says_why_once_per_poll_not_at_every_mission_current():
+    link, ap = _link_and_beats(v1=True)
+    reports = [obs for _, obs, _ in list(link.inbox.queue) if isinstance(obs, PlanReport)]
+    assert len(reports) == 1 and "MAVLink 1" in reports[0].reason
+    for k in range(20):  # MISSION_CURRENT at 2 Hz for 10 s: no read, no new report
+        link._handle(ap.frame(mavlink.MAVLink_mission_current_message(5, 7, 3, 1)),
+                     2.0 + k * 0.45)
+    reports = [obs for _, obs, _ in list(link.inbox.queue) if isinstance(obs, PlanReport)]
+    assert len(reports) == 1 and link.counts["mission_unreadable"] == 1

@@ -363,8 +363,10 @@ class Link:
             log.info("%s: %s's %s read: %d items", self.name, name, what, len(items))
         else:
             log.warning("%s: %s's %s not used: %s", self.name, name, what, reason)
-        if what == "mission":
+        if what == "mission" and reason is None:
             self._mission_read[name] = (tuple(item[0] for item in items), arrival)
+        elif what == "mission":  # failed: poll only (a MAVLink 1 link fails each time)
+            self._mission_read.pop(name, None)
         params = tuple(sorted(read.params.items())) if read is not None else ()
         report = (FenceReport if what == "fence" else PlanReport)(items, params, reason)
         try:
