@@ -421,3 +421,40 @@ def test_a_mavlink_1_link_says_why_once_per_poll_not_at_every_mission_current():
                      2.0 + k * 0.45)
     reports = [obs for _, obs, _ in list(link.inbox.queue) if isinstance(obs, PlanReport)]
     assert len(reports) == 1 and link.counts["mission_unreadable"] == 1
+
+
+def _mission_path(here, vel, target, then, then_stop=False, seconds=20.0):
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+
+    claim_ = intent.Claim(target, False, 0.0, None, tuple(then), then_stop)
+    d = SimpleNamespace(pos_m=here, vel_mps=vel, motion=None, claim=claim_)
+    p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+    return used[0], paths.knots(p, np.linspace(0.0, seconds, 201))[0]
+
+
+def test_a_mission_that_turns_back_at_a_waypoint_stops_there_first():
+    """Out and back (zones_crossing's route): the path does not fly on past the far
+    waypoint, nor round it as a corner; it stops at it."""
+    import numpy as np
+
+    used, at = _mission_path((0.0, 0.0, 5.0), (5.0, 0.0, 0.0), (40.0, 0.0, 5.0),
+                             [(0.0, 0.0, 5.0)])
+    assert used and at[:, 0].max() < 40.5
+    assert np.hypot(at[-1, 0] - 40.0, at[-1, 1]) < 1.5
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.floats(-60, 60), st.floats(-60, 60)), min_size=1, max_size=8),
+       st.floats(0.0, 12.0), st.booleans())
+def test_any_mission_gives_a_finite_path_without_raising(points, speed, stop):
+    """Repeated waypoints, hairpins, short and long legs, any speed: a path, never an
+    exception in the scan (the daemon must not crash on a mission it read)."""
+    import numpy as np
+
+    target, *then = [(e, n, 5.0) for e, n in points]
+    used, at = _mission_path((0.0, 0.0, 5.0), (speed, 0.0, 0.0), target, then, stop)
+    assert np.isfinite(at).all()

@@ -47,6 +47,7 @@ SLOW_MPS = 0.5  # slower than this a drone has no course of its own
 TURN_ACCEL_MPS2 = 2.5  # how hard a drone turns towards a new target (ArduCopter's WPNAV_ACCEL)
 STOP_HEADING_DEG = 30.0
 TURN_TO_STOP_DEG = 90.0  # on its mission: a stop this far off its course is turned to
+REVERSAL_DEG = 150.0  # a mission corner sharper than this: the copter stops, then turns
 STOP_MARGIN = 1.5
 SPEED_OVER_PLAN = 1.2  # faster than the mission's speed by this: not flying the plan
 ARRIVE_M = 1.0
@@ -207,18 +208,24 @@ def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
     legs = [(math.hypot(b[0] - a[0], b[1] - a[1]), math.atan2(b[1] - a[1], b[0] - a[0]))
             for a, b in zip(points, points[1:])]
     legs[0] = (dist, bearing)
+    legs = [leg for j, leg in enumerate(legs) if j == 0 or leg[0] > ARRIVE_M]  # repeats
+    stops = claim.then_stop
+    for j in range(len(legs) - 1):
+        if abs(_angle(legs[j + 1][1], legs[j][1])) > math.radians(REVERSAL_DEG):
+            legs, stops = legs[:j + 1], True  # it turns back there: a copter stops first
+            break
     profile = [(turn_s, omega)]
     radius = speed * speed / TURN_ACCEL_MPS2
     cut_in = max(speed * turn_s, 0.0)  # the first leg's length the turn towards it takes
     for j, (length, course) in enumerate(legs):
-        cut_out = 0.0
-        arc = None
+        cut_out, arc = 0.0, None
         if j + 1 < len(legs):
             theta = _angle(legs[j + 1][1], course)
             half = math.tan(abs(theta) / 2.0)
-            if abs(theta) > 1e-3 and half < 1e3:
+            if abs(theta) > 1e-3:
                 cut_out = min(radius * half, length / 2.0, legs[j + 1][0] / 2.0)
-                r = cut_out / half
+                r = cut_out / half if cut_out > 0.1 else radius  # short legs: turn at it
+                cut_out = min(cut_out, r * half)
                 arc = (r * abs(theta) / speed, math.copysign(speed / r, theta))
         profile.append((max(length - cut_in - cut_out, 0.0) / speed, 0.0))
         if arc is not None:
@@ -226,7 +233,7 @@ def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
         cut_in = cut_out
     profile.append((FOREVER, 0.0))
     k.turn = profile
-    if claim.then_stop:
+    if stops:
         total = sum(d * speed for d, _ in profile[:-1])  # the path's length to the stop
         k.along = _stop_profile(k.speed, [(FOREVER, 0.0)], total, brake_mps2)
     else:
