@@ -3,8 +3,6 @@ autopilot: the whole fence and its parameters; and, from a hostile one (endless 
 items out of order, silence, garbage), a read that ends, in bounded time and memory, with
 the reason."""
 
-import random
-
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -14,6 +12,7 @@ from daemon.mav import fence
 from daemon.mav.dialect import mavlink
 from daemon.site.files import CIRCLE_EXCLUSION, POLYGON_INCLUSION, fence_items_to_zones
 from daemon.site.zones import fence_zones
+from tests.mission_autopilot import Autopilot, run, wire
 
 SQUARE = [(-35.3630, 149.1650), (-35.3630, 149.1660), (-35.3640, 149.1660),
           (-35.3640, 149.1650)]
@@ -23,70 +22,6 @@ PARAMS = {"FENCE_ENABLE": 1.0, "FENCE_TYPE": 7.0, "FENCE_ALT_MAX": 12.0, "FENCE_
 def items():
     out = [(POLYGON_INCLUSION, 4.0, lat, lon) for lat, lon in SQUARE]
     return out + [(CIRCLE_EXCLUSION, 5.0, -35.3635, 149.1655)]
-
-
-class Autopilot:
-    """Answers as ArduPilot does; `mischief` bends one kind of answer."""
-
-    def __init__(self, fence_items, params, mischief=None, rng=None):
-        self.items, self.params, self.mischief = fence_items, params, mischief
-        self.rng = rng or random.Random(1)
-        self.sent = []  # what the reader sent, by type
-
-    def answer(self, msg):
-        kind = msg.get_type()
-        self.sent.append(kind)
-        m = self.mischief
-        if m == "silence":
-            return []
-        if kind == "MISSION_REQUEST_LIST":
-            count = 65535 if m == "endless" else len(self.items)
-            return [mavlink.MAVLink_mission_count_message(250, 196, count, fence.FENCE)]
-        if kind == "MISSION_REQUEST_INT":
-            seq = msg.seq
-            if m == "out_of_order" and self.rng.random() < 0.5:
-                seq = (seq + 1) % len(self.items)
-            if m == "denied":
-                return [mavlink.MAVLink_mission_ack_message(
-                    250, 196, mavlink.MAV_MISSION_DENIED, fence.FENCE)]
-            command, p1, lat, lon = self.items[seq]
-            if m == "garbage":
-                command = 16  # a waypoint, not a fence item
-            return [mavlink.MAVLink_mission_item_int_message(
-                250, 196, seq, mavlink.MAV_FRAME_GLOBAL, command, 0, 1, p1, 0, 0, 0,
-                round(lat * 1e7), round(lon * 1e7), 0, fence.FENCE)]
-        if kind == "PARAM_REQUEST_READ":
-            name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
-            name = name.rstrip("\x00")
-            if name in self.params:
-                return [mavlink.MAVLink_param_value_message(
-                    name.encode(), self.params[name], mavlink.MAV_PARAM_TYPE_REAL32,
-                    len(self.params), 0)]
-        return []
-
-
-def run(autopilot, step_s=0.1, limit_s=60.0):
-    """The read driven to its end against the autopilot (each reply as the next message,
-    time in steps); returns (the read, seconds taken, messages the reader sent)."""
-    read = fence.FenceRead(1, 1)
-    now = 0.0
-    pending = list(read.start(now))
-    while not (read.done or read.failed) and now < limit_s:
-        replies = []
-        for msg in pending:
-            replies += autopilot.answer(_wire(msg))
-        pending = []
-        for reply in replies:
-            pending += read.on_message(_wire(reply), now)
-        now += step_s
-        pending += read.tick(now)
-    return read, now, len(autopilot.sent)
-
-
-def _wire(msg):
-    """Through bytes and back, as a link hands it on."""
-    mav = mavlink.MAVLink(None, 250, 196)
-    return mav.parse_char(msg.pack(mav))
 
 
 def test_the_whole_fence_and_its_parameters_are_read_and_placed():
@@ -158,7 +93,7 @@ def test_any_stream_of_answers_costs_bounded_memory_and_ends(answers):
             msg = mavlink.MAVLink_mission_ack_message(250, 196, a % 256, b % 3)
         else:
             msg = mavlink.MAVLink_param_value_message(b"FENCE_TYPE", f, 9, 4, 0)
-        read.on_message(_wire(msg), now)
+        read.on_message(wire(msg), now)
         read.tick(now)
         assert len(read.items) <= fence.MAX_ITEMS
     read.tick(fence.DEADLINE_S + 1)

@@ -17,7 +17,8 @@ from daemon.mav.dialect import mavlink
 from daemon.tracking import intent
 from daemon.tracking.observations import PlanReport
 from tests.mavlink_fixtures import COPTER_AUTO, heartbeat_mode, mission_current, position_target
-from tests.test_fence import _wire
+from tests.mission_autopilot import Autopilot as ScriptedAutopilot
+from tests.mission_autopilot import run, wire
 from tests.test_intent import claim, tracker
 
 WAYPOINT, TAKEOFF, CHANGE_SPEED, LOITER_TIME = 16, 22, 178, 19
@@ -31,61 +32,9 @@ PARAMS = {"WPNAV_SPEED": 500.0, "WPNAV_ACCEL": 250.0, "WPNAV_SPEED_UP": 250.0,
           "WPNAV_SPEED_DN": 150.0, "WPNAV_RADIUS": 200.0}
 
 
-class Autopilot:
-    """Answers as ArduPilot does; `mischief` bends one kind of answer."""
-
-    def __init__(self, items, params, mischief=None):
-        self.items, self.params, self.mischief = items, params, mischief
-        self.rng = random.Random(3)
-        self.sent = []
-
-    def answer(self, msg):
-        kind = msg.get_type()
-        self.sent.append(kind)
-        m = self.mischief
-        if m == "silence":
-            return []
-        if kind == "MISSION_REQUEST_LIST":
-            count = 65535 if m == "endless" else len(self.items)
-            return [mavlink.MAVLink_mission_count_message(250, 196, count, plan.MISSION)]
-        if kind == "MISSION_REQUEST_INT":
-            seq = msg.seq
-            if m == "out_of_order" and self.rng.random() < 0.5:
-                seq = (seq + 1) % len(self.items)
-            if m == "denied":
-                return [mavlink.MAVLink_mission_ack_message(
-                    250, 196, mavlink.MAV_MISSION_DENIED, plan.MISSION)]
-            command, p1, lat, lon, z = self.items[seq]
-            if m == "garbage":
-                lat = 123.0  # no latitude
-            return [mavlink.MAVLink_mission_item_int_message(
-                250, 196, seq, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, command, 0, 1, p1, 0, 0,
-                0, round(lat * 1e7), round(lon * 1e7), z, plan.MISSION)]
-        if kind == "PARAM_REQUEST_READ":
-            name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
-            name = name.rstrip("\x00")
-            if name in self.params:
-                return [mavlink.MAVLink_param_value_message(
-                    name.encode(), self.params[name], mavlink.MAV_PARAM_TYPE_REAL32,
-                    len(self.params), 0)]
-        return []
-
-
-def run(autopilot, step_s=0.1, limit_s=60.0):
-    """The read driven to its end: (the read, seconds taken, messages the reader sent)."""
-    read = plan.PlanRead(1, 1)
-    now = 0.0
-    pending = list(read.start(now))
-    while not (read.done or read.failed) and now < limit_s:
-        replies = []
-        for msg in pending:
-            replies += autopilot.answer(_wire(msg))
-        pending = []
-        for reply in replies:
-            pending += read.on_message(_wire(reply), now)
-        now += step_s
-        pending += read.tick(now)
-    return read, now, len(autopilot.sent)
+def Autopilot(items, params, mischief=None):
+    """The scripted autopilot (tests.mission_autopilot) answering for its mission."""
+    return ScriptedAutopilot(items, params, mischief, random.Random(3), plan.MISSION)
 
 
 def test_the_whole_mission_and_its_parameters_are_read():
@@ -115,7 +64,7 @@ def test_an_autopilot_without_the_wpnav_parameters_gives_the_mission_alone():
 @pytest.mark.parametrize("mischief,needle", [
     ("endless", "MISSION_COUNT 65535: more than 1024 mission items"),
     ("silence", "no answer for MISSION_COUNT after 3 requests"),
-    ("garbage", "mission item 0: (123.0, 149.1652) is not a position"),
+    ("no_position", "mission item 0: (123.0, 149.1652) is not a position"),
     ("denied", "the autopilot refused the read (MISSION_ACK type"),
 ])
 def test_a_hostile_autopilot_ends_the_read_with_the_reason(mischief, needle):
@@ -150,7 +99,7 @@ def test_any_stream_of_answers_costs_bounded_memory_and_ends(answers):
             msg = mavlink.MAVLink_mission_ack_message(250, 196, a % 256, b % 3)
         else:
             msg = mavlink.MAVLink_param_value_message(b"WPNAV_SPEED", f, 9, 5, 0)
-        read.on_message(_wire(msg), now)
+        read.on_message(wire(msg), now)
         read.tick(now)
         assert len(read.items) <= plan.MAX_ITEMS
     read.tick(plan.DEADLINE_S + 1)
@@ -392,7 +341,7 @@ def _serve(link, ap, now):
         if not asked:
             return
         for msg in asked:
-            for reply in ap.answers.answer(_wire(msg)):
+            for reply in ap.answers.answer(wire(msg)):
                 link._handle(ap.frame(reply), now)
 
 
