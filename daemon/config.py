@@ -281,8 +281,8 @@ class DroneConfig:
         doc=("read this autopilot's mission and WPNAV_* parameters over MAVLink (mission "
              "protocol; read-only): a waypoint it holds at is a stop"))
     mission_poll_s: float = _num(10.0, 2, 3600, "s",
-        doc=("read the mission again this often, and at once when MISSION_CURRENT points "
-             "past what was read or its total changes"))
+        doc=("read the mission again this often, and soon (not within 2 s of the last "
+             "read) when MISSION_CURRENT points at an item the last read did not have"))
 
 
 SECTIONS = {

@@ -347,7 +347,7 @@ class ScanLoop:
     def _landing(self, track: TrackState) -> bool:
         """Below the safe height is taking off or landing, not sinking: in LAND mode, or
         within [site] home_radius_m of where the drone was seen on the ground."""
-        if track.mode == ARDUCOPTER_LAND:
+        if track.mode == COPTER_LAND:
             return True
         home = self._homes_m.get(track.name)
         return (home is not None and track.pos_m is not None and math.hypot(
@@ -473,9 +473,6 @@ def on_ground(track: TrackState, ground_height_m: float) -> bool:
         return False
     speed = math.sqrt(sum(v * v for v in track.vel_mps))
     return track.height_above_home_m < ground_height_m and speed < GROUND_SPEED_MPS
-
-
-ARDUCOPTER_LAND = COPTER_LAND  # ArduCopter's LAND custom mode (HEARTBEAT)
 
 
 def _zone_details(track: TrackState, zone, outlook: pipeline.ZoneOutlook) -> ZoneDetails:

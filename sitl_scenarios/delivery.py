@@ -13,11 +13,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from alerts.operator import ZONE_PREFIX
 from daemon.mav.dialect import mavutil
 
 SEVERITY_CRITICAL = 2
-DAEMON_PREFIXES = ("CONFLICT", "CAUTION", "CLEAR", "STCA:", "OBSTACLE", "ZONE", "KEEP-IN",
-                   "LOW")
+DAEMON_PREFIXES = ("CONFLICT", "CAUTION", "CLEAR", "STCA:", *ZONE_PREFIX.values())
 
 
 @dataclass(frozen=True)
@@ -106,8 +106,6 @@ def delivery_problems(warning_expected: bool, received: dict[str, list[Received]
 
 def zone_text_prefix(zone: str, kind: str) -> str:
     """How the daemon's notice of this zone begins (alerts.operator.zone_alert_text)."""
-    from alerts.operator import ZONE_PREFIX
-
     return "LOW " if kind == "low" else f"{ZONE_PREFIX[kind]} {zone}"
 
 

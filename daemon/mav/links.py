@@ -28,7 +28,7 @@ from collections import Counter
 from dataclasses import dataclass
 
 from daemon.config import DroneConfig
-from daemon.mav import fence, plan
+from daemon.mav import fence, mission_protocol, plan
 from daemon.mav.decode import decode
 from daemon.mav.dialect import mavlink, mavutil
 from daemon.mav.signing import signing_timestamp, verify_signature_first
@@ -331,8 +331,8 @@ class Link:
             replies = read.start(arrival)
         else:
             replies = []
-            if kind in fence.MESSAGES and getattr(msg, "target_system",
-                                                  self._daemon_sysid) == self._daemon_sysid:
+            to_daemon = getattr(msg, "target_system", self._daemon_sysid) == self._daemon_sysid
+            if kind in mission_protocol.MESSAGES and to_daemon:
                 replies = read.on_message(msg, arrival)
             replies += read.tick(arrival)
         for reply in replies:

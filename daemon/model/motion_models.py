@@ -151,7 +151,7 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
         if need > STOP_MARGIN * brake_mps2:
             return False
         if heading_off and claim.on_plan and off <= math.radians(TURN_TO_STOP_DEG) and \
-                dist > max(FLY_TO_MIN_M, FLY_TO_MIN_S * k.speed):
+                not _passing(k, dist):
             # Its mission's next item, just after a corner: it turns towards it and stops.
             _along_the_mission(k, (x, y), bearing, dist,
                                dataclasses.replace(claim, then_m=(), then_stop=True),
@@ -166,28 +166,41 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
         if tz is not None:
             k.vertical = _stop_vertical(k.climb, tz - z, brake_mps2)
         return True
-    passing = dist < max(FLY_TO_MIN_M, FLY_TO_MIN_S * k.speed)
+    passing = _passing(k, dist)
     if passing and claim.then_m:  # about to pass it, and the mission says where next
         (tx, ty, tz), then = claim.then_m[0], claim.then_m[1:]
         dist, bearing = math.hypot(tx - x, ty - y), math.atan2(ty - y, tx - x)
         off = abs(_angle(bearing, k.course)) if k.speed >= SLOW_MPS else 0.0
-        passing = dist < max(FLY_TO_MIN_M, FLY_TO_MIN_S * k.speed)
+        passing = _passing(k, dist)
         claim = dataclasses.replace(claim, target_m=(tx, ty, tz), then_m=then)
     if off > math.radians(FLY_TO_HEADING_DEG) or passing:
         return False  # flying away from it, or about to pass it: where next is unknown
     if claim.then_m:
         _along_the_mission(k, (x, y), bearing, dist, claim, brake_mps2)
         return True
+    after = k.turn[-1][1]  # past the waypoint: on as the motion model says
+    speed, turn_s, omega = _turn_towards(k, bearing)
+    straight_s = max(dist / speed - turn_s, 0.0)
+    k.turn = [(turn_s, omega), (straight_s, 0.0), (FOREVER, after)]
+    return True
+
+
+def _passing(k: _Kinematic, dist: float) -> bool:
+    """About to pass a waypoint dist (m) ahead: closer than FLY_TO_MIN_S of flight, or
+    FLY_TO_MIN_M (it then says little of where the drone goes next)."""
+    return dist < max(FLY_TO_MIN_M, FLY_TO_MIN_S * k.speed)
+
+
+def _turn_towards(k: _Kinematic, bearing: float) -> tuple[float, float, float]:
+    """(speed m/s, duration s, rate rad/s) of k's turn onto bearing at TURN_ACCEL_MPS2; a
+    drone too slow to have a course of its own takes the bearing at once (no turn)."""
     speed = max(k.speed, SLOW_MPS)
     turning = _angle(bearing, k.course) if k.speed >= SLOW_MPS else 0.0
     omega = math.copysign(TURN_ACCEL_MPS2 / speed, turning)
     turn_s = abs(turning) / abs(omega) if turning else 0.0
-    straight_s = max(dist / speed - turn_s, 0.0)
     if k.speed < SLOW_MPS:
         k.course = bearing
-    after = k.turn[-1][1]  # past the waypoint: on as the motion model says
-    k.turn = [(turn_s, omega), (straight_s, 0.0), (FOREVER, after)]
-    return True
+    return speed, turn_s, omega
 
 
 def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
@@ -198,12 +211,7 @@ def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
     both legs, so the path cuts the corner inside, as ArduCopter's does), at the drone's
     speed; ending in a stop on the last if the mission stops there (braking at
     brake_mps2), else straight on. Heights: as the motion model says."""
-    speed = max(k.speed, SLOW_MPS)
-    turning = _angle(bearing, k.course) if k.speed >= SLOW_MPS else 0.0
-    omega = math.copysign(TURN_ACCEL_MPS2 / speed, turning)
-    turn_s = abs(turning) / abs(omega) if turning else 0.0
-    if k.speed < SLOW_MPS:
-        k.course = bearing
+    speed, turn_s, omega = _turn_towards(k, bearing)
     points = [here, claim.target_m[:2]] + [p[:2] for p in claim.then_m]
     legs = [(math.hypot(b[0] - a[0], b[1] - a[1]), math.atan2(b[1] - a[1], b[0] - a[0]))
             for a, b in zip(points, points[1:])]

@@ -320,8 +320,8 @@ def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: Zon
         else:
             t_line = t_curve = _entry_or_exit(zone_set, i, z, line, rates, prune)
         found = _zone_outlooks(i, z, t_line, t_curve, w, c, min(reaction_s, w))
-        out += [_with_exit_point(o, t_line, t_curve, i, z, pos, vel, curve)
-                if zone_set.keep_in[o.zone] else o for o in found]
+        out += [_with_exit_point(o, t_curve[k], pos, vel, curve)
+                if zone_set.keep_in[o.zone] else o for k, o in found]
     out.sort(key=lambda o: (o.drone, o.zone))
     return out
 
@@ -339,10 +339,10 @@ def _line_and_curve(zone_set: ZoneSet, i, z, pos, vel, curve, rates, prune: bool
 
 
 def _zone_outlooks(i, z, t_line, t_curve, warning_s: float, caution_s: float,
-                   line_warning_s: float) -> list[ZoneOutlook]:
+                   line_warning_s: float) -> list[tuple[int, ZoneOutlook]]:
     """The tests that enter within a level's look-ahead, graded, every test at
     once: per level the curve's entry within the look-ahead or the
-    straight line's within its own, the earlier."""
+    straight line's within its own, the earlier. (test index, outlook) pairs."""
     def level(look_s, line_look_s):
         with np.errstate(invalid="ignore"):
             curve_hit = t_curve <= look_s
@@ -354,21 +354,20 @@ def _zone_outlooks(i, z, t_line, t_curve, warning_s: float, caution_s: float,
     w_hit, w_t = level(warning_s, line_warning_s)
     nan = math.nan
     none = PairPrediction(False, nan, nan, nan, nan, nan)
-    return [ZoneOutlook(int(i[k]), int(z[k]),
-                        PairPrediction(True, float(c_t[k]), nan, nan, nan, nan) if c_hit[k]
-                        else none,
-                        PairPrediction(True, float(w_t[k]), nan, nan, nan, nan) if w_hit[k]
-                        else none, bool(t_line[k] == 0.0))
-            for k in np.flatnonzero(c_hit | w_hit)]
+    return [(int(k), ZoneOutlook(
+        int(i[k]), int(z[k]),
+        PairPrediction(True, float(c_t[k]), nan, nan, nan, nan) if c_hit[k] else none,
+        PairPrediction(True, float(w_t[k]), nan, nan, nan, nan) if w_hit[k] else none,
+        bool(t_line[k] == 0.0))) for k in np.flatnonzero(c_hit | w_hit)]
 
 
-def _with_exit_point(o: ZoneOutlook, t_line, t_curve, i, z, pos, vel, curve) -> ZoneOutlook:
-    """o with the point where its caution-level path (the curve's through its knots, or
-    the straight line) leaves the zone."""
-    k = int(np.flatnonzero((i == o.drone) & (z == o.zone))[0])
+def _with_exit_point(o: ZoneOutlook, t_curve: float, pos, vel, curve) -> ZoneOutlook:
+    """o with the point where its caution-level path (the curve's through its knots, when
+    the curve's exit time t_curve is the one graded, else the straight line) leaves the
+    zone."""
     t = o.caution.t_in_s if o.caution.conflict else o.warning.t_in_s
     times, at, _ = curve
-    if t_curve[k] == t and len(times) > 2:
+    if t_curve == t and len(times) > 2:
         x, y, h = (float(np.interp(t, times, at[o.drone, :, axis])) for axis in range(3))
     else:
         x, y, h = (float(p + t * v) for p, v in zip(pos[o.drone], vel[o.drone]))

@@ -92,9 +92,6 @@ class NavTarget(NamedTuple):
     distance_m: float
 
 
-"""What daemon.tracking.intent reads (a motion model with "+intent")."""
-
-
 class PlanReport(NamedTuple):
     """A drone's mission as its autopilot gave it (daemon.mav.plan): items (seq, command,
     frame, param1..4, lat deg, lon deg, z m) and its WPNAV_* parameters; or, when it
@@ -116,3 +113,4 @@ class FenceReport(NamedTuple):
 
 
 INTENT_TYPES = (ModeReport, MissionProgress, PositionTarget, NavTarget, PlanReport)
+"""What daemon.tracking.intent reads (a motion model with "+intent")."""
