@@ -396,6 +396,21 @@ def test_a_mission_that_turns_back_at_a_waypoint_stops_there_first():
     assert np.hypot(at[-1, 0] - 40.0, at[-1, 1]) < 1.5
 
 
+def test_passing_the_last_waypoint_but_one_the_path_stops_at_the_missions_last():
+    """circling_concentric's end: 1 m short of a waypoint (flown through), the mission's
+    last (a stop) 5 m on. The path turns to the last and stops on it; it used to be
+    flown past it and on along the estimated turn (a warning against the other drone
+    circling outside: the recording replayed to a false warning)."""
+    import numpy as np
+
+    used, at = _mission_path((0.0, 0.0, 5.0), (1.7, -1.7, 0.0), (0.7, -0.7, 5.0),
+                             [(2.0, -5.0, 5.0)], then_stop=True)
+    assert used
+    assert np.hypot(at[-1, 0] - 2.0, at[-1, 1] + 5.0) < 1.5
+    assert np.hypot(at[:, 0] - 2.0, at[:, 1] + 5.0).min() < 1.5
+    assert at[:, 1].min() > -6.5  # not flown on past it
+
+
 @settings(max_examples=150, deadline=None)
 @given(st.lists(st.tuples(st.floats(-60, 60), st.floats(-60, 60)), min_size=1, max_size=8),
        st.floats(0.0, 12.0), st.booleans())

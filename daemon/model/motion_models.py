@@ -175,7 +175,7 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
         claim = dataclasses.replace(claim, target_m=(tx, ty, tz), then_m=then)
     if off > math.radians(FLY_TO_HEADING_DEG) or passing:
         return False  # flying away from it, or about to pass it: where next is unknown
-    if claim.then_m:
+    if claim.then_m or claim.then_stop:  # (then_stop alone: the next is the mission's stop)
         _along_the_mission(k, (x, y), bearing, dist, claim, brake_mps2)
         return True
     after = k.turn[-1][1]  # past the waypoint: on as the motion model says
