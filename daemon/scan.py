@@ -45,7 +45,7 @@ from daemon.tracking.observations import (
 )
 from daemon.tracking.tracker import STATUS_LOST, STATUS_OK, Tracker, TrackState
 
-log = logging.getLogger(__name__)
+log = logging.getLogger("uav_stca.scan")
 
 DETAIL_ALL_PAIRS_UP_TO = 64  # below this many candidate pairs, detail every pair for display
 

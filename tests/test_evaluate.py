@@ -21,11 +21,12 @@ T0 = 1_797_000_000.0
 # "manoeuvre+intent", a warning at least 3 s before entry): tail_climb's climb starts
 # 3 s before the closest approach and even the manoeuvre model warns only 1.8 s before
 # entry: late. stop_short_8m stops 3 m outside the volume by plan (constant velocity
-# warns; the default does not); circling_concentric passes 7.8 m apart and the turn
-# model warns for it: near (a known weakness: waypoint circles of 30 degree steps).
+# warns; the default does not); circling_concentric passes 7.8 m apart on waypoint
+# circles: quiet with the missions the ground stations uploaded (read from the tlogs),
+# where the turn model alone warned (near).
 RECORDED_VERDICTS = {
     "a_head_on_same_alt": "hit", "approach_stop_3m": "hit", "b_crossing_90deg_vsep10": "quiet",
-    "c_parallel_15m": "quiet", "circling_concentric": "near", "circling_opposite": "hit",
+    "c_parallel_15m": "quiet", "circling_concentric": "quiet", "circling_opposite": "hit",
     "crossing_miss_12m": "quiet", "crossing_same_alt": "hit", "crossing_vsep10": "quiet",
     "d_hover_approach_stop_3m": "hit", "head_on": "hit", "hover_point_pass": "hit",
     "overtake": "hit", "parallel_15m": "quiet", "sim_head_on_gps_noise": "hit",
@@ -38,8 +39,7 @@ RECORDED_ZONE_VERDICTS = {
     ("zones_crossing", "safe height"): "hit", ("zones_stop_short", "fuselage"): "quiet",
     ("zones_stop_short", "safe height"): "quiet",
 }
-CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late",
-                             "circling_concentric": "quiet"}
+CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late"}
 
 
 def run(capsys, *argv):

@@ -30,13 +30,15 @@ def test_the_corpus_has_at_least_ten_scenarios_with_recordings_and_head_on():
     assert outcomes == {True, False}  # both kinds of encounter
 
 
-KNOWN_NEAR_WARNINGS = {"circling_concentric": "the turn model warns for two drones 7.8 m "
-                       "apart on 30-degree waypoint circles (issue note: turn rate from corners)"}
+# The sim vehicles send no intent messages and their missions cannot be read, so the
+# default model has only the track's turn rate there, and that warns for two drones
+# 7.8 m apart on 30-degree waypoint circles. On real SITL (tests/test_sitl.py) and in
+# replay (the missions uploaded, from the tlogs) it is quiet.
+KNOWN_SIM_NEAR_WARNINGS = {"circling_concentric": "the sim vehicles send no intent and no "
+                           "mission: the turn model alone warns on 30-degree waypoint circles"}
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(
-    reason=KNOWN_NEAR_WARNINGS[n], strict=True)) if n in KNOWN_NEAR_WARNINGS else n
-    for n in NAMES])
+@pytest.mark.parametrize("name", NAMES)
 def test_recorded_tlogs_meet_the_expected_outcome(name):
     problems, lead = replay_check(load_scenario(name))
     assert problems == []
@@ -56,8 +58,8 @@ KNOWN_LIVE_NEAR_WARNINGS = {"crossing_miss_12m": "the manoeuvre model often warn
 def test_flown_live_against_sim_vehicles_meets_the_expected_outcome(name, tmp_path):
     if load_scenario(name).sim_skip:
         pytest.skip(load_scenario(name).sim_skip)
-    if name in KNOWN_NEAR_WARNINGS:
-        pytest.xfail(KNOWN_NEAR_WARNINGS[name])
+    if name in KNOWN_SIM_NEAR_WARNINGS:
+        pytest.xfail(KNOWN_SIM_NEAR_WARNINGS[name])
     proc = subprocess.run([sys.executable, "-m", "sitl_scenarios", "run", name, "--vehicles",
                            "sim", "--record", str(tmp_path), "--check"],
                           capture_output=True, text=True, timeout=180, env=ENV)

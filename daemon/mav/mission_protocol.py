@@ -89,7 +89,7 @@ class ItemsRead:
         if kind == "MISSION_ITEM_INT" and self._waiting == "items" and mine:
             return self._on_item(msg, now_s)
         if kind == "PARAM_VALUE" and self._waiting == "params":
-            name = _param_name(msg.param_id)
+            name = param_name(msg.param_id)
             if name in self.wanted and math.isfinite(msg.param_value):
                 self.params[name] = float(msg.param_value)
             if all(p in self.params for p in self.wanted):
@@ -168,7 +168,7 @@ def position_problem(msg) -> str:
     return ""
 
 
-def _param_name(raw) -> str:
+def param_name(raw) -> str:
     if isinstance(raw, bytes):
         raw = raw.decode("ascii", "replace")
     return str(raw).rstrip("\x00")

@@ -22,7 +22,7 @@ PARAMS = ("WPNAV_SPEED", "WPNAV_ACCEL", "WPNAV_SPEED_UP", "WPNAV_SPEED_DN", "WPN
 MAX_ITEMS = 1024  # more than a copter's mission storage holds
 DEADLINE_S = 30.0
 MAX_FRAME = 21  # MAV_FRAME values defined
-__all__ = ["MESSAGES", "MISSION", "PlanRead"]
+__all__ = ["MESSAGES", "MISSION", "PlanRead", "plan_item"]
 
 
 class PlanRead(ItemsRead):
@@ -37,15 +37,20 @@ class PlanRead(ItemsRead):
     deadline_s = DEADLINE_S
 
     def _item(self, msg) -> tuple | str:
-        if not 0 <= msg.frame <= MAX_FRAME:
-            return f"frame {msg.frame} is not a MAV_FRAME"
-        problem = position_problem(msg)
-        if problem:
-            return problem
-        if not math.isfinite(msg.z) or abs(msg.z) > 20_000:
-            return f"z {msg.z} is not a height"
-        params = tuple(float(p) for p in (msg.param1, msg.param2, msg.param3, msg.param4))
-        if any(math.isinf(p) for p in params):  # NaN is allowed: "unchanged"
-            return f"params {params} are not numbers"
-        return (msg.seq, msg.command, msg.frame, *params, msg.x / 1e7, msg.y / 1e7,
-                float(msg.z))
+        return plan_item(msg)
+
+
+def plan_item(msg) -> tuple | str:
+    """A MISSION_ITEM_INT (or anything with its fields) as the tuple kept, or its problem."""
+    if not 0 <= msg.frame <= MAX_FRAME:
+        return f"frame {msg.frame} is not a MAV_FRAME"
+    problem = position_problem(msg)
+    if problem:
+        return problem
+    if not math.isfinite(msg.z) or abs(msg.z) > 20_000:
+        return f"z {msg.z} is not a height"
+    params = tuple(float(p) for p in (msg.param1, msg.param2, msg.param3, msg.param4))
+    if any(math.isinf(p) for p in params):  # NaN is allowed: "unchanged"
+        return f"params {params} are not numbers"
+    return (msg.seq, msg.command, msg.frame, *params, msg.x / 1e7, msg.y / 1e7,
+            float(msg.z))

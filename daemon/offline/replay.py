@@ -20,7 +20,7 @@ import numpy as np
 
 from alerts.engine import AlertEvent
 from daemon.config import Config
-from daemon.mav import tlog
+from daemon.mav import mission_watch, tlog
 from daemon.mav.decode import (
     COLUMN_DECODERS,
     GLOBAL_POSITION_INT,
@@ -99,8 +99,13 @@ def map_tlog(path: str):
         raise TlogError(f"{path}: cannot read ({exc.strerror or exc})") from exc
 
 
+PLAN = -1  # a Recording's kind for a mission seen whole on the link (mission_watch)
+
+
 def load_recording(drone: DroneLog, counts: Counter, decoders=COLUMN_DECODERS) -> Recording:
-    """Frame the drone's tlog and decode what replay uses; bad records counted."""
+    """Frame the drone's tlog and decode what replay uses; bad records counted. With the
+    intent messages, the missions the link carried too (a PlanReport where one became
+    whole, from its autopilot's record), as the daemon's own read would have given."""
     ix = tlog.index(map_tlog(drone.path), counts)
     before = counts["bad_frame"]
     rows, kinds, items = [], [], []
@@ -109,6 +114,11 @@ def load_recording(drone: DroneLog, counts: Counter, decoders=COLUMN_DECODERS) -
         rows.append(good)
         kinds.append(np.full(len(good), msgid))
         items += convert(fields)
+    if decoders is INTENT_COLUMN_DECODERS:
+        plans = mission_watch.plans_in_tlog(ix, counts)
+        rows.append(np.array([row for row, _, _ in plans], dtype=np.int64))
+        kinds.append(np.full(len(plans), PLAN))
+        items += [report for _, _, report in plans]
     rows, kinds = np.concatenate(rows), np.concatenate(kinds)
     order = np.argsort(rows, kind="stable")
     return Recording(drone, ix, rows[order], kinds[order], [items[k] for k in order.tolist()],
@@ -158,16 +168,21 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
     done_bytes = [0] * len(recordings)
     names = [d.name for d in drones]
     sources = [filters[name] for name in names]
+    early: dict[str, tuple] = {}
     for n, (t, i, row, kind, item, sysid, compid) in enumerate(_merged(recordings)):
         while t >= start + k * interval:
             _run_scan(loop, start + k * interval, on_scan, on_event)
             k += 1
         name, source = names[i], sources[i]
+        if kind == PLAN and not source.locked:
+            early[name] = (item, sysid, compid)  # uploaded before the link locked
+            continue
         if kind == HEARTBEAT:
             was_locked = source.locked
             accepted = source.accepts_heartbeat(sysid, compid, item.vehicle, t)
             if source.locked and not was_locked:
                 locked_at[name] = row
+                _feed_early_plan(loop, name, source, early.pop(name, None), t)
         else:
             accepted = source.accepts_source(sysid, compid)
         if accepted:
@@ -190,6 +205,13 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
     rejected = loop.rejected + counts
     return summary_dict(messages, loop.positions, rejected, ignored, loop.alerts,
                         loop.active_alerts()), filters
+
+
+def _feed_early_plan(loop: ScanLoop, name: str, source: SourceFilter, early, t: float):
+    """A mission the link carried before it locked onto its autopilot: the plan of
+    that autopilot, if it is the one the link locked onto."""
+    if early is not None and source.accepts_source(early[1], early[2]):
+        loop.feed(name, early[0], t)
 
 
 def _merged(recordings: list[Recording]):
