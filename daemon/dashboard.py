@@ -100,7 +100,7 @@ class DashboardState:
         outlines = ((z.name, z.kind, outline_m(z.shape)) for z in site_zones(config))
         self._outlines = tuple(o for o in outlines if o[2])  # the safe height has none
         self._log: deque[tuple[str, str]] = deque(maxlen=LOG_LINES)
-        self._fences: dict[str, str] = {}
+        self._reads: dict[tuple[str, str], str] = {}  # (drone, "fence"/"mission"): status
         self._rates: dict[str, float] = {}
         self._last: dict[str, tuple[float, int]] = {}
         self._lock = threading.Lock()
@@ -116,11 +116,13 @@ class DashboardState:
             level = event.level if event.event == "alert" else "none"
             style = "yellow" if event.event == "track_lost" else LEVEL_STYLE.get(level, "")
             self.add_log(style, log_line(event))
-        for name, status in getattr(result, "fences", ()):
-            if self._fences.get(name) != status:  # each autopilot's fence, as it was read
-                self._fences[name] = status
+        reads = [(name, "fence", status) for name, status in getattr(result, "fences", ())]
+        reads += [(name, "mission", status) for name, status in getattr(result, "plans", ())]
+        for name, what, status in reads:  # each autopilot's fence and mission, as read
+            if self._reads.get((name, what)) != status:
+                self._reads[(name, what)] = status
                 self.add_log("yellow" if status.startswith("not used") else "",
-                             f"{name}'s fence: {status}")
+                             f"{name}'s {what}: {status}")
         link_state = {name: link.state for link in links for name in link.drones or (link.name,)}
         paths = dict(getattr(result, "paths_m", ()))
         drones = tuple(self._drone_row(t, link_state.get(t.name, "replay"), result.time_s,

@@ -74,6 +74,7 @@ class ScanResult:
     paths_m: tuple[tuple[str, tuple[tuple[float, float], ...]], ...] = ()
     zones: tuple[ZoneView, ...] = ()  # drones against the site's zones, alerts up first
     fences: tuple[tuple[str, str], ...] = ()  # (drone, what became of its fence's last read)
+    plans: tuple[tuple[str, str], ...] = ()  # (drone, what became of its mission's last read)
 
 
 @dataclass(frozen=True)
@@ -279,7 +280,8 @@ class ScanLoop:
         drawn, self._paths_m = self._paths_m, ()
         return ScanResult(now_s, tuple(states), pairs, tuple(sorted(unavailable)),
                           tuple(events), drawn, zone_views,
-                          tuple(sorted(self.fence_status.items())))
+                          tuple(sorted(self.fence_status.items())),
+                          tuple(sorted(self.plan_status.items())))
 
     def _zone_scan(self, now_s: float, ok: list[TrackState], lost: set[str]):
         """Every tracked drone against the site's zones: (views, events)."""

@@ -37,3 +37,8 @@ class LiveDaemon:
     def stop(self):
         self.service.request_stop()
         self.thread.join(10)
+
+    @property
+    def plans(self) -> dict[str, str]:
+        """Each drone's mission read, as the daemon's last scan had it."""
+        return dict(self.service.plans)

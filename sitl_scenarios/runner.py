@@ -213,7 +213,7 @@ def _result(scenario: Scenario, record_dir: Path, vehicles: str, daemon, extra=N
         result["live"] = {
             "events": daemon.events, "problems": problems,
             "warning_lead_s": warning_lead_s(daemon.events, cpa, tuple(names[:2]))
-            if cpa else None}
+            if cpa else None, "plans": daemon.plans}
         if scenario.has_zones:
             zone_problems, rows = zone_outcome(scenario, record_dir, daemon.events)
             result["live"]["problems"] += zone_problems

@@ -155,7 +155,7 @@ class SitlFlight:
                 self.daemon_relays[name] = cut
                 port = cut.port
             drones.append({"name": name, "url": f"tcp:127.0.0.1:{port}", "sysid": ap.sysid,
-                           "position_rate_hz": POSITION_RATE_HZ})
+                           "position_rate_hz": POSITION_RATE_HZ, "mission": True})
         self._start_daemon(drones)
 
     def _wire_router(self):
@@ -169,7 +169,7 @@ class SitlFlight:
         self.router = Router(self.router_binary, conf, self.workdir).start()
         url = f"udpin:127.0.0.1:{daemon_port}"
         self._start_daemon([{"name": name, "url": url, "sysid": ap.sysid,
-                             "position_rate_hz": POSITION_RATE_HZ}
+                             "position_rate_hz": POSITION_RATE_HZ, "mission": True}
                             for name, ap in self.autopilots.items()])
 
     def _wire_mavproxy(self):
@@ -190,7 +190,7 @@ class SitlFlight:
                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                 cwd=state, start_new_session=True))
             drones.append({"name": name, "url": f"udpin:127.0.0.1:{daemon_port}",
-                           "sysid": ap.sysid})
+                           "sysid": ap.sysid, "mission": True})
         self._start_daemon(drones)
 
     def mavproxy_tlog(self, name: str) -> Path:

@@ -173,3 +173,23 @@ def test_the_dashboard_says_what_became_of_each_autopilots_fence():
               0.0)
     snap = DashboardState(Config()).update(loop.scan(1.0))
     assert any("alpha's fence: not used: MAVLink 1 link" in line for _, line in snap.log)
+
+
+def test_the_dashboard_says_what_became_of_each_autopilots_mission_once():
+    from daemon.config import Config
+    from daemon.dashboard import DashboardState
+    from daemon.scan import ScanLoop
+    from daemon.tracking.observations import PlanReport
+
+    loop = ScanLoop(["alpha", "bravo"], Config())
+    home = (0, 16, 0, 0.0, 0.0, 0.0, 0.0, -35.0, 149.0, 0.0)
+    wp = (1, 16, 3, 0.0, 0.0, 0.0, 0.0, -35.0001, 149.0, 6.0)
+    loop.feed("alpha", PlanReport((home, wp), (), None), 0.0)
+    loop.feed("bravo", PlanReport((), (), "no answer for MISSION_COUNT after 3 requests"), 0.0)
+    state = DashboardState(Config())
+    state.update(loop.scan(1.0))
+    snap = state.update(loop.scan(1.25))
+    lines = [line for _, line in snap.log if "'s mission:" in line]
+    assert sorted(lines) == ["alpha's mission: 2 items, stops at 1",
+                             "bravo's mission: not used: no answer for MISSION_COUNT after 3 "
+                             "requests"]

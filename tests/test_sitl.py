@@ -26,6 +26,7 @@ FLIGHTS = {
     "crossing_same_alt-kill": ["crossing_same_alt", "--fault", "kill:drone2:1:3"],
     "head_on-cut": ["head_on", "--fault", "cut:drone2:0:4"],
     "stop_short_8m-second-port": ["stop_short_8m", "--topology", "second-port"],
+    "circling_concentric-second-port": ["circling_concentric", "--topology", "second-port"],
     "zones_crossing-second-port": ["zones_crossing", "--topology", "second-port"],
     "zones_stop_short-second-port": ["zones_stop_short", "--topology", "second-port"],
 }
@@ -105,6 +106,19 @@ def test_a_planned_stop_short_of_the_other_drone_raises_no_warning_live_on_sitl(
                          f"drone1={record / 'drone1.tlog'}", f"drone2={record / 'drone2.tlog'}"],
                         capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert '"level": "warning"' in cv.stdout, cv.stdout + cv.stderr
+
+
+def test_two_drones_circling_one_airframe_on_their_missions_raise_no_warning_live(flights):
+    """circling_concentric on real SITL: waypoint circles 10 m and 18 m out, 7.8 m apart
+    at the closest. The live daemon reads each drone's mission (the runner's drones have
+    mission = true) and predicts along it: no warning at either operator, where the
+    turn rate alone bent the predicted paths into each other."""
+    code, out, result = flights.result("circling_concentric-second-port")
+    assert code == 0, out
+    assert result["live"]["plans"] == {"drone1": "19 items, stops at 18",
+                                       "drone2": "19 items, stops at 18"}
+    assert_no_warning_at_either_ground_station(result)
+    assert 6.0 < result["closest_approach"]["horizontal_m"] < 10.0
 
 
 def test_mavproxy_hub_on_real_sitl_takes_the_alert_to_the_autopilot_not_to_another_out(

@@ -71,6 +71,7 @@ class Service:
         self.config_path = config_path
         self.json_out = json_out
         self.on_scan = on_scan
+        self.plans: dict[str, str] = {}  # each drone's mission read, as of the last scan
         self.clock = SteadyClock()
         self.notify = Notifier()
         self.inbox: queue.Queue = queue.Queue(maxsize=INBOX_SIZE)
@@ -220,6 +221,7 @@ class Service:
         for event in result.events:
             stamped = dataclasses.replace(event, time_s=event.time_s + wall)
             self._emit(stamped)
+        self.plans = dict(result.plans)
         if self.on_scan is not None:
             self.on_scan(result, self.link_statuses())
         self._send_notices(result)
