@@ -411,6 +411,41 @@ def test_passing_the_last_waypoint_but_one_the_path_stops_at_the_missions_last()
     assert at[:, 1].min() > -6.5  # not flown on past it
 
 
+def test_a_climb_straight_up_at_the_next_waypoint_is_predicted_after_the_arrival():
+    """tail_climb: level at 2 m towards a waypoint 6 m east, then straight up to 14 m
+    there (the mission's last). The path stops below it and climbs at WPNAV_SPEED_UP
+    (2.5 m/s) to 14 m, where it stops; it used to stay at 2 m (the vertical leg was
+    dropped as a repeated waypoint): the conflict with a drone hovering at 8 m beside
+    the climb was warned only once the climb had begun."""
+    import numpy as np
+
+    used, at = _mission_path((0.0, 0.0, 2.0), (2.0, 0.0, 0.0), (6.0, 0.0, 2.0),
+                             [(6.0, 0.0, 14.0)], then_stop=True, seconds=20.0)
+    assert used
+    assert np.hypot(at[-1, 0] - 6.0, at[-1, 1]) < 1.5  # stopped below the climb
+    times = np.linspace(0.0, 20.0, 201)
+    assert abs(at[-1, 2] - 14.0) < 0.5 and at[:, 2].max() < 14.5
+    level = times < 3.0  # flying the 6 m at 2 m/s: not yet climbing
+    assert np.abs(at[level, 2] - 2.0).max() < 0.2
+    reached_8 = times[np.argmax(at[:, 2] >= 8.0)]
+    assert 4.0 < reached_8 < 10.0  # 6 m up at up to 2.5 m/s after about 3.5 s level
+
+
+def test_a_descent_straight_down_at_the_next_waypoint_is_predicted_at_wpnav_speed_dn():
+    """zones_crossing's descent below the safe height: at 5 m/s towards a waypoint 20 m
+    east at 5 m, then down to 1 m there (a hold). The path stops there and descends at
+    up to 1.5 m/s: below 2 m about 7.5 s on (4 s level, 1.6 s braking, 2.6 s down)."""
+    import numpy as np
+
+    used, at = _mission_path((0.0, 0.0, 5.0), (5.0, 0.0, 0.0), (20.0, 0.0, 5.0),
+                             [(20.0, 0.0, 1.0)], then_stop=True, seconds=15.0)
+    assert used
+    times = np.linspace(0.0, 15.0, 201)
+    assert abs(at[-1, 2] - 1.0) < 0.3 and at[:, 2].min() > 0.7
+    assert np.abs(at[times < 4.0, 2] - 5.0).max() < 0.2
+    assert 6.0 < times[np.argmax(at[:, 2] <= 2.0)] < 10.0
+
+
 @settings(max_examples=150, deadline=None)
 @given(st.lists(st.tuples(st.floats(-60, 60), st.floats(-60, 60)), min_size=1, max_size=8),
        st.floats(0.0, 12.0), st.booleans())

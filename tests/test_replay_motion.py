@@ -26,8 +26,8 @@ def replay_default(name: str) -> str:
 
 def warnings_raised(output: str) -> list[dict]:
     events = [json.loads(line) for line in output.splitlines()]
-    return [e for e in events
-            if e["event"] == "alert" and e["level"] == "warning" and e["change"] == "raised"]
+    return [e for e in events if e["event"] == "alert" and e["level"] == "warning"
+            and e["change"] in ("raised", "escalated")]  # escalated: from a caution
 
 
 @pytest.mark.parametrize("name", MANOEUVRING)

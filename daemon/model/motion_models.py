@@ -48,6 +48,8 @@ TURN_ACCEL_MPS2 = 2.5  # how hard a drone turns towards a new target (ArduCopter
 STOP_HEADING_DEG = 30.0
 TURN_TO_STOP_DEG = 90.0  # on its mission: a stop this far off its course is turned to
 REVERSAL_DEG = 150.0  # a mission corner sharper than this: the copter stops, then turns
+VERTICAL_ACCEL_MPS2 = 1.0  # ArduCopter's WPNAV_ACCEL_Z (100 cm/s²): a mission's climb
+SLOW_CLIMB_MPS = 0.5  # climbing slower than this, a drone flies level
 STOP_MARGIN = 1.5
 SPEED_OVER_PLAN = 1.2  # faster than the mission's speed by this: not flying the plan
 ARRIVE_M = 1.0
@@ -153,7 +155,7 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
         if heading_off and claim.on_plan and off <= math.radians(TURN_TO_STOP_DEG) and \
                 not _passing(k, dist):
             # Its mission's next item, just after a corner: it turns towards it and stops.
-            _along_the_mission(k, (x, y), bearing, dist,
+            _along_the_mission(k, (x, y, z), bearing, dist,
                                dataclasses.replace(claim, then_m=(), then_stop=True),
                                brake_mps2)
             return True
@@ -176,7 +178,7 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     if off > math.radians(FLY_TO_HEADING_DEG) or passing:
         return False  # flying away from it, or about to pass it: where next is unknown
     if claim.then_m or claim.then_stop:  # (then_stop alone: the next is the mission's stop)
-        _along_the_mission(k, (x, y), bearing, dist, claim, brake_mps2)
+        _along_the_mission(k, (x, y, z), bearing, dist, claim, brake_mps2)
         return True
     after = k.turn[-1][1]  # past the waypoint: on as the motion model says
     speed, turn_s, omega = _turn_towards(k, bearing)
@@ -216,8 +218,10 @@ def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
     legs = [(math.hypot(b[0] - a[0], b[1] - a[1]), math.atan2(b[1] - a[1], b[0] - a[0]))
             for a, b in zip(points, points[1:])]
     legs[0] = (dist, bearing)
+    legs, rise = _up_to_a_vertical_leg(legs, [here[2]] + [claim.target_m[2]]
+                                       + [p[2] for p in claim.then_m])
     legs = [leg for j, leg in enumerate(legs) if j == 0 or leg[0] > ARRIVE_M]  # repeats
-    stops = claim.then_stop
+    stops = claim.then_stop or rise is not None
     for j in range(len(legs) - 1):
         if abs(_angle(legs[j + 1][1], legs[j][1])) > math.radians(REVERSAL_DEG):
             legs, stops = legs[:j + 1], True  # it turns back there: a copter stops first
@@ -246,6 +250,44 @@ def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
         k.along = _stop_profile(k.speed, [(FOREVER, 0.0)], total, brake_mps2)
     else:
         k.along = [(FOREVER, 0.0)]
+    if rise is not None:
+        there_s = sum(d for d, _ in k.along[:-1])  # when it stops below (above) the next
+        vertical = _climb_profile(k.climb, there_s, rise,
+                                  claim.climb_mps if rise > 0 else claim.descent_mps)
+        if vertical is not None:
+            k.vertical = vertical
+
+
+def _up_to_a_vertical_leg(legs: list, heights: list) -> tuple[list, float | None]:
+    """The legs (length m, course) up to the first vertical one (shorter than ARRIVE_M
+    and rising or falling more than that, heights[j] -> heights[j + 1], m; None where
+    unknown), and that leg's rise (m; None without one): ArduCopter stops there, then
+    climbs or descends straight up or down."""
+    for j, (length, _) in enumerate(legs):
+        below, above = heights[j], heights[j + 1]
+        if length <= ARRIVE_M and below is not None and above is not None \
+                and abs(above - below) > ARRIVE_M:
+            return legs[:max(j, 1)], above - below
+    return legs, None
+
+
+def _climb_profile(climb: float, wait_s: float, rise: float, speed_mps: float):
+    """Vertical profile: level for wait_s, then rise (m, + up) at up to speed_mps with
+    VERTICAL_ACCEL_MPS2, stopping there; None if the drone climbs or descends now (it is
+    not flying level to the leg: as the motion model says) unless it is there already."""
+    if wait_s > 0.5 and abs(climb) > SLOW_CLIMB_MPS:
+        return None
+    up, a = math.copysign(1.0, rise), VERTICAL_ACCEL_MPS2
+    c, height = climb * up, abs(rise)  # the climb towards it now, the way to go
+    if wait_s > 0.5:
+        c = 0.0  # level until there (within SLOW_CLIMB_MPS)
+    top = min(speed_mps, math.sqrt(a * height + c * c / 2.0))
+    if top <= c:  # too fast to stop short of it: braking is all
+        return [(wait_s, 0.0), (c / a, -up * a), (FOREVER, 0.0)]
+    gone = (top * top - c * c) / (2 * a) + top * top / (2 * a)
+    cruise = max(height - gone, 0.0) / top
+    return [(wait_s, -climb / wait_s if wait_s > 0.5 else 0.0), ((top - c) / a, up * a),
+            (cruise, 0.0), (top / a, -up * a), (FOREVER, 0.0)]
 
 
 def _speed_up_only_to(k: _Kinematic, dist: float):

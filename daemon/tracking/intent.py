@@ -40,6 +40,7 @@ NAV_COMMANDS = {NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIM
                 22, 82}  # ... and TAKEOFF, SPLINE_WAYPOINT
 STOP_COMMANDS = {NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LAND}
 MAX_NEXT = 8  # the mission's next waypoints a claim carries
+WPNAV_SPEED_UP_MPS, WPNAV_SPEED_DN_MPS = 2.5, 1.5  # ArduCopter's defaults (250, 150 cm/s)
 MAX_AGE_S = 2.0  # ArduPilot sends these at 2-4 Hz: older than this, the claim is stale
 MAX_RANGE_M = 1000.0  # a target farther than this from the drone is not a target here
 FRAMES_MSL = {0, 5}  # MAV_FRAME_GLOBAL, GLOBAL_INT: alt above mean sea level
@@ -61,6 +62,10 @@ class Claim:
     then_m: tuple[tuple[float, float, float | None], ...] = ()
     then_stop: bool = False
     on_plan: bool = False  # AUTO, and the mission was read and placed
+    # The vertical speeds the mission climbs and descends at (WPNAV_SPEED_UP / _DN, m/s;
+    # ArduCopter's defaults where the parameters were not read).
+    climb_mps: float = 2.5
+    descent_mps: float = 1.5
 
 
 class IntentState:
@@ -74,6 +79,7 @@ class IntentState:
         self.plan_stops: frozenset[int] = frozenset()  # seqs of the read mission's stops
         self.plan_speeds: tuple[tuple[int, float], ...] = ()  # (seq, m/s) of speed changes
         self.wpnav_speed_mps: float | None = None  # WPNAV_SPEED, the mission's default
+        self.climb_mps, self.descent_mps = WPNAV_SPEED_UP_MPS, WPNAV_SPEED_DN_MPS
         self.plan_items: tuple = ()  # the read mission's items, to be placed in ENU
         self.plan_points: tuple[tuple[int, tuple[float, float, float | None]], ...] = ()
         self.target: tuple[tuple[float, float, float | None], float] | None = None
@@ -100,8 +106,12 @@ class IntentState:
         self.plan_speeds = tuple((item[0], item[4]) for item in items
                                  if item[1] == DO_CHANGE_SPEED and item[3] in (0.0, 1.0)
                                  and math.isfinite(item[4]) and item[4] > 0)
-        wpnav = dict(params).get("WPNAV_SPEED")  # cm/s
+        values = dict(params)
+        wpnav = values.get("WPNAV_SPEED")  # cm/s, as the WPNAV_SPEED_UP / _DN below
         self.wpnav_speed_mps = wpnav / 100.0 if wpnav and items else None
+        up, down = values.get("WPNAV_SPEED_UP"), values.get("WPNAV_SPEED_DN")
+        self.climb_mps = up / 100.0 if up and up > 0 else WPNAV_SPEED_UP_MPS
+        self.descent_mps = down / 100.0 if down and down > 0 else WPNAV_SPEED_DN_MPS
 
     def planned_speed_mps(self) -> float | None:
         """The horizontal speed the mission flies the current item at: the last speed
@@ -135,7 +145,7 @@ class IntentState:
             if found is not None and now_s - found[1] <= MAX_AGE_S:
                 moving = found is self.target and self.target_moving
                 return Claim(found[0], stop and not moving, found[1], speed, then, then_stop,
-                             on_plan)
+                             on_plan, self.climb_mps, self.descent_mps)
         return None
 
     def next_points(self) -> tuple[tuple, bool]:
