@@ -19,8 +19,10 @@ T0 = 1_797_000_000.0
 
 # What each recorded encounter is, with the default settings (p = 10 s, motion
 # "manoeuvre+intent", a warning at least 3 s before entry): tail_climb's climb starts
-# 3 s before the closest approach and even the manoeuvre model warns only 1.8 s before
-# entry: late. stop_short_8m stops 3 m outside the volume by plan (constant velocity
+# 3 s before the closest approach: the mission's climb straight up, read from the tlog,
+# is warned 5.8 s before entry (the track alone: 1.8 s, late), and its third entry (a
+# LAND 3 m beside a landed drone) 9 s before, the landing predicted to stop on the
+# ground. stop_short_8m stops 3 m outside the volume by plan (constant velocity
 # warns; the default does not); circling_concentric passes 7.8 m apart on waypoint
 # circles: quiet with the missions the ground stations uploaded (read from the tlogs),
 # where the turn model alone warned (near).
@@ -30,7 +32,7 @@ RECORDED_VERDICTS = {
     "crossing_miss_12m": "quiet", "crossing_same_alt": "hit", "crossing_vsep10": "quiet",
     "d_hover_approach_stop_3m": "hit", "head_on": "hit", "hover_point_pass": "hit",
     "overtake": "hit", "parallel_15m": "quiet", "sim_head_on_gps_noise": "hit",
-    "stop_short_8m": "quiet", "tail_climb": "late", "turn_in": "hit", "vertical_stack": "quiet",
+    "stop_short_8m": "quiet", "tail_climb": "hit", "turn_in": "hit", "vertical_stack": "quiet",
     "wing_sides": "quiet",
 }
 # The single-drone zone recordings (each folder carries its site.toml): (encounter, zone).
@@ -39,7 +41,7 @@ RECORDED_ZONE_VERDICTS = {
     ("zones_crossing", "safe height"): "hit", ("zones_stop_short", "fuselage"): "quiet",
     ("zones_stop_short", "safe height"): "quiet",
 }
-CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late"}
+CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late", "tail_climb": "late"}
 
 
 def run(capsys, *argv):
@@ -59,12 +61,12 @@ def zone_lines(out):
     return {(Path(r["encounter"]).name, r["zone"]): r for r in rows if "zone" in r}
 
 
-def test_every_recorded_encounter_gets_its_verdict_and_the_late_one_fails_the_run(capsys):
+def test_every_recorded_encounter_gets_its_verdict_and_the_corpus_passes(capsys):
     code, out, _ = run(capsys, RECORDED, "--json")
     pairs, summary = lines(out)
     assert {Path(p["encounter"]).name: p["verdict"] for p in pairs} == RECORDED_VERDICTS
     assert {k: z["verdict"] for k, z in zone_lines(out).items()} == RECORDED_ZONE_VERDICTS
-    assert code == 1 and summary["passed"] is False and summary["verdicts"]["late"] == 1
+    assert code == 0 and summary["passed"] is True and summary["verdicts"]["late"] == 0
     for p in pairs:
         assert p["drones"] == ["drone1", "drone2"]
         assert p["truth"] == ("telemetry" if "sim_" in p["encounter"] else "sim_state")
@@ -100,18 +102,23 @@ def test_a_lower_minimum_lead_passes_the_corpus(capsys):
     assert code == 0 and lines(out)[1]["passed"] is True
 
 
-def test_junit_has_one_testcase_per_pair_and_a_failure_for_the_late_one(tmp_path, capsys):
+def test_junit_has_one_testcase_per_pair_and_a_failure_for_each_late_one(tmp_path, capsys):
+    """With a minimum lead of 6 s some recorded warnings are late (the corpus passes at the
+    default 3 s): JUnit fails exactly the pairs the JSON lines call late."""
+    _, out, _ = run(capsys, RECORDED, "--json", "--min-lead-s", "6")
+    late = sorted(Path(p["encounter"]).name for p in lines(out)[0] if p["verdict"] == "late")
+    assert late  # a_head_on_same_alt (5.3 s), tail_climb (5.8 s), ...
     junit = tmp_path / "evaluate.xml"
-    code, _, _ = run(capsys, RECORDED, "--junit", junit)
+    code, _, _ = run(capsys, RECORDED, "--junit", junit, "--min-lead-s", "6")
     suite = ElementTree.parse(junit).getroot()
     assert code == 1 and suite.tag == "testsuite"
     cases = suite.findall("testcase")
     assert len(cases) == len(RECORDED_VERDICTS) + len(RECORDED_ZONE_VERDICTS) \
         == int(suite.get("tests"))
     failed = [c for c in cases if c.find("failure") is not None]
-    assert [Path(c.get("classname")).name for c in failed] == ["tail_climb"]
-    assert failed[0].find("failure").get("type") == "late"
-    assert suite.get("failures") == "1"
+    assert sorted(Path(c.get("classname")).name for c in failed) == late
+    assert {c.find("failure").get("type") for c in failed} == {"late"}
+    assert suite.get("failures") == str(len(late))
 
 
 def line(start, end, duration_s):

@@ -164,3 +164,32 @@ def test_targets_before_the_first_fix_wait():
     tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
     assert tr.add_intent("a", decode(position_target(20.0, 0.0, 6.0)), 1.2) is None
     assert tr.rejected["bad_intent"] == 0
+
+
+def test_a_drone_in_land_is_predicted_down_to_its_home_height_and_no_further():
+    """tail_climb's end: a drone landing (ArduCopter LAND) at 0.5 m/s, 1 m above home.
+    The path stops on the ground; straight on (as before), it went on 4 m into the floor,
+    and a drone descending 3 m above it at the same rate never closed in: its entry into
+    the volume, when the lower one touched down, was warned 1.7 s ahead."""
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+
+    tr = Tracker(["a"], Config(site=SITE, model=ModelConfig(motion="manoeuvre+intent")))
+    tr.add_intent("a", decode(heartbeat_mode(9)), 0.9)  # LAND
+    for k in range(11):
+        up = 2.0 - 0.05 * k
+        tr.add_plot("a", plot_from_global_position_int(
+            gpi(1000 + 100 * k, up_m=up, vel_enu=(0.0, 0.0, -0.5))), 1.0 + 0.1 * k)
+    state = next(s for s in tr.states(2.0) if s.name == "a")
+    assert state.floor_m == pytest.approx(0.0, abs=0.05)
+    p, _ = motion_models.drone_paths([state], "manoeuvre+intent", 3.0)
+    at = paths.knots(p, np.linspace(0.0, 10.0, 101))[0]
+    assert at[:, 2].min() > -0.1 and abs(at[-1, 2]) < 0.1
+    assert at[10, 2] == pytest.approx(state.pos_m[2] - 0.5, abs=0.1)  # descending until then
+
+
+def test_only_land_has_a_floor():
+    tr = tracker("manoeuvre+intent")
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_AUTO)), 1.0)
+    assert next(s for s in tr.states(1.5) if s.name == "a").floor_m is None

@@ -50,6 +50,7 @@ TURN_TO_STOP_DEG = 90.0  # on its mission: a stop this far off its course is tur
 REVERSAL_DEG = 150.0  # a mission corner sharper than this: the copter stops, then turns
 VERTICAL_ACCEL_MPS2 = 1.0  # ArduCopter's WPNAV_ACCEL_Z (100 cm/s²): a mission's climb
 SLOW_CLIMB_MPS = 0.5  # climbing slower than this, a drone flies level
+SLOW_DESCENT_MPS = 0.05  # landing: descending slower than this is not descending yet
 STOP_MARGIN = 1.5
 SPEED_OVER_PLAN = 1.2  # faster than the mission's speed by this: not flying the plan
 ARRIVE_M = 1.0
@@ -354,10 +355,27 @@ def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
                 [False] * len(states))
     kin = [_Kinematic(s, model, manoeuvre_s) for s in states]
     used = [uses_intent(motion) and _intent_path(s, k, brake_mps2) for s, k in zip(states, kin)]
+    for s, k in zip(states, kin):
+        floor = getattr(s, "floor_m", None)
+        if uses_intent(motion) and floor is not None:
+            k.vertical = _land_vertical(k.climb, s.pos_m[2] - floor, brake_mps2)
     return paths.from_phases([s.pos_m for s in states], [k.speed for k in kin],
                              [k.course for k in kin], [k.climb for k in kin],
                              [_merge(k.along, k.turn) for k in kin],
                              [_vertical(k.vertical) for k in kin]), used
+
+
+def _land_vertical(climb: float, height_m: float, brake_mps2: float) -> list:
+    """A landing drone's vertical profile: its descent goes on to the ground height_m
+    below and stops there (braking at brake_mps2 at the last), never through it; a drone
+    not descending (yet): its climb as it is."""
+    if climb >= -SLOW_DESCENT_MPS:
+        return [(FOREVER, 0.0)]
+    down = -climb
+    if height_m <= 0:  # on the ground (or GPS says below it): it stops at once
+        return [(down / brake_mps2, brake_mps2), (FOREVER, 0.0)]
+    cruise = max(height_m - down * down / (2 * brake_mps2), 0.0) / down
+    return [(cruise, 0.0), (down / brake_mps2, brake_mps2), (FOREVER, 0.0)]
 
 
 def _vertical(profile: list) -> list:

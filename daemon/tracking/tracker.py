@@ -82,6 +82,7 @@ class TrackState:
     motion: Motion | None = None  # acceleration and manoeuvre (daemon.tracking.motion), when asked
     claim: intent.Claim | None = None  # where its autopilot says it goes, when asked
     mode: int | None = None  # an ArduPilot copter's flight mode (HEARTBEAT custom_mode)
+    floor_m: float | None = None  # in LAND: the ENU height of the ground it lands on (home's)
 
 
 class _Track:
@@ -395,5 +396,13 @@ class Tracker:
                                   track.heading_deg, dt, h + growth, v + growth, s,
                                   track.plots, track.rejected, track.height_above_home_m,
                                   track.motion, track.intent.claim(now_s) if claims else None,
-                                  track.intent.mode))
+                                  track.intent.mode, _floor_m(track)))
         return out
+
+
+def _floor_m(track) -> float | None:
+    """The ENU height of the ground a drone in ArduCopter's LAND mode descends to: its
+    home's (the last plot's height less its height above home); None in any other mode."""
+    if track.intent.mode != intent.COPTER_LAND or track.height_above_home_m is None:
+        return None
+    return track.raw_pos_m[2] - track.height_above_home_m if track.raw_pos_m else None
