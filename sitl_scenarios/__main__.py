@@ -47,7 +47,9 @@ def main(argv=None) -> int:
     sub.add_parser("list", help="list the scenarios")
     run = sub.add_parser("run", help="fly a scenario and record it")
     run.add_argument("name", help="a scenario name, or the path of a scenario .toml")
-    run.add_argument("--vehicles", choices=["sim", "ardupilot", "px4"], default="sim")
+    run.add_argument("--vehicles", choices=["sim", "ardupilot", "px4", "mixed"], default="sim",
+                     help="sim: MAVSDK-simulated vehicles; ardupilot / px4: real SITL; mixed: "
+                     "the first drone ArduPilot, the others PX4")
     run.add_argument("--topology", choices=list(TOPOLOGIES),
                      help="how the daemon is wired to real SITL (default second-port)")
     run.add_argument("--identity", choices=["vehicle", "daemon"], default="vehicle",
@@ -58,6 +60,9 @@ def main(argv=None) -> int:
                      help="run the live daemon on the flight and check the expected outcome")
     run.add_argument("--sitl-binary", metavar="PATH",
                      help="ArduCopter SITL (default: $ARDUPILOT_SITL, ../shared/sitl/, PATH)")
+    run.add_argument("--px4-dir", metavar="DIR",
+                     help="the PX4 SITL bundle for --vehicles px4 / mixed (default: "
+                     "$PX4_SITL_DIR, ../shared/sitl/px4)")
     run.add_argument("--router-binary", metavar="PATH",
                      help="mavlink-routerd for --topology router (default: $MAVLINK_ROUTERD, "
                      "../shared/sitl/, PATH)")
@@ -99,15 +104,18 @@ def _run(args) -> int:
 
     scenario = load_scenario(args.name)
     record = Path(args.record or f"out/{scenario.name}")
-    if args.topology and args.vehicles != "ardupilot":
-        print("sitl_scenarios: --topology needs --vehicles ardupilot", file=sys.stderr)
+    real = args.vehicles in ("ardupilot", "px4", "mixed")
+    if args.topology and not real:
+        print("sitl_scenarios: --topology needs real SITL (--vehicles ardupilot, px4 or "
+              "mixed)", file=sys.stderr)
         return 2
     options = {}
-    if args.vehicles == "ardupilot":
+    if real:
         options = {"identity": args.identity, "faults": tuple(map(_fault, args.fault)),
-                   "daemon_doc_extra": _daemon_config(args.daemon_config)}
+                   "daemon_doc_extra": _daemon_config(args.daemon_config),
+                   "px4_dir": args.px4_dir}
     elif args.fault:
-        print("sitl_scenarios: --fault needs --vehicles ardupilot", file=sys.stderr)
+        print("sitl_scenarios: --fault needs real SITL", file=sys.stderr)
         return 2
     try:
         result = run_scenario(scenario, record, args.vehicles, args.check, args.sitl_binary,
@@ -141,7 +149,7 @@ def _run(args) -> int:
               + (f", then {got['clear_text']!r}" if got["clear_text"] else ""))
     if "live" not in result:
         return 0
-    how = "live" if args.vehicles == "sim" else f"live, ardupilot, {result['topology']}"
+    how = "live" if args.vehicles == "sim" else f"live, {args.vehicles}, {result['topology']}"
     return _report(scenario.name, how, result["live"]["problems"],
                    result["live"]["warning_lead_s"])
 

@@ -134,6 +134,8 @@ class Autopilot:
     """One ArduCopter SITL process. `start()`, `stop()` (SIGTERM), `kill()` (SIGKILL,
     a crash), `restart()` (same directory and parameters: a reboot)."""
 
+    kind = "ardupilot"
+
     def __init__(self, binary: str, instance: int, sysid: int, home: Home,
                  workdir: Path | None = None, params: list[str] | None = None,
                  name: str = ""):

@@ -1,6 +1,10 @@
-"""A ground station flying a real ArduPilot autopilot with MAVSDK, as an operator's
-ground station would: ask for telemetry, upload the route as a mission, wait
-for the EKF's position, arm, start the mission in AUTO, and land at its end.
+"""A ground station flying a real ArduPilot or PX4 autopilot with MAVSDK, as an operator's
+ground station would: ask for telemetry (ArduPilot), upload the route as a mission, wait
+for the EKF's position (ArduPilot) or the health checks (PX4), arm, start the mission
+(AUTO; PX4's Mission mode), and land at its end.
+
+PX4 streams by the link's mode (its GCS link: GLOBAL_POSITION_INT at 50 Hz) and asks for
+nothing; it has no SIM_STATE, so a PX4 flight's closest approach is the telemetry's.
 
 Stream rates: like Mission Planner or QGroundControl on ArduPilot, the ground
 station asks for every stream (REQUEST_DATA_STREAM, 2 Hz) and GLOBAL_POSITION_INT
@@ -89,10 +93,20 @@ async def wait_for_position(direct, timeout_s: float):
     await asyncio.wait_for(ready(), timeout_s)
 
 
+async def wait_for_health(telemetry, timeout_s: float):
+    """Until PX4's health checks pass (arming is refused before)."""
+    async def ready():
+        async for ok in telemetry.subscribe_health_all_ok():
+            if ok:
+                return
+    await asyncio.wait_for(ready(), timeout_s)
+
+
 async def fly(plan: DronePlan, items, url: str, rendezvous: Rendezvous, *,
               boot_timeout_s: float = 120.0, flight_timeout_s: float = 120.0,
-              on_mission_done=None):
-    """Fly one drone's scenario route on its autopilot, reached at url (MAVSDK form)."""
+              on_mission_done=None, autopilot: str = "ardupilot"):
+    """Fly one drone's scenario route on its autopilot ("ardupilot" or "px4"), reached at
+    url (MAVSDK form)."""
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     from mavsdk.asyncio.plugins.action import ActionAsync
     from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
@@ -105,10 +119,15 @@ async def fly(plan: DronePlan, items, url: str, rendezvous: Rendezvous, *,
         system = await _system_with_sysid(mavsdk, plan.sysid, boot_timeout_s)
         direct = MavlinkDirectAsync(system)
         mission, action = MissionRawAsync(system), ActionAsync(system)
-        await _retry(f"{plan.name}: stream requests", lambda: request_streams(direct, plan.sysid),
-                     10)
+        telemetry = TelemetryAsync(system)
+        if autopilot == "ardupilot":
+            await _retry(f"{plan.name}: stream requests",
+                         lambda: request_streams(direct, plan.sysid), 10)
         await _retry(f"{plan.name}: mission upload", lambda: mission.upload_mission(items), 20)
-        await wait_for_position(direct, boot_timeout_s)
+        if autopilot == "ardupilot":
+            await wait_for_position(direct, boot_timeout_s)
+        else:
+            await wait_for_health(telemetry, boot_timeout_s)
         log.info("%s: autopilot has a position; mission of %d items uploaded", plan.name,
                  len(items))
         await rendezvous.wait()
@@ -126,7 +145,7 @@ async def fly(plan: DronePlan, items, url: str, rendezvous: Rendezvous, *,
         if on_mission_done is not None:
             on_mission_done(plan.name)
         await _retry(f"{plan.name}: land", action.land, 5)
-        await _wait_disarmed(TelemetryAsync(system), 40.0)
+        await _wait_disarmed(telemetry, 40.0)
     finally:
         mavsdk.destroy()
 

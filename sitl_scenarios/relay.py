@@ -146,15 +146,21 @@ class TcpRelay:
 
 class UdpRelay:
     """A router's UDP endpoint on one side (router sends to 127.0.0.1:port), the
-    ground-station software on the other (it listens on gcs_port)."""
+    ground-station software on the other (it listens on gcs_port).
 
-    def __init__(self, gcs_port: int, tlog_path: Path, port: int = 0):
-        self.gcs = ("127.0.0.1", gcs_port)
+    With `upstream` (host, port) given instead, the vehicle side is fixed and waits to be
+    talked to (PX4's GCS link; a router's server endpoint): the ground-station software
+    sends first, to 127.0.0.1:port, and gets the vehicle side's answers back."""
+
+    def __init__(self, gcs_port: int | None, tlog_path: Path, port: int = 0,
+                 upstream: tuple[str, int] | None = None):
+        self.gcs = ("127.0.0.1", gcs_port) if gcs_port is not None else None
         self.tlog = _Tlog(tlog_path)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(("127.0.0.1", port))
         self.port = self.sock.getsockname()[1]
-        self.upstream: tuple[str, int] | None = None
+        self.upstream = upstream
+        self.fixed_upstream = upstream is not None
         self._cut = threading.Event()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="udp-relay", daemon=True)
@@ -179,14 +185,22 @@ class UdpRelay:
                 continue
             if self._cut.is_set():
                 continue
-            if addr == self.gcs:
+            if self.fixed_upstream:
+                from_gcs = addr != self.upstream
+                if from_gcs:
+                    self.gcs = addr
+            else:
+                from_gcs = addr == self.gcs
+                if not from_gcs:
+                    self.upstream = addr
+            if from_gcs:
                 self.tlog.feed("out", data)
                 if self.upstream is not None:
                     self.sock.sendto(data, self.upstream)
             else:
-                self.upstream = addr
                 self.tlog.feed("in", data)
-                self.sock.sendto(data, self.gcs)
+                if self.gcs is not None:
+                    self.sock.sendto(data, self.gcs)
 
     def stop(self):
         self._stop.set()

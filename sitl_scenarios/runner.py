@@ -12,7 +12,9 @@ checking, to the live daemon.
 flown in AUTO by a MAVSDK ground station per drone, the daemon wired as a site
 would (sitl_scenarios.sitl_flight); each tlog is what that drone's ground
 station received, and the check includes what reached each operator
-(sitl_scenarios.delivery).
+(sitl_scenarios.delivery). `--vehicles px4`: the same on PX4 SITL (its SIH quadrotor,
+sitl_scenarios.px4), the daemon on PX4's API link; `mixed`: the first drone ArduPilot,
+the others PX4.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from sitl_scenarios.measure import (
     zone_outcome,
 )
 from sitl_scenarios.mission import mission_items
+from sitl_scenarios.px4 import find_px4
 from sitl_scenarios.scenario import Scenario, site_toml
 from sitl_scenarios.sim_vehicle import SimOptions, SimVehicle
 
@@ -147,10 +150,6 @@ async def _fly_sim(scenario: Scenario, gcs_ports, rec_ports, daemon_ports, rate_
         await asyncio.gather(*runs, return_exceptions=True)
 
 
-PX4_UNSUPPORTED = ("--vehicles px4: not supported: no PX4 SITL was available to build and test "
-                   "this runner against (fly with --vehicles ardupilot or sim)")
-
-
 def run_scenario(scenario: Scenario, record_dir: Path, vehicles: str = "sim",
                  check: bool = False, sitl_binary: str | None = None,
                  rate_hz: float | None = None, topology: str | None = None,
@@ -161,18 +160,19 @@ def run_scenario(scenario: Scenario, record_dir: Path, vehicles: str = "sim",
     vehicles "sim": MAVSDK-simulated vehicles; "ardupilot": real ArduCopter SITL
     wired as `topology` (sitl_scenarios.sitl_flight), default "second-port".
     """
-    if vehicles == "px4":
-        raise NoSitl(PX4_UNSUPPORTED)
     try:
         import mavsdk  # noqa: F401
     except ImportError as exc:
         raise NoSitl(f"--vehicles {vehicles} needs MAVSDK: pip install 'uav-stca[sim]'") from exc
-    if vehicles == "ardupilot":
-        binary = find_arducopter(sitl_binary)
+    if vehicles in ("ardupilot", "px4", "mixed"):
+        binary = find_arducopter(sitl_binary) if vehicles != "px4" else None
+        px4_dir = sitl_options.pop("px4_dir", None)
+        if vehicles != "ardupilot":
+            sitl_options["px4_dir"] = find_px4(px4_dir)
         if scenario.sitl_skip:
             raise SkipScenario(f"{scenario.name}: not flown on real SITL: {scenario.sitl_skip}")
-        return _run_ardupilot(scenario, Path(record_dir), binary, check,
-                              topology or "second-port", router_binary, **sitl_options)
+        return _run_sitl(scenario, Path(record_dir), vehicles, binary, check,
+                         topology or "second-port", router_binary, **sitl_options)
     if scenario.sim_skip:
         raise SkipScenario(f"{scenario.name}: not flown on the sim vehicles: {scenario.sim_skip}")
     if topology not in (None, "direct"):
@@ -225,18 +225,19 @@ def _result(scenario: Scenario, record_dir: Path, vehicles: str, daemon, extra=N
     return result
 
 
-def _run_ardupilot(scenario: Scenario, record_dir: Path, binary: str, check: bool,
-                   topology: str, router_binary: str | None, **options) -> dict:
+def _run_sitl(scenario: Scenario, record_dir: Path, vehicles: str, binary: str | None,
+              check: bool, topology: str, router_binary: str | None, **options) -> dict:
     from sitl_scenarios.sitl_flight import SitlFlight
 
-    flight = SitlFlight(scenario, record_dir, binary, topology, check, router_binary, **options)
+    flight = SitlFlight(scenario, record_dir, binary, topology, check, router_binary,
+                        vehicles=vehicles, **options)
     try:
         flight.start()
         flight.fly()
     finally:
         flight.stop()
     extra = {"topology": topology, "identity": flight.identity, "faults": flight.fault_log}
-    result = _result(scenario, record_dir, "ardupilot", flight.daemon, extra)
+    result = _result(scenario, record_dir, vehicles, flight.daemon, extra)
     if check and flight.faults:
         # A drone that dies or goes deaf mid-encounter does not fly the scenario: what
         # is checked is how the daemon and the other operators hear of it.

@@ -43,12 +43,14 @@ from sitl_scenarios.ardupilot import Autopilot, Home, Router, find_router, free_
 from sitl_scenarios.ground_station import Rendezvous, fly
 from sitl_scenarios.live_daemon import LiveDaemon
 from sitl_scenarios.mission import mission_items
+from sitl_scenarios.px4 import Px4Autopilot
 from sitl_scenarios.relay import TcpRelay, UdpRelay
 from sitl_scenarios.scenario import Scenario, daemon_doc
 
 log = logging.getLogger("uav_stca.sitl_flight")
 
 TOPOLOGIES = ("second-port", "router", "mavproxy")
+VEHICLES = ("ardupilot", "px4", "mixed")
 DAEMON_COMPID = 196
 POSITION_RATE_HZ = 10.0
 LINGER_S = 6.0  # after the last mission ends: the daemon's clear reaches the operators
@@ -69,34 +71,55 @@ def mavproxy_path() -> str | None:
 
 
 def router_conf(autopilots, daemon_port: int | None, gcs_ports: dict[int, int],
-                filter_gcs: bool = True, extra_sysids=()) -> str:
+                filter_gcs: bool = True, extra_sysids=(), gcs_server: bool = False) -> str:
     """mavlink-routerd's configuration: every autopilot's SERIAL0 as a TCP client
-    endpoint, the daemon as one UDP endpoint, each operator's ground station as a
-    UDP endpoint allowed only its own drone's messages (and extra_sysids')."""
+    endpoint (ArduPilot) or its GCS link as a UDP one (PX4), the daemon as one UDP
+    endpoint, each operator's ground station as a UDP endpoint allowed only its own
+    drone's messages (and extra_sysids'); gcs_server: the ground stations' endpoints
+    listen on gcs_ports for them to talk first (PX4 streams to a ground station only
+    once one has talked to it, and the router talks only to pass a message on)."""
     lines = ["[General]", "TcpServerPort = 0", "ReportStats = false", ""]
     for ap in autopilots:
+        if ap.kind == "px4":
+            lines += [f"[UdpEndpoint autopilot{ap.sysid}]", "Mode = Normal",
+                      "Address = 127.0.0.1", f"Port = {ap.gcs_port}", ""]
+            continue
         lines += [f"[TcpEndpoint autopilot{ap.sysid}]", "Address = 127.0.0.1",
                   f"Port = {ap.serial0_port}", "RetryTimeout = 1", ""]
     if daemon_port is not None:
         lines += ["[UdpEndpoint daemon]", "Mode = Normal", "Address = 127.0.0.1",
                   f"Port = {daemon_port}", ""]
     for sysid, port in gcs_ports.items():
-        lines += [f"[UdpEndpoint gcs{sysid}]", "Mode = Normal", "Address = 127.0.0.1",
-                  f"Port = {port}"]
+        lines += [f"[UdpEndpoint gcs{sysid}]", f"Mode = {'Server' if gcs_server else 'Normal'}",
+                  "Address = 127.0.0.1", f"Port = {port}"]
         if filter_gcs:
             lines.append("AllowSrcSysOut = " + ",".join(str(s) for s in (sysid, *extra_sysids)))
         lines.append("")
     return "\n".join(lines)
 
 
+def autopilot_kinds(vehicles: str, n: int) -> list[str]:
+    """Each drone's autopilot: all ArduPilot, all PX4, or "mixed": the first ArduPilot and
+    the others PX4."""
+    if vehicles == "mixed":
+        return ["ardupilot"] + ["px4"] * (n - 1)
+    return [vehicles] * n
+
+
 class SitlFlight:
     """Everything for one flight: autopilots, router / MAVProxy, relays, daemon."""
 
-    def __init__(self, scenario: Scenario, record_dir: Path, binary: str, topology: str,
+    def __init__(self, scenario: Scenario, record_dir: Path, binary: str | None, topology: str,
                  check: bool, router_binary: str | None = None, identity: str = "vehicle",
-                 faults: tuple[Fault, ...] = (), daemon_doc_extra: dict | None = None):
+                 faults: tuple[Fault, ...] = (), daemon_doc_extra: dict | None = None,
+                 vehicles: str = "ardupilot", px4_dir: Path | None = None):
         if topology not in TOPOLOGIES:
             raise ValueError(f"topology must be one of {TOPOLOGIES}, got {topology!r}")
+        if vehicles not in VEHICLES:
+            raise ValueError(f"vehicles must be one of {VEHICLES}, got {vehicles!r}")
+        if vehicles != "ardupilot" and topology == "mavproxy":
+            raise ValueError("--topology mavproxy is flown with ArduPilot only")
+        self.vehicles = vehicles
         self.scenario = scenario
         self.record_dir = Path(record_dir)
         self.topology = topology
@@ -106,11 +129,17 @@ class SitlFlight:
         self.daemon_doc_extra = daemon_doc_extra or {}
         self.workdir = Path(tempfile.mkdtemp(prefix="uav-stca-flight-"))
         self.router_binary = find_router(router_binary) if topology == "router" else None
-        instances = free_instances(len(scenario.drones))
-        self.autopilots = {
-            plan.name: Autopilot(binary, instances[k], plan.sysid, self._home(plan),
-                                 self.workdir / plan.name, name=plan.name)
-            for k, plan in enumerate(scenario.drones)}
+        kinds = autopilot_kinds(vehicles, len(scenario.drones))
+        instances = free_instances(kinds.count("ardupilot")) if "ardupilot" in kinds else []
+        self.autopilots: dict = {}
+        for plan, kind in zip(scenario.drones, kinds):
+            home, workdir = self._home(plan), self.workdir / plan.name
+            if kind == "px4":
+                self.autopilots[plan.name] = Px4Autopilot(px4_dir, plan.sysid, home, workdir,
+                                                          name=plan.name)
+            else:
+                self.autopilots[plan.name] = Autopilot(binary, instances.pop(0), plan.sysid,
+                                                       home, workdir, name=plan.name)
         self.relays: dict = {}
         self.daemon_relays: dict = {}
         self.procs: list = []
@@ -140,9 +169,22 @@ class SitlFlight:
         self.gcs_urls[name] = f"udpin://127.0.0.1:{gcs_port}"
         return relay
 
+    def _gcs_relay_server(self, name: str) -> int:
+        """A ground station that talks first, to the router's server endpoint at the port
+        returned (through a recording relay)."""
+        port = free_udp_port()
+        relay = UdpRelay(None, self.record_dir / f"{name}.tlog",
+                         upstream=("127.0.0.1", port)).start()
+        self.relays[name] = relay
+        self.gcs_urls[name] = f"udpout://127.0.0.1:{relay.port}"
+        return port
+
     def _wire_second_port(self):
         drones = []
         for name, ap in self.autopilots.items():
+            if ap.kind == "px4":
+                drones.append(self._wire_px4_second_port(name, ap))
+                continue
             # The ground station first: SITL boots only once SERIAL0 is connected.
             relay = TcpRelay(("127.0.0.1", ap.serial0_port),
                              self.record_dir / f"{name}.tlog").start()
@@ -158,14 +200,28 @@ class SitlFlight:
                            "position_rate_hz": POSITION_RATE_HZ, "mission": True})
         self._start_daemon(drones)
 
+    def _wire_px4_second_port(self, name: str, ap) -> dict:
+        """PX4: the ground station on its GCS link (it talks first: PX4 answers the first
+        sender), the daemon on its API link, where a companion or radio attaches (PX4
+        sends there from start, and forwards the daemon's STATUSTEXT to the GCS link)."""
+        if any(f.kind == "cut" and f.drone == name for f in self.faults):
+            raise ValueError("a link cut is flown with ArduPilot only so far")
+        relay = UdpRelay(None, self.record_dir / f"{name}.tlog",
+                         upstream=("127.0.0.1", ap.gcs_port)).start()
+        self.relays[name] = relay
+        self.gcs_urls[name] = f"udpout://127.0.0.1:{relay.port}"
+        return {"name": name, "url": f"udpin:127.0.0.1:{ap.api_remote_port}", "sysid": ap.sysid,
+                "mission": True}
+
     def _wire_router(self):
         daemon_port = free_udp_port()
-        gcs_ports = {ap.sysid: self._gcs_relay_udp(name).port
-                     for name, ap in self.autopilots.items()}
+        px4 = any(ap.kind == "px4" for ap in self.autopilots.values())
+        gcs_ports = {ap.sysid: self._gcs_relay_server(name) if px4 else
+                     self._gcs_relay_udp(name).port for name, ap in self.autopilots.items()}
         extra = (self.daemon_doc_extra.get("output", {}).get("sysid", 250),) \
             if self.identity == "daemon" else ()
         conf = router_conf(self.autopilots.values(), daemon_port if self.check else None,
-                           gcs_ports, extra_sysids=extra)
+                           gcs_ports, extra_sysids=extra, gcs_server=px4)
         self.router = Router(self.router_binary, conf, self.workdir).start()
         url = f"udpin:127.0.0.1:{daemon_port}"
         self._start_daemon([{"name": name, "url": url, "sysid": ap.sysid,
@@ -218,8 +274,8 @@ class SitlFlight:
         started = asyncio.create_task(self._note_start(rendezvous))
         try:
             await asyncio.gather(*(
-                self._fly_one(plan, mission_items(plan, self.scenario.site, home_item=True),
-                              rendezvous, aborted[plan.name], flight_timeout_s)
+                self._fly_one(plan, self._items(plan), rendezvous, aborted[plan.name],
+                              flight_timeout_s)
                 for plan in self.scenario.drones))
             await asyncio.gather(*tasks)
             await asyncio.sleep(LINGER_S)
@@ -227,13 +283,18 @@ class SitlFlight:
             for t in tasks + [started]:
                 t.cancel()
 
+    def _items(self, plan):
+        ardupilot = self.autopilots[plan.name].kind == "ardupilot"
+        return mission_items(plan, self.scenario.site, home_item=ardupilot, px4=not ardupilot)
+
     async def _note_start(self, rendezvous: Rendezvous):
         await rendezvous.event.wait()
         self.missions_started_s = time.time()
 
     async def _fly_one(self, plan, items, rendezvous, aborted: asyncio.Event, timeout_s):
         flight = asyncio.create_task(fly(plan, items, self.gcs_urls[plan.name], rendezvous,
-                                         flight_timeout_s=timeout_s))
+                                         flight_timeout_s=timeout_s,
+                                         autopilot=self.autopilots[plan.name].kind))
         stop = asyncio.create_task(aborted.wait())
         done, _ = await asyncio.wait({flight, stop}, return_when=asyncio.FIRST_COMPLETED)
         if flight in done:

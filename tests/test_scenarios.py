@@ -101,12 +101,14 @@ def test_ardupilot_without_a_sitl_binary_says_how_to_build_one_and_exits_2(tmp_p
     assert "./waf configure --board sitl && ./waf copter" in proc.stderr
 
 
-def test_px4_says_it_is_not_supported_here_and_exits_2(tmp_path):
+@pytest.mark.parametrize("vehicles", ["px4", "mixed"])
+def test_px4_without_a_bundle_says_how_to_get_one_and_exits_2(tmp_path, vehicles):
     proc = subprocess.run([sys.executable, "-m", "sitl_scenarios", "run", "head_on",
-                           "--vehicles", "px4", "--record", str(tmp_path)],
+                           "--vehicles", vehicles, "--px4-dir", str(tmp_path),
+                           "--record", str(tmp_path / "out")],
                           capture_output=True, text=True, timeout=60, env=ENV)
     assert proc.returncode == 2
-    assert "no PX4 SITL" in proc.stderr
+    assert "no PX4 SITL" in proc.stderr and "px4_sitl_sih" in proc.stderr
 
 
 def test_the_sitl_binary_is_looked_for_in_order_and_missing_says_so(tmp_path, monkeypatch):
