@@ -107,7 +107,9 @@ def test_a_mode_change_forgets_the_old_target():
 
 
 def test_other_autopilots_and_vehicles_claim_nothing():
-    assert claim_after(heartbeat_mode(COPTER_AUTO, autopilot=12)) is None  # PX4: own modes
+    # PX4's custom_mode 3 is no mode of its own (main mode 0): ArduCopter's numbers mean
+    # nothing there.
+    assert claim_after(heartbeat_mode(COPTER_AUTO, autopilot=12)) is None
     assert claim_after(heartbeat_mode(COPTER_AUTO, mav_type=1)) is None  # a plane: other modes
     assert claim_after(heartbeat_mode(COPTER_AUTO)) is not None  # an ArduPilot copter does
 
@@ -193,3 +195,44 @@ def test_only_land_has_a_floor():
     tr = tracker("manoeuvre+intent")
     tr.add_intent("a", decode(heartbeat_mode(COPTER_AUTO)), 1.0)
     assert next(s for s in tr.states(1.5) if s.name == "a").floor_m is None
+
+
+def px4_mode(main, sub=0):
+    """A PX4 HEARTBEAT's custom_mode: main mode in bits 16-23, sub mode in 24-31."""
+    return heartbeat_mode(main << 16 | sub << 24, autopilot=12)
+
+
+PX4_MISSION, PX4_HOLD, PX4_LAND = px4_mode(4, 4), px4_mode(4, 3), px4_mode(4, 6)
+
+
+def test_px4_mission_mode_claims_as_auto_and_stops_on_its_last_item():
+    """PX4 in Mission flies as ArduCopter in AUTO: its position target is where it heads,
+    a stop on the mission's last item, which PX4's MISSION_CURRENT gives as total - 1
+    (it counts no home item)."""
+    assert claim_after(PX4_MISSION).stop is False
+    tr = tracker()
+    tr.add_intent("a", decode(PX4_MISSION), 1.0)
+    tr.add_intent("a", decode(mission_current(1, 3)), 1.1)
+    tr.add_intent("a", decode(position_target(20.0, 0.0, 6.0)), 1.2)
+    assert claim(tr).stop is False
+    tr.add_intent("a", decode(mission_current(2, 3)), 1.3)
+    assert claim(tr).stop is True
+
+
+def test_px4_hold_is_a_stop_at_its_target_as_guided():
+    """Hold also flies a DO_REPOSITION to its target and stops there."""
+    c = claim_after(PX4_HOLD)
+    assert c.stop and c.target_m == pytest.approx((20.0, 0.0, 6.0), abs=0.02)
+
+
+@pytest.mark.parametrize("main,sub", [(4, 2), (4, 5), (6, 0), (2, 0), (3, 0), (1, 0)])
+def test_px4_takeoff_return_offboard_and_manual_modes_claim_nothing(main, sub):
+    assert claim_after(px4_mode(main, sub)) is None
+
+
+def test_px4_land_has_a_floor():
+    tr = tracker("manoeuvre+intent")
+    tr.add_intent("a", decode(PX4_LAND), 1.0)
+    assert next(s for s in tr.states(1.5) if s.name == "a").floor_m == pytest.approx(
+        0.0, abs=0.05)
+

@@ -9,14 +9,21 @@ daemon.tracking.observations types):
 - NAV_CONTROLLER_OUTPUT: target_bearing (deg) and wp_dist (m, horizontal) to it;
 - MISSION_CURRENT: seq and total (on the last item, seq == total).
 
+PX4 streams HEARTBEAT (its main and sub mode), POSITION_TARGET_GLOBAL_INT (1 Hz on a
+ground station's link, 10 Hz on an Onboard one; not in Offboard) and MISSION_CURRENT (on
+the last item, seq == total - 1), and no NAV_CONTROLLER_OUTPUT on a multicopter; its
+modes are read as the ArduCopter ones that fly the same way (PX4_AUTO_AS_COPTER), and the
+rules below are the same.
+
 A claim is a target and whether the drone stops there: in GUIDED it does (a guided
 position target is a stop, unless it carries a velocity too: a trajectory streamed by a
 companion or script, SET_POSITION_TARGET_*, followed and never a place to stop); in AUTO
 at the mission's last item and, where the mission was read (`[[drones]] mission = true`,
 daemon.mav.plan), at an item it holds at (a waypoint with a hold time, a loiter, a land);
 any other AUTO waypoint may be flown through, so it only tells where the drone heads.
-Any other mode, an autopilot other than ArduPilot's copter firmware, or a target
-older than MAX_AGE_S: no claim. daemon.model.motion_models decides whether a claim is plausible.
+Any other mode, an autopilot other than ArduPilot's copter firmware or PX4 on a
+multicopter, or a target older than MAX_AGE_S: no claim. daemon.model.motion_models
+decides whether a claim is plausible.
 
 The tracker feeds one IntentState per track; the conversion to ENU needs the site
 origin and the track's current position and height above home (see Tracker).
@@ -29,10 +36,17 @@ from dataclasses import dataclass
 
 from daemon.tracking.observations import PositionTarget
 
-MAV_AUTOPILOT_ARDUPILOTMEGA = 3
+MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_AUTOPILOT_PX4 = 3, 12
 COPTER_TYPES = {2, 3, 4, 13, 14, 15}  # quad, coaxial, helicopter, hexa, octo, tricopter
 COPTER_AUTO, COPTER_GUIDED = 3, 4
 COPTER_LAND = 9  # LAND: the operator's landing, where the drone is (custom_mode)
+# PX4's custom_mode: main mode in bits 16-23, sub mode in bits 24-31. Its modes are read
+# as the ArduCopter mode that flies the same way: Mission as AUTO, Hold (which also flies
+# a DO_REPOSITION to its target and stops there) as GUIDED, Land as LAND; any other
+# (Takeoff, Return, Offboard, the manual modes) as none of them.
+PX4_MAIN_AUTO = 4
+PX4_AUTO_AS_COPTER = {3: COPTER_GUIDED, 4: COPTER_AUTO, 6: COPTER_LAND}  # LOITER, MISSION, LAND
+PX4_OTHER = -1
 # Mission commands (MAV_CMD): those that move the drone, and those it stops at.
 NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LAND = 16, 17, 18, 19, 21
 DO_CHANGE_SPEED = 178  # param1 speed type (0 air, 1 ground), param2 m/s
@@ -73,7 +87,8 @@ class IntentState:
     its mission was read (daemon.mav.plan), the items of it that the drone stops at."""
 
     def __init__(self):
-        self.mode: int | None = None  # custom_mode of an ArduPilot copter, else None
+        self.mode: int | None = None  # custom_mode of an ArduPilot copter (PX4's as one), else None
+        self.px4 = False  # the autopilot is PX4 (its mission has no home item)
         self.mission_last = False
         self.mission_seq: int | None = None
         self.plan_stops: frozenset[int] = frozenset()  # seqs of the read mission's stops
@@ -87,14 +102,23 @@ class IntentState:
         self.bearing: tuple[tuple[float, float, float | None], float] | None = None
 
     def on_heartbeat(self, autopilot: int, mav_type: int, custom_mode: int):
-        copter = autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA and mav_type in COPTER_TYPES
-        mode = custom_mode if copter else None
+        copter = mav_type in COPTER_TYPES
+        self.px4 = autopilot == MAV_AUTOPILOT_PX4
+        if copter and autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA:
+            mode: int | None = custom_mode
+        elif copter and self.px4:
+            mode = px4_as_copter_mode(custom_mode)
+        else:
+            mode = None
         if mode != self.mode:
             self.target = self.bearing = None  # a new mode: old targets mean nothing
         self.mode = mode
 
     def on_mission_current(self, seq: int, total: int):
-        self.mission_last = 0 < total < 0xFFFF and seq >= total
+        # ArduPilot's total leaves out its home (item 0), PX4's does not: on the last
+        # item seq is total there, total - 1 here.
+        last = total - 1 if self.px4 else total
+        self.mission_last = 0 < total < 0xFFFF and seq >= last
         self.mission_seq = seq
 
     def on_plan(self, items, params=()):
@@ -164,6 +188,13 @@ class IntentState:
             if seq in self.plan_stops:
                 return tuple(out), True
         return tuple(out), False
+
+
+def px4_as_copter_mode(custom_mode: int) -> int:
+    """A PX4 copter's custom_mode as the ArduCopter mode that flies the same way
+    (PX4_AUTO_AS_COPTER), or PX4_OTHER."""
+    main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+    return PX4_AUTO_AS_COPTER.get(sub, PX4_OTHER) if main == PX4_MAIN_AUTO else PX4_OTHER
 
 
 def plan_stops(items) -> frozenset[int]:
