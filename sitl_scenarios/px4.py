@@ -107,13 +107,15 @@ class Px4Autopilot:
         return API_REMOTE_BASE + self.instance
 
     def ports_free(self) -> bool:
-        return all(_udp_free(p) for p in (self.gcs_port, self.api_port, self.api_remote_port))
+        """Whether the ports PX4 binds are free (the API link's remote port is the
+        listener's: the daemon's, across a restart)."""
+        return all(_udp_free(p) for p in (self.gcs_port, self.api_port))
 
     def start(self, timeout_s: float = 15.0) -> Px4Autopilot:
         if not self.ports_free():
             raise RuntimeError(f"{self.name}: PX4 instance {self.instance}'s ports "
-                               f"({self.gcs_port}, {self.api_port}, {self.api_remote_port}) are "
-                               "in use: another PX4 SITL (or program) holds them")
+                               f"({self.gcs_port}, {self.api_port}) are in use: another PX4 "
+                               "SITL (or program) holds them")
         self.workdir.mkdir(parents=True, exist_ok=True)
         env = dict(os.environ, PX4_SIH_WORKDIR=str(self.workdir),
                    PX4_HOME_LAT=f"{self.home.lat_deg:.7f}",

@@ -204,13 +204,18 @@ class SitlFlight:
         """PX4: the ground station on its GCS link (it talks first: PX4 answers the first
         sender), the daemon on its API link, where a companion or radio attaches (PX4
         sends there from start, and forwards the daemon's STATUSTEXT to the GCS link)."""
-        if any(f.kind == "cut" and f.drone == name for f in self.faults):
-            raise ValueError("a link cut is flown with ArduPilot only so far")
         relay = UdpRelay(None, self.record_dir / f"{name}.tlog",
                          upstream=("127.0.0.1", ap.gcs_port)).start()
         self.relays[name] = relay
         self.gcs_urls[name] = f"udpout://127.0.0.1:{relay.port}"
-        return {"name": name, "url": f"udpin:127.0.0.1:{ap.api_remote_port}", "sysid": ap.sysid,
+        port = ap.api_remote_port
+        if any(f.kind == "cut" and f.drone == name for f in self.faults):
+            # The API link's traffic through a relay that can go dead: PX4 sends to it
+            # (it holds the API link's remote port), it hands on to the daemon.
+            port = free_udp_port()
+            self.daemon_relays[name] = UdpRelay(port, self.workdir / f"daemon-{name}.tlog",
+                                                port=ap.api_remote_port).start()
+        return {"name": name, "url": f"udpin:127.0.0.1:{port}", "sysid": ap.sysid,
                 "mission": True}
 
     def _wire_router(self):
