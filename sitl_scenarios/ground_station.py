@@ -3,8 +3,11 @@ ground station would: ask for telemetry (ArduPilot), upload the route as a missi
 for the EKF's position (ArduPilot) or the health checks (PX4), arm, start the mission
 (AUTO; PX4's Mission mode), and land at its end.
 
-PX4 streams by the link's mode (its GCS link: GLOBAL_POSITION_INT at 50 Hz) and asks for
-nothing; it has no SIM_STATE, so a PX4 flight's closest approach is the telemetry's.
+PX4 streams by the link's mode (its GCS link: GLOBAL_POSITION_INT, attitude, local
+position and targets at about 50 Hz each, 366 messages/s); the ground station asks, for
+its own link only, GLOBAL_POSITION_INT at 10 Hz as on ArduPilot and the other 50 Hz
+streams at 2 Hz (SET_MESSAGE_INTERVAL), so that its tlog stays the size of an ArduPilot
+flight's. PX4 has no SIM_STATE: a PX4 flight's closest approach is the telemetry's.
 
 Stream rates: like Mission Planner or QGroundControl on ArduPilot, the ground
 station asks for every stream (REQUEST_DATA_STREAM, 2 Hz) and GLOBAL_POSITION_INT
@@ -26,6 +29,10 @@ log = logging.getLogger("uav_stca.gcs")
 
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
 MSG_GLOBAL_POSITION_INT, MSG_SIM_STATE = 33, 108
+# PX4's 50 Hz streams on a GCS link: ATTITUDE, ATTITUDE_QUATERNION, LOCAL_POSITION_NED,
+# SERVO_OUTPUT_RAW, ATTITUDE_TARGET, POSITION_TARGET_LOCAL_NED.
+PX4_FAST_STREAMS = (30, 31, 32, 36, 83, 85)
+PX4_FAST_HZ = 2
 MAV_DATA_STREAM_ALL = 0
 EKF_POS_HORIZ_ABS, EKF_CONST_POS_MODE = 0x10, 0x80
 ALL_STREAMS_HZ = 2
@@ -76,11 +83,24 @@ async def request_streams(direct, sysid: int):
         {"target_system": sysid, "target_component": 1, "req_stream_id": MAV_DATA_STREAM_ALL,
          "req_message_rate": ALL_STREAMS_HZ, "start_stop": 1})))
     for msg_id in (MSG_GLOBAL_POSITION_INT, MSG_SIM_STATE):
-        await direct.send_command(MavlinkMessage("COMMAND_LONG", 0, 0, sysid, 1, json.dumps(
-            {"target_system": sysid, "target_component": 1,
-             "command": MAV_CMD_SET_MESSAGE_INTERVAL, "confirmation": 0, "param1": msg_id,
-             "param2": 1e6 / POSITION_HZ, "param3": 0, "param4": 0, "param5": 0, "param6": 0,
-             "param7": 0})))
+        await _set_interval(direct, sysid, msg_id, POSITION_HZ)
+
+
+async def _set_interval(direct, sysid: int, msg_id: int, hz: float):
+    from mavsdk.plugins.mavlink_direct import MavlinkMessage
+
+    await direct.send_command(MavlinkMessage("COMMAND_LONG", 0, 0, sysid, 1, json.dumps(
+        {"target_system": sysid, "target_component": 1,
+         "command": MAV_CMD_SET_MESSAGE_INTERVAL, "confirmation": 0, "param1": msg_id,
+         "param2": 1e6 / hz, "param3": 0, "param4": 0, "param5": 0, "param6": 0,
+         "param7": 0})))
+
+
+async def request_px4_rates(direct, sysid: int):
+    """A PX4 GCS link's rates for this ground station's link (module docstring)."""
+    await _set_interval(direct, sysid, MSG_GLOBAL_POSITION_INT, POSITION_HZ)
+    for msg_id in PX4_FAST_STREAMS:
+        await _set_interval(direct, sysid, msg_id, PX4_FAST_HZ)
 
 
 async def wait_for_position(direct, timeout_s: float):
@@ -123,6 +143,9 @@ async def fly(plan: DronePlan, items, url: str, rendezvous: Rendezvous, *,
         if autopilot == "ardupilot":
             await _retry(f"{plan.name}: stream requests",
                          lambda: request_streams(direct, plan.sysid), 10)
+        else:
+            await _retry(f"{plan.name}: stream rates",
+                         lambda: request_px4_rates(direct, plan.sysid), 10)
         await _retry(f"{plan.name}: mission upload", lambda: mission.upload_mission(items), 20)
         if autopilot == "ardupilot":
             await wait_for_position(direct, boot_timeout_s)

@@ -1,8 +1,10 @@
-"""For tests that fly real ArduCopter SITL: find it or say how to get it, and run
-several `python -m sitl_scenarios run ... --vehicles ardupilot` flights at once."""
+"""For tests that fly real ArduCopter (and PX4) SITL: find it or say how to get it, and
+run several `python -m sitl_scenarios run ... --vehicles ardupilot` flights at once (a
+flight with --vehicles px4 or mixed one at a time: PX4 SITL's ports are fixed)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -13,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from sitl_scenarios.ardupilot import NoSitl, find_arducopter, find_router
+from sitl_scenarios.px4 import find_px4
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
@@ -28,10 +31,13 @@ def _found(find) -> tuple[str | None, str | None]:
 
 ARDUCOPTER, NO_ARDUCOPTER = _found(find_arducopter)
 ROUTER, NO_ROUTER = _found(find_router)
+PX4, NO_PX4 = _found(find_px4)
 
 needs_sitl = pytest.mark.skipif(ARDUCOPTER is None, reason=f"needs ArduCopter SITL: "
                                 f"{NO_ARDUCOPTER}; or set $ARDUPILOT_SITL")
 needs_router = pytest.mark.skipif(ROUTER is None, reason=f"needs mavlink-routerd: {NO_ROUTER}")
+needs_px4 = pytest.mark.skipif(PX4 is None, reason=f"needs PX4 SITL: {NO_PX4}; or set "
+                               "$PX4_SITL_DIR")
 
 
 class Flights:
@@ -45,6 +51,7 @@ class Flights:
         self.done = {name: threading.Event() for name in plans}
         self.outcome: dict[str, tuple] = {}
         self._slots = threading.Semaphore(PARALLEL)
+        self._px4 = threading.Lock()  # one PX4 flight at a time
         self._procs: list[subprocess.Popen] = []
 
     def start(self):
@@ -53,12 +60,15 @@ class Flights:
         return self
 
     def _fly(self, name: str):
-        with self._slots:
+        plan = self.plans[name]
+        vehicles = plan[plan.index("--vehicles") + 1] if "--vehicles" in plan else "ardupilot"
+        px4 = self._px4 if vehicles in ("px4", "mixed") else contextlib.nullcontext()
+        with px4, self._slots:
             record = self.out_dir / name
             result_file = self.out_dir / f"{name}.json"
-            cmd = [sys.executable, "-m", "sitl_scenarios", "run", *self.plans[name],
-                   "--vehicles", "ardupilot", "--check", "--record", str(record),
-                   "--result", str(result_file)]
+            cmd = [sys.executable, "-m", "sitl_scenarios", "run", *plan,
+                   *(() if "--vehicles" in plan else ("--vehicles", "ardupilot")), "--check",
+                   "--record", str(record), "--result", str(result_file)]
             proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                     text=True, env=ENV, cwd=ROOT)
             self._procs.append(proc)

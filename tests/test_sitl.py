@@ -13,7 +13,7 @@ import sys
 
 import pytest
 
-from tests.sitl_helpers import ROOT, ROUTER, Flights, needs_router, needs_sitl
+from tests.sitl_helpers import PX4, ROOT, ROUTER, Flights, needs_px4, needs_router, needs_sitl
 
 pytestmark = [needs_sitl, pytest.mark.sitl]
 
@@ -30,8 +30,22 @@ FLIGHTS = {
     "zones_crossing-second-port": ["zones_crossing", "--topology", "second-port"],
     "zones_stop_short-second-port": ["zones_stop_short", "--topology", "second-port"],
 }
+# PX4 SITL (../shared/sitl/px4), one PX4 flight at a time beside the ArduPilot ones.
+PX4_FLIGHTS = {
+    "head_on-px4-second-port": ["head_on", "--vehicles", "px4", "--topology", "second-port",
+                                "--daemon-config", TRAFFIC],
+    "head_on-px4-router": ["head_on", "--vehicles", "px4", "--topology", "router",
+                           "--daemon-config", TRAFFIC],
+    "head_on-mixed-second-port": ["head_on", "--vehicles", "mixed", "--topology", "second-port"],
+    "crossing_same_alt-px4-kill": ["crossing_same_alt", "--vehicles", "px4", "--fault",
+                                   "kill:drone2:1:3"],
+    "head_on-px4-cut": ["head_on", "--vehicles", "px4", "--fault", "cut:drone2:0:4"],
+}
+if PX4 is not None:
+    FLIGHTS.update(PX4_FLIGHTS)
 if ROUTER is None:
     del FLIGHTS["head_on-router"]
+    FLIGHTS.pop("head_on-px4-router", None)
 
 
 @pytest.fixture(scope="module")
@@ -194,3 +208,81 @@ def test_stopping_short_of_the_aircraft_by_plan_on_real_sitl_raises_no_warning(f
     fuselage = [json.loads(line) for line in cv.stdout.splitlines()
                 if '"zone": "fuselage"' in line]
     assert fuselage and fuselage[0]["verdict"] in ("nuisance", "near"), cv.stdout + cv.stderr
+
+
+# --- PX4 ----------------------------------------------------------------------------
+
+
+def assert_px4_operators_warned_then_cleared(result, sysids=(1, 2)):
+    """As on ArduPilot: each operator's ground station gets CONFLICT from its own drone's
+    sysid and the daemon's compid, forwarded by PX4 from the daemon's link, before the
+    closest approach, then the CLEAR. PX4 has no SIM_STATE: the telemetry's closest
+    approach."""
+    cpa = result["closest_approach"]
+    assert cpa["truth"] == "telemetry" and cpa["horizontal_m"] < 2.0
+    stations = result["delivery"]["ground_stations"]
+    for (me, other), sysid in zip((("drone1", "drone2"), ("drone2", "drone1")), sysids):
+        got = stations[me]
+        assert got["conflict_text"].startswith(f"CONFLICT {other} ")
+        assert got["conflict_lead_s"] >= 4.0
+        assert [sysid, 196] in got["from"]
+        assert got["clear_text"].startswith(f"CLEAR {other} ")
+
+
+@needs_px4
+def test_head_on_on_px4_second_port_both_ground_stations_get_the_conflict_and_the_clear(
+        flights):
+    """The daemon on PX4's API link (where a companion attaches); PX4 forwards its
+    STATUSTEXT to the GCS link, and COLLISION and ADSB_VEHICLE too (ArduPilot does not
+    forward ADSB_VEHICLE). Both PX4 missions are read."""
+    code, out, result = flights.result("head_on-px4-second-port")
+    assert code == 0, out
+    assert "head_on (live, px4, second-port): as expected" in out
+    assert_px4_operators_warned_then_cleared(result)
+    for got in result["delivery"]["ground_stations"].values():
+        assert got["traffic"]["COLLISION"] > 0 and got["traffic"]["ADSB_VEHICLE"] > 0
+    assert result["live"]["plans"] == {"drone1": "4 items, stops at 3",
+                                       "drone2": "4 items, stops at 3"}
+
+
+@needs_px4
+@needs_router
+def test_head_on_on_px4_through_mavlink_router_each_operator_gets_only_its_own(flights):
+    code, out, result = flights.result("head_on-px4-router")
+    assert code == 0, out
+    assert "head_on (live, px4, router): as expected" in out
+    assert_px4_operators_warned_then_cleared(result)
+    for me in ("drone1", "drone2"):
+        got = result["delivery"]["ground_stations"][me]
+        assert got["from"] == [[int(me[-1]), 196]]
+        assert got["traffic"]["COLLISION"] > 0 and got["traffic"]["ADSB_VEHICLE"] > 0
+
+
+@needs_px4
+def test_head_on_with_one_ardupilot_and_one_px4_drone(flights):
+    code, out, result = flights.result("head_on-mixed-second-port")
+    assert code == 0, out
+    assert "head_on (live, mixed, second-port): as expected" in out
+    assert_px4_operators_warned_then_cleared(result)
+
+
+@needs_px4
+def test_a_px4_autopilot_killed_mid_encounter_and_restarted_is_lost_then_tracked_again(
+        flights):
+    """As on ArduPilot: the track is lost and restored, the other operator is told both
+    (fault_problems, in the runner's check)."""
+    code, out, result = flights.result("crossing_same_alt-px4-kill")
+    assert code == 0, out
+    assert [f["kind"] for f in result["faults"]] == ["kill"]
+    kinds = [e["event"] for e in result["live"]["events"]]
+    assert "track_lost" in kinds and "track_restored" in kinds
+
+
+@needs_px4
+def test_the_daemons_link_to_a_px4_cut_mid_encounter_is_lost_then_tracked_again(flights):
+    code, out, result = flights.result("head_on-px4-cut")
+    assert code == 0, out
+    assert [f["kind"] for f in result["faults"]] == ["cut"]
+    kinds = [e["event"] for e in result["live"]["events"]]
+    assert "track_lost" in kinds and "track_restored" in kinds
+
