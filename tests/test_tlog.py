@@ -166,3 +166,37 @@ def test_any_damage_is_survived_and_records_far_from_it_are_found(edits):
         if all(abs(k - j) > 1 for j in touched):
             assert 1000 + k * 100 in found, (k, sorted(touched), counts)
     assert found <= {1000 + k * 100 for k in range(60)}  # nothing made up
+
+
+def _longer_than_known(msg, extra: bytes, seq=0, sysid=2, compid=1) -> bytes:
+    """msg as a MAVLink 2 frame from a newer dialect: its payload with `extra` extension
+    bytes this dialect does not know, the CRC right (it covers the whole payload)."""
+    payload = msg.pack(mavlink.MAVLink(None, sysid, compid))[10:-2].ljust(
+        type(msg).unpacker.size, b"\0") + extra
+    header = bytes([0xFD, len(payload), 0, 0, seq, sysid, compid]) + \
+        msg.id.to_bytes(3, "little")
+    crc = mavutil.mavlink.x25crc(header[1:] + payload)
+    crc.accumulate(bytes([type(msg).crc_extra]))
+    return header + payload + crc.crc.to_bytes(2, "little")
+
+
+@pytest.mark.parametrize("garbage", [False, True])  # the fast path, and the walk
+def test_a_newer_dialects_longer_frame_is_a_record_and_decodes_its_known_fields(garbage):
+    """PX4's MISSION_CURRENT carries extension fields this pymavlink does not know: every
+    one of them was counted as bad_frame (and the mission progress lost in replay)."""
+    current = mavlink.MAVLink_mission_current_message(3, 4, 0, 0)
+    out = bytearray()
+    for k in range(20):
+        t = T0 + k * 0.1
+        frame = _longer_than_known(current, b"\x07\x01\x02\x03\x04\x05\x06", seq=k) \
+            if k % 2 else packed(gpi(1000 + k * 100, east_m=k))
+        out += struct.pack(">Q", round(t * 1e6)) + frame
+        if garbage and k == 10:
+            out += b"\x00\x13garbage"
+    counts: Counter = Counter()
+    ix = tlog.index(bytes(out), counts)
+    rows = np.flatnonzero(ix.msgid == 42)
+    fields, good = tlog.decode(ix, rows, 42, counts)
+    assert len(good) == 10 and fields["seq"].tolist() == [3] * 10
+    assert fields["total"].tolist() == [4] * 10
+    assert counts["bad_frame"] == (1 if garbage else 0)

@@ -80,8 +80,9 @@ class Index:
         return len(self.time_s)
 
 
-def _frame_at(data, start: int) -> tuple[int, int, int, int] | None:
-    """(frame length, msgid, sysid, compid) of the frame at start, or None."""
+def _frame_at(data, start: int, strict: bool = True) -> tuple[int, int, int, int] | None:
+    """(frame length, msgid, sysid, compid) of the frame at start, or None; strict: not
+    if its payload is longer than the dialect knows the message's (MAX_PAYLOAD)."""
     size = len(data)
     if start + 2 > size:
         return None
@@ -99,7 +100,8 @@ def _frame_at(data, start: int) -> tuple[int, int, int, int] | None:
         msgid, sysid, compid = data[start + 5], data[start + 3], data[start + 4]
     else:
         return None
-    if start + length > size or (msgid < len(MAX_PAYLOAD) and data[start + 1] > MAX_PAYLOAD[msgid]):
+    too_long = msgid < len(MAX_PAYLOAD) and data[start + 1] > MAX_PAYLOAD[msgid]
+    if start + length > size or (strict and too_long):
         return None
     return length, msgid, sysid, compid
 
@@ -133,6 +135,11 @@ def _index_clean(data) -> tuple | None:
     if len(starts) == 0 or starts[0] != 0:
         return None
     length, msgid, sysid, compid, plausible = _frame_columns(buf, starts + 8)
+    if not plausible.all():
+        # A MAVLink 2 frame longer than this dialect knows its message (a newer dialect's
+        # extension fields: PX4's MISSION_CURRENT) is one where a record follows it.
+        ends = starts + 8 + length
+        plausible |= (buf[starts + 8] == MAGIC_V2) & (np.isin(ends, starts) | (ends == size))
     if not plausible.all():  # payload bytes that look like a record start: not one
         starts, length, msgid, sysid, compid = (
             a[plausible] for a in (starts, length, msgid, sysid, compid))
@@ -159,13 +166,23 @@ def _index_clean(data) -> tuple | None:
     return starts, length, msgid, sysid, compid
 
 
-def _record_at(data, pos: int):
+def _record_at(data, pos: int, strict: bool = False):
     """The frame (length, msgid, sysid, compid) of a record at pos: a timestamp between
-    2000 and 2100, then a whole frame. None if there is none."""
+    2000 and 2100, then a whole frame. None if there is none. A MAVLink 2 frame longer
+    than this dialect knows its message (a newer dialect's extension fields) is one if a
+    record (or the end of the file) follows it; strict: not at all."""
     if pos + 9 > len(data):
         return None
     t = _TIMESTAMP.unpack_from(data, pos)[0] * 1e-6
-    return _frame_at(data, pos + 8) if EARLIEST_S <= t <= LATEST_S else None
+    if not EARLIEST_S <= t <= LATEST_S:
+        return None
+    frame = _frame_at(data, pos + 8)
+    if frame is None and not strict and data[pos + 8] == MAGIC_V2:
+        frame = _frame_at(data, pos + 8, strict=False)
+        end = pos + 8 + frame[0] if frame is not None else 0
+        if frame is not None and end != len(data) and _record_at(data, end, True) is None:
+            frame = None
+    return frame
 
 
 def _chained(data, pos: int):
