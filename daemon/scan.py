@@ -360,8 +360,8 @@ class ScanLoop:
         graded by the level table (alerts.levels) from the pair pipeline's outlook."""
         if len(ok) < 2:
             return {}
-        outlooks = self._predict(ok)
         grounded = [on_ground(t, self.config.alerts.ground_height_m) for t in ok]
+        outlooks = self._predict([_parked(t) if g else t for t, g in zip(ok, grounded)])
         active = self.engine.active()
         detail_all = len(outlooks) <= DETAIL_ALL_PAIRS_UP_TO
         out = {}
@@ -467,6 +467,12 @@ def grade(outlook: PairOutlook) -> int:
 
 PATH_POINTS = 21  # points of a drawn predicted path
 GROUND_SPEED_MPS = 1.0  # slower than this, below ground_height_m: on the ground
+
+
+def _parked(track: TrackState) -> TrackState:
+    """A drone on the ground, predicted where it is: what velocity it reports there is
+    its GPS's (PX4 SITL's reports up to 0.4 m/s on the ground after landing), not a course."""
+    return dataclasses.replace(track, vel_mps=(0.0, 0.0, 0.0), motion=None, claim=None)
 
 
 def on_ground(track: TrackState, ground_height_m: float) -> bool:

@@ -47,3 +47,17 @@ def test_two_drones_hovering_low_and_close_are_warned():
     def hover(east):
         return lambda t: (east, 0.0, 1.0, (0.0, 0.0, 0.0))  # 1 m up: flying
     assert [e.level for e in run(hover(0.0), hover(3.0))] == ["warning"]
+
+
+def test_a_parked_drone_whose_gps_drifts_is_predicted_where_it_is():
+    """PX4 SITL after landing: the parked drone's position drifts at 0.4 m/s towards a
+    drone hovering 7 m away at 1 m. The drift is no course: no warning (it was one)."""
+    def drifting(t):
+        return (0.4 * t, 0.0, 0.1, (0.4, 0.0, 0.0))
+
+    def hovering(t):
+        return (7.0, 0.0, 1.0, (0.0, 0.0, 0.0))
+
+    warnings = [e for e in run(drifting, hovering, seconds=4.0)
+                if e.level == "warning"]
+    assert warnings == []

@@ -236,3 +236,38 @@ def test_px4_land_has_a_floor():
     assert next(s for s in tr.states(1.5) if s.name == "a").floor_m == pytest.approx(
         0.0, abs=0.05)
 
+
+
+def test_px4s_target_with_its_velocity_setpoint_is_still_a_stop():
+    """PX4 sends its navigator's waypoint with the velocity setpoint of the moment
+    (type_mask 0) in every mode: no setpoint stream, so its last item is a stop (the
+    stream rule made every PX4 target a fly-through: stop_short_8m on PX4 warned)."""
+    def last_item_claim(heartbeat):
+        tr = tracker()
+        tr.add_intent("a", decode(heartbeat), 1.0)
+        tr.add_intent("a", decode(mission_current(2 if heartbeat is PX4_MISSION else 3, 3)),
+                      1.1)
+        target = position_target(20.0, 0.0, 6.0, type_mask=0)
+        target.vx, target.vy = 0.0, 4.9  # north, east (NED): heading for it at 4.9 m/s
+        tr.add_intent("a", decode(target), 1.2)
+        return claim(tr)
+
+    assert last_item_claim(PX4_MISSION).stop is True
+    assert last_item_claim(heartbeat_mode(COPTER_AUTO)).stop is False  # ArduPilot: a stream
+
+
+def test_a_landing_drone_is_predicted_to_hold_its_place_horizontally():
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+
+    tr = Tracker(["a"], Config(site=SITE, model=ModelConfig(motion="manoeuvre+intent")))
+    tr.add_intent("a", decode(PX4_LAND), 0.9)
+    for k in range(11):
+        tr.add_plot("a", plot_from_global_position_int(
+            gpi(1000 + 100 * k, east_m=0.04 * k, up_m=3.0 - 0.05 * k,
+                vel_enu=(0.4, 0.0, -0.5))), 1.0 + 0.1 * k)
+    state = next(s for s in tr.states(2.0) if s.name == "a")
+    p, _ = motion_models.drone_paths([state], "manoeuvre+intent", 3.0)
+    at = paths.knots(p, np.linspace(0.0, 10.0, 101))[0]
+    assert np.abs(at[:, 0] - state.pos_m[0]).max() < 0.1  # no 4 m drift east

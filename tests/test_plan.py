@@ -457,3 +457,21 @@ def test_any_mission_gives_a_finite_path_without_raising(points, speed, stop):
     target, *then = [(e, n, 5.0) for e, n in points]
     used, at = _mission_path((0.0, 0.0, 5.0), (speed, 0.0, 0.0), target, then, stop)
     assert np.isfinite(at).all()
+
+
+def test_a_drone_just_past_its_stop_still_stops_there():
+    """PX4 stops about 1 m past a waypoint (its acceptance radius), drifting on at
+    0.6 m/s: within 2 m of its stop the claim holds and the path stops; it used to be
+    dropped for the straight line on (stop_short_8m on PX4: a warning 7.5 m short)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+
+    claim_ = intent.Claim((0.0, 0.0, 6.0), True, 0.0)
+    d = SimpleNamespace(pos_m=(1.1, 0.0, 6.0), vel_mps=(0.6, 0.0, 0.0), motion=None,
+                        claim=claim_)
+    p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+    at = paths.knots(p, np.linspace(0.0, 20.0, 201))[0]
+    assert used == [True] and at[:, 0].max() < 2.0

@@ -54,6 +54,7 @@ SLOW_DESCENT_MPS = 0.05  # landing: descending slower than this is not descendin
 STOP_MARGIN = 1.5
 SPEED_OVER_PLAN = 1.2  # faster than the mission's speed by this: not flying the plan
 ARRIVE_M = 1.0
+STOP_ARRIVE_M = 2.0  # this close to a stop a drone may head anywhere: PX4 stops 1 m past
 FLY_TO_HEADING_DEG = 120.0
 FLY_TO_MIN_S = 1.5  # a waypoint closer than this flight time (or FLY_TO_MIN_M) says little
 FLY_TO_MIN_M = 3.0
@@ -150,7 +151,7 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     if claim.stop:
         # Position control and GPS put a stopping drone within ARRIVE_M of its target.
         need = k.speed * k.speed / (2 * (dist + ARRIVE_M))
-        heading_off = off > math.radians(STOP_HEADING_DEG) and dist > ARRIVE_M
+        heading_off = off > math.radians(STOP_HEADING_DEG) and dist > STOP_ARRIVE_M
         if need > STOP_MARGIN * brake_mps2:
             return False
         if heading_off and claim.on_plan and off <= math.radians(TURN_TO_STOP_DEG) and \
@@ -358,6 +359,10 @@ def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
     for s, k in zip(states, kin):
         floor = getattr(s, "floor_m", None)
         if uses_intent(motion) and floor is not None:
+            # LAND descends where the drone is: ArduCopter and PX4 hold the horizontal
+            # position (what drift there is, is position control's, not a course).
+            k.along = [(k.speed / brake_mps2, -brake_mps2), (FOREVER, 0.0)]
+            k.turn = [(FOREVER, 0.0)]
             k.vertical = _land_vertical(k.climb, s.pos_m[2] - floor, brake_mps2)
     return paths.from_phases([s.pos_m for s in states], [k.speed for k in kin],
                              [k.course for k in kin], [k.climb for k in kin],

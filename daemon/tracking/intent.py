@@ -10,7 +10,8 @@ daemon.tracking.observations types):
 - MISSION_CURRENT: seq and total (on the last item, seq == total).
 
 PX4 streams HEARTBEAT (its main and sub mode), POSITION_TARGET_GLOBAL_INT (1 Hz on a
-ground station's link, 10 Hz on an Onboard one; not in Offboard) and MISSION_CURRENT (on
+ground station's link, 10 Hz on an Onboard one; not in Offboard; its navigator's current
+waypoint, always with the velocity setpoint of the moment) and MISSION_CURRENT (on
 the last item, seq == total - 1), and no NAV_CONTROLLER_OUTPUT on a multicopter; its
 modes are read as the ArduCopter ones that fly the same way (PX4_AUTO_AS_COPTER), and the
 rules below are the same.
@@ -167,7 +168,9 @@ class IntentState:
         on_plan = auto and bool(self.plan_points)
         for found in (self.target, self.bearing):  # the 3D target first
             if found is not None and now_s - found[1] <= MAX_AGE_S:
-                moving = found is self.target and self.target_moving
+                # PX4's target is its navigator's current waypoint in every mode, sent with
+                # the velocity setpoint of the moment (type_mask 0): no stream to follow.
+                moving = found is self.target and self.target_moving and not self.px4
                 return Claim(found[0], stop and not moving, found[1], speed, then, then_stop,
                              on_plan, self.climb_mps, self.descent_mps)
         return None
