@@ -34,6 +34,9 @@ RECORDED_VERDICTS = {
     "overtake": "hit", "parallel_15m": "quiet", "sim_head_on_gps_noise": "hit",
     "stop_short_8m": "quiet", "tail_climb": "hit", "turn_in": "hit", "vertical_stack": "quiet",
     "wing_sides": "quiet",
+    # Flown on PX4 SITL (and mixed_head_on: drone1 ArduPilot, drone2 PX4), 2026-12-17.
+    "px4_head_on": "hit", "px4_crossing_same_alt": "hit", "px4_circling_opposite": "hit",
+    "px4_stop_short_8m": "quiet", "px4_turn_in": "hit", "mixed_head_on": "hit",
 }
 # The single-drone zone recordings (each folder carries its site.toml): (encounter, zone).
 RECORDED_ZONE_VERDICTS = {
@@ -41,7 +44,8 @@ RECORDED_ZONE_VERDICTS = {
     ("zones_crossing", "safe height"): "hit", ("zones_stop_short", "fuselage"): "quiet",
     ("zones_stop_short", "safe height"): "quiet",
 }
-CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late", "tail_climb": "late"}
+CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late", "tail_climb": "late",
+                             "px4_stop_short_8m": "near"}
 
 
 def run(capsys, *argv):
@@ -69,7 +73,8 @@ def test_every_recorded_encounter_gets_its_verdict_and_the_corpus_passes(capsys)
     assert code == 0 and summary["passed"] is True and summary["verdicts"]["late"] == 0
     for p in pairs:
         assert p["drones"] == ["drone1", "drone2"]
-        assert p["truth"] == ("telemetry" if "sim_" in p["encounter"] else "sim_state")
+        no_sim_state = any(k in p["encounter"] for k in ("sim_", "px4_", "mixed_"))
+        assert p["truth"] == ("telemetry" if no_sim_state else "sim_state")
         if p["verdict"] == "hit":
             assert p["warning_lead_s"] >= 3.0 and p["first_entry_unix_s"] is not None
             assert p["flown_cpa_horizontal_m"] < 5.0
@@ -90,7 +95,8 @@ def test_the_default_model_warns_earlier_than_constant_velocity_and_not_for_a_pl
     changed = {name: before[name]["verdict"] for name in before
                if before[name]["verdict"] != after[name]["verdict"]}
     assert changed == CONSTANT_VELOCITY_CHANGES
-    for name in ("circling_opposite", "tail_climb", "head_on", "turn_in"):
+    for name in ("circling_opposite", "tail_climb", "head_on", "turn_in", "px4_turn_in",
+                 "px4_circling_opposite"):
         assert after[name]["warning_lead_s"] > before[name]["warning_lead_s"] + 0.2, name
     for name, p in after.items():  # and no conflict is warned later
         if before[name]["warning_lead_s"] is not None:
