@@ -44,13 +44,14 @@ class Flights:
     """Flights by name, run as subprocesses at most PARALLEL at a time, started
     together; `result(name)` waits for one and returns (exit code, stdout, result)."""
 
-    def __init__(self, plans: dict[str, list[str]], out_dir: Path, timeout_s: float = 420):
+    def __init__(self, plans: dict[str, list[str]], out_dir: Path, timeout_s: float = 420,
+                 parallel: int = PARALLEL):
         self.plans = plans
         self.out_dir = out_dir
         self.timeout_s = timeout_s
         self.done = {name: threading.Event() for name in plans}
         self.outcome: dict[str, tuple] = {}
-        self._slots = threading.Semaphore(PARALLEL)
+        self._slots = threading.Semaphore(parallel)
         self._px4 = threading.Lock()  # one PX4 flight at a time
         self._procs: list[subprocess.Popen] = []
 

@@ -53,24 +53,39 @@ KNOWN_LIVE_NEAR_WARNINGS = {"crossing_miss_12m": "the manoeuvre model often warn
                             "the 8.5 m miss: the sim vehicles' acceleration ends abruptly"}
 
 
+SIM_FLOWN = [n for n in NAMES if not load_scenario(n).sim_skip
+             and n not in KNOWN_SIM_NEAR_WARNINGS]
+SIM_PARALLEL = 2  # sim flights at once (each: its vehicles, ground stations and daemon)
+
+
+@pytest.fixture(scope="module")
+def sim_flights(tmp_path_factory):
+    """Every scenario the sim vehicles fly, SIM_PARALLEL at a time (they use free ports)."""
+    from tests.sitl_helpers import Flights
+
+    flights = Flights({n: [n, "--vehicles", "sim"] for n in SIM_FLOWN},
+                      tmp_path_factory.mktemp("sim"), timeout_s=240,
+                      parallel=SIM_PARALLEL).start()
+    yield flights
+    flights.stop()
+
+
 @pytest.mark.live
 @pytest.mark.parametrize("name", NAMES)
-def test_flown_live_against_sim_vehicles_meets_the_expected_outcome(name, tmp_path):
+def test_flown_live_against_sim_vehicles_meets_the_expected_outcome(name, request):
     if load_scenario(name).sim_skip:
         pytest.skip(load_scenario(name).sim_skip)
     if name in KNOWN_SIM_NEAR_WARNINGS:
         pytest.xfail(KNOWN_SIM_NEAR_WARNINGS[name])
-    proc = subprocess.run([sys.executable, "-m", "sitl_scenarios", "run", name, "--vehicles",
-                           "sim", "--record", str(tmp_path), "--check"],
-                          capture_output=True, text=True, timeout=180, env=ENV)
-    if proc.returncode != 0 and name in KNOWN_LIVE_NEAR_WARNINGS:
-        cpa = json.loads((tmp_path / "closest_approach.json").read_text())["closest_approach"]
-        only_warned = ("warning(s) raised where none is expected" in proc.stdout
-                       and proc.stdout.count("NOT as expected") == 1)
+    code, out, result = request.getfixturevalue("sim_flights").result(name)
+    if code != 0 and name in KNOWN_LIVE_NEAR_WARNINGS and result is not None:
+        cpa = result["closest_approach"]
+        only_warned = ("warning(s) raised where none is expected" in out
+                       and out.count("NOT as expected") == 1)
         if only_warned and cpa["horizontal_m"] > 5.0 and cpa["horizontal_m"] < 10.0:
             pytest.xfail(KNOWN_LIVE_NEAR_WARNINGS[name])
-    assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
-    assert f"{name} (live): as expected" in proc.stdout
+    assert code == 0, out
+    assert f"{name} (live): as expected" in out
 
 
 @pytest.mark.live
