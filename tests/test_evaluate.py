@@ -103,6 +103,21 @@ def test_the_default_model_warns_earlier_than_constant_velocity_and_not_for_a_pl
             assert p["warning_lead_s"] >= before[name]["warning_lead_s"], name
 
 
+def test_no_recorded_warning_is_lowered_and_raised_again_before_the_closest_approach(capsys):
+    """Issue 18: a warning that drops while the drones still converge is a defect."""
+    for config in ([], ["--config", ROOT / "tests" / "data" / "constant_velocity.toml"]):
+        pairs, summary = lines(run(capsys, RECORDED, "--json", *config)[1])
+        assert summary["rewarned"] == 0 and all(p["rewarned"] == 0 for p in pairs)
+
+
+def test_a_warning_raised_again_before_the_closest_approach_is_counted():
+    from daemon.offline.evaluate import rewarned
+
+    spans = [(10.0, 12.0), (13.0, 20.0), (25.0, 26.0)]
+    assert rewarned(spans, 22.0) == 1  # the second; the third came after the closest approach
+    assert rewarned(spans, None) == 2 and rewarned(spans[:1], 22.0) == 0
+
+
 def test_a_lower_minimum_lead_passes_the_corpus(capsys):
     code, out, _ = run(capsys, RECORDED, "--json", "--min-lead-s", "0.5")
     assert code == 0 and lines(out)[1]["passed"] is True

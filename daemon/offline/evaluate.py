@@ -108,6 +108,9 @@ class PairResult:
     first_warning_unix_s: float | None
     warning_lead_s: float | None
     min_lead_s: float
+    # Warnings lowered and raised again before the flown closest approach: a warning that
+    # drops while the drones still converge (a defect, whatever the verdict).
+    rewarned: int = 0
 
     def to_dict(self) -> dict:
         return _row(self)
@@ -263,6 +266,12 @@ def warning_spans(events: list[dict], pair: tuple[str, str]) -> list[tuple[float
     return spans
 
 
+def rewarned(spans, cpa_time_s: float | None) -> int:
+    """How many of the warning spans began after an earlier one had ended and before the
+    closest approach (all of them after the first, without one)."""
+    return sum(1 for start, _ in spans[1:] if cpa_time_s is None or start < cpa_time_s)
+
+
 def judge_entry(entry: tuple[float, float], spans, min_lead_s: float
                 ) -> tuple[str, float | None]:
     """(verdict, lead before entry) for one stay inside the volume."""
@@ -334,7 +343,8 @@ def evaluate_encounter(encounter: Encounter, config: Config,
                 encounter.name, pair, verdict, kind, bool(stated), flown.cpa_horizontal_m,
                 flown.cpa_vertical_m, flown.cpa_normalized, flown.cpa_time_s,
                 entries[0][0] if entries else None, len(entries), len(spans),
-                spans[0][0] if spans else None, lead, lead_needed))
+                spans[0][0] if spans else None, lead, lead_needed,
+                rewarned(spans, flown.cpa_time_s)))
     zone_lead_s = float(encounter.expected.get("min_lead_s", min_lead_s))  # as stated
     return out + _zone_results(encounter, config, names, tracks, kind, events, zone_lead_s)
 
@@ -394,6 +404,7 @@ def summary(results: list[PairResult]) -> dict:
         "warning_lead_median_s": _round(percentile(leads, 50)),
         "warning_lead_p10_s": _round(percentile(leads, 10)),
         "nuisance_rate": _round(verdicts["nuisance"] / safe) if safe else None,
+        "rewarned": sum(getattr(r, "rewarned", 0) for r in results),
         "passed": not any(verdicts[v] for v in FAILING),
     }
 
