@@ -19,7 +19,7 @@ from daemon.site.files import CIRCLE_EXCLUSION, POLYGON_INCLUSION
 from daemon.tracking.intent import plan_stops
 from daemon.tracking.observations import FenceReport, PlanReport
 from sitl_scenarios.ardupilot import Autopilot, Home, free_instances
-from tests.sitl_helpers import ARDUCOPTER, needs_sitl
+from tests.sitl_helpers import ARDUCOPTER, needs_px4, needs_sitl
 
 pytestmark = [needs_sitl, pytest.mark.sitl]
 HOME = Home(-35.3632621, 149.1652374, 584.0)
@@ -157,3 +157,51 @@ def _wait(gcs, kind: str, test, timeout_s: float):
         if msg is not None and test(msg):
             return msg
     raise AssertionError(f"no {kind} as waited for within {timeout_s} s")
+
+
+@needs_px4
+def test_the_daemon_reads_a_real_px4s_fence_read_only(tmp_path):
+    """PX4 SITL: a ground station on its GCS link uploads the same fence; the daemon's
+    link on the API link reads it, read-only, with PX4's GF_* parameters instead of
+    FENCE_* (PX4 has no FENCE_ENABLE: a fence uploaded is on). Only the fence: on this
+    PX4 build, after a geofence transfer, mission-protocol requests went unanswered (the
+    daemon's mission read after its fence read failed every time; so did a ground
+    station's read-back of the fence it had just uploaded, without the daemon), so the
+    daemon reads a PX4's fence or its mission, not both (the mission: tests/test_sitl.py)."""
+    from sitl_scenarios.px4 import Px4Autopilot
+    from tests.sitl_helpers import PX4
+
+    autopilot = Px4Autopilot(PX4, 1, HOME, tmp_path / "px4").start()
+    link = None
+    try:
+        gcs = mavutil.mavlink_connection(f"udpout:127.0.0.1:{autopilot.gcs_port}",
+                                         source_system=255, source_component=190)
+        gcs.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        assert gcs.wait_heartbeat(timeout=30) is not None
+        upload(gcs, fence_items())
+        inbox: queue.Queue = queue.Queue()
+        drone = DroneConfig(name="alpha", url=f"udpin:127.0.0.1:{autopilot.api_remote_port}",
+                            fence=True)
+        link = Link(drone, inbox, time.monotonic)
+        link.start()
+        report = None
+        end = time.monotonic() + 40
+        while report is None and time.monotonic() < end:
+            try:
+                name, obs, _ = inbox.get(timeout=1)
+            except queue.Empty:
+                continue
+            if isinstance(obs, FenceReport):
+                report = obs
+        assert report is not None, f"no fence read; link counts {dict(link.counts)}"
+        assert report.reason is None, report.reason
+        assert [item[0] for item in report.tables] == [POLYGON_INCLUSION] * 4 + [CIRCLE_EXCLUSION]
+        assert all(math.isclose(a, b, abs_tol=1e-6)
+                   for got, want in zip(report.tables, fence_items()) for a, b in zip(got, want))
+        assert "GF_ACTION" in dict(report.params)
+        # (No read-back by the ground station here, unlike on ArduPilot: this PX4 build
+        # answers none after a fence upload on that link, with or without the daemon.)
+    finally:
+        if link is not None:
+            link.stop()
+        autopilot.stop()

@@ -475,3 +475,23 @@ def test_a_drone_just_past_its_stop_still_stops_there():
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
     at = paths.knots(p, np.linspace(0.0, 20.0, 201))[0]
     assert used == [True] and at[:, 0].max() < 2.0
+
+
+def test_arrived_above_a_stop_below_the_path_goes_straight_down_now():
+    """zones_crossing flown live: at the waypoint above the descent, MISSION_CURRENT moves
+    to the stop 4 m below while the drone is still level: the path descends at once (at
+    WPNAV_SPEED_DN); it stayed level until the descent showed in the track, and the
+    safe-height warning dropped for 0.5 s and came back (2 warnings where 1 was expected)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+
+    claim_ = intent.Claim((0.5, 0.0, 1.0), True, 0.0)
+    d = SimpleNamespace(pos_m=(0.0, 0.0, 5.0), vel_mps=(0.3, 0.0, 0.0), motion=None,
+                        claim=claim_)
+    p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+    at = paths.knots(p, np.linspace(0.0, 10.0, 101))[0]
+    assert used == [True]
+    assert at[30, 2] < 2.5 and abs(at[-1, 2] - 1.0) < 0.3  # below 2.5 m within 3 s

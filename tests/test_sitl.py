@@ -40,6 +40,7 @@ PX4_FLIGHTS = {
     "crossing_same_alt-px4-kill": ["crossing_same_alt", "--vehicles", "px4", "--fault",
                                    "kill:drone2:1:3"],
     "head_on-px4-cut": ["head_on", "--vehicles", "px4", "--fault", "cut:drone2:0:4"],
+    "head_on-px4-identity-daemon": ["head_on", "--vehicles", "px4", "--identity", "daemon"],
 }
 if PX4 is not None:
     FLIGHTS.update(PX4_FLIGHTS)
@@ -285,4 +286,16 @@ def test_the_daemons_link_to_a_px4_cut_mid_encounter_is_lost_then_tracked_again(
     assert [f["kind"] for f in result["faults"]] == ["cut"]
     kinds = [e["event"] for e in result["live"]["events"]]
     assert "track_lost" in kinds and "track_restored" in kinds
+
+
+@needs_px4
+def test_on_px4_the_daemons_own_identity_reaches_each_operator_too(flights):
+    """identity "daemon" (sysid 250): PX4 forwards another system's STATUSTEXT from its
+    API link to the GCS link unchanged, so each operator gets it from 250/196."""
+    code, out, result = flights.result("head_on-px4-identity-daemon")
+    assert code == 0, out
+    for me, other in (("drone1", "drone2"), ("drone2", "drone1")):
+        got = result["delivery"]["ground_stations"][me]
+        assert got["conflict_text"].startswith(f"CONFLICT {other} ")
+        assert [250, 196] in got["from"]
 

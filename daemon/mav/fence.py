@@ -31,7 +31,9 @@ PARAMS = ("FENCE_ENABLE", "FENCE_TYPE", "FENCE_ALT_MAX", "FENCE_RADIUS")
 FENCE_TYPE_ALT_MAX, FENCE_TYPE_CIRCLE = 1, 2  # FENCE_TYPE bits (ArduPilot AC_Fence)
 MAX_ITEMS = 256  # more than any ArduPilot fence holds: a count above is hostile or broken
 DEADLINE_S = 20.0  # for the whole read
-__all__ = ["FENCE", "MESSAGES", "FenceRead"]
+PX4_PARAMS = ("GF_ACTION", "GF_MAX_HOR_DIST", "GF_MAX_VER_DIST")
+MAV_AUTOPILOT_PX4 = 12
+__all__ = ["FENCE", "MESSAGES", "FenceRead", "Px4FenceRead", "read_for"]
 
 
 class FenceRead(ItemsRead):
@@ -65,3 +67,23 @@ class FenceRead(ItemsRead):
     @property
     def enabled(self) -> bool:
         return self.params.get("FENCE_ENABLE", 1.0) != 0.0
+
+
+class Px4FenceRead(FenceRead):
+    """PX4's fence: the same items, its GF_* parameters instead of FENCE_* (none needed).
+    PX4 has no switch for the fence: one uploaded is on (GF_ACTION says what PX4 does at a
+    breach). Its GF_MAX_HOR_DIST / GF_MAX_VER_DIST limits are read, not yet placed as zones."""
+
+    wanted = PX4_PARAMS
+    params_label = "the GF_* parameters"
+    params_needed = frozenset()
+
+    @property
+    def enabled(self) -> bool:
+        return True
+
+
+def read_for(autopilot: int | None) -> type[FenceRead]:
+    """The fence read for a HEARTBEAT's autopilot (MAV_AUTOPILOT): PX4's, else ArduPilot's."""
+    return Px4FenceRead if autopilot == MAV_AUTOPILOT_PX4 else FenceRead
+

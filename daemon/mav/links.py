@@ -127,6 +127,7 @@ class Link:
             "mission": {d.name: d.mission_poll_s for d in self.drones if d.mission}}
         self._reads: dict[str, dict] = {"fence": {}, "mission": {}}
         self._read_next_s: dict[str, dict[str, float]] = {"fence": {}, "mission": {}}
+        self._autopilot: dict[str, int] = {}  # each drone's HEARTBEAT autopilot (MAV_AUTOPILOT)
         self._mission_read: dict[str, tuple[tuple[int, ...], float]] = {}  # seqs, when
 
     @property
@@ -263,6 +264,8 @@ class Link:
         self.last_message_s = arrival
         self.drone_messages[name] += 1
         self.drone_last_message_s[name] = arrival
+        if kind == "HEARTBEAT":
+            self._autopilot[name] = msg.autopilot  # which fence read suits it
         if (kind == "HEARTBEAT" and self.position_rate_hz[name] > 0
                 and name not in self._rate_requested):
             self._request_rates(name)
@@ -321,12 +324,15 @@ class Link:
             if (arrival < self._read_next_s[what].get(name, 0.0)
                     or not self.sources[name].locked):
                 return
+            if any(self._reads[other].get(name) is not None for other in self._reads):
+                return  # one read at a time: PX4 answers no second transfer meanwhile
             if msg.get_msgbuf()[:1] == b"\xfe":
                 self._read_done(what, name, None, f"MAVLink 1 link: reading a {what} needs "
                                 "MAVLink 2 (the mission protocol's mission_type)", arrival)
                 return
             source = self.sources[name]
-            make = fence.FenceRead if what == "fence" else plan.PlanRead
+            make = (fence.read_for(self._autopilot.get(name)) if what == "fence"
+                    else plan.PlanRead)
             read = self._reads[what][name] = make(source.sysid, source.compid)
             replies = read.start(arrival)
         else:

@@ -169,6 +169,7 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
         k.turn = [(FOREVER, 0.0)]
         if tz is not None:
             k.vertical = _stop_vertical(k.climb, tz - z, brake_mps2)
+            _straight_down_to(k, dist, tz - z, claim)
         return True
     passing = _passing(k, dist)
     if passing and claim.then_m:  # about to pass it, and the mission says where next
@@ -258,6 +259,19 @@ def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
                                   claim.climb_mps if rise > 0 else claim.descent_mps)
         if vertical is not None:
             k.vertical = vertical
+
+
+def _straight_down_to(k: _Kinematic, dist: float, rise: float, claim):
+    """Right above (or below) its stop and level: the drone goes straight down (up) to it
+    now, as along a vertical leg. Without this the path stayed level for the scan or two
+    between arriving above the stop and the descent showing in the track, and a warning
+    of the descent dropped and came back (zones_crossing, flown live)."""
+    if k.vertical != [(FOREVER, 0.0)] or abs(rise) <= ARRIVE_M or dist > STOP_ARRIVE_M:
+        return
+    vertical = _climb_profile(k.climb, 0.0, rise,
+                              claim.climb_mps if rise > 0 else claim.descent_mps)
+    if vertical is not None:
+        k.vertical = vertical
 
 
 def _up_to_a_vertical_leg(legs: list, heights: list) -> tuple[list, float | None]:
