@@ -262,11 +262,13 @@ def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
 
 
 def _straight_down_to(k: _Kinematic, dist: float, rise: float, claim):
-    """Right above (or below) its stop and level: the drone goes straight down (up) to it
-    now, as along a vertical leg. Without this the path stayed level for the scan or two
-    between arriving above the stop and the descent showing in the track, and a warning
-    of the descent dropped and came back (zones_crossing, flown live)."""
-    if k.vertical != [(FOREVER, 0.0)] or abs(rise) <= ARRIVE_M or dist > STOP_ARRIVE_M:
+    """Level, heading for a stop below (or above) it: the drone descends (climbs) to it
+    from now, at up to WPNAV_SPEED_DN (_UP), not only once the descent shows in the
+    track (ArduCopter flies the leg as a line; descending at once is the earlier of the
+    two). Without this the path stayed level for the scans between MISSION_CURRENT moving
+    to the stop below and the descent showing, and a warning of the descent dropped and
+    came back (zones_crossing, flown live: 2 warnings where 1 was expected)."""
+    if k.vertical != [(FOREVER, 0.0)] or abs(rise) <= ARRIVE_M:
         return
     vertical = _climb_profile(k.climb, 0.0, rise,
                               claim.climb_mps if rise > 0 else claim.descent_mps)
