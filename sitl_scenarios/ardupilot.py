@@ -130,7 +130,30 @@ class Home:
         return f"{self.lat_deg:.7f},{self.lon_deg:.7f},{self.alt_msl_m:.2f},{self.heading_deg:g}"
 
 
-class Autopilot:
+class SitlProcess:
+    """A SITL process started in its own session (`proc`): whether it runs, and a signal
+    to its whole process group, SIGKILL if it does not end within wait_s."""
+
+    proc: subprocess.Popen | None = None
+
+    def running(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
+
+    def _signal(self, sig, wait_s: float):
+        if not self.running():
+            return
+        try:
+            os.killpg(self.proc.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            self.proc.wait(wait_s)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+            self.proc.wait(5)
+
+
+class Autopilot(SitlProcess):
     """One ArduCopter SITL process. `start()`, `stop()` (SIGTERM), `kill()` (SIGKILL,
     a crash), `restart()` (same directory and parameters: a reboot)."""
 
@@ -183,22 +206,6 @@ class Autopilot:
                 return self
             time.sleep(0.05)
         raise RuntimeError(f"{self.name}: SITL did not listen on {self.serial0_port}")
-
-    def running(self) -> bool:
-        return self.proc is not None and self.proc.poll() is None
-
-    def _signal(self, sig, wait_s: float):
-        if not self.running():
-            return
-        try:
-            os.killpg(self.proc.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            self.proc.wait(wait_s)
-        except subprocess.TimeoutExpired:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait(5)
 
     def stop(self):
         self._signal(signal.SIGTERM, 5.0)

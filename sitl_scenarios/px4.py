@@ -25,7 +25,14 @@ import subprocess
 import time
 from pathlib import Path
 
-from sitl_scenarios.ardupilot import SHARED_SITL, Home, NoSitl, _die_with_parent, _udp_free
+from sitl_scenarios.ardupilot import (
+    SHARED_SITL,
+    Home,
+    NoSitl,
+    SitlProcess,
+    _die_with_parent,
+    _udp_free,
+)
 
 log = logging.getLogger("uav_stca.px4")
 
@@ -77,7 +84,7 @@ def instance_for(sysid: int) -> int:
     return sysid - 1
 
 
-class Px4Autopilot:
+class Px4Autopilot(SitlProcess):
     """One PX4 SIH process. `start()`, `stop()` (SIGINT), `kill()` (SIGKILL, a crash);
     a restart keeps its parameters (the same working directory)."""
 
@@ -142,22 +149,6 @@ class Px4Autopilot:
                 return self
             time.sleep(0.05)
         raise RuntimeError(f"{self.name}: PX4 did not bind {self.gcs_port}")
-
-    def running(self) -> bool:
-        return self.proc is not None and self.proc.poll() is None
-
-    def _signal(self, sig, wait_s: float):
-        if not self.running():
-            return
-        try:
-            os.killpg(self.proc.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            self.proc.wait(wait_s)
-        except subprocess.TimeoutExpired:
-            os.killpg(self.proc.pid, signal.SIGKILL)
-            self.proc.wait(5)
 
     def stop(self):
         self._signal(signal.SIGINT, 10.0)
