@@ -65,6 +65,21 @@ def upload(gcs, items, timeout_s=20.0, mission_type=mavlink.MAV_MISSION_TYPE_FEN
     raise AssertionError("the upload did not finish")
 
 
+def first_reports(inbox: queue.Queue, kinds: tuple, timeout_s: float = 40.0) -> dict:
+    """The first observation of each of `kinds` a link put in its inbox, by kind (those
+    that came within timeout_s)."""
+    got: dict = {}
+    end = time.monotonic() + timeout_s
+    while len(got) < len(kinds) and time.monotonic() < end:
+        try:
+            _, obs, _ = inbox.get(timeout=1)
+        except queue.Empty:
+            continue
+        if isinstance(obs, kinds):
+            got.setdefault(type(obs), obs)
+    return got
+
+
 def test_the_daemon_reads_a_real_autopilots_fence_read_only(tmp_path):
     autopilot = Autopilot(ARDUCOPTER, free_instances(1)[0], 1, HOME, tmp_path / "ap").start()
     link = None
@@ -82,17 +97,8 @@ def test_the_daemon_reads_a_real_autopilots_fence_read_only(tmp_path):
                             fence=True, mission=True)
         link = Link(drone, inbox, time.monotonic)
         link.start()
-        report = mission = None
-        end = time.monotonic() + 40
-        while (report is None or mission is None) and time.monotonic() < end:
-            try:
-                name, obs, _ = inbox.get(timeout=1)
-            except queue.Empty:
-                continue
-            if isinstance(obs, FenceReport):
-                report = obs
-            if isinstance(obs, PlanReport):
-                mission = obs
+        got = first_reports(inbox, (FenceReport, PlanReport))
+        report, mission = got.get(FenceReport), got.get(PlanReport)
         assert report is not None, f"no fence read; link counts {dict(link.counts)}"
         # The mission too (mission = true), at the same time, and its WPNAV_* parameters:
         # the held waypoint (seq 3) and the last (seq 4) are its stops.
@@ -184,15 +190,7 @@ def test_the_daemon_reads_a_real_px4s_fence_read_only(tmp_path):
                             fence=True)
         link = Link(drone, inbox, time.monotonic)
         link.start()
-        report = None
-        end = time.monotonic() + 40
-        while report is None and time.monotonic() < end:
-            try:
-                name, obs, _ = inbox.get(timeout=1)
-            except queue.Empty:
-                continue
-            if isinstance(obs, FenceReport):
-                report = obs
+        report = first_reports(inbox, (FenceReport,)).get(FenceReport)
         assert report is not None, f"no fence read; link counts {dict(link.counts)}"
         assert report.reason is None, report.reason
         assert [item[0] for item in report.tables] == [POLYGON_INCLUSION] * 4 + [CIRCLE_EXCLUSION]

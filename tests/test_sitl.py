@@ -279,25 +279,25 @@ def test_head_on_with_one_ardupilot_and_one_px4_drone(flights):
     assert_px4_operators_warned_then_cleared(result)
 
 
+def assert_lost_then_restored(flights, flight: str, fault: str):
+    code, out, result = flights.result(flight)
+    assert code == 0, out
+    assert [f["kind"] for f in result["faults"]] == [fault]
+    kinds = [e["event"] for e in result["live"]["events"]]
+    assert "track_lost" in kinds and "track_restored" in kinds
+
+
 @needs_px4
 def test_a_px4_autopilot_killed_mid_encounter_and_restarted_is_lost_then_tracked_again(
         flights):
     """As on ArduPilot: the track is lost and restored, the other operator is told both
     (fault_problems, in the runner's check)."""
-    code, out, result = flights.result("crossing_same_alt-px4-kill")
-    assert code == 0, out
-    assert [f["kind"] for f in result["faults"]] == ["kill"]
-    kinds = [e["event"] for e in result["live"]["events"]]
-    assert "track_lost" in kinds and "track_restored" in kinds
+    assert_lost_then_restored(flights, "crossing_same_alt-px4-kill", "kill")
 
 
 @needs_px4
 def test_the_daemons_link_to_a_px4_cut_mid_encounter_is_lost_then_tracked_again(flights):
-    code, out, result = flights.result("head_on-px4-cut")
-    assert code == 0, out
-    assert [f["kind"] for f in result["faults"]] == ["cut"]
-    kinds = [e["event"] for e in result["live"]["events"]]
-    assert "track_lost" in kinds and "track_restored" in kinds
+    assert_lost_then_restored(flights, "head_on-px4-cut", "cut")
 
 
 @needs_px4
