@@ -95,7 +95,7 @@ async def _ground_station(plan, site, port: int, timeout_s: float, vehicle: SimV
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     try:
         await mavsdk.add_any_connection(f"udpout://127.0.0.1:{port}")
-        system = await mavsdk.first_autopilot(30.0)
+        system = await _first_autopilot(mavsdk, 30.0)
         if system is None:
             raise RuntimeError(f"{plan.name}: no autopilot heard on udp port {port}")
         mission = MissionRawAsync(system)
@@ -113,6 +113,22 @@ async def _ground_station(plan, site, port: int, timeout_s: float, vehicle: SimV
         log.info("%s: mission done", plan.name)
     finally:
         mavsdk.destroy()
+
+
+async def _first_autopilot(mavsdk, timeout_s: float):
+    """The first autopilot heard, or None after timeout_s. MAVSDK's own wait
+    can miss an autopilot discovered while it starts (CI: "no autopilot heard" with
+    the autopilot's discovery in MAVSDK's log), so wait in short turns and look at
+    the systems already discovered between them."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        system = await mavsdk.first_autopilot(min(2.0, max(0.1, deadline - time.monotonic())))
+        if system is not None:
+            return system
+        for known in await mavsdk.get_systems():
+            if await known.has_autopilot():
+                return known
+    return None
 
 
 async def _upload(mission, items, attempts: int = 10):

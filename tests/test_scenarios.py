@@ -252,3 +252,31 @@ def test_one_drone_without_zones_is_not_a_scenario(tmp_path):
                     'route = [[1, 0, 5]]\n')
     with pytest.raises(ScenarioError, match="at least two"):
         load_scenario(str(path))
+
+
+class _AutopilotMissedByMavsdksWait:
+    """A MAVSDK whose own wait for the first autopilot misses it (as it did once in
+    CI: the autopilot in MAVSDK's log, then "no autopilot heard"), though the
+    autopilot is among the systems it has discovered."""
+
+    class _System:
+        async def has_autopilot(self):
+            return True
+
+    def __init__(self):
+        self.system = self._System()
+
+    async def first_autopilot(self, timeout_s):
+        return None
+
+    async def get_systems(self):
+        return [self.system]
+
+
+def test_a_ground_station_finds_an_autopilot_that_mavsdks_own_wait_missed():
+    import asyncio
+
+    from sitl_scenarios.runner import _first_autopilot
+
+    mavsdk = _AutopilotMissedByMavsdksWait()
+    assert asyncio.run(_first_autopilot(mavsdk, 1.0)) is mavsdk.system
