@@ -22,6 +22,7 @@ from pathlib import Path
 from daemon.mav.dialect import mavlink
 
 log = logging.getLogger("uav_stca.relay")
+RECEIVE_BUFFER_BYTES = 4 << 20  # the kernel caps it at net.core.rmem_max
 
 
 class _Tlog:
@@ -157,6 +158,10 @@ class UdpRelay:
         self.gcs = ("127.0.0.1", gcs_port) if gcs_port is not None else None
         self.tlog = _Tlog(tlog_path)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        # Room for seconds of an autopilot's stream: this thread shares the interpreter
+        # with the daemon and the ground stations, and a datagram the kernel drops is
+        # missing from what the operator received.
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
         self.sock.bind(("127.0.0.1", port))
         self.port = self.sock.getsockname()[1]
         self.upstream = upstream

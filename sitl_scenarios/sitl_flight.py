@@ -38,6 +38,7 @@ from pathlib import Path
 
 import pymap3d
 
+from daemon.mav.dialect import mavlink
 from daemon.offline.player import free_udp_port
 from sitl_scenarios.ardupilot import Autopilot, Home, Router, find_router, free_instances
 from sitl_scenarios.ground_station import Rendezvous, fly
@@ -81,8 +82,12 @@ def router_conf(autopilots, daemon_port: int | None, gcs_ports: dict[int, int],
     lines = ["[General]", "TcpServerPort = 0", "ReportStats = false", ""]
     for ap in autopilots:
         if ap.kind == "px4":
+            # No ADSB_VEHICLE into a PX4: it takes one as traffic and sends it on, the
+            # router hands that to the other PX4, which sends it back: a storm (measured
+            # 1 300 a second and growing within 50 s of the daemon's first report).
             lines += [f"[UdpEndpoint autopilot{ap.sysid}]", "Mode = Normal",
-                      "Address = 127.0.0.1", f"Port = {ap.gcs_port}", ""]
+                      "Address = 127.0.0.1", f"Port = {ap.gcs_port}",
+                      f"BlockMsgIdOut = {mavlink.MAVLINK_MSG_ID_ADSB_VEHICLE}", ""]
             continue
         lines += [f"[TcpEndpoint autopilot{ap.sysid}]", "Address = 127.0.0.1",
                   f"Port = {ap.serial0_port}", "RetryTimeout = 1", ""]
