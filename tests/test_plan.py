@@ -495,3 +495,21 @@ def test_arrived_above_a_stop_below_the_path_goes_straight_down_now():
     at = paths.knots(p, np.linspace(0.0, 10.0, 101))[0]
     assert used == [True]
     assert at[30, 2] < 2.5 and abs(at[-1, 2] - 1.0) < 0.3  # below 2.5 m within 3 s
+
+
+def test_within_passing_distance_of_a_waypoint_above_a_descent_the_mission_still_counts():
+    """zones_crossing, 7 m before the waypoint above its descent at 4.7 m/s (closer than
+    1.5 s of flight): the mission's next item is straight below it, no waypoint ahead to
+    fly on to, so the path still stops there and descends. The claim used to be dropped
+    for those 2.5 s (the path level and straight on), and flown live the safe-height
+    warning dropped to a caution and came back."""
+    import numpy as np
+
+    times = np.linspace(0.0, 10.0, 201)
+    for here, speed in (((38.1, 0.0, 5.0), 4.7), ((43.6, 0.0, 5.0), 2.6),
+                        ((44.9, 0.0, 4.9), 1.1)):
+        used, at = _mission_path(here, (speed, 0.0, 0.0), (45.0, 0.0, 5.0),
+                                 [(45.0, 0.0, 1.0)], then_stop=True, seconds=10.0)
+        assert used, here
+        assert at[:, 0].max() < 46.0  # stops there
+        assert times[np.argmax(at[:, 2] <= 2.0)] < 6.0, here  # and goes down

@@ -172,7 +172,11 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
             _straight_down_to(k, dist, tz - z, claim)
         return True
     passing = _passing(k, dist)
-    if passing and claim.then_m:  # about to pass it, and the mission says where next
+    if passing and _vertical_next(claim):  # it stops there, then climbs or descends
+        passing = False
+        if dist <= STOP_ARRIVE_M:  # arriving: its heading says nothing
+            off = 0.0
+    elif passing and claim.then_m:  # about to pass it, and the mission says where next
         (tx, ty, tz), then = claim.then_m[0], claim.then_m[1:]
         dist, bearing = math.hypot(tx - x, ty - y), math.atan2(ty - y, tx - x)
         off = abs(_angle(bearing, k.course)) if k.speed >= SLOW_MPS else 0.0
@@ -188,6 +192,17 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     straight_s = max(dist / speed - turn_s, 0.0)
     k.turn = [(turn_s, omega), (straight_s, 0.0), (FOREVER, after)]
     return True
+
+
+def _vertical_next(claim) -> bool:
+    """The mission's next item straight above or below the claimed target (a vertical
+    leg): passing the target, the drone stops on it and climbs or descends, as the
+    mission says; the next item is no waypoint ahead to fly on to."""
+    if not claim.then_m:
+        return False
+    (tx, ty, tz), (nx, ny, nz) = claim.target_m, claim.then_m[0]
+    return (math.hypot(nx - tx, ny - ty) <= ARRIVE_M and tz is not None and nz is not None
+            and abs(nz - tz) > ARRIVE_M)
 
 
 def _passing(k: _Kinematic, dist: float) -> bool:
