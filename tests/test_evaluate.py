@@ -1,6 +1,8 @@
 """`uav-stca evaluate`: verdicts on the recorded corpus and on synthetic encounters
 made for each verdict, JUnit XML, exit status, expected.toml, bad input, sweeps."""
 
+import contextlib
+import io
 import json
 import math
 import subprocess
@@ -15,6 +17,7 @@ from tests.mavlink_fixtures import flight
 
 ROOT = Path(__file__).resolve().parent.parent
 RECORDED = ROOT / "sitl_scenarios" / "recorded"
+CV_CONFIG = ROOT / "tests" / "data" / "constant_velocity.toml"
 T0 = 1_797_000_000.0
 
 # What each recorded encounter is, with the default settings (p = 10 s, motion
@@ -54,6 +57,25 @@ def run(capsys, *argv):
     return code, out.out, out.err
 
 
+def evaluate(*argv) -> tuple[int, str]:
+    """(exit status, stdout) of `uav-stca evaluate ARGV`, in this process."""
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+        code = main(["evaluate", *map(str, argv)])
+    return code, out.getvalue()
+
+
+# The whole corpus takes seconds per model: each is evaluated once for the tests here.
+@pytest.fixture(scope="module")
+def recorded_default():
+    return evaluate(RECORDED, "--json")
+
+
+@pytest.fixture(scope="module")
+def recorded_cv():
+    return evaluate(RECORDED, "--json", "--config", CV_CONFIG)
+
+
 def lines(out):
     """(pair rows, summary); zone rows are left out (zone_lines)."""
     rows = [json.loads(line) for line in out.splitlines()]
@@ -65,8 +87,8 @@ def zone_lines(out):
     return {(Path(r["encounter"]).name, r["zone"]): r for r in rows if "zone" in r}
 
 
-def test_every_recorded_encounter_gets_its_verdict_and_the_corpus_passes(capsys):
-    code, out, _ = run(capsys, RECORDED, "--json")
+def test_every_recorded_encounter_gets_its_verdict_and_the_corpus_passes(recorded_default):
+    code, out = recorded_default
     pairs, summary = lines(out)
     assert {Path(p["encounter"]).name: p["verdict"] for p in pairs} == RECORDED_VERDICTS
     assert {k: z["verdict"] for k, z in zone_lines(out).items()} == RECORDED_ZONE_VERDICTS
@@ -83,15 +105,13 @@ def test_every_recorded_encounter_gets_its_verdict_and_the_corpus_passes(capsys)
 
 
 def test_the_default_model_warns_earlier_than_constant_velocity_and_not_for_a_planned_stop(
-        capsys):
+        recorded_default, recorded_cv):
     """Before (the paper's constant velocity) and after (the default manoeuvre+intent)
     on the recorded SITL flights: the circling, tail-climb, accelerating head-on and
     turn-in encounters are warned earlier; the drone stopping short by plan is warned
     for only by constant velocity."""
-    cv_config = ROOT / "tests" / "data" / "constant_velocity.toml"
-    before = {Path(p["encounter"]).name: p
-              for p in lines(run(capsys, RECORDED, "--json", "--config", cv_config)[1])[0]}
-    after = {Path(p["encounter"]).name: p for p in lines(run(capsys, RECORDED, "--json")[1])[0]}
+    before = {Path(p["encounter"]).name: p for p in lines(recorded_cv[1])[0]}
+    after = {Path(p["encounter"]).name: p for p in lines(recorded_default[1])[0]}
     changed = {name: before[name]["verdict"] for name in before
                if before[name]["verdict"] != after[name]["verdict"]}
     assert changed == CONSTANT_VELOCITY_CHANGES
@@ -103,10 +123,11 @@ def test_the_default_model_warns_earlier_than_constant_velocity_and_not_for_a_pl
             assert p["warning_lead_s"] >= before[name]["warning_lead_s"], name
 
 
-def test_no_recorded_warning_is_lowered_and_raised_again_before_the_closest_approach(capsys):
+def test_no_recorded_warning_is_lowered_and_raised_again_before_the_closest_approach(
+        recorded_default, recorded_cv):
     """Issue 18: a warning that drops while the drones still converge is a defect."""
-    for config in ([], ["--config", ROOT / "tests" / "data" / "constant_velocity.toml"]):
-        pairs, summary = lines(run(capsys, RECORDED, "--json", *config)[1])
+    for _, out in (recorded_default, recorded_cv):
+        pairs, summary = lines(out)
         assert summary["rewarned"] == 0 and all(p["rewarned"] == 0 for p in pairs)
 
 
@@ -118,19 +139,19 @@ def test_a_warning_raised_again_before_the_closest_approach_is_counted():
     assert rewarned(spans, None) == 2 and rewarned(spans[:1], 22.0) == 0
 
 
-def test_a_lower_minimum_lead_passes_the_corpus(capsys):
-    code, out, _ = run(capsys, RECORDED, "--json", "--min-lead-s", "0.5")
+def test_a_lower_minimum_lead_passes_the_corpus():
+    code, out = evaluate(RECORDED, "--json", "--min-lead-s", "0.5")
     assert code == 0 and lines(out)[1]["passed"] is True
 
 
-def test_junit_has_one_testcase_per_pair_and_a_failure_for_each_late_one(tmp_path, capsys):
+def test_junit_has_one_testcase_per_pair_and_a_failure_for_each_late_one(tmp_path):
     """With a minimum lead of 6 s some recorded warnings are late (the corpus passes at the
-    default 3 s): JUnit fails exactly the pairs the JSON lines call late."""
-    _, out, _ = run(capsys, RECORDED, "--json", "--min-lead-s", "6")
+    default 3 s): JUnit fails exactly the pairs the JSON lines call late (both written
+    by one run)."""
+    junit = tmp_path / "evaluate.xml"
+    code, out = evaluate(RECORDED, "--json", "--junit", junit, "--min-lead-s", "6")
     late = sorted(Path(p["encounter"]).name for p in lines(out)[0] if p["verdict"] == "late")
     assert late  # a_head_on_same_alt (5.3 s), tail_climb (5.8 s), ...
-    junit = tmp_path / "evaluate.xml"
-    code, _, _ = run(capsys, RECORDED, "--junit", junit, "--min-lead-s", "6")
     suite = ElementTree.parse(junit).getroot()
     assert code == 1 and suite.tag == "testsuite"
     cases = suite.findall("testcase")
