@@ -46,6 +46,15 @@ class ImmFilter:
         self._mean_vel: Vec | None = None  # velocity averaged over MEAN_VEL_TAU_S
         # per model, per axis: [v, a, p00, p01, p11]
         self._x = [[[0.0] * 5 for _ in range(3)] for _ in range(2)]
+        self._last = STILL
+
+    def add(self, t_s: float, vel_mps: Vec, vel_sigma_mps: float):
+        """Take a plot's velocity (ENU m/s, its 1-sigma m/s) at t_s."""
+        self._last = self.update(t_s, vel_mps, vel_sigma_mps)
+
+    def current(self) -> Motion | None:
+        """The motion as of the last plot taken (None before the first)."""
+        return None if self._t is None else self._last
 
     def update(self, t_s: float, vel_mps: Vec, vel_sigma_mps: float) -> Motion:
         r = vel_sigma_mps * vel_sigma_mps
@@ -165,15 +174,30 @@ class WindowFilter:
         self._long = _SlopeFit(WINDOW_S)
         self._recent = _SlopeFit(RECENT_S)
         self._last = STILL
+        self._pending: tuple[Vec, float] | None = None  # the last plot's, not yet fitted
 
-    def update(self, t_s: float, vel_mps: Vec, vel_sigma_mps: float) -> Motion:
+    def add(self, t_s: float, vel_mps: Vec, vel_sigma_mps: float):
+        """Take a plot's velocity (ENU m/s, its 1-sigma m/s) at t_s; the fit waits for
+        `current` (plots come faster than scans read them)."""
         samples = self._long.samples
         if samples and t_s <= samples[-1][0]:
-            return self._last
+            return
         self._long.add(t_s, vel_mps)
         self._recent.add(t_s, vel_mps)
-        self._last = self._motion(vel_mps, vel_sigma_mps)
+        self._pending = (vel_mps, vel_sigma_mps)
+
+    def current(self) -> Motion | None:
+        """The motion as of the last plot taken (None before the first)."""
+        if not self._long.samples:
+            return None
+        if self._pending is not None:
+            self._last = self._motion(*self._pending)
+            self._pending = None
         return self._last
+
+    def update(self, t_s: float, vel_mps: Vec, vel_sigma_mps: float) -> Motion:
+        self.add(t_s, vel_mps, vel_sigma_mps)
+        return self.current() or STILL
 
     def _motion(self, vel_mps: Vec, vel_sigma_mps: float) -> Motion:
         fit = self._long.fit()

@@ -117,9 +117,13 @@ class _Track:
                                         self.config.tracker.accel_sigma_mps2)
         self.motion_filter = (make_motion_filter(self.config.tracker.motion_estimator)
                               if uses_motion(self.config.model.motion) else None)
-        self.motion: Motion | None = None
         self.last_boot_s: float | None = None
         self.offset_s: float | None = None
+
+    def motion(self) -> Motion | None:
+        """The acceleration and manoeuvre estimate as of the last plot (None when the
+        motion model reads none, or before the first plot)."""
+        return None if self.motion_filter is None else self.motion_filter.current()
 
     def sigmas(self) -> tuple[float, float, float]:
         """(horizontal m, vertical m, speed m/s): the GPS's own, else from its
@@ -254,7 +258,7 @@ class Tracker:
         est = track.estimator.update(plot.time_boot_s, pos, plot.vel_enu_mps,
                                      pos_sigma_m=(h, h, v), vel_sigma_mps=s)
         if track.motion_filter is not None:
-            track.motion = track.motion_filter.update(plot.time_boot_s, plot.vel_enu_mps, s)
+            track.motion_filter.add(plot.time_boot_s, plot.vel_enu_mps, s)
         latency = arrival_s - plot.time_boot_s
         if track.offset_s is None:
             track.offset_s = latency
@@ -395,7 +399,7 @@ class Tracker:
             out.append(TrackState(track.name, track.status, pos, track.vel_mps,
                                   track.heading_deg, dt, h + growth, v + growth, s,
                                   track.plots, track.rejected, track.height_above_home_m,
-                                  track.motion, track.intent.claim(now_s) if claims else None,
+                                  track.motion(), track.intent.claim(now_s) if claims else None,
                                   track.intent.mode, _floor_m(track)))
         return out
 
