@@ -243,6 +243,11 @@ class ScanLoop:
         """The drones this loop tracks (configured names)."""
         return list(self.names)
 
+    def heard(self, name: str) -> bool:
+        """Whether the drone has a track yet (a position taken from its autopilot)."""
+        track = self.tracker.tracks.get(name)
+        return track is not None and track.pos_m is not None
+
     def origin(self):
         """The site origin of the local ENU frame (daemon.tracking.geodesy.SiteOrigin), or None
         before the first fix fixed it."""

@@ -7,9 +7,11 @@ import threading
 
 from sitl_scenarios.scenario import Scenario, daemon_doc
 
+SIM_SCAN_S = 0.25  # the daemon's scan interval on the sim vehicles
+
 
 def sim_daemon_doc(scenario: Scenario, ports) -> dict:
-    return {"scan": {"interval_s": 0.25}, **daemon_doc(scenario),
+    return {"scan": {"interval_s": SIM_SCAN_S}, **daemon_doc(scenario),
             "drones": [{"name": p.name, "url": f"udpin:127.0.0.1:{ports[k]}", "sysid": p.sysid}
                        for k, p in enumerate(scenario.drones)]}
 
@@ -37,6 +39,10 @@ class LiveDaemon:
     def stop(self):
         self.service.request_stop()
         self.thread.join(10)
+
+    def heard(self, name: str) -> bool:
+        """Whether the daemon tracks that drone yet."""
+        return self.service.heard(name)
 
     @property
     def plans(self) -> dict[str, str]:

@@ -36,7 +36,7 @@ from sitl_scenarios.delivery import (
     received_traffic,
     zone_delivery_problems,
 )
-from sitl_scenarios.live_daemon import LiveDaemon, sim_daemon_doc
+from sitl_scenarios.live_daemon import SIM_SCAN_S, LiveDaemon, sim_daemon_doc
 from sitl_scenarios.measure import (
     check_outcome,
     closest_approach,
@@ -86,8 +86,11 @@ class Recorder:
         self.file.close()
 
 
-async def _ground_station(plan, site, port: int, timeout_s: float, vehicle: SimVehicle):
-    """Fly one drone as a ground station would, with MAVSDK."""
+async def _ground_station(plan, site, port: int, timeout_s: float, vehicle: SimVehicle,
+                          daemon=None):
+    """Fly one drone as a ground station would, with MAVSDK; with the live daemon, only
+    once it tracks the drone (as at a site, where it runs before anyone takes off: one
+    first heard in the air below the safe height is told LOW)."""
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     from mavsdk.asyncio.plugins.action import ActionAsync
     from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
@@ -101,6 +104,8 @@ async def _ground_station(plan, site, port: int, timeout_s: float, vehicle: SimV
         mission = MissionRawAsync(system)
         await _upload(mission, mission_items(plan, site))
         await asyncio.sleep(plan.start_delay_s)
+        if daemon is not None:
+            await _until_heard(daemon, plan.name)
         await ActionAsync(system).arm()
         await mission.start_mission()
         for _ in range(5):  # a lost command on a loaded machine: ask again
@@ -113,6 +118,18 @@ async def _ground_station(plan, site, port: int, timeout_s: float, vehicle: SimV
         log.info("%s: mission done", plan.name)
     finally:
         mavsdk.destroy()
+
+
+async def _until_heard(daemon, name: str, timeout_s: float = 20.0):
+    """Wait until the daemon tracks the drone, and a scan more (it sees it parked)."""
+    deadline = time.monotonic() + timeout_s
+    while not daemon.heard(name):
+        if time.monotonic() > deadline:
+            log.warning("%s: the daemon does not track it after %.0f s; flying anyway",
+                        name, timeout_s)
+            return
+        await asyncio.sleep(0.1)
+    await asyncio.sleep(SIM_SCAN_S * 2)
 
 
 async def _first_autopilot(mavsdk, timeout_s: float):
@@ -145,7 +162,8 @@ async def _upload(mission, items, attempts: int = 10):
             await asyncio.sleep(0.5)
 
 
-async def _fly_sim(scenario: Scenario, gcs_ports, rec_ports, daemon_ports, rate_hz=None):
+async def _fly_sim(scenario: Scenario, gcs_ports, rec_ports, daemon_ports, rate_hz=None,
+                   daemon=None):
     stop = asyncio.Event()
     vehicles = []
     for k, plan in enumerate(scenario.drones):
@@ -158,7 +176,8 @@ async def _fly_sim(scenario: Scenario, gcs_ports, rec_ports, daemon_ports, rate_
     runs = [asyncio.create_task(v.run(stop)) for v in vehicles]
     try:
         await asyncio.gather(*(
-            _ground_station(plan, scenario.site, gcs_ports[k], scenario.duration_s, vehicles[k])
+            _ground_station(plan, scenario.site, gcs_ports[k], scenario.duration_s, vehicles[k],
+                            daemon)
             for k, plan in enumerate(scenario.drones)))
         await asyncio.sleep(LINGER_S)
     finally:
@@ -203,7 +222,7 @@ def run_scenario(scenario: Scenario, record_dir: Path, vehicles: str = "sim",
                  for k, p in enumerate(scenario.drones)]
     daemon = LiveDaemon(sim_daemon_doc(scenario, daemon_ports)) if check else None
     try:
-        asyncio.run(_fly_sim(scenario, gcs_ports, rec_ports, daemon_ports, rate_hz))
+        asyncio.run(_fly_sim(scenario, gcs_ports, rec_ports, daemon_ports, rate_hz, daemon))
     finally:
         for r in recorders:
             r.close()

@@ -294,6 +294,10 @@ class Service:
         log.warning("configuration reloaded from %s", self.config_path)
         self.notify.ready()
 
+    def heard(self, name: str) -> bool:
+        """Whether the drone named has a track yet."""
+        return self.loop.heard(name)
+
     def link_statuses(self):
         """One status per connection (a shared link once, naming its drones)."""
         return [link.status() for link in self.unique_links()]
