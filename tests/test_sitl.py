@@ -33,9 +33,11 @@ FLIGHTS = {
     "zones_stop_short-second-port": ["zones_stop_short", "--topology", "second-port"],
 }
 # With the mission read live, the warning of the descent below the safe height (raised
-# 10-12 s ahead from the mission's vertical leg) drops to a caution once as the drone
-# arrives above the descent, and comes back 2-3 s before the entry: often, not always
-# (2 of 3 flights here). Issue 18's item 4 (stable warnings), open: a known failure.
+# 10-12 s ahead from the mission's vertical leg) dropped to a caution once as the drone
+# arrived above the descent, and came back 2-3 s before the entry (2 of 3 flights): the
+# mission was dropped within passing distance of the waypoint above the descent. Fixed
+# (4b5f18a: 3 of 3 flights held the warning); still tolerated as a known failure, only
+# when it is the one problem, until more CI runs confirm it (issue 18's item 4).
 KNOWN_SAFE_HEIGHT_REWARN = ("the safe-height warning, read from the mission, drops once "
                             "before the descent (issue 18, item 4: stable warnings)")
 
