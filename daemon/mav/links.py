@@ -24,13 +24,14 @@ import queue
 import select
 import threading
 import time
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass
 
 from daemon.config import DroneConfig
 from daemon.mav import fence, mission_protocol, plan
 from daemon.mav.decode import decode
 from daemon.mav.dialect import mavlink, mavutil
+from daemon.mav.outbound import ICAO_BASE
 from daemon.mav.signing import signing_timestamp, verify_signature_first
 from daemon.mav.source import SourceFilter
 from daemon.tracking.observations import FenceReport, PlanReport
@@ -45,6 +46,10 @@ BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
 OUTBOX_SIZE = 256
 MISSION_REREAD_S = 2.0  # a mission read again for a MISSION_CURRENT past it: not sooner
 READ_TIMEOUT_S = 0.2
+# The daemon's own traffic reports (ADSB_VEHICLE, its synthetic ICAO addresses) sent
+# back by an autopilot: PX4 passes each on once; faster than this is a routing loop.
+ECHO_STORM_PER_S = 20
+ECHO_WARN_EVERY_S = 60.0
 UDP_SCHEMES = ("udpin:", "udpout:", "udp:", "udpbcast:")
 URL_SCHEMES = UDP_SCHEMES + ("tcp:", "tcpin:")
 
@@ -128,6 +133,8 @@ class Link:
         self._reads: dict[str, dict] = {"fence": {}, "mission": {}}
         self._read_next_s: dict[str, dict[str, float]] = {"fence": {}, "mission": {}}
         self._autopilot: dict[str, int] = {}  # each drone's HEARTBEAT autopilot (MAV_AUTOPILOT)
+        self._echoes: deque = deque()  # arrival times of the last second's echoes
+        self._echo_warned_s = -float("inf")
         self._mission_read: dict[str, tuple[tuple[int, ...], float]] = {}  # seqs, when
 
     @property
@@ -266,6 +273,8 @@ class Link:
         self.drone_last_message_s[name] = arrival
         if kind == "HEARTBEAT":
             self._autopilot[name] = msg.autopilot  # which fence read suits it
+        elif kind == "ADSB_VEHICLE" and ICAO_BASE <= msg.ICAO_address < ICAO_BASE + 256:
+            self._echo(name, arrival)
         if (kind == "HEARTBEAT" and self.position_rate_hz[name] > 0
                 and name not in self._rate_requested):
             self._request_rates(name)
@@ -281,6 +290,25 @@ class Link:
             self.inbox.put_nowait((name, obs, arrival))
         except queue.Full:
             self.counts["inbox_full"] += 1
+
+    def _echo(self, name: str, arrival: float):
+        """One of the daemon's own ADSB_VEHICLE reports, sent back by name's autopilot
+        (counted). Many a second: a loop, most likely PX4s behind one router passing each
+        other's traffic reports on, which grows until links overflow: warned, once a
+        minute at most."""
+        self.counts["adsb_echo"] += 1
+        echoes = self._echoes
+        echoes.append(arrival)
+        while arrival - echoes[0] > 1.0:
+            echoes.popleft()
+        if len(echoes) > ECHO_STORM_PER_S and arrival - self._echo_warned_s >= ECHO_WARN_EVERY_S:
+            self._echo_warned_s = arrival
+            self.counts["adsb_echo_storm"] += 1
+            log.warning("%s: %s's autopilot sends the daemon's own ADSB_VEHICLE reports back, "
+                        "%d in the last second: a routing loop (PX4 passes traffic reports "
+                        "on: block ADSB_VEHICLE (246) into the autopilots at the router, see "
+                        "docs/guide/wiring.md, or set [output] adsb_vehicle = false)",
+                        self.name, name, len(echoes))
 
     def _drone_of(self, msg, arrival: float) -> str | None:
         """The drone whose autopilot sent msg, or None (counted as ignored)."""
