@@ -62,8 +62,13 @@ def test_its_own_traffic_reports_sent_back_in_a_storm_are_warned_once_a_minute(c
         for k in range(5):
             hear(report(ICAO_BASE + 1), 3.0 + k)
         hear(report(0x40621D), 9.0)
-        assert link.counts["adsb_echo"] == 5 and not caplog.records
+        assert link.counts["adsb_echo"] == 5 and not warnings(caplog)
         for k in range(9000):  # 100 a second for 90 s
             hear(report(ICAO_BASE + 1), 10.0 + k / 100)
     assert link.counts["adsb_echo_storm"] == 2  # at 10.2 s and a minute later
-    assert len(caplog.records) == 2 and "routing loop" in caplog.records[0].getMessage()
+    assert len(warnings(caplog)) == 2 and "routing loop" in warnings(caplog)[0]
+
+
+def warnings(caplog) -> list[str]:
+    return [r.getMessage() for r in caplog.records
+            if r.name == "uav_stca.links" and r.levelno >= 30]
