@@ -513,3 +513,41 @@ def test_within_passing_distance_of_a_waypoint_above_a_descent_the_mission_still
         assert used, here
         assert at[:, 0].max() < 46.0  # stops there
         assert times[np.argmax(at[:, 2] <= 2.0)] < 6.0, here  # and goes down
+
+
+def test_slowed_by_a_corner_a_drone_heading_for_its_next_waypoint_speeds_back_up():
+    """The alerting study's turn-in: a drone that cruised at 3.4 m/s slows to 1.6 m/s in a
+    100° turn towards its next waypoint, 40 m on. Its path speeds back up to 3.4 m/s; it
+    used to go on at 1.6 m/s, reaching the other drone's path seconds late, just when the
+    other was there (9 of the class's false warnings, constant velocity's 4)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+    from daemon.model.kinematics import Motion
+
+    def path(cruise):
+        motion = Motion((0.0, 0.0, 0.0), (0.1, 0.1, 0.1), 0.0, 2.4, (1.0, 2.0, 0.0), cruise)
+        d = SimpleNamespace(pos_m=(0.0, 0.0, 6.0), vel_mps=(0.0, 1.6, 0.0), motion=motion,
+                            claim=intent.Claim((0.0, 40.0, 6.0), False, 0.0))
+        p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+        return used[0], paths.knots(p, np.array([6.0]))[0][0]
+
+    used, at = path(3.4)
+    assert used and 15.0 < at[1] < 3.4 * 6.0  # speeding up at 2.5 m/s² to 3.4 m/s
+    assert abs(path(None)[1][1] - 1.6 * 6.0) < 0.1  # no cruise known: on at its speed
+    assert abs(path(1.7)[1][1] - 1.6 * 6.0) < 0.1  # not slowed: on at its speed
+
+
+def test_the_cruise_speed_is_the_highest_recent_speed_of_the_last_seconds():
+    from daemon.tracking.motion import WindowFilter
+
+    est = WindowFilter()
+    for k in range(120):  # 4 s at 3.4 m/s, 1 s slowing to 1.5, then 7 s at 1.5
+        t = k * 0.1
+        speed = 3.4 if t < 4.0 else max(1.5, 3.4 - 1.9 * (t - 4.0))
+        m = est.update(t, (0.0, speed, 0.0), 0.1)
+        if t == pytest.approx(6.0):
+            assert m.cruise_mps == pytest.approx(3.4, abs=0.05)
+    assert m.cruise_mps == pytest.approx(1.5, abs=0.05)  # over 6 s on: what it flies now

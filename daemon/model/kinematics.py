@@ -25,6 +25,7 @@ class Motion:
     manoeuvre_p: float
     mean_speed_mps: float | None = None  # horizontal, over the window the accel is from
     mean_vel_mps: Vec | None = None  # ENU, over the last second or two: where it was going
+    cruise_mps: float | None = None  # the highest horizontal speed held of late (CRUISE_S)
 
 
 STILL = Motion((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)

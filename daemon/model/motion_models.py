@@ -46,6 +46,7 @@ TURN_S = math.inf  # how long a kinematic turn goes on
 SLOW_MPS = 0.5  # slower than this a drone has no course of its own
 TURN_ACCEL_MPS2 = 2.5  # how hard a drone turns towards a new target (ArduCopter's WPNAV_ACCEL)
 STOP_HEADING_DEG = 30.0
+CRUISE_GAP_MPS = 0.3  # slower than its cruise by more: it has slowed (a corner)
 TURN_TO_STOP_DEG = 90.0  # on its mission: a stop this far off its course is turned to
 REVERSAL_DEG = 150.0  # a mission corner sharper than this: the copter stops, then turns
 VERTICAL_ACCEL_MPS2 = 1.0  # ArduCopter's WPNAV_ACCEL_Z (100 cm/s²): a mission's climb
@@ -188,10 +189,23 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
         _along_the_mission(k, (x, y, z), bearing, dist, claim, brake_mps2)
         return True
     after = k.turn[-1][1]  # past the waypoint: on as the motion model says
+    _back_to_cruise(k, state.motion, claim.max_speed_mps)
     speed, turn_s, omega = _turn_towards(k, bearing)
     straight_s = max(dist / speed - turn_s, 0.0)
     k.turn = [(turn_s, omega), (straight_s, 0.0), (FOREVER, after)]
     return True
+
+
+def _back_to_cruise(k: _Kinematic, motion, planned_mps: float | None):
+    """Slower now than it cruised at of late (a corner flown: a multicopter slows in a
+    sharp turn) and heading for its next target: it speeds back up to that speed (at
+    most the mission's), at TURN_ACCEL_MPS2. Without this the drone was predicted on at
+    its slowest, reaching the other's path seconds late, just when the other was there."""
+    if motion is None or motion.cruise_mps is None or k.along != [(FOREVER, 0.0)]:
+        return
+    cruise = motion.cruise_mps if planned_mps is None else min(motion.cruise_mps, planned_mps)
+    if cruise > k.speed + CRUISE_GAP_MPS and k.speed >= SLOW_MPS:
+        k.along = [((cruise - k.speed) / TURN_ACCEL_MPS2, TURN_ACCEL_MPS2), (FOREVER, 0.0)]
 
 
 def _vertical_next(claim) -> bool:

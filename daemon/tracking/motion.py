@@ -33,6 +33,7 @@ CV_ACCEL_MPS2 = 0.05  # 1-sigma unmodelled acceleration while flying straight
 CA_JERK_MPS3 = 1.0  # 1-sigma jerk while manoeuvring
 WINDOW_S = 2.0
 RECENT_S = 0.5  # ... and the window that tells whether the acceleration still goes on
+CRUISE_S = 6.0  # the speed a drone cruised at: the highest RECENT_S mean over this long
 MEAN_VEL_TAU_S = 1.0  # the IMM's mean velocity: an exponential average over about this long
 
 
@@ -175,6 +176,7 @@ class WindowFilter:
         self._recent = _SlopeFit(RECENT_S)
         self._last = STILL
         self._pending: tuple[Vec, float] | None = None  # the last plot's, not yet fitted
+        self._cruise: deque = deque()  # (t, recent mean speed), decreasing speeds: a max
 
     def add(self, t_s: float, vel_mps: Vec, vel_sigma_mps: float):
         """Take a plot's velocity (ENU m/s, its 1-sigma m/s) at t_s; the fit waits for
@@ -185,6 +187,18 @@ class WindowFilter:
         self._long.add(t_s, vel_mps)
         self._recent.add(t_s, vel_mps)
         self._pending = (vel_mps, vel_sigma_mps)
+        n, speeds = self._recent._sums[0], self._recent._sums[9]
+        if n > 0:
+            self._hold_cruise(t_s, speeds / n)
+
+    def _hold_cruise(self, t_s: float, speed_mps: float):
+        """The running maximum of the recent mean speed over CRUISE_S."""
+        cruise = self._cruise
+        while cruise and cruise[-1][1] <= speed_mps:
+            cruise.pop()
+        cruise.append((t_s, speed_mps))
+        while t_s - cruise[0][0] > CRUISE_S:
+            cruise.popleft()
 
     def current(self) -> Motion | None:
         """The motion as of the last plot taken (None before the first)."""
@@ -211,7 +225,8 @@ class WindowFilter:
         z2 = sum(a * a for a in accel) / (sigma * sigma)
         # How far the slope stands out of the noise: chi-square with 3 degrees of freedom.
         p = 1.0 - math.exp(-0.5 * max(z2 - 3.0, 0.0))
-        return Motion(accel, (sigma, sigma, sigma), p, mean_speed, mean_vel)
+        cruise = self._cruise[0][1] if self._cruise else None
+        return Motion(accel, (sigma, sigma, sigma), p, mean_speed, mean_vel, cruise)
 
 
 def _share(long: float, recent: float) -> float:
