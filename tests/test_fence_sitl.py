@@ -80,6 +80,23 @@ def first_reports(inbox: queue.Queue, kinds: tuple, timeout_s: float = 40.0) -> 
     return got
 
 
+def fence_reports(inbox: queue.Queue, timeout_s: float) -> list:
+    """The FenceReports a link put in its inbox, in order, up to the first good one (a
+    read without a reason) or timeout_s."""
+    out: list = []
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        try:
+            _, obs, _ = inbox.get(timeout=1)
+        except queue.Empty:
+            continue
+        if isinstance(obs, FenceReport):
+            out.append(obs)
+            if obs.reason is None:
+                break
+    return out
+
+
 def test_the_daemon_reads_a_real_autopilots_fence_read_only(tmp_path):
     autopilot = Autopilot(ARDUCOPTER, free_instances(1)[0], 1, HOME, tmp_path / "ap").start()
     link = None
@@ -187,12 +204,18 @@ def test_the_daemon_reads_a_real_px4s_fence_read_only(tmp_path):
         upload(gcs, fence_items())
         inbox: queue.Queue = queue.Queue()
         drone = DroneConfig(name="alpha", url=f"udpin:127.0.0.1:{autopilot.api_remote_port}",
-                            fence=True)
+                            fence=True, fence_poll_s=5.0)
         link = Link(drone, inbox, time.monotonic)
         link.start()
-        report = first_reports(inbox, (FenceReport,)).get(FenceReport)
-        assert report is not None, f"no fence read; link counts {dict(link.counts)}"
-        assert report.reason is None, report.reason
+        # This PX4 build sometimes leaves an item request unanswered (CI: "no answer for
+        # fence item 4 after 3 requests"): the daemon says so and reads again at its next
+        # poll, as it would on a lossy radio. The read must succeed within a few polls.
+        reports = fence_reports(inbox, timeout_s=60.0)
+        assert reports, f"no fence read; link counts {dict(link.counts)}"
+        report = reports[-1]
+        assert all(r.reason for r in reports[:-1])  # a failed read always says why
+        assert report.reason is None, [r.reason for r in reports]
+        assert len(reports) <= 3, [r.reason for r in reports]
         assert [item[0] for item in report.tables] == [POLYGON_INCLUSION] * 4 + [CIRCLE_EXCLUSION]
         assert all(math.isclose(a, b, abs_tol=1e-6)
                    for got, want in zip(report.tables, fence_items()) for a, b in zip(got, want))
