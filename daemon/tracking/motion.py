@@ -151,6 +151,10 @@ class _SlopeFit:
             s[6 + k] += sign * t * vel_mps[k]
         s[9] += sign * math.hypot(vel_mps[0], vel_mps[1])
 
+    def mean_speed_mps(self) -> float:
+        """The mean horizontal speed over the window (at least one sample taken)."""
+        return self._sums[9] / self._sums[0]
+
     def fit(self):
         """(slope m/s² per axis, Σ(t - t̄)², mean velocity, mean horizontal speed), or
         None with fewer than 3 samples or no spread in time."""
@@ -187,9 +191,7 @@ class WindowFilter:
         self._long.add(t_s, vel_mps)
         self._recent.add(t_s, vel_mps)
         self._pending = (vel_mps, vel_sigma_mps)
-        n, speeds = self._recent._sums[0], self._recent._sums[9]
-        if n > 0:
-            self._hold_cruise(t_s, speeds / n)
+        self._hold_cruise(t_s, self._recent.mean_speed_mps())
 
     def _hold_cruise(self, t_s: float, speed_mps: float):
         """The running maximum of the recent mean speed over CRUISE_S."""
