@@ -65,18 +65,26 @@ def upload(gcs, items, timeout_s=20.0, mission_type=mavlink.MAV_MISSION_TYPE_FEN
     raise AssertionError("the upload did not finish")
 
 
-def first_reports(inbox: queue.Queue, kinds: tuple, timeout_s: float = 40.0) -> dict:
-    """The first observation of each of `kinds` a link put in its inbox, by kind (those
-    that came within timeout_s)."""
-    got: dict = {}
+def observations(inbox: queue.Queue, timeout_s: float):
+    """What a link puts in its inbox, as it comes, for timeout_s."""
     end = time.monotonic() + timeout_s
-    while len(got) < len(kinds) and time.monotonic() < end:
+    while time.monotonic() < end:
         try:
             _, obs, _ = inbox.get(timeout=1)
         except queue.Empty:
             continue
+        yield obs
+
+
+def first_reports(inbox: queue.Queue, kinds: tuple, timeout_s: float = 40.0) -> dict:
+    """The first observation of each of `kinds` a link put in its inbox, by kind (those
+    that came within timeout_s)."""
+    got: dict = {}
+    for obs in observations(inbox, timeout_s):
         if isinstance(obs, kinds):
             got.setdefault(type(obs), obs)
+            if len(got) == len(kinds):
+                break
     return got
 
 
@@ -84,12 +92,7 @@ def fence_reports(inbox: queue.Queue, timeout_s: float) -> list:
     """The FenceReports a link put in its inbox, in order, up to the first good one (a
     read without a reason) or timeout_s."""
     out: list = []
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        try:
-            _, obs, _ = inbox.get(timeout=1)
-        except queue.Empty:
-            continue
+    for obs in observations(inbox, timeout_s):
         if isinstance(obs, FenceReport):
             out.append(obs)
             if obs.reason is None:

@@ -10,11 +10,10 @@ how to get one, where no ArduCopter SITL is found.
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-from daemon.mav.dialect import mavutil
+from sitl_scenarios.delivery import received_traffic
 from tests.sitl_helpers import PX4, ROOT, ROUTER, Flights, needs_px4, needs_router, needs_sitl
 
 pytestmark = [needs_sitl, pytest.mark.sitl]
@@ -275,19 +274,9 @@ def test_head_on_on_px4_through_mavlink_router_each_operator_gets_only_its_own(f
         assert got["traffic"]["COLLISION"] > 0 and got["traffic"]["ADSB_VEHICLE"] > 0
         # No traffic-report storm between the PX4s (the router blocks ADSB_VEHICLE into
         # them): once, their echoes of the daemon's 3 reports reached 1 300 a second.
-        echoed = adsb_from_autopilot(flights.out_dir / "head_on-px4-router" / f"{me}.tlog")
+        echoed = received_traffic(str(flights.out_dir / "head_on-px4-router" / f"{me}.tlog"),
+                                  compid=1)["ADSB_VEHICLE"]
         assert echoed < 50, f"{me}'s ground station got {echoed} ADSB_VEHICLE from PX4"
-
-
-def adsb_from_autopilot(tlog_path: Path) -> int:
-    mlog = mavutil.mavlogfile(str(tlog_path), robust_parsing=True)
-    try:
-        count = 0
-        while (msg := mlog.recv_match(type="ADSB_VEHICLE")) is not None:
-            count += msg.get_srcComponent() == 1
-        return count
-    finally:
-        mlog.close()
 
 
 @needs_px4
