@@ -6,6 +6,10 @@ Hysteresis in the manner of DAIDALUS: a level is raised when at least
 `raise_scans` of the last `window_scans` scans call for it (at once when the
 pair is already inside the volume), and lowered or cleared only when no scan
 has called for it for `hold_s`. So one encounter raises once and clears once.
+A scan may also hold a level without calling for it (PairObservation.holds): the scan
+holds a warning the paper's constant-velocity prediction still foresees within the
+warning look-ahead, so a motion model's curve that bends away for a moment (a turn rate
+between corner and leg) cannot lower a warning while the straight line still meets.
 
 Pure: the scan loop passes the time and what each pair looks like now.
 """
@@ -89,11 +93,13 @@ class ZoneDetails:
 
 @dataclass(frozen=True)
 class PairObservation:
-    """One pair at one scan: the level the prediction calls for, and details."""
+    """One pair at one scan: the level the prediction calls for, and details; holds: a
+    level this scan keeps up if it is up (it cannot raise it), or 0."""
 
     level: int
     inside: bool
     details: PairDetails | ZoneDetails
+    holds: int = NONE
 
 
 @dataclass(frozen=True)
@@ -163,6 +169,9 @@ class AlertEngine:
         state.history.append(level)
         for lv in range(CAUTION, level + 1):
             state.last_seen_s[lv] = now_s
+        if obs is not None:
+            for lv in range(level + 1, min(obs.holds, state.level) + 1):
+                state.last_seen_s[lv] = now_s
 
         target = NONE
         for lv in (WARNING, CAUTION):

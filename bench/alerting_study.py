@@ -144,7 +144,7 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
     plots.sort(key=lambda item: item[0])
     first: dict = {"warning": None, "caution": None, "rewarned_s": []}
     scan_t, i = setting["t0"], 0
-    lowered = False  # a warning was up and has been lowered (to a caution or cleared)
+    lowered = None  # when a warning that was up was lowered (to a caution or cleared)
     while scan_t < enc.truth_t[-1]:
         while i < len(plots) and plots[i][0] <= scan_t:
             arrival, name, item = plots[i]
@@ -153,13 +153,13 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
         for e in loop.scan(scan_t).events:
             if e.event == "alert" and first.get(e.level) is None:
                 first[e.level] = scan_t
-            elif e.event == "alert" and e.level == "warning" and lowered:
-                first["rewarned_s"].append(scan_t)  # raised again after it was lowered
+            elif e.event == "alert" and e.level == "warning" and lowered is not None:
+                first["rewarned_s"].append((lowered, scan_t))  # raised again after lowered
             if first["warning"] is not None and (e.event == "clear" or (
                     e.event == "alert" and e.level != "warning")):
-                lowered = True
+                lowered = scan_t if lowered is None else lowered
             elif e.event == "alert" and e.level == "warning":
-                lowered = False
+                lowered = None
         scan_t += setting["t0"]
     return first
 
@@ -217,11 +217,13 @@ def summarise(rows: list[dict]) -> dict:
     lead = [r["t_cpa"] - r["warning"] for r in conflicts if r not in missed]
     lead_c = [r["t_cpa"] - min(x for x in (r["caution"], r["warning"]) if x is not None)
               for r in conflicts if r["caution"] is not None or r["warning"] is not None]
-    # Issue 18's defect: a warning lowered and raised again before the closest approach.
+    # Issue 18's defect: a warning lowered and raised again before the closest approach;
+    # and of those, lowered while the drones still converged (not between two approaches).
     rewarned = [r for r in rows if r.get("rewarned", 0) > 0]
+    converging = [r for r in rows if r.get("rewarned_converging", 0) > 0]
     return {"encounters": len(rows), "conflicts": len(conflicts), "missed": len(missed),
             "false": len(false), "false_near": len(near), "safe": len(safe),
-            "rewarned": len(rewarned),
+            "rewarned": len(rewarned), "rewarned_converging": len(converging),
             "lead_median": q(lead, 50), "lead_p10": q(lead, 10),
             "caution_lead_median": q(lead_c, 50), "leads": lead}
 
@@ -277,6 +279,16 @@ def model_setting(spec: str) -> dict:
     return out
 
 
+def converging(enc, from_s: float, to_s: float) -> bool:
+    """Whether the drones' distance (relative to the volume, as flown_truth) kept
+    shrinking from from_s to to_s: never more than 2 % above the least it had reached
+    (GPS-free truth; the slack ignores the flat bottom of a turn)."""
+    rel = enc.pos[1] - enc.pos[0]
+    norm = np.sqrt((np.hypot(rel[:, 0], rel[:, 1]) / A_M) ** 2 + (rel[:, 2] / C_M) ** 2)
+    d = norm[(enc.t >= from_s) & (enc.t <= to_s)]
+    return bool(d.size) and bool(np.all(d <= np.minimum.accumulate(d) * 1.02))
+
+
 def motion_one(args) -> list[dict]:
     kind, model, n, seed = args
     rng = np.random.default_rng([seed, encounters.CLASSES.index(kind)])  # same per model
@@ -288,7 +300,10 @@ def motion_one(args) -> list[dict]:
         first = run_encounter(Flown(enc.t, enc.pos, enc.vel, enc.target, enc.stop), setting,
                               np.random.default_rng(rng.integers(1 << 32)))
         out.append({**truth, "warning": first["warning"], "caution": first["caution"],
-                    "rewarned": sum(t < truth["t_cpa"] for t in first["rewarned_s"])})
+                    "rewarned": sum(t < truth["t_cpa"] for _, t in first["rewarned_s"]),
+                    "rewarned_converging": sum(
+                        t < truth["t_cpa"] and converging(enc, lowered, t)
+                        for lowered, t in first["rewarned_s"])})
     return out
 
 
@@ -304,7 +319,7 @@ def motion_study(n: int, seed: int, models=MOTION_MODELS):
 
 def print_motion_table(table, models):
     print("| class | model | conflicts | missed | false (near) | warning lead median / p10 (s) "
-          "| caution lead median (s) | warning lowered, raised again |")
+          "| caution lead median (s) | warning lowered, raised again (while converging) |")
     print("|---|---|---:|---:|---:|---:|---:|---:|")
     totals = {}
     for kind in encounters.CLASSES:
@@ -312,10 +327,12 @@ def print_motion_table(table, models):
             s = summarise(table[(kind, model)])
             print(f"| {kind} | {model} | {s['conflicts']} | {s['missed']} | {s['false']} "
                   f"({s['false_near']}) | {s['lead_median']:.1f} / {s['lead_p10']:.1f} | "
-                  f"{s['caution_lead_median']:.1f} | {s['rewarned']} |")
+                  f"{s['caution_lead_median']:.1f} | {s['rewarned']} "
+                  f"({s['rewarned_converging']}) |")
     print()
     print("| model | encounters | conflicts | missed | false (near) | warning lead median / p10 "
-          "(s) | turning p10 | accelerating p10 | warning lowered, raised again |")
+          "(s) | turning p10 | accelerating p10 | warning lowered, raised again (while "
+          "converging) |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for model in models:
         rows = [r for kind in encounters.CLASSES for r in table[(kind, model)]]
@@ -325,7 +342,8 @@ def print_motion_table(table, models):
         totals[model] = s
         print(f"| {model} | {s['encounters']} | {s['conflicts']} | {s['missed']} | "
               f"{s['false']} ({s['false_near']}) | {s['lead_median']:.1f} / {s['lead_p10']:.1f} "
-              f"| {turning['lead_p10']:.1f} | {accel['lead_p10']:.1f} | {s['rewarned']} |")
+              f"| {turning['lead_p10']:.1f} | {accel['lead_p10']:.1f} | {s['rewarned']} "
+              f"({s['rewarned_converging']}) |")
     return totals
 
 

@@ -20,6 +20,7 @@ from alerts import levels
 from alerts.engine import (
     LEVELS,
     NONE,
+    WARNING,
     AlertEngine,
     AlertEvent,
     PairDetails,
@@ -378,7 +379,8 @@ class ScanLoop:
             if level == NONE and not detail_all and key not in active:
                 continue
             out[key] = PairObservation(level, o.inside and not parked,
-                                       _details(ok[i], ok[j], o.caution))
+                                       _details(ok[i], ok[j], o.caution),
+                                       WARNING if o.straight_warning and not parked else NONE)
         return out
 
     def _predict(self, ok: list[TrackState]) -> list[PairOutlook]:

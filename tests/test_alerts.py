@@ -117,3 +117,28 @@ def test_a_pairs_relative_views_read_as_the_eager_ones():
     assert views == {"alpha": relative(*a[1:], b[1]), "bravo": relative(*b[1:], a[1])}
     assert views["alpha"].clock == 10 and views["bravo"].clock is None
     assert sorted(views) == ["alpha", "bravo"] and len(views) == 2
+
+
+def run_held(calls, dt=0.25, **cfg):
+    """Feed (level, holds) per scan; return [(scan, event, level, change/reason)]."""
+    engine = AlertEngine(AlertsConfig(**cfg))
+    out = []
+    for k, (level, holds) in enumerate(calls):
+        observations = {KEY: PairObservation(level, False, DETAILS, holds)}
+        for e in engine.update(k * dt, observations):
+            out.append((k, e.event, e.level, e.change or e.reason))
+    return out
+
+
+def test_a_warning_still_called_for_by_the_hold_is_not_lowered():
+    # A curved prediction stops calling for the warning while constant velocity still
+    # foresees the conflict: the warning stays up until neither does.
+    calls = [(WARNING, NONE)] * 4 + [(CAUTION, WARNING)] * 20 + [(NONE, NONE)] * 20
+    events = run_held(calls, raise_scans=2, window_scans=3, hold_s=2.0)
+    assert events == [(1, "alert", "warning", "raised"), (32, "clear", "warning", "resolved")]
+
+
+def test_the_hold_raises_nothing():
+    calls = [(NONE, WARNING)] * 10 + [(CAUTION, WARNING)] * 10
+    events = run_held(calls, raise_scans=2, window_scans=3, hold_s=2.0)
+    assert events == [(11, "alert", "caution", "raised")]  # not a warning

@@ -260,3 +260,24 @@ def test_curved_candidate_pruning_never_drops_a_pair_whose_true_curves_meet(dron
         for j in range(i + 1, n):
             if volume.contains(dense[j] - dense[i]).any():
                 assert (i, j) in kept, f"pair {(i, j)} meets along its curves but was pruned"
+
+
+def test_the_outlook_says_where_constant_velocity_still_foresees_the_warning():
+    # b flies at a hovering a from 40 m west at 5 m/s and is predicted to brake to a stop
+    # 29 m short: constant velocity foresees entry in 7 s, within the warning look-ahead
+    # but after reaction_s, so the curve's answer (no warning) is the level, and the
+    # outlook says that the paper's own prediction still calls for a warning (which
+    # holds one that is up: alerts.engine).
+    pos, vel = [(0.0, 0.0, 6.0), (-40.0, 0.0, 6.0)], [(0.0, 0.0, 0.0), (5.0, 0.0, 0.0)]
+    braking = paths.from_phases(pos, [0.0, 5.0], [0.0, 0.0], [0.0, 0.0],
+                                [[], [(1.0, 0.0, 0.0), (2.5, -2.0, 0.0), (0.0, 0.0, 0.0)]],
+                                [[], []])
+    looks = pipeline.Looks(caution_s=20.0, warning_s=10.0, reaction_s=1.0)
+    volume = em.Ellipsoid(5.0, 2.0)
+    (curved,) = pipeline.predict_pairs(pos, vel, braking, volume, looks).pairs
+    assert not curved.warning.conflict and curved.straight_warning
+    (straight,) = pipeline.predict_pairs(pos, vel, None, volume, looks).pairs
+    assert straight.warning.conflict and straight.straight_warning
+    still = [(0.0, 0.0, 6.0), (-40.0, 0.0, 6.0)], [(0.0, 0.0, 0.0)] * 2
+    (apart,) = pipeline.predict_pairs(*still, None, volume, looks, active=[(0, 1)]).pairs
+    assert not apart.straight_warning

@@ -53,12 +53,15 @@ class PairPrediction(NamedTuple):
 @dataclass(frozen=True)
 class PairOutlook:
     """What one scan predicts of one pair (indices into the scan's tracks, i < j): at the
-    caution and the warning level, and whether the pair is inside the volume now."""
+    caution and the warning level, and whether the pair is inside the volume now;
+    straight_warning: whether constant velocity foresees a conflict within the warning
+    look-ahead (the paper's own warning, which holds one that is up: see alerts.engine)."""
 
     pair: tuple[int, int]
     caution: PairPrediction
     warning: PairPrediction
     inside: bool
+    straight_warning: bool = False
 
 
 @dataclass(frozen=True)
@@ -110,7 +113,7 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks
             return ScanOutlook([])
         caution, warning = straight_predictions(
             pos_m, vel_mps, volume, (looks.caution_s, looks.warning_s), pairs, margins)
-        return ScanOutlook([PairOutlook(p, c, w, _inside(w))
+        return ScanOutlook([PairOutlook(p, c, w, _inside(w), w.conflict)
                             for p, c, w in zip(pairs, caution, warning)])
     assert drone_paths is not None  # not straight
     times = looks.knot_times_s
@@ -124,14 +127,15 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks
                            margins)
     if not pairs:
         return ScanOutlook([], times, at)
-    cv_caution, cv_reaction = straight_predictions(
-        pos_m, vel_mps, volume, (looks.caution_s, looks.reaction_s), pairs, margins)
+    cv_caution, cv_reaction, cv_warning = straight_predictions(
+        pos_m, vel_mps, volume, (looks.caution_s, looks.reaction_s, looks.warning_s), pairs,
+        margins)
     curve_caution, curve_warning = curve_predictions(drone_paths, times, starts, at, pairs,
                                                      volume, looks, margins)
     return ScanOutlook(
-        [PairOutlook(p, _either(cc, c), _either(cw, r), _inside(c))  # inside: exact
-         for p, cc, c, cw, r in zip(pairs, curve_caution, cv_caution, curve_warning,
-                                    cv_reaction)], times, at)
+        [PairOutlook(p, _either(cc, c), _either(cw, r), _inside(c), w.conflict)  # inside: exact
+         for p, cc, c, cw, r, w in zip(pairs, curve_caution, cv_caution, curve_warning,
+                                       cv_reaction, cv_warning)], times, at)
 
 
 def candidates(pos_m, vel_mps, curved: tuple[paths.Paths, tuple, np.ndarray] | None,
