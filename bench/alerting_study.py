@@ -179,15 +179,19 @@ def intent_messages(enc, rng) -> list:
         for n, k in enumerate(idx.tolist()):
             t = float(enc.truth_t[k]) + float(rng.uniform(0.03, 0.08))
             target = enc.target[d, k]
-            mode = 4 if enc.stop[d, k] else 3
+            streamed = enc.target_vel is not None and not np.isnan(enc.target_vel[d, k]).any()
+            mode = 4 if enc.stop[d, k] or streamed else 3
             if n % per_heartbeat == 0:
                 out.append((t, name, mavlink.MAVLink_heartbeat_message(2, 3, 217, mode, 4, 3)))
             if np.isnan(target).any():
                 continue
             lat, lon, alt = pymap3d.enu2geodetic(*target, *SITE)
+            # A streamed setpoint is reported with its velocity (NED), type_mask saying so.
+            ve, vn, vu = enc.target_vel[d, k] if streamed else (0.0, 0.0, 0.0)
             out.append((t, name, mavlink.MAVLink_position_target_global_int_message(
-                int(1000 * t), 0, 0xFDF8, round(float(lat) * 1e7), round(float(lon) * 1e7),
-                float(alt), 0, 0, 0, 0, 0, 0, 0, 0)))
+                int(1000 * t), 0, 0xFDC0 if streamed else 0xFDF8, round(float(lat) * 1e7),
+                round(float(lon) * 1e7), float(alt), float(vn), float(ve), float(-vu),
+                0, 0, 0, 0, 0)))
     return out
 
 
@@ -242,6 +246,7 @@ class Flown:
     truth_vel: np.ndarray
     target: np.ndarray | None = None  # (2, K, 3) the leg's target, NaN when none
     stop: np.ndarray | None = None  # (2, K) whether that target is a stop
+    target_vel: np.ndarray | None = None  # (2, K, 3) a streamed setpoint's velocity, or NaN
 
 
 def flown_truth(enc) -> dict:
@@ -267,8 +272,8 @@ def model_setting(spec: str) -> dict:
     for part in rest:
         if "=" in part:
             key, value = part.split("=", 1)
-            if "." in key:  # exploring: a module constant, e.g. motion.WINDOW_S=2
-                module, name = key.split(".")
+            if "." in key:  # exploring: a module constant, e.g. tracking.motion.WINDOW_S=2
+                module, name = key.rsplit(".", 1)
                 mod = importlib.import_module(f"daemon.{module}")
                 _CHANGED.setdefault((module, name), getattr(mod, name))
                 setattr(mod, name, float(value))
@@ -297,7 +302,8 @@ def motion_one(args) -> list[dict]:
     for _ in range(n):
         enc = encounters.make(kind, rng)
         truth = flown_truth(enc)
-        first = run_encounter(Flown(enc.t, enc.pos, enc.vel, enc.target, enc.stop), setting,
+        first = run_encounter(Flown(enc.t, enc.pos, enc.vel, enc.target, enc.stop,
+                                    enc.target_vel), setting,
                               np.random.default_rng(rng.integers(1 << 32)))
         out.append({**truth, "warning": first["warning"], "caution": first["caution"],
                     "rewarned": sum(t < truth["t_cpa"] for _, t in first["rewarned_s"]),
@@ -307,8 +313,8 @@ def motion_one(args) -> list[dict]:
     return out
 
 
-def motion_study(n: int, seed: int, models=MOTION_MODELS):
-    jobs = [(kind, model, n, seed) for model in models for kind in encounters.CLASSES]
+def motion_study(n: int, seed: int, models=MOTION_MODELS, classes=encounters.CLASSES):
+    jobs = [(kind, model, n, seed) for model in models for kind in classes]
     with multiprocessing.Pool() as pool:
         results = pool.map(motion_one, jobs)
     table = {}
@@ -322,7 +328,8 @@ def print_motion_table(table, models):
           "| caution lead median (s) | warning lowered, raised again (while converging) |")
     print("|---|---|---:|---:|---:|---:|---:|---:|")
     totals = {}
-    for kind in encounters.CLASSES:
+    classes = [k for k in encounters.CLASSES if (k, models[0]) in table]
+    for kind in classes:
         for model in models:
             s = summarise(table[(kind, model)])
             print(f"| {kind} | {model} | {s['conflicts']} | {s['missed']} | {s['false']} "
@@ -331,18 +338,22 @@ def print_motion_table(table, models):
                   f"({s['rewarned_converging']}) |")
     print()
     print("| model | encounters | conflicts | missed | false (near) | warning lead median / p10 "
-          "(s) | turning p10 | accelerating p10 | warning lowered, raised again (while "
-          "converging) |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "(s) | turning p10 | accelerating p10 | mission & setpoint p10 | warning lowered, "
+          "raised again (while converging) |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+
+    def p10(group, model):
+        return summarise([r for k in group if k in classes for r in table[(k, model)]])[
+            "lead_p10"]
     for model in models:
-        rows = [r for kind in encounters.CLASSES for r in table[(kind, model)]]
+        rows = [r for kind in classes for r in table[(kind, model)]]
         s = summarise(rows)
-        turning = summarise([r for k in encounters.TURNING for r in table[(k, model)]])
-        accel = summarise([r for k in encounters.ACCELERATING for r in table[(k, model)]])
         totals[model] = s
         print(f"| {model} | {s['encounters']} | {s['conflicts']} | {s['missed']} | "
               f"{s['false']} ({s['false_near']}) | {s['lead_median']:.1f} / {s['lead_p10']:.1f} "
-              f"| {turning['lead_p10']:.1f} | {accel['lead_p10']:.1f} | {s['rewarned']} "
+              f"| {p10(encounters.TURNING, model):.1f} "
+              f"| {p10(encounters.ACCELERATING, model):.1f} "
+              f"| {p10(encounters.MISSION_AND_SETPOINT, model):.1f} | {s['rewarned']} "
               f"({s['rewarned_converging']}) |")
     return totals
 
@@ -356,11 +367,18 @@ def main():
                         help="instead: N manoeuvring encounters of each class per motion model")
     parser.add_argument("--models", default=",".join(MOTION_MODELS),
                         help="with --motion: the motion models, comma-separated")
+    parser.add_argument("--classes", default=",".join(encounters.CLASSES),
+                        help="with --motion: the encounter classes, comma-separated")
     args = parser.parse_args()
     logging.disable(logging.WARNING)  # rejections are counted by the tracker, not printed
     if args.motion:
         models = args.models.split(",")
-        print_motion_table(motion_study(args.motion, args.seed, models), models)
+        classes = args.classes.split(",")
+        unknown = sorted(set(classes) - set(encounters.CLASSES))
+        if unknown:
+            parser.error(f"--classes: unknown {', '.join(unknown)}; known: "
+                         f"{', '.join(encounters.CLASSES)}")
+        print_motion_table(motion_study(args.motion, args.seed, models, classes), models)
         return
     jobs = [(key, value, args.encounters, args.seed) for key, value in SETTINGS]
     with multiprocessing.Pool() as pool:

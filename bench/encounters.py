@@ -17,6 +17,17 @@ Classes (name: what; conflict or not by the random draw):
   waypoint into the first one's path;
 - decel-stop: one hovers, the other approaches at 3-6 m/s and stops 1-12 m short;
 - climb-past: one hovers, the other climbs past it 1-9 m beside.
+
+Mission-flown and setpoint-streamed (issue 18):
+- polygon-opposite, polygon-concentric: circle-opposite and circle-concentric flown as
+  coarser waypoint polygons, 15-45° between waypoints (ArduCopter cuts each corner);
+- survey-lanes: two drones survey side by side, three 25-40 m lanes each (AUTO
+  waypoints, the turns between lanes flown through), their inner lanes 2-14 m apart,
+  each starting up to 6 s apart from either end;
+- setpoint-opposite, setpoint-concentric: the circles flown in GUIDED by a companion's
+  stream of position + velocity setpoints moving round the circle (as orbit scripts do),
+  the drone following its moving setpoint; the autopilot reports the setpoint with
+  its velocity (Encounter.target_vel).
 """
 
 from __future__ import annotations
@@ -34,9 +45,13 @@ from sitl_scenarios.kinematics import Kinematic, step  # noqa: E402
 
 TRUTH_HZ = 50.0
 DURATION_S = 45.0
+# New classes go at the end: each class's encounters are drawn from its own index.
 CLASSES = ("straight", "accelerating", "circle-opposite", "circle-concentric", "circle-crossing",
-           "turn-in", "decel-stop", "climb-past")
+           "turn-in", "decel-stop", "climb-past", "polygon-opposite", "polygon-concentric",
+           "survey-lanes", "setpoint-opposite", "setpoint-concentric")
 TURNING = ("circle-opposite", "circle-concentric", "circle-crossing", "turn-in")
+MISSION_AND_SETPOINT = ("polygon-opposite", "polygon-concentric", "survey-lanes",
+                        "setpoint-opposite", "setpoint-concentric")
 ACCELERATING = ("accelerating", "decel-stop", "climb-past")
 MAX_ACCEL = 2.5  # m/s², as ArduCopter's WPNAV_ACCEL default
 
@@ -57,6 +72,25 @@ class Flight:
     legs: list[Leg]
     start_s: float = 0.0
     initial_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    # A streamed setpoint instead of legs: time (s) -> (position, velocity), ENU.
+    setpoint: object = None
+
+
+SETPOINT_GAIN = 1.0  # a setpoint follower closes its position error at this rate (1/s)
+
+
+def follow(st: Kinematic, sp, sv, dt: float):
+    """One step of following a position + velocity setpoint as a position controller does:
+    the setpoint's velocity fed forward plus SETPOINT_GAIN times the position error, the
+    change of velocity limited by the drone's acceleration."""
+    want = sv + SETPOINT_GAIN * (sp - np.asarray(st.pos_m))
+    dv = want - np.asarray(st.vel_mps)
+    limit = st.max_accel_mps2 * dt
+    if np.linalg.norm(dv) > limit:
+        dv *= limit / np.linalg.norm(dv)
+    new = np.asarray(st.vel_mps) + dv
+    st.pos_m = list(np.asarray(st.pos_m) + (np.asarray(st.vel_mps) + new) / 2 * dt)
+    st.vel_mps = list(new)
 
 
 @dataclass
@@ -68,6 +102,7 @@ class Encounter:
     target: np.ndarray  # (2, K, 3): the leg's target (intent), NaN while holding still
     stop: np.ndarray  # (2, K) bool: that target is a stop
     extra: dict = field(default_factory=dict)
+    target_vel: np.ndarray | None = None  # (2, K, 3): a streamed setpoint's velocity, or NaN
 
 
 def fly(f: Flight, t: np.ndarray):
@@ -75,10 +110,15 @@ def fly(f: Flight, t: np.ndarray):
     st = Kinematic(list(f.start), list(f.initial_vel), 12.0, MAX_ACCEL)
     pos, vel = np.empty((t.size, 3)), np.empty((t.size, 3))
     target = np.full((t.size, 3), np.nan)
+    target_vel = np.full((t.size, 3), np.nan)
     stop = np.zeros(t.size, dtype=bool)
     leg, hold_until = 0, None
     for k, now in enumerate(t):
-        if now >= f.start_s and leg < len(f.legs):
+        if f.setpoint is not None:
+            sp, sv = (np.asarray(x, dtype=float) for x in f.setpoint(now))
+            target[k], target_vel[k] = sp, sv
+            follow(st, sp, sv, dt)
+        elif now >= f.start_s and leg < len(f.legs):
             g = f.legs[leg]
             target[k], stop[k] = g.target, g.stop
             arrived = step(st, list(g.target), g.speed, dt, g.stop)
@@ -92,14 +132,15 @@ def fly(f: Flight, t: np.ndarray):
             else:
                 step(st, list(st.pos_m), 0.0, dt)  # hold: brake to a stop
         pos[k], vel[k] = st.pos_m, st.vel_mps
-    return pos, vel, target, stop
+    return pos, vel, target, stop, target_vel
 
 
 def encounter(kind: str, flights: tuple[Flight, Flight], **extra) -> Encounter:
     t = np.arange(0.0, DURATION_S, 1.0 / TRUTH_HZ)
     parts = [fly(f, t) for f in flights]
-    return Encounter(kind, t, np.stack([p[0] for p in parts]), np.stack([p[1] for p in parts]),
-                     np.stack([p[2] for p in parts]), np.stack([p[3] for p in parts]), extra)
+    streamed = any(f.setpoint is not None for f in flights)
+    return Encounter(kind, t, *(np.stack([p[n] for p in parts]) for n in range(4)), extra,
+                     np.stack([p[4] for p in parts]) if streamed else None)
 
 
 def _dir(h):
@@ -149,7 +190,7 @@ def on_circle(centre, radius, height, deg):
     return (centre[0] + radius * math.sin(b), centre[1] + radius * math.cos(b), height)
 
 
-def circle_opposite(rng) -> Encounter:
+def circle_opposite(rng, step_deg=10.0, kind="circle-opposite") -> Encounter:
     r = rng.uniform(10, 20)
     gap = rng.uniform(0, 3)
     v = rng.uniform(2, 5, 2)
@@ -160,13 +201,13 @@ def circle_opposite(rng) -> Encounter:
     flights = []
     for d, (radius, cw) in enumerate(((r, True), (r + gap, False))):
         start_deg = meet - arcs[d] if cw else meet + arcs[d]
-        legs = circle_legs((0, 0), radius, 6.0, start_deg, cw, v[d], arcs[d] + 90)
+        legs = circle_legs((0, 0), radius, 6.0, start_deg, cw, v[d], arcs[d] + 90, step_deg)
         flights.append(Flight(on_circle((0, 0), radius, 6.0, start_deg), legs,
                               start_s=rng.uniform(2, 4) if d else 2.0))
-    return encounter("circle-opposite", tuple(flights))
+    return encounter(kind, tuple(flights))
 
 
-def circle_concentric(rng) -> Encounter:
+def circle_concentric(rng, step_deg=10.0, kind="circle-concentric") -> Encounter:
     r = rng.uniform(8, 14)
     gap = rng.uniform(6, 14)
     v = rng.uniform(2, 5, 2)
@@ -175,9 +216,85 @@ def circle_concentric(rng) -> Encounter:
     for d, radius in enumerate((r, r + gap)):
         cw = True if same or d == 0 else False
         start = rng.uniform(0, 360)
-        legs = circle_legs((0, 0), radius, 6.0, start, cw, v[d], 400)
+        legs = circle_legs((0, 0), radius, 6.0, start, cw, v[d], 400, step_deg)
         flights.append(Flight(on_circle((0, 0), radius, 6.0, start), legs, start_s=2.0))
-    return encounter("circle-concentric", tuple(flights))
+    return encounter(kind, tuple(flights))
+
+
+def polygon(rng, concentric: bool) -> Encounter:
+    """A circle class flown as a coarser waypoint polygon: 15-45° a side."""
+    step_deg = float(rng.uniform(15, 45))
+    if concentric:
+        return circle_concentric(rng, step_deg, "polygon-concentric")
+    return circle_opposite(rng, step_deg, "polygon-opposite")
+
+
+def survey_lanes(rng) -> Encounter:
+    """Two lawnmower surveys side by side, each flying its three lanes from the outer one
+    in: their inner lanes gap_m apart (x = -gap/2 and +gap/2), lanes spacing_m apart."""
+    gap, spacing, length = rng.uniform(2, 14), rng.uniform(8, 12), rng.uniform(25, 40)
+    v = rng.uniform(3, 5, 2)
+    flights = []
+    for d, side in enumerate((-1.0, 1.0)):
+        xs = [side * (gap / 2 + k * spacing) for k in (2, 1, 0)]
+        north = rng.random() < 0.5  # the first lane flown northwards, else southwards
+        ends = (0.0, length) if north else (length, 0.0)
+        points = []
+        for k, x in enumerate(xs):
+            a, b = ends if k % 2 == 0 else ends[::-1]
+            points += [(x, a, 6.0), (x, b, 6.0)]
+        heading = 1.0 if north else -1.0
+        late_s = rng.uniform(0, 6) if d else 0.0
+        # Flying in along its first lane, reaching its start late_s later than the other.
+        start = (xs[0], ends[0] - heading * (5.0 + v[d] * late_s), 6.0)
+        flights.append(Flight(start, [Leg(p, v[d]) for p in points], start_s=late_s,
+                              initial_vel=(0.0, heading * v[d], 0.0)))
+    return encounter("survey-lanes", tuple(flights), gap_m=gap)
+
+
+def setpoint_circle(centre, radius, height, start_deg, clockwise, speed, start_s,
+                    degrees=math.inf):
+    """A setpoint streamed round a circle (bearing start_deg at start_s, then moving at
+    speed for `degrees`): time -> (position, velocity), ENU; still before and after."""
+    sign = 1 if clockwise else -1
+    end_s = start_s + math.radians(degrees) * radius / speed
+
+    def at(now):
+        flown = speed * (min(max(now, start_s), end_s) - start_s) / radius
+        b = math.radians(start_deg + sign * math.degrees(flown))
+        pos = (centre[0] + radius * math.sin(b), centre[1] + radius * math.cos(b), height)
+        moving = speed if start_s <= now < end_s else 0.0
+        vel = (sign * moving * math.cos(b), -sign * moving * math.sin(b), 0.0)
+        return pos, vel
+    return at
+
+
+def setpoint_opposite(rng) -> Encounter:
+    """circle-opposite flown by streamed setpoints (the drones already circling)."""
+    r, gap, v = rng.uniform(10, 20), rng.uniform(0, 3), rng.uniform(2, 5, 2)
+    meet, arcs = rng.uniform(0, 360), rng.uniform(60, 140, 2)
+    flights = []
+    for d, (radius, cw) in enumerate(((r, True), (r + gap, False))):
+        t_meet = 25.0  # both reach the meeting point then (and fly on 90° past it)
+        start_s = t_meet - math.radians(arcs[d]) * radius / v[d]
+        start_deg = meet - arcs[d] if cw else meet + arcs[d]
+        sp = setpoint_circle((0, 0), radius, 6.0, start_deg, cw, v[d], start_s, arcs[d] + 90)
+        pos, vel = sp(0.0)
+        flights.append(Flight(pos, [], initial_vel=vel, setpoint=sp))
+    return encounter("setpoint-opposite", tuple(flights))
+
+
+def setpoint_concentric(rng) -> Encounter:
+    """circle-concentric flown by streamed setpoints (radii 6-14 m apart: safe)."""
+    r, gap, v = rng.uniform(8, 14), rng.uniform(6, 14), rng.uniform(2, 5, 2)
+    same = rng.random() < 0.5
+    flights = []
+    for d, radius in enumerate((r, r + gap)):
+        cw = True if same or d == 0 else False
+        sp = setpoint_circle((0, 0), radius, 6.0, rng.uniform(0, 360), cw, v[d], 0.0)
+        pos, vel = sp(0.0)
+        flights.append(Flight(pos, [], initial_vel=vel, setpoint=sp))
+    return encounter("setpoint-concentric", tuple(flights))
 
 
 def circle_crossing(rng) -> Encounter:
@@ -256,7 +373,11 @@ def climb_past(rng) -> Encounter:
 MAKERS = {"straight": straight, "accelerating": lambda rng: straight(rng, True),
           "circle-opposite": circle_opposite, "circle-concentric": circle_concentric,
           "circle-crossing": circle_crossing, "turn-in": turn_in, "decel-stop": decel_stop,
-          "climb-past": climb_past}
+          "climb-past": climb_past,
+          "polygon-opposite": lambda rng: polygon(rng, False),
+          "polygon-concentric": lambda rng: polygon(rng, True),
+          "survey-lanes": survey_lanes, "setpoint-opposite": setpoint_opposite,
+          "setpoint-concentric": setpoint_concentric}
 
 
 def make(kind: str, rng) -> Encounter:
