@@ -98,3 +98,81 @@ def test_the_end_of_an_acceleration_is_seen_within_half_a_second():
     for k in range(30, 36):
         m = est.update(k * 0.1, (0.0, 0.5 + 2.5 * 3.0, 0.0), 0.1)
     assert abs(m.accel_mps2[1]) < 0.8
+
+
+def polygon_velocities(speed_mps=3.0, corner_deg=30.0, side_s=2.0, corner_s=0.4, seconds=12.0):
+    """A circle flown through waypoints: side_s straight, then corner_deg turned in
+    corner_s, over and over (10 Hz velocities, ENU)."""
+    course, out = 0.0, []
+    rate = math.radians(corner_deg) / corner_s
+    for k in range(int(seconds * 10)):
+        t = k / 10
+        if (t % (side_s + corner_s)) >= side_s:
+            course += rate / 10
+        out.append((t, (speed_mps * math.cos(course), speed_mps * math.sin(course), 0.0)))
+    return out
+
+
+def test_the_mean_turn_rate_of_a_waypoint_polygon_is_the_circles():
+    """30° every 2.4 s is 0.218 rad/s on average, whether the last plot is on a side or
+    in a corner (where the 2 s window's rate is up to twice that, and 0 on a side);
+    within a third (the 6 s memory holds two or three corners, or parts of them)."""
+    est = WindowFilter()
+    mean_rps = math.radians(30.0) / 2.4
+    rates = []
+    for t, v in polygon_velocities():
+        m = est.update(t, v, 0.1)
+        if t >= 7.0:
+            rates.append(m.turn_memory_rps)
+    assert all(0.67 * mean_rps <= r <= 1.33 * mean_rps for r in rates)
+
+
+def test_no_mean_turn_rate_before_the_memory_is_filled_or_when_slow():
+    est = WindowFilter()
+    m = STILL
+    for t, v in polygon_velocities(seconds=3.0):
+        m = est.update(t, v, 0.1)
+    assert m.turn_memory_rps is None  # 3 s of a 6 s memory
+    for k in range(70):  # hovering: no course
+        m = est.update(3.0 + k / 10, (0.1, 0.0, 0.0), 0.1)
+    assert m.turn_memory_rps is None
+
+
+def test_a_course_turned_through_the_wrap_is_unwrapped():
+    """Clockwise through west (course ±π): the mean rate is -0.2 rad/s, not a jump of 2π."""
+    est = WindowFilter()
+    m = STILL
+    for k in range(80):
+        course = 3.6 - 0.2 * (k / 10)  # clockwise from 3.6 rad (atan2: -2.68) through π
+        m = est.update(k / 10, (3.0 * math.cos(course), 3.0 * math.sin(course), 0.0), 0.1)
+    assert m.turn_memory_rps == pytest.approx(-0.2, rel=0.01)
+
+
+def test_a_turn_beginning_keeps_its_rate_and_a_polygons_corner_takes_the_mean():
+    """The motion model carries on the milder of the recent and the mean turn rate only on
+    a circle (the drone turned the same way before the recent window too): a lone turn
+    beginning after straight flight (a turn-in at a waypoint) keeps its own rate."""
+    from daemon.model.kinematics import turn_and_along
+    from daemon.model.motion_models import _milder_turn
+
+    est = WindowFilter()
+    course, m = 0.0, STILL
+    for k in range(100):  # 8 s straight, then 2 s turning at 0.5 rad/s
+        t = k / 10
+        course += 0.05 if t >= 8.0 else 0.0
+        m = est.update(t, (3.0 * math.cos(course), 3.0 * math.sin(course), 0.0), 0.1)
+    vel = (3.0 * math.cos(course), 3.0 * math.sin(course), 0.0)
+    omega = turn_and_along(vel, m.accel_mps2, m.mean_speed_mps)[0]
+    assert abs(m.turn_before_rps) < 0.01 and m.turn_memory_rps > 0.1
+    assert _milder_turn(omega, m.turn_memory_rps, m.turn_before_rps) == omega
+
+    est = WindowFilter()
+    peak = (0.0, None)  # the hardest recent rate of the last corners, and its Motion
+    for t, v in polygon_velocities():
+        m = est.update(t, v, 0.1)
+        omega = turn_and_along(v, m.accel_mps2, m.mean_speed_mps)[0]
+        if t >= 7.0 and omega > peak[0]:
+            peak = (omega, m)
+    omega, m = peak
+    assert omega > 1.3 * m.turn_memory_rps
+    assert _milder_turn(omega, m.turn_memory_rps, m.turn_before_rps) == m.turn_memory_rps

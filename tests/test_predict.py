@@ -103,6 +103,28 @@ def test_concentric_circles_raise_fewer_warnings_than_constant_velocity():
     assert turn_warned <= cv_warned / 2
 
 
+def test_concentric_coarse_waypoint_polygons_raise_no_more_warnings_than_constant_velocity():
+    """The same circles flown through a waypoint every 30° (a coarse inspection mission):
+    the drone turns hard at each corner and not between them. Carried on, the corner's
+    turn rate bent the outer drone's path into the inner one's circle (the study's
+    polygon-concentric: 28 false warnings of 40 against constant velocity's 11); the
+    mean turn rate of the last seconds is milder there."""
+    rng = np.random.default_rng(30)
+    cv_warned = default_warned = 0
+    for _ in range(10):
+        r = rng.uniform(8, 14)
+        drones = [circle("a", 0, True, radius_m=r, speed_mps=rng.uniform(2, 5), laps=1.0,
+                         step_deg=30),
+                  circle("b", rng.uniform(0, 360), bool(rng.integers(2)),
+                         radius_m=r + rng.uniform(6, 14), speed_mps=rng.uniform(2, 5),
+                         laps=1.0, step_deg=30)]
+        cv, _, track, times = fly(drones, config("constant-velocity"), 30.0)
+        assert closest(track, times, "a", "b")[1] > 1.2
+        cv_warned += cv is not None
+        default_warned += fly(drones, config("manoeuvre+intent"), 30.0)[0] is not None
+    assert default_warned <= cv_warned
+
+
 def test_the_constant_velocity_model_is_the_papers_and_unchanged():
     drones = approach(9.0)
     a = fly(drones, config("constant-velocity"), 20.0)

@@ -26,6 +26,8 @@ class Motion:
     mean_speed_mps: float | None = None  # horizontal, over the window the accel is from
     mean_vel_mps: Vec | None = None  # ENU, over the last second or two: where it was going
     cruise_mps: float | None = None  # the highest horizontal speed held of late (CRUISE_S)
+    turn_memory_rps: float | None = None  # the mean turn rate over the last few seconds
+    turn_before_rps: float | None = None  # ... over those before the acceleration's window
 
 
 STILL = Motion((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)

@@ -43,6 +43,7 @@ MANOEUVRE_P = 0.5  # the estimator's manoeuvre probability from which a manoeuvr
 SIGNIFICANT_Z = 1.0  # ... and its acceleration must stand this many sigmas out of noise
 ALONG_OVER_ACROSS = 1.0  # "manoeuvre": the speed changes only where it dominates the turn
 TURN_S = math.inf  # how long a kinematic turn goes on
+SUSTAINED_TURN = 0.5  # turned before at this share of the mean turn rate or more: a circle
 SLOW_MPS = 0.5  # slower than this a drone has no course of its own
 TURN_ACCEL_MPS2 = 2.5  # how hard a drone turns towards a new target (ArduCopter's WPNAV_ACCEL)
 STOP_HEADING_DEG = 30.0
@@ -104,6 +105,7 @@ class _Kinematic:
             mean[0] * m.accel_mps2[0] + mean[1] * m.accel_mps2[1] < 0)
         if ah > SIGNIFICANT_Z * sigma_h and not stopped:
             omega, a = turn_and_along(state.vel_mps, m.accel_mps2, m.mean_speed_mps)
+            omega = _milder_turn(omega, m.turn_memory_rps, m.turn_before_rps)
             if self.speed < SLOW_MPS:  # starting to move: the course is the acceleration's
                 self.course = math.atan2(m.accel_mps2[1], m.accel_mps2[0])
             # In "manoeuvre" a drone turns or changes speed, whichever dominates: a turn
@@ -129,6 +131,22 @@ class _Kinematic:
                 lasts = 0.0 if mean[2] * az < 0 else manoeuvre_s
             if lasts > 0:
                 self.vertical = [(lasts, az), (FOREVER, 0.0)]
+
+
+def _milder_turn(omega: float, memory_rps: float | None, before_rps: float | None) -> float:
+    """The turn rate to carry on. On a circle (the drone already turned the same way
+    before the recent window, at SUSTAINED_TURN of the memory's mean rate or more:
+    Motion's turn_before_rps and turn_memory_rps), the milder of the recent rate and the
+    memory's, 0 where they turn opposite ways: a circle flown through a coarse polygon
+    of waypoints turns hard at each corner and not at all between them, and the
+    corner's rate, carried on, bent the path into the other drone's circle. Elsewhere
+    (a lone turn beginning: it did not turn before; or no memory yet): the recent rate."""
+    if memory_rps is None or before_rps is None or before_rps * memory_rps <= 0 \
+            or abs(before_rps) < SUSTAINED_TURN * abs(memory_rps):
+        return omega
+    if omega * memory_rps <= 0:
+        return 0.0
+    return math.copysign(min(abs(omega), abs(memory_rps)), omega)
 
 
 def _angle(a: float, b: float) -> float:

@@ -34,6 +34,7 @@ CA_JERK_MPS3 = 1.0  # 1-sigma jerk while manoeuvring
 WINDOW_S = 2.0
 RECENT_S = 0.5  # ... and the window that tells whether the acceleration still goes on
 CRUISE_S = 6.0  # the speed a drone cruised at: the highest RECENT_S mean over this long
+TURN_MEMORY_S = 6.0  # the mean turn rate: the course change over this long
 MEAN_VEL_TAU_S = 1.0  # the IMM's mean velocity: an exponential average over about this long
 
 
@@ -181,6 +182,7 @@ class WindowFilter:
         self._last = STILL
         self._pending: tuple[Vec, float] | None = None  # the last plot's, not yet fitted
         self._cruise: deque = deque()  # (t, recent mean speed), decreasing speeds: a max
+        self._courses = _CourseMemory(TURN_MEMORY_S)
 
     def add(self, t_s: float, vel_mps: Vec, vel_sigma_mps: float):
         """Take a plot's velocity (ENU m/s, its 1-sigma m/s) at t_s; the fit waits for
@@ -192,6 +194,7 @@ class WindowFilter:
         self._recent.add(t_s, vel_mps)
         self._pending = (vel_mps, vel_sigma_mps)
         self._hold_cruise(t_s, self._recent.mean_speed_mps())
+        self._courses.add(t_s, vel_mps)
 
     def _hold_cruise(self, t_s: float, speed_mps: float):
         """The running maximum of the recent mean speed over CRUISE_S."""
@@ -228,7 +231,48 @@ class WindowFilter:
         # How far the slope stands out of the noise: chi-square with 3 degrees of freedom.
         p = 1.0 - math.exp(-0.5 * max(z2 - 3.0, 0.0))
         cruise = self._cruise[0][1] if self._cruise else None
-        return Motion(accel, (sigma, sigma, sigma), p, mean_speed, mean_vel, cruise)
+        return Motion(accel, (sigma, sigma, sigma), p, mean_speed, mean_vel, cruise,
+                      self._courses.turn_rps(), self._courses.turn_rps(before_s=WINDOW_S))
+
+
+class _CourseMemory:
+    """The mean turn rate over the last memory_s: the course change (unwrapped, plot to
+    plot) over the time it took; None until the drone has flown at MIN_SPEED_MPS or more
+    for most of memory_s (slower, its course means little: the memory starts again)."""
+
+    def __init__(self, memory_s: float):
+        self.memory_s = memory_s
+        self._turned: deque = deque()  # (t, course turned since the first sample, rad)
+        self._course: float | None = None
+
+    def add(self, t_s: float, vel_mps: Vec):
+        if math.hypot(vel_mps[0], vel_mps[1]) < MIN_SPEED_MPS:
+            self._turned.clear()
+            self._course = None
+            return
+        course = math.atan2(vel_mps[1], vel_mps[0])
+        turned = 0.0
+        if self._course is not None and self._turned:
+            step = (course - self._course + math.pi) % (2 * math.pi) - math.pi
+            turned = self._turned[-1][1] + step
+        self._course = course
+        self._turned.append((t_s, turned))
+        while t_s - self._turned[0][0] > self.memory_s:
+            self._turned.popleft()
+
+    def turn_rps(self, before_s: float = 0.0) -> float | None:
+        """The mean turn rate (rad/s, counterclockwise) over the memory, or over its part
+        older than before_s (s); None while that part spans less than 3/4 of it."""
+        if len(self._turned) < 2:
+            return None
+        t0, a0 = self._turned[0]
+        t1, a1 = self._turned[-1]
+        if before_s > 0:
+            t1, a1 = next(((t, a) for t, a in reversed(self._turned) if t <= t1 - before_s),
+                          (t0, a0))
+        if t1 - t0 < 0.75 * (self.memory_s - before_s):
+            return None
+        return (a1 - a0) / (t1 - t0)
 
 
 def _share(long: float, recent: float) -> float:
