@@ -551,3 +551,87 @@ def test_the_cruise_speed_is_the_highest_recent_speed_of_the_last_seconds():
         if t == pytest.approx(6.0):
             assert m.cruise_mps == pytest.approx(3.4, abs=0.05)
     assert m.cruise_mps == pytest.approx(1.5, abs=0.05)  # over 6 s on: what it flies now
+
+
+def streamed(east_m, north_m, vel_enu):
+    """ArduCopter-style POSITION_TARGET_GLOBAL_INT of a streamed setpoint: position and
+    velocity set (NED in the message)."""
+    msg = position_target(east_m, north_m, 6.0, type_mask=0xFC00 | 0b111000000)
+    msg.vx, msg.vy, msg.vz = vel_enu[1], vel_enu[0], -vel_enu[2]
+    return msg
+
+
+def test_a_streamed_setpoints_velocity_is_decoded_to_enu_live_and_from_a_tlog(tmp_path):
+    from collections import Counter
+
+    import numpy as np
+
+    from daemon.mav import tlog
+    from daemon.mav.decode import position_targets
+    from tests.mavlink_fixtures import TlogWriter
+
+    msg = streamed(20.0, 0.0, (-1.0, 3.0, 0.5))  # west 1, north 3, up 0.5 m/s
+    live = decode(msg)
+    assert live.moving and live.vel_mps == pytest.approx((-1.0, 3.0, 0.5))
+    assert decode(position_target(20.0, 0.0, 6.0)).vel_mps is None  # position only
+    path = tmp_path / "stream.tlog"
+    with TlogWriter(path) as w:
+        w.write(1_797_000_000.0, msg)
+    counts = Counter()
+    ix = tlog.index(path.read_bytes(), counts)
+    msgid = mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT
+    fields, _ = tlog.decode(ix, np.flatnonzero(ix.msgid == msgid), msgid, counts)
+    (replayed,) = position_targets(fields)  # (alt as the float32 the frame carries)
+    assert replayed.moving and replayed.vel_mps == live.vel_mps
+
+
+def circle_stream(tr, name="a", radius_m=15.0, speed_mps=4.0, seconds=3.0, t0=1.0):
+    """GUIDED, a setpoint streamed counterclockwise round a circle at 4 Hz."""
+    from tests.mavlink_fixtures import COPTER_GUIDED
+
+    tr.add_intent(name, decode(heartbeat_mode(COPTER_GUIDED)), t0)
+    rate = speed_mps / radius_m
+    for k in range(int(seconds * 4)):
+        a = rate * k / 4
+        vel = (-speed_mps * math.sin(a), speed_mps * math.cos(a), 0.0)
+        tr.add_intent(name, decode(streamed(radius_m * math.cos(a), radius_m * math.sin(a),
+                                            vel)), t0 + 0.1 + k / 4)
+    return rate
+
+
+def test_a_streamed_setpoint_claims_its_velocity_and_turn_rate():
+    tr = tracker()
+    rate = circle_stream(tr)
+    c = claim(tr)
+    assert not c.stop and c.stream_turn_rps == pytest.approx(rate, rel=0.02)
+    assert math.hypot(*c.stream_vel_mps[:2]) == pytest.approx(4.0, rel=1e-4)
+    from tests.mavlink_fixtures import COPTER_AUTO as AUTO
+
+    tr.add_intent("a", decode(heartbeat_mode(AUTO)), 5.0)  # the script stopped: AUTO
+    tr.add_intent("a", decode(position_target(20.0, 0.0, 6.0)), 5.1)
+    assert claim(tr).stream_vel_mps is None
+
+
+def test_a_drone_following_a_streamed_circle_is_predicted_along_it():
+    """A drone on its setpoint, 4 m/s round a 15 m circle: predicted 5 s on where the
+    setpoint circle takes it (within 1 m), where the straight line is 9 m off it; a drone
+    5 m or more from its setpoint is not following it (the kinematic path instead)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+
+    tr = tracker()
+    rate = circle_stream(tr)
+    c = claim(tr)
+    a = rate * 2.75  # the last setpoint's angle: the drone is on it
+    here = (15.0 * math.cos(a), 15.0 * math.sin(a), 6.0)
+    d = SimpleNamespace(pos_m=here, vel_mps=c.stream_vel_mps, motion=None, claim=c)
+    p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+    at = paths.knots(p, np.array([5.0]))[0][0]
+    b = a + rate * 5.0
+    assert used[0] and math.dist(at[:2], (15.0 * math.cos(b), 15.0 * math.sin(b))) < 1.0
+    away = SimpleNamespace(pos_m=(here[0] + 5.5, here[1], 6.0), vel_mps=c.stream_vel_mps,
+                           motion=None, claim=c)
+    assert motion_models.drone_paths([away], "manoeuvre+intent", 3.0)[1] == [False]

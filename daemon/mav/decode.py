@@ -39,9 +39,15 @@ def position_target(msg) -> PositionTarget | None:
     velocity is set too, and not zero (a trajectory followed, not a place to stop)."""
     if msg.type_mask & POSITION_IGNORED:
         return None
-    return PositionTarget(msg.lat_int * 1e-7, msg.lon_int * 1e-7, float(msg.alt),
-                          int(msg.coordinate_frame),
-                          _moving(msg.type_mask, msg.vx, msg.vy, msg.vz))
+    return _target(msg.lat_int, msg.lon_int, msg.alt, msg.coordinate_frame, msg.type_mask,
+                   msg.vx, msg.vy, msg.vz)
+
+
+def _target(lat_int, lon_int, alt, frame, type_mask, vx, vy, vz) -> PositionTarget:
+    """A position target; a moving one with its velocity, NED m/s to ENU m/s."""
+    moving = _moving(int(type_mask), float(vx), float(vy), float(vz))
+    return PositionTarget(lat_int * 1e-7, lon_int * 1e-7, float(alt), int(frame), moving,
+                          (float(vy), float(vx), -float(vz)) if moving else None)
 
 
 def _moving(type_mask: int, vx: float, vy: float, vz: float) -> bool:
@@ -87,8 +93,7 @@ def mission_progresses(fields) -> list[MissionProgress]:
 
 def position_targets(fields) -> list[PositionTarget | None]:
     return [None if mask & POSITION_IGNORED else
-            PositionTarget(lat * 1e-7, lon * 1e-7, float(alt), int(frame),
-                           _moving(int(mask), float(vx), float(vy), float(vz)))
+            _target(lat, lon, alt, frame, mask, vx, vy, vz)
             for mask, lat, lon, alt, frame, vx, vy, vz in _rows(
                 fields, ("type_mask", "lat_int", "lon_int", "alt", "coordinate_frame", "vx",
                          "vy", "vz"))]

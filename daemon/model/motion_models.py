@@ -60,6 +60,8 @@ STOP_ARRIVE_M = 2.0  # this close to a stop a drone may head anywhere: PX4 stops
 FLY_TO_HEADING_DEG = 120.0
 FLY_TO_MIN_S = 1.5  # a waypoint closer than this flight time (or FLY_TO_MIN_M) says little
 FLY_TO_MIN_M = 3.0
+STREAM_FOLLOW_M = 5.0  # a drone farther than this from its streamed setpoint: not following
+STREAM_SPEED_GAP_MPS = 1.5  # ... or this far from its velocity
 FOREVER = math.inf
 
 
@@ -160,6 +162,8 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     claim = state.claim
     if claim is None:
         return False
+    if claim.stream_vel_mps is not None:
+        return _along_the_stream(state, k, claim)
     x, y, z = state.pos_m
     tx, ty, tz = claim.target_m
     dist = math.hypot(tx - x, ty - y)
@@ -211,6 +215,26 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     speed, turn_s, omega = _turn_towards(k, bearing)
     straight_s = max(dist / speed - turn_s, 0.0)
     k.turn = [(turn_s, omega), (straight_s, 0.0), (FOREVER, after)]
+    return True
+
+
+def _along_the_stream(state, k: _Kinematic, claim) -> bool:
+    """A drone following a streamed setpoint (GUIDED, a companion's or script's stream of
+    position + velocity targets) flies on as the setpoint moves: from its own course, at
+    the setpoint's speed (reached at TURN_ACCEL_MPS2) and turn rate (the stream's course
+    change: daemon.tracking.intent). Plausible while the drone keeps to its setpoint:
+    within STREAM_FOLLOW_M of it and STREAM_SPEED_GAP_MPS of its velocity; else the
+    kinematic path, that scan."""
+    (ve, vn, _), (sx, sy, _) = claim.stream_vel_mps, claim.target_m
+    gap = math.hypot(ve - state.vel_mps[0], vn - state.vel_mps[1])
+    if math.hypot(sx - state.pos_m[0], sy - state.pos_m[1]) > STREAM_FOLLOW_M \
+            or gap > STREAM_SPEED_GAP_MPS:
+        return False
+    speed = math.hypot(ve, vn)
+    change = speed - k.speed
+    k.along = ([(abs(change) / TURN_ACCEL_MPS2, math.copysign(TURN_ACCEL_MPS2, change)),
+                (FOREVER, 0.0)] if abs(change) > CRUISE_GAP_MPS else [(FOREVER, 0.0)])
+    k.turn = [(FOREVER, claim.stream_turn_rps)]
     return True
 
 

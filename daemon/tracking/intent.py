@@ -33,6 +33,7 @@ origin and the track's current position and height above home (see Tracker).
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 from daemon.tracking.observations import PositionTarget
@@ -58,6 +59,8 @@ MAX_NEXT = 8  # the mission's next waypoints a claim carries
 WPNAV_SPEED_UP_MPS, WPNAV_SPEED_DN_MPS = 2.5, 1.5  # ArduCopter's defaults (250, 150 cm/s)
 MAX_AGE_S = 2.0  # ArduPilot sends these at 2-4 Hz: older than this, the claim is stale
 MAX_RANGE_M = 1000.0  # a target farther than this from the drone is not a target here
+STREAM_TURN_S = 1.0  # a streamed setpoint's turn rate: its course change over this long
+MIN_STREAM_MPS = 0.5  # a setpoint slower than this has no course to turn
 FRAMES_MSL = {0, 5}  # MAV_FRAME_GLOBAL, GLOBAL_INT: alt above mean sea level
 FRAMES_RELATIVE = {3, 6}  # GLOBAL_RELATIVE_ALT(_INT): alt above home
 
@@ -81,6 +84,11 @@ class Claim:
     # ArduCopter's defaults where the parameters were not read).
     climb_mps: float = 2.5
     descent_mps: float = 1.5
+    # A streamed setpoint (a moving target, ArduPilot): its velocity (ENU m/s) and the rate
+    # its course turns at over the last STREAM_TURN_S (rad/s, counterclockwise; 0 until
+    # two setpoints that far apart were seen).
+    stream_vel_mps: tuple[float, float, float] | None = None
+    stream_turn_rps: float = 0.0
 
 
 class IntentState:
@@ -100,6 +108,7 @@ class IntentState:
         self.plan_points: tuple[tuple[int, tuple[float, float, float | None]], ...] = ()
         self.target: tuple[tuple[float, float, float | None], float] | None = None
         self.target_moving = False  # the target carries a velocity: a trajectory, no stop
+        self.stream: deque = deque(maxlen=64)  # (arrival s, course, velocity) of a stream
         self.bearing: tuple[tuple[float, float, float | None], float] | None = None
 
     def on_heartbeat(self, autopilot: int, mav_type: int, custom_mode: int):
@@ -113,6 +122,7 @@ class IntentState:
             mode = None
         if mode != self.mode:
             self.target = self.bearing = None  # a new mode: old targets mean nothing
+            self.stream.clear()
         self.mode = mode
 
     def on_mission_current(self, seq: int, total: int):
@@ -146,11 +156,30 @@ class IntentState:
         before = [v for seq, v in self.plan_speeds if seq <= self.mission_seq]
         return before[-1] if before else self.wpnav_speed_mps
 
-    def on_target(self, target_m, arrival_s: float, moving: bool = False):
+    def on_target(self, target_m, arrival_s: float, moving: bool = False, vel_mps=None):
         """A position target in ENU (z None if its altitude frame is not usable); moving:
-        it carries a velocity (a setpoint stream the drone follows), so it is no stop."""
+        it carries a velocity (vel_mps, ENU m/s: a setpoint stream the drone follows), so
+        it is no stop."""
         self.target = (target_m, arrival_s)
         self.target_moving = moving
+        stream = self.stream
+        if not moving or vel_mps is None or math.hypot(vel_mps[0], vel_mps[1]) < MIN_STREAM_MPS:
+            stream.clear()
+            return
+        if stream and arrival_s <= stream[-1][0]:
+            return  # out of order: the stream's turn rate is read forwards only
+        stream.append((arrival_s, math.atan2(vel_mps[1], vel_mps[0]), tuple(vel_mps)))
+        while len(stream) > 2 and arrival_s - stream[1][0] >= STREAM_TURN_S:
+            stream.popleft()
+
+    def stream_turn_rps(self) -> float:
+        """The streamed setpoint's course change over about STREAM_TURN_S (rad/s)."""
+        if len(self.stream) < 2:
+            return 0.0
+        (t0, c0, _), (t1, c1, _) = self.stream[0], self.stream[-1]
+        if t1 - t0 < 0.5 * STREAM_TURN_S:
+            return 0.0
+        return ((c1 - c0 + math.pi) % (2 * math.pi) - math.pi) / (t1 - t0)
 
     def on_nav_controller(self, target_m, arrival_s: float):
         """The waypoint NAV_CONTROLLER_OUTPUT points at, in ENU (z None); None: it points
@@ -171,8 +200,11 @@ class IntentState:
                 # PX4's target is its navigator's current waypoint in every mode, sent with
                 # the velocity setpoint of the moment (type_mask 0): no stream to follow.
                 moving = found is self.target and self.target_moving and not self.px4
+                streamed = moving and self.mode == COPTER_GUIDED and bool(self.stream)
                 return Claim(found[0], stop and not moving, found[1], speed, then, then_stop,
-                             on_plan, self.climb_mps, self.descent_mps)
+                             on_plan, self.climb_mps, self.descent_mps,
+                             self.stream[-1][2] if streamed else None,
+                             self.stream_turn_rps() if streamed else 0.0)
         return None
 
     def next_points(self) -> tuple[tuple, bool]:

@@ -82,6 +82,7 @@ class PositionTarget(NamedTuple):
     alt_m: float
     frame: int
     moving: bool = False  # its velocity is set too: a trajectory followed (streamed setpoints)
+    vel_mps: tuple[float, float, float] | None = None  # a moving one's velocity, ENU m/s
 
 
 class NavTarget(NamedTuple):

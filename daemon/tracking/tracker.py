@@ -311,7 +311,7 @@ class Tracker:
                       if intent.plausible_target(obs) else None)
             if target is None:
                 return self._bad_intent(track)
-            track.intent.on_target(target, arrival_s, obs.moving)
+            track.intent.on_target(target, arrival_s, obs.moving, obs.vel_mps)
         return None
 
     def _place_plan(self, track: _Track):
