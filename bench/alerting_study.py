@@ -25,7 +25,11 @@ intent as ArduPilot does) per motion model (--models, default every one of
 daemon.model.motions.MOTIONS with the default estimator; "manoeuvre+intent:imm" picks the
 estimator, "manoeuvre:reaction_s=2" a [model] key):
 
-    python bench/alerting_study.py --motion 80 [--models a,b,...]
+    python bench/alerting_study.py --motion 80 [--models a,b,...] [--classes c,d,...]
+
+Also counted there: warnings lowered and raised again before the closest approach, and of
+those the ones lowered while the drones still converged (issue 18's defect; lowering a
+warning between two approaches of crossing circles is right).
 """
 
 from __future__ import annotations
