@@ -107,6 +107,23 @@ keep_in = st.one_of(boxes, cylinders, prisms())
 
 @settings(max_examples=400, deadline=None)
 @given(keep_in, polylines())
+# Found by hypothesis (the fast tier, 2026-12-17): a piece that starts on the floor of a
+# keep-in zone and sinks 2e-244 m below it; taken for still and within EPS, it was never
+# reported leaving, where the sampled path is outside at its end.
+@example(zones.Prism(((2.0, 0.0), (1.0806046117362795, 1.682941969615793),
+                      (0.1414744033354058, 1.994989973208109),
+                      (-0.8322936730942848, 1.8185948536513634),
+                      (-1.9799849932008908, 0.2822400161197344)), 0.0, 1.0),
+         (np.array([0.0, 10.0]), np.array([[0.0, 1.0, 0.0], [0.0, 1.0, -1.99866723e-244]]),
+          np.array([0.0]), np.array([0.0])))
+@example(zones.Box((0.0, 0.0, 1.0), (4.0, 4.0, 2.0)),
+         (np.array([0.0, 10.0]), np.array([[0.0, 1.0, 0.0], [0.0, 1.0, -1e-200]]),
+          np.array([0.0]), np.array([0.0])))
+# ... and a keep-in zone 1 m tall narrowed by a 1 m vertical margin to nothing: the path is
+# outside it from the start (the inverted slab was taken for one from 0 to half the piece).
+@example(zones.Cylinder((0.0, 0.0), 1.0, 0.0, 1.0),
+         (np.array([0.0, 10.0]), np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+          np.array([0.0]), np.array([1.0])))
 def test_exit_from_a_keep_in_zone_is_never_missed_nor_late(shape, path):
     times, pts, gh, gv = path
     got = zones.exit_time_s(shape, times, pts, gh, gv)

@@ -98,7 +98,7 @@ def exit_time_s(shape: Shape, times_s, pts_m, shrink_h_m, shrink_v_m) -> float:
     if isinstance(shape, Prism):
         u = _prism_exit(shape, p0, d, sh, sv)
     else:
-        lo, hi = _convex_interval(shape, p0, d, -sh, -sv)
+        lo, hi = _convex_interval(shape, p0, d, -sh, -sv, eps=0.0)
         inside_at_start = (lo <= 0.0) & (hi >= 0.0)
         u = np.where(inside_at_start, np.where(hi < 1.0, hi, np.inf), 0.0)
     return _first(t, u)
@@ -126,16 +126,21 @@ def _first_of(t0: np.ndarray, t1: np.ndarray, u: np.ndarray) -> float:
     return float(t0[k] + u[k] * (t1[k] - t0[k]))
 
 
-def _slab(p0, d, lo_b, hi_b):
+def _slab(p0, d, lo_b, hi_b, eps=EPS):
     """The interval of u where lo_b <= p0 + u d <= hi_b (arrays (K,)); empty: lo > hi.
-    A piece that does not move along the axis (|d| < EPS) is inside all along when it is
-    within EPS of the slab: its end may be inside where its start is not (never late)."""
-    still = np.abs(d) < EPS
+    A piece that does not move along the axis (|d| < eps) is inside all along when it is
+    within eps of the slab: its end may be inside where its start is not (an entry never
+    late). eps = 0 (a keep-in zone's exit): only a piece that does not move at all is
+    still, and it is inside only where it is: a piece that leaves by a hair leaves."""
+    still = np.abs(d) < eps if eps > 0 else d == 0
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         a, b = (lo_b - p0) / d, (hi_b - p0) / d
-    inside = (p0 >= lo_b - EPS) & (p0 <= hi_b + EPS)
+    inside = (p0 >= lo_b - eps) & (p0 <= hi_b + eps)
     lo = np.where(still, np.where(inside, -np.inf, np.inf), np.minimum(a, b))
     hi = np.where(still, np.where(inside, np.inf, -np.inf), np.maximum(a, b))
+    if np.any(np.greater(lo_b, hi_b)):  # narrowed to nothing (a keep-in zone's margin)
+        empty = np.broadcast_to(np.greater(lo_b, hi_b), lo.shape)
+        lo, hi = np.where(empty, np.inf, lo), np.where(empty, -np.inf, hi)
     return lo, hi
 
 
@@ -158,15 +163,17 @@ def _disk(p0, d, center, radius):
     return lo, hi
 
 
-def _convex_interval(shape, p0, d, grow_h, grow_v):
+def _convex_interval(shape, p0, d, grow_h, grow_v, eps=EPS):
     """Per piece, the interval of u (the line's parameter) inside the convex shape
-    widened by grow_h horizontally and grow_v vertically (negative: narrowed)."""
+    widened by grow_h horizontally and grow_v vertically (negative: narrowed); eps: as
+    for _slab."""
     if isinstance(shape, Floor):
-        return _slab(p0[:, 2], d[:, 2], -np.inf, shape.height_m + grow_v)
+        return _slab(p0[:, 2], d[:, 2], -np.inf, shape.height_m + grow_v, eps)
     if isinstance(shape, Cylinder):
         c = np.asarray(shape.center_m, dtype=float)
         lo, hi = _disk(p0[:, :2], d[:, :2], c, shape.radius_m + grow_h)
-        zlo, zhi = _slab(p0[:, 2], d[:, 2], shape.lower_m - grow_v, shape.upper_m + grow_v)
+        zlo, zhi = _slab(p0[:, 2], d[:, 2], shape.lower_m - grow_v, shape.upper_m + grow_v,
+                         eps)
         return np.maximum(lo, zlo), np.minimum(hi, zhi)
     if isinstance(shape, Box):
         h = math.radians(shape.heading_deg)
@@ -179,7 +186,7 @@ def _convex_interval(shape, p0, d, grow_h, grow_v):
                 (q[:, :2] @ along, d[:, :2] @ along, grow_h),
                 (q[:, :2] @ across, d[:, :2] @ across, grow_h),
                 (q[:, 2], d[:, 2], grow_v))):
-            a, b = _slab(qa, da, -half[axis] - r, half[axis] + r)
+            a, b = _slab(qa, da, -half[axis] - r, half[axis] + r, eps)
             lo, hi = np.maximum(lo, a), np.minimum(hi, b)
         return lo, hi
     raise TypeError(f"not a convex zone shape: {shape!r}")
@@ -242,7 +249,8 @@ def _prism_entry(shape: Prism, p0, d, grow_h, grow_v):
 
 
 def _prism_exit(shape: Prism, p0, d, shrink_h, shrink_v):
-    zlo, zhi = _slab(p0[:, 2], d[:, 2], shape.lower_m + shrink_v, shape.upper_m - shrink_v)
+    zlo, zhi = _slab(p0[:, 2], d[:, 2], shape.lower_m + shrink_v, shape.upper_m - shrink_v,
+                     eps=0.0)
     z_inside_at_start = (zlo <= 0.0) & (zhi >= 0.0)
     z_exit = np.where(z_inside_at_start, np.where(zhi < 1.0, zhi, np.inf), 0.0)
     a, b = _edges(shape)
