@@ -55,6 +55,7 @@ def test_mavproxy_hub_forwards_the_alert_to_the_vehicle_not_to_other_outs(tmp_pa
         [sys.executable, MAVPROXY, f"--master=udpin:127.0.0.1:{master}",
          f"--out=udpout:127.0.0.1:{to_daemon}", f"--out=udpout:127.0.0.1:{to_gcs}",
          "--daemon", "--non-interactive", "--nowait", f"--logfile={tlog}",
+         "--cmd=set flushlogs 1",  # the tlog written as it goes: read before MAVProxy stops
          f"--state-basedir={tmp_path}", "--default-modules=link"],
         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         cwd=tmp_path)
@@ -73,6 +74,13 @@ def test_mavproxy_hub_forwards_the_alert_to_the_vehicle_not_to_other_outs(tmp_pa
             gcs_seen = gcs.drain()
             alpha.stop(), bravo.stop()
         assert raised, "the encounter through MAVProxy raised no alert"
+        # MAVProxy writes its tlog from a queue: wait for the alert to be in it before MAVProxy
+        # is stopped (CI once found the tlog without it, where the vehicle had it).
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and not any(
+                m.get_type() == "STATUSTEXT" and m.text.startswith("CONFLICT bravo")
+                for m in tlog_messages(tlog)):
+            time.sleep(0.5)
     finally:
         proxy.terminate()
         proxy.wait(10)
