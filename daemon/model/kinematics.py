@@ -33,6 +33,11 @@ class Motion:
 STILL = Motion((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)
 
 
+def angle_between(a: float, b: float) -> float:
+    """a - b (rad) wrapped to [-π, π): how far course a is turned from course b."""
+    return (a - b + math.pi) % (2 * math.pi) - math.pi
+
+
 def turn_and_along(vel_mps: Vec, accel_mps2: Vec,
                    mean_speed_mps: float | None = None) -> tuple[float, float]:
     """(turn rate rad/s, counterclockwise seen from above; acceleration along the track

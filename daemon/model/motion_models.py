@@ -37,6 +37,7 @@ import math
 
 from daemon.model import paths
 from daemon.model.kinematics import STILL, turn_and_along
+from daemon.model.kinematics import angle_between as _angle
 from daemon.model.motions import kinematic, uses_intent
 
 MANOEUVRE_P = 0.5  # the estimator's manoeuvre probability from which a manoeuvre counts
@@ -149,11 +150,6 @@ def _milder_turn(omega: float, memory_rps: float | None, before_rps: float | Non
     if omega * memory_rps <= 0:
         return 0.0
     return math.copysign(min(abs(omega), abs(memory_rps)), omega)
-
-
-def _angle(a: float, b: float) -> float:
-    """a - b wrapped to (-π, π]."""
-    return (a - b + math.pi) % (2 * math.pi) - math.pi
 
 
 def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:

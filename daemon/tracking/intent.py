@@ -36,6 +36,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+from daemon.model.kinematics import angle_between
 from daemon.tracking.observations import PositionTarget
 
 MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_AUTOPILOT_PX4 = 3, 12
@@ -179,7 +180,7 @@ class IntentState:
         (t0, c0, _), (t1, c1, _) = self.stream[0], self.stream[-1]
         if t1 - t0 < 0.5 * STREAM_TURN_S:
             return 0.0
-        return ((c1 - c0 + math.pi) % (2 * math.pi) - math.pi) / (t1 - t0)
+        return angle_between(c1, c0) / (t1 - t0)
 
     def on_nav_controller(self, target_m, arrival_s: float):
         """The waypoint NAV_CONTROLLER_OUTPUT points at, in ENU (z None); None: it points

@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from daemon.model.kinematics import MIN_SPEED_MPS, STILL, Motion, Vec
+from daemon.model.kinematics import MIN_SPEED_MPS, STILL, Motion, Vec, angle_between
 
 ESTIMATORS = ("imm", "window")
 CV_SOJOURN_S = 8.0  # mean time in straight flight before a manoeuvre
@@ -253,7 +253,7 @@ class _CourseMemory:
         course = math.atan2(vel_mps[1], vel_mps[0])
         turned = 0.0
         if self._course is not None and self._turned:
-            step = (course - self._course + math.pi) % (2 * math.pi) - math.pi
+            step = angle_between(course, self._course)
             turned = self._turned[-1][1] + step
         self._course = course
         self._turned.append((t_s, turned))
