@@ -23,7 +23,9 @@ With --motion N, instead: N encounters of each manoeuvring class of bench/encoun
 (circles, turn-ins, accelerations, stops short, climbs past; the drones send their
 intent as ArduPilot does) per motion model (--models, default every one of
 daemon.model.motions.MOTIONS with the default estimator; "manoeuvre+intent:imm" picks the
-estimator, "manoeuvre:reaction_s=2" a [model] key):
+estimator, "manoeuvre:reaction_s=2" a [model] key, "manoeuvre+intent:mission" has each
+drone's mission read, as `[[drones]] mission = true` does: a drone flying its legs in AUTO
+sends the mission and MISSION_CURRENT too):
 
     python bench/alerting_study.py --motion 80 [--models a,b,...] [--classes c,d,...]
 
@@ -55,6 +57,7 @@ from daemon.mav.dialect import mavlink  # noqa: E402
 from daemon.mav.units import Plot  # noqa: E402
 from daemon.model.motions import MOTIONS  # noqa: E402
 from daemon.scan import ScanLoop  # noqa: E402
+from daemon.tracking.observations import PlanReport  # noqa: E402
 
 SITE = (-35.3632, 149.1652, 584.0)
 A_M, C_M = 5.0, 2.0
@@ -145,6 +148,7 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
             plots.append((t + latency[k], name, plot))
     if getattr(enc, "target", None) is not None:
         plots += intent_messages(enc, rng)
+        plots += mission_messages(enc, rng, setting.get("mission", False))
     plots.sort(key=lambda item: item[0])
     first: dict = {"warning": None, "caution": None, "rewarned_s": []}
     scan_t, i = setting["t0"], 0
@@ -152,7 +156,8 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
     while scan_t < enc.truth_t[-1]:
         while i < len(plots) and plots[i][0] <= scan_t:
             arrival, name, item = plots[i]
-            loop.feed(name, item if isinstance(item, Plot) else decode(item), arrival)
+            loop.feed(name, item if isinstance(item, (Plot, PlanReport)) else decode(item),
+                      arrival)
             i += 1
         for e in loop.scan(scan_t).events:
             if e.event == "alert" and first.get(e.level) is None:
@@ -196,6 +201,41 @@ def intent_messages(enc, rng) -> list:
                 int(1000 * t), 0, 0xFDC0 if streamed else 0xFDF8, round(float(lat) * 1e7),
                 round(float(lon) * 1e7), float(alt), float(vn), float(ve), float(-vu),
                 0, 0, 0, 0, 0)))
+    return out
+
+
+def in_auto(legs) -> bool:
+    """Whether a drone flies its legs as an AUTO mission: legs, none of them a stop (the
+    study flies a stop as a GUIDED position target)."""
+    return bool(legs) and not any(g.stop for g in legs)
+
+
+def mission_messages(enc, rng, read: bool) -> list:
+    """What a drone flying its legs as an AUTO mission streams of it: MISSION_CURRENT (the
+    leg flown: seq = leg + 1, total = legs, as ArduPilot counts) at INTENT_HZ, delayed
+    like the plots; and where the mission is read (`[[drones]] mission = true`) the
+    mission as the daemon's read gives it (a PlanReport at the start: home, then one
+    NAV_WAYPOINT per leg, MSL; WPNAV_* as the legs fly)."""
+    out = []
+    step = int(round(1.0 / (enc.truth_t[1] - enc.truth_t[0]) / INTENT_HZ))
+    for d, name in enumerate(("a", "b")):
+        legs = enc.legs[d]
+        if not in_auto(legs):
+            continue
+        items = [(0, 16, 0, 0.0, 0.0, 0.0, 0.0, *SITE)]
+        for seq, g in enumerate(legs, start=1):
+            lat, lon, alt = pymap3d.enu2geodetic(*g.target, *SITE)
+            items.append((seq, 16, 0, 0.0, 0.0, 0.0, 0.0, float(lat), float(lon), float(alt)))
+        params = (("WPNAV_SPEED", legs[0].speed * 100.0), ("WPNAV_ACCEL", 250.0),
+                  ("WPNAV_SPEED_UP", 250.0), ("WPNAV_SPEED_DN", 150.0), ("WPNAV_RADIUS", 200.0))
+        delay = float(rng.uniform(0.03, 0.08))  # drawn either way: the same noise after it
+        if read:
+            out.append((delay, name, PlanReport(tuple(items), params, None)))
+        for k in np.arange(rng.integers(0, step), enc.truth_t.size, step).tolist():
+            if enc.leg[d, k] >= 0:
+                t = float(enc.truth_t[k]) + float(rng.uniform(0.03, 0.08))
+                out.append((t, name, mavlink.MAVLink_mission_current_message(
+                    int(enc.leg[d, k]) + 1, len(legs))))
     return out
 
 
@@ -251,6 +291,8 @@ class Flown:
     target: np.ndarray | None = None  # (2, K, 3) the leg's target, NaN when none
     stop: np.ndarray | None = None  # (2, K) whether that target is a stop
     target_vel: np.ndarray | None = None  # (2, K, 3) a streamed setpoint's velocity, or NaN
+    leg: np.ndarray | None = None  # (2, K) the leg flown, -1 when none
+    legs: tuple = ()  # per drone, the legs it flies (its mission in AUTO)
 
 
 def flown_truth(enc) -> dict:
@@ -274,7 +316,9 @@ def model_setting(spec: str) -> dict:
     motion, *rest = spec.split(":")
     out = {"motion": motion, "model_extra": {}}
     for part in rest:
-        if "=" in part:
+        if part == "mission":  # the mission read: a PlanReport and MISSION_CURRENT sent
+            out["mission"] = True
+        elif "=" in part:
             key, value = part.split("=", 1)
             if "." in key:  # exploring: a module constant, e.g. tracking.motion.WINDOW_S=2
                 module, name = key.rsplit(".", 1)
@@ -307,7 +351,7 @@ def motion_one(args) -> list[dict]:
         enc = encounters.make(kind, rng)
         truth = flown_truth(enc)
         first = run_encounter(Flown(enc.t, enc.pos, enc.vel, enc.target, enc.stop,
-                                    enc.target_vel), setting,
+                                    enc.target_vel, enc.leg, enc.legs), setting,
                               np.random.default_rng(rng.integers(1 << 32)))
         out.append({**truth, "warning": first["warning"], "caution": first["caution"],
                     "rewarned": sum(t < truth["t_cpa"] for _, t in first["rewarned_s"]),

@@ -41,7 +41,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from sitl_scenarios.kinematics import Kinematic, step  # noqa: E402
+from sitl_scenarios.kinematics import Kinematic, corner_cut_m, step  # noqa: E402
 
 TRUTH_HZ = 50.0
 DURATION_S = 45.0
@@ -103,6 +103,8 @@ class Encounter:
     stop: np.ndarray  # (2, K) bool: that target is a stop
     extra: dict = field(default_factory=dict)
     target_vel: np.ndarray | None = None  # (2, K, 3): a streamed setpoint's velocity, or NaN
+    leg: np.ndarray | None = None  # (2, K) int: the leg flown (its index), -1 when none
+    legs: tuple = ()  # per drone, its Flight's legs (the mission it flies in AUTO)
 
 
 def fly(f: Flight, t: np.ndarray):
@@ -112,7 +114,9 @@ def fly(f: Flight, t: np.ndarray):
     target = np.full((t.size, 3), np.nan)
     target_vel = np.full((t.size, 3), np.nan)
     stop = np.zeros(t.size, dtype=bool)
+    flown = np.full(t.size, -1)
     leg, hold_until = 0, None
+    cuts = corner_cuts(f)
     for k, now in enumerate(t):
         if f.setpoint is not None:
             sp, sv = (np.asarray(x, dtype=float) for x in f.setpoint(now))
@@ -120,8 +124,10 @@ def fly(f: Flight, t: np.ndarray):
             follow(st, sp, sv, dt)
         elif now >= f.start_s and leg < len(f.legs):
             g = f.legs[leg]
-            target[k], stop[k] = g.target, g.stop
+            target[k], stop[k], flown[k] = g.target, g.stop, leg
             arrived = step(st, list(g.target), g.speed, dt, g.stop)
+            if not g.stop and math.dist(st.pos_m[:2], g.target[:2]) < cuts[leg]:
+                arrived = True  # the corner: it turns onto the next leg (ArduCopter's)
             if arrived and hold_until is None:
                 hold_until = now + g.hold_s
             if hold_until is not None and now >= hold_until:
@@ -132,7 +138,16 @@ def fly(f: Flight, t: np.ndarray):
             else:
                 step(st, list(st.pos_m), 0.0, dt)  # hold: brake to a stop
         pos[k], vel[k] = st.pos_m, st.vel_mps
-    return pos, vel, target, stop, target_vel
+    return pos, vel, target, stop, target_vel, flown
+
+
+def corner_cuts(f: Flight) -> list[float]:
+    """Per leg, how close to its target the drone turns onto the next one: ArduCopter's
+    corner (sitl_scenarios.kinematics.corner_cut_m) where the next leg follows a waypoint
+    flown through; else 0 (step's own arrival)."""
+    points = [f.start] + [g.target for g in f.legs]
+    return [corner_cut_m(points[j], g.target, points[j + 2], g.speed, MAX_ACCEL)
+            if not g.stop and j + 1 < len(f.legs) else 0.0 for j, g in enumerate(f.legs)]
 
 
 def encounter(kind: str, flights: tuple[Flight, Flight], **extra) -> Encounter:
@@ -140,7 +155,8 @@ def encounter(kind: str, flights: tuple[Flight, Flight], **extra) -> Encounter:
     parts = [fly(f, t) for f in flights]
     streamed = any(f.setpoint is not None for f in flights)
     return Encounter(kind, t, *(np.stack([p[n] for p in parts]) for n in range(4)), extra,
-                     np.stack([p[4] for p in parts]) if streamed else None)
+                     np.stack([p[4] for p in parts]) if streamed else None,
+                     np.stack([p[5] for p in parts]), tuple(f.legs for f in flights))
 
 
 def _dir(h):

@@ -23,6 +23,24 @@ class Kinematic:
     max_accel_mps2: float = 3.0
 
 
+def corner_cut_m(before_m, corner_m, after_m, speed_mps: float, accel_mps2: float) -> float:
+    """How far (m) before a waypoint flown through (corner_m, between the legs from before_m
+    and on to after_m, ENU) a copter starts its turn onto the next leg, as ArduCopter's
+    waypoint navigation rounds a corner: a turn of radius v²/a tangent to both legs
+    starts r·tan(θ/2) before the corner (θ the course change), at most half of either
+    leg; at least PASS_RADIUS_M."""
+    legs = [(b[0] - a[0], b[1] - a[1]) for a, b in ((before_m, corner_m), (corner_m, after_m))]
+    lengths = [math.hypot(*leg) for leg in legs]
+    if min(lengths) < 1e-6:
+        return PASS_RADIUS_M
+    cos = (legs[0][0] * legs[1][0] + legs[0][1] * legs[1][1]) / (lengths[0] * lengths[1])
+    theta = math.acos(max(-1.0, min(1.0, cos)))
+    if theta >= math.radians(150.0):  # nearly turning back: it stops there first
+        return PASS_RADIUS_M
+    cut = speed_mps * speed_mps / accel_mps2 * math.tan(theta / 2.0)
+    return max(PASS_RADIUS_M, min(cut, lengths[0] / 2.0, lengths[1] / 2.0))
+
+
 def step(state: Kinematic, target_m, speed_mps: float, dt_s: float,
          stop_at_target: bool = True) -> bool:
     """Advance state by dt_s towards target_m (ENU). Stopping: slow down to

@@ -3,6 +3,7 @@ tlogs (replay) and flown live against MAVSDK-simulated vehicles with the live
 daemon listening."""
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -10,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from sitl_scenarios.kinematics import Kinematic, step
+from sitl_scenarios.kinematics import PASS_RADIUS_M, Kinematic, corner_cut_m, step
 from sitl_scenarios.measure import closest_approach
 from sitl_scenarios.replay_check import recorded_folder, replay_check
 from sitl_scenarios.scenario import load_scenario, scenario_names
@@ -184,6 +185,18 @@ def test_kinematic_model_respects_speed_and_acceleration_and_arrives():
         t += 0.02
     assert arrived and abs(state.pos_m[0] - 40.0) < 0.5
     assert max(speeds) == pytest.approx(5.0, abs=0.01)
+
+
+def test_a_corner_flown_through_is_turned_into_where_arducopter_would_start_turning():
+    """A turn of radius v²/a tangent to both legs: 90° at 4 m/s and 2.5 m/s² starts
+    6.4 m before the corner; never more than half a leg, never closer than the pass
+    radius; a near reversal is flown to the waypoint (the copter stops there)."""
+    assert corner_cut_m((0, -50), (0, 0), (50, 0), 4.0, 2.5) == pytest.approx(6.4)
+    assert corner_cut_m((0, -50), (0, 0), (50, 50), 4.0, 2.5) == pytest.approx(
+        6.4 * math.tan(math.radians(22.5)))
+    assert corner_cut_m((0, -8), (0, 0), (50, 0), 4.0, 2.5) == pytest.approx(4.0)
+    assert corner_cut_m((0, -50), (0, 0), (0.5, 50), 4.0, 2.5) == PASS_RADIUS_M
+    assert corner_cut_m((0, -50), (0, 0), (1, -50), 4.0, 2.5) == PASS_RADIUS_M
 
 
 def _scenario_file(tmp_path, zone_lines: str, expected_lines: str) -> str:
