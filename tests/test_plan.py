@@ -540,6 +540,54 @@ def test_slowed_by_a_corner_a_drone_heading_for_its_next_waypoint_speeds_back_up
     assert abs(path(1.7)[1][1] - 1.6 * 6.0) < 0.1  # not slowed: on at its speed
 
 
+def _out_of_the_corner(claim_, cruise=3.9, seconds=(6.0, 30.0)):
+    """The alerting study's turn-in with MISSION_CURRENT streamed: a drone that cruised at
+    3.9 m/s comes out of its mission's last corner at 2.2 m/s, still turning (its course
+    63° off the bearing to the mission's last item, 40 m north, where it stops). Whether
+    the claim shaped its path, and its positions at `seconds`."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+    from daemon.model.kinematics import Motion
+
+    turning = Motion((-1.0, 2.0, 0.0), (0.1, 0.1, 0.1), 1.0, 2.4, (2.0, 0.5, 0.0), cruise)
+    d = SimpleNamespace(pos_m=(0.0, 0.0, 6.0), vel_mps=(2.0, 1.0, 0.0), motion=turning,
+                        claim=claim_)
+    p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+    return used[0], paths.knots(p, np.array(seconds))[0]
+
+
+def test_out_of_its_missions_last_corner_a_drone_turns_onto_the_leg_and_stops_at_its_end():
+    """In AUTO, the mission's last item is a stop (MISSION_CURRENT seq == total) whether or
+    not the mission was read: just out of the corner, the drone turns onto the leg to it.
+    Without the mission read, that claim was dropped for heading 63° off (as a GUIDED
+    target would be), and the corner's turn rate carried on: the path circled back into
+    the other drone's (the study's turn-in, MISSION_CURRENT streamed: 6 false warnings
+    in 20 where constant velocity had none)."""
+    used, at = _out_of_the_corner(intent.Claim((0.0, 40.0, 6.0), True, 0.0, auto=True))
+    assert used
+    assert math.dist(at[1][:2], (0.0, 40.0)) < 2.0  # stopped at the mission's last item
+    # A GUIDED stop that far off the drone's heading is no claim (a new target, not yet
+    # turned to): as before.
+    assert not _out_of_the_corner(intent.Claim((0.0, 40.0, 6.0), True, 0.0))[0]
+
+
+def test_out_of_its_missions_last_corner_a_drone_speeds_back_up_to_cruise():
+    """... and flies the leg back up at its cruise speed (at most the mission's), not on
+    at the corner's 2.2 m/s: predicted slow, it reached the other drone's path seconds
+    late, just when the other was there."""
+    for read in (False, True):
+        claim_ = intent.Claim((0.0, 40.0, 6.0), True, 0.0, 3.9 if read else None,
+                              on_plan=read, auto=True)
+        used, at = _out_of_the_corner(claim_)
+        assert used, read
+        assert at[0][1] > 14.0, read  # north in 6 s: 2.2 m/s would be 13 m at most
+    slow = intent.Claim((0.0, 40.0, 6.0), True, 0.0, 2.5, on_plan=True, auto=True)
+    assert _out_of_the_corner(slow)[1][0][1] < 14.0  # the mission flies it at 2.5 m/s
+
+
 def test_the_cruise_speed_is_the_highest_recent_speed_of_the_last_seconds():
     from daemon.tracking.motion import WindowFilter
 

@@ -173,16 +173,19 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
         heading_off = off > math.radians(STOP_HEADING_DEG) and dist > STOP_ARRIVE_M
         if need > STOP_MARGIN * brake_mps2:
             return False
-        if heading_off and claim.on_plan and off <= math.radians(TURN_TO_STOP_DEG) and \
+        if heading_off and claim.auto and off <= math.radians(TURN_TO_STOP_DEG) and \
                 not _passing(k, dist):
-            # Its mission's next item, just after a corner: it turns towards it and stops.
+            # Its mission's next item, just after a corner: it turns towards it and stops
+            # (in AUTO, read or not: the mission's last item, a stop of the read mission).
             _along_the_mission(k, (x, y, z), bearing, dist,
                                dataclasses.replace(claim, then_m=(), then_stop=True),
-                               brake_mps2)
+                               brake_mps2, state.motion)
             return True
         if heading_off:
             return False
         k.course = bearing
+        if claim.auto:  # slowed by the corner before this leg: back up to cruise first
+            _back_to_cruise(k, state.motion, claim.max_speed_mps)
         exact = k.speed * k.speed / (2 * dist) if dist > 0 else 0.0  # to stop right on it
         k.along = _stop_profile(k.speed, k.along, dist, max(brake_mps2, exact))
         k.turn = [(FOREVER, 0.0)]
@@ -204,7 +207,7 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     if off > math.radians(FLY_TO_HEADING_DEG) or passing:
         return False  # flying away from it, or about to pass it: where next is unknown
     if claim.then_m or claim.then_stop:  # (then_stop alone: the next is the mission's stop)
-        _along_the_mission(k, (x, y, z), bearing, dist, claim, brake_mps2)
+        _along_the_mission(k, (x, y, z), bearing, dist, claim, brake_mps2, state.motion)
         return True
     after = k.turn[-1][1]  # past the waypoint: on as the motion model says
     _back_to_cruise(k, state.motion, claim.max_speed_mps)
@@ -276,13 +279,15 @@ def _turn_towards(k: _Kinematic, bearing: float) -> tuple[float, float, float]:
 
 
 def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
-                       brake_mps2: float):
+                       brake_mps2: float, motion=None):
     """k's horizontal profiles along the mission: a turn towards the target (as a lone
     target's), then each leg to the next waypoints, its corners rounded as a turn at
     TURN_ACCEL_MPS2 (the radius v²/a, less where the legs are short: a fillet tangent to
     both legs, so the path cuts the corner inside, as ArduCopter's does), at the drone's
     speed; ending in a stop on the last if the mission stops there (braking at
-    brake_mps2), else straight on. Heights: as the motion model says."""
+    brake_mps2), else straight on. A single leg to a stop is flown back up to cruise
+    first (_back_to_cruise: the drone slowed in the corner before it), where no corner
+    ahead is timed at the drone's speed. Heights: as the motion model says."""
     speed, turn_s, omega = _turn_towards(k, bearing)
     points = [here, claim.target_m[:2]] + [p[:2] for p in claim.then_m]
     legs = [(math.hypot(b[0] - a[0], b[1] - a[1]), math.atan2(b[1] - a[1], b[0] - a[0]))
@@ -317,7 +322,10 @@ def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
     k.turn = profile
     if stops:
         total = sum(d * speed for d, _ in profile[:-1])  # the path's length to the stop
-        k.along = _stop_profile(k.speed, [(FOREVER, 0.0)], total, brake_mps2)
+        k.along = [(FOREVER, 0.0)]
+        if len(legs) == 1:
+            _back_to_cruise(k, motion, claim.max_speed_mps)
+        k.along = _stop_profile(k.speed, k.along, total, brake_mps2)
     else:
         k.along = [(FOREVER, 0.0)]
     if rise is not None:

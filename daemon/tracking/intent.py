@@ -90,6 +90,7 @@ class Claim:
     # two setpoints that far apart were seen).
     stream_vel_mps: tuple[float, float, float] | None = None
     stream_turn_rps: float = 0.0
+    auto: bool = False  # claimed in AUTO: a mission item, flown to along its leg
 
 
 class IntentState:
@@ -205,7 +206,7 @@ class IntentState:
                 return Claim(found[0], stop and not moving, found[1], speed, then, then_stop,
                              on_plan, self.climb_mps, self.descent_mps,
                              self.stream[-1][2] if streamed else None,
-                             self.stream_turn_rps() if streamed else 0.0)
+                             self.stream_turn_rps() if streamed else 0.0, auto)
         return None
 
     def next_points(self) -> tuple[tuple, bool]:
