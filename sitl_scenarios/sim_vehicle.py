@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import pymap3d
 
-from sitl_scenarios.kinematics import Kinematic, step
+from sitl_scenarios.kinematics import Kinematic, corner_cut_m, step
 
 log = logging.getLogger("uav_stca.sim")
 
@@ -126,6 +126,7 @@ class SimVehicle:
 
     async def _fly(self, stop: asyncio.Event):
         index, speed, hold_until = 0, 5.0, None
+        leg_from = list(self.state.pos_m)  # where the leg flown now began
         next_send = time.monotonic()
         last = time.monotonic()
         while not stop.is_set():
@@ -138,12 +139,16 @@ class SimVehicle:
                     index = await self._complete(index)
                     continue
                 target = self._target(item)
-                arrived = step(self.state, target, speed, dt, self._stops_at(index))
+                stops = self._stops_at(index)
+                arrived = step(self.state, target, speed, dt, stops)
+                if not stops and math.dist(self.state.pos_m[:2], target[:2]) < \
+                        self._corner_cut_m(index, leg_from, target, speed):
+                    arrived = True  # the corner: it turns onto the next leg (ArduCopter's)
                 if arrived and hold_until is None:
                     hold_until = now + (item.param1 if item.command == MAV_CMD_NAV_WAYPOINT
                                         else 0.0)
                 if hold_until is not None and now >= hold_until:
-                    hold_until = None
+                    hold_until, leg_from = None, target
                     index = await self._complete(index)
             elif self.armed:
                 step(self.state, self.state.pos_m, 0.0, dt)  # hover: brake to a stop
@@ -153,6 +158,16 @@ class SimVehicle:
                 next_send += 1.0 / self.options.rate_hz
                 await self._send_position()
             await asyncio.sleep(TICK_S)
+
+    def _corner_cut_m(self, index: int, leg_from, target, speed: float) -> float:
+        """How close to the waypoint flown through at index the drone turns onto the
+        next leg, as ArduCopter rounds the corner (kinematics.corner_cut_m)."""
+        after = next((item for item in self.mission[index + 1:]
+                      if item.command == MAV_CMD_NAV_WAYPOINT), None)
+        if after is None:
+            return 0.0
+        return corner_cut_m(leg_from, target, self._target(after), speed,
+                            self.state.max_accel_mps2)
 
     def _stops_at(self, index: int) -> bool:
         """Stop at the last waypoint, a takeoff and a hold; fly through the others."""

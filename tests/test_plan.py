@@ -540,6 +540,55 @@ def test_slowed_by_a_corner_a_drone_heading_for_its_next_waypoint_speeds_back_up
     assert abs(path(1.7)[1][1] - 1.6 * 6.0) < 0.1  # not slowed: on at its speed
 
 
+def test_on_a_dense_waypoint_circle_the_path_follows_the_waypoints_after_those_it_passes():
+    """A 10 m circle flown as 10° waypoints (1.7 m apart) at 2.7 m/s: the drone is about to
+    pass its target (1.6 m ahead) and the next one (3.4 m): the path goes on along the
+    first one it is not about to pass. It used to look one waypoint ahead only, drop the
+    claim when that one was close too, and fly straight off the circle (the study's
+    circle-concentric with the mission read: 22 false warnings where 10 without it)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+
+    bearings = np.radians(np.arange(-130.0, 50.0, 10.0))  # anticlockwise from (-6.4, -7.7)
+    points = [(10 * math.cos(b), 10 * math.sin(b), 6.0) for b in bearings]
+    here, (target, *then) = points[0], points[1:10]
+    course = bearings[0] + math.pi / 2
+    claim_ = intent.Claim(target, False, 0.0, 2.7, tuple(then), on_plan=True, auto=True)
+    d = SimpleNamespace(pos_m=here, vel_mps=(2.7 * math.cos(course), 2.7 * math.sin(course),
+                                             0.0), motion=None, claim=claim_)
+    p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+    at = paths.knots(p, np.linspace(0.0, 4.0, 41))[0]
+    assert used == [True]
+    assert np.abs(np.hypot(at[:, 0], at[:, 1]) - 10.0).max() < 0.8  # on the circle
+
+
+def test_past_the_waypoints_it_knows_of_the_path_turns_on_as_the_mission_did():
+    """The claim carries the mission's next intent.MAX_NEXT waypoints: on a 10° circle of
+    12 m at 4.9 m/s that is 3.5 s of flight. Past them the path went straight on, off the
+    circle into the other drone's (circle-concentric, mission read: 38 false warnings
+    in 80); it turns on at the known legs' mean rate."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+
+    bearings = np.radians(np.arange(-130.0, 50.0, 10.0))
+    points = [(12 * math.cos(b), 12 * math.sin(b), 6.0) for b in bearings]
+    here, (target, *then) = points[0], points[1:1 + 1 + intent.MAX_NEXT]
+    course = bearings[0] + math.pi / 2
+    claim_ = intent.Claim(target, False, 0.0, 4.9, tuple(then), on_plan=True, auto=True)
+    d = SimpleNamespace(pos_m=here, vel_mps=(4.9 * math.cos(course), 4.9 * math.sin(course),
+                                             0.0), motion=None, claim=claim_)
+    p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+    at = paths.knots(p, np.linspace(0.0, 10.0, 101))[0]
+    assert used == [True]
+    assert np.abs(np.hypot(at[:, 0], at[:, 1]) - 12.0).max() < 1.0  # on the circle, 10 s
+
+
 def _out_of_the_corner(claim_, cruise=3.9, seconds=(6.0, 30.0)):
     """The alerting study's turn-in with MISSION_CURRENT streamed: a drone that cruised at
     3.9 m/s comes out of its mission's last corner at 2.2 m/s, still turning (its course

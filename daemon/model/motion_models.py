@@ -199,11 +199,12 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
         if dist <= STOP_ARRIVE_M:  # arriving: its heading says nothing
             off = 0.0
     elif passing and claim.then_m:  # about to pass it, and the mission says where next
-        (tx, ty, tz), then = claim.then_m[0], claim.then_m[1:]
-        dist, bearing = math.hypot(tx - x, ty - y), math.atan2(ty - y, tx - x)
+        while passing and claim.then_m:  # (waypoints closer than that: past them too)
+            (tx, ty, tz), then = claim.then_m[0], claim.then_m[1:]
+            dist, bearing = math.hypot(tx - x, ty - y), math.atan2(ty - y, tx - x)
+            passing = _passing(k, dist)
+            claim = dataclasses.replace(claim, target_m=(tx, ty, tz), then_m=then)
         off = abs(_angle(bearing, k.course)) if k.speed >= SLOW_MPS else 0.0
-        passing = _passing(k, dist)
-        claim = dataclasses.replace(claim, target_m=(tx, ty, tz), then_m=then)
     if off > math.radians(FLY_TO_HEADING_DEG) or passing:
         return False  # flying away from it, or about to pass it: where next is unknown
     if claim.then_m or claim.then_stop:  # (then_stop alone: the next is the mission's stop)
@@ -318,7 +319,7 @@ def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
         if arc is not None:
             profile.append(arc)
         cut_in = cut_out
-    profile.append((FOREVER, 0.0))
+    profile.append((FOREVER, 0.0 if stops else _mean_turn_rps(profile[1:])))
     k.turn = profile
     if stops:
         total = sum(d * speed for d, _ in profile[:-1])  # the path's length to the stop
@@ -334,6 +335,22 @@ def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
                                   claim.climb_mps if rise > 0 else claim.descent_mps)
         if vertical is not None:
             k.vertical = vertical
+
+
+def _mean_turn_rps(profile: list) -> float:
+    """The mean turn rate (rad/s) of a mission's corners, from a turn profile
+    [(duration s, rate), ...] of legs and corners: from a corner's start to the last
+    one's (whole corner-and-leg cycles; 0 with fewer than two corners). Past the last
+    waypoint the claim knows of (intent.MAX_NEXT, not the mission's end: that is a stop)
+    the mission turns on as its known corners did: going straight on there took a drone
+    on a waypoint circle off it, into the other drone's circle."""
+    corners = [j for j, (_, w) in enumerate(profile) if w != 0]
+    if len(corners) < 2:
+        return 0.0
+    # From the second corner on where there are three: the first is where the path
+    # joins the mission from the drone's own course, no corner of the mission's.
+    span = profile[corners[1 if len(corners) > 2 else 0]:corners[-1]]
+    return sum(d * w for d, w in span) / sum(d for d, _ in span)
 
 
 def _straight_down_to(k: _Kinematic, dist: float, rise: float, claim):
