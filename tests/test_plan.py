@@ -586,7 +586,32 @@ def test_past_the_waypoints_it_knows_of_the_path_turns_on_as_the_mission_did():
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
     at = paths.knots(p, np.linspace(0.0, 10.0, 101))[0]
     assert used == [True]
-    assert np.abs(np.hypot(at[:, 0], at[:, 1]) - 12.0).max() < 1.0  # on the circle, 10 s
+    # On the circle for 10 s (straight on past the known waypoints: 6 m off it by then).
+    assert np.abs(np.hypot(at[:, 0], at[:, 1]) - 12.0).max() < 1.5
+
+
+def test_a_drone_entering_a_leg_far_off_its_heading_is_predicted_to_reach_its_end():
+    """The study's survey-lanes, mission read: out of a lane's end at 3.9 m/s, the last
+    leg (27 m, to a stop) starts 76° off the drone's heading. The path turns onto the
+    line that reaches the stop (tangent to its turn at 2.5 m/s²); it turned onto the
+    bearing of the moment and flew beside it, stopping 5 m off, in the next lane, where
+    the other survey was (a warning for lanes 10.7 m apart). A waypoint flown through,
+    likewise: the path passes it."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+
+    for stop in (True, False):
+        claim_ = intent.Claim((-4.1, 0.0, 6.0), stop, 0.0, 4.7, on_plan=stop, auto=True)
+        d = SimpleNamespace(pos_m=(-8.4, 26.8, 6.0), vel_mps=(3.9, -0.34, 0.0), motion=None,
+                            claim=claim_)
+        p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+        at = paths.knots(p, np.linspace(0.0, 12.0, 241))[0]
+        assert used == [True]
+        assert np.hypot(at[:, 0] + 4.1, at[:, 1]).min() < 0.3, stop  # it gets there
+        assert at[:, 0].max() < 0.0, stop  # never out by the turn's radius (6.1 m)
 
 
 def _out_of_the_corner(claim_, cruise=3.9, seconds=(6.0, 30.0)):

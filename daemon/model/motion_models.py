@@ -177,7 +177,7 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
                 not _passing(k, dist):
             # Its mission's next item, just after a corner: it turns towards it and stops
             # (in AUTO, read or not: the mission's last item, a stop of the read mission).
-            _along_the_mission(k, (x, y, z), bearing, dist,
+            _along_the_mission(k, (x, y, z),
                                dataclasses.replace(claim, then_m=(), then_stop=True),
                                brake_mps2, state.motion)
             return True
@@ -208,13 +208,12 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     if off > math.radians(FLY_TO_HEADING_DEG) or passing:
         return False  # flying away from it, or about to pass it: where next is unknown
     if claim.then_m or claim.then_stop:  # (then_stop alone: the next is the mission's stop)
-        _along_the_mission(k, (x, y, z), bearing, dist, claim, brake_mps2, state.motion)
+        _along_the_mission(k, (x, y, z), claim, brake_mps2, state.motion)
         return True
     after = k.turn[-1][1]  # past the waypoint: on as the motion model says
     _back_to_cruise(k, state.motion, claim.max_speed_mps)
-    speed, turn_s, omega = _turn_towards(k, bearing)
-    straight_s = max(dist / speed - turn_s, 0.0)
-    k.turn = [(turn_s, omega), (straight_s, 0.0), (FOREVER, after)]
+    speed, turn_s, omega, straight_m, _ = _turn_onto(k, (x, y), (tx, ty))
+    k.turn = [(turn_s, omega), (straight_m / speed, 0.0), (FOREVER, after)]
     return True
 
 
@@ -279,8 +278,35 @@ def _turn_towards(k: _Kinematic, bearing: float) -> tuple[float, float, float]:
     return speed, turn_s, omega
 
 
-def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
-                       brake_mps2: float, motion=None):
+def _turn_onto(k: _Kinematic, here, target) -> tuple[float, float, float, float, float]:
+    """k's turn at TURN_ACCEL_MPS2 onto the line that reaches target (east, north m) from
+    here, as a copter turning towards a waypoint ends up flying: (speed m/s, turn s, rate
+    rad/s, the straight line's length to the target m, its course rad). The line is
+    tangent to the turn's circle; turning onto the bearing of the moment instead put the
+    line beside the target by up to the turn's radius (a survey's last leg, 27 m long,
+    entered 76° off: 5 m beside its end, into the next lane's drone). A target inside
+    the turn's circle: the bearing's turn, the line from where it ends."""
+    bearing = math.atan2(target[1] - here[1], target[0] - here[0])
+    dist = math.hypot(target[0] - here[0], target[1] - here[1])
+    speed, turn_s, omega = _turn_towards(k, bearing)
+    if not turn_s:
+        return speed, 0.0, omega, dist, bearing
+    r = speed / abs(omega)
+    side = math.copysign(1.0, omega)  # + left (counterclockwise), - right
+    cx = here[0] - side * r * math.sin(k.course)
+    cy = here[1] + side * r * math.cos(k.course)
+    d = math.hypot(target[0] - cx, target[1] - cy)
+    if d <= r:  # inside the circle: no tangent
+        return speed, turn_s, omega, max(dist - speed * turn_s, 0.0), bearing
+    # The tangent point seen from the circle's centre, and the course there.
+    beta = math.atan2(target[1] - cy, target[0] - cx)
+    course = beta - side * math.acos(r / d) + side * math.pi / 2
+    turning = (course - k.course) % (2 * math.pi) if side > 0 else \
+        (k.course - course) % (2 * math.pi)
+    return speed, turning / abs(omega), omega, math.sqrt(d * d - r * r), course
+
+
+def _along_the_mission(k: _Kinematic, here, claim, brake_mps2: float, motion=None):
     """k's horizontal profiles along the mission: a turn towards the target (as a lone
     target's), then each leg to the next waypoints, its corners rounded as a turn at
     TURN_ACCEL_MPS2 (the radius v²/a, less where the legs are short: a fillet tangent to
@@ -289,11 +315,11 @@ def _along_the_mission(k: _Kinematic, here, bearing: float, dist: float, claim,
     brake_mps2), else straight on. A single leg to a stop is flown back up to cruise
     first (_back_to_cruise: the drone slowed in the corner before it), where no corner
     ahead is timed at the drone's speed. Heights: as the motion model says."""
-    speed, turn_s, omega = _turn_towards(k, bearing)
+    speed, turn_s, omega, straight_m, course = _turn_onto(k, here[:2], claim.target_m[:2])
     points = [here, claim.target_m[:2]] + [p[:2] for p in claim.then_m]
     legs = [(math.hypot(b[0] - a[0], b[1] - a[1]), math.atan2(b[1] - a[1], b[0] - a[0]))
             for a, b in zip(points, points[1:])]
-    legs[0] = (dist, bearing)
+    legs[0] = (straight_m + speed * turn_s, course)  # the turn, then the line to the target
     legs, rise = _up_to_a_vertical_leg(legs, [here[2]] + [claim.target_m[2]]
                                        + [p[2] for p in claim.then_m])
     legs = [leg for j, leg in enumerate(legs) if j == 0 or leg[0] > ARRIVE_M]  # repeats
