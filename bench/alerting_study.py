@@ -371,24 +371,43 @@ def motion_study(n: int, seed: int, models=MOTION_MODELS, classes=encounters.CLA
     return table
 
 
+CV = "constant-velocity"
+
+
+def later_than_cv(rows: list[dict], cv_rows: list[dict] | None, scan_s: float) -> int:
+    """Of the conflicts (the same encounters, in the same order, as cv_rows) the ones whose
+    first warning came more than one scan after constant velocity's, or never where
+    constant velocity warned before the closest approach (issue 18: never later than the
+    paper). -1 without constant velocity's rows."""
+    if cv_rows is None:
+        return -1
+    late = 0
+    for r, cv in zip(rows, cv_rows):
+        if r["conflict"] and cv["warning"] is not None and cv["warning"] < cv["t_cpa"]:
+            late += r["warning"] is None or r["warning"] > cv["warning"] + scan_s + 1e-9
+    return late
+
+
 def print_motion_table(table, models):
     print("| class | model | conflicts | missed | false (near) | warning lead median / p10 (s) "
-          "| caution lead median (s) | warning lowered, raised again (while converging) |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|")
+          "| caution lead median (s) | warning lowered, raised again (while converging) "
+          "| warned later than constant velocity (> 1 scan) |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     totals = {}
     classes = [k for k in encounters.CLASSES if (k, models[0]) in table]
     for kind in classes:
         for model in models:
             s = summarise(table[(kind, model)])
+            late = later_than_cv(table[(kind, model)], table.get((kind, CV)), DEFAULTS["t0"])
             print(f"| {kind} | {model} | {s['conflicts']} | {s['missed']} | {s['false']} "
                   f"({s['false_near']}) | {s['lead_median']:.1f} / {s['lead_p10']:.1f} | "
                   f"{s['caution_lead_median']:.1f} | {s['rewarned']} "
-                  f"({s['rewarned_converging']}) |")
+                  f"({s['rewarned_converging']}) | {late if late >= 0 else ''} |")
     print()
     print("| model | encounters | conflicts | missed | false (near) | warning lead median / p10 "
           "(s) | turning p10 | accelerating p10 | mission & setpoint p10 | warning lowered, "
-          "raised again (while converging) |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "raised again (while converging) | warned later than constant velocity |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
 
     def p10(group, model):
         return summarise([r for k in group if k in classes for r in table[(k, model)]])[
@@ -397,12 +416,14 @@ def print_motion_table(table, models):
         rows = [r for kind in classes for r in table[(kind, model)]]
         s = summarise(rows)
         totals[model] = s
+        late = sum(later_than_cv(table[(kind, model)], table.get((kind, CV)), DEFAULTS["t0"])
+                   for kind in classes)
         print(f"| {model} | {s['encounters']} | {s['conflicts']} | {s['missed']} | "
               f"{s['false']} ({s['false_near']}) | {s['lead_median']:.1f} / {s['lead_p10']:.1f} "
               f"| {p10(encounters.TURNING, model):.1f} "
               f"| {p10(encounters.ACCELERATING, model):.1f} "
               f"| {p10(encounters.MISSION_AND_SETPOINT, model):.1f} | {s['rewarned']} "
-              f"({s['rewarned_converging']}) |")
+              f"({s['rewarned_converging']}) | {late if late >= 0 else ''} |")
     return totals
 
 
