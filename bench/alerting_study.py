@@ -174,6 +174,7 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
 
 
 INTENT_HZ = 4.0  # ArduCopter's NAV_CONTROLLER_OUTPUT / POSITION_TARGET_GLOBAL_INT rate
+MISSION_CURRENT_HZ = 2.0  # ... and its MISSION_CURRENT (measured on SITL)
 
 
 def intent_messages(enc, rng) -> list:
@@ -212,12 +213,12 @@ def in_auto(legs) -> bool:
 
 def mission_messages(enc, rng, read: bool) -> list:
     """What a drone flying its legs as an AUTO mission streams of it: MISSION_CURRENT (the
-    leg flown: seq = leg + 1, total = legs, as ArduPilot counts) at INTENT_HZ, delayed
-    like the plots; and where the mission is read (`[[drones]] mission = true`) the
+    leg flown: seq = leg + 1, total = legs, as ArduPilot counts) at MISSION_CURRENT_HZ,
+    delayed like the plots; and where the mission is read (`[[drones]] mission = true`) the
     mission as the daemon's read gives it (a PlanReport at the start: home, then one
     NAV_WAYPOINT per leg, MSL; WPNAV_* as the legs fly)."""
     out = []
-    step = int(round(1.0 / (enc.truth_t[1] - enc.truth_t[0]) / INTENT_HZ))
+    step = int(round(1.0 / (enc.truth_t[1] - enc.truth_t[0]) / MISSION_CURRENT_HZ))
     for d, name in enumerate(("a", "b")):
         legs = enc.legs[d]
         if not in_auto(legs):
