@@ -150,7 +150,7 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
         plots += intent_messages(enc, rng)
         plots += mission_messages(enc, rng, setting.get("mission", False))
     plots.sort(key=lambda item: item[0])
-    first: dict = {"warning": None, "caution": None, "rewarned_s": []}
+    first: dict = {"warning": None, "caution": None, "rewarned_s": [], "warnings_s": []}
     scan_t, i = setting["t0"], 0
     lowered = None  # when a warning that was up was lowered (to a caution or cleared)
     while scan_t < enc.truth_t[-1]:
@@ -160,6 +160,13 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
                       arrival)
             i += 1
         for e in loop.scan(scan_t).events:
+            warned = first["warnings_s"]  # each warning's (raised, lowered or None)
+            if e.event == "alert" and e.level == "warning" and (not warned or warned[-1][1]
+                                                                 is not None):
+                warned.append((scan_t, None))
+            elif warned and warned[-1][1] is None and (e.event == "clear" or (
+                    e.event == "alert" and e.level != "warning")):
+                warned[-1] = (warned[-1][0], scan_t)
             if e.event == "alert" and first.get(e.level) is None:
                 first[e.level] = scan_t
             elif e.event == "alert" and e.level == "warning" and lowered is not None:
@@ -302,8 +309,10 @@ def flown_truth(enc) -> dict:
     rel = enc.pos[1] - enc.pos[0]
     norm = np.sqrt((np.hypot(rel[:, 0], rel[:, 1]) / A_M) ** 2 + (rel[:, 2] / C_M) ** 2)
     k = int(np.argmin(norm))
+    inside = np.flatnonzero(norm <= 1.0)
     return {"t_cpa": float(enc.t[k]), "h": float(np.hypot(rel[k, 0], rel[k, 1])),
-            "v": float(abs(rel[k, 2])), "norm": float(norm[k]), "conflict": bool(norm[k] <= 1.0)}
+            "v": float(abs(rel[k, 2])), "norm": float(norm[k]), "conflict": bool(norm[k] <= 1.0),
+            "t_entry": float(enc.t[inside[0]]) if len(inside) else None}
 
 
 _CHANGED: dict = {}  # module constants a model spec changed: (module, name) -> default
@@ -333,6 +342,17 @@ def model_setting(spec: str) -> dict:
     return out
 
 
+def up_at(warnings_s: list, t_s: float | None) -> float | None:
+    """When the warning up at t_s (s) was raised, of warnings_s [(raised, lowered or
+    None), ...]; None if none was up then (or t_s is None)."""
+    if t_s is None:
+        return None
+    for raised, lowered in warnings_s:
+        if raised <= t_s and (lowered is None or lowered > t_s):
+            return raised
+    return None
+
+
 def converging(enc, from_s: float, to_s: float) -> bool:
     """Whether the drones' distance (relative to the volume, as flown_truth) kept
     shrinking from from_s to to_s: never more than 2 % above the least it had reached
@@ -355,6 +375,7 @@ def motion_one(args) -> list[dict]:
                                     enc.target_vel, enc.leg, enc.legs), setting,
                               np.random.default_rng(rng.integers(1 << 32)))
         out.append({**truth, "warning": first["warning"], "caution": first["caution"],
+                    "up_at_entry": up_at(first["warnings_s"], truth["t_entry"]),
                     "rewarned": sum(t < truth["t_cpa"] for _, t in first["rewarned_s"]),
                     "rewarned_converging": sum(
                         t < truth["t_cpa"] and converging(enc, lowered, t)
@@ -376,23 +397,24 @@ CV = "constant-velocity"
 
 
 def later_than_cv(rows: list[dict], cv_rows: list[dict] | None, scan_s: float) -> int:
-    """Of the conflicts (the same encounters, in the same order, as cv_rows) the ones whose
-    first warning came more than one scan after constant velocity's, or never where
-    constant velocity warned before the closest approach (issue 18: never later than the
-    paper). -1 without constant velocity's rows."""
+    """Of the conflicts (the same encounters, in the same order, as cv_rows) the ones
+    where the warning up when the drones entered the volume was raised more than one scan
+    after constant velocity's, or none was up where constant velocity's was (issue 18:
+    never later than the paper). -1 without constant velocity's rows."""
     if cv_rows is None:
         return -1
     late = 0
     for r, cv in zip(rows, cv_rows):
-        if r["conflict"] and cv["warning"] is not None and cv["warning"] < cv["t_cpa"]:
-            late += r["warning"] is None or r["warning"] > cv["warning"] + scan_s + 1e-9
+        if r["conflict"] and cv["up_at_entry"] is not None:
+            late += r["up_at_entry"] is None or r["up_at_entry"] > cv["up_at_entry"] + \
+                scan_s + 1e-9
     return late
 
 
 def print_motion_table(table, models):
     print("| class | model | conflicts | missed | false (near) | warning lead median / p10 (s) "
           "| caution lead median (s) | warning lowered, raised again (while converging) "
-          "| warned later than constant velocity (> 1 scan) |")
+          "| warning up at entry raised later than constant velocity's (> 1 scan) |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     totals = {}
     classes = [k for k in encounters.CLASSES if (k, models[0]) in table]
@@ -407,7 +429,8 @@ def print_motion_table(table, models):
     print()
     print("| model | encounters | conflicts | missed | false (near) | warning lead median / p10 "
           "(s) | turning p10 | accelerating p10 | mission & setpoint p10 | warning lowered, "
-          "raised again (while converging) | warned later than constant velocity |")
+          "raised again (while converging) | warning at entry later than constant "
+          "velocity's |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
 
     def p10(group, model):
