@@ -614,6 +614,38 @@ def test_a_drone_entering_a_leg_far_off_its_heading_is_predicted_to_reach_its_en
         assert at[:, 0].max() < 0.0, stop  # never out by the turn's radius (6.1 m)
 
 
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-math.pi, math.pi), st.floats(1.0, 6.0), st.floats(-2.0, 2.0),
+       st.floats(5.0, 80.0))
+def test_a_turn_onto_a_waypoint_ends_on_the_line_through_it(course, speed, off, dist):
+    """Any waypoint up to 115° off the drone's course, outside its turn's circle: the
+    path turns at most that far plus a quarter turn and then passes within 0.3 m of it
+    (a rounding the other way once made a turn of nearly a full circle possible)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+
+    bearing = course + off
+    target = (dist * math.cos(bearing), dist * math.sin(bearing), 6.0)
+    r = speed * speed / motion_models.TURN_ACCEL_MPS2
+    side = math.copysign(1.0, off)
+    centre = (-side * r * math.sin(course), side * r * math.cos(course))
+    if math.hypot(target[0] - centre[0], target[1] - centre[1]) < r + 0.5:
+        return  # inside the turn's circle (or nearly): no line through it
+    claim_ = intent.Claim(target, False, 0.0, auto=True)
+    d = SimpleNamespace(pos_m=(0.0, 0.0, 6.0), vel_mps=(speed * math.cos(course),
+                                                        speed * math.sin(course), 0.0),
+                        motion=None, claim=claim_)
+    p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+    if not used[0]:
+        return  # about to pass it (within 1.5 s or 3 m)
+    assert abs(p.turn_rps[0, 0]) * p.phase_s[0, 0] <= abs(off) + math.pi / 2 + 1e-6
+    at = paths.knots(p, np.linspace(0.0, 2 * dist / speed + 5.0, 2001))[0]
+    assert np.hypot(at[:, 0] - target[0], at[:, 1] - target[1]).min() < 0.3
+
+
 def _out_of_the_corner(claim_, cruise=3.9, seconds=(6.0, 30.0)):
     """The alerting study's turn-in with MISSION_CURRENT streamed: a drone that cruised at
     3.9 m/s comes out of its mission's last corner at 2.2 m/s, still turning (its course

@@ -303,6 +303,8 @@ def _turn_onto(k: _Kinematic, here, target) -> tuple[float, float, float, float,
     course = beta - side * math.acos(r / d) + side * math.pi / 2
     turning = (course - k.course) % (2 * math.pi) if side > 0 else \
         (k.course - course) % (2 * math.pi)
+    if turning > 1.5 * math.pi:  # a hair the other way (rounding, a target dead ahead)
+        turning = 0.0
     return speed, turning / abs(omega), omega, math.sqrt(d * d - r * r), course
 
 
