@@ -540,36 +540,11 @@ def test_slowed_by_a_corner_a_drone_heading_for_its_next_waypoint_speeds_back_up
     assert abs(path(1.7)[1][1] - 1.6 * 6.0) < 0.1  # not slowed: on at its speed
 
 
-def test_on_a_dense_waypoint_circle_the_path_follows_the_waypoints_after_those_it_passes():
-    """A 10 m circle flown as 10° waypoints (1.7 m apart) at 2.7 m/s: the drone is about to
-    pass its target (1.6 m ahead) and the next one (3.4 m): the path goes on along the
-    first one it is not about to pass. It used to look one waypoint ahead only, drop the
-    claim when that one was close too, and fly straight off the circle (the study's
-    circle-concentric with the mission read: 22 false warnings where 10 without it)."""
-    from types import SimpleNamespace
-
-    import numpy as np
-
-    from daemon.model import motion_models, paths
-
-    bearings = np.radians(np.arange(-130.0, 50.0, 10.0))  # anticlockwise from (-6.4, -7.7)
-    points = [(10 * math.cos(b), 10 * math.sin(b), 6.0) for b in bearings]
-    here, (target, *then) = points[0], points[1:10]
-    course = bearings[0] + math.pi / 2
-    claim_ = intent.Claim(target, False, 0.0, 2.7, tuple(then), on_plan=True, auto=True)
-    d = SimpleNamespace(pos_m=here, vel_mps=(2.7 * math.cos(course), 2.7 * math.sin(course),
-                                             0.0), motion=None, claim=claim_)
-    p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
-    at = paths.knots(p, np.linspace(0.0, 4.0, 41))[0]
-    assert used == [True]
-    assert np.abs(np.hypot(at[:, 0], at[:, 1]) - 10.0).max() < 0.8  # on the circle
-
-
-def test_past_the_waypoints_it_knows_of_the_path_turns_on_as_the_mission_did():
-    """The claim carries the mission's next intent.MAX_NEXT waypoints: on a 10° circle of
-    12 m at 4.9 m/s that is 3.5 s of flight. Past them the path went straight on, off the
-    circle into the other drone's (circle-concentric, mission read: 38 false warnings
-    in 80); it turns on at the known legs' mean rate."""
+def _on_a_waypoint_circle(radius_m, speed_mps, known, seconds):
+    """A drone flying a circle of 10° waypoints anticlockwise, on one of them now (bearing
+    -130° from the centre), its claim the next one and known - 1 after it (the mission
+    read, in AUTO): how far (m) its predicted path strays from the circle over `seconds`,
+    and whether the claim shaped it."""
     from types import SimpleNamespace
 
     import numpy as np
@@ -577,17 +552,37 @@ def test_past_the_waypoints_it_knows_of_the_path_turns_on_as_the_mission_did():
     from daemon.model import motion_models, paths
 
     bearings = np.radians(np.arange(-130.0, 50.0, 10.0))
-    points = [(12 * math.cos(b), 12 * math.sin(b), 6.0) for b in bearings]
-    here, (target, *then) = points[0], points[1:1 + 1 + intent.MAX_NEXT]
+    points = [(radius_m * math.cos(b), radius_m * math.sin(b), 6.0) for b in bearings]
+    here, (target, *then) = points[0], points[1:1 + known]
     course = bearings[0] + math.pi / 2
-    claim_ = intent.Claim(target, False, 0.0, 4.9, tuple(then), on_plan=True, auto=True)
-    d = SimpleNamespace(pos_m=here, vel_mps=(4.9 * math.cos(course), 4.9 * math.sin(course),
-                                             0.0), motion=None, claim=claim_)
+    claim_ = intent.Claim(target, False, 0.0, speed_mps, tuple(then), on_plan=True,
+                          auto=True)
+    d = SimpleNamespace(pos_m=here, vel_mps=(speed_mps * math.cos(course),
+                                             speed_mps * math.sin(course), 0.0),
+                        motion=None, claim=claim_)
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
-    at = paths.knots(p, np.linspace(0.0, 10.0, 101))[0]
-    assert used == [True]
+    at = paths.knots(p, np.linspace(0.0, seconds, int(seconds * 10) + 1))[0]
+    return float(np.abs(np.hypot(at[:, 0], at[:, 1]) - radius_m).max()), used[0]
+
+
+def test_on_a_dense_waypoint_circle_the_path_follows_the_waypoints_after_those_it_passes():
+    """A 10 m circle flown as 10° waypoints (1.7 m apart) at 2.7 m/s: the drone is about to
+    pass its target (1.6 m ahead) and the next one (3.4 m): the path goes on along the
+    first one it is not about to pass. It used to look one waypoint ahead only, drop the
+    claim when that one was close too, and fly straight off the circle (the study's
+    circle-concentric with the mission read: 22 false warnings where 10 without it)."""
+    off_m, used = _on_a_waypoint_circle(10.0, 2.7, 9, 4.0)
+    assert used and off_m < 0.8  # on the circle
+
+
+def test_past_the_waypoints_it_knows_of_the_path_turns_on_as_the_mission_did():
+    """The claim carries the mission's next intent.MAX_NEXT waypoints: on a 10° circle of
+    12 m at 4.9 m/s that is 3.5 s of flight. Past them the path went straight on, off the
+    circle into the other drone's (circle-concentric, mission read: 38 false warnings
+    in 80); it turns on at the known legs' mean rate."""
+    off_m, used = _on_a_waypoint_circle(12.0, 4.9, 1 + intent.MAX_NEXT, 10.0)
     # On the circle for 10 s (straight on past the known waypoints: 6 m off it by then).
-    assert np.abs(np.hypot(at[:, 0], at[:, 1]) - 12.0).max() < 1.5
+    assert used and off_m < 1.5
 
 
 def test_a_drone_entering_a_leg_far_off_its_heading_is_predicted_to_reach_its_end():
