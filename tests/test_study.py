@@ -1,0 +1,42 @@
+"""The alerting study's manoeuvring classes (bench/alerting_study.py --motion), a few
+encounters each, as a regression guard on what the study measured: with the mission read,
+the default model warns falsely far less than constant velocity on mission-flown circles
+and surveys, and misses nothing (docs/studies/manoeuvring.md)."""
+
+import logging
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
+
+import alerting_study  # noqa: E402
+
+ENCOUNTERS = 40
+SEED = 2026  # the study's own: the same encounters as its table
+
+
+def _class(kind: str, model: str) -> dict:
+    logging.disable(logging.WARNING)  # the tracker's rejections are counted, not printed
+    try:
+        return alerting_study.summarise(alerting_study.motion_one((kind, model, ENCOUNTERS,
+                                                                   SEED)))
+    finally:
+        logging.disable(logging.NOTSET)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["circle-concentric", "polygon-concentric", "survey-lanes"])
+def test_with_the_mission_read_the_default_warns_falsely_a_third_as_often_as_the_paper(kind):
+    """Found by the study once its drones streamed MISSION_CURRENT and had their missions
+    read (2026-12-18): on circles of 10° waypoints the path left the circle, and a turn onto
+    a survey's last leg ended beside it. Over 80 encounters each (circle-concentric,
+    polygon-concentric, survey-lanes): 3, 4 and 7 false warnings against constant
+    velocity's 35, 29 and 46. Here 40 each, at most a third of constant velocity's: the model
+    before the fixes fails it on circle-concentric (9 against 19), the one before the last
+    fix (a turn ending on the line to its target) on survey-lanes (10 against 24)."""
+    default = _class(kind, "manoeuvre+intent:mission")
+    paper = _class(kind, "constant-velocity")
+    assert default["missed"] == 0
+    assert default["false"] * 3 <= paper["false"], (default["false"], paper["false"])
