@@ -125,9 +125,7 @@ def fly(f: Flight, t: np.ndarray):
         elif now >= f.start_s and leg < len(f.legs):
             g = f.legs[leg]
             target[k], stop[k], flown[k] = g.target, g.stop, leg
-            arrived = step(st, list(g.target), g.speed, dt, g.stop)
-            if not g.stop and math.dist(st.pos_m[:2], g.target[:2]) < cuts[leg]:
-                arrived = True  # the corner: it turns onto the next leg (ArduCopter's)
+            arrived = step(st, list(g.target), g.speed, dt, g.stop, cuts[leg])
             if arrived and hold_until is None:
                 hold_until = now + g.hold_s
             if hold_until is not None and now >= hold_until:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 ARRIVED_M = 0.5
 PASS_RADIUS_M = 2.0  # a waypoint flown through counts as reached this close (as WPNAV_RADIUS)
+REVERSAL_DEG = 150.0  # a corner sharper than this: the copter flies to the waypoint first
 
 
 @dataclass
@@ -35,17 +36,18 @@ def corner_cut_m(before_m, corner_m, after_m, speed_mps: float, accel_mps2: floa
         return PASS_RADIUS_M
     cos = (legs[0][0] * legs[1][0] + legs[0][1] * legs[1][1]) / (lengths[0] * lengths[1])
     theta = math.acos(max(-1.0, min(1.0, cos)))
-    if theta >= math.radians(150.0):  # nearly turning back: it stops there first
+    if theta >= math.radians(REVERSAL_DEG):  # nearly turning back
         return PASS_RADIUS_M
     cut = speed_mps * speed_mps / accel_mps2 * math.tan(theta / 2.0)
     return max(PASS_RADIUS_M, min(cut, lengths[0] / 2.0, lengths[1] / 2.0))
 
 
 def step(state: Kinematic, target_m, speed_mps: float, dt_s: float,
-         stop_at_target: bool = True) -> bool:
+         stop_at_target: bool = True, turn_within_m: float = 0.0) -> bool:
     """Advance state by dt_s towards target_m (ENU). Stopping: slow down to
     arrive, True once there and slow. Flying through: full speed, True within
-    PASS_RADIUS_M."""
+    PASS_RADIUS_M, or within turn_within_m horizontally (where the turn onto the next
+    leg starts: corner_cut_m)."""
     delta = [t - p for t, p in zip(target_m, state.pos_m)]
     dist = math.sqrt(sum(d * d for d in delta))
     speed = min(speed_mps, state.max_speed_mps)
@@ -63,5 +65,6 @@ def step(state: Kinematic, target_m, speed_mps: float, dt_s: float,
     state.vel_mps = new_vel
     remaining = math.dist(target_m, state.pos_m)
     if not stop_at_target:
-        return remaining < PASS_RADIUS_M
+        return remaining < PASS_RADIUS_M or \
+            math.dist(target_m[:2], state.pos_m[:2]) < turn_within_m
     return remaining < ARRIVED_M and math.sqrt(sum(v * v for v in new_vel)) < 1.0

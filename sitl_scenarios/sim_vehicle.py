@@ -127,6 +127,7 @@ class SimVehicle:
     async def _fly(self, stop: asyncio.Event):
         index, speed, hold_until = 0, 5.0, None
         leg_from = list(self.state.pos_m)  # where the leg flown now began
+        cut = (None, 0.0)  # ((index, speed) it is for, corner_cut_m): once per leg
         next_send = time.monotonic()
         last = time.monotonic()
         while not stop.is_set():
@@ -139,11 +140,9 @@ class SimVehicle:
                     index = await self._complete(index)
                     continue
                 target = self._target(item)
-                stops = self._stops_at(index)
-                arrived = step(self.state, target, speed, dt, stops)
-                if not stops and math.dist(self.state.pos_m[:2], target[:2]) < \
-                        self._corner_cut_m(index, leg_from, target, speed):
-                    arrived = True  # the corner: it turns onto the next leg (ArduCopter's)
+                if cut[0] != (index, speed):
+                    cut = ((index, speed), self._corner_cut_m(index, leg_from, target, speed))
+                arrived = step(self.state, target, speed, dt, self._stops_at(index), cut[1])
                 if arrived and hold_until is None:
                     hold_until = now + (item.param1 if item.command == MAV_CMD_NAV_WAYPOINT
                                         else 0.0)
