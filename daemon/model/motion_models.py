@@ -349,14 +349,12 @@ def _along_the_mission(k: _Kinematic, here, claim, brake_mps2: float, motion=Non
         cut_in = cut_out
     profile.append((FOREVER, 0.0 if stops else _mean_turn_rps(profile[1:])))
     k.turn = profile
+    k.along = [(FOREVER, 0.0)]
     if stops:
         total = sum(d * speed for d, _ in profile[:-1])  # the path's length to the stop
-        k.along = [(FOREVER, 0.0)]
         if len(legs) == 1:
             _back_to_cruise(k, motion, claim.max_speed_mps)
         k.along = _stop_profile(k.speed, k.along, total, brake_mps2)
-    else:
-        k.along = [(FOREVER, 0.0)]
     if rise is not None:
         there_s = sum(d for d, _ in k.along[:-1])  # when it stops below (above) the next
         vertical = _climb_profile(k.climb, there_s, rise,
