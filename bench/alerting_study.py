@@ -129,12 +129,9 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
                  "origin_alt_m": SITE[2]},
     })
     loop = ScanLoop(["a", "b"], config)
-    truth_hz = 1.0 / (enc.truth_t[1] - enc.truth_t[0])
-    step = int(round(truth_hz / RATE_HZ))
     plots = []
     for d, name in enumerate(("a", "b")):
-        phase = rng.integers(0, step)
-        idx = np.arange(phase, enc.truth_t.size, step)
+        idx = sampled(enc.truth_t, RATE_HZ, rng)
         noise = rng.normal(0.0, setting["noise"], (idx.size, 3))
         p = enc.truth_pos[d, idx] + noise
         lat, lon, alt = pymap3d.enu2geodetic(p[:, 0], p[:, 1], p[:, 2], *SITE)
@@ -150,9 +147,9 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
         plots += intent_messages(enc, rng)
         plots += mission_messages(enc, rng, setting.get("mission", False))
     plots.sort(key=lambda item: item[0])
-    first: dict = {"warning": None, "caution": None, "rewarned_s": [], "warnings_s": []}
+    first: dict = {"warning": None, "caution": None, "warnings_s": []}
+    warned = first["warnings_s"]  # each warning's (raised, lowered or None)
     scan_t, i = setting["t0"], 0
-    lowered = None  # when a warning that was up was lowered (to a caution or cleared)
     while scan_t < enc.truth_t[-1]:
         while i < len(plots) and plots[i][0] <= scan_t:
             arrival, name, item = plots[i]
@@ -160,7 +157,6 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
                       arrival)
             i += 1
         for e in loop.scan(scan_t).events:
-            warned = first["warnings_s"]  # each warning's (raised, lowered or None)
             if e.event == "alert" and e.level == "warning" and (not warned or warned[-1][1]
                                                                  is not None):
                 warned.append((scan_t, None))
@@ -169,15 +165,18 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
                 warned[-1] = (warned[-1][0], scan_t)
             if e.event == "alert" and first.get(e.level) is None:
                 first[e.level] = scan_t
-            elif e.event == "alert" and e.level == "warning" and lowered is not None:
-                first["rewarned_s"].append((lowered, scan_t))  # raised again after lowered
-            if first["warning"] is not None and (e.event == "clear" or (
-                    e.event == "alert" and e.level != "warning")):
-                lowered = scan_t if lowered is None else lowered
-            elif e.event == "alert" and e.level == "warning":
-                lowered = None
         scan_t += setting["t0"]
+    # Each warning raised again after one was lowered: (lowered, raised again).
+    first["rewarned_s"] = [(lowered, raised) for (_, lowered), (raised, _) in
+                           zip(warned, warned[1:])]
     return first
+
+
+def sampled(truth_t: np.ndarray, hz: float, rng) -> np.ndarray:
+    """The indices into truth_t (s, evenly spaced) of a message sent at hz, from a random
+    phase."""
+    step = int(round(1.0 / (truth_t[1] - truth_t[0]) / hz))
+    return np.arange(rng.integers(0, step), truth_t.size, step)
 
 
 INTENT_HZ = 4.0  # ArduCopter's NAV_CONTROLLER_OUTPUT / POSITION_TARGET_GLOBAL_INT rate
@@ -189,11 +188,9 @@ def intent_messages(enc, rng) -> list:
     (GUIDED while flying to a stop, AUTO for a waypoint flown through) and
     POSITION_TARGET_GLOBAL_INT at INTENT_HZ, each delayed like the plots."""
     out = []
-    step = int(round(1.0 / (enc.truth_t[1] - enc.truth_t[0]) / INTENT_HZ))
     per_heartbeat = int(round(INTENT_HZ))
     for d, name in enumerate(("a", "b")):
-        idx = np.arange(rng.integers(0, step), enc.truth_t.size, step)
-        for n, k in enumerate(idx.tolist()):
+        for n, k in enumerate(sampled(enc.truth_t, INTENT_HZ, rng).tolist()):
             t = float(enc.truth_t[k]) + float(rng.uniform(0.03, 0.08))
             target = enc.target[d, k]
             streamed = enc.target_vel is not None and not np.isnan(enc.target_vel[d, k]).any()
@@ -225,7 +222,6 @@ def mission_messages(enc, rng, read: bool) -> list:
     mission as the daemon's read gives it (a PlanReport at the start: home, then one
     NAV_WAYPOINT per leg, MSL; WPNAV_* as the legs fly)."""
     out = []
-    step = int(round(1.0 / (enc.truth_t[1] - enc.truth_t[0]) / MISSION_CURRENT_HZ))
     for d, name in enumerate(("a", "b")):
         legs = enc.legs[d]
         if not in_auto(legs):
@@ -239,7 +235,7 @@ def mission_messages(enc, rng, read: bool) -> list:
         delay = float(rng.uniform(0.03, 0.08))  # drawn either way: the same noise after it
         if read:
             out.append((delay, name, PlanReport(tuple(items), params, None)))
-        for k in np.arange(rng.integers(0, step), enc.truth_t.size, step).tolist():
+        for k in sampled(enc.truth_t, MISSION_CURRENT_HZ, rng).tolist():
             if enc.leg[d, k] >= 0:
                 t = float(enc.truth_t[k]) + float(rng.uniform(0.03, 0.08))
                 out.append((t, name, mavlink.MAVLink_mission_current_message(
