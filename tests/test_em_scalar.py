@@ -90,3 +90,27 @@ def test_predict_pairs_few_prunes_and_predicts_as_the_vectorised_path(drones, sh
         expected = list(zip(*columns))
         assert np.array_equal(np.array(few, dtype=float).reshape(-1, 6),
                               np.array(expected, dtype=float).reshape(-1, 6), equal_nan=True)
+
+
+@given(st.lists(DRONE, min_size=2, max_size=5), st.sampled_from(["ellipsoid", "cylinder"]))
+def test_entries_alone_are_the_predictions_entries_on_both_paths(drones, shape):
+    pos = [d[0] for d in drones]
+    vel = [d[1] for d in drones]
+    volume = em.Ellipsoid(5.0, 2.0) if shape == "ellipsoid" else em.Cylinder(5.0, 2.0)
+    pairs = [(i, j) for i in range(len(pos)) for j in range(i + 1, len(pos))]
+    windows = (20.0, 4.0, 10.0)
+    _, graded = em.predict_pairs_few(pos, vel, volume, windows, pairs)
+    few = em.entries_few(pos, vel, volume, windows, pairs)
+    assert np.array_equal(np.array(few, dtype=float),
+                          np.array(graded, dtype=float)[..., :3], equal_nan=True)
+    idx = np.array(pairs)
+    s = np.array(pos)[idx[:, 1]] - np.array(pos)[idx[:, 0]]
+    v = np.array(vel)[idx[:, 1]] - np.array(vel)[idx[:, 0]]
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(em, "SCALAR_PAIRS_UP_TO", -1)
+        full = em.predict_graded(s, v, volume, windows)
+        alone = em.entries_graded(s, v, volume, windows)
+    for p, (conflict, t_in, t_out) in zip(full, alone):
+        assert np.array_equal(p.conflict, conflict)
+        assert np.array_equal(p.t_in_s, t_in, equal_nan=True)
+        assert np.array_equal(p.t_out_s, t_out, equal_nan=True)

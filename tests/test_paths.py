@@ -281,3 +281,24 @@ def test_the_outlook_says_where_constant_velocity_still_foresees_the_warning():
     still = [(0.0, 0.0, 6.0), (-40.0, 0.0, 6.0)], [(0.0, 0.0, 0.0)] * 2
     (apart,) = pipeline.predict_pairs(*still, None, volume, looks, active=[(0, 1)]).pairs
     assert not apart.straight_warning
+
+
+@given(st.lists(st.tuples(speed, angle, horizontal), min_size=1, max_size=4))
+def test_phase_starts_in_one_call_are_the_phases_flown_one_by_one(drones):
+    """phase_starts solves every phase at once; each phase's numbers must be those of
+    flying the phases in order, one _arc at a time (a phase no drone turns in: a line)."""
+    drones = [(v, c, h) for v, c, h in drones if _usable(v, h) is not None]
+    if not drones:
+        return
+    p = paths.from_phases([(0.0, 0.0, 0.0)] * len(drones), [d[0] for d in drones],
+                          [d[1] for d in drones], [0.0] * len(drones),
+                          [_usable(v, h) for v, _, h in drones], [[]] * len(drones))
+    start_t, start_v, start_c, start_z = paths.phase_starts(p)
+    t, v, c = np.zeros(len(drones)), p.speed_mps.copy(), p.course_rad.copy()
+    z = np.zeros(len(drones), dtype=complex)
+    for k in range(p.phase_s.shape[1]):
+        for got, want in ((start_t, t), (start_v, v), (start_c, c), (start_z, z)):
+            assert np.array_equal(got[:, k], want)
+        d, a, w = p.phase_s[:, k], p.accel_mps2[:, k], p.turn_rps[:, k]
+        z = z + paths._arc(v, a, c, w, d)
+        t, v, c = t + d, v + a * d, c + w * d

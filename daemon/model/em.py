@@ -30,6 +30,7 @@ __all__ = [
     "Margins",
     "Prediction",
     "candidate_pairs",
+    "entries_graded",
     "predict",
     "grown",
     "predict_graded",
@@ -391,38 +392,55 @@ def predict_graded(rel_pos_m, rel_vel_mps, volume, lookaheads_s,
     v = _as_components(rel_vel_mps, "rel_vel_mps")
     if s.shape != v.shape:
         raise ValueError(f"rel_pos_m {s.T.shape} and rel_vel_mps {v.T.shape} differ in shape")
-    grows = margins is not None and margins.grows()
-    if margins is not None and not grows:
-        volume = volume.inflated(margins.horizontal_m, margins.vertical_m)
-    if not grows and s.shape[1] <= SCALAR_PAIRS_UP_TO:
-        graded = _predict_few(s.T.tolist(), v.T.tolist(), volume, windows)
-    elif not grows:
-        lo, hi, hit = volume._interval(s, v)
-        graded = [(*_clip_to_window(lo, hi, hit, 0.0, p, volume.closed), *_cpa(s, v, p))
-                  for p in windows]
-    else:
-        graded = [(*_growing_conflict(s, v, volume, p, margins), *_cpa(s, v, p))
-                  for p in windows]
+    graded = _graded(s, v, volume, windows, margins, cpa=True)
     if np.ndim(rel_pos_m) == 1:  # one pair in, scalars (0-d arrays) out
         graded = [[f.reshape(()) for f in fields] for fields in graded]
     return tuple(Prediction(*fields) for fields in graded)
 
 
-def _predict_few(s, v, volume, windows):
-    """predict_graded's fields per window for a few pairs, pair by pair on floats
+def entries_graded(rel_pos_m, rel_vel_mps, volume, lookaheads_s,
+                   margins: Margins | None = None) -> list[tuple[np.ndarray, ...]]:
+    """`predict_graded`'s entry alone, for those who want no closest approach: per
+    look-ahead, (conflict, t_in_s, t_out_s) arrays of shape (N,), the same numbers."""
+    windows = [_check_lookahead(p) for p in lookaheads_s]
+    s = _as_components(rel_pos_m, "rel_pos_m")
+    v = _as_components(rel_vel_mps, "rel_vel_mps")
+    return _graded(s, v, volume, windows, margins, cpa=False)
+
+
+def _graded(s, v, volume, windows, margins: Margins | None, cpa: bool):
+    """Per window, (conflict, t_in, t_out) and with cpa the closest approach's
+    (t_cpa, horizontal, vertical): s, v (3, N)."""
+    grows = margins is not None and margins.grows()
+    if margins is not None and not grows:
+        volume = volume.inflated(margins.horizontal_m, margins.vertical_m)
+    if not grows and s.shape[1] <= SCALAR_PAIRS_UP_TO:
+        return _predict_few(s.T.tolist(), v.T.tolist(), volume, windows, cpa)
+    if not grows:
+        lo, hi, hit = volume._interval(s, v)
+        entries = [_clip_to_window(lo, hi, hit, 0.0, p, volume.closed) for p in windows]
+    else:
+        entries = [_growing_conflict(s, v, volume, p, margins) for p in windows]
+    if not cpa:
+        return entries
+    return [(*entry, *_cpa(s, v, p)) for entry, p in zip(entries, windows)]
+
+
+def _predict_few(s, v, volume, windows, cpa: bool = True):
+    """_graded's fields per window for a few pairs, pair by pair on floats
     (daemon.model.em_scalar)."""
-    rows = [[] for _ in windows]
+    rows: list[list[tuple]] = [[] for _ in windows]
     for k, (sk, vk) in enumerate(zip(s, v)):
         interval, a, c = volume._interval_scalar(k)
         lo, hi, hit = interval(sk, vk, a, c)
         for out, p in zip(rows, windows):
-            out.append((*em_scalar.clip_to_window(lo, hi, hit, p, volume.closed),
-                        *em_scalar.cpa(sk, vk, p)))
+            entry = em_scalar.clip_to_window(lo, hi, hit, p, volume.closed)
+            out.append((*entry, *em_scalar.cpa(sk, vk, p)) if cpa else entry)
     graded = []
     for out in rows:
-        conflict, t_in, t_out, t_cpa, cpa_h, cpa_v = zip(*out) if out else ((),) * 6
-        graded.append((np.array(conflict, dtype=bool), *(np.array(f, dtype=float) for f in (
-            t_in, t_out, t_cpa, cpa_h, cpa_v))))
+        fields = list(zip(*out)) if out else [()] * (6 if cpa else 3)
+        graded.append((np.array(fields[0], dtype=bool),
+                       *(np.array(f, dtype=float) for f in fields[1:])))
     return graded
 
 
@@ -626,6 +644,21 @@ def predict_pairs_few(pos_m, vel_mps, volume, lookaheads_s, pairs=None):
             out.append((*em_scalar.clip_to_window(lo, hi, hit, p, volume.closed),
                         *em_scalar.cpa(s, v, p)))
     return pairs, graded
+
+
+def entries_few(pos_m, vel_mps, volume, lookaheads_s, pairs):
+    """`predict_pairs_few`'s entries alone: per look-ahead, per pair (i, j) in pairs,
+    (conflict, t_in_s, t_out_s), without the closest approach."""
+    windows = [_check_lookahead(p) for p in lookaheads_s]
+    graded = [[] for _ in windows]
+    interval, size_h, size_v = volume._interval_scalar(0)
+    for i, j in pairs:
+        s = [b - a for a, b in zip(pos_m[i], pos_m[j])]
+        v = [b - a for a, b in zip(vel_mps[i], vel_mps[j])]
+        lo, hi, hit = interval(s, v, size_h, size_v)
+        for out, p in zip(graded, windows):
+            out.append(em_scalar.clip_to_window(lo, hi, hit, p, volume.closed))
+    return graded
 
 
 def predict_pairs(pos_m, vel_mps, volume, lookahead_s, margins: Margins | None = None):

@@ -112,18 +112,26 @@ def phase_starts(p: Paths):
     """Per drone and horizontal phase: start time, speed, course, complex offset (pass
     to knots and piece_bends when both are wanted of one Paths: computed once)."""
     n, phases = p.phase_s.shape
-    start_t = np.zeros((n, phases))
-    start_v = np.zeros((n, phases))
-    start_c = np.zeros((n, phases))
-    start_z = np.zeros((n, phases), dtype=complex)
-    t, v, c = np.zeros(n), p.speed_mps.astype(float), p.course_rad.astype(float)
-    z = np.zeros(n, dtype=complex)
-    for k in range(phases):
-        start_t[:, k], start_v[:, k], start_c[:, k], start_z[:, k] = t, v, c, z
-        d, a, w = p.phase_s[:, k], p.accel_mps2[:, k], p.turn_rps[:, k]
-        z = z + _arc(v, a, c, w, d)
-        t, v, c = t + d, v + a * d, c + w * d
+    d, a, w = p.phase_s, p.accel_mps2, p.turn_rps
+
+    def running(first, steps):  # first, first + steps[0], ... added in phase order
+        return np.add.accumulate(np.column_stack([first, steps[:, :-1]]), axis=1)
+
+    start_t = running(np.zeros(n), d)
+    start_v = running(p.speed_mps.astype(float), a * d)
+    start_c = running(p.course_rad.astype(float), w * d)
+    start_z = running(np.zeros(n, dtype=complex), _arc_per_phase(start_v, a, start_c, w, d))
     return start_t, start_v, start_c, start_z
+
+
+def _arc_per_phase(speed, accel, course, turn, tau):
+    """_arc over each phase (N, P) in one call, each phase's column as _arc alone
+    would give it: a phase in which no drone turns is a straight line for all."""
+    straight = ~turn.any(axis=0)  # (P,)
+    if straight.all() or not straight.any():
+        return _arc(speed, accel, course, turn, tau)
+    line = np.exp(1j * course) * (speed * tau + accel * tau * tau / 2)
+    return np.where(straight[None, :], line, _arc(speed, accel, course, turn, tau))
 
 
 def knots(p: Paths, times_s, starts=None) -> np.ndarray:

@@ -127,13 +127,13 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks
                            margins)
     if not pairs:
         return ScanOutlook([], times, at)
-    cv_caution, cv_reaction, cv_warning = straight_predictions(
+    cv_caution, cv_reaction, cv_warning = straight_entries(
         pos_m, vel_mps, volume, (looks.caution_s, looks.reaction_s, looks.warning_s), pairs,
         margins)
     curve_caution, curve_warning = curve_predictions(drone_paths, times, starts, at, pairs,
                                                      volume, looks, margins)
     return ScanOutlook(
-        [PairOutlook(p, _either(cc, c), _either(cw, r), _inside(c), w.conflict)  # inside: exact
+        [PairOutlook(p, _either(cc, c), _either(cw, r), _inside(c), w[0])  # inside: exact
          for p, cc, c, cw, r, w in zip(pairs, curve_caution, cv_caution, curve_warning,
                                        cv_reaction, cv_warning)], times, at)
 
@@ -193,6 +193,21 @@ def straight_predictions(pos_m, vel_mps, volume, windows, pairs,
     return [rows_of(g) for g in graded]
 
 
+def straight_entries(pos_m, vel_mps, volume, windows, pairs,
+                     margins: em.Margins | None = None) -> list[list[tuple[bool, float, float]]]:
+    """Constant velocity's entry of each pair, per look-ahead in windows: (conflict,
+    t_in_s, t_out_s), as straight_predictions gives them, without the closest approach
+    (where the curve's is the one reported)."""
+    if margins is None and len(pairs) <= em.SCALAR_PAIRS_UP_TO:
+        return em.entries_few(pos_m, vel_mps, volume, windows, pairs)
+    pos, vel = np.asarray(pos_m, dtype=float), np.asarray(vel_mps, dtype=float)
+    idx = np.array(pairs, dtype=np.intp)
+    graded = em.entries_graded(pos[idx[:, 1]] - pos[idx[:, 0]], vel[idx[:, 1]] - vel[idx[:, 0]],
+                               volume, windows, None if margins is None else
+                               margins.for_pairs(idx))
+    return [list(zip(c.tolist(), t_in.tolist(), t_out.tolist())) for c, t_in, t_out in graded]
+
+
 def curve_predictions(drone_paths: paths.Paths, times, starts, at, pairs, volume,
                       looks: Looks, margins: em.Margins | None = None
                       ) -> tuple[list[PairPrediction], list[PairPrediction]]:
@@ -212,24 +227,25 @@ def curve_predictions(drone_paths: paths.Paths, times, starts, at, pairs, volume
 
 def rows_of(p: em.Prediction) -> list[PairPrediction]:
     """A vectorised Prediction as one PairPrediction per pair, in plain floats."""
-    return [PairPrediction(bool(c), *rest) for c, *rest in zip(
-        p.conflict.tolist(), p.t_in_s.tolist(), p.t_out_s.tolist(), p.t_cpa_s.tolist(),
-        p.cpa_horizontal_m.tolist(), p.cpa_vertical_m.tolist())]
+    return list(map(PairPrediction, p.conflict.astype(bool).tolist(), p.t_in_s.tolist(),
+                    p.t_out_s.tolist(), p.t_cpa_s.tolist(), p.cpa_horizontal_m.tolist(),
+                    p.cpa_vertical_m.tolist()))
 
 
-def _either(curve: PairPrediction, cv: PairPrediction) -> PairPrediction:
-    """The curve's prediction, or constant velocity's where only it foresees a conflict
-    (its earlier entry where both do): the entry from constant velocity, the closest
-    approach from the curve."""
-    if cv.conflict and (not curve.conflict or cv.t_in_s < curve.t_in_s):
-        return PairPrediction(cv.conflict, cv.t_in_s, cv.t_out_s, *curve[3:])
+def _either(curve: PairPrediction, cv: tuple[bool, float, float]) -> PairPrediction:
+    """The curve's prediction, or constant velocity's entry (conflict, t_in_s, t_out_s)
+    where only it foresees a conflict (its earlier entry where both do): the entry from
+    constant velocity, the closest approach from the curve."""
+    if cv[0] and (not curve.conflict or cv[1] < curve.t_in_s):
+        return PairPrediction(True, cv[1], cv[2], *curve[3:])
     return curve
 
 
-def _inside(straight: PairPrediction) -> bool:
+def _inside(straight) -> bool:
     """Inside the volume now: constant velocity's conflict starts at 0, at any look-ahead
-    (exact: no polyline growth at t = 0)."""
-    return straight.conflict and straight.t_in_s == 0.0
+    (exact: no polyline growth at t = 0). straight: its PairPrediction or entry
+    (conflict, t_in_s, t_out_s)."""
+    return bool(straight[0]) and straight[1] == 0.0
 
 
 # --- drones against zones -----------------------------------------------------------------
