@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from daemon.model.kinematics import turn_and_along
 from daemon.tracking.motion import (
@@ -176,3 +178,25 @@ def test_a_turn_beginning_keeps_its_rate_and_a_polygons_corner_takes_the_mean():
     omega, m = peak
     assert omega > 1.3 * m.turn_memory_rps
     assert _milder_turn(omega, m.turn_memory_rps, m.turn_before_rps) == m.turn_memory_rps
+
+
+@given(st.lists(st.floats(0.05, 0.6), min_size=2, max_size=120),
+       st.floats(-0.8, 0.8), st.sampled_from([0.5, 2.0, 3.0]))
+def test_the_turn_rate_before_a_while_ago_is_the_rate_up_to_the_last_sample_that_old(
+        gaps, turn_rps, before_s):
+    from daemon.tracking.motion import TURN_MEMORY_S, _CourseMemory
+
+    memory = _CourseMemory(TURN_MEMORY_S)
+    t, course = 100.0, 0.3
+    for gap in gaps:
+        t += gap
+        course += turn_rps * gap
+        memory.add(t, (3.0 * math.cos(course), 3.0 * math.sin(course), 0.0))
+    samples = list(memory._turned)
+    t0, a0 = samples[0]
+    limit = samples[-1][0] - before_s
+    older = [s for s in samples if s[0] <= limit]
+    t1, a1 = older[-1] if older else (t0, a0)
+    expected = (None if t1 - t0 < 0.75 * (TURN_MEMORY_S - before_s)
+                else (a1 - a0) / (t1 - t0))
+    assert memory.turn_rps(before_s=before_s) == expected

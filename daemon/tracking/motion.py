@@ -21,6 +21,7 @@ the simulator's truth (SIM_STATE) in the SITL recordings.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections import deque
 
@@ -267,12 +268,16 @@ class _CourseMemory:
             return None
         t0, a0 = self._turned[0]
         t1, a1 = self._turned[-1]
-        if before_s > 0:
-            t1, a1 = next(((t, a) for t, a in reversed(self._turned) if t <= t1 - before_s),
-                          (t0, a0))
+        if before_s > 0:  # the last sample at least before_s old (times increase)
+            k = bisect.bisect_right(self._turned, t1 - before_s, key=_time_of)
+            t1, a1 = self._turned[k - 1] if k else (t0, a0)
         if t1 - t0 < 0.75 * (self.memory_s - before_s):
             return None
         return (a1 - a0) / (t1 - t0)
+
+
+def _time_of(sample: tuple[float, float]) -> float:
+    return sample[0]
 
 
 def _share(long: float, recent: float) -> float:
