@@ -784,3 +784,40 @@ def test_a_drone_following_a_streamed_circle_is_predicted_along_it():
     away = SimpleNamespace(pos_m=(here[0] + 5.5, here[1], 6.0), vel_mps=c.stream_vel_mps,
                            motion=None, claim=c)
     assert motion_models.drone_paths([away], "manoeuvre+intent", 3.0)[1] == [False]
+
+
+def test_a_drone_speeding_up_after_its_setpoint_that_just_set_off_is_predicted_along_it():
+    """An orbit script starting: the setpoint sets off at 4 m/s and the drone, 3 m behind
+    it on its course, is still at 2 m/s (study, setpoint-opposite: the claim used to be
+    dropped for the 2 m/s gap, and the kinematic path's turn the wrong way made the warning
+    up at entry 2 scans later than constant velocity's). Predicted along the setpoint's
+    circle, speeding up to its speed; a drone as far from the setpoint's velocity but
+    flying 40 degrees off its course is not following it."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+
+    tr = tracker()
+    rate = circle_stream(tr)
+    c = claim(tr)
+    a = rate * 2.75 - 3.0 / 15.0  # 3 m behind the last setpoint, on the circle
+    here = (15.0 * math.cos(a), 15.0 * math.sin(a), 6.0)
+    slow = tuple(0.5 * v for v in c.stream_vel_mps)  # 2 m/s on the setpoint's course
+    d = SimpleNamespace(pos_m=here, vel_mps=slow, motion=None, claim=c)
+    p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+    assert used[0] and p.turn_rps[0, -1] == pytest.approx(rate, rel=0.02)
+    # 5 s on: 2.4 m speeding up to 4 m/s at 2.5 m/s², then 16.8 m, along the circle; the
+    # path turns at the setpoint's rate from the slower speed, so it runs a little inside.
+    at = paths.knots(p, np.array([5.0]))[0][0]
+    b = a + 19.2 / 15.0
+    on_circle = (15.0 * math.cos(b), 15.0 * math.sin(b))
+    straight = (here[0] + 5.0 * slow[0], here[1] + 5.0 * slow[1])
+    assert math.dist(at[:2], on_circle) < 5.0 < 9.0 < math.dist(straight, on_circle)
+    off = math.radians(40.0)
+    ve, vn = slow[0], slow[1]
+    turned = (ve * math.cos(off) - vn * math.sin(off), ve * math.sin(off) + vn * math.cos(off),
+              0.0)
+    away = SimpleNamespace(pos_m=here, vel_mps=turned, motion=None, claim=c)
+    assert motion_models.drone_paths([away], "manoeuvre+intent", 3.0)[1] == [False]

@@ -62,7 +62,8 @@ FLY_TO_HEADING_DEG = 120.0
 FLY_TO_MIN_S = 1.5  # a waypoint closer than this flight time (or FLY_TO_MIN_M) says little
 FLY_TO_MIN_M = 3.0
 STREAM_FOLLOW_M = 5.0  # a drone farther than this from its streamed setpoint: not following
-STREAM_SPEED_GAP_MPS = 1.5  # ... or this far from its velocity
+STREAM_SPEED_GAP_MPS = 1.5  # ... or this far from its velocity, unless on its course:
+STREAM_COURSE_DEG = 15.0  # flying within this of the stream's course (speeding up, slowing)
 FOREVER = math.inf
 
 
@@ -226,15 +227,24 @@ def _along_the_stream(state, k: _Kinematic, claim) -> bool:
     kinematic path, that scan."""
     (ve, vn, _), (sx, sy, _) = claim.stream_vel_mps, claim.target_m
     gap = math.hypot(ve - state.vel_mps[0], vn - state.vel_mps[1])
-    if math.hypot(sx - state.pos_m[0], sy - state.pos_m[1]) > STREAM_FOLLOW_M \
-            or gap > STREAM_SPEED_GAP_MPS:
-        return False
     speed = math.hypot(ve, vn)
+    if math.hypot(sx - state.pos_m[0], sy - state.pos_m[1]) > STREAM_FOLLOW_M:
+        return False
+    if gap > STREAM_SPEED_GAP_MPS and not _on_its_course(k, math.atan2(vn, ve)):
+        return False
     change = speed - k.speed
     k.along = ([(abs(change) / TURN_ACCEL_MPS2, math.copysign(TURN_ACCEL_MPS2, change)),
                 (FOREVER, 0.0)] if abs(change) > CRUISE_GAP_MPS else [(FOREVER, 0.0)])
     k.turn = [(FOREVER, claim.stream_turn_rps)]
     return True
+
+
+def _on_its_course(k: _Kinematic, stream_course: float) -> bool:
+    """Flying the stream's course (within STREAM_COURSE_DEG), at whatever speed: a drone
+    whose setpoint has just set off (an orbit script starting) speeds up after it, then
+    flies faster than it for a while to close the distance; it follows it all the same."""
+    return k.speed >= SLOW_MPS and \
+        abs(_angle(stream_course, k.course)) <= math.radians(STREAM_COURSE_DEG)
 
 
 def _back_to_cruise(k: _Kinematic, motion, planned_mps: float | None):
