@@ -278,9 +278,9 @@ class DroneConfig:
     fence_poll_s: float = _num(30.0, 5, 3600, "s",
         doc="read the fence again this often (autopilots do not announce a change)")
     mission: bool = _bool(False,
-        doc=("read this autopilot's mission and WPNAV_* parameters over MAVLink (mission "
-             "protocol; read-only): in AUTO the prediction follows its next waypoints at its "
-             "speed, and a waypoint it holds at is a stop"))
+        doc=("read this autopilot's mission and WPNAV_* parameters (PX4: MPC_*) over "
+             "MAVLink (mission protocol; read-only): in AUTO the prediction follows its next "
+             "waypoints at its speed, and a waypoint it holds at is a stop"))
     mission_poll_s: float = _num(10.0, 2, 3600, "s",
         doc=("read the mission again this often, and soon (not within 2 s of the last "
              "read) when MISSION_CURRENT points at an item the last read did not have"))

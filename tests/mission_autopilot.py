@@ -56,11 +56,12 @@ class Autopilot:
         return []
 
 
-def run(autopilot: Autopilot, step_s=0.1, limit_s=60.0):
+def run(autopilot: Autopilot, step_s=0.1, limit_s=60.0, make=None):
     """The read of the autopilot's mission type driven to its end against it (each reply as
     the next message, time in steps); returns (the read, seconds taken, messages the
-    reader sent)."""
-    make = fence.FenceRead if autopilot.mission_type == fence.FENCE else plan.PlanRead
+    reader sent). make: the read's class (default ArduPilot's, for the mission type)."""
+    if make is None:
+        make = fence.FenceRead if autopilot.mission_type == fence.FENCE else plan.PlanRead
     read = make(1, 1)
     now = 0.0
     pending = list(read.start(now))

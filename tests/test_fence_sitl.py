@@ -229,3 +229,56 @@ def test_the_daemon_reads_a_real_px4s_fence_read_only(tmp_path):
         if link is not None:
             link.stop()
         autopilot.stop()
+
+
+def plan_reports(inbox: queue.Queue, timeout_s: float) -> list:
+    """The PlanReports a link put in its inbox, in order, up to the first good one."""
+    out: list = []
+    for obs in observations(inbox, timeout_s):
+        if isinstance(obs, PlanReport):
+            out.append(obs)
+            if obs.reason is None:
+                break
+    return out
+
+
+@needs_px4
+def test_the_daemon_reads_a_real_px4s_mission_with_its_mpc_parameters(tmp_path):
+    """PX4 SITL: a ground station uploads a mission and sets MPC_XY_CRUISE; the daemon's
+    link on the API link reads the mission (no home item on PX4) and PX4's own speed
+    parameters (MPC_*, m/s), not ArduCopter's WPNAV_*; the intent's planned speed is
+    MPC_XY_CRUISE as set."""
+    from daemon.mav.plan import PX4_PARAMS
+    from daemon.tracking.intent import IntentState
+    from sitl_scenarios.px4 import Px4Autopilot
+    from tests.sitl_helpers import PX4
+
+    autopilot = Px4Autopilot(PX4, 1, HOME, tmp_path / "px4").start()
+    link = None
+    try:
+        gcs = mavutil.mavlink_connection(f"udpout:127.0.0.1:{autopilot.gcs_port}",
+                                         source_system=255, source_component=190)
+        gcs.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        assert gcs.wait_heartbeat(timeout=30) is not None
+        _param(gcs, "MPC_XY_CRUISE", 3.5)
+        upload(gcs, mission_items()[1:], mission_type=mavlink.MAV_MISSION_TYPE_MISSION)
+        inbox: queue.Queue = queue.Queue()
+        drone = DroneConfig(name="alpha", url=f"udpin:127.0.0.1:{autopilot.api_remote_port}",
+                            mission=True, mission_poll_s=5.0)
+        link = Link(drone, inbox, time.monotonic)
+        link.start()
+        reports = plan_reports(inbox, timeout_s=60.0)  # (a lost answer: read again at a poll)
+        assert reports and reports[-1].reason is None, [r.reason for r in reports]
+        mission = reports[-1]
+        assert [item[1] for item in mission.items] == [22, 16, 16, 16]
+        params = dict(mission.params)
+        assert set(params) == set(PX4_PARAMS), params
+        assert params["MPC_XY_CRUISE"] == pytest.approx(3.5)
+        state = IntentState()
+        state.on_plan(mission.items, mission.params)
+        state.on_mission_current(1, len(mission.items))
+        assert state.planned_speed_mps() == pytest.approx(3.5)
+    finally:
+        if link is not None:
+            link.stop()
+        autopilot.stop()

@@ -160,3 +160,10 @@ def test_replay_learns_the_mission_uploaded_before_the_link_locked(caplog):
     said = [r.getMessage() for r in caplog.records if "'s mission:" in r.getMessage()]
     assert said == ["drone1's mission: 19 items, stops at 18",
                     "drone2's mission: 19 items, stops at 18"]
+
+
+def test_a_px4s_mpc_parameters_go_with_its_mission_too():
+    _, seen = watch([(AUTOPILOT, param("MPC_XY_CRUISE", 4.0)),
+                     (AUTOPILOT, param("MPC_Z_V_AUTO_UP", 3.0)),
+                     (AUTOPILOT, param("MPC_XY_P", 0.95))] + upload(2))
+    assert dict(seen[0][1].params) == {"MPC_XY_CRUISE": 4.0, "MPC_Z_V_AUTO_UP": 3.0}

@@ -154,6 +154,27 @@ def test_the_planned_speed_is_the_last_speed_change_before_the_item_else_wpnav_s
     assert state.planned_speed_mps() is None
 
 
+PX4_PARAMS = {"MPC_XY_CRUISE": 4.0, "MPC_ACC_HOR": 3.0, "MPC_Z_V_AUTO_UP": 3.0,
+              "MPC_Z_V_AUTO_DN": 1.0, "NAV_ACC_RAD": 2.0}
+
+
+def test_a_px4s_mission_is_read_with_its_own_parameters_in_metres_per_second():
+    """PX4 has no WPNAV_*: its mission's cruise, climb and descent speeds are MPC_XY_CRUISE
+    and MPC_Z_V_AUTO_UP / _DN, already in m/s (WPNAV_* are in cm/s)."""
+    px4 = plan.read_for(mavlink.MAV_AUTOPILOT_PX4)
+    assert px4 is plan.Px4PlanRead
+    assert plan.read_for(mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA) is plan.PlanRead
+    assert plan.read_for(None) is plan.PlanRead
+    read, seconds, _ = run(Autopilot(MISSION[1:], {**PX4_PARAMS, **PARAMS}), make=px4)
+    assert read.done and read.params == PX4_PARAMS  # PX4's asked for, not WPNAV_*
+    assert seconds < 5.0
+    state = intent.IntentState()
+    state.on_plan(read.items, tuple(read.params.items()))
+    state.on_mission_current(2, len(read.items))
+    assert state.planned_speed_mps() == 4.0
+    assert (state.climb_mps, state.descent_mps) == (3.0, 1.0)
+
+
 def _path_speeds(max_speed_mps):
     """A drone at 3 m/s, speeding up at 2 m/s² towards a waypoint 80 m east in AUTO: its
     predicted speeds over 10 s (the manoeuvre+intent model)."""

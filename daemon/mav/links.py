@@ -359,8 +359,8 @@ class Link:
                                 "MAVLink 2 (the mission protocol's mission_type)", arrival)
                 return
             source = self.sources[name]
-            make = (fence.read_for(self._autopilot.get(name)) if what == "fence"
-                    else plan.PlanRead)
+            make = (fence.read_for if what == "fence" else plan.read_for)(
+                self._autopilot.get(name))
             read = self._reads[what][name] = make(source.sysid, source.compid)
             replies = read.start(arrival)
         else:

@@ -6,8 +6,8 @@ This is how replay knows the plan of a drone whose ground station's link was rec
 transfer counts only when it is whole: an upload (MISSION_COUNT from a ground station,
 its items, then the autopilot's MISSION_ACK ACCEPTED) gives the receiver's mission; a
 download (MISSION_REQUEST_LIST, the autopilot's MISSION_COUNT and every item from it)
-gives the sender's. The WPNAV_* parameters the autopilot reports in PARAM_VALUE go with
-its mission, and a changed value reports the mission again.
+gives the sender's. The WPNAV_* parameters (PX4: MPC_*) the autopilot reports in
+PARAM_VALUE go with its mission, and a changed value reports the mission again.
 
 Items are checked as the daemon's own read checks them (daemon.mav.plan.plan_item).
 Bounded whatever the link carries: at most MAX_TRANSFERS transfers at once, each at most
@@ -27,7 +27,7 @@ import numpy as np
 from daemon.mav import tlog
 from daemon.mav.dialect import mavlink
 from daemon.mav.mission_protocol import param_name
-from daemon.mav.plan import MAX_ITEMS, MISSION, PARAMS, plan_item
+from daemon.mav.plan import MAX_ITEMS, MISSION, PARAMS, PX4_PARAMS, plan_item
 from daemon.tracking.observations import PlanReport
 
 MAX_TRANSFERS = 8  # transfers followed at once (a link has a ground station or two)
@@ -120,7 +120,7 @@ class MissionWatch:
     def _on_param(self, msg, sender: Party):
         name = param_name(msg.param_id)
         value = float(msg.param_value)
-        if name not in PARAMS or not np.isfinite(value):
+        if (name not in PARAMS and name not in PX4_PARAMS) or not np.isfinite(value):
             return None
         params = self._params.setdefault(sender, {})
         changed = params.get(name) != value

@@ -3,7 +3,9 @@ MAVLink, read-only, as a ground station does.
 
 The mission protocol with mission_type MISSION (daemon.mav.mission_protocol, the client
 the fence read uses) and ArduCopter's WPNAV_* parameters (waypoint speed, acceleration,
-climb and descent speeds, cm/s and cm/s², and the waypoint radius, cm). Nothing is ever
+climb and descent speeds, cm/s and cm/s², and the waypoint radius, cm), or on PX4 the
+ones that play the same parts (MPC_XY_CRUISE, MPC_ACC_HOR, MPC_Z_V_AUTO_UP / _DN,
+NAV_ACC_RAD: m/s, m/s², m). Nothing is ever
 uploaded and no parameter is set. `PlanRead`'s `items` are (seq, command, frame, param1,
 param2, param3, param4, lat deg, lon deg, z m) as the autopilot holds them (item 0 is
 ArduPilot's home). A hostile or broken autopilot costs bounded memory and time: at most
@@ -19,10 +21,13 @@ from daemon.mav.mission_protocol import MESSAGES, ItemsRead, position_problem
 
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
 PARAMS = ("WPNAV_SPEED", "WPNAV_ACCEL", "WPNAV_SPEED_UP", "WPNAV_SPEED_DN", "WPNAV_RADIUS")
+PX4_PARAMS = ("MPC_XY_CRUISE", "MPC_ACC_HOR", "MPC_Z_V_AUTO_UP", "MPC_Z_V_AUTO_DN",
+              "NAV_ACC_RAD")
+MAV_AUTOPILOT_PX4 = mavlink.MAV_AUTOPILOT_PX4
 MAX_ITEMS = 1024  # more than a copter's mission storage holds
 DEADLINE_S = 30.0
 MAX_FRAME = 21  # MAV_FRAME values defined
-__all__ = ["MESSAGES", "MISSION", "PlanRead", "plan_item"]
+__all__ = ["MESSAGES", "MISSION", "PlanRead", "Px4PlanRead", "plan_item", "read_for"]
 
 
 class PlanRead(ItemsRead):
@@ -38,6 +43,20 @@ class PlanRead(ItemsRead):
 
     def _item(self, msg) -> tuple | str:
         return plan_item(msg)
+
+
+class Px4PlanRead(PlanRead):
+    """PX4's mission: the same protocol and items (without ArduPilot's home item 0), and
+    PX4's MPC_* / NAV_ACC_RAD parameters instead of WPNAV_* (none needed)."""
+
+    wanted = PX4_PARAMS
+    params_label = "the MPC_* parameters"
+
+
+def read_for(autopilot: int | None) -> type[PlanRead]:
+    """The mission read for a HEARTBEAT's autopilot (MAV_AUTOPILOT): PX4's, else
+    ArduPilot's."""
+    return Px4PlanRead if autopilot == MAV_AUTOPILOT_PX4 else PlanRead
 
 
 def plan_item(msg) -> tuple | str:

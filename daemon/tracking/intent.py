@@ -104,7 +104,7 @@ class IntentState:
         self.mission_seq: int | None = None
         self.plan_stops: frozenset[int] = frozenset()  # seqs of the read mission's stops
         self.plan_speeds: tuple[tuple[int, float], ...] = ()  # (seq, m/s) of speed changes
-        self.wpnav_speed_mps: float | None = None  # WPNAV_SPEED, the mission's default
+        self.wpnav_speed_mps: float | None = None  # WPNAV_SPEED, MPC_XY_CRUISE (m/s)
         self.climb_mps, self.descent_mps = WPNAV_SPEED_UP_MPS, WPNAV_SPEED_DN_MPS
         self.plan_items: tuple = ()  # the read mission's items, to be placed in ENU
         self.plan_points: tuple[tuple[int, tuple[float, float, float | None]], ...] = ()
@@ -144,11 +144,10 @@ class IntentState:
                                  if item[1] == DO_CHANGE_SPEED and item[3] in (0.0, 1.0)
                                  and math.isfinite(item[4]) and item[4] > 0)
         values = dict(params)
-        wpnav = values.get("WPNAV_SPEED")  # cm/s, as the WPNAV_SPEED_UP / _DN below
-        self.wpnav_speed_mps = wpnav / 100.0 if wpnav and items else None
-        up, down = values.get("WPNAV_SPEED_UP"), values.get("WPNAV_SPEED_DN")
-        self.climb_mps = up / 100.0 if up and up > 0 else WPNAV_SPEED_UP_MPS
-        self.descent_mps = down / 100.0 if down and down > 0 else WPNAV_SPEED_DN_MPS
+        cruise = plan_speed_mps(values, "cruise")
+        self.wpnav_speed_mps = cruise if items else None
+        self.climb_mps = plan_speed_mps(values, "climb") or WPNAV_SPEED_UP_MPS
+        self.descent_mps = plan_speed_mps(values, "descent") or WPNAV_SPEED_DN_MPS
 
     def planned_speed_mps(self) -> float | None:
         """The horizontal speed the mission flies the current item at: the last speed
@@ -225,6 +224,25 @@ class IntentState:
             if seq in self.plan_stops:
                 return tuple(out), True
         return tuple(out), False
+
+
+# The parameters that set a mission's cruise, climb and descent speeds, and their unit in
+# m/s: ArduCopter's WPNAV_* (cm/s), PX4's MPC_* (m/s).
+PLAN_SPEED_PARAMS = {
+    "cruise": (("WPNAV_SPEED", 0.01), ("MPC_XY_CRUISE", 1.0)),
+    "climb": (("WPNAV_SPEED_UP", 0.01), ("MPC_Z_V_AUTO_UP", 1.0)),
+    "descent": (("WPNAV_SPEED_DN", 0.01), ("MPC_Z_V_AUTO_DN", 1.0)),
+}
+
+
+def plan_speed_mps(values: dict, role: str) -> float | None:
+    """The mission's cruise, climb or descent speed (m/s) from the parameters read
+    (PLAN_SPEED_PARAMS), or None where none is read (or one is not positive)."""
+    for name, to_mps in PLAN_SPEED_PARAMS[role]:
+        value = values.get(name)
+        if value is not None and value > 0:
+            return value * to_mps
+    return None
 
 
 def px4_as_copter_mode(custom_mode: int) -> int:
