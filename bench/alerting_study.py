@@ -209,12 +209,6 @@ def intent_messages(enc, rng) -> list:
     return out
 
 
-def in_auto(legs) -> bool:
-    """Whether a drone flies its legs as an AUTO mission: legs, none of them a stop (the
-    study flies a stop as a GUIDED position target)."""
-    return bool(legs) and not any(g.stop for g in legs)
-
-
 def mission_messages(enc, rng, read: bool) -> list:
     """What a drone flying its legs as an AUTO mission streams of it: MISSION_CURRENT (the
     leg flown: seq = leg + 1, total = legs, as ArduPilot counts) at MISSION_CURRENT_HZ,
@@ -224,7 +218,7 @@ def mission_messages(enc, rng, read: bool) -> list:
     out = []
     for d, name in enumerate(("a", "b")):
         legs = enc.legs[d]
-        if not in_auto(legs):
+        if not encounters.in_auto(legs):
             continue
         items = [(0, 16, 0, 0.0, 0.0, 0.0, 0.0, *SITE)]
         for seq, g in enumerate(legs, start=1):

@@ -1,6 +1,7 @@
 """Random two-drone encounters of each manoeuvring class, flown by the kinematic
 multicopter of sitl_scenarios.kinematics (speed and acceleration limits, slowing to
-stop at a stop waypoint, flying through the others), for the alerting study.
+stop at a stop waypoint, flying through the others, and stopping at an AUTO mission's
+last waypoint as ArduCopter does), for the alerting study.
 
 Each drone flies a list of legs: (target ENU m, speed m/s, stop: bool, hold s). While a
 leg is flown, the drone's intent is that leg's target, as an autopilot reports it:
@@ -117,6 +118,7 @@ def fly(f: Flight, t: np.ndarray):
     flown = np.full(t.size, -1)
     leg, hold_until = 0, None
     cuts = corner_cuts(f)
+    mission = in_auto(f.legs)
     for k, now in enumerate(t):
         if f.setpoint is not None:
             sp, sv = (np.asarray(x, dtype=float) for x in f.setpoint(now))
@@ -125,7 +127,9 @@ def fly(f: Flight, t: np.ndarray):
         elif now >= f.start_s and leg < len(f.legs):
             g = f.legs[leg]
             target[k], stop[k], flown[k] = g.target, g.stop, leg
-            arrived = step(st, list(g.target), g.speed, dt, g.stop, cuts[leg])
+            # ArduCopter stops at its mission's last waypoint (no next one to fly on to).
+            last = mission and leg == len(f.legs) - 1
+            arrived = step(st, list(g.target), g.speed, dt, g.stop or last, cuts[leg])
             if arrived and hold_until is None:
                 hold_until = now + g.hold_s
             if hold_until is not None and now >= hold_until:
@@ -137,6 +141,12 @@ def fly(f: Flight, t: np.ndarray):
                 step(st, list(st.pos_m), 0.0, dt)  # hold: brake to a stop
         pos[k], vel[k] = st.pos_m, st.vel_mps
     return pos, vel, target, stop, target_vel, flown
+
+
+def in_auto(legs) -> bool:
+    """Whether a drone flies its legs as an AUTO mission: legs, none of them a stop (the
+    study flies a stop as a GUIDED position target)."""
+    return bool(legs) and not any(g.stop for g in legs)
 
 
 def corner_cuts(f: Flight) -> list[float]:
