@@ -842,3 +842,31 @@ def test_a_drone_speeding_up_after_its_setpoint_that_just_set_off_is_predicted_a
               0.0)
     away = SimpleNamespace(pos_m=here, vel_mps=turned, motion=None, claim=c)
     assert motion_models.drone_paths([away], "manoeuvre+intent", 3.0)[1] == [False]
+
+
+def test_close_to_its_missions_stop_past_dense_waypoints_a_drone_stops_there():
+    """10° waypoints of a 9 m circle (1.6 m apart) at 4.5 m/s, the mission's stop (its last
+    item) four waypoints on, 6.2 m away: the drone is about to pass all four (closer than
+    1.5 s of flight). The path stops at the last one; the claim used to be dropped for having
+    no waypoint left it was not about to pass, and the turn rate flew the path on round
+    the circle into the other drone's (the study's circle-crossing with the mission read,
+    the warning lowered and raised again while the drones converged: 5 -> 3)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from daemon.model import motion_models, paths
+
+    bearings = np.radians(np.arange(-130.0, -80.0, 10.0))
+    points = [(9.0 * math.cos(b), 9.0 * math.sin(b), 6.0) for b in bearings]
+    here, target, *then = points[:5]
+    course = bearings[0] + math.pi / 2
+    claim_ = intent.Claim(target, False, 0.0, 4.5, tuple(then), then_stop=True,
+                          on_plan=True, auto=True)
+    d = SimpleNamespace(pos_m=here, vel_mps=(4.5 * math.cos(course), 4.5 * math.sin(course),
+                                             0.0),
+                        motion=None, claim=claim_)
+    p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
+    at = paths.knots(p, np.array([3.0, 6.0]))[0]
+    assert used[0]
+    assert math.dist(at[0][:2], points[4][:2]) < 1.5 and np.allclose(at[0], at[1])

@@ -169,31 +169,7 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     _speed_up_only_to(k, dist)
     _speed_up_capped(k, claim.max_speed_mps)
     if claim.stop:
-        # Position control and GPS put a stopping drone within ARRIVE_M of its target.
-        need = k.speed * k.speed / (2 * (dist + ARRIVE_M))
-        heading_off = off > math.radians(STOP_HEADING_DEG) and dist > STOP_ARRIVE_M
-        if need > STOP_MARGIN * brake_mps2:
-            return False
-        if heading_off and claim.auto and off <= math.radians(TURN_TO_STOP_DEG) and \
-                not _passing(k, dist):
-            # Its mission's next item, just after a corner: it turns towards it and stops
-            # (in AUTO, read or not: the mission's last item, a stop of the read mission).
-            _along_the_mission(k, (x, y, z),
-                               dataclasses.replace(claim, then_m=(), then_stop=True),
-                               brake_mps2, state.motion)
-            return True
-        if heading_off:
-            return False
-        k.course = bearing
-        if claim.auto:  # slowed by the corner before this leg: back up to cruise first
-            _back_to_cruise(k, state.motion, claim.max_speed_mps)
-        exact = k.speed * k.speed / (2 * dist) if dist > 0 else 0.0  # to stop right on it
-        k.along = _stop_profile(k.speed, k.along, dist, max(brake_mps2, exact))
-        k.turn = [(FOREVER, 0.0)]
-        if tz is not None:
-            k.vertical = _stop_vertical(k.climb, tz - z, brake_mps2)
-            _straight_down_to(k, dist, tz - z, claim)
-        return True
+        return _stop_at(state, k, claim, brake_mps2)
     passing = _passing(k, dist)
     if passing and _vertical_next(claim):  # it stops there, then climbs or descends
         passing = False
@@ -205,6 +181,11 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
             dist, bearing = math.hypot(tx - x, ty - y), math.atan2(ty - y, tx - x)
             passing = _passing(k, dist)
             claim = dataclasses.replace(claim, target_m=(tx, ty, tz), then_m=then)
+        if passing and claim.then_stop and not claim.then_m:
+            # Close to the mission's stop as well (dense waypoints before it): a drone
+            # does not fly past its stop, it stops there.
+            return _stop_at(state, k, dataclasses.replace(claim, stop=True, then_stop=False),
+                            brake_mps2)
         off = abs(_angle(bearing, k.course)) if k.speed >= SLOW_MPS else 0.0
     if off > math.radians(FLY_TO_HEADING_DEG) or passing:
         return False  # flying away from it, or about to pass it: where next is unknown
@@ -215,6 +196,40 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     _back_to_cruise(k, state.motion, claim.max_speed_mps)
     speed, turn_s, omega, straight_m, _ = _turn_onto(k, (x, y), (tx, ty))
     k.turn = [(turn_s, omega), (straight_m / speed, 0.0), (FOREVER, after)]
+    return True
+
+
+def _stop_at(state, k: _Kinematic, claim, brake_mps2: float) -> bool:
+    """k's profiles to stop at the claim's target (a stop), if the drone can and heads
+    for it; True if it was (as _intent_path)."""
+    x, y, z = state.pos_m
+    tx, ty, tz = claim.target_m
+    dist = math.hypot(tx - x, ty - y)
+    bearing = math.atan2(ty - y, tx - x)
+    off = abs(_angle(bearing, k.course)) if k.speed >= SLOW_MPS else 0.0
+    # Position control and GPS put a stopping drone within ARRIVE_M of its target.
+    need = k.speed * k.speed / (2 * (dist + ARRIVE_M))
+    heading_off = off > math.radians(STOP_HEADING_DEG) and dist > STOP_ARRIVE_M
+    if need > STOP_MARGIN * brake_mps2:
+        return False
+    if heading_off and claim.auto and off <= math.radians(TURN_TO_STOP_DEG) and \
+            not _passing(k, dist):
+        # Its mission's next item, just after a corner: it turns towards it and stops
+        # (in AUTO, read or not: the mission's last item, a stop of the read mission).
+        _along_the_mission(k, (x, y, z), dataclasses.replace(claim, then_m=(), then_stop=True),
+                           brake_mps2, state.motion)
+        return True
+    if heading_off:
+        return False
+    k.course = bearing
+    if claim.auto:  # slowed by the corner before this leg: back up to cruise first
+        _back_to_cruise(k, state.motion, claim.max_speed_mps)
+    exact = k.speed * k.speed / (2 * dist) if dist > 0 else 0.0  # to stop right on it
+    k.along = _stop_profile(k.speed, k.along, dist, max(brake_mps2, exact))
+    k.turn = [(FOREVER, 0.0)]
+    if tz is not None:
+        k.vertical = _stop_vertical(k.climb, tz - z, brake_mps2)
+        _straight_down_to(k, dist, tz - z, claim)
     return True
 
 
