@@ -634,30 +634,28 @@ def predict_pairs_few(pos_m, vel_mps, volume, lookaheads_s, pairs=None):
     windows = [_check_lookahead(p) for p in lookaheads_s]
     if pairs is None:
         pairs = candidates_few(pos_m, vel_mps, max(windows), volume.reach_m())
-    graded = [[] for _ in windows]
-    for i, j in pairs:
-        s = [b - a for a, b in zip(pos_m[i], pos_m[j])]
-        v = [b - a for a, b in zip(vel_mps[i], vel_mps[j])]
-        interval, a, c = volume._interval_scalar(0)
-        lo, hi, hit = interval(s, v, a, c)
-        for out, p in zip(graded, windows):
-            out.append((*em_scalar.clip_to_window(lo, hi, hit, p, volume.closed),
-                        *em_scalar.cpa(s, v, p)))
-    return pairs, graded
+    return pairs, _pairs_few(pos_m, vel_mps, volume, windows, pairs, cpa=True)
 
 
 def entries_few(pos_m, vel_mps, volume, lookaheads_s, pairs):
     """`predict_pairs_few`'s entries alone: per look-ahead, per pair (i, j) in pairs,
     (conflict, t_in_s, t_out_s), without the closest approach."""
     windows = [_check_lookahead(p) for p in lookaheads_s]
-    graded = [[] for _ in windows]
+    return _pairs_few(pos_m, vel_mps, volume, windows, pairs, cpa=False)
+
+
+def _pairs_few(pos_m, vel_mps, volume, windows, pairs, cpa: bool) -> list[list[tuple]]:
+    """Per window, per pair (i, j): the entry (conflict, t_in_s, t_out_s) and with cpa
+    the closest approach's (t_cpa_s, horizontal, vertical), on floats (em_scalar)."""
+    graded: list[list[tuple]] = [[] for _ in windows]
     interval, size_h, size_v = volume._interval_scalar(0)
     for i, j in pairs:
         s = [b - a for a, b in zip(pos_m[i], pos_m[j])]
         v = [b - a for a, b in zip(vel_mps[i], vel_mps[j])]
         lo, hi, hit = interval(s, v, size_h, size_v)
         for out, p in zip(graded, windows):
-            out.append(em_scalar.clip_to_window(lo, hi, hit, p, volume.closed))
+            entry = em_scalar.clip_to_window(lo, hi, hit, p, volume.closed)
+            out.append((*entry, *em_scalar.cpa(s, v, p)) if cpa else entry)
     return graded
 
 

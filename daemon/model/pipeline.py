@@ -185,11 +185,8 @@ def straight_predictions(pos_m, vel_mps, volume, windows, pairs,
     if margins is None and len(pairs) <= em.SCALAR_PAIRS_UP_TO:
         graded = em.predict_pairs_few(pos_m, vel_mps, volume, windows, pairs)[1]
         return [[PairPrediction._make(row) for row in rows] for rows in graded]
-    pos, vel = np.asarray(pos_m, dtype=float), np.asarray(vel_mps, dtype=float)
-    idx = np.array(pairs, dtype=np.intp)
-    graded = em.predict_graded(pos[idx[:, 1]] - pos[idx[:, 0]], vel[idx[:, 1]] - vel[idx[:, 0]],
-                               volume, windows, None if margins is None else
-                               margins.for_pairs(idx))
+    rel_pos, rel_vel, pair_margins = _relative(pos_m, vel_mps, pairs, margins)
+    graded = em.predict_graded(rel_pos, rel_vel, volume, windows, pair_margins)
     return [rows_of(g) for g in graded]
 
 
@@ -200,12 +197,18 @@ def straight_entries(pos_m, vel_mps, volume, windows, pairs,
     (where the curve's is the one reported)."""
     if margins is None and len(pairs) <= em.SCALAR_PAIRS_UP_TO:
         return em.entries_few(pos_m, vel_mps, volume, windows, pairs)
+    rel_pos, rel_vel, pair_margins = _relative(pos_m, vel_mps, pairs, margins)
+    graded = em.entries_graded(rel_pos, rel_vel, volume, windows, pair_margins)
+    return [list(zip(c.tolist(), t_in.tolist(), t_out.tolist())) for c, t_in, t_out in graded]
+
+
+def _relative(pos_m, vel_mps, pairs, margins: em.Margins | None):
+    """Each pair's (i, j) relative position and velocity (j's less i's, (K, 3)) and its
+    share of the margins (None without), for the vectorised straight-line test."""
     pos, vel = np.asarray(pos_m, dtype=float), np.asarray(vel_mps, dtype=float)
     idx = np.array(pairs, dtype=np.intp)
-    graded = em.entries_graded(pos[idx[:, 1]] - pos[idx[:, 0]], vel[idx[:, 1]] - vel[idx[:, 0]],
-                               volume, windows, None if margins is None else
-                               margins.for_pairs(idx))
-    return [list(zip(c.tolist(), t_in.tolist(), t_out.tolist())) for c, t_in, t_out in graded]
+    return (pos[idx[:, 1]] - pos[idx[:, 0]], vel[idx[:, 1]] - vel[idx[:, 0]],
+            None if margins is None else margins.for_pairs(idx))
 
 
 def curve_predictions(drone_paths: paths.Paths, times, starts, at, pairs, volume,
