@@ -88,16 +88,27 @@ def first_reports(inbox: queue.Queue, kinds: tuple, timeout_s: float = 40.0) -> 
     return got
 
 
-def fence_reports(inbox: queue.Queue, timeout_s: float) -> list:
-    """The FenceReports a link put in its inbox, in order, up to the first good one (a
-    read without a reason) or timeout_s."""
+def reports_until(inbox: queue.Queue, kind: type, timeout_s: float, good=None) -> list:
+    """The reports of `kind` (FenceReport, PlanReport) a link put in its inbox, in order,
+    up to the first good one (default: a read without a reason) or timeout_s."""
+    good = good or (lambda r: r.reason is None)
     out: list = []
     for obs in observations(inbox, timeout_s):
-        if isinstance(obs, FenceReport):
+        if isinstance(obs, kind):
             out.append(obs)
-            if obs.reason is None:
+            if good(obs):
                 break
     return out
+
+
+def px4_ground_station(autopilot):
+    """A ground station on a PX4 SITL's GCS link, heard by it (PX4 talks to a ground
+    station only once it has heard one)."""
+    gcs = mavutil.mavlink_connection(f"udpout:127.0.0.1:{autopilot.gcs_port}",
+                                     source_system=255, source_component=190)
+    gcs.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+    assert gcs.wait_heartbeat(timeout=30) is not None
+    return gcs
 
 
 def test_the_daemon_reads_a_real_autopilots_fence_read_only(tmp_path):
@@ -200,10 +211,7 @@ def test_the_daemon_reads_a_real_px4s_fence_read_only(tmp_path):
     autopilot = Px4Autopilot(PX4, 1, HOME, tmp_path / "px4").start()
     link = None
     try:
-        gcs = mavutil.mavlink_connection(f"udpout:127.0.0.1:{autopilot.gcs_port}",
-                                         source_system=255, source_component=190)
-        gcs.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
-        assert gcs.wait_heartbeat(timeout=30) is not None
+        gcs = px4_ground_station(autopilot)
         upload(gcs, fence_items())
         inbox: queue.Queue = queue.Queue()
         drone = DroneConfig(name="alpha", url=f"udpin:127.0.0.1:{autopilot.api_remote_port}",
@@ -213,7 +221,7 @@ def test_the_daemon_reads_a_real_px4s_fence_read_only(tmp_path):
         # This PX4 build sometimes leaves an item request unanswered (CI: "no answer for
         # fence item 4 after 3 requests"): the daemon says so and reads again at its next
         # poll, as it would on a lossy radio. The read must succeed within a few polls.
-        reports = fence_reports(inbox, timeout_s=60.0)
+        reports = reports_until(inbox, FenceReport, 60.0)
         assert reports, f"no fence read; link counts {dict(link.counts)}"
         report = reports[-1]
         assert all(r.reason for r in reports[:-1])  # a failed read always says why
@@ -231,17 +239,6 @@ def test_the_daemon_reads_a_real_px4s_fence_read_only(tmp_path):
         autopilot.stop()
 
 
-def plan_reports(inbox: queue.Queue, timeout_s: float, good) -> list:
-    """The PlanReports a link put in its inbox, in order, up to the first `good` one."""
-    out: list = []
-    for obs in observations(inbox, timeout_s):
-        if isinstance(obs, PlanReport):
-            out.append(obs)
-            if good(obs):
-                break
-    return out
-
-
 @needs_px4
 def test_the_daemon_reads_a_real_px4s_mission_with_its_mpc_parameters(tmp_path):
     """PX4 SITL: a ground station uploads a mission and sets MPC_XY_CRUISE; the daemon's
@@ -256,10 +253,7 @@ def test_the_daemon_reads_a_real_px4s_mission_with_its_mpc_parameters(tmp_path):
     autopilot = Px4Autopilot(PX4, 1, HOME, tmp_path / "px4").start()
     link = None
     try:
-        gcs = mavutil.mavlink_connection(f"udpout:127.0.0.1:{autopilot.gcs_port}",
-                                         source_system=255, source_component=190)
-        gcs.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
-        assert gcs.wait_heartbeat(timeout=30) is not None
+        gcs = px4_ground_station(autopilot)
         _param(gcs, "MPC_XY_CRUISE", 3.5)
         takeoff = (22, 0.0, *_at(0, 0), 5.0)  # PX4 has no home item: from where it stands
         upload(gcs, [takeoff] + mission_items()[2:],
@@ -276,7 +270,7 @@ def test_the_daemon_reads_a_real_px4s_mission_with_its_mpc_parameters(tmp_path):
         def whole(r):
             return r.reason is None and "MPC_XY_CRUISE" in dict(r.params)
 
-        reports = plan_reports(inbox, 150.0, whole)
+        reports = reports_until(inbox, PlanReport, 150.0, whole)
         assert reports and whole(reports[-1]), [(r.reason, dict(r.params)) for r in reports]
         assert all(set(dict(r.params)) <= set(PX4_PARAMS) for r in reports)  # PX4's only
         mission = reports[-1]
