@@ -251,3 +251,30 @@ def test_a_badly_signed_frame_from_the_future_does_not_deafen_a_signed_link():
 
     assert kinds(receiver(fixed=True)) == ["BAD_DATA", "GLOBAL_POSITION_INT"]
     # pymavlink 2.4.50 alone gives ["BAD_DATA", "BAD_DATA"] here.
+
+
+class _CountingQueue(queue.Queue):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.gets = 0
+
+    def get(self, *args, **kwargs):
+        self.gets += 1
+        return super().get(*args, **kwargs)
+
+
+def test_a_link_without_a_heartbeat_does_not_spin_its_writer():
+    """A link that sends no HEARTBEAT of its own (heartbeat_msg None, as a library user
+    or a test opens one) waited 0 s for its outbox, in a loop: its writer spun and,
+    through the GIL, starved the reader, which then read half of a PX4's API link (about
+    400 datagrams a second) and lost the answers to the daemon's fence and mission
+    requests. Idle, the writer now wakes twice a second."""
+    link = Link(DroneConfig(name="alpha", url=f"udpin:127.0.0.1:{free_udp_port()}"),
+                queue.Queue(), time.time, heartbeat_msg=None)
+    link._outbox = _CountingQueue(maxsize=link._outbox.maxsize)
+    link.start()
+    try:
+        time.sleep(1.0)
+    finally:
+        link.stop()
+    assert link._outbox.gets <= 10, f"the writer polled its outbox {link._outbox.gets} times"

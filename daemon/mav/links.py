@@ -418,7 +418,8 @@ class Link:
                 self._heartbeat()
                 next_heartbeat = now + HEARTBEAT_INTERVAL_S
             try:
-                item = self._outbox.get(timeout=max(0.0, min(next_heartbeat - now, 0.5)))
+                item = self._outbox.get(timeout=_outbox_wait_s(
+                    next_heartbeat - now if self.heartbeat_msg is not None else None))
             except queue.Empty:
                 continue
             if item is not None:
@@ -455,6 +456,16 @@ class Link:
         except Exception as exc:  # a send must never take the daemon down
             self.counts["send_failed"] += 1
             log.warning("%s: send failed: %s", self.name, exc)
+
+
+def _outbox_wait_s(to_heartbeat_s: float | None) -> float:
+    """How long the writer waits for the outbox: until the next HEARTBEAT is due (none:
+    None), at most 0.5 s so a stop is seen, and never 0 s: a writer that polled would
+    spin, and through the GIL starve the reader (which then read half of a PX4's API
+    link, and lost the answers to the daemon's mission and fence requests)."""
+    if to_heartbeat_s is None:
+        return 0.5
+    return min(max(to_heartbeat_s, 0.001), 0.5)
 
 
 def _type_of(msg) -> str:
