@@ -2,9 +2,12 @@
 PARAM_REQUEST_READ as ArduPilot does, and a read (daemon.mav.fence / daemon.mav.plan)
 driven to its end against it; `mischief` bends one kind of answer, as a hostile or broken
 autopilot would: "silence", "endless" (a count of 65535), "out_of_order", "denied",
-"garbage" (a waypoint command where a fence item belongs), "no_position" (latitude 123)."""
+"garbage" (a waypoint command where a fence item belongs), "no_position" (latitude 123).
+An integer parameter (`int_params`: name -> MAV_PARAM_TYPE) goes out C-cast as ArduPilot
+sends it, or with `bytewise` its bytes in the float, as PX4 sends it."""
 
 import random
+import struct
 
 from daemon.mav import fence, plan
 from daemon.mav.dialect import mavlink
@@ -14,8 +17,10 @@ class Autopilot:
     """items: (command, param1, lat deg, lon deg) for a fence, with the height (m above
     home) after them for a mission."""
 
-    def __init__(self, items, params, mischief=None, rng=None, mission_type=fence.FENCE):
+    def __init__(self, items, params, mischief=None, rng=None, mission_type=fence.FENCE,
+                 int_params=None, bytewise=False):
         self.items, self.params, self.mischief = items, params, mischief
+        self.int_params, self.bytewise = int_params or {}, bytewise
         self.rng = rng or random.Random(1)
         self.mission_type = mission_type
         self.sent = []  # what the reader sent, by type
@@ -50,8 +55,13 @@ class Autopilot:
             name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
             name = name.rstrip("\x00")
             if name in self.params:
+                value, kind = self.params[name], self.int_params.get(name)
+                if kind is not None and self.bytewise:
+                    fmt = {mavlink.MAV_PARAM_TYPE_INT32: "<i",
+                           mavlink.MAV_PARAM_TYPE_INT8: "<b"}[kind]
+                    value = struct.unpack("<f", struct.pack(fmt, int(value)).ljust(4, b"\0"))[0]
                 return [mavlink.MAVLink_param_value_message(
-                    name.encode(), self.params[name], mavlink.MAV_PARAM_TYPE_REAL32,
+                    name.encode(), value, kind or mavlink.MAV_PARAM_TYPE_REAL32,
                     len(self.params), 0)]
         return []
 

@@ -53,6 +53,23 @@ def test_a_disabled_fence_reads_as_disabled():
     assert read.done and not read.enabled
 
 
+
+def test_integer_parameters_read_as_each_autopilot_sends_them():
+    """ArduPilot casts an integer parameter into PARAM_VALUE's float; PX4 puts its bytes
+    there. Read ArduPilot's way, PX4's GF_ACTION 2 (hold at a breach) was the float
+    2.8e-45, and an integer -1 a NaN, dropped as not a number (GF_MAX_HOR_DIST, a float on
+    PX4, is an INT32 here to send -1's bytes)."""
+    ints = {"FENCE_ENABLE": mavlink.MAV_PARAM_TYPE_INT8, "GF_ACTION": mavlink.MAV_PARAM_TYPE_INT32,
+            "GF_MAX_HOR_DIST": mavlink.MAV_PARAM_TYPE_INT32}
+    ardupilot = Autopilot(items(), PARAMS, int_params=ints)
+    read, _, _ = run(ardupilot)
+    assert read.done and read.params["FENCE_ENABLE"] == 1.0 and read.enabled
+    px4 = Autopilot(items(), {"GF_ACTION": 2, "GF_MAX_HOR_DIST": -1, "GF_MAX_VER_DIST": 30.5},
+                    int_params=ints, bytewise=True)
+    read, _, _ = run(px4, make=fence.Px4FenceRead)
+    assert read.done, read.reason
+    assert read.params == {"GF_ACTION": 2.0, "GF_MAX_HOR_DIST": -1.0, "GF_MAX_VER_DIST": 30.5}
+
 @pytest.mark.parametrize("mischief,needle", [
     ("endless", "MISSION_COUNT 65535: more than 256 fence items"),
     ("silence", "no answer for MISSION_COUNT after 3 requests"),

@@ -75,6 +75,7 @@ class Px4FenceRead(FenceRead):
     breach). Its GF_MAX_HOR_DIST / GF_MAX_VER_DIST limits are read, not yet placed as zones."""
 
     wanted = PX4_PARAMS
+    bytewise = True
     params_label = "the GF_* parameters"
     params_needed = frozenset()
 

@@ -18,6 +18,7 @@ garbage fails the read with the reason.
 from __future__ import annotations
 
 import math
+import struct
 
 from daemon.mav.dialect import mavlink
 
@@ -39,6 +40,7 @@ class ItemsRead:
     params_needed: frozenset[str] = frozenset()  # without these after RETRIES: failed
     max_items = 1024
     deadline_s = 30.0
+    bytewise = False  # how the autopilot puts an integer parameter in PARAM_VALUE (PX4: True)
 
     def __init__(self, sysid: int, compid: int):
         self.sysid, self.compid = sysid, compid
@@ -90,8 +92,9 @@ class ItemsRead:
             return self._on_item(msg, now_s)
         if kind == "PARAM_VALUE" and self._waiting == "params":
             name = param_name(msg.param_id)
-            if name in self.wanted and math.isfinite(msg.param_value):
-                self.params[name] = float(msg.param_value)
+            value = param_value(msg, self.bytewise)
+            if name in self.wanted and math.isfinite(value):
+                self.params[name] = value
             if all(p in self.params for p in self.wanted):
                 self.done = True
         return []
@@ -166,6 +169,25 @@ def position_problem(msg) -> str:
     if not (-90 <= lat <= 90 and -180 <= lon <= 180):
         return f"({lat}, {lon}) is not a position"
     return ""
+
+
+# An integer parameter's bytes, little-endian, at the start of PARAM_VALUE's float.
+_BYTEWISE = {mavlink.MAV_PARAM_TYPE_UINT8: "<B", mavlink.MAV_PARAM_TYPE_INT8: "<b",
+             mavlink.MAV_PARAM_TYPE_UINT16: "<H", mavlink.MAV_PARAM_TYPE_INT16: "<h",
+             mavlink.MAV_PARAM_TYPE_UINT32: "<I", mavlink.MAV_PARAM_TYPE_INT32: "<i"}
+
+
+def param_value(msg, bytewise: bool) -> float:
+    """A PARAM_VALUE's value as the number it is. ArduPilot casts an integer parameter to
+    the float field (C cast); PX4 copies the integer's bytes into it (bytewise, its
+    MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE), so its INT32 GF_ACTION 2 arrives as
+    the float 2.8e-45 and must be read back as an integer. A float parameter is the same
+    either way."""
+    value = float(msg.param_value)
+    fmt = _BYTEWISE.get(msg.param_type) if bytewise else None
+    if fmt is None:
+        return value
+    return float(struct.unpack_from(fmt, struct.pack("<f", value))[0])
 
 
 def param_name(raw) -> str:

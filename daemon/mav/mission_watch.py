@@ -26,7 +26,7 @@ import numpy as np
 
 from daemon.mav import tlog
 from daemon.mav.dialect import mavlink
-from daemon.mav.mission_protocol import param_name
+from daemon.mav.mission_protocol import param_name, param_value
 from daemon.mav.plan import MAX_ITEMS, MISSION, PARAMS, PX4_PARAMS, plan_item
 from daemon.tracking.observations import PlanReport
 
@@ -119,7 +119,7 @@ class MissionWatch:
 
     def _on_param(self, msg, sender: Party):
         name = param_name(msg.param_id)
-        value = float(msg.param_value)
+        value = param_value(msg, bytewise=name in PX4_PARAMS)
         if (name not in PARAMS and name not in PX4_PARAMS) or not np.isfinite(value):
             return None
         params = self._params.setdefault(sender, {})

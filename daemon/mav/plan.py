@@ -50,6 +50,7 @@ class Px4PlanRead(PlanRead):
     PX4's MPC_* / NAV_ACC_RAD parameters instead of WPNAV_* (none needed)."""
 
     wanted = PX4_PARAMS
+    bytewise = True
     params_label = "the MPC_* parameters"
 
 
