@@ -6,6 +6,7 @@ WPNAV_* parameters. Skipped, saying how to get it, where no ArduCopter SITL is f
 
 import math
 import queue
+import struct
 import time
 
 import pymap3d
@@ -88,17 +89,18 @@ def first_reports(inbox: queue.Queue, kinds: tuple, timeout_s: float = 40.0) -> 
     return got
 
 
-def reports_until(inbox: queue.Queue, kind: type, timeout_s: float, good=None) -> list:
-    """The reports of `kind` (FenceReport, PlanReport) a link put in its inbox, in order,
-    up to the first good one (default: a read without a reason) or timeout_s."""
+def whole_reads(inbox: queue.Queue, kinds: tuple, timeout_s: float, good=None) -> dict:
+    """Per kind of `kinds` (FenceReport, PlanReport), the reports a link put in its inbox,
+    in order, up to the first good one (default: a read without a reason), until each
+    kind has one or timeout_s."""
     good = good or (lambda r: r.reason is None)
-    out: list = []
+    got: dict = {kind: [] for kind in kinds}
     for obs in observations(inbox, timeout_s):
-        if isinstance(obs, kind):
-            out.append(obs)
-            if good(obs):
+        if isinstance(obs, kinds) and not (got[type(obs)] and good(got[type(obs)][-1])):
+            got[type(obs)].append(obs)
+            if all(r and good(r[-1]) for r in got.values()):
                 break
-    return out
+    return got
 
 
 def px4_ground_station(autopilot):
@@ -167,8 +169,8 @@ def test_the_daemon_reads_a_real_autopilots_fence_read_only(tmp_path):
         autopilot.stop()
 
 
-def _param(gcs, name: str, value: float):
-    gcs.mav.param_set_send(1, 1, name.encode(), value, mavlink.MAV_PARAM_TYPE_REAL32)
+def _param(gcs, name: str, value: float, kind: int = mavlink.MAV_PARAM_TYPE_REAL32):
+    gcs.mav.param_set_send(1, 1, name.encode(), value, kind)
     end = time.monotonic() + 5
     while time.monotonic() < end:
         msg = gcs.recv_match(type="PARAM_VALUE", blocking=True, timeout=1)
@@ -198,13 +200,15 @@ def _wait(gcs, kind: str, test, timeout_s: float):
 
 @needs_px4
 def test_the_daemon_reads_a_real_px4s_fence_read_only(tmp_path):
-    """PX4 SITL: a ground station on its GCS link uploads the same fence; the daemon's
-    link on the API link reads it, read-only, with PX4's GF_* parameters instead of
-    FENCE_* (PX4 has no FENCE_ENABLE: a fence uploaded is on). Only the fence: on this
-    PX4 build, after a geofence transfer, mission-protocol requests went unanswered (the
-    daemon's mission read after its fence read failed every time; so did a ground
-    station's read-back of the fence it had just uploaded, without the daemon), so the
-    daemon reads a PX4's fence or its mission, not both (the mission: tests/test_sitl.py)."""
+    """PX4 SITL: a ground station on its GCS link uploads the same fence and a mission, and
+    sets GF_ACTION (an INT32, sent bytewise); the daemon's link on the API link reads both,
+    read-only, with PX4's GF_* parameters instead of FENCE_* (PX4 has no FENCE_ENABLE: a
+    fence uploaded is on), GF_ACTION as set; the ground station reads back its fence.
+
+    These reads once failed most of the time and were blamed on PX4 ("requests left
+    unanswered"): the link's writer spun, starving its reader, which read half of PX4's
+    API link and lost or delayed the answers; and the ground station's read-back found its
+    answer behind a full socket of telemetry it had not read."""
     from sitl_scenarios.px4 import Px4Autopilot
     from tests.sitl_helpers import PX4
 
@@ -213,30 +217,53 @@ def test_the_daemon_reads_a_real_px4s_fence_read_only(tmp_path):
     try:
         gcs = px4_ground_station(autopilot)
         upload(gcs, fence_items())
+        takeoff = (22, 0.0, *_at(0, 0), 5.0)  # PX4 has no home item: from where it stands
+        upload(gcs, [takeoff] + mission_items()[2:],
+               mission_type=mavlink.MAV_MISSION_TYPE_MISSION)
+        warn = struct.unpack("<f", struct.pack("<i", 1))[0]  # GF_ACTION 1 (warn), bytewise
+        _param(gcs, "GF_ACTION", warn, mavlink.MAV_PARAM_TYPE_INT32)
         inbox: queue.Queue = queue.Queue()
         drone = DroneConfig(name="alpha", url=f"udpin:127.0.0.1:{autopilot.api_remote_port}",
-                            fence=True, fence_poll_s=5.0)
+                            fence=True, mission=True, fence_poll_s=5.0, mission_poll_s=5.0)
         link = Link(drone, inbox, time.monotonic)
         link.start()
-        # This PX4 build sometimes leaves an item request unanswered (CI: "no answer for
-        # fence item 4 after 3 requests"): the daemon says so and reads again at its next
-        # poll, as it would on a lossy radio. The read must succeed within a few polls.
-        reports = reports_until(inbox, FenceReport, 60.0)
-        assert reports, f"no fence read; link counts {dict(link.counts)}"
-        report = reports[-1]
-        assert all(r.reason for r in reports[:-1])  # a failed read always says why
-        assert report.reason is None, [r.reason for r in reports]
-        assert len(reports) <= 3, [r.reason for r in reports]
+        # A read that fails says why and is tried again at the next poll, as on a lossy
+        # radio; on loopback the first should be whole, and the third at the latest must be.
+        reads = whole_reads(inbox, (FenceReport, PlanReport), 60.0)
+        assert all(len(r) <= 3 and not any(x.reason is None for x in r[:-1])
+                   for r in reads.values()), {k.__name__: [x.reason for x in r]
+                                              for k, r in reads.items()}
+        report, mission = reads[FenceReport][-1], reads[PlanReport][-1]
+        assert report.reason is None, report.reason
         assert [item[0] for item in report.tables] == [POLYGON_INCLUSION] * 4 + [CIRCLE_EXCLUSION]
         assert all(math.isclose(a, b, abs_tol=1e-6)
                    for got, want in zip(report.tables, fence_items()) for a, b in zip(got, want))
-        assert "GF_ACTION" in dict(report.params)
-        # (No read-back by the ground station here, unlike on ArduPilot: this PX4 build
-        # answers none after a fence upload on that link, with or without the daemon.)
+        assert dict(report.params)["GF_ACTION"] == 1.0
+        # The mission as well, one read after the other (one transfer at a time).
+        assert mission is not None and mission.reason is None, mission
+        assert [item[1] for item in mission.items] == [22, 16, 16, 16]
+        # Read-only: the ground station still reads back the fence it uploaded (once it
+        # has emptied its socket of the telemetry it did not read meanwhile).
+        _drain(gcs)
+        gcs.mav.mission_request_list_send(1, 1, mavlink.MAV_MISSION_TYPE_FENCE)
+        count = gcs.recv_match(type="MISSION_COUNT", blocking=True, timeout=5)
+        assert count is not None and count.count == len(fence_items())
     finally:
         if link is not None:
             link.stop()
         autopilot.stop()
+
+
+def _drain(conn):
+    """Drop what waits unread in a pymavlink UDP connection's socket."""
+    conn.port.setblocking(False)
+    try:
+        while True:
+            conn.port.recv(65536)
+    except BlockingIOError:
+        pass
+    finally:
+        conn.port.setblocking(True)
 
 
 @needs_px4
@@ -263,15 +290,13 @@ def test_the_daemon_reads_a_real_px4s_mission_with_its_mpc_parameters(tmp_path):
                             mission=True, mission_poll_s=2.0)
         link = Link(drone, inbox, time.monotonic)
         link.start()
-        # This PX4 build leaves many requests unanswered (a MISSION_COUNT, an item, a
-        # PARAM_VALUE: here one read in four or five came whole; CI saw four in a row end "no
-        # answer for mission item ..."); the daemon says why and reads again at its next poll
-        # (every 2 s here), as on a lossy radio. One whole read must come.
+        # (Polled every 2 s: these reads once failed most of the time, see the fence test.)
         def whole(r):
             return r.reason is None and "MPC_XY_CRUISE" in dict(r.params)
 
-        reports = reports_until(inbox, PlanReport, 150.0, whole)
+        reports = whole_reads(inbox, (PlanReport,), 60.0, whole)[PlanReport]
         assert reports and whole(reports[-1]), [(r.reason, dict(r.params)) for r in reports]
+        assert len(reports) <= 3, [(r.reason, dict(r.params)) for r in reports]
         assert all(set(dict(r.params)) <= set(PX4_PARAMS) for r in reports)  # PX4's only
         mission = reports[-1]
         assert [item[1] for item in mission.items] == [22, 16, 16, 16]

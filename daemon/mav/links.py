@@ -353,7 +353,7 @@ class Link:
                     or not self.sources[name].locked):
                 return
             if any(self._reads[other].get(name) is not None for other in self._reads):
-                return  # one read at a time: PX4 answers no second transfer meanwhile
+                return  # one transfer at a time, as the mission protocol keeps one
             if msg.get_msgbuf()[:1] == b"\xfe":
                 self._read_done(what, name, None, f"MAVLink 1 link: reading a {what} needs "
                                 "MAVLink 2 (the mission protocol's mission_type)", arrival)
