@@ -278,3 +278,39 @@ def test_a_link_without_a_heartbeat_does_not_spin_its_writer():
     finally:
         link.stop()
     assert link._outbox.gets <= 10, f"the writer polled its outbox {link._outbox.gets} times"
+
+
+def test_datagrams_lost_in_a_udp_links_socket_are_counted(monkeypatch, caplog):
+    """A reader too slow for its link (here 20 ms a message) loses datagrams in the socket,
+    without any error: the link now asks the kernel what it dropped, counts it
+    (socket_drops) and warns."""
+    import daemon.mav.links as links
+
+    monkeypatch.setattr(links, "DROPS_CHECK_S", 0.2)
+    port = free_udp_port()
+    link = Link(DroneConfig(name="alpha", url=f"udpin:127.0.0.1:{port}"), queue.Queue(),
+                time.time, heartbeat_msg=None)
+    slow = link._handle
+
+    def handle(msg, arrival):
+        time.sleep(0.02)
+        slow(msg, arrival)
+
+    link._handle = handle
+    link.start()
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        time.sleep(0.3)  # the link's socket is bound
+        frame = packed(gpi(1000))
+        for _ in range(5000):
+            tx.sendto(frame, ("127.0.0.1", port))
+        end = time.monotonic() + 10
+        while time.monotonic() < end and not link.counts["socket_drops"]:
+            time.sleep(0.1)
+    finally:
+        link.stop()
+        tx.close()
+    if not link.counts["socket_drops"] and links.socket_drops(socket.socket()) is None:
+        pytest.skip("this system does not list its UDP sockets' drops (/proc/net/udp)")
+    assert link.counts["socket_drops"] > 0
+    assert "datagrams lost in the socket" in caplog.text

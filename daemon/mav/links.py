@@ -33,6 +33,7 @@ from daemon.mav.decode import decode
 from daemon.mav.dialect import mavlink, mavutil
 from daemon.mav.outbound import ICAO_BASE
 from daemon.mav.signing import signing_timestamp, verify_signature_first
+from daemon.mav.socket_drops import socket_drops
 from daemon.mav.source import SourceFilter
 from daemon.tracking.observations import FenceReport, PlanReport
 
@@ -46,6 +47,8 @@ BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
 OUTBOX_SIZE = 256
 MISSION_REREAD_S = 2.0  # a mission read again for a MISSION_CURRENT past it: not sooner
 READ_TIMEOUT_S = 0.2
+DROPS_CHECK_S = 5.0  # how often a UDP link asks the kernel what it dropped
+DROPS_WARN_S = 60.0  # at most one warning a minute about them
 # The daemon's own traffic reports (ADSB_VEHICLE, its synthetic ICAO addresses) sent
 # back by an autopilot: PX4 passes each on once; faster than this is a routing loop.
 ECHO_STORM_PER_S = 20
@@ -230,7 +233,10 @@ class Link:
 
     def _read_until_error(self, conn):
         kind = link_kind(self.drone.url)
+        drops = _Drops(self.name, self.counts) if kind == "udp" else None
         while not self._stop.is_set():
+            if drops is not None:
+                drops.check(conn.port, time.monotonic())
             fd = conn.fd
             if fd is None:  # a serial port without a selectable descriptor
                 time.sleep(0.01)
@@ -456,6 +462,36 @@ class Link:
         except Exception as exc:  # a send must never take the daemon down
             self.counts["send_failed"] += 1
             log.warning("%s: send failed: %s", self.name, exc)
+
+
+class _Drops:
+    """The datagrams the kernel dropped for one UDP connection, asked every DROPS_CHECK_S:
+    each new one counted (socket_drops), a warning at most every DROPS_WARN_S."""
+
+    def __init__(self, name: str, counts: Counter):
+        self.name, self.counts = name, counts
+        self.seen: int | None = None  # the socket's total when last asked
+        self.next_s = 0.0
+        self.warned_s = -DROPS_WARN_S
+
+    def check(self, sock, now_s: float):
+        if now_s < self.next_s:
+            return
+        self.next_s = now_s + DROPS_CHECK_S
+        total = socket_drops(sock)
+        if total is None:
+            return
+        new = total - (self.seen or 0)
+        self.seen = total
+        if new <= 0:
+            return
+        self.counts["socket_drops"] += new
+        if now_s - self.warned_s >= DROPS_WARN_S:
+            self.warned_s = now_s
+            log.warning("%s: %d datagrams lost in the socket (%d so far): the daemon did "
+                        "not read them in time (a reader falling behind, or a receive "
+                        "buffer too small for this link's rate)", self.name, new,
+                        self.counts["socket_drops"])
 
 
 def _outbox_wait_s(to_heartbeat_s: float | None) -> float:
