@@ -25,7 +25,7 @@ intent as ArduPilot does) per motion model (--models, default every one of
 daemon.model.motions.MOTIONS with the default estimator; "manoeuvre+intent:imm" picks the
 estimator, "manoeuvre:reaction_s=2" a [model] key, "manoeuvre+intent:mission" has each
 drone's mission read, as `[[drones]] mission = true` does: a drone flying its legs in AUTO
-sends the mission and MISSION_CURRENT too):
+sends the mission and MISSION_CURRENT too; ":px4" has the drones report as PX4 does):
 
     python bench/alerting_study.py --motion 80 [--models a,b,...] [--classes c,d,...]
 
@@ -144,8 +144,9 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
                         round(lon[k] * 1e7))
             plots.append((t + latency[k], name, plot))
     if getattr(enc, "target", None) is not None:
-        plots += intent_messages(enc, rng)
-        plots += mission_messages(enc, rng, setting.get("mission", False))
+        px4 = setting.get("autopilot") == "px4"
+        plots += intent_messages(enc, rng, px4)
+        plots += mission_messages(enc, rng, setting.get("mission", False), px4)
     plots.sort(key=lambda item: item[0])
     first: dict = {"warning": None, "caution": None, "warnings_s": []}
     warned = first["warnings_s"]  # each warning's (raised, lowered or None)
@@ -181,12 +182,18 @@ def sampled(truth_t: np.ndarray, hz: float, rng) -> np.ndarray:
 
 INTENT_HZ = 4.0  # ArduCopter's NAV_CONTROLLER_OUTPUT / POSITION_TARGET_GLOBAL_INT rate
 MISSION_CURRENT_HZ = 2.0  # ... and its MISSION_CURRENT (measured on SITL)
+PX4_MISSION_CURRENT_HZ = 1.0  # PX4's (../shared/sitl/px4/README.md)
+# PX4's custom_mode (main mode << 16 | sub mode << 24) where ArduCopter flies AUTO, GUIDED
+# to a stop (PX4: Hold flying a DO_REPOSITION) and a setpoint stream (PX4: Offboard).
+PX4_MISSION, PX4_LOITER, PX4_OFFBOARD = 4 << 16 | 4 << 24, 4 << 16 | 3 << 24, 6 << 16
 
 
-def intent_messages(enc, rng) -> list:
+def intent_messages(enc, rng, px4: bool = False) -> list:
     """What an ArduCopter streams of its intent while flying enc: a HEARTBEAT a second
     (GUIDED while flying to a stop, AUTO for a waypoint flown through) and
-    POSITION_TARGET_GLOBAL_INT at INTENT_HZ, each delayed like the plots."""
+    POSITION_TARGET_GLOBAL_INT at INTENT_HZ, each delayed like the plots. With px4, as a
+    PX4 does: its autopilot and modes in the HEARTBEAT (AUTO.MISSION, AUTO.LOITER,
+    OFFBOARD) and no POSITION_TARGET_GLOBAL_INT in Offboard (PX4 sends none there)."""
     out = []
     per_heartbeat = int(round(INTENT_HZ))
     for d, name in enumerate(("a", "b")):
@@ -196,8 +203,8 @@ def intent_messages(enc, rng) -> list:
             streamed = enc.target_vel is not None and not np.isnan(enc.target_vel[d, k]).any()
             mode = 4 if enc.stop[d, k] or streamed else 3
             if n % per_heartbeat == 0:
-                out.append((t, name, mavlink.MAVLink_heartbeat_message(2, 3, 217, mode, 4, 3)))
-            if np.isnan(target).any():
+                out.append((t, name, _heartbeat(mode, streamed, px4)))
+            if np.isnan(target).any() or (px4 and streamed):
                 continue
             lat, lon, alt = pymap3d.enu2geodetic(*target, *SITE)
             # A streamed setpoint is reported with its velocity (NED), type_mask saying so.
@@ -209,31 +216,47 @@ def intent_messages(enc, rng) -> list:
     return out
 
 
-def mission_messages(enc, rng, read: bool) -> list:
+def _heartbeat(copter_mode: int, streamed: bool, px4: bool):
+    """A quadrotor's HEARTBEAT in ArduCopter's mode (3 AUTO, 4 GUIDED), or PX4's like it."""
+    if not px4:
+        return mavlink.MAVLink_heartbeat_message(2, 3, 217, copter_mode, 4, 3)
+    mode = PX4_OFFBOARD if streamed else PX4_LOITER if copter_mode == 4 else PX4_MISSION
+    return mavlink.MAVLink_heartbeat_message(2, 12, 157, mode, 4, 3)
+
+
+def mission_messages(enc, rng, read: bool, px4: bool = False) -> list:
     """What a drone flying its legs as an AUTO mission streams of it: MISSION_CURRENT (the
     leg flown: seq = leg + 1, total = legs, as ArduPilot counts) at MISSION_CURRENT_HZ,
     delayed like the plots; and where the mission is read (`[[drones]] mission = true`) the
     mission as the daemon's read gives it (a PlanReport at the start: home, then one
-    NAV_WAYPOINT per leg, MSL; WPNAV_* as the legs fly)."""
+    NAV_WAYPOINT per leg, MSL; WPNAV_* as the legs fly). With px4, as a PX4 holds and
+    reports it: no home item (seq = leg), MISSION_CURRENT at PX4_MISSION_CURRENT_HZ, and its
+    MPC_* / NAV_ACC_RAD parameters (PX4's defaults, the cruise speed as the legs fly)."""
     out = []
+    first = 0 if px4 else 1
     for d, name in enumerate(("a", "b")):
         legs = enc.legs[d]
         if not encounters.in_auto(legs):
             continue
-        items = [(0, 16, 0, 0.0, 0.0, 0.0, 0.0, *SITE)]
-        for seq, g in enumerate(legs, start=1):
+        items = [] if px4 else [(0, 16, 0, 0.0, 0.0, 0.0, 0.0, *SITE)]
+        for seq, g in enumerate(legs, start=first):
             lat, lon, alt = pymap3d.enu2geodetic(*g.target, *SITE)
             items.append((seq, 16, 0, 0.0, 0.0, 0.0, 0.0, float(lat), float(lon), float(alt)))
-        params = (("WPNAV_SPEED", legs[0].speed * 100.0), ("WPNAV_ACCEL", 250.0),
-                  ("WPNAV_SPEED_UP", 250.0), ("WPNAV_SPEED_DN", 150.0), ("WPNAV_RADIUS", 200.0))
+        params = ((("MPC_XY_CRUISE", legs[0].speed), ("MPC_ACC_HOR", 3.0),
+                   ("MPC_Z_V_AUTO_UP", 3.0), ("MPC_Z_V_AUTO_DN", 1.5), ("NAV_ACC_RAD", 2.0))
+                  if px4 else
+                  (("WPNAV_SPEED", legs[0].speed * 100.0), ("WPNAV_ACCEL", 250.0),
+                   ("WPNAV_SPEED_UP", 250.0), ("WPNAV_SPEED_DN", 150.0),
+                   ("WPNAV_RADIUS", 200.0)))
         delay = float(rng.uniform(0.03, 0.08))  # drawn either way: the same noise after it
         if read:
             out.append((delay, name, PlanReport(tuple(items), params, None)))
-        for k in sampled(enc.truth_t, MISSION_CURRENT_HZ, rng).tolist():
+        hz = PX4_MISSION_CURRENT_HZ if px4 else MISSION_CURRENT_HZ
+        for k in sampled(enc.truth_t, hz, rng).tolist():
             if enc.leg[d, k] >= 0:
                 t = float(enc.truth_t[k]) + float(rng.uniform(0.03, 0.08))
                 out.append((t, name, mavlink.MAVLink_mission_current_message(
-                    int(enc.leg[d, k]) + 1, len(legs))))
+                    int(enc.leg[d, k]) + first, len(legs))))
     return out
 
 
@@ -318,6 +341,8 @@ def model_setting(spec: str) -> dict:
     for part in rest:
         if part == "mission":  # the mission read: a PlanReport and MISSION_CURRENT sent
             out["mission"] = True
+        elif part == "px4":  # the drones report as PX4 does (modes, mission numbering)
+            out["autopilot"] = "px4"
         elif "=" in part:
             key, value = part.split("=", 1)
             if "." in key:  # exploring: a module constant, e.g. tracking.motion.WINDOW_S=2

@@ -40,3 +40,35 @@ def test_with_the_mission_read_the_default_warns_falsely_a_third_as_often_as_the
     paper = _class(kind, "constant-velocity")
     assert default["missed"] == 0
     assert default["false"] * 3 <= paper["false"], (default["false"], paper["false"])
+
+
+def test_the_study_drones_report_as_px4_does_with_px4():
+    """":px4" (issue 18 item 5): the study's drones send what a PX4 sends: its autopilot
+    and modes in the HEARTBEAT, its mission without ArduPilot's home item (MISSION_CURRENT
+    counting from 0), its MPC_* parameters, and no position target in Offboard."""
+    import encounters
+    import numpy as np
+
+    def flown(kind):
+        e = encounters.make(kind, rng)
+        return alerting_study.Flown(e.t, e.pos, e.vel, e.target, e.stop, e.target_vel,
+                                    e.leg, e.legs)
+
+    rng = np.random.default_rng([SEED, 1])
+    enc = flown("polygon-concentric")
+    for px4 in (False, True):
+        msgs = alerting_study.mission_messages(enc, np.random.default_rng(1), True, px4)
+        plans = [m for _, _, m in msgs if isinstance(m, alerting_study.PlanReport)]
+        current = [m.seq for _, name, m in msgs if name == "a" and hasattr(m, "seq")]
+        seqs = [item[0] for item in plans[0].items]
+        legs = len(enc.legs[0])
+        assert seqs == (list(range(legs)) if px4 else list(range(legs + 1)))
+        assert {"MPC_XY_CRUISE" if px4 else "WPNAV_SPEED"} <= dict(plans[0].params).keys()
+        assert min(current) == (0 if px4 else 1) and max(current) <= legs - (1 if px4 else 0)
+    streamed = flown("setpoint-concentric")
+    for px4 in (False, True):
+        msgs = alerting_study.intent_messages(streamed, np.random.default_rng(1), px4)
+        beats = {m.autopilot for _, _, m in msgs if m.get_type() == "HEARTBEAT"}
+        targets = [m for _, _, m in msgs if m.get_type() == "POSITION_TARGET_GLOBAL_INT"]
+        assert beats == ({12} if px4 else {3})
+        assert (targets == []) == px4  # PX4 in Offboard sends no position target
