@@ -271,3 +271,96 @@ def test_a_landing_drone_is_predicted_to_hold_its_place_horizontally():
     p, _ = motion_models.drone_paths([state], "manoeuvre+intent", 3.0)
     at = paths.knots(p, np.linspace(0.0, 10.0, 101))[0]
     assert np.abs(at[:, 0] - state.pos_m[0]).max() < 0.1  # no 4 m drift east
+
+
+# --- PX4 in Offboard: its target in its local frame ----------------------------------------
+
+PX4_OFFBOARD = px4_mode(6)
+
+
+def _local_position(time_boot_ms, north_m, east_m, down_m):
+    from daemon.mav.dialect import mavlink
+    return mavlink.MAVLink_local_position_ned_message(time_boot_ms, north_m, east_m, down_m,
+                                                      0, 0, 0)
+
+
+def _local_target(north_m, east_m, down_m, vel_ned=None, frame=1, time_boot_ms=0):
+    from daemon.mav.dialect import mavlink
+    mask = 0xFDF8 if vel_ned is None else 0
+    vn, ve, vd = vel_ned or (0.0, 0.0, 0.0)
+    return mavlink.MAVLink_position_target_local_ned_message(
+        time_boot_ms, frame, mask, north_m, east_m, down_m, vn, ve, vd, 0, 0, 0, 0, 0)
+
+
+def test_local_targets_and_positions_are_decoded_ned_to_enu():
+    t = decode(_local_target(13.0, 8.0, -8.0, vel_ned=(1.0, 2.0, -0.5)))
+    assert (t.north_m, t.east_m, t.down_m) == (13.0, 8.0, -8.0)
+    assert t.moving and t.vel_mps == pytest.approx((2.0, 1.0, 0.5))
+    assert decode(_local_target(13.0, 8.0, -8.0, frame=8)) is None  # body frame: no place
+    p = decode(_local_position(1500, 3.0, -2.0, -6.0))
+    assert p.time_boot_s == 1.5 and (p.north_m, p.east_m, p.down_m) == (3.0, -2.0, -6.0)
+
+
+def offboard_tracker():
+    """A PX4 in Offboard at ENU (0, 0, 6) (its plot at time_boot 1.0 s); its local frame's
+    origin at ENU (2, -3, 0)."""
+    tr = tracker()
+    tr.add_intent("a", decode(PX4_OFFBOARD), 1.0)
+    tr.add_intent("a", decode(_local_position(1000, 3.0, -2.0, -6.0)), 1.05)
+    return tr
+
+
+def test_a_px4_in_offboard_claims_its_local_target_placed_by_its_local_frame():
+    """PX4 in Offboard sends no global target, only POSITION_TARGET_LOCAL_NED: placed by
+    the local position of the same time_boot as a plot, it is a stop (as a GUIDED target),
+    even with the velocity setpoint of the moment PX4 sends with it (type_mask 0: on PX4
+    SITL, flying to a fixed setpoint); a target that itself moves is a trajectory being
+    followed (a script streaming position and velocity), not a stop."""
+    tr = offboard_tracker()
+    tr.add_intent("a", decode(_local_target(13.0, 8.0, -8.0)), 1.2)
+    c = claim(tr)
+    assert c.stop and c.target_m == pytest.approx((10.0, 10.0, 8.0), abs=0.02)
+    for k, t in enumerate((1.3, 1.4)):  # the same place, PX4's velocity of the moment
+        tr.add_intent("a", decode(_local_target(13.0, 8.0, -8.0, vel_ned=(3.0, 0.0, 0.0),
+                                                time_boot_ms=1300 + 100 * k)), t)
+    assert claim(tr).stop
+    for k, t in enumerate((1.5, 1.6)):  # moving north at 3 m/s
+        tr.add_intent("a", decode(_local_target(13.0 + 0.3 * k, 8.0, -8.0,
+                                                vel_ned=(3.0, 0.0, 0.0),
+                                                time_boot_ms=1500 + 100 * k)), t)
+    c = claim(tr)
+    assert not c.stop and c.target_m == pytest.approx((10.0, 10.3, 8.0), abs=0.02)
+
+
+def test_a_local_target_is_not_used_unplaced_or_outside_offboard():
+    tr = tracker()
+    tr.add_intent("a", decode(PX4_OFFBOARD), 1.0)
+    tr.add_intent("a", decode(_local_position(1040, 3.0, -2.0, -6.0)), 1.05)  # no plot then
+    tr.add_intent("a", decode(_local_target(13.0, 8.0, -8.0)), 1.2)
+    assert claim(tr) is None
+    tr = offboard_tracker()
+    tr.add_intent("a", decode(PX4_HOLD), 1.1)  # Hold reports its target globally
+    tr.add_intent("a", decode(_local_target(13.0, 8.0, -8.0)), 1.2)
+    assert claim(tr) is None
+    tr.add_intent("a", decode(position_target(20.0, 0.0, 6.0)), 1.3)
+    assert claim(tr).target_m == pytest.approx((20.0, 0.0, 6.0), abs=0.02)
+
+
+def test_a_global_target_in_offboard_is_not_used():
+    """PX4 sends none in Offboard; one that came would be its navigator's, from before."""
+    tr = offboard_tracker()
+    tr.add_intent("a", decode(position_target(20.0, 0.0, 6.0)), 1.2)
+    assert claim(tr) is None
+
+
+def test_the_local_frame_is_tied_when_the_local_position_comes_before_its_plot():
+    """On PX4 SITL's API link the local position came before the plot of the same
+    time_boot 83 times in 89: the plot that follows ties them."""
+    tr = tracker()
+    tr.add_intent("a", decode(PX4_OFFBOARD), 1.0)
+    tr.add_intent("a", decode(_local_position(1100, 3.0, -2.0, -6.0)), 1.05)
+    tr.add_intent("a", decode(_local_target(13.0, 8.0, -8.0)), 1.06)
+    assert claim(tr) is None  # not yet placed
+    tr.add_plot("a", plot_from_global_position_int(gpi(1100, east_m=0, north_m=0, up_m=6)), 1.1)
+    tr.add_intent("a", decode(_local_target(13.0, 8.0, -8.0)), 1.2)
+    assert claim(tr).target_m == pytest.approx((10.0, 10.0, 8.0), abs=0.02)

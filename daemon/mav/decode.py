@@ -18,11 +18,19 @@ from daemon.mav.units import (
     plot_from_global_position_int,
     plots_from_columns,
 )
-from daemon.tracking.observations import MissionProgress, ModeReport, NavTarget, PositionTarget
+from daemon.tracking.observations import (
+    LocalPosition,
+    LocalTarget,
+    MissionProgress,
+    ModeReport,
+    NavTarget,
+    PositionTarget,
+)
 
 POSITION_IGNORED = 0b111  # POSITION_TARGET type_mask bits: x, y, z ignored
 VELOCITY_IGNORED = 0b111000  # ... vx, vy, vz ignored
 MOVING_MPS = 0.2  # a target whose velocity is set and faster than this moves
+LOCAL_NED = 1  # MAV_FRAME_LOCAL_NED
 
 
 def mode_report(msg) -> ModeReport:
@@ -55,6 +63,25 @@ def _moving(type_mask: int, vx: float, vy: float, vz: float) -> bool:
     return not type_mask & VELOCITY_IGNORED and math.isfinite(speed) and speed > MOVING_MPS
 
 
+def local_target(msg) -> LocalTarget | None:
+    """A POSITION_TARGET_LOCAL_NED (NED m about the local origin); None for a velocity or
+    acceleration target, or one in another frame (body, offset)."""
+    if msg.type_mask & POSITION_IGNORED or msg.coordinate_frame != LOCAL_NED:
+        return None
+    return _local(msg.x, msg.y, msg.z, msg.type_mask, msg.vx, msg.vy, msg.vz, msg.time_boot_ms)
+
+
+def _local(x, y, z, type_mask, vx, vy, vz, time_boot_ms) -> LocalTarget:
+    moving = _moving(int(type_mask), float(vx), float(vy), float(vz))
+    return LocalTarget(float(x), float(y), float(z), moving,
+                       (float(vy), float(vx), -float(vz)) if moving else None,
+                       time_boot_ms / 1000.0)
+
+
+def local_position(msg) -> LocalPosition:
+    return LocalPosition(msg.time_boot_ms / 1000.0, float(msg.x), float(msg.y), float(msg.z))
+
+
 def nav_target(msg) -> NavTarget:
     return NavTarget(msg.target_bearing, msg.wp_dist)
 
@@ -66,6 +93,8 @@ DECODE = {
     "MISSION_CURRENT": mission_progress,
     "POSITION_TARGET_GLOBAL_INT": position_target,
     "NAV_CONTROLLER_OUTPUT": nav_target,
+    "POSITION_TARGET_LOCAL_NED": local_target,
+    "LOCAL_POSITION_NED": local_position,
 }
 
 
@@ -103,6 +132,19 @@ def nav_targets(fields) -> list[NavTarget]:
     return [NavTarget(*row) for row in _rows(fields, ("target_bearing", "wp_dist"))]
 
 
+def local_targets(fields) -> list[LocalTarget | None]:
+    return [None if mask & POSITION_IGNORED or frame != LOCAL_NED else
+            _local(x, y, z, mask, vx, vy, vz, t)
+            for mask, frame, x, y, z, vx, vy, vz, t in _rows(
+                fields, ("type_mask", "coordinate_frame", "x", "y", "z", "vx", "vy", "vz",
+                         "time_boot_ms"))]
+
+
+def local_positions(fields) -> list[LocalPosition]:
+    return [LocalPosition(t / 1000.0, x, y, z)
+            for t, x, y, z in _rows(fields, ("time_boot_ms", "x", "y", "z"))]
+
+
 HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
 GPS_RAW_INT = mavlink.MAVLINK_MSG_ID_GPS_RAW_INT
 GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
@@ -115,3 +157,7 @@ INTENT_COLUMN_DECODERS = COLUMN_DECODERS + (
     (mavlink.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT, nav_targets),
     (mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT, position_targets))
 """... and with a motion model that uses intent (daemon.tracking.intent), the intent messages."""
+PX4_LOCAL_DECODERS = (
+    (mavlink.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED, local_targets),
+    (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, local_positions))
+"""... and of a PX4's tlog, its Offboard target in its local frame, and that frame."""

@@ -26,7 +26,9 @@ from daemon.mav.decode import (
     GLOBAL_POSITION_INT,
     HEARTBEAT,
     INTENT_COLUMN_DECODERS,
+    PX4_LOCAL_DECODERS,
 )
+from daemon.mav.dialect import mavlink
 from daemon.mav.source import SourceFilter
 from daemon.model.motions import uses_intent
 from daemon.scan import ScanLoop, ScanResult
@@ -35,6 +37,7 @@ from daemon.tracking.geodesy import BatchEnu
 
 log = logging.getLogger("uav_stca.replay")
 
+PX4 = mavlink.MAV_AUTOPILOT_PX4
 EARLIEST_US = 946_684_800 * 10**6  # 2000-01-01
 LATEST_US = 4_102_444_800 * 10**6  # 2100-01-01
 
@@ -109,12 +112,18 @@ def load_recording(drone: DroneLog, counts: Counter, decoders=COLUMN_DECODERS) -
     ix = tlog.index(map_tlog(drone.path), counts)
     before = counts["bad_frame"]
     rows, kinds, items = [], [], []
-    for msgid, convert in decoders:
+    intent = decoders is INTENT_COLUMN_DECODERS
+    todo, decoded = list(decoders), []
+    while todo:
+        msgid, convert = todo.pop(0)
+        decoded.append(msgid)
         fields, good = tlog.decode(ix, np.flatnonzero(ix.msgid == msgid), msgid, counts)
         rows.append(good)
         kinds.append(np.full(len(good), msgid))
         items += convert(fields)
-    if decoders is INTENT_COLUMN_DECODERS:
+        if intent and msgid == HEARTBEAT and any(r.autopilot == PX4 for r in items):
+            todo += PX4_LOCAL_DECODERS  # a PX4's Offboard target, in its local frame
+    if intent:
         plans = mission_watch.plans_in_tlog(ix, counts)
         rows.append(np.array([row for row, _, _ in plans], dtype=np.int64))
         kinds.append(np.full(len(plans), PLAN))
@@ -122,7 +131,7 @@ def load_recording(drone: DroneLog, counts: Counter, decoders=COLUMN_DECODERS) -
     rows, kinds = np.concatenate(rows), np.concatenate(kinds)
     order = np.argsort(rows, kind="stable")
     return Recording(drone, ix, rows[order], kinds[order], [items[k] for k in order.tolist()],
-                     counts["bad_frame"] - before, tuple(msgid for msgid, _ in decoders))
+                     counts["bad_frame"] - before, tuple(decoded))
 
 
 def replay(drones: list[DroneLog], config: Config,

@@ -48,6 +48,7 @@ COPTER_LAND = 9  # LAND: the operator's landing, where the drone is (custom_mode
 # a DO_REPOSITION to its target and stops there) as GUIDED, Land as LAND; any other
 # (Takeoff, Return, Offboard, the manual modes) as none of them.
 PX4_MAIN_AUTO = 4
+PX4_MAIN_OFFBOARD = 6  # flown to setpoints a companion or script streams: as GUIDED
 PX4_AUTO_AS_COPTER = {3: COPTER_GUIDED, 4: COPTER_AUTO, 6: COPTER_LAND}  # LOITER, MISSION, LAND
 PX4_OTHER = -1
 # Mission commands (MAV_CMD): those that move the drone, and those it stops at.
@@ -100,6 +101,7 @@ class IntentState:
     def __init__(self):
         self.mode: int | None = None  # custom_mode of an ArduPilot copter (PX4's as one), else None
         self.px4 = False  # the autopilot is PX4 (its mission has no home item)
+        self.offboard = False  # a PX4 in Offboard (its target in its local frame only)
         self.mission_last = False
         self.mission_seq: int | None = None
         self.plan_stops: frozenset[int] = frozenset()  # seqs of the read mission's stops
@@ -116,6 +118,8 @@ class IntentState:
     def on_heartbeat(self, autopilot: int, mav_type: int, custom_mode: int):
         copter = mav_type in COPTER_TYPES
         self.px4 = autopilot == MAV_AUTOPILOT_PX4
+        # In Offboard PX4 reports its target only in its local frame (POSITION_TARGET_LOCAL_NED)
+        self.offboard = self.px4 and (custom_mode >> 16) & 0xFF == PX4_MAIN_OFFBOARD
         if copter and autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA:
             mode: int | None = custom_mode
         elif copter and self.px4:
@@ -198,9 +202,11 @@ class IntentState:
         on_plan = auto and bool(self.plan_points)
         for found in (self.target, self.bearing):  # the 3D target first
             if found is not None and now_s - found[1] <= MAX_AGE_S:
-                # PX4's target is its navigator's current waypoint in every mode, sent with
-                # the velocity setpoint of the moment (type_mask 0): no stream to follow.
-                moving = found is self.target and self.target_moving and not self.px4
+                # PX4's global target is its navigator's current waypoint, sent with the
+                # velocity setpoint of the moment (type_mask 0): no stream to follow; in
+                # Offboard its local target is the setpoint streamed to it.
+                moving = (found is self.target and self.target_moving
+                          and (self.offboard or not self.px4))
                 streamed = moving and self.mode == COPTER_GUIDED and bool(self.stream)
                 return Claim(found[0], stop and not moving, found[1], speed, then, then_stop,
                              on_plan, self.climb_mps, self.descent_mps,
@@ -247,8 +253,10 @@ def plan_speed_mps(values: dict, role: str) -> float | None:
 
 def px4_as_copter_mode(custom_mode: int) -> int:
     """A PX4 copter's custom_mode as the ArduCopter mode that flies the same way
-    (PX4_AUTO_AS_COPTER), or PX4_OTHER."""
+    (PX4_AUTO_AS_COPTER; Offboard as GUIDED: both fly to streamed setpoints), or PX4_OTHER."""
     main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+    if main == PX4_MAIN_OFFBOARD:
+        return COPTER_GUIDED
     return PX4_AUTO_AS_COPTER.get(sub, PX4_OTHER) if main == PX4_MAIN_AUTO else PX4_OTHER
 
 

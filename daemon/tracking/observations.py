@@ -85,6 +85,33 @@ class PositionTarget(NamedTuple):
     vel_mps: tuple[float, float, float] | None = None  # a moving one's velocity, ENU m/s
 
 
+class LocalTarget(NamedTuple):
+    """A POSITION_TARGET_LOCAL_NED in the autopilot's local frame (MAV_FRAME_LOCAL_NED)
+    whose position is set: where a PX4 in Offboard is going (it sends no global target
+    there). Its position in NED metres about the autopilot's own local origin, placed by
+    daemon.tracking.tracker through LocalPosition; moving and vel_mps as PositionTarget's
+    (PX4 sends its controller's velocity setpoint of the moment with every target, so the
+    tracker also asks whether the target itself moves, by time_boot_s)."""
+
+    north_m: float
+    east_m: float
+    down_m: float
+    moving: bool = False
+    vel_mps: tuple[float, float, float] | None = None  # a moving one's velocity, ENU m/s
+    time_boot_s: float | None = None
+
+
+class LocalPosition(NamedTuple):
+    """A LOCAL_POSITION_NED: where the drone is in its autopilot's local frame (NED m) at
+    time_boot_s. Paired with the plot of the same time_boot, it places that frame's
+    origin, so that a LocalTarget can be placed."""
+
+    time_boot_s: float
+    north_m: float
+    east_m: float
+    down_m: float
+
+
 class NavTarget(NamedTuple):
     """A NAV_CONTROLLER_OUTPUT: the bearing (deg clockwise from north) and the
     horizontal distance (m) to the waypoint flown to."""
@@ -113,5 +140,6 @@ class FenceReport(NamedTuple):
     reason: str | None
 
 
-INTENT_TYPES = (ModeReport, MissionProgress, PositionTarget, NavTarget, PlanReport)
+INTENT_TYPES = (ModeReport, MissionProgress, PositionTarget, NavTarget, PlanReport, LocalTarget,
+                LocalPosition)
 """What daemon.tracking.intent reads (a motion model with "+intent")."""

@@ -24,6 +24,8 @@ from daemon.tracking.geodesy import SiteOrigin, origin_from_plot, plot_to_enu
 from daemon.tracking.motion import Motion, make_motion_filter
 from daemon.tracking.observations import (
     GpsAccuracy,
+    LocalPosition,
+    LocalTarget,
     MissionProgress,
     ModeReport,
     NavTarget,
@@ -52,6 +54,8 @@ REJECT_REASONS = {
                   f"impossible or over {intent.MAX_RANGE_M:.0f} m from the drone (ignored)",
 }
 TIME_JUMP_SLACK_S = 5.0  # a radio may hold plots back this long and then burst them
+LOCAL_TARGET_GAP_S = 2.0  # a PX4 local target this soon after the last tells if it moves
+MOVING_TARGET_MPS = 0.2  # ... and moving faster than this, it is a trajectory followed
 FROZEN_CLOCK_PLOTS = 5  # moved plots with one time_boot_ms before timing by arrival
 FROZEN_CLOCK_S = 1.0  # ... over at least this long
 FROZEN_MOVE_M = 0.01
@@ -118,6 +122,9 @@ class _Track:
         self.motion_filter = (make_motion_filter(self.config.tracker.motion_estimator)
                               if uses_motion(self.config.model.motion) else None)
         self.last_boot_s: float | None = None
+        self.local_origin_m: tuple[float, float, float] | None = None  # the autopilot's, ENU
+        self.last_local = None  # the last LocalPosition, to tie to the plot of its time
+        self.last_local_target: tuple[float, tuple] | None = None  # (time_boot s, ENU m)
         self.offset_s: float | None = None
 
     def motion(self) -> Motion | None:
@@ -273,6 +280,8 @@ class Tracker:
         track.last_boot_s = plot.time_boot_s
         track.last_arrival_s = arrival_s
         track.status = STATUS_OK
+        if track.last_local is not None:  # PX4 sends its local position first, mostly
+            self._tie_local_frame(track, track.last_local)
 
     # --- intent (daemon.tracking.intent) --------------------------------------------------
 
@@ -292,6 +301,11 @@ class Tracker:
             track.intent.on_mission_current(obs.seq, obs.total)
         elif track.raw_pos_m is None or self.origin is None:
             return None  # no position yet to put a target beside
+        if kind is LocalPosition:
+            self._tie_local_frame(track, obs)
+            return None
+        if kind is LocalTarget:
+            return self._local_target(track, obs, arrival_s)
         if track.intent.plan_items and not track.intent.plan_points:
             self._place_plan(track)
         if kind is NavTarget:
@@ -307,11 +321,44 @@ class Tracker:
                 intent.target_from_bearing(track.raw_pos_m, obs.bearing_deg, obs.distance_m),
                 arrival_s)
         elif kind is PositionTarget:
+            if track.intent.offboard:
+                return None  # not sent in Offboard; one that were would be the navigator's old
             target = (self._target_enu(track, obs.lat_deg, obs.lon_deg, obs.alt_m, obs.frame)
                       if intent.plausible_target(obs) else None)
             if target is None:
                 return self._bad_intent(track)
             track.intent.on_target(target, arrival_s, obs.moving, obs.vel_mps)
+        return None
+
+    def _tie_local_frame(self, track: _Track, local: LocalPosition):
+        """Where the autopilot's local frame's origin is in ENU: the plot of the same
+        time_boot less the local position (NED to ENU); PX4 sends both from one estimate,
+        the local position mostly first (then the plot that follows ties them)."""
+        track.last_local = local
+        if track.last_boot_s is None or abs(local.time_boot_s - track.last_boot_s) > 5e-4:
+            return
+        e, n, u = track.raw_pos_m
+        origin = (e - local.east_m, n - local.north_m, u + local.down_m)
+        if all(math.isfinite(x) for x in origin):
+            track.local_origin_m = origin
+
+    def _local_target(self, track: _Track, obs: LocalTarget, arrival_s: float) -> str | None:
+        """A PX4's Offboard target, placed by its local frame (none placed yet: not used).
+        Only in Offboard: elsewhere PX4 reports the same target globally too."""
+        if not track.intent.offboard or track.local_origin_m is None:
+            return None
+        o, here = track.local_origin_m, track.raw_pos_m
+        target = (o[0] + obs.east_m, o[1] + obs.north_m, o[2] - obs.down_m)
+        if not all(math.isfinite(x) for x in target) or math.dist(target, here) > \
+                intent.MAX_RANGE_M:
+            return self._bad_intent(track)
+        # PX4 sends its controller's velocity setpoint with any target: a trajectory
+        # followed is a target that moves itself, a fixed setpoint a place to stop.
+        t = arrival_s if obs.time_boot_s is None else obs.time_boot_s
+        last, track.last_local_target = track.last_local_target, (t, target)
+        moving = obs.moving and last is not None and 0 < t - last[0] <= LOCAL_TARGET_GAP_S \
+            and math.dist(target, last[1]) > MOVING_TARGET_MPS * (t - last[0])
+        track.intent.on_target(target, arrival_s, moving, obs.vel_mps if moving else None)
         return None
 
     def _place_plan(self, track: _Track):
