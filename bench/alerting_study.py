@@ -130,6 +130,7 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
     })
     loop = ScanLoop(["a", "b"], config)
     plots = []
+    px4 = setting.get("autopilot") == "px4"
     for d, name in enumerate(("a", "b")):
         idx = sampled(enc.truth_t, RATE_HZ, rng)
         noise = rng.normal(0.0, setting["noise"], (idx.size, 3))
@@ -143,8 +144,11 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
                         tuple(float(x) for x in vel[k]), None, round(lat[k] * 1e7),
                         round(lon[k] * 1e7))
             plots.append((t + latency[k], name, plot))
+            if px4:  # and its local position, of the same estimate (the same time_boot)
+                n_m, e_m, d_m = _px4_local(enc, d, p[k])
+                plots.append((t + latency[k], name, mavlink.MAVLink_local_position_ned_message(
+                    round((100.0 + t) * 1000), n_m, e_m, d_m, 0.0, 0.0, 0.0)))
     if getattr(enc, "target", None) is not None:
-        px4 = setting.get("autopilot") == "px4"
         plots += intent_messages(enc, rng, px4)
         plots += mission_messages(enc, rng, setting.get("mission", False), px4)
     plots.sort(key=lambda item: item[0])
@@ -193,7 +197,8 @@ def intent_messages(enc, rng, px4: bool = False) -> list:
     (GUIDED while flying to a stop, AUTO for a waypoint flown through) and
     POSITION_TARGET_GLOBAL_INT at INTENT_HZ, each delayed like the plots. With px4, as a
     PX4 does: its autopilot and modes in the HEARTBEAT (AUTO.MISSION, AUTO.LOITER,
-    OFFBOARD) and no POSITION_TARGET_GLOBAL_INT in Offboard (PX4 sends none there)."""
+    OFFBOARD) and in Offboard its target as POSITION_TARGET_LOCAL_NED in its local frame
+    (PX4 sends no global one there; the plots come with LOCAL_POSITION_NED to place it)."""
     out = []
     per_heartbeat = int(round(INTENT_HZ))
     for d, name in enumerate(("a", "b")):
@@ -204,16 +209,30 @@ def intent_messages(enc, rng, px4: bool = False) -> list:
             mode = 4 if enc.stop[d, k] or streamed else 3
             if n % per_heartbeat == 0:
                 out.append((t, name, _heartbeat(mode, streamed, px4)))
-            if np.isnan(target).any() or (px4 and streamed):
+            if np.isnan(target).any():
                 continue
-            lat, lon, alt = pymap3d.enu2geodetic(*target, *SITE)
             # A streamed setpoint is reported with its velocity (NED), type_mask saying so.
             ve, vn, vu = enc.target_vel[d, k] if streamed else (0.0, 0.0, 0.0)
+            if px4 and streamed:  # in Offboard, in PX4's local frame only
+                n_m, e_m, d_m = _px4_local(enc, d, target)
+                out.append((t, name, mavlink.MAVLink_position_target_local_ned_message(
+                    int(1000 * t), 1, 0xFDC0, n_m, e_m, d_m, float(vn), float(ve),
+                    float(-vu), 0, 0, 0, 0, 0)))
+                continue
+            lat, lon, alt = pymap3d.enu2geodetic(*target, *SITE)
             out.append((t, name, mavlink.MAVLink_position_target_global_int_message(
                 int(1000 * t), 0, 0xFDC0 if streamed else 0xFDF8, round(float(lat) * 1e7),
                 round(float(lon) * 1e7), float(alt), float(vn), float(ve), float(-vu),
                 0, 0, 0, 0, 0)))
     return out
+
+
+def _px4_local(enc, d: int, enu_m) -> tuple[float, float, float]:
+    """An ENU point (m, about the site) in drone d's PX4 local frame (NED m about where its
+    estimator started: the ground below its first position)."""
+    e0, n0, _ = enc.truth_pos[d, 0]
+    e, n, u = (float(x) for x in enu_m)
+    return n - float(n0), e - float(e0), -u
 
 
 def _heartbeat(copter_mode: int, streamed: bool, px4: bool):

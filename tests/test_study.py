@@ -45,7 +45,7 @@ def test_with_the_mission_read_the_default_warns_falsely_a_third_as_often_as_the
 def test_the_study_drones_report_as_px4_does_with_px4():
     """":px4" (issue 18 item 5): the study's drones send what a PX4 sends: its autopilot
     and modes in the HEARTBEAT, its mission without ArduPilot's home item (MISSION_CURRENT
-    counting from 0), its MPC_* parameters, and no position target in Offboard."""
+    counting from 0), its MPC_* parameters, and in Offboard its target in its local frame."""
     import encounters
     import numpy as np
 
@@ -69,6 +69,7 @@ def test_the_study_drones_report_as_px4_does_with_px4():
     for px4 in (False, True):
         msgs = alerting_study.intent_messages(streamed, np.random.default_rng(1), px4)
         beats = {m.autopilot for _, _, m in msgs if m.get_type() == "HEARTBEAT"}
-        targets = [m for _, _, m in msgs if m.get_type() == "POSITION_TARGET_GLOBAL_INT"]
+        kinds = {m.get_type() for _, _, m in msgs} - {"HEARTBEAT"}
         assert beats == ({12} if px4 else {3})
-        assert (targets == []) == px4  # PX4 in Offboard sends no position target
+        # PX4 in Offboard sends its target in its local frame only
+        assert kinds == ({"POSITION_TARGET_LOCAL_NED"} if px4 else {"POSITION_TARGET_GLOBAL_INT"})
