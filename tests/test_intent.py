@@ -227,6 +227,7 @@ def test_px4_hold_is_a_stop_at_its_target_as_guided():
 
 @pytest.mark.parametrize("main,sub", [(4, 2), (4, 5), (6, 0), (2, 0), (3, 0), (1, 0)])
 def test_px4_takeoff_return_offboard_and_manual_modes_claim_nothing(main, sub):
+    """With a global target (Offboard, main mode 6, claims only its local one: below)."""
     assert claim_after(px4_mode(main, sub)) is None
 
 

@@ -45,8 +45,8 @@ COPTER_AUTO, COPTER_GUIDED = 3, 4
 COPTER_LAND = 9  # LAND: the operator's landing, where the drone is (custom_mode)
 # PX4's custom_mode: main mode in bits 16-23, sub mode in bits 24-31. Its modes are read
 # as the ArduCopter mode that flies the same way: Mission as AUTO, Hold (which also flies
-# a DO_REPOSITION to its target and stops there) as GUIDED, Land as LAND; any other
-# (Takeoff, Return, Offboard, the manual modes) as none of them.
+# a DO_REPOSITION to its target and stops there) and Offboard (streamed setpoints) as
+# GUIDED, Land as LAND; any other (Takeoff, Return, the manual modes) as none of them.
 PX4_MAIN_AUTO = 4
 PX4_MAIN_OFFBOARD = 6  # flown to setpoints a companion or script streams: as GUIDED
 PX4_AUTO_AS_COPTER = {3: COPTER_GUIDED, 4: COPTER_AUTO, 6: COPTER_LAND}  # LOITER, MISSION, LAND

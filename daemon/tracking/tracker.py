@@ -123,7 +123,7 @@ class _Track:
                               if uses_motion(self.config.model.motion) else None)
         self.last_boot_s: float | None = None
         self.local_origin_m: tuple[float, float, float] | None = None  # the autopilot's, ENU
-        self.last_local = None  # the last LocalPosition, to tie to the plot of its time
+        self.last_local: LocalPosition | None = None  # to tie to the plot of its time
         self.last_local_target: tuple[float, tuple] | None = None  # (time_boot s, ENU m)
         self.offset_s: float | None = None
 
