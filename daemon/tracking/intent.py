@@ -202,11 +202,7 @@ class IntentState:
         on_plan = auto and bool(self.plan_points)
         for found in (self.target, self.bearing):  # the 3D target first
             if found is not None and now_s - found[1] <= MAX_AGE_S:
-                # PX4's global target is its navigator's current waypoint, sent with the
-                # velocity setpoint of the moment (type_mask 0): no stream to follow; in
-                # Offboard its local target is the setpoint streamed to it.
-                moving = (found is self.target and self.target_moving
-                          and (self.offboard or not self.px4))
+                moving = found is self.target and self.target_moving
                 streamed = moving and self.mode == COPTER_GUIDED and bool(self.stream)
                 return Claim(found[0], stop and not moving, found[1], speed, then, then_stop,
                              on_plan, self.climb_mps, self.descent_mps,

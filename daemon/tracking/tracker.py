@@ -327,7 +327,10 @@ class Tracker:
                       if intent.plausible_target(obs) else None)
             if target is None:
                 return self._bad_intent(track)
-            track.intent.on_target(target, arrival_s, obs.moving, obs.vel_mps)
+            # PX4's global target is its navigator's waypoint, sent with the velocity
+            # setpoint of the moment (type_mask 0): no stream to follow.
+            moving = obs.moving and not track.intent.px4
+            track.intent.on_target(target, arrival_s, moving, obs.vel_mps if moving else None)
         return None
 
     def _tie_local_frame(self, track: _Track, local: LocalPosition):
@@ -352,8 +355,9 @@ class Tracker:
         if not all(math.isfinite(x) for x in target) or math.dist(target, here) > \
                 intent.MAX_RANGE_M:
             return self._bad_intent(track)
-        # PX4 sends its controller's velocity setpoint with any target: a trajectory
-        # followed is a target that moves itself, a fixed setpoint a place to stop.
+        # PX4 sends its controller's velocity setpoint with any target (as with its global
+        # one, above): a trajectory followed is a target that moves itself, a fixed
+        # setpoint a place to stop.
         t = arrival_s if obs.time_boot_s is None else obs.time_boot_s
         last, track.last_local_target = track.last_local_target, (t, target)
         moving = obs.moving and last is not None and 0 < t - last[0] <= LOCAL_TARGET_GAP_S \
