@@ -47,6 +47,7 @@ BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
 OUTBOX_SIZE = 256
 MISSION_REREAD_S = 2.0  # a mission read again for a MISSION_CURRENT past it: not sooner
 READ_TIMEOUT_S = 0.2
+PX4_LOCAL = ("POSITION_TARGET_LOCAL_NED", "LOCAL_POSITION_NED")  # decoded from a PX4 only
 DROPS_CHECK_S = 5.0  # how often a UDP link asks the kernel what it dropped
 DROPS_WARN_S = 60.0  # at most one warning a minute about them
 # The daemon's own traffic reports (ADSB_VEHICLE, its synthetic ICAO addresses) sent
@@ -289,6 +290,8 @@ class Link:
                 if what == "mission" and kind == "MISSION_CURRENT":
                     self._mission_moved(name, msg)
                 self._read_step(what, name, msg, kind, arrival)
+        if kind in PX4_LOCAL and self._autopilot.get(name) != mavlink.MAV_AUTOPILOT_PX4:
+            return  # only a PX4's Offboard target is read in the local frame (as replay)
         obs = decode(msg)
         if obs is None:
             return  # nothing the tracker reads
@@ -470,7 +473,7 @@ class _Drops:
 
     def __init__(self, name: str, counts: Counter):
         self.name, self.counts = name, counts
-        self.seen: int | None = None  # the socket's total when last asked
+        self.seen = 0  # the socket's total when last asked
         self.next_s = 0.0
         self.warned_s = -DROPS_WARN_S
 
@@ -481,8 +484,7 @@ class _Drops:
         total = socket_drops(sock)
         if total is None:
             return
-        new = total - (self.seen or 0)
-        self.seen = total
+        new, self.seen = total - self.seen, total
         if new <= 0:
             return
         self.counts["socket_drops"] += new
