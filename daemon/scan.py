@@ -49,6 +49,8 @@ from daemon.tracking.tracker import STATUS_LOST, STATUS_OK, Tracker, TrackState
 log = logging.getLogger("uav_stca.scan")
 
 DETAIL_ALL_PAIRS_UP_TO = 64  # below this many candidate pairs, detail every pair for display
+DEFERRED_SCANS = 256  # scans replay predicts in one call (DeferredScans)
+LOOP_INPUT = (FenceReport, PlanReport)  # input the scan loop keeps, not (only) its tracker
 
 
 @dataclass(frozen=True)
@@ -89,6 +91,29 @@ class ZoneView:
     level: str
     predicted: str
     details: ZoneDetails
+
+
+@dataclass(frozen=True)
+class ScanStart:
+    """A scan begun (ScanLoop.begin_scan): its time, the tracks' events (lost,
+    restored), every track's state at now_s, those tracked (ok), whether each of those
+    is on the ground, and each as the pipeline predicts it (one on the ground: still)."""
+
+    now_s: float
+    events: tuple[AlertEvent, ...]
+    states: tuple[TrackState, ...]
+    ok: tuple[TrackState, ...]
+    grounded: tuple[bool, ...]
+    predicted: tuple[TrackState, ...]
+
+
+@dataclass(frozen=True)
+class ScanPrediction:
+    """What ScanLoop.predict_scans made of a begun scan: its drones' paths (rows of its
+    `predicted` tracks) and its pairs' outlooks (None: the scan predicts them itself)."""
+
+    paths: paths.Paths
+    outlooks: list[PairOutlook] | None
 
 
 def volume_from_config(config: Config):
@@ -260,20 +285,60 @@ class ScanLoop:
 
     def scan(self, now_s: float) -> ScanResult:
         """Predict every pair at now_s and advance the alert engine."""
+        return self.finish_scan(self.begin_scan(now_s))
+
+    def begin_scan(self, now_s: float) -> ScanStart:
+        """A scan's first half, the tracks' (their status, each propagated to now_s);
+        finish_scan predicts and alerts. Replay begins scans as it reads and finishes
+        them in batches (DeferredScans): in between, only the tracker may be fed."""
         self.scans += 1
         events = [AlertEvent(kind, now_s, (name,)) for kind, name in
                   self.tracker.update_status(now_s)]
         states = self.tracker.states(now_s)
         ok = [s for s in states if s.status == STATUS_OK]
+        grounded = [on_ground(t, self.config.alerts.ground_height_m) for t in ok]
+        return ScanStart(now_s, tuple(events), tuple(states), tuple(ok), tuple(grounded),
+                         tuple(_parked(t) if g else t for t, g in zip(ok, grounded)))
+
+    def predict_scans(self, begun: list[ScanStart]) -> list[ScanPrediction | None]:
+        """The motion model's paths and the pair pipeline's outlooks of several begun
+        scans at once (pipeline.predict_scans: the same numbers as each scan's own), or
+        None for a scan finish_scan must predict itself: all of them when drawing paths,
+        with margins or areas (whose look-aheads are each pair's own) and with constant
+        velocity (whose paths are straight lines, predicted on plain floats)."""
+        mc = self.config.model
+        if (mc.motion == "constant-velocity" or self.draw_paths or self.areas
+                or self.config.margins.enabled):
+            return [None] * len(begun)
+        chosen = [k for k, b in enumerate(begun) if len(b.predicted) >= 2]
+        out: list[ScanPrediction | None] = [None] * len(begun)
+        if not chosen:
+            return out
+        tracks = [t for k in chosen for t in begun[k].predicted]
+        made, _ = motion_models.drone_paths(tracks, mc.motion, mc.manoeuvre_s, mc.brake_mps2)
+        sizes = [len(begun[k].predicted) for k in chosen]
+        outlooks = pipeline.predict_scans([t.pos_m for t in tracks], [t.vel_mps for t in tracks],
+                                          made, sizes, self.volume, self.looks)
+        lo = 0
+        for k, size, scan_outlooks in zip(chosen, sizes, outlooks):
+            out[k] = ScanPrediction(paths.take(made, slice(lo, lo + size)), scan_outlooks)
+            lo += size
+        return out
+
+    def finish_scan(self, begun: ScanStart, predicted: ScanPrediction | None = None
+                    ) -> ScanResult:
+        """A begun scan's second half: every pair predicted (or as predict_scans
+        predicted it) and graded, the alert engine advanced, the zones scanned."""
+        now_s, states, ok = begun.now_s, begun.states, list(begun.ok)
         lost = {s.name for s in states if s.status == STATUS_LOST}
         unavailable = {
             (a, b) for i, a in enumerate(self.names) for b in self.names[i + 1:]
             if a in lost or b in lost
         }
-        observations = self._observe(ok)
+        observations = self._observe(begun, predicted)
         alert_events = self.engine.update(now_s, observations, unavailable)
         self.alerts += sum(e.event == "alert" for e in alert_events)
-        events += alert_events
+        events = list(begun.events) + alert_events
         active = self.engine.active()
         pairs = tuple(
             PairView(key, active.get(key, LEVELS[NONE]), LEVELS[obs.level], obs.details)
@@ -284,7 +349,7 @@ class ScanLoop:
         zone_views, zone_events = self._zone_scan(now_s, ok, lost)
         events += zone_events
         drawn, self._paths_m = self._paths_m, ()
-        return ScanResult(now_s, tuple(states), pairs, tuple(sorted(unavailable)),
+        return ScanResult(now_s, states, pairs, tuple(sorted(unavailable)),
                           tuple(events), drawn, zone_views,
                           tuple(sorted(self.fence_status.items())),
                           tuple(sorted(self.plan_status.items())))
@@ -338,9 +403,7 @@ class ScanLoop:
         where it made them (the same tracks, the same model), else made now."""
         names, made = self._scan_paths
         if made is not None and all(t.name in names for t in tracks):
-            rows = np.array([names.index(t.name) for t in tracks])
-            return paths.Paths(*(np.asarray(getattr(made, f.name))[rows]
-                                 for f in dataclasses.fields(made)))
+            return paths.take(made, np.array([names.index(t.name) for t in tracks]))
         mc = self.config.model
         return motion_models.drone_paths(tracks, mc.motion, mc.manoeuvre_s, mc.brake_mps2)[0]
 
@@ -361,13 +424,19 @@ class ScanLoop:
         return (home is not None and track.pos_m is not None and math.hypot(
             track.pos_m[0] - home[0], track.pos_m[1] - home[1]) <= self.config.site.home_radius_m)
 
-    def _observe(self, ok: list[TrackState]) -> dict[tuple[str, str], PairObservation]:
+    def _observe(self, begun: ScanStart, predicted: ScanPrediction | None = None
+                 ) -> dict[tuple[str, str], PairObservation]:
         """Each pair of tracked drones that could conflict (and each with an alert up),
         graded by the level table (alerts.levels) from the pair pipeline's outlook."""
+        ok, grounded = begun.ok, begun.grounded
         if len(ok) < 2:
             return {}
-        grounded = [on_ground(t, self.config.alerts.ground_height_m) for t in ok]
-        outlooks = self._predict([_parked(t) if g else t for t, g in zip(ok, grounded)])
+        if predicted is not None and predicted.outlooks is not None:
+            self._scan_paths = ([t.name for t in ok], predicted.paths)
+            outlooks = predicted.outlooks
+        else:
+            outlooks = self._predict(list(begun.predicted),
+                                     None if predicted is None else predicted.paths)
         active = self.engine.active()
         detail_all = len(outlooks) <= DETAIL_ALL_PAIRS_UP_TO
         out = {}
@@ -383,16 +452,18 @@ class ScanLoop:
                                        WARNING if o.straight_warning and not parked else NONE)
         return out
 
-    def _predict(self, ok: list[TrackState]) -> list[PairOutlook]:
+    def _predict(self, ok: list[TrackState], made: paths.Paths | None = None
+                 ) -> list[PairOutlook]:
         """The pipeline's outlook of every candidate pair of `ok`, and of those with an
-        alert up although pruned, along the paths the motion model predicts."""
+        alert up although pruned, along the paths the motion model predicts (made:
+        those paths, where already made)."""
         mc = self.config.model
         index = {t.name: i for i, t in enumerate(ok)}
         active = [(index[a], index[b]) for a, b in self.engine.active()
                   if a in index and b in index]
         pos, vel = [t.pos_m for t in ok], [t.vel_mps for t in ok]
-        drone_paths = None  # constant velocity: every drone straight on
-        if mc.motion != "constant-velocity":
+        drone_paths = made  # constant velocity: None, every drone straight on
+        if mc.motion != "constant-velocity" and drone_paths is None:
             drone_paths, _ = motion_models.drone_paths(ok, mc.motion, mc.manoeuvre_s,
                                                        mc.brake_mps2)
         self._scan_paths = ([t.name for t in ok], drone_paths)
@@ -437,6 +508,35 @@ class ScanLoop:
                     looks = self._area_looks.setdefault(key, pipeline.Looks(*key))
                     out.setdefault(looks, set()).add((i, j))
         return out
+
+
+class DeferredScans:
+    """A ScanLoop's scans begun at their time and finished in batches, their pairs
+    predicted in one call (ScanLoop.predict_scans): replay's, where nothing waits on a
+    scan's result. Results come out in scan order, to emit(ScanResult), at the latest
+    at flush(); input the loop keeps itself (a fence, a mission: LOOP_INPUT) finishes
+    every begun scan first, as each was finished before it came."""
+
+    def __init__(self, loop: ScanLoop, emit, size: int = DEFERRED_SCANS):
+        self.loop, self.emit, self.size = loop, emit, size
+        self.begun: list[ScanStart] = []
+
+    def feed(self, name: str, obs, arrival_s: float) -> str | None:
+        """ScanLoop.feed, after the begun scans where the input is not the tracker's."""
+        if type(obs) in LOOP_INPUT:
+            self.flush()
+        return self.loop.feed(name, obs, arrival_s)
+
+    def scan(self, now_s: float):
+        self.begun.append(self.loop.begin_scan(now_s))
+        if len(self.begun) >= self.size:
+            self.flush()
+
+    def flush(self):
+        """Finish every begun scan."""
+        begun, self.begun = self.begun, []
+        for start, predicted in zip(begun, self.loop.predict_scans(begun)):
+            self.emit(self.loop.finish_scan(start, predicted))
 
 
 def _drawn(ok: list[TrackState], drone_paths, out: pipeline.ScanOutlook, lookahead_s: float):

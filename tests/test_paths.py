@@ -1,6 +1,7 @@
 """Curved prediction: daemon.model.paths' closed form against numeric integration, and
 daemon.em.predict_polyline against a dense sampler of the true curve (never a miss)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -302,3 +303,81 @@ def test_phase_starts_in_one_call_are_the_phases_flown_one_by_one(drones):
         d, a, w = p.phase_s[:, k], p.accel_mps2[:, k], p.turn_rps[:, k]
         z = z + paths._arc(v, a, c, w, d)
         t, v, c = t + d, v + a * d, c + w * d
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(start, speed, angle, horizontal, vertical), min_size=2, max_size=5))
+@example([((0.0, 0.0, 5.0), 3.1, 0.3, [(0.7, 0.0, 0.0), (2.3, 0.37, 0.0), (0.0, 0.0, 0.0)],
+           [(0.0, 0.0)]),
+          ((9.0, 1.0, 5.0), 4.2, 2.0, [(1.3, 0.0, 0.4), (0.0, 0.0, 0.2)], [(0.0, 0.0)])])
+def test_a_drones_path_is_the_same_bit_for_bit_whichever_drones_it_is_predicted_with(drones):
+    """Replay predicts many scans' drones in one call (pipeline.predict_scans); a drone's
+    knots and chord bounds must not depend on the others in the call (a straight one
+    beside a turning one was once computed by the turning formula's series, an ulp off)."""
+    usable = [(pos, v, c, _usable(v, h), vz[:-1] + [(0.0, 0.0)]) for pos, v, c, h, vz in drones]
+    usable = [d for d in usable if d[3] is not None]
+    if len(usable) < 2:
+        return
+    times = pipeline.Looks(20.0, 10.0, 4.0).knot_times_s
+
+    def made(ds):
+        return paths.from_phases([d[0] for d in ds], [d[1] for d in ds], [d[2] for d in ds],
+                                 [0.0] * len(ds), [d[3] for d in ds], [d[4] for d in ds])
+
+    together = made(usable)
+    at, bends = paths.knots(together, times), paths.piece_bends(together, times)
+    for k, d in enumerate(usable):
+        alone = made([d])
+        assert np.array_equal(at[k:k + 1], paths.knots(alone, times))
+        for got, want in zip(bends, paths.piece_bends(alone, times)):
+            assert np.array_equal(got[k:k + 1], want)
+
+
+def _same(a, b) -> bool:
+    """Outlooks equal field for field to the last bit (NaN equal to NaN; a numpy float
+    equal to the same Python float)."""
+    def bits(o):
+        if isinstance(o, (tuple, list)):
+            return [bits(x) for x in o]
+        if dataclasses.is_dataclass(o):
+            return [bits(getattr(o, f.name)) for f in dataclasses.fields(o)]
+        return repr(float(o))
+
+    return bits(a) == bits(b)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.lists(st.tuples(st.one_of(drone, st.tuples(near, speed, angle, turning)),
+                                   vertical), min_size=0, max_size=4), min_size=1, max_size=6),
+       volumes)
+def test_scans_predicted_together_are_each_scan_predicted_alone(scans, volume):
+    """pipeline.predict_scans (replay's batches) gives each scan of curved paths exactly
+    predict_pairs' outlooks of that scan alone, and leaves the others to it (None)."""
+    looks = pipeline.Looks(caution_s=20.0, warning_s=10.0, reaction_s=4.0)
+    kept = []
+    for scan in scans:
+        usable = [(d, _usable(d[1], d[3]), vz[:-1] + [(0.0, 0.0)]) for d, vz in scan]
+        kept.append([u for u in usable if u[1] is not None])
+    flat = [u for scan in kept for u in scan]
+    if not flat:
+        return
+
+    def made(us):
+        return paths.from_phases([d[0] for d, _, _ in us], [d[1] for d, _, _ in us],
+                                 [d[2] for d, _, _ in us], [0.0] * len(us),
+                                 [h for _, h, _ in us], [vz for _, _, vz in us])
+
+    together = made(flat)
+    pos, vel = together.pos_m, paths.velocities(together)
+    got = pipeline.predict_scans(pos, vel, together, [len(s) for s in kept], volume, looks)
+    for scan, outlooks in zip(kept, got):
+        if len(scan) < 2:
+            assert outlooks is None
+            continue
+        alone = made(scan)
+        if paths.straight(alone):
+            assert outlooks is None
+            continue
+        want = pipeline.predict_pairs(alone.pos_m, paths.velocities(alone), alone, volume,
+                                      looks).pairs
+        assert outlooks is not None and _same(outlooks, want)

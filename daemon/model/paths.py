@@ -22,6 +22,7 @@ Pure functions over numpy arrays: one row per drone.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -53,6 +54,11 @@ class Paths:
     turn_rps: np.ndarray
     climb_phase_s: np.ndarray
     climb_accel_mps2: np.ndarray
+
+
+def take(p: Paths, rows) -> Paths:
+    """The paths of some drones: rows, an index array or a slice of p's rows."""
+    return Paths(*(np.asarray(getattr(p, f.name))[rows] for f in dataclasses.fields(Paths)))
 
 
 def constant_velocity(pos_m, vel_mps) -> Paths:
@@ -89,23 +95,26 @@ def from_phases(pos_m, speed_mps, course_rad, climb_mps, horizontal, vertical) -
 
 
 def _arc(speed, accel, course, turn, tau):
-    """∫0^τ (v + a s) e^{i(θ + ω s)} ds for arrays (complex)."""
-    if not np.any(turn):  # no turn anywhere (the common case): a straight line
-        return np.exp(1j * course) * (speed * tau + accel * tau * tau / 2)
+    """∫0^τ (v + a s) e^{i(θ + ω s)} ds for arrays (complex), element by element: an
+    element's result depends on its own inputs only, not on what else is in the arrays
+    (so that a drone's path is the same whichever drones it is predicted with)."""
+    line = speed * tau + accel * tau * tau / 2  # no turn: a straight line
+    if not np.any(turn):  # no turn anywhere (the common case)
+        return np.exp(1j * course) * line
     x = turn * tau
     small = np.abs(x) < SERIES_BELOW
     safe = np.where(small, 1.0, turn)
     e = np.exp(1j * x)
-    closed = ((speed + accel * tau) * e - speed) / (1j * safe) + accel * (e - 1) / safe**2
-    if not np.any(small):
-        return np.exp(1j * course) * closed
-    # The power series, by Horner in ix = iωτ: τ·(v·Σ (ix)^n / (n!(n+1)) + aτ·Σ (ix)^n / (n!(n+2))).
-    ix = 1j * x
-    along, accel_part = _SERIES_V[-1], _SERIES_A[-1]
-    for cv, ca in zip(_SERIES_V[-2::-1], _SERIES_A[-2::-1]):
-        along, accel_part = along * ix + cv, accel_part * ix + ca
-    series = tau * (speed * along + accel * tau * accel_part)
-    return np.exp(1j * course) * np.where(small, series, closed)
+    arc = ((speed + accel * tau) * e - speed) / (1j * safe) + accel * (e - 1) / safe**2
+    if np.any(small):
+        # The power series, by Horner in ix = iωτ:
+        # τ·(v·Σ (ix)^n / (n!(n+1)) + aτ·Σ (ix)^n / (n!(n+2))).
+        ix = 1j * x
+        along, accel_part = _SERIES_V[-1], _SERIES_A[-1]
+        for cv, ca in zip(_SERIES_V[-2::-1], _SERIES_A[-2::-1]):
+            along, accel_part = along * ix + cv, accel_part * ix + ca
+        arc = np.where(small, tau * (speed * along + accel * tau * accel_part), arc)
+    return np.exp(1j * course) * np.where(turn == 0, line, arc)
 
 
 def phase_starts(p: Paths):
@@ -120,18 +129,8 @@ def phase_starts(p: Paths):
     start_t = running(np.zeros(n), d)
     start_v = running(p.speed_mps.astype(float), a * d)
     start_c = running(p.course_rad.astype(float), w * d)
-    start_z = running(np.zeros(n, dtype=complex), _arc_per_phase(start_v, a, start_c, w, d))
+    start_z = running(np.zeros(n, dtype=complex), _arc(start_v, a, start_c, w, d))
     return start_t, start_v, start_c, start_z
-
-
-def _arc_per_phase(speed, accel, course, turn, tau):
-    """_arc over each phase (N, P) in one call, each phase's column as _arc alone
-    would give it: a phase in which no drone turns is a straight line for all."""
-    straight = ~turn.any(axis=0)  # (P,)
-    if straight.all() or not straight.any():
-        return _arc(speed, accel, course, turn, tau)
-    line = np.exp(1j * course) * (speed * tau + accel * tau * tau / 2)
-    return np.where(straight[None, :], line, _arc(speed, accel, course, turn, tau))
 
 
 def knots(p: Paths, times_s, starts=None) -> np.ndarray:

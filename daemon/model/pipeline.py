@@ -127,15 +127,68 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks
                            margins)
     if not pairs:
         return ScanOutlook([], times, at)
+    return ScanOutlook(_curved_outlooks(pos_m, vel_mps, drone_paths, starts, at, pairs, pairs,
+                                        volume, looks, margins), times, at)
+
+
+def predict_scans(pos_m, vel_mps, drone_paths: paths.Paths, sizes: list[int], volume,
+                  looks: Looks) -> list[list[PairOutlook] | None]:
+    """predict_pairs of several scans at once, without margins or alerts up (replay
+    predicts its scans in batches: one call instead of one per scan). Scan k is
+    sizes[k] consecutive rows of pos_m, vel_mps and drone_paths (the motion model's
+    paths of all scans' drones at once). Per scan, its pairs' outlooks, indexed within
+    the scan, the same numbers as predict_pairs gives the scan alone (every function on
+    the way treats each drone's row, and each pair's, apart); None for a scan whose
+    answer depends on more (paths all straight: the candidate test prunes, and the pairs
+    with an alert up are predicted whatever it says; more than ALL_PAIRS_UP_TO drones):
+    predict it alone."""
+    bounds = np.cumsum([0, *sizes]).tolist()
+    bent = (np.any(drone_paths.accel_mps2, axis=1) | np.any(drone_paths.turn_rps, axis=1)
+            | np.any(drone_paths.climb_accel_mps2, axis=1))  # rows not straight
+    rows: list[int] = []
+    pairs: list[tuple[int, int]] = []
+    local: list[tuple[int, int]] = []
+    taken: list[tuple[int, int]] = []  # (scan, its number of pairs)
+    for k, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:])):
+        n = hi - lo
+        if n < 2 or n > ALL_PAIRS_UP_TO or not bent[lo:hi].any():
+            continue
+        first = len(rows)
+        rows.extend(range(lo, hi))
+        scan_pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+        pairs += [(first + i, first + j) for i, j in scan_pairs]
+        local += scan_pairs
+        taken.append((k, len(scan_pairs)))
+    out: list[list[PairOutlook] | None] = [None] * len(sizes)
+    if not taken:
+        return out
+    index = np.array(rows)
+    chosen = paths.take(drone_paths, index)
+    pos, vel = [pos_m[r] for r in rows], [vel_mps[r] for r in rows]  # as given: floats stay
+    starts = paths.phase_starts(chosen)
+    at = paths.knots(chosen, looks.knot_times_s, starts)
+    outlooks = _curved_outlooks(pos, vel, chosen, starts, at, pairs, local, volume, looks)
+    done = 0
+    for k, count in taken:
+        out[k] = outlooks[done:done + count]
+        done += count
+    return out
+
+
+def _curved_outlooks(pos_m, vel_mps, drone_paths: paths.Paths, starts, at, pairs, labels,
+                     volume, looks: Looks, margins: em.Margins | None = None
+                     ) -> list[PairOutlook]:
+    """Each pair's outlook along curved paths (steps 2-4 of the module's docstring):
+    pairs (i, j) index the drones' rows, labels are the outlooks' own pair indices;
+    starts, at: the paths' phase_starts and knots at looks.knot_times_s."""
     cv_caution, cv_reaction, cv_warning = straight_entries(
         pos_m, vel_mps, volume, (looks.caution_s, looks.reaction_s, looks.warning_s), pairs,
         margins)
-    curve_caution, curve_warning = curve_predictions(drone_paths, times, starts, at, pairs,
-                                                     volume, looks, margins)
-    return ScanOutlook(
-        [PairOutlook(p, _either(cc, c), _either(cw, r), _inside(c), w[0])  # inside: exact
-         for p, cc, c, cw, r, w in zip(pairs, curve_caution, cv_caution, curve_warning,
-                                       cv_reaction, cv_warning)], times, at)
+    curve_caution, curve_warning = curve_predictions(drone_paths, looks.knot_times_s, starts,
+                                                     at, pairs, volume, looks, margins)
+    return [PairOutlook(p, _either(cc, c), _either(cw, r), _inside(c), w[0])  # inside: exact
+            for p, cc, c, cw, r, w in zip(labels, curve_caution, cv_caution, curve_warning,
+                                          cv_reaction, cv_warning)]
 
 
 def candidates(pos_m, vel_mps, curved: tuple[paths.Paths, tuple, np.ndarray] | None,
@@ -248,7 +301,7 @@ def _inside(straight) -> bool:
     """Inside the volume now: constant velocity's conflict starts at 0, at any look-ahead
     (exact: no polyline growth at t = 0). straight: its PairPrediction or entry
     (conflict, t_in_s, t_out_s)."""
-    return bool(straight[0]) and straight[1] == 0.0
+    return bool(straight[0] and straight[1] == 0.0)
 
 
 # --- drones against zones -----------------------------------------------------------------

@@ -31,7 +31,7 @@ from daemon.mav.decode import (
 from daemon.mav.dialect import mavlink
 from daemon.mav.source import SourceFilter
 from daemon.model.motions import uses_intent
-from daemon.scan import ScanLoop, ScanResult
+from daemon.scan import DeferredScans, ScanLoop, ScanResult
 from daemon.service.events import summary_dict
 from daemon.tracking.geodesy import BatchEnu
 
@@ -166,6 +166,7 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
              if kind == GLOBAL_POSITION_INT]
     loop = ScanLoop([d.name for d in drones], config, to_enu=BatchEnu(plots),
                     draw_paths=on_scan is not None)
+    scans = DeferredScans(loop, lambda result: _emit(result, on_scan, on_event))
     filters = {d.name: SourceFilter(d.sysid, d.compid, d.name) for d in drones}
     locked_at = {d.name: -1 if filters[d.name].locked else None for d in drones}
     ignored: Counter = Counter()
@@ -180,7 +181,7 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
     early: dict[str, tuple] = {}
     for n, (t, i, row, kind, item, sysid, compid) in enumerate(_merged(recordings)):
         while t >= start + k * interval:
-            _run_scan(loop, start + k * interval, on_scan, on_event)
+            scans.scan(start + k * interval)
             k += 1
         name, source = names[i], sources[i]
         if kind == PLAN and not source.locked:
@@ -191,11 +192,11 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
             accepted = source.accepts_heartbeat(sysid, compid, item.vehicle, t)
             if source.locked and not was_locked:
                 locked_at[name] = row
-                _feed_early_plan(loop, name, source, early.pop(name, None), t)
+                _feed_early_plan(scans, name, source, early.pop(name, None), t)
         else:
             accepted = source.accepts_source(sysid, compid)
         if accepted:
-            loop.feed(name, item, t)
+            scans.feed(name, item, t)
         else:
             ignored[source.ignore_reason] += 1
         if on_progress is not None and n % 2000 == 1999:
@@ -205,9 +206,10 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
     if start is not None:
         end = max(s[1] for s in spans)
         while end >= start + k * interval:
-            _run_scan(loop, start + k * interval, on_scan, on_event)
+            scans.scan(start + k * interval)
             k += 1
-        _run_scan(loop, start + k * interval, on_scan, on_event)
+        scans.scan(start + k * interval)
+    scans.flush()
     for rec in recordings:
         ignored += _not_decoded_ignored(rec, filters[rec.drone.name], locked_at[rec.drone.name])
     messages = sum(len(r.index) - r.bad for r in recordings)
@@ -216,7 +218,7 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
                         loop.active_alerts()), filters
 
 
-def _feed_early_plan(loop: ScanLoop, name: str, source: SourceFilter, early, t: float):
+def _feed_early_plan(loop: DeferredScans, name: str, source: SourceFilter, early, t: float):
     """A mission the link carried before it locked onto its autopilot: the plan of
     that autopilot, if it is the one the link locked onto."""
     if early is not None and source.accepts_source(early[1], early[2]):
@@ -263,8 +265,7 @@ def _not_decoded_ignored(rec: Recording, source: SourceFilter, locked_at: int | 
     return out
 
 
-def _run_scan(loop: ScanLoop, now_s: float, on_scan, on_event):
-    result = loop.scan(now_s)
+def _emit(result: ScanResult, on_scan, on_event):
     if on_scan is not None:
         on_scan(result)
     if on_event is not None:
