@@ -78,20 +78,21 @@ def from_phases(pos_m, speed_mps, course_rad, climb_mps, horizontal, vertical) -
     n = len(speed_mps)
     hp = max([len(h) for h in horizontal] + [1])
     vp = max([len(v) for v in vertical] + [1])
-    h = np.zeros((n, hp, 3))
-    v = np.zeros((n, vp, 2))
-    for k in range(n):
-        # A drone's last phase lasts for ever: pad before it, not after.
-        rows = list(horizontal[k]) or [(0.0, 0.0, 0.0)]
-        rows = rows[:-1] + [(0.0, 0.0, 0.0)] * (hp - len(rows)) + rows[-1:]
-        h[k] = rows
-        rows = list(vertical[k]) or [(0.0, 0.0)]
-        rows = rows[:-1] + [(0.0, 0.0)] * (vp - len(rows)) + rows[-1:]
-        v[k] = rows
+    h = np.array([_padded(rows, hp, (0.0, 0.0, 0.0)) for rows in horizontal],
+                 dtype=float).reshape(n, hp, 3)
+    v = np.array([_padded(rows, vp, (0.0, 0.0)) for rows in vertical],
+                 dtype=float).reshape(n, vp, 2)
     return Paths(np.asarray(pos_m, dtype=float).reshape(-1, 3),
                  np.asarray(speed_mps, dtype=float), np.asarray(course_rad, dtype=float),
                  np.asarray(climb_mps, dtype=float), h[..., 0], h[..., 1], h[..., 2],
                  v[..., 0], v[..., 1])
+
+
+def _padded(rows, length: int, steady: tuple) -> list:
+    """A drone's phases padded to length with steady phases of no duration: before its
+    last phase, which lasts for ever (none: one steady phase)."""
+    rows = list(rows) or [steady]
+    return rows[:-1] + [steady] * (length - len(rows)) + rows[-1:]
 
 
 def _arc(speed, accel, course, turn, tau):

@@ -136,22 +136,28 @@ class _SlopeFit:
     def add(self, t_s: float, vel_mps: Vec):
         if self._t_ref is None:
             self._t_ref = t_s
-        self.samples.append((t_s, vel_mps))
-        self._sum(t_s, vel_mps, 1.0)
+        sample = (t_s, vel_mps, math.hypot(vel_mps[0], vel_mps[1]))
+        self.samples.append(sample)
+        self._sum(sample, 1.0)
         while t_s - self.samples[0][0] > self.window_s:
-            old_t, old_v = self.samples.popleft()
-            self._sum(old_t, old_v, -1.0)
+            self._sum(self.samples.popleft(), -1.0)
 
-    def _sum(self, t_s: float, vel_mps: Vec, sign: float):
+    def _sum(self, sample, sign: float):
+        """Add (sign 1) or take out (-1) a sample (t s, velocity, horizontal speed)."""
+        t_s, (vx, vy, vz), speed = sample
         t = t_s - self._t_ref
+        st = sign * t
         s = self._sums
         s[0] += sign
-        s[1] += sign * t
-        s[2] += sign * t * t
-        for k in range(3):
-            s[3 + k] += sign * vel_mps[k]
-            s[6 + k] += sign * t * vel_mps[k]
-        s[9] += sign * math.hypot(vel_mps[0], vel_mps[1])
+        s[1] += st
+        s[2] += st * t
+        s[3] += sign * vx
+        s[4] += sign * vy
+        s[5] += sign * vz
+        s[6] += st * vx
+        s[7] += st * vy
+        s[8] += st * vz
+        s[9] += sign * speed
 
     def mean_speed_mps(self) -> float:
         """The mean horizontal speed over the window (at least one sample taken)."""
