@@ -13,6 +13,7 @@ import logging
 import math
 from collections import Counter
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -109,11 +110,17 @@ class ScanStart:
 
 @dataclass(frozen=True)
 class ScanPrediction:
-    """What ScanLoop.predict_scans made of a begun scan: its drones' paths (rows of its
-    `predicted` tracks) and its pairs' outlooks (None: the scan predicts them itself)."""
+    """What ScanLoop.predict_scans made of a begun scan: its pairs' outlooks (None: the
+    scan predicts them itself) and its drones' paths, rows of the paths made of every
+    scan predicted with it (taken when asked: most scans never ask)."""
 
-    paths: paths.Paths
     outlooks: list[PairOutlook] | None
+    made: paths.Paths
+    rows: slice
+
+    @cached_property
+    def paths(self) -> paths.Paths:
+        return paths.take(self.made, self.rows)
 
 
 def volume_from_config(config: Config):
@@ -321,7 +328,7 @@ class ScanLoop:
                                           made, sizes, self.volume, self.looks)
         lo = 0
         for k, size, scan_outlooks in zip(chosen, sizes, outlooks):
-            out[k] = ScanPrediction(paths.take(made, slice(lo, lo + size)), scan_outlooks)
+            out[k] = ScanPrediction(scan_outlooks, made, slice(lo, lo + size))
             lo += size
         return out
 
@@ -432,7 +439,8 @@ class ScanLoop:
         if len(ok) < 2:
             return {}
         if predicted is not None and predicted.outlooks is not None:
-            self._scan_paths = ([t.name for t in ok], predicted.paths)
+            self._scan_paths = (([t.name for t in ok], predicted.paths) if len(self.zone_set)
+                                else ([], None))  # only the zones' scan reads them
             outlooks = predicted.outlooks
         else:
             outlooks = self._predict(list(begun.predicted),

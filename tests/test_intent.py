@@ -365,3 +365,20 @@ def test_the_local_frame_is_tied_when_the_local_position_comes_before_its_plot()
     tr.add_plot("a", plot_from_global_position_int(gpi(1100, east_m=0, north_m=0, up_m=6)), 1.1)
     tr.add_intent("a", decode(_local_target(13.0, 8.0, -8.0)), 1.2)
     assert claim(tr).target_m == pytest.approx((10.0, 10.0, 8.0), abs=0.02)
+
+
+def test_targets_are_placed_alike_however_many_were_seen_and_memory_stays_bounded():
+    """A target's ENU position is remembered (autopilots repeat it several times a
+    second); an autopilot sending endless different targets must not grow that memory,
+    and a target placed again after it was forgotten lands where it did."""
+    from daemon.tracking.tracker import TARGETS_KEPT
+
+    tr = tracker()
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
+    tr.add_intent("a", decode(position_target(20.0, -5.0, 8.0)), 1.2)
+    first = claim(tr).target_m
+    for k in range(TARGETS_KEPT + 50):
+        tr.add_intent("a", decode(position_target(0.01 * k, 3.0, 8.0)), 1.2)
+        assert len(tr._targets_enu) <= TARGETS_KEPT
+    tr.add_intent("a", decode(position_target(20.0, -5.0, 8.0)), 1.3)
+    assert claim(tr).target_m == first

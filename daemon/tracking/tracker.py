@@ -59,6 +59,7 @@ MOVING_TARGET_MPS = 0.2  # ... and moving faster than this, it is a trajectory f
 FROZEN_CLOCK_PLOTS = 5  # moved plots with one time_boot_ms before timing by arrival
 FROZEN_CLOCK_S = 1.0  # ... over at least this long
 FROZEN_MOVE_M = 0.01
+TARGETS_KEPT = 1024  # target points whose ENU position is remembered (Tracker._point_enu)
 
 STATUS_WAITING, STATUS_OK, STATUS_LOST = "waiting", "ok", "lost"
 
@@ -160,6 +161,7 @@ class Tracker:
             self.origin = SiteOrigin(site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m)
         self.rejected: Counter[str] = Counter()
         self.accepted = 0
+        self._targets_enu: dict[tuple, tuple[float, float, float]] = {}  # _point_enu's
 
     # --- input ---------------------------------------------------------------
 
@@ -394,13 +396,24 @@ class Tracker:
         source = self.config.site.altitude_source
         usable = (msl if source == "msl" else rel) is not None
         here = track.raw_pos_m
-        point = Plot(0.0, lat, lon, msl or 0.0, rel or 0.0, (0.0, 0.0, 0.0), None, 0, 0)
-        e, n, u = plot_to_enu(point, self.origin, source)
+        e, n, u = self._point_enu(lat, lon, msl or 0.0, rel or 0.0, source)
         target = (e, n, u if usable else None)
         if math.dist((e, n), here[:2]) > intent.MAX_RANGE_M or (
                 usable and abs(u - here[2]) > intent.MAX_RANGE_M):
             return None
         return target
+
+    def _point_enu(self, lat, lon, msl_m: float, rel_m: float, source: str):
+        """plot_to_enu of a target's point about the site origin, remembered: an autopilot
+        repeats its target several times a second (bounded: forgotten past TARGETS_KEPT)."""
+        key = (lat, lon, msl_m, rel_m, source, self.origin)
+        enu = self._targets_enu.get(key)
+        if enu is None:
+            if len(self._targets_enu) >= TARGETS_KEPT:
+                self._targets_enu.clear()
+            point = Plot(0.0, lat, lon, msl_m, rel_m, (0.0, 0.0, 0.0), None, 0, 0)
+            enu = self._targets_enu[key] = plot_to_enu(point, self.origin, source)
+        return enu
 
     def _bad_intent(self, track: _Track) -> str:
         self.rejected["bad_intent"] += 1
