@@ -133,10 +133,13 @@ class _SlopeFit:
         self._t_ref: float | None = None
         self._sums = [0.0] * 10  # n, Σt, Σt², Σv (3), Σt·v (3), Σ|v_h|; t from _t_ref
 
-    def add(self, t_s: float, vel_mps: Vec):
+    def add(self, t_s: float, vel_mps: Vec, speed_mps: float | None = None):
+        """Take a velocity (ENU m/s; speed_mps: its horizontal speed, where known)."""
         if self._t_ref is None:
             self._t_ref = t_s
-        sample = (t_s, vel_mps, math.hypot(vel_mps[0], vel_mps[1]))
+        if speed_mps is None:
+            speed_mps = math.hypot(vel_mps[0], vel_mps[1])
+        sample = (t_s, vel_mps, speed_mps)
         self.samples.append(sample)
         self._sum(sample, 1.0)
         while t_s - self.samples[0][0] > self.window_s:
@@ -197,11 +200,12 @@ class WindowFilter:
         samples = self._long.samples
         if samples and t_s <= samples[-1][0]:
             return
-        self._long.add(t_s, vel_mps)
-        self._recent.add(t_s, vel_mps)
+        speed = math.hypot(vel_mps[0], vel_mps[1])
+        self._long.add(t_s, vel_mps, speed)
+        self._recent.add(t_s, vel_mps, speed)
         self._pending = (vel_mps, vel_sigma_mps)
         self._hold_cruise(t_s, self._recent.mean_speed_mps())
-        self._courses.add(t_s, vel_mps)
+        self._courses.add(t_s, vel_mps, speed)
 
     def _hold_cruise(self, t_s: float, speed_mps: float):
         """The running maximum of the recent mean speed over CRUISE_S."""
@@ -252,8 +256,10 @@ class _CourseMemory:
         self._turned: deque = deque()  # (t, course turned since the first sample, rad)
         self._course: float | None = None
 
-    def add(self, t_s: float, vel_mps: Vec):
-        if math.hypot(vel_mps[0], vel_mps[1]) < MIN_SPEED_MPS:
+    def add(self, t_s: float, vel_mps: Vec, speed_mps: float | None = None):
+        if speed_mps is None:
+            speed_mps = math.hypot(vel_mps[0], vel_mps[1])
+        if speed_mps < MIN_SPEED_MPS:
             self._turned.clear()
             self._course = None
             return
