@@ -9,10 +9,9 @@ the command line (`uav-stca`, `python -m daemon`).
 """
 
 import importlib
-import importlib.abc
-import importlib.util
 import sys
 import warnings
+from importlib.machinery import ModuleSpec
 
 __version__ = "0.1.0"
 __uav_stca__ = True  # tells this package from python-daemon's (daemon.cli checks it)
@@ -36,13 +35,15 @@ MOVED = {f"daemon.{old}": f"daemon.{new}" for old, new in {
 }.items()}
 
 
-class _MovedModule(importlib.abc.MetaPathFinder, importlib.abc.Loader):
-    """Imports an old module name as the module it moved to (one module object)."""
+class _MovedModule:
+    """Imports an old module name as the module it moved to (one module object): a meta
+    path finder and its loader (the protocols need no base class; importlib.abc costs
+    every start 15 ms of imports)."""
 
     def find_spec(self, name, path=None, target=None):
         if name not in MOVED:
             return None
-        return importlib.util.spec_from_loader(name, self)
+        return ModuleSpec(name, self)
 
     def create_module(self, spec):
         warnings.warn(f"{spec.name} moved to {MOVED[spec.name]}", DeprecationWarning,

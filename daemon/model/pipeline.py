@@ -144,14 +144,14 @@ def predict_scans(pos_m, vel_mps, drone_paths: paths.Paths, sizes: list[int], vo
     predict it alone."""
     bounds = np.cumsum([0, *sizes]).tolist()
     bent = (np.any(drone_paths.accel_mps2, axis=1) | np.any(drone_paths.turn_rps, axis=1)
-            | np.any(drone_paths.climb_accel_mps2, axis=1))  # rows not straight
+            | np.any(drone_paths.climb_accel_mps2, axis=1)).tolist()  # rows not straight
     rows: list[int] = []
     pairs: list[tuple[int, int]] = []
     local: list[tuple[int, int]] = []
     taken: list[tuple[int, int]] = []  # (scan, its number of pairs)
     for k, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:])):
         n = hi - lo
-        if n < 2 or n > ALL_PAIRS_UP_TO or not bent[lo:hi].any():
+        if n < 2 or n > ALL_PAIRS_UP_TO or not any(bent[lo:hi]):
             continue
         first = len(rows)
         rows.extend(range(lo, hi))

@@ -140,10 +140,11 @@ class _SlopeFit:
         if speed_mps is None:
             speed_mps = math.hypot(vel_mps[0], vel_mps[1])
         sample = (t_s, vel_mps, speed_mps)
-        self.samples.append(sample)
+        samples = self.samples
+        samples.append(sample)
         self._sum(sample, 1.0)
-        while t_s - self.samples[0][0] > self.window_s:
-            self._sum(self.samples.popleft(), -1.0)
+        while t_s - samples[0][0] > self.window_s:
+            self._sum(samples.popleft(), -1.0)
 
     def _sum(self, sample, sign: float):
         """Add (sign 1) or take out (-1) a sample (t s, velocity, horizontal speed)."""
@@ -169,14 +170,15 @@ class _SlopeFit:
     def fit(self):
         """(slope m/s² per axis, Σ(t - t̄)², mean velocity, mean horizontal speed), or
         None with fewer than 3 samples or no spread in time."""
-        n, st, stt, *rest = self._sums
+        n, st, stt, sx, sy, sz, stx, sty, stz, speed = self._sums
         if len(self.samples) < 3:
             return None
         var_t = stt - st * st / n
         if var_t <= 1e-9:
             return None
-        slope = tuple((rest[3 + k] - st * rest[k] / n) / var_t for k in range(3))
-        return slope, var_t, (rest[0] / n, rest[1] / n, rest[2] / n), rest[6] / n
+        slope = ((stx - st * sx / n) / var_t, (sty - st * sy / n) / var_t,
+                 (stz - st * sz / n) / var_t)
+        return slope, var_t, (sx / n, sy / n, sz / n), speed / n
 
 
 class WindowFilter:
@@ -238,7 +240,7 @@ class WindowFilter:
         if recent is not None:
             accel = _let_go(accel, recent[0], vel_mps)
         sigma = vel_sigma_mps / math.sqrt(var_t)
-        z2 = sum(a * a for a in accel) / (sigma * sigma)
+        z2 = (accel[0] * accel[0] + accel[1] * accel[1] + accel[2] * accel[2]) / (sigma * sigma)
         # How far the slope stands out of the noise: chi-square with 3 degrees of freedom.
         p = 1.0 - math.exp(-0.5 * max(z2 - 3.0, 0.0))
         cruise = self._cruise[0][1] if self._cruise else None
