@@ -117,6 +117,7 @@ class ScanPrediction:
     outlooks: list[PairOutlook] | None
     made: paths.Paths
     rows: slice
+    straight: bool  # every path of the scan a straight line at constant velocity
 
     @cached_property
     def paths(self) -> paths.Paths:
@@ -326,9 +327,10 @@ class ScanLoop:
         sizes = [len(begun[k].predicted) for k in chosen]
         outlooks = pipeline.predict_scans([t.pos_m for t in tracks], [t.vel_mps for t in tracks],
                                           made, sizes, self.volume, self.looks)
-        lo = 0
+        bent, lo = paths.bent_rows(made), 0
         for k, size, scan_outlooks in zip(chosen, sizes, outlooks):
-            out[k] = ScanPrediction(scan_outlooks, made, slice(lo, lo + size))
+            out[k] = ScanPrediction(scan_outlooks, made, slice(lo, lo + size),
+                                    not any(bent[lo:lo + size]))
             lo += size
         return out
 
@@ -442,6 +444,10 @@ class ScanLoop:
             self._scan_paths = (([t.name for t in ok], predicted.paths) if len(self.zone_set)
                                 else ([], None))  # only the zones' scan reads them
             outlooks = predicted.outlooks
+        elif predicted is not None and predicted.straight:  # its candidates read the alerts
+            outlooks = self._predict(list(begun.predicted),
+                                     predicted.paths if len(self.zone_set) else None,
+                                     straight=True)
         else:
             outlooks = self._predict(list(begun.predicted),
                                      None if predicted is None else predicted.paths)
@@ -460,24 +466,25 @@ class ScanLoop:
                                        WARNING if o.straight_warning and not parked else NONE)
         return out
 
-    def _predict(self, ok: list[TrackState], made: paths.Paths | None = None
-                 ) -> list[PairOutlook]:
+    def _predict(self, ok: list[TrackState], made: paths.Paths | None = None,
+                 straight: bool = False) -> list[PairOutlook]:
         """The pipeline's outlook of every candidate pair of `ok`, and of those with an
         alert up although pruned, along the paths the motion model predicts (made:
-        those paths, where already made)."""
+        those paths, where already made; straight: they are known to be straight lines,
+        predicted as constant velocity's, and made only where the zones read them)."""
         mc = self.config.model
         index = {t.name: i for i, t in enumerate(ok)}
         active = [(index[a], index[b]) for a, b in self.engine.active()
                   if a in index and b in index]
         pos, vel = [t.pos_m for t in ok], [t.vel_mps for t in ok]
         drone_paths = made  # constant velocity: None, every drone straight on
-        if mc.motion != "constant-velocity" and drone_paths is None:
+        if mc.motion != "constant-velocity" and drone_paths is None and not straight:
             drone_paths, _ = motion_models.drone_paths(ok, mc.motion, mc.manoeuvre_s,
                                                        mc.brake_mps2)
         self._scan_paths = ([t.name for t in ok], drone_paths)
         margins = drone_margins(self.config, ok)
-        out = pipeline.predict_pairs(pos, vel, drone_paths, self.volume, self.looks, active,
-                                     margins)
+        out = pipeline.predict_pairs(pos, vel, None if straight else drone_paths, self.volume,
+                                     self.looks, active, margins)
         if self.draw_paths and drone_paths is not None:
             self._paths_m = _drawn(ok, drone_paths, out, mc.lookahead_s)
         graded = self._graded_pairs(ok)

@@ -175,6 +175,13 @@ def straight(p: Paths) -> bool:
     return not (np.any(p.accel_mps2) or np.any(p.turn_rps) or np.any(p.climb_accel_mps2))
 
 
+def bent_rows(p: Paths) -> list[bool]:
+    """Per drone, whether its path is not a straight line at constant velocity (as
+    `straight` tells of them all)."""
+    return (np.any(p.accel_mps2, axis=1) | np.any(p.turn_rps, axis=1)
+            | np.any(p.climb_accel_mps2, axis=1)).tolist()
+
+
 def velocities(p: Paths) -> np.ndarray:
     """(N, 3) ENU velocity at the start of each path."""
     return np.column_stack([p.speed_mps * np.cos(p.course_rad),

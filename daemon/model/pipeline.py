@@ -143,8 +143,7 @@ def predict_scans(pos_m, vel_mps, drone_paths: paths.Paths, sizes: list[int], vo
     with an alert up are predicted whatever it says; more than ALL_PAIRS_UP_TO drones):
     predict it alone."""
     bounds = np.cumsum([0, *sizes]).tolist()
-    bent = (np.any(drone_paths.accel_mps2, axis=1) | np.any(drone_paths.turn_rps, axis=1)
-            | np.any(drone_paths.climb_accel_mps2, axis=1)).tolist()  # rows not straight
+    bent = paths.bent_rows(drone_paths)
     rows: list[int] = []
     pairs: list[tuple[int, int]] = []
     local: list[tuple[int, int]] = []
