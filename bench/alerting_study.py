@@ -56,7 +56,7 @@ from daemon.mav.decode import decode  # noqa: E402
 from daemon.mav.dialect import mavlink  # noqa: E402
 from daemon.mav.units import Plot  # noqa: E402
 from daemon.model.motions import MOTIONS  # noqa: E402
-from daemon.scan import ScanLoop  # noqa: E402
+from daemon.scan import DeferredScans, ScanLoop  # noqa: E402
 from daemon.tracking.observations import PlanReport  # noqa: E402
 
 SITE = (-35.3632, 149.1652, 584.0)
@@ -128,7 +128,7 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
         "site": {"origin_lat_deg": SITE[0], "origin_lon_deg": SITE[1],
                  "origin_alt_m": SITE[2]},
     })
-    loop = ScanLoop(["a", "b"], config)
+    loop = ScanLoop(["a", "b"], config, draw_paths=False)
     plots = []
     px4 = setting.get("autopilot") == "px4"
     for d, name in enumerate(("a", "b")):
@@ -154,14 +154,10 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
     plots.sort(key=lambda item: item[0])
     first: dict = {"warning": None, "caution": None, "warnings_s": []}
     warned = first["warnings_s"]  # each warning's (raised, lowered or None)
-    scan_t, i = setting["t0"], 0
-    while scan_t < enc.truth_t[-1]:
-        while i < len(plots) and plots[i][0] <= scan_t:
-            arrival, name, item = plots[i]
-            loop.feed(name, item if isinstance(item, (Plot, PlanReport)) else decode(item),
-                      arrival)
-            i += 1
-        for e in loop.scan(scan_t).events:
+
+    def seen(result):  # a scan's events, in scan order
+        scan_t = result.time_s
+        for e in result.events:
             if e.event == "alert" and e.level == "warning" and (not warned or warned[-1][1]
                                                                  is not None):
                 warned.append((scan_t, None))
@@ -170,7 +166,18 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
                 warned[-1] = (warned[-1][0], scan_t)
             if e.event == "alert" and first.get(e.level) is None:
                 first[e.level] = scan_t
+
+    scans = DeferredScans(loop, seen)  # predicted in batches, as replay does: the same answer
+    scan_t, i = setting["t0"], 0
+    while scan_t < enc.truth_t[-1]:
+        while i < len(plots) and plots[i][0] <= scan_t:
+            arrival, name, item = plots[i]
+            scans.feed(name, item if isinstance(item, (Plot, PlanReport)) else decode(item),
+                       arrival)
+            i += 1
+        scans.scan(scan_t)
         scan_t += setting["t0"]
+    scans.flush()
     # Each warning raised again after one was lowered: (lowered, raised again).
     first["rewarned_s"] = [(lowered, raised) for (_, lowered), (raised, _) in
                            zip(warned, warned[1:])]
