@@ -543,6 +543,7 @@ class DeferredScans:
         return self.loop.feed(name, obs, arrival_s)
 
     def scan(self, now_s: float):
+        """Begin the scan of now_s (finished with its batch)."""
         self.begun.append(self.loop.begin_scan(now_s))
         if len(self.begun) >= self.size:
             self.flush()

@@ -7,6 +7,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import pytest
+
 from daemon.config import config_from_dict
 from daemon.mav.decode import decode
 from daemon.scan import DeferredScans, ScanLoop
@@ -56,10 +58,17 @@ def _view(result):
                  result.zones, result.fences, result.plans))
 
 
-def _run(batch: int | None):
+# A crate by the circles' far side, and the hangar the drones must stay in.
+ZONES = [{"name": "crate", "kind": "obstacle", "shape": "box", "center_m": [1.5, 13.0, 6.0],
+          "size_m": [3.0, 2.0, 3.0], "margin_m": 0.5},
+         {"name": "hangar", "kind": "keep-in", "shape": "box", "center_m": [1.5, 0.0, 7.5],
+          "size_m": [30.0, 26.0, 15.0], "margin_m": 0.5}]
+
+
+def _run(batch: int | None, zones=()):
     config = config_from_dict({"site": {"origin_lat_deg": ORIGIN[0],
                                         "origin_lon_deg": ORIGIN[1],
-                                        "origin_alt_m": ORIGIN[2]}})
+                                        "origin_alt_m": ORIGIN[2]}, "zones": list(zones)})
     loop = ScanLoop(["a", "b"], config, draw_paths=False)
     results, batched = [], []
     if batch is not None:
@@ -86,9 +95,10 @@ def _run(batch: int | None):
     return [_view(r) for r in results], batched, loop
 
 
-def test_deferred_scans_are_the_scans_one_by_one():
-    alone, _, loop = _run(None)
-    together, batched, deferred_loop = _run(7)
+@pytest.mark.parametrize("zones", [(), ZONES], ids=["pairs", "pairs and zones"])
+def test_deferred_scans_are_the_scans_one_by_one(zones):
+    alone, _, loop = _run(None, zones)
+    together, batched, deferred_loop = _run(7, zones)
     assert len(together) == len(alone) == loop.scans
     for k, (got, want) in enumerate(zip(together, alone)):
         assert got == want, f"scan {k + 1} differs"
@@ -96,3 +106,5 @@ def test_deferred_scans_are_the_scans_one_by_one():
     assert loop.alerts >= 2 and deferred_loop.alerts == loop.alerts
     assert any(batched) and not all(batched)
     assert "timed out" in together[-1]
+    if zones:  # the zones' scan reads the batch's paths: the crate was alerted
+        assert any("zone='crate'" in v and "event='alert'" in v for v in together)
