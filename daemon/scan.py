@@ -564,8 +564,8 @@ def _drawn(ok: list[TrackState], drone_paths, out: pipeline.ScanOutlook, lookahe
         at = out.knots_m[:, :PATH_POINTS]
     else:
         at = paths.knots(drone_paths, times)
-    return tuple((t.name, tuple(map(tuple, xy.round(2).tolist())))
-                 for t, xy in zip(ok, at[:, :, :2]))
+    rounded = at[:, :, :2].round(2).tolist()  # one call for every drone
+    return tuple((t.name, tuple(map(tuple, xy))) for t, xy in zip(ok, rounded))
 
 
 def looks(config: Config) -> pipeline.Looks:
