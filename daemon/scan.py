@@ -308,16 +308,22 @@ class ScanLoop:
         return ScanStart(now_s, tuple(events), tuple(states), tuple(ok), tuple(grounded),
                          tuple(_parked(t) if g else t for t, g in zip(ok, grounded)))
 
+    @property
+    def batches(self) -> bool:
+        """Whether predict_scans predicts scans together: not when drawing paths (which a
+        scan draws as it predicts), with margins or areas (whose look-aheads are each
+        pair's own) or with constant velocity (straight lines, predicted on plain floats)."""
+        return not (self.config.model.motion == "constant-velocity" or self.draw_paths
+                    or self.areas or self.config.margins.enabled)
+
     def predict_scans(self, begun: list[ScanStart]) -> list[ScanPrediction | None]:
         """The motion model's paths and the pair pipeline's outlooks of several begun
         scans at once (pipeline.predict_scans: the same numbers as each scan's own), or
-        None for a scan finish_scan must predict itself: all of them when drawing paths,
-        with margins or areas (whose look-aheads are each pair's own) and with constant
-        velocity (whose paths are straight lines, predicted on plain floats)."""
-        mc = self.config.model
-        if (mc.motion == "constant-velocity" or self.draw_paths or self.areas
-                or self.config.margins.enabled):
+        None for a scan finish_scan must predict itself: all of them unless the loop
+        `batches`."""
+        if not self.batches:
             return [None] * len(begun)
+        mc = self.config.model
         chosen = [k for k, b in enumerate(begun) if len(b.predicted) >= 2]
         out: list[ScanPrediction | None] = [None] * len(begun)
         if not chosen:
@@ -543,9 +549,10 @@ class DeferredScans:
         return self.loop.feed(name, obs, arrival_s)
 
     def scan(self, now_s: float):
-        """Begin the scan of now_s (finished with its batch)."""
+        """Begin the scan of now_s (finished with its batch; at once where the loop does
+        not predict scans in batches: a paced replay shows each scan as it comes)."""
         self.begun.append(self.loop.begin_scan(now_s))
-        if len(self.begun) >= self.size:
+        if len(self.begun) >= self.size or not self.loop.batches:
             self.flush()
 
     def flush(self):

@@ -108,3 +108,18 @@ def test_deferred_scans_are_the_scans_one_by_one(zones):
     assert "timed out" in together[-1]
     if zones:  # the zones' scan reads the batch's paths: the crate was alerted
         assert any("zone='crate'" in v and "event='alert'" in v for v in together)
+
+
+def test_a_loop_that_draws_its_paths_finishes_each_scan_as_it_begins():
+    """Drawing paths (a replay shown on the dashboard, paced in real time), the loop
+    predicts scan by scan: nothing is gained by holding scans back, and a paced display
+    must get each scan at its time, not 256 at once."""
+    config = config_from_dict({"site": {"origin_lat_deg": ORIGIN[0],
+                                        "origin_lon_deg": ORIGIN[1],
+                                        "origin_alt_m": ORIGIN[2]}})
+    loop = ScanLoop(["a", "b"], config, draw_paths=True)
+    results: list = []
+    scans = DeferredScans(loop, results.append)
+    for k in range(1, 5):
+        scans.scan(k * T0_S)
+        assert len(results) == k

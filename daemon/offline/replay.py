@@ -218,11 +218,11 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
                         loop.active_alerts()), filters
 
 
-def _feed_early_plan(loop: DeferredScans, name: str, source: SourceFilter, early, t: float):
+def _feed_early_plan(scans: DeferredScans, name: str, source: SourceFilter, early, t: float):
     """A mission the link carried before it locked onto its autopilot: the plan of
     that autopilot, if it is the one the link locked onto."""
     if early is not None and source.accepts_source(early[1], early[2]):
-        loop.feed(name, early[0], t)
+        scans.feed(name, early[0], t)
 
 
 def _merged(recordings: list[Recording]):
