@@ -66,12 +66,13 @@ def _moving(type_mask: int, vx: float, vy: float, vz: float) -> bool:
 def local_target(msg) -> LocalTarget | None:
     """A POSITION_TARGET_LOCAL_NED (NED m about the local origin); None for a velocity or
     acceleration target, or one in another frame (body, offset)."""
-    if msg.type_mask & POSITION_IGNORED or msg.coordinate_frame != LOCAL_NED:
+    return _local(msg.type_mask, msg.coordinate_frame, msg.x, msg.y, msg.z, msg.vx, msg.vy,
+                  msg.vz, msg.time_boot_ms)
+
+
+def _local(type_mask, frame, x, y, z, vx, vy, vz, time_boot_ms) -> LocalTarget | None:
+    if type_mask & POSITION_IGNORED or frame != LOCAL_NED:
         return None
-    return _local(msg.x, msg.y, msg.z, msg.type_mask, msg.vx, msg.vy, msg.vz, msg.time_boot_ms)
-
-
-def _local(x, y, z, type_mask, vx, vy, vz, time_boot_ms) -> LocalTarget:
     moving = _moving(int(type_mask), float(vx), float(vy), float(vz))
     return LocalTarget(float(x), float(y), float(z), moving,
                        (float(vy), float(vx), -float(vz)) if moving else None,
@@ -133,11 +134,8 @@ def nav_targets(fields) -> list[NavTarget]:
 
 
 def local_targets(fields) -> list[LocalTarget | None]:
-    return [None if mask & POSITION_IGNORED or frame != LOCAL_NED else
-            _local(x, y, z, mask, vx, vy, vz, t)
-            for mask, frame, x, y, z, vx, vy, vz, t in _rows(
-                fields, ("type_mask", "coordinate_frame", "x", "y", "z", "vx", "vy", "vz",
-                         "time_boot_ms"))]
+    return [_local(*row) for row in _rows(fields, ("type_mask", "coordinate_frame", "x", "y",
+                                                   "z", "vx", "vy", "vz", "time_boot_ms"))]
 
 
 def local_positions(fields) -> list[LocalPosition]:

@@ -119,7 +119,7 @@ class IntentState:
         copter = mav_type in COPTER_TYPES
         self.px4 = autopilot == MAV_AUTOPILOT_PX4
         # In Offboard PX4 reports its target only in its local frame (POSITION_TARGET_LOCAL_NED)
-        self.offboard = self.px4 and (custom_mode >> 16) & 0xFF == PX4_MAIN_OFFBOARD
+        self.offboard = self.px4 and px4_main_mode(custom_mode) == PX4_MAIN_OFFBOARD
         if copter and autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA:
             mode: int | None = custom_mode
         elif copter and self.px4:
@@ -247,10 +247,15 @@ def plan_speed_mps(values: dict, role: str) -> float | None:
     return None
 
 
+def px4_main_mode(custom_mode: int) -> int:
+    """A PX4 custom_mode's main mode (bits 16-23)."""
+    return (custom_mode >> 16) & 0xFF
+
+
 def px4_as_copter_mode(custom_mode: int) -> int:
     """A PX4 copter's custom_mode as the ArduCopter mode that flies the same way
     (PX4_AUTO_AS_COPTER; Offboard as GUIDED: both fly to streamed setpoints), or PX4_OTHER."""
-    main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+    main, sub = px4_main_mode(custom_mode), (custom_mode >> 24) & 0xFF
     if main == PX4_MAIN_OFFBOARD:
         return COPTER_GUIDED
     return PX4_AUTO_AS_COPTER.get(sub, PX4_OTHER) if main == PX4_MAIN_AUTO else PX4_OTHER
