@@ -43,3 +43,22 @@ def test_default_model_warns_on_the_turn_in():
 
 def test_default_model_stays_quiet_when_a_drone_stops_short_by_plan():
     assert warnings_raised(replay_default("stop_short_8m")) == []
+
+
+def test_replay_scans_at_a_phase_shifted_against_the_tlogs():
+    from daemon.config import Config
+    from daemon.offline.replay import DroneLog, replay
+
+    folder = RECORDED / "head_on"
+    drones = [DroneLog(n, str(folder / f"{n}.tlog")) for n in ("drone1", "drone2")]
+
+    def scan_times(phase_s):
+        times = []
+        replay(drones, Config(), on_scan=lambda r: times.append(r.time_s), phase_s=phase_s)
+        return times
+
+    plain, shifted = scan_times(0.0), scan_times(0.1)
+    assert len(shifted) in (len(plain), len(plain) - 1)
+    assert shifted[:10] == pytest.approx([t + 0.1 for t in plain[:10]], abs=1e-6)
+    with pytest.raises(ValueError, match=r"phase_s = 0.25: must be in \[0, the scan interval"):
+        scan_times(0.25)

@@ -137,30 +137,36 @@ def load_recording(drone: DroneLog, counts: Counter, decoders=COLUMN_DECODERS) -
 def replay(drones: list[DroneLog], config: Config,
            on_scan: Callable[[ScanResult], None] | None = None,
            on_event: Callable[[AlertEvent], None] | None = None,
-           on_progress: Callable[[int], None] | None = None) -> dict:
+           on_progress: Callable[[int], None] | None = None, phase_s: float = 0.0) -> dict:
     """Run the tlogs through a ScanLoop; returns the summary (replay schema).
 
     on_event gets every event as it happens, on_scan every scan's snapshot,
     on_progress the bytes read so far of all tlogs (every 2000 messages).
 
-    Scans run at start + k·t0 (start: the first record of any tlog) up to the last
-    record and once more after it, each before the first message at or after its
-    time, as if every record were read in time order: the frames the tracker does
+    Scans run at start + phase_s + k·t0 (start: the first record of any tlog) up to
+    the last record and once more after it, each before the first message at or after
+    its time, as if every record were read in time order: the frames the tracker does
     not read change no state, so only the decoded ones are stepped through, and the
     others are counted at the end (who sent them, and whether before the lock).
+    phase_s (0 <= phase_s < t0) shifts the scans against the plots: a live daemon's
+    scans fall anywhere between them, and a prediction can depend on where.
     """
     for d in drones:
         check_tlog(d.path)
     counts: Counter = Counter()
     recordings = [load_recording(d, counts, decoders_for(config)) for d in drones]
-    return replay_recordings(recordings, config, counts, on_scan, on_event, on_progress)[0]
+    return replay_recordings(recordings, config, counts, on_scan, on_event, on_progress,
+                             phase_s)[0]
 
 
 def replay_recordings(recordings: list[Recording], config: Config, counts: Counter,
-                      on_scan=None, on_event=None, on_progress=None
+                      on_scan=None, on_event=None, on_progress=None, phase_s: float = 0.0
                       ) -> tuple[dict, dict[str, SourceFilter]]:
     """`replay` of recordings already loaded (counts: what loading them counted);
     returns (summary, each drone's source filter: which sender was its autopilot)."""
+    if not 0.0 <= phase_s < config.scan.interval_s:
+        raise ValueError(f"phase_s = {phase_s}: must be in [0, the scan interval "
+                         f"{config.scan.interval_s})")
     drones = [r.drone for r in recordings]
     plots = [item for r in recordings for kind, item in zip(r.kinds.tolist(), r.items)
              if kind == GLOBAL_POSITION_INT]
@@ -173,7 +179,7 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
     interval = config.scan.interval_s
     spans = [(float(r.index.time_s[0]), float(r.index.time_s[-1])) for r in recordings
              if len(r.index)]
-    start = min(s[0] for s in spans) if spans else None
+    start = min(s[0] for s in spans) + phase_s if spans else None
     k = 1
     done_bytes = [0] * len(recordings)
     names = [d.name for d in drones]
