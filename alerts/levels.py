@@ -42,7 +42,8 @@ WARNING = Level(
     "warning", 2, lookahead="model.lookahead_s", constant_velocity="model.reaction_s",
     severity="critical", prefix="CONFLICT",
     raised_by="a conflict predicted within the warning look-ahead p along the predicted "
-              "paths, or by constant velocity within reaction_s, or separation lost now")
+              "paths, or by constant velocity within reaction_s (within p where a drone is "
+              "in a lone turn, which it may end at any moment), or separation lost now")
 
 TABLE = (CAUTION, WARNING)
 """Every level, least urgent first."""

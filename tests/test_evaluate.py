@@ -35,8 +35,8 @@ RECORDED_VERDICTS = {
     "crossing_miss_12m": "quiet", "crossing_same_alt": "hit", "crossing_vsep10": "quiet",
     "d_hover_approach_stop_3m": "hit", "head_on": "hit", "hover_point_pass": "hit",
     "overtake": "hit", "parallel_15m": "quiet", "sim_head_on_gps_noise": "hit",
-    "stop_short_8m": "quiet", "tail_climb": "hit", "turn_in": "hit", "vertical_stack": "quiet",
-    "wing_sides": "quiet",
+    "sim_turn_in": "hit", "stop_short_8m": "quiet", "tail_climb": "hit", "turn_in": "hit",
+    "vertical_stack": "quiet", "wing_sides": "quiet",
     # Flown on PX4 SITL (and mixed_head_on: drone1 ArduPilot, drone2 PX4), 2026-12-17.
     "px4_head_on": "hit", "px4_crossing_same_alt": "hit", "px4_circling_opposite": "hit",
     "px4_stop_short_8m": "quiet", "px4_turn_in": "hit", "mixed_head_on": "hit",
@@ -48,7 +48,7 @@ RECORDED_ZONE_VERDICTS = {
     ("zones_stop_short", "safe height"): "quiet",
 }
 CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late", "tail_climb": "late",
-                             "px4_stop_short_8m": "near"}
+                             "px4_stop_short_8m": "near", "sim_turn_in": "late"}
 
 
 def run(capsys, *argv):

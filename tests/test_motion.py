@@ -180,6 +180,30 @@ def test_a_turn_beginning_keeps_its_rate_and_a_polygons_corner_takes_the_mean():
     assert _milder_turn(omega, m.turn_memory_rps, m.turn_before_rps) == m.turn_memory_rps
 
 
+def test_a_lone_corner_flown_is_not_carried_on_once_the_drone_flies_straight():
+    """8 s east, 90° left in 1.8 s (a waypoint's corner), then straight north: half a
+    second after the corner the 2 s window still holds most of its turn, but its last
+    moments do not (turn_share), and the motion model carries no turn on; in the
+    corner, the window's rate."""
+    from daemon.model.kinematics import turn_and_along
+    from daemon.model.motion_models import _milder_turn
+
+    est = WindowFilter()
+    course, m, seen = 0.0, STILL, {}
+    for k in range(110):
+        t = k / 10
+        course = min(max(t - 8.0, 0.0) / 1.8, 1.0) * math.pi / 2
+        vel = (4.0 * math.cos(course), 4.0 * math.sin(course), 0.0)
+        m = est.update(t, vel, 0.1)
+        omega = turn_and_along(vel, m.accel_mps2, m.mean_speed_mps)[0]
+        seen[k] = (omega, _milder_turn(omega, m.turn_memory_rps, m.turn_before_rps,
+                                        m.turn_share))
+    in_corner, after = seen[95], seen[103]  # at 9.5 s, and 0.5 s after the corner
+    assert in_corner[1] == pytest.approx(in_corner[0], rel=0.05) and in_corner[0] > 0.4
+    assert after[0] > 0.3  # the window's rate, lagging
+    assert abs(after[1]) < 0.05
+
+
 @given(st.lists(st.floats(0.05, 0.6), min_size=2, max_size=120),
        st.floats(-0.8, 0.8), st.sampled_from([0.5, 2.0, 3.0]))
 def test_the_turn_rate_before_a_while_ago_is_the_rate_up_to_the_last_sample_that_old(

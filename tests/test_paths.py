@@ -284,6 +284,33 @@ def test_the_outlook_says_where_constant_velocity_still_foresees_the_warning():
     assert not apart.straight_warning
 
 
+def test_a_turn_the_drone_may_end_warns_on_its_straight_line_too():
+    # a flies east at 4 m/s from 30 m west of b and is predicted to turn left for ever
+    # (a circle of 8 m radius, that never reaches b); b hovers ahead, on a's line:
+    # straight on, a enters in 6.25 s. A lone turn read from the track alone may end at
+    # any moment (straight_too): the warning then takes the straight line's entry within
+    # the warning look-ahead; a turn believed (a circle) keeps the curve's answer, and
+    # constant velocity's 6.25 s (past reaction_s) only raises the caution.
+    from alerts import levels
+
+    pos, vel = [(-30.0, 0.0, 6.0), (0.0, 0.0, 6.0)], [(4.0, 0.0, 0.0), (0.0, 0.0, 0.0)]
+    looks = pipeline.Looks(caution_s=20.0, warning_s=10.0, reaction_s=1.0)
+    volume = em.Ellipsoid(5.0, 2.0)
+
+    def outlook(straight_too):
+        turning = paths.from_phases(pos, [4.0, 0.0], [0.0, 0.0], [0.0, 0.0],
+                                    [[(0.0, 0.0, 0.5)], []], [[], []],
+                                    straight_too=[straight_too, False])
+        (pair,) = pipeline.predict_pairs(pos, vel, turning, volume, looks).pairs
+        return pair
+
+    unsure, circle = outlook(True), outlook(False)
+    assert unsure.warning.conflict and unsure.warning.t_in_s == pytest.approx(6.25)
+    assert not circle.warning.conflict and circle.caution.conflict
+    assert unsure.caution == circle.caution
+    assert "where a drone is in a lone turn" in levels.WARNING.raised_by  # the manual's
+
+
 @given(st.lists(st.tuples(speed, angle, horizontal), min_size=1, max_size=4))
 def test_phase_starts_in_one_call_are_the_phases_flown_one_by_one(drones):
     """phase_starts solves every phase at once; each phase's numbers must be those of

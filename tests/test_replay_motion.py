@@ -62,3 +62,37 @@ def test_replay_scans_at_a_phase_shifted_against_the_tlogs():
     assert shifted[:10] == pytest.approx([t + 0.1 for t in plain[:10]], abs=1e-6)
     with pytest.raises(ValueError, match=r"phase_s = 0.25: must be in \[0, the scan interval"):
         scan_times(0.25)
+
+
+def first_warning_s(config, folder: Path, phase_s: float) -> float | None:
+    """When the pair's warning is first up (raised, or escalated from a caution), in a
+    replay whose scans fall phase_s after the tlogs' own grid."""
+    from daemon.offline.replay import DroneLog, replay
+
+    up = []
+    replay([DroneLog(n, str(folder / f"{n}.tlog")) for n in ("drone1", "drone2")], config,
+           on_event=lambda e: up.append(e.time_s) if e.event == "alert"
+           and e.level == "warning" else None, phase_s=phase_s)
+    return up[0] if up else None
+
+
+@pytest.mark.parametrize("phase_s", [0.0, 0.05, 0.1, 0.15, 0.2])
+def test_a_lone_turn_onto_the_other_drones_path_is_warned_no_later_than_constant_velocity(
+        phase_s):
+    """sim_turn_in: a sim vehicle (no intent) turned 90° onto the other drone's line,
+    flown live where the daemon's scans fell 0.2 s after replay's: the default had
+    predicted the turn going on for ever at the lagging window's rate, a circle beside
+    the other drone, raised a caution and the warning only 1.7 s before the closest
+    approach, 1.5 s after constant velocity's (issue 18). A turn the drone may end any
+    moment now warns on its straight line too, and once ended is not carried on."""
+    from daemon.config import Config, load_config
+
+    folder = RECORDED / "sim_turn_in"
+    cpa_s = json.loads((folder / "closest_approach.json").read_text())[
+        "closest_approach"]["time_unix"]
+    default = first_warning_s(Config(), folder, phase_s)
+    straight = first_warning_s(load_config(ROOT / "tests" / "data" / "constant_velocity.toml"),
+                               folder, phase_s)
+    assert default is not None and straight is not None
+    assert default <= straight + 0.25  # one scan of tolerance
+    assert cpa_s - default >= 3.0  # the scenario's min_lead_s

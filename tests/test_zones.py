@@ -218,6 +218,27 @@ def test_pruning_zones_never_drops_a_reachable_one(drone_list, threats, curved):
     assert [o.caution.t_in_s for o in got] == [o.caution.t_in_s for o in brute]
 
 
+def test_a_turn_the_drone_may_end_warns_of_the_zone_on_its_straight_line_too():
+    """A drone flying east at 5 m/s, predicted to turn left for ever (a 10 m circle); a
+    mast 20 m ahead on its line, which the circle never reaches: entered in 3.6 s straight
+    on. As for pairs, a lone turn read from the track alone (straight_too) warns on the
+    straight line too; a circle keeps the curve's answer (the line's 3.6 s, past
+    reaction_s: a caution)."""
+    mast = pipeline.ZoneThreat(zones.Cylinder((20.0, 0.0), 2.0, 0.0, 10.0), False, 0.0,
+                               10.0, 20.0)
+
+    def outlook(straight_too):
+        p = paths.from_phases([(0.0, 0.0, 5.0)], [5.0], [0.0], [0.0], [[(0.0, 0.0, 0.5)]],
+                              [[]], straight_too=[straight_too])
+        (o,) = pipeline.predict_zones([(0.0, 0.0, 5.0)], paths.velocities(p), p,
+                                      pipeline.ZoneSet([mast]), 1.0)
+        return o
+
+    unsure, circle = outlook(True), outlook(False)
+    assert unsure.warning.conflict and math.isclose(unsure.warning.t_in_s, 18.0 / 5.0)
+    assert not circle.warning.conflict and circle.caution.conflict
+
+
 @settings(max_examples=150, deadline=None)
 @given(st.lists(st.tuples(st.one_of(boxes, cylinders, floors, prisms()), polylines()),
                 min_size=1, max_size=6))

@@ -28,6 +28,7 @@ class Motion:
     cruise_mps: float | None = None  # the highest horizontal speed held of late (CRUISE_S)
     turn_memory_rps: float | None = None  # the mean turn rate over the last few seconds
     turn_before_rps: float | None = None  # ... over those before the acceleration's window
+    turn_share: float = 1.0  # the share (0-1) of the accel's turn its last moments still show
 
 
 STILL = Motion((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0)

@@ -98,6 +98,7 @@ class _Kinematic:
         self.along = [(FOREVER, 0.0)]
         self.turn = [(FOREVER, 0.0)]
         self.vertical = [(FOREVER, 0.0)]
+        self.lone_turn = False  # turning, not on a circle: it may end the turn any moment
         m = state.motion or STILL
         if model == "constant-velocity" or m.manoeuvre_p < MANOEUVRE_P:
             return
@@ -109,7 +110,7 @@ class _Kinematic:
             mean[0] * m.accel_mps2[0] + mean[1] * m.accel_mps2[1] < 0)
         if ah > SIGNIFICANT_Z * sigma_h and not stopped:
             omega, a = turn_and_along(state.vel_mps, m.accel_mps2, m.mean_speed_mps)
-            omega = _milder_turn(omega, m.turn_memory_rps, m.turn_before_rps)
+            omega = _milder_turn(omega, m.turn_memory_rps, m.turn_before_rps, m.turn_share)
             if self.speed < SLOW_MPS:  # starting to move: the course is the acceleration's
                 self.course = math.atan2(m.accel_mps2[1], m.accel_mps2[0])
             # In "manoeuvre" a drone turns or changes speed, whichever dominates: a turn
@@ -117,6 +118,7 @@ class _Kinematic:
             # carrying that on for manoeuvre_s would bend nothing but raise warnings.
             across = abs(omega) * self.speed
             if model in ("coordinated-turn", "manoeuvre"):
+                self.lone_turn = omega != 0.0 and _lone(m.turn_memory_rps, m.turn_before_rps)
                 self.turn = [(TURN_S, omega), (FOREVER, 0.0)] if TURN_S < FOREVER else \
                     [(FOREVER, omega)]
             speeding = model == "constant-acceleration" or (
@@ -137,20 +139,38 @@ class _Kinematic:
                 self.vertical = [(lasts, az), (FOREVER, 0.0)]
 
 
-def _milder_turn(omega: float, memory_rps: float | None, before_rps: float | None) -> float:
+def _milder_turn(omega: float, memory_rps: float | None, before_rps: float | None,
+                 share: float = 1.0) -> float:
     """The turn rate to carry on. On a circle (the drone already turned the same way
     before the recent window, at SUSTAINED_TURN of the memory's mean rate or more:
     Motion's turn_before_rps and turn_memory_rps), the milder of the recent rate and the
     memory's, 0 where they turn opposite ways: a circle flown through a coarse polygon
     of waypoints turns hard at each corner and not at all between them, and the
     corner's rate, carried on, bent the path into the other drone's circle. Elsewhere
-    (a lone turn beginning: it did not turn before; or no memory yet): the recent rate."""
-    if memory_rps is None or before_rps is None or before_rps * memory_rps <= 0 \
-            or abs(before_rps) < SUSTAINED_TURN * abs(memory_rps):
-        return omega
+    (a lone turn: it did not turn before; or no memory yet): the recent rate, the
+    window's rate at the share its last moments still show (Motion.turn_share): a lone
+    corner flown, the drone straight on its new leg, the window's average had gone on
+    bending the path for a second or two, away from the other drone it now flew at."""
+    if memory_rps is None or before_rps is None or not _on_a_circle(memory_rps, before_rps):
+        return omega * share
     if omega * memory_rps <= 0:
         return 0.0
     return math.copysign(min(abs(omega), abs(memory_rps)), omega)
+
+
+def _on_a_circle(memory_rps: float, before_rps: float) -> bool:
+    """Whether the drone turned the same way before the recent window too, at
+    SUSTAINED_TURN of the memory's mean rate or more (Motion's turn_before_rps and
+    turn_memory_rps): a circle, not a lone turn."""
+    return before_rps * memory_rps > 0 and abs(before_rps) >= SUSTAINED_TURN * abs(memory_rps)
+
+
+def _lone(memory_rps: float | None, before_rps: float | None) -> bool:
+    """Whether the turn memory shows a lone turn (known, and not a circle): one the drone
+    may end at any moment. A track too young to tell (no memory yet) is not called
+    lone: a drone first heard circling is more likely to circle on."""
+    return memory_rps is not None and before_rps is not None and \
+        not _on_a_circle(memory_rps, before_rps)
 
 
 def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
@@ -515,9 +535,12 @@ def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
                 [False] * len(states))
     kin = [_Kinematic(s, model, manoeuvre_s) for s in states]
     used = [uses_intent(motion) and _intent_path(s, k, brake_mps2) for s, k in zip(states, kin)]
-    for s, k in zip(states, kin):
+    for s, k, claimed in zip(states, kin, used):
+        if claimed:
+            k.lone_turn = False  # the claim, not the turn, shapes its path
         floor = getattr(s, "floor_m", None)
         if uses_intent(motion) and floor is not None:
+            k.lone_turn = False
             # LAND descends where the drone is: ArduCopter and PX4 hold the horizontal
             # position (what drift there is, is position control's, not a course).
             k.along = [(k.speed / brake_mps2, -brake_mps2), (FOREVER, 0.0)]
@@ -526,7 +549,8 @@ def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
     return paths.from_phases([s.pos_m for s in states], [k.speed for k in kin],
                              [k.course for k in kin], [k.climb for k in kin],
                              [_merge(k.along, k.turn) for k in kin],
-                             [_vertical(k.vertical) for k in kin]), used
+                             [_vertical(k.vertical) for k in kin],
+                             [k.lone_turn for k in kin]), used
 
 
 def _land_vertical(climb: float, height_m: float, brake_mps2: float) -> list:

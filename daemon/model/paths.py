@@ -42,7 +42,9 @@ class Paths:
     travel (math angle: 0 = east, π/2 = north); climb_mps (N,): vertical speed.
     Horizontal phases (N, P): phase_s durations (the last one's is ignored: it lasts),
     accel_mps2 along the track, turn_rps. Vertical phases (N, Q): climb_phase_s and
-    climb_accel_mps2, likewise.
+    climb_accel_mps2, likewise. straight_too (N,) bool: the path bends by a turn the drone
+    may end at any moment (read from its track alone, not a circle): its straight line
+    on is as likely, and a warning takes both (daemon.model.pipeline).
     """
 
     pos_m: np.ndarray
@@ -54,6 +56,7 @@ class Paths:
     turn_rps: np.ndarray
     climb_phase_s: np.ndarray
     climb_accel_mps2: np.ndarray
+    straight_too: np.ndarray
 
 
 def take(p: Paths, rows) -> Paths:
@@ -67,14 +70,16 @@ def constant_velocity(pos_m, vel_mps) -> Paths:
     vel = np.asarray(vel_mps, dtype=float).reshape(-1, 3)
     zeros = np.zeros((len(pos), 1))
     return Paths(pos, np.hypot(vel[:, 0], vel[:, 1]), np.arctan2(vel[:, 1], vel[:, 0]),
-                 vel[:, 2].copy(), zeros, zeros, zeros, zeros, zeros)
+                 vel[:, 2].copy(), zeros, zeros, zeros, zeros, zeros,
+                 np.zeros(len(pos), dtype=bool))
 
 
-def from_phases(pos_m, speed_mps, course_rad, climb_mps, horizontal, vertical) -> Paths:
+def from_phases(pos_m, speed_mps, course_rad, climb_mps, horizontal, vertical,
+                straight_too=None) -> Paths:
     """Paths from per-drone phase lists: horizontal[n] a list of (duration s, along-track
     acceleration m/s², turn rate rad/s), vertical[n] of (duration s, acceleration m/s²);
     an empty list is one steady phase. Shorter lists are padded with steady phases of
-    no duration (which change nothing)."""
+    no duration (which change nothing). straight_too: per drone (Paths), None for none."""
     n = len(speed_mps)
     hp = max([len(h) for h in horizontal] + [1])
     vp = max([len(v) for v in vertical] + [1])
@@ -85,7 +90,9 @@ def from_phases(pos_m, speed_mps, course_rad, climb_mps, horizontal, vertical) -
     return Paths(np.asarray(pos_m, dtype=float).reshape(-1, 3),
                  np.asarray(speed_mps, dtype=float), np.asarray(course_rad, dtype=float),
                  np.asarray(climb_mps, dtype=float), h[..., 0], h[..., 1], h[..., 2],
-                 v[..., 0], v[..., 1])
+                 v[..., 0], v[..., 1],
+                 np.zeros(n, dtype=bool) if straight_too is None
+                 else np.asarray(straight_too, dtype=bool))
 
 
 def _padded(rows, length: int, steady: tuple) -> list:

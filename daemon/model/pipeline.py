@@ -12,6 +12,9 @@ One pipeline for every motion model (ENU, metres, seconds):
 4. Per level (alerts.levels), the curve's prediction, or constant velocity's where only
    it foresees a conflict within the level's constant-velocity look-ahead (its earlier
    entry where both do): no motion model delays an imminent warning, nor drops a caution.
+   A pair with a drone in a turn it may end at any moment (Paths.straight_too: a lone
+   turn read from its track alone) takes constant velocity's warning over the whole
+   warning look-ahead: the turn's rate of the moment is no surer than the straight line.
 
 The results are typed (`PairOutlook`, `PairPrediction`), one per pair. A threat against a
 zone (`predict_zones`) is a "pair" of a drone and a fixed volume: the same steps, with the
@@ -185,9 +188,11 @@ def _curved_outlooks(pos_m, vel_mps, drone_paths: paths.Paths, starts, at, pairs
         margins)
     curve_caution, curve_warning = curve_predictions(drone_paths, looks.knot_times_s, starts,
                                                      at, pairs, volume, looks, margins)
-    return [PairOutlook(p, _either(cc, c), _either(cw, r), _inside(c), w[0])  # inside: exact
-            for p, cc, c, cw, r, w in zip(labels, curve_caution, cv_caution, curve_warning,
-                                          cv_reaction, cv_warning)]
+    unsure = drone_paths.straight_too.tolist()  # the warning takes the straight line's too
+    return [PairOutlook(p, _either(cc, c), _either(cw, w if unsure[i] or unsure[j] else r),
+                        _inside(c), w[0])  # inside: exact
+            for p, (i, j), cc, c, cw, r, w in zip(labels, pairs, curve_caution, cv_caution,
+                                                  curve_warning, cv_reaction, cv_warning)]
 
 
 def candidates(pos_m, vel_mps, curved: tuple[paths.Paths, tuple, np.ndarray] | None,
@@ -394,7 +399,10 @@ def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: Zon
             t_line, t_curve = _line_and_curve(zone_set, i, z, pos, vel, curve, rates, prune)
         else:
             t_line = t_curve = _entry_or_exit(zone_set, i, z, line, rates, prune)
-        found = _zone_outlooks(i, z, t_line, t_curve, w, c, min(reaction_s, w))
+        line_w: float | np.ndarray = min(reaction_s, w)
+        if drone_paths is not None and curved:  # a drone that may end its turn: the
+            line_w = np.where(drone_paths.straight_too[i], w, line_w)  # line's warning too
+        found = _zone_outlooks(i, z, t_line, t_curve, w, c, line_w)
         out += [_with_exit_point(o, t_curve[k], pos, vel, curve)
                 if zone_set.keep_in[o.zone] else o for k, o in found]
     out.sort(key=lambda o: (o.drone, o.zone))
@@ -414,7 +422,7 @@ def _line_and_curve(zone_set: ZoneSet, i, z, pos, vel, curve, rates, prune: bool
 
 
 def _zone_outlooks(i, z, t_line, t_curve, warning_s: float, caution_s: float,
-                   line_warning_s: float) -> list[tuple[int, ZoneOutlook]]:
+                   line_warning_s) -> list[tuple[int, ZoneOutlook]]:
     """The tests that enter within a level's look-ahead, graded, every test at
     once: per level the curve's entry within the look-ahead or the
     straight line's within its own, the earlier. (test index, outlook) pairs."""

@@ -36,6 +36,7 @@ WINDOW_S = 2.0
 RECENT_S = 0.5  # ... and the window that tells whether the acceleration still goes on
 CRUISE_S = 6.0  # the speed a drone cruised at: the highest RECENT_S mean over this long
 TURN_MEMORY_S = 6.0  # the mean turn rate: the course change over this long
+TURN_BEFORE_S = 3.0  # ... and over its part older than this: did it turn before this turn?
 MEAN_VEL_TAU_S = 1.0  # the IMM's mean velocity: an exponential average over about this long
 
 
@@ -237,15 +238,18 @@ class WindowFilter:
             return STILL
         accel, var_t, mean_vel, mean_speed = fit
         recent = self._recent.fit()
+        turn_share = 1.0
         if recent is not None:
             accel = _let_go(accel, recent[0], vel_mps)
+            turn_share = _turn_share(accel, recent[0], vel_mps)
         sigma = vel_sigma_mps / math.sqrt(var_t)
         z2 = (accel[0] * accel[0] + accel[1] * accel[1] + accel[2] * accel[2]) / (sigma * sigma)
         # How far the slope stands out of the noise: chi-square with 3 degrees of freedom.
         p = 1.0 - math.exp(-0.5 * max(z2 - 3.0, 0.0))
         cruise = self._cruise[0][1] if self._cruise else None
         return Motion(accel, (sigma, sigma, sigma), p, mean_speed, mean_vel, cruise,
-                      self._courses.turn_rps(), self._courses.turn_rps(before_s=WINDOW_S))
+                      self._courses.turn_rps(), self._courses.turn_rps(before_s=TURN_BEFORE_S),
+                      turn_share)
 
 
 class _CourseMemory:
@@ -314,6 +318,18 @@ def _let_go(accel: Vec, recent: Vec, vel_mps: Vec) -> Vec:
     along = ae * ue + an * un
     cut = along * (1.0 - _share(along, recent[0] * ue + recent[1] * un))
     return ae - cut * ue, an - cut * un, az
+
+
+def _turn_share(accel: Vec, recent: Vec, vel_mps: Vec) -> float:
+    """The share (in [0, 1]) of the long slope's turn (its acceleration across the
+    track) that the recent slope still shows: about 1 while the drone turns, 0 once it
+    flies straight again. The long slope is kept (see _let_go); the motion model
+    decides where this share counts (a lone turn, not a circle)."""
+    speed = math.hypot(vel_mps[0], vel_mps[1])
+    if speed < MIN_SPEED_MPS:
+        return 1.0
+    ne, nn = -vel_mps[1] / speed, vel_mps[0] / speed  # across the track, to the left
+    return _share(accel[0] * ne + accel[1] * nn, recent[0] * ne + recent[1] * nn)
 
 
 def make_motion_filter(kind: str):
