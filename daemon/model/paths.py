@@ -179,14 +179,19 @@ def _heights(p: Paths, times: np.ndarray) -> np.ndarray:
 def straight(p: Paths) -> bool:
     """Whether every path is a straight line at constant velocity (no acceleration, no
     turn, no climb rate change): then the straight-line test is the polyline's."""
-    return not (np.any(p.accel_mps2) or np.any(p.turn_rps) or np.any(p.climb_accel_mps2))
+    return not _bent(p).any()
 
 
 def bent_rows(p: Paths) -> list[bool]:
     """Per drone, whether its path is not a straight line at constant velocity (as
     `straight` tells of them all)."""
+    return _bent(p).tolist()
+
+
+def _bent(p: Paths) -> np.ndarray:
+    """(N,) bool: the path accelerates, turns or changes its climb rate in some phase."""
     return (np.any(p.accel_mps2, axis=1) | np.any(p.turn_rps, axis=1)
-            | np.any(p.climb_accel_mps2, axis=1)).tolist()
+            | np.any(p.climb_accel_mps2, axis=1))
 
 
 def velocities(p: Paths) -> np.ndarray:
