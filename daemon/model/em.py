@@ -17,6 +17,7 @@ cylinder's height).
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -253,7 +254,7 @@ def _line_ball_interval(sq_dist0, half_b, quad_a, cross_sq, radius):
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t1 = q / quad_a
         t2 = c / q
-    if np.any(q == 0.0):  # only at a tangent touching at t = 0: both roots are 0
+    if (q == 0.0).any():  # only at a tangent touching at t = 0: both roots are 0
         t2 = np.where(q == 0.0, t1, t2)
     return np.minimum(t1, t2), np.maximum(t1, t2), disc, c
 
@@ -264,7 +265,7 @@ def _starting_inside(lo, hi, hit, inside):
     Mathematically implied (C <= 0 makes the discriminant >= 0); at grazing
     speeds of 1e-9 m/s the rounded discriminant can still come out negative.
     """
-    if np.any(inside & ~hit):
+    if (inside & ~hit).any():
         fix = inside & ~hit
         lo = np.where(fix, np.fmin(lo, 0.0), lo)
         hi = np.where(fix, np.fmax(hi, 0.0), hi)
@@ -286,7 +287,7 @@ def _ellipsoid_interval(s, v, a, c):
     lo, hi, disc, c0 = _line_ball_interval(sq0, half_b, quad_a, cx * cx + cy * cy + cz * cz, a)
     lo, hi, hit = _starting_inside(lo, hi, disc >= 0.0, c0 <= 0.0)
     still = quad_a == 0.0
-    if np.any(still):  # no relative motion: in conflict forever or never
+    if still.any():  # no relative motion: in conflict forever or never
         inside = sq0 <= np.square(a)
         lo = np.where(still, np.where(inside, -np.inf, np.nan), lo)
         hi = np.where(still, np.where(inside, np.inf, np.nan), hi)
@@ -305,7 +306,7 @@ def _cylinder_interval(s, v, radius, half_height):
     lo_h, hi_h, disc, c0 = _line_ball_interval(sq0, half_b, quad_a, cross * cross, radius)
     lo_h, hi_h, hit = _starting_inside(lo_h, hi_h, disc > 0.0, c0 < 0.0)
     still_h = quad_a == 0.0
-    if np.any(still_h):  # no horizontal motion: inside horizontally forever or never
+    if still_h.any():  # no horizontal motion: inside horizontally forever or never
         hit = np.where(still_h, sq0 < np.square(radius), hit)
         lo_h = np.where(still_h, -np.inf, lo_h)
         hi_h = np.where(still_h, np.inf, hi_h)
@@ -316,7 +317,7 @@ def _cylinder_interval(s, v, radius, half_height):
     lo_v = np.minimum(t_a, t_b)
     hi_v = np.maximum(t_a, t_b)
     still_v = vz == 0.0
-    if np.any(still_v):  # level: inside vertically forever or never
+    if still_v.any():  # level: inside vertically forever or never
         hit = hit & np.where(still_v, np.abs(sz) < half_height, True)
         lo_v = np.where(still_v, -np.inf, lo_v)
         hi_v = np.where(still_v, np.inf, hi_v)
@@ -474,6 +475,17 @@ def grown(volume, by_m):
     return Ellipsoid(np.multiply(volume.horizontal_m, scale), np.multiply(volume.vertical_m, scale))
 
 
+def _grown_interval(volume, by_m, s, v):
+    """grown(volume, by_m)._interval(s, v), the same numbers, without building (and
+    checking) the grown volume: by_m comes from a chord bound, finite and >= 0."""
+    if isinstance(volume, Cylinder):
+        return _cylinder_interval(s, v, np.add(volume.radius_m, by_m),
+                                  np.add(volume.half_height_m, by_m))
+    scale = 1.0 + np.divide(by_m, np.minimum(volume.horizontal_m, volume.vertical_m))
+    return _ellipsoid_interval(s, v, np.multiply(volume.horizontal_m, scale),
+                               np.multiply(volume.vertical_m, scale))
+
+
 def predict_polyline(knot_times_s, rel_knots_m, deviation_m, volume,
                      margins: Margins | None = None) -> Prediction:
     """Predict conflicts along curved relative paths, exactly and conservatively.
@@ -506,34 +518,31 @@ def predict_polyline_graded(knot_times_s, rel_knots_m, deviation_m, volume, look
     if rel.shape != (n, k + 1, 3) or dev.shape != (n, k) or k < 1:
         raise ValueError(f"knots {knot_t.shape}, rel_knots_m {rel.shape}, deviation_m "
                          f"{dev.shape}: need (K+1,), (N, K+1, 3), (N, K)")
-    piece = np.diff(knot_t)
-    if np.any(piece <= 0) or knot_t[0] != 0:
+    knots = knot_t.tolist()  # checked on floats: cheaper than numpy calls for ~30 knots
+    if knots[0] != 0 or any(t1 <= t0 for t0, t1 in zip(knots, knots[1:])):
         raise ValueError("knot_times_s must start at 0 and increase")
-    ends = [int(np.searchsorted(knot_t, t)) for t in lookaheads_s]
-    if any(e < 1 or e > k or knot_t[e] != t for e, t in zip(ends, lookaheads_s)):
+    ends = [bisect.bisect_left(knots, t) for t in lookaheads_s]
+    if any(e < 1 or e > k or knots[e] != t for e, t in zip(ends, lookaheads_s)):
         raise ValueError(f"look-aheads {lookaheads_s} must be knot times after 0")
-    starts = rel[:, :-1].reshape(-1, 3)
-    steps = np.diff(rel, axis=1).reshape(-1, 3)  # each piece in unit time
-    grow = dev.reshape(-1)
+    piece = np.diff(knot_t)
+    # Per piece (N, K), each component apart: its start and its step in unit time.
+    comp = rel.transpose(2, 0, 1)  # (3, N, K + 1), a view
+    s, v = comp[:, :, :-1], np.diff(comp, axis=2)
     if margins is not None:
-        at_end = np.tile(knot_t[1:], n)
-        pair = np.repeat(np.arange(n), k)
         def pick(x):  # a per-pair margin, per piece
-            return np.asarray(x, dtype=float)[pair] if np.ndim(x) else x
+            return np.asarray(x, dtype=float)[:, None] if np.ndim(x) else x
 
+        at_end = knot_t[1:]
         volume = volume.inflated(
             np.add(pick(margins.horizontal_m), np.multiply(pick(margins.horizontal_mps), at_end)),
             np.add(pick(margins.vertical_m), np.multiply(pick(margins.vertical_mps), at_end)))
-    pieces = predict(starts, steps, grown(volume, grow), 1.0)
-    t0 = np.tile(knot_t[:-1], n)
-    length = np.tile(piece, n)
-    hit = pieces.conflict.reshape(n, k)
-    t_in = np.where(pieces.conflict, t0 + pieces.t_in_s * length, np.inf).reshape(n, k)
-    t_out = np.where(pieces.conflict, t0 + pieces.t_out_s * length, -np.inf).reshape(n, k)
-    dist = np.hypot(pieces.cpa_horizontal_m, pieces.cpa_vertical_m).reshape(n, k)
-    t_cpa = pieces.t_cpa_s.reshape(n, k)
-    cpa_h = pieces.cpa_horizontal_m.reshape(n, k)
-    cpa_v = pieces.cpa_vertical_m.reshape(n, k)
+    lo, hi, hit = _grown_interval(volume, dev, s, v)
+    hit, t_in, t_out = _clip_to_window(lo, hi, hit, 0.0, 1.0, volume.closed)
+    t_cpa, cpa_h, cpa_v = _cpa(s, v, 1.0)
+    t0 = knot_t[:-1]
+    t_in = np.where(hit, t0 + t_in * piece, np.inf)
+    t_out = np.where(hit, t0 + t_out * piece, -np.inf)
+    dist = np.hypot(cpa_h, cpa_v)
     rows = np.arange(n)
     out = []
     for e in ends:

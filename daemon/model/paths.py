@@ -107,14 +107,14 @@ def _arc(speed, accel, course, turn, tau):
     element's result depends on its own inputs only, not on what else is in the arrays
     (so that a drone's path is the same whichever drones it is predicted with)."""
     line = speed * tau + accel * tau * tau / 2  # no turn: a straight line
-    if not np.any(turn):  # no turn anywhere (the common case)
+    if not turn.any():  # no turn anywhere (the common case)
         return np.exp(1j * course) * line
     x = turn * tau
     small = np.abs(x) < SERIES_BELOW
     safe = np.where(small, 1.0, turn)
     e = np.exp(1j * x)
     arc = ((speed + accel * tau) * e - speed) / (1j * safe) + accel * (e - 1) / safe**2
-    if np.any(small):
+    if small.any():
         # The power series, by Horner in ix = iωτ:
         # τ·(v·Σ (ix)^n / (n!(n+1)) + aτ·Σ (ix)^n / (n!(n+2))).
         ix = 1j * x
@@ -127,33 +127,69 @@ def _arc(speed, accel, course, turn, tau):
 
 def phase_starts(p: Paths):
     """Per drone and horizontal phase: start time, speed, course, complex offset (pass
-    to knots and piece_bends when both are wanted of one Paths: computed once)."""
-    n, phases = p.phase_s.shape
+    to knots and piece_bends when both are wanted of one Paths: computed once; or take
+    both from starts_and_knots)."""
+    start_t, start_v, start_c = _phase_lines(p)
     d, a, w = p.phase_s, p.accel_mps2, p.turn_rps
+    offsets = _arc(start_v[:, :-1], a[:, :-1], start_c[:, :-1], w[:, :-1], d[:, :-1])
+    return start_t, start_v, start_c, _running(np.zeros(len(d), dtype=complex), offsets)
 
-    def running(first, steps):  # first, first + steps[0], ... added in phase order
-        return np.add.accumulate(np.column_stack([first, steps[:, :-1]]), axis=1)
 
-    start_t = running(np.zeros(n), d)
-    start_v = running(p.speed_mps.astype(float), a * d)
-    start_c = running(p.course_rad.astype(float), w * d)
-    start_z = running(np.zeros(n, dtype=complex), _arc(start_v, a, start_c, w, d))
-    return start_t, start_v, start_c, start_z
+def _running(first, steps):
+    """first, first + steps[:, 0], ... added in phase order: (N, P) from (N,), (N, P - 1)."""
+    return np.add.accumulate(np.column_stack([first, steps]), axis=1)
+
+
+def _phase_lines(p: Paths):
+    """Per drone and horizontal phase (N, P): start time, speed and course (the offset
+    is phase_starts' work)."""
+    d, a, w = p.phase_s[:, :-1], p.accel_mps2[:, :-1], p.turn_rps[:, :-1]
+    return (_running(np.zeros(len(d)), d), _running(p.speed_mps.astype(float), a * d),
+            _running(p.course_rad.astype(float), w * d))
 
 
 def knots(p: Paths, times_s, starts=None) -> np.ndarray:
     """Each drone's predicted ENU position (N, T, 3) at times_s (T,), from 0."""
     times = np.asarray(times_s, dtype=float)
     start_t, start_v, start_c, start_z = starts or phase_starts(p)
-    n, phases = start_t.shape
-    # The phase each time falls in: the last one that has started (a phase of no
-    # duration is skipped by the next one starting at the same time).
-    phase = (times[None, :, None] >= start_t[:, None, 1:]).sum(axis=2)  # (N, T)
-    rows = np.arange(n)[:, None]
-    tau = times[None, :] - start_t[rows, phase]
+    rows, phase, tau = _knot_phases(start_t, times)
     z = start_z[rows, phase] + _arc(start_v[rows, phase], p.accel_mps2[rows, phase],
                                     start_c[rows, phase], p.turn_rps[rows, phase], tau)
-    out = np.empty((n, len(times), 3))
+    return _positions(p, times, z)
+
+
+def starts_and_knots(p: Paths, times_s):
+    """(phase_starts(p), knots(p, times_s, ...)), the same numbers, with one call of the
+    arc integral for the phases' offsets and the knots together (half the numpy calls
+    of the two apart: this runs every scan)."""
+    times = np.asarray(times_s, dtype=float)
+    start_t, start_v, start_c = _phase_lines(p)
+    rows, phase, tau = _knot_phases(start_t, times)
+    k = p.phase_s.shape[1] - 1  # phases with an offset to the next one
+
+    def both(x):  # the phases' values, then the knots'
+        return np.concatenate([x[:, :k], x[rows, phase]], axis=1)
+
+    arcs = _arc(both(start_v), both(p.accel_mps2), both(start_c), both(p.turn_rps),
+                np.concatenate([p.phase_s[:, :k], tau], axis=1))
+    start_z = _running(np.zeros(len(start_t), dtype=complex), arcs[:, :k])
+    at = _positions(p, times, start_z[rows, phase] + arcs[:, k:])
+    return (start_t, start_v, start_c, start_z), at
+
+
+def _knot_phases(start_t, times):
+    """Per drone and time, the phase it falls in (the last one that has started: a phase
+    of no duration is skipped by the next one starting at the same time) and the time
+    into it: (rows (N, 1) to index with, phase (N, T), tau (N, T))."""
+    phase = (times[None, :, None] >= start_t[:, None, 1:]).sum(axis=2)  # (N, T)
+    rows = np.arange(len(start_t))[:, None]
+    return rows, phase, times[None, :] - start_t[rows, phase]
+
+
+def _positions(p: Paths, times, z) -> np.ndarray:
+    """ENU positions (N, T, 3): the start plus the horizontal offsets z (complex, N x T)
+    and the height gained by times."""
+    out = np.empty((len(z), len(times), 3))
     out[..., 0] = p.pos_m[:, 0:1] + z.real
     out[..., 1] = p.pos_m[:, 1:2] + z.imag
     out[..., 2] = p.pos_m[:, 2:3] + _heights(p, times)
@@ -190,8 +226,8 @@ def bent_rows(p: Paths) -> list[bool]:
 
 def _bent(p: Paths) -> np.ndarray:
     """(N,) bool: the path accelerates, turns or changes its climb rate in some phase."""
-    return (np.any(p.accel_mps2, axis=1) | np.any(p.turn_rps, axis=1)
-            | np.any(p.climb_accel_mps2, axis=1))
+    return (p.accel_mps2.any(axis=1) | p.turn_rps.any(axis=1)
+            | p.climb_accel_mps2.any(axis=1))
 
 
 def velocities(p: Paths) -> np.ndarray:

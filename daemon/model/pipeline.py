@@ -120,8 +120,7 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks
                             for p, c, w in zip(pairs, caution, warning)])
     assert drone_paths is not None  # not straight
     times = looks.knot_times_s
-    starts = paths.phase_starts(drone_paths)
-    at = paths.knots(drone_paths, times, starts)  # (N, T, 3)
+    starts, at = paths.starts_and_knots(drone_paths, times)  # at: (N, T, 3)
     n = len(pos_m)
     if n <= ALL_PAIRS_UP_TO:  # the polyline test is cheaper than pruning few pairs
         pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
@@ -167,8 +166,7 @@ def predict_scans(pos_m, vel_mps, drone_paths: paths.Paths, sizes: list[int], vo
     index = np.array(rows)
     chosen = paths.take(drone_paths, index)
     pos, vel = [pos_m[r] for r in rows], [vel_mps[r] for r in rows]  # as given: floats stay
-    starts = paths.phase_starts(chosen)
-    at = paths.knots(chosen, looks.knot_times_s, starts)
+    starts, at = paths.starts_and_knots(chosen, looks.knot_times_s)
     outlooks = _curved_outlooks(pos, vel, chosen, starts, at, pairs, local, volume, looks)
     done = 0
     for k, count in taken:
@@ -519,8 +517,7 @@ def _entry_or_exit(zone_set: ZoneSet, i, z, path, rates, prune: bool = True) -> 
 def _curve_knots(drone_paths, warning_s: float, caution_s: float):
     """(times (T,), every drone's knots (N, T, 3), its chord bound per piece (N, K))."""
     times = knot_times(warning_s, caution_s)
-    starts = paths.phase_starts(drone_paths)
-    at = paths.knots(drone_paths, times, starts)
+    starts, at = paths.starts_and_knots(drone_paths, times)
     accel, change = paths.piece_bends(drone_paths, times, starts)
     none = np.zeros_like(accel)
     dev = paths.chord_bound(accel, none, np.diff(times), change, none)
