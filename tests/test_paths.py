@@ -186,6 +186,44 @@ def test_polyline_with_error_margins_never_misses_the_grown_volume(m, lead, volu
         assert got.conflict[0], "the curve enters the grown volume; the polyline said clear"
 
 
+def _piece_by_piece(times, rel, dev, volume):
+    """The polyline's entry and exit the plain way: every piece solved by em.predict in
+    its own grown volume (no piece skipped), per pair (conflict, t_in_s, t_out_s)."""
+    out = []
+    for knots_rel, grow in zip(rel, dev):
+        t_in, t_out = math.inf, -math.inf
+        for k, g in enumerate(grow):
+            piece = em.predict(knots_rel[k], knots_rel[k + 1] - knots_rel[k],
+                               em.grown(volume, float(g)), 1.0)
+            if piece.conflict:
+                span = times[k + 1] - times[k]
+                t_in = min(t_in, times[k] + float(piece.t_in_s) * span)
+                t_out = max(t_out, times[k] + float(piece.t_out_s) * span)
+        out.append((t_in <= t_out, t_in, t_out))
+    return out
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(start, st.tuples(st.floats(-6, 6), st.floats(-6, 6), st.floats(-2, 2)),
+                          st.floats(0.0, 3.0)), min_size=1, max_size=6),
+       st.sampled_from([em.Ellipsoid(5.0, 2.0), em.Cylinder(5.0, 2.0), em.Ellipsoid(2.0, 4.0)]),
+       st.floats(0.0, 1.0))
+@example([((5.0, 0.0, 0.0), (0.0, 1.0, 0.0), 0.0)], em.Ellipsoid(5.0, 2.0), 0.0)  # a touch
+def test_polyline_skips_only_pieces_that_cannot_enter(pairs, volume, bend):
+    """The polyline solves the exact interval only for the pieces whose closest approach
+    comes within the grown volume's reach: every pair's entry and exit are those of
+    solving every piece, to the bit (paths past the volume, grazing it, through it)."""
+    times = pipeline.knot_times(10.0, 20.0)
+    rel = np.array([[np.add(p0, np.multiply(v, t)) + bend * np.array([0.0, t * t / 4, 0.0])
+                     for t in times] for p0, v, _ in pairs])
+    dev = np.array([[g * (1 + k % 3) / 3 for k in range(len(times) - 1)] for *_, g in pairs])
+    got = em.predict_polyline(times, rel, dev, volume)
+    for k, (conflict, t_in, t_out) in enumerate(_piece_by_piece(times, rel, dev, volume)):
+        assert bool(got.conflict[k]) == conflict
+        if conflict:
+            assert float(got.t_in_s[k]) == t_in and float(got.t_out_s[k]) == t_out
+
+
 def test_polyline_of_one_piece_is_the_straight_line_test():
     rng = np.random.default_rng(7)
     s = rng.uniform(-40, 40, (500, 3))

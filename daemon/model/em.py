@@ -475,15 +475,52 @@ def grown(volume, by_m):
     return Ellipsoid(np.multiply(volume.horizontal_m, scale), np.multiply(volume.vertical_m, scale))
 
 
-def _grown_interval(volume, by_m, s, v):
-    """grown(volume, by_m)._interval(s, v), the same numbers, without building (and
-    checking) the grown volume: by_m comes from a chord bound, finite and >= 0."""
-    if isinstance(volume, Cylinder):
-        return _cylinder_interval(s, v, np.add(volume.radius_m, by_m),
-                                  np.add(volume.half_height_m, by_m))
-    scale = 1.0 + np.divide(by_m, np.minimum(volume.horizontal_m, volume.vertical_m))
-    return _ellipsoid_interval(s, v, np.multiply(volume.horizontal_m, scale),
-                               np.multiply(volume.vertical_m, scale))
+REACH_SLACK = 1e-9  # relative and in metres: a piece this near the grown reach is solved
+
+
+def _pieces_entered(volume, grow_m, s, v, dist_m):
+    """Per polyline piece s + t·v, t in [0, 1] (s, v: (3, N, K)): whether it enters the
+    volume grown by grow_m (N, K) (`grown`), and the fractions of the piece where it is
+    in, t_in and t_out (NaN where not): the exact interval, solved only for the pieces
+    whose closest approach dist_m (N, K) comes within the grown volume's reach (a
+    piece that stays farther cannot enter; most pieces of most pairs do: the same
+    numbers, for a fraction of the work)."""
+    near = dist_m <= _grown_reach_m(volume, grow_m)
+    hit = np.zeros(dist_m.shape, dtype=bool)
+    t_in, t_out = np.full(dist_m.shape, np.nan), np.full(dist_m.shape, np.nan)
+    if near.any():
+        def part(x):  # a size of the volume, per piece, at the near pieces
+            return np.broadcast_to(x, near.shape)[near] if np.ndim(x) else x
+
+        h, w = (volume.radius_m, volume.half_height_m) if isinstance(volume, Cylinder) \
+            else (volume.horizontal_m, volume.vertical_m)
+        lo, hi, entered = _grown_interval(type(volume), part(h), part(w), grow_m[near],
+                                          s[:, near], v[:, near])
+        hit[near], t_in[near], t_out[near] = _clip_to_window(lo, hi, entered, 0.0, 1.0,
+                                                             volume.closed)
+    return hit, t_in, t_out
+
+
+def _grown_reach_m(volume, grow_m):
+    """A bound (m, grow_m's shape) of how far from its centre the volume grown by grow_m
+    reaches, a little generous (REACH_SLACK) so that rounding never drops a touch."""
+    up = 1.0 + REACH_SLACK
+    if isinstance(volume, Cylinder):  # the corner: hypot(r + g, h + g) <= hypot(r, h) + √2·g
+        base, per_m = np.hypot(volume.radius_m, volume.half_height_m), math.sqrt(2.0)
+    else:  # scaled by 1 + g / (smaller semi-axis): see grown
+        big = np.maximum(volume.horizontal_m, volume.vertical_m)
+        base, per_m = big, big / np.minimum(volume.horizontal_m, volume.vertical_m)
+    return (base * up + REACH_SLACK) + grow_m * (per_m * up)
+
+
+def _grown_interval(kind, size_h, size_v, by_m, s, v):
+    """grown(kind(size_h, size_v), by_m)._interval(s, v), the same numbers, without
+    building (and checking) the grown volume: by_m comes from a chord bound, finite
+    and >= 0; kind Ellipsoid (semi-axes) or Cylinder (radius, half-height)."""
+    if kind is Cylinder:
+        return _cylinder_interval(s, v, np.add(size_h, by_m), np.add(size_v, by_m))
+    scale = 1.0 + np.divide(by_m, np.minimum(size_h, size_v))
+    return _ellipsoid_interval(s, v, np.multiply(size_h, scale), np.multiply(size_v, scale))
 
 
 def predict_polyline(knot_times_s, rel_knots_m, deviation_m, volume,
@@ -527,7 +564,7 @@ def predict_polyline_graded(knot_times_s, rel_knots_m, deviation_m, volume, look
     piece = np.diff(knot_t)
     # Per piece (N, K), each component apart: its start and its step in unit time.
     comp = rel.transpose(2, 0, 1)  # (3, N, K + 1), a view
-    s, v = comp[:, :, :-1], np.diff(comp, axis=2)
+    s, v = np.ascontiguousarray(comp[:, :, :-1]), np.diff(comp, axis=2)  # contiguous: faster
     if margins is not None:
         def pick(x):  # a per-pair margin, per piece
             return np.asarray(x, dtype=float)[:, None] if np.ndim(x) else x
@@ -536,13 +573,12 @@ def predict_polyline_graded(knot_times_s, rel_knots_m, deviation_m, volume, look
         volume = volume.inflated(
             np.add(pick(margins.horizontal_m), np.multiply(pick(margins.horizontal_mps), at_end)),
             np.add(pick(margins.vertical_m), np.multiply(pick(margins.vertical_mps), at_end)))
-    lo, hi, hit = _grown_interval(volume, dev, s, v)
-    hit, t_in, t_out = _clip_to_window(lo, hi, hit, 0.0, 1.0, volume.closed)
     t_cpa, cpa_h, cpa_v = _cpa(s, v, 1.0)
+    dist = np.hypot(cpa_h, cpa_v)
+    hit, t_in, t_out = _pieces_entered(volume, dev, s, v, dist)
     t0 = knot_t[:-1]
     t_in = np.where(hit, t0 + t_in * piece, np.inf)
     t_out = np.where(hit, t0 + t_out * piece, -np.inf)
-    dist = np.hypot(cpa_h, cpa_v)
     rows = np.arange(n)
     out = []
     for e in ends:

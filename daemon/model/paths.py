@@ -226,8 +226,8 @@ def bent_rows(p: Paths) -> list[bool]:
 
 def _bent(p: Paths) -> np.ndarray:
     """(N,) bool: the path accelerates, turns or changes its climb rate in some phase."""
-    return (p.accel_mps2.any(axis=1) | p.turn_rps.any(axis=1)
-            | p.climb_accel_mps2.any(axis=1))
+    return np.asarray(p.accel_mps2.any(axis=1) | p.turn_rps.any(axis=1)
+                      | p.climb_accel_mps2.any(axis=1))
 
 
 def velocities(p: Paths) -> np.ndarray:
@@ -277,6 +277,8 @@ def piece_bends(p: Paths, times_s, starts=None):
     speed = np.maximum(np.abs(start_v), np.abs(start_v + p.accel_mps2 * np.maximum(reach_t, 0)))
     horizontal = np.hypot(p.accel_mps2, p.turn_rps * speed)  # (N, P)
     h_peak, h_change = _over_pieces(start_t, end_t, p.phase_s, horizontal, lo, hi)
+    if not p.climb_accel_mps2.any():  # level or steady climbs: nothing to add (the same)
+        return h_peak, h_change
     v_start = np.zeros_like(p.climb_phase_s)
     v_start[:, 1:] = np.cumsum(p.climb_phase_s, axis=1)[:, :-1]
     v_end = v_start + p.climb_phase_s

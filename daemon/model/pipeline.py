@@ -180,17 +180,19 @@ def _curved_outlooks(pos_m, vel_mps, drone_paths: paths.Paths, starts, at, pairs
                      ) -> list[PairOutlook]:
     """Each pair's outlook along curved paths (steps 2-4 of the module's docstring):
     pairs (i, j) index the drones' rows, labels are the outlooks' own pair indices;
-    starts, at: the paths' phase_starts and knots at looks.knot_times_s."""
+    starts, at: the paths' phase_starts and knots at looks.knot_times_s. Worked out in
+    arrays, one per field and level, and made into outlooks at the end."""
+    idx = np.array(pairs, dtype=np.intp).reshape(-1, 2)
     cv_caution, cv_reaction, cv_warning = straight_entries(
         pos_m, vel_mps, volume, (looks.caution_s, looks.reaction_s, looks.warning_s), pairs,
-        margins)
+        margins, idx)
     curve_caution, curve_warning = curve_predictions(drone_paths, looks.knot_times_s, starts,
-                                                     at, pairs, volume, looks, margins)
-    unsure = drone_paths.straight_too.tolist()  # the warning takes the straight line's too
-    return [PairOutlook(p, _either(cc, c), _either(cw, w if unsure[i] or unsure[j] else r),
-                        _inside(c), w[0])  # inside: exact
-            for p, (i, j), cc, c, cw, r, w in zip(labels, pairs, curve_caution, cv_caution,
-                                                  curve_warning, cv_reaction, cv_warning)]
+                                                     at, idx, volume, looks, margins)
+    unsure = drone_paths.straight_too[idx].any(axis=1)  # the warning takes the straight line's
+    cv_warn = tuple(np.where(unsure, w, r) for w, r in zip(cv_warning, cv_reaction))
+    inside = (cv_caution[0] & (cv_caution[1] == 0.0)).tolist()  # inside: exact
+    return list(map(PairOutlook, labels, rows_of(_either(curve_caution, cv_caution)),
+                    rows_of(_either(curve_warning, cv_warn)), inside, cv_warning[0].tolist()))
 
 
 def candidates(pos_m, vel_mps, curved: tuple[paths.Paths, tuple, np.ndarray] | None,
@@ -246,41 +248,45 @@ def straight_predictions(pos_m, vel_mps, volume, windows, pairs,
 
 
 def straight_entries(pos_m, vel_mps, volume, windows, pairs,
-                     margins: em.Margins | None = None) -> list[list[tuple[bool, float, float]]]:
+                     margins: em.Margins | None = None, idx=None) -> list[tuple[np.ndarray, ...]]:
     """Constant velocity's entry of each pair, per look-ahead in windows: (conflict,
-    t_in_s, t_out_s), as straight_predictions gives them, without the closest approach
-    (where the curve's is the one reported)."""
+    t_in_s, t_out_s) arrays (K,), as straight_predictions gives them, without the
+    closest approach (where the curve's is the one reported). idx: the pairs as an
+    index array (K, 2), where the caller has it."""
     if margins is None and len(pairs) <= em.SCALAR_PAIRS_UP_TO:
-        return em.entries_few(pos_m, vel_mps, volume, windows, pairs)
-    rel_pos, rel_vel, pair_margins = _relative(pos_m, vel_mps, pairs, margins)
-    graded = em.entries_graded(rel_pos, rel_vel, volume, windows, pair_margins)
-    return [list(zip(c.tolist(), t_in.tolist(), t_out.tolist())) for c, t_in, t_out in graded]
+        few = em.entries_few(pos_m, vel_mps, volume, windows, pairs)
+        return [(np.array([e[0] for e in rows], dtype=bool),
+                 np.array([e[1] for e in rows], dtype=float),
+                 np.array([e[2] for e in rows], dtype=float)) for rows in few]
+    rel_pos, rel_vel, pair_margins = _relative(pos_m, vel_mps, pairs, margins, idx)
+    return em.entries_graded(rel_pos, rel_vel, volume, windows, pair_margins)
 
 
-def _relative(pos_m, vel_mps, pairs, margins: em.Margins | None):
+def _relative(pos_m, vel_mps, pairs, margins: em.Margins | None, idx=None):
     """Each pair's (i, j) relative position and velocity (j's less i's, (K, 3)) and its
-    share of the margins (None without), for the vectorised straight-line test."""
+    share of the margins (None without), for the vectorised straight-line test (idx:
+    the pairs as an index array, where the caller has it)."""
     pos, vel = np.asarray(pos_m, dtype=float), np.asarray(vel_mps, dtype=float)
-    idx = np.array(pairs, dtype=np.intp)
+    idx = np.array(pairs, dtype=np.intp) if idx is None else idx
     return (pos[idx[:, 1]] - pos[idx[:, 0]], vel[idx[:, 1]] - vel[idx[:, 0]],
             None if margins is None else margins.for_pairs(idx))
 
 
-def curve_predictions(drone_paths: paths.Paths, times, starts, at, pairs, volume,
+def curve_predictions(drone_paths: paths.Paths, times, starts, at, idx, volume,
                       looks: Looks, margins: em.Margins | None = None
-                      ) -> tuple[list[PairPrediction], list[PairPrediction]]:
+                      ) -> tuple[em.Prediction, em.Prediction]:
     """Each pair's prediction along its relative path, at the caution and the warning
     look-ahead: a polyline through the paths' knots `at` (N, T, 3) at `times` (from
     knot_times; starts: paths.phase_starts), each piece's volume grown by the chord bound
-    of the two drones' accelerations over it (daemon.model.paths)."""
+    of the two drones' accelerations over it (daemon.model.paths). idx: the pairs (i, j),
+    an index array (K, 2)."""
     accel, change = paths.piece_bends(drone_paths, times, starts)  # (N, K) each
-    i = np.array([p[0] for p in pairs])
-    j = np.array([p[1] for p in pairs])
+    i, j = idx[:, 0], idx[:, 1]
     deviation = paths.chord_bound(accel[j], accel[i], np.diff(times), change[j], change[i])
-    pair_margins = None if margins is None else margins.for_pairs(np.array(pairs, dtype=np.intp))
+    pair_margins = None if margins is None else margins.for_pairs(idx)
     caution, warning = em.predict_polyline_graded(times, at[j] - at[i], deviation, volume,
                                                   (times[-1], looks.warning_s), pair_margins)
-    return rows_of(caution), rows_of(warning)
+    return caution, warning
 
 
 def rows_of(p: em.Prediction) -> list[PairPrediction]:
@@ -290,13 +296,17 @@ def rows_of(p: em.Prediction) -> list[PairPrediction]:
                     p.cpa_vertical_m.tolist()))
 
 
-def _either(curve: PairPrediction, cv: tuple[bool, float, float]) -> PairPrediction:
-    """The curve's prediction, or constant velocity's entry (conflict, t_in_s, t_out_s)
-    where only it foresees a conflict (its earlier entry where both do): the entry from
-    constant velocity, the closest approach from the curve."""
-    if cv[0] and (not curve.conflict or cv[1] < curve.t_in_s):
-        return PairPrediction(True, cv[1], cv[2], *curve[3:])
-    return curve
+def _either(curve: em.Prediction, cv: tuple[np.ndarray, ...]) -> em.Prediction:
+    """The curve's prediction, or constant velocity's entry (conflict, t_in_s, t_out_s
+    arrays) where only it foresees a conflict (its earlier entry where both do), pair by
+    pair: the entry from constant velocity, the closest approach from the curve."""
+    cv_conflict, cv_in, cv_out = cv
+    curve_conflict = curve.conflict.astype(bool)
+    with np.errstate(invalid="ignore"):  # NaN entry times where there is no conflict
+        take = cv_conflict & (~curve_conflict | (cv_in < curve.t_in_s))
+    return em.Prediction(curve_conflict | take, np.where(take, cv_in, curve.t_in_s),
+                         np.where(take, cv_out, curve.t_out_s), curve.t_cpa_s,
+                         curve.cpa_horizontal_m, curve.cpa_vertical_m)
 
 
 def _inside(straight) -> bool:
