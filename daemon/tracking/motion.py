@@ -140,29 +140,24 @@ class _SlopeFit:
             self._t_ref = t_s
         if speed_mps is None:
             speed_mps = math.hypot(vel_mps[0], vel_mps[1])
-        sample = (t_s, vel_mps, speed_mps)
         samples = self.samples
-        samples.append(sample)
-        self._sum(sample, 1.0)
+        samples.append((t_s, vel_mps, speed_mps))
+        vx, vy, vz = vel_mps
+        t = t_s - self._t_ref
+        n, st, stt, sx, sy, sz, stx, sty, stz, ss = self._sums
+        self._sums = [n + 1.0, st + t, stt + t * t, sx + vx, sy + vy, sz + vz,
+                      stx + t * vx, sty + t * vy, stz + t * vz, ss + speed_mps]
         while t_s - samples[0][0] > self.window_s:
-            self._sum(samples.popleft(), -1.0)
+            self._take_out(samples.popleft())
 
-    def _sum(self, sample, sign: float):
-        """Add (sign 1) or take out (-1) a sample (t s, velocity, horizontal speed)."""
+    def _take_out(self, sample):
+        """Take a sample (t s, velocity, horizontal speed) out of the sums: each term
+        subtracted as add added it (the same numbers as adding its negative)."""
         t_s, (vx, vy, vz), speed = sample
         t = t_s - self._t_ref
-        st = sign * t
-        s = self._sums
-        s[0] += sign
-        s[1] += st
-        s[2] += st * t
-        s[3] += sign * vx
-        s[4] += sign * vy
-        s[5] += sign * vz
-        s[6] += st * vx
-        s[7] += st * vy
-        s[8] += st * vz
-        s[9] += sign * speed
+        n, st, stt, sx, sy, sz, stx, sty, stz, ss = self._sums
+        self._sums = [n - 1.0, st - t, stt - t * t, sx - vx, sy - vy, sz - vz,
+                      stx - t * vx, sty - t * vy, stz - t * vz, ss - speed]
 
     def mean_speed_mps(self) -> float:
         """The mean horizontal speed over the window (at least one sample taken)."""
