@@ -161,6 +161,7 @@ class ScanLoop:
         self.engine = AlertEngine(config.alerts)
         self.zone_engine = AlertEngine(config.alerts)  # keyed (drone, zone name)
         self.volume = volume_from_config(config)
+        self._up_scale = _up_scale(self.volume)
         self.looks = looks(config)
         self._fence_zones: dict[str, tuple] = {}  # each drone's own fence, as zones
         self.fence_status: dict[str, str] = {}  # and what became of its last read
@@ -183,6 +184,7 @@ class ScanLoop:
         self.engine.config = config.alerts
         self.zone_engine.config = config.alerts
         self.volume = volume_from_config(config)
+        self._up_scale = _up_scale(self.volume)
         self.looks = looks(config)
         self._set_zones(config)
 
@@ -467,9 +469,14 @@ class ScanLoop:
             key = (ok[i].name, ok[j].name)
             if level == NONE and not detail_all and key not in active:
                 continue
+            # A warning up holds while constant velocity still foresees the conflict,
+            # or while the drones still close on each other (issue 18: a warning that
+            # drops while they converge is worse than a late one).
+            holds = not parked and (o.straight_warning or (
+                active.get(key) == LEVELS[WARNING] and _converging(ok[i], ok[j], self._up_scale)))
             out[key] = PairObservation(level, o.inside and not parked,
                                        _details(ok[i], ok[j], o.caution),
-                                       WARNING if o.straight_warning and not parked else NONE)
+                                       WARNING if holds else NONE)
         return out
 
     def _predict(self, ok: list[TrackState], made: paths.Paths | None = None,
@@ -596,6 +603,7 @@ def grade(outlook: PairOutlook) -> int:
 
 
 PATH_POINTS = 21  # points of a drawn predicted path
+CLOSING_MPS = 0.5  # a warning up holds while its drones close at this rate or more
 GROUND_SPEED_MPS = 1.0  # slower than this, below ground_height_m: on the ground
 
 
@@ -628,6 +636,26 @@ def _zone_details(track: TrackState, zone, outlook: pipeline.ZoneOutlook) -> Zon
     return ZoneDetails(zone=zone.name, zone_kind=zone.kind,
                        time_to_entry_s=None if math.isnan(caution.t_in_s) else caution.t_in_s,
                        height_m=pos[2], face=face, where=where)
+
+
+def _up_scale(volume) -> float:
+    """The volume's horizontal size over its vertical (ellipsoid: a / c; cylinder: its
+    radius over its half-height)."""
+    if isinstance(volume, em.Cylinder):
+        return float(volume.radius_m) / float(volume.half_height_m)
+    return float(volume.horizontal_m) / float(volume.vertical_m)
+
+
+def _converging(a: TrackState, b: TrackState, up_scale: float) -> bool:
+    """Whether the two drones close on each other now at CLOSING_MPS or more, measured
+    as the volume measures separation: heights scaled by up_scale (its horizontal size
+    over its vertical), so that drones drawing apart in height while closing slowly
+    across do not count; CLOSING_MPS is well above what GPS noise makes of two hovering."""
+    rel = [q - p for p, q in zip(a.pos_m, b.pos_m)]
+    dv = [w - v for v, w in zip(a.vel_mps, b.vel_mps)]
+    rel[2], dv[2] = rel[2] * up_scale, dv[2] * up_scale
+    closing = -sum(r * d for r, d in zip(rel, dv))
+    return closing >= CLOSING_MPS * math.sqrt(sum(r * r for r in rel))
 
 
 def _details(a: TrackState, b: TrackState, caution: PairPrediction) -> PairDetails:
