@@ -73,6 +73,8 @@ FOREVER = math.inf
 def _merge(along: list, turn: list) -> list:
     """Horizontal phases (duration, along-track accel, turn rate) from two piecewise
     profiles [(duration, value), ...] whose last entries last for ever."""
+    if len(along) == 1 and len(turn) == 1:  # one steady phase (the common case)
+        return [(0.0, along[0][1], turn[0][1])]
     out, a, w = [], list(along), list(turn)
     while True:
         (da, va), (dw, vw) = a[0], w[0]

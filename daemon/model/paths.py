@@ -83,10 +83,11 @@ def from_phases(pos_m, speed_mps, course_rad, climb_mps, horizontal, vertical,
     n = len(speed_mps)
     hp = max([len(h) for h in horizontal] + [1])
     vp = max([len(v) for v in vertical] + [1])
-    h = np.array([_padded(rows, hp, (0.0, 0.0, 0.0)) for rows in horizontal],
-                 dtype=float).reshape(n, hp, 3)
-    v = np.array([_padded(rows, vp, (0.0, 0.0)) for rows in vertical],
-                 dtype=float).reshape(n, vp, 2)
+    # From flat lists of floats: twice as fast as numpy reading the nested lists.
+    h = np.array([x for rows in horizontal for phase in _padded(rows, hp, (0.0, 0.0, 0.0))
+                  for x in phase], dtype=float).reshape(n, hp, 3)
+    v = np.array([x for rows in vertical for phase in _padded(rows, vp, (0.0, 0.0))
+                  for x in phase], dtype=float).reshape(n, vp, 2)
     return Paths(np.asarray(pos_m, dtype=float).reshape(-1, 3),
                  np.asarray(speed_mps, dtype=float), np.asarray(course_rad, dtype=float),
                  np.asarray(climb_mps, dtype=float), h[..., 0], h[..., 1], h[..., 2],
