@@ -161,7 +161,6 @@ class ScanLoop:
         self.engine = AlertEngine(config.alerts)
         self.zone_engine = AlertEngine(config.alerts)  # keyed (drone, zone name)
         self.volume = volume_from_config(config)
-        self._up_scale = _up_scale(self.volume)
         self.looks = looks(config)
         self._fence_zones: dict[str, tuple] = {}  # each drone's own fence, as zones
         self.fence_status: dict[str, str] = {}  # and what became of its last read
@@ -184,7 +183,6 @@ class ScanLoop:
         self.engine.config = config.alerts
         self.zone_engine.config = config.alerts
         self.volume = volume_from_config(config)
-        self._up_scale = _up_scale(self.volume)
         self.looks = looks(config)
         self._set_zones(config)
 
@@ -473,7 +471,7 @@ class ScanLoop:
             # or while the drones still close on each other (issue 18: a warning that
             # drops while they converge is worse than a late one).
             holds = not parked and (o.straight_warning or (
-                active.get(key) == LEVELS[WARNING] and _converging(ok[i], ok[j], self._up_scale)))
+                active.get(key) == LEVELS[WARNING] and _converging(ok[i], ok[j], self.volume)))
             out[key] = PairObservation(level, o.inside and not parked,
                                        _details(ok[i], ok[j], o.caution),
                                        WARNING if holds else NONE)
@@ -638,19 +636,13 @@ def _zone_details(track: TrackState, zone, outlook: pipeline.ZoneOutlook) -> Zon
                        height_m=pos[2], face=face, where=where)
 
 
-def _up_scale(volume) -> float:
-    """The volume's horizontal size over its vertical (ellipsoid: a / c; cylinder: its
-    radius over its half-height)."""
-    if isinstance(volume, em.Cylinder):
-        return float(volume.radius_m) / float(volume.half_height_m)
-    return float(volume.horizontal_m) / float(volume.vertical_m)
-
-
-def _converging(a: TrackState, b: TrackState, up_scale: float) -> bool:
+def _converging(a: TrackState, b: TrackState, volume) -> bool:
     """Whether the two drones close on each other now at CLOSING_MPS or more, measured
-    as the volume measures separation: heights scaled by up_scale (its horizontal size
-    over its vertical), so that drones drawing apart in height while closing slowly
-    across do not count; CLOSING_MPS is well above what GPS noise makes of two hovering."""
+    as the volume measures separation: heights scaled by its horizontal size over its
+    vertical, so that drones drawing apart in height while closing slowly across do not
+    count; CLOSING_MPS is well above what GPS noise makes of two hovering."""
+    size_h, size_v = em.sizes_m(volume)
+    up_scale = float(size_h) / float(size_v)
     rel = [q - p for p, q in zip(a.pos_m, b.pos_m)]
     dv = [w - v for v, w in zip(a.vel_mps, b.vel_mps)]
     rel[2], dv[2] = rel[2] * up_scale, dv[2] * up_scale

@@ -464,15 +464,29 @@ def _growing_conflict(s, v, volume, lookahead_s, margins):
     return conflict, np.where(conflict, t_in, np.nan), np.where(conflict, t_out, np.nan)
 
 
+def sizes_m(volume) -> tuple:
+    """A volume's horizontal and vertical size (m; floats or per-pair arrays): an
+    ellipsoid's semi-axes a and c, a cylinder's radius and half-height."""
+    if isinstance(volume, Cylinder):
+        return volume.radius_m, volume.half_height_m
+    return volume.horizontal_m, volume.vertical_m
+
+
 def grown(volume, by_m):
     """A volume of the same shape containing the given volume grown by by_m in every
     direction (its Minkowski sum with a ball): the cylinder's radius and half-height
     grow by by_m; the ellipsoid is scaled by 1 + by_m / (its smaller semi-axis), since
     growing its semi-axes by by_m alone would not contain that sum."""
+    return type(volume)(*_grown_sizes(volume, by_m))
+
+
+def _grown_sizes(volume, by_m) -> tuple:
+    """sizes_m(grown(volume, by_m)), without building (and checking) the grown volume."""
+    size_h, size_v = sizes_m(volume)
     if isinstance(volume, Cylinder):
-        return volume.inflated(by_m, by_m)
-    scale = 1.0 + np.divide(by_m, np.minimum(volume.horizontal_m, volume.vertical_m))
-    return Ellipsoid(np.multiply(volume.horizontal_m, scale), np.multiply(volume.vertical_m, scale))
+        return np.add(size_h, by_m), np.add(size_v, by_m)
+    scale = 1.0 + np.divide(by_m, np.minimum(size_h, size_v))
+    return np.multiply(size_h, scale), np.multiply(size_v, scale)
 
 
 REACH_SLACK = 1e-9  # relative and in metres: a piece this near the grown reach is solved
@@ -485,42 +499,20 @@ def _pieces_entered(volume, grow_m, s, v, dist_m):
     whose closest approach dist_m (N, K) comes within the grown volume's reach (a
     piece that stays farther cannot enter; most pieces of most pairs do: the same
     numbers, for a fraction of the work)."""
-    near = dist_m <= _grown_reach_m(volume, grow_m)
+    cylinder = isinstance(volume, Cylinder)
+    size_h, size_v = (np.broadcast_to(x, dist_m.shape) for x in _grown_sizes(volume, grow_m))
+    # Its farthest point from the centre: a cylinder's rim, an ellipsoid's larger semi-axis;
+    # a little generous (REACH_SLACK), so that rounding never drops a touch.
+    reach = np.hypot(size_h, size_v) if cylinder else np.maximum(size_h, size_v)
+    near = dist_m <= reach * (1.0 + REACH_SLACK) + REACH_SLACK
     hit = np.zeros(dist_m.shape, dtype=bool)
     t_in, t_out = np.full(dist_m.shape, np.nan), np.full(dist_m.shape, np.nan)
     if near.any():
-        def part(x):  # a size of the volume, per piece, at the near pieces
-            return np.broadcast_to(x, near.shape)[near] if np.ndim(x) else x
-
-        h, w = (volume.radius_m, volume.half_height_m) if isinstance(volume, Cylinder) \
-            else (volume.horizontal_m, volume.vertical_m)
-        lo, hi, entered = _grown_interval(type(volume), part(h), part(w), grow_m[near],
-                                          s[:, near], v[:, near])
+        interval = _cylinder_interval if cylinder else _ellipsoid_interval
+        lo, hi, entered = interval(s[:, near], v[:, near], size_h[near], size_v[near])
         hit[near], t_in[near], t_out[near] = _clip_to_window(lo, hi, entered, 0.0, 1.0,
                                                              volume.closed)
     return hit, t_in, t_out
-
-
-def _grown_reach_m(volume, grow_m):
-    """A bound (m, grow_m's shape) of how far from its centre the volume grown by grow_m
-    reaches, a little generous (REACH_SLACK) so that rounding never drops a touch."""
-    up = 1.0 + REACH_SLACK
-    if isinstance(volume, Cylinder):  # the corner: hypot(r + g, h + g) <= hypot(r, h) + √2·g
-        base, per_m = np.hypot(volume.radius_m, volume.half_height_m), math.sqrt(2.0)
-    else:  # scaled by 1 + g / (smaller semi-axis): see grown
-        big = np.maximum(volume.horizontal_m, volume.vertical_m)
-        base, per_m = big, big / np.minimum(volume.horizontal_m, volume.vertical_m)
-    return (base * up + REACH_SLACK) + grow_m * (per_m * up)
-
-
-def _grown_interval(kind, size_h, size_v, by_m, s, v):
-    """grown(kind(size_h, size_v), by_m)._interval(s, v), the same numbers, without
-    building (and checking) the grown volume: by_m comes from a chord bound, finite
-    and >= 0; kind Ellipsoid (semi-axes) or Cylinder (radius, half-height)."""
-    if kind is Cylinder:
-        return _cylinder_interval(s, v, np.add(size_h, by_m), np.add(size_v, by_m))
-    scale = 1.0 + np.divide(by_m, np.minimum(size_h, size_v))
-    return _ellipsoid_interval(s, v, np.multiply(size_h, scale), np.multiply(size_v, scale))
 
 
 def predict_polyline(knot_times_s, rel_knots_m, deviation_m, volume,

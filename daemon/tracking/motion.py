@@ -140,24 +140,23 @@ class _SlopeFit:
             self._t_ref = t_s
         if speed_mps is None:
             speed_mps = math.hypot(vel_mps[0], vel_mps[1])
+        sample = (t_s, vel_mps, speed_mps)
         samples = self.samples
-        samples.append((t_s, vel_mps, speed_mps))
-        vx, vy, vz = vel_mps
-        t = t_s - self._t_ref
-        n, st, stt, sx, sy, sz, stx, sty, stz, ss = self._sums
-        self._sums = [n + 1.0, st + t, stt + t * t, sx + vx, sy + vy, sz + vz,
-                      stx + t * vx, sty + t * vy, stz + t * vz, ss + speed_mps]
+        samples.append(sample)
+        self._sum(sample, 1.0)
         while t_s - samples[0][0] > self.window_s:
-            self._take_out(samples.popleft())
+            self._sum(samples.popleft(), -1.0)
 
-    def _take_out(self, sample):
-        """Take a sample (t s, velocity, horizontal speed) out of the sums: each term
-        subtracted as add added it (the same numbers as adding its negative)."""
+    def _sum(self, sample, sign: float):
+        """Add (sign 1) or take out (-1) a sample (t s, velocity, horizontal speed): the
+        sums as one new list (cheaper than ten item updates)."""
         t_s, (vx, vy, vz), speed = sample
         t = t_s - self._t_ref
-        n, st, stt, sx, sy, sz, stx, sty, stz, ss = self._sums
-        self._sums = [n - 1.0, st - t, stt - t * t, sx - vx, sy - vy, sz - vz,
-                      stx - t * vx, sty - t * vy, stz - t * vz, ss - speed]
+        st = sign * t
+        n, s_t, s_tt, s_x, s_y, s_z, s_tx, s_ty, s_tz, s_speed = self._sums
+        self._sums = [n + sign, s_t + st, s_tt + st * t, s_x + sign * vx, s_y + sign * vy,
+                      s_z + sign * vz, s_tx + st * vx, s_ty + st * vy, s_tz + st * vz,
+                      s_speed + sign * speed]
 
     def mean_speed_mps(self) -> float:
         """The mean horizontal speed over the window (at least one sample taken)."""
