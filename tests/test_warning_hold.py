@@ -4,10 +4,10 @@ lowered as usual once they no longer do, or when all that is left is GPS noise."
 
 import numpy as np
 
-from daemon.config import config_from_dict
 from daemon.mav.decode import decode
 from daemon.scan import CLOSING_MPS, ScanLoop
-from tests.mavlink_fixtures import ORIGIN, gpi
+from tests.flown import config
+from tests.mavlink_fixtures import gpi
 
 T0_S = 0.25
 
@@ -17,11 +17,7 @@ def warning_spans(b_velocity, seconds: float = 14.0, seed: int = 3):
     at b_velocity(t) (ENU m/s; positions integrated at 10 Hz; 0.05 m/s of noise on
     both drones' reported velocities). Returns each warning's (raised s, lowered s or
     None), with the constant-velocity model (the paper's: no curve to bend away)."""
-    config = config_from_dict({"model": {"motion": "constant-velocity"},
-                               "site": {"origin_lat_deg": ORIGIN[0],
-                                        "origin_lon_deg": ORIGIN[1],
-                                        "origin_alt_m": ORIGIN[2]}})
-    loop = ScanLoop(["a", "b"], config)
+    loop = ScanLoop(["a", "b"], config("constant-velocity"))
     rng = np.random.default_rng(seed)
     pos_b = np.array([-40.0, 0.0, 6.0])
     spans: list[list] = []
