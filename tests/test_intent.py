@@ -1,6 +1,7 @@
 """Intent from telemetry: which messages make a claim, in which frame, and what is refused."""
 
 import dataclasses
+import math
 
 import pytest
 
@@ -382,3 +383,85 @@ def test_targets_are_placed_alike_however_many_were_seen_and_memory_stays_bounde
         assert len(tr._targets_enu) <= TARGETS_KEPT
     tr.add_intent("a", decode(position_target(20.0, -5.0, 8.0)), 1.3)
     assert claim(tr).target_m == first
+
+
+def _auto_targets(tr, points, t0=1.0, step_s=0.5):
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_AUTO)), t0)
+    tr.add_intent("a", decode(mission_current(2, 40)), t0)
+    for k, (e, n) in enumerate(points):
+        tr.add_intent("a", decode(position_target(e, n, 6.0)), t0 + 0.1 + k * step_s)
+    return t0 + 0.1 + (len(points) - 1) * step_s
+
+
+def _on_circle(radius_m, degrees):
+    return [(radius_m * math.cos(math.radians(d)), radius_m * math.sin(math.radians(d)))
+            for d in degrees]
+
+
+def test_waypoints_of_a_circle_flown_as_a_polygon_go_on_round_it_without_the_mission():
+    """Issue 18: without the mission read, a drone just set off on a circle of 10°
+    waypoints was predicted straight on past its next waypoint, off the circle by metres
+    within seconds, and warned later than constant velocity. Three waypoints of one
+    polygon (equal legs, a gentle corner) are enough to go on round it."""
+    tr = tracker()
+    now = _auto_targets(tr, _on_circle(15.0, [0, 10, 20]))
+    c = claim(tr, now + 0.1)
+    assert c.polygon and not c.stop
+    assert len(c.then_m) == 24  # POLYGON_POINTS: 240° of the circle
+    for k, (point, expected) in enumerate(zip(c.then_m, _on_circle(15.0, range(30, 270, 10)))):
+        # (the targets' 1e-7° grid, about a centimetre, drifts each leg a little further)
+        assert point[:2] == pytest.approx(expected, abs=0.02 * (k + 1))
+        assert point[2] == pytest.approx(6.0, abs=0.02)
+
+
+def test_a_coarse_polygon_goes_on_for_one_round_at_most():
+    tr = tracker()
+    now = _auto_targets(tr, _on_circle(15.0, [0, 40, 80]))
+    c = claim(tr, now + 0.1)
+    assert len(c.then_m) == 9  # 360 / 40
+    assert c.then_m[-1][:2] == pytest.approx(_on_circle(15.0, [80])[0], abs=0.05)
+
+
+@pytest.mark.parametrize("points", [
+    [(0.0, 0.0), (40.0, 0.0), (40.0, 8.0)],  # a survey's lane, then its short cross leg
+    [(0.0, 0.0), (20.0, 0.0), (34.1, 14.1)],  # a turn-in at 45°, legs of 20 m and 20 m: ok
+    [(0.0, 0.0), (20.0, 0.0), (30.0, 17.3)],  # a corner of 60°: not a circle
+    [(0.0, 0.0), (20.0, 0.0), (40.0, 0.0)],  # straight on: no corner to go round
+])
+def test_lanes_sharp_corners_and_straight_lines_are_no_polygon(points):
+    tr = tracker()
+    now = _auto_targets(tr, points)
+    c = claim(tr, now + 0.1)
+    if points[2] == (34.1, 14.1):  # equal legs, 45°: the coarsest polygon taken
+        assert c.polygon
+        return
+    assert not c.polygon and c.then_m == ()
+
+
+def test_the_polygon_is_forgotten_at_a_mode_change_and_needs_its_own_three_waypoints():
+    tr = tracker()
+    points = _on_circle(15.0, [0, 10, 20, 30, 40])
+    now = _auto_targets(tr, points[:2])
+    assert not claim(tr, now + 0.1).polygon  # two waypoints: one leg, no corner yet
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), now + 0.2)
+    tr.add_intent("a", decode(heartbeat_mode(COPTER_AUTO)), now + 0.3)
+    tr.add_intent("a", decode(position_target(*points[2], 6.0)), now + 0.4)
+    tr.add_intent("a", decode(position_target(*points[3], 6.0)), now + 0.9)
+    assert not claim(tr, now + 1.0).polygon
+    tr.add_intent("a", decode(position_target(*points[4], 6.0)), now + 1.4)
+    assert claim(tr, now + 1.5).polygon
+
+
+def test_a_repeated_target_is_the_same_waypoint():
+    tr = tracker()
+    points = _on_circle(15.0, [0, 0, 0, 10, 10, 20])
+    now = _auto_targets(tr, points, step_s=0.25)
+    assert claim(tr, now + 0.1).polygon
+
+
+def test_the_read_mission_takes_precedence_over_the_polygon():
+    tr = tracker()
+    now = _auto_targets(tr, _on_circle(15.0, [0, 10, 20]))
+    tr.add_intent("a", decode(mission_current(40, 40)), now)  # its last item: a stop
+    c = claim(tr, now + 0.1)
+    assert c.stop and not c.polygon and c.then_m == ()

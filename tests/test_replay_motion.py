@@ -96,3 +96,27 @@ def test_a_lone_turn_onto_the_other_drones_path_is_warned_no_later_than_constant
     assert default is not None and straight is not None
     assert default <= straight + 0.25  # one scan of tolerance
     assert cpa_s - default >= 3.0  # the scenario's min_lead_s
+
+
+@pytest.mark.parametrize("name", ["circling_concentric", "circling_opposite", "turn_in"])
+def test_missions_not_seen_circles_of_waypoints_are_followed_round(name, monkeypatch):
+    """Issue 18: the recorded `circling_concentric` (real ArduCopter SITL, 30° waypoint
+    polygons 10 m and 18 m round one airframe, 7.8 m apart: safe) replayed as the daemon
+    sees it live without reading the mission (`mission = false`, the default: no mission
+    on its link) raised a warning and two cautions; going on round the polygon its last
+    waypoints make (daemon.tracking.intent), nothing. The opposite circles and the turn-in
+    still warn."""
+    from daemon.config import Config
+    from daemon.mav import mission_watch
+    from daemon.offline.replay import DroneLog, replay
+
+    monkeypatch.setattr(mission_watch, "plans_in_tlog", lambda ix, counts: [])
+    folder = RECORDED / name
+    events = []
+    replay([DroneLog(n, str(folder / f"{n}.tlog")) for n in ("drone1", "drone2")], Config(),
+           on_event=events.append)
+    warned = [e for e in events if e.level == "warning" and e.change in ("raised", "escalated")]
+    if name == "circling_concentric":
+        assert events == []
+    else:
+        assert warned

@@ -73,3 +73,18 @@ def test_the_study_drones_report_as_px4_does_with_px4():
         assert beats == ({12} if px4 else {3})
         # PX4 in Offboard sends its target in its local frame only
         assert kinds == ({"POSITION_TARGET_LOCAL_NED"} if px4 else {"POSITION_TARGET_GLOBAL_INT"})
+
+
+@pytest.mark.slow
+def test_circles_of_waypoints_flown_opposite_are_warned_no_later_than_the_paper():
+    """Issue 18 (never later than the paper), without the mission read (the default): two
+    drones just set off round one airframe on 10° waypoint circles, opposite ways, were
+    predicted straight on past their next waypoint (too young a track to know its turn),
+    off the circle by metres, and the warning came 0.5-1.5 s after constant velocity's: 11
+    of the study's 80 (2026-12-18). Going on round the polygon the last three waypoints
+    make, 2. Here the first 40 encounters: 3 later before the fix, 0 after (1 allowed)."""
+    rows = alerting_study.motion_one(("circle-opposite", "manoeuvre+intent", ENCOUNTERS, SEED))
+    paper = alerting_study.motion_one(("circle-opposite", "constant-velocity", ENCOUNTERS,
+                                       SEED))
+    assert alerting_study.summarise(rows)["missed"] == 0
+    assert alerting_study.later_than_cv(rows, paper, alerting_study.DEFAULTS["t0"]) <= 1

@@ -22,8 +22,11 @@ companion or script, SET_POSITION_TARGET_*, followed and never a place to stop);
 at the mission's last item and, where the mission was read (`[[drones]] mission = true`,
 daemon.mav.plan), at an item it holds at (a waypoint with a hold time, a loiter, a land);
 any other AUTO waypoint may be flown through, so it only tells where the drone heads.
-Any other mode, an autopilot other than ArduPilot's copter firmware or PX4 on a
-multicopter, or a target older than MAX_AGE_S: no claim. daemon.model.motion_models
+Where the mission was not read, an AUTO waypoint's claim still says where next when the
+last three waypoints make two legs of about one length with a gentle corner (a circle
+flown as a polygon of waypoints, the hangar's inspection round): the claim goes on round
+that polygon (`Claim.polygon`). Any other mode, an autopilot other than ArduPilot's
+copter firmware or PX4 on a multicopter, or a target older than MAX_AGE_S: no claim. daemon.model.motion_models
 decides whether a claim is plausible.
 
 The tracker feeds one IntentState per track; the conversion to ENU needs the site
@@ -63,6 +66,14 @@ MAX_AGE_S = 2.0  # ArduPilot sends these at 2-4 Hz: older than this, the claim i
 MAX_RANGE_M = 1000.0  # a target farther than this from the drone is not a target here
 STREAM_TURN_S = 1.0  # a streamed setpoint's turn rate: its course change over this long
 MIN_STREAM_MPS = 0.5  # a setpoint slower than this has no course to turn
+# A circle flown as a polygon of waypoints (the hangar's inspection round), told from the
+# mission's targets alone where the mission was not read: the last three waypoints with
+# legs of about one length and a gentle corner between them.
+POLYGON_MIN_LEG_M = 1.0  # a target this close to the last one is the same waypoint
+POLYGON_LEG_RATIO = 0.25  # two legs differing by more than this share: not one polygon
+POLYGON_MAX_TURN_DEG = 45.0  # a sharper corner: lanes, a turn-in, not a circle
+POLYGON_MIN_TURN_DEG = 1.0  # a gentler one: a straight line of waypoints
+POLYGON_POINTS = 24  # the polygon's waypoints a claim goes on with (at most one round)
 FRAMES_MSL = {0, 5}  # MAV_FRAME_GLOBAL, GLOBAL_INT: alt above mean sea level
 FRAMES_RELATIVE = {3, 6}  # GLOBAL_RELATIVE_ALT(_INT): alt above home
 
@@ -78,7 +89,7 @@ class Claim:
     max_speed_mps: float | None = None  # AUTO with the mission read: the plan's speed
     # AUTO with the mission read and placed: the next items' positions after the target
     # (ENU m; z None where unknown), up to the first the drone stops at, and whether the
-    # last of them is such a stop.
+    # last of them is such a stop; not read: the polygon's next corners, if any (polygon).
     then_m: tuple[tuple[float, float, float | None], ...] = ()
     then_stop: bool = False
     on_plan: bool = False  # AUTO, and the mission was read and placed
@@ -92,6 +103,9 @@ class Claim:
     stream_vel_mps: tuple[float, float, float] | None = None
     stream_turn_rps: float = 0.0
     auto: bool = False  # claimed in AUTO: a mission item, flown to along its leg
+    # AUTO without the mission read: then_m goes on round the polygon the last waypoints
+    # make (IntentState.polygon: a circle flown as waypoints), not the mission's items.
+    polygon: bool = False
 
 
 class IntentState:
@@ -114,6 +128,7 @@ class IntentState:
         self.target_moving = False  # the target carries a velocity: a trajectory, no stop
         self.stream: deque = deque(maxlen=64)  # (arrival s, course, velocity) of a stream
         self.bearing: tuple[tuple[float, float, float | None], float] | None = None
+        self.waypoints: deque = deque(maxlen=3)  # (east, north) m of the last AUTO targets
 
     def on_heartbeat(self, autopilot: int, mav_type: int, custom_mode: int):
         copter = mav_type in COPTER_TYPES
@@ -129,6 +144,7 @@ class IntentState:
         if mode != self.mode:
             self.target = self.bearing = None  # a new mode: old targets mean nothing
             self.stream.clear()
+            self.waypoints.clear()
         self.mode = mode
 
     def on_mission_current(self, seq: int, total: int):
@@ -167,6 +183,8 @@ class IntentState:
         it is no stop."""
         self.target = (target_m, arrival_s)
         self.target_moving = moving
+        if self.mode == COPTER_AUTO and not moving:
+            self._waypoint(target_m[:2])
         stream = self.stream
         if not moving or vel_mps is None or math.hypot(vel_mps[0], vel_mps[1]) < MIN_STREAM_MPS:
             stream.clear()
@@ -176,6 +194,28 @@ class IntentState:
         stream.append((arrival_s, math.atan2(vel_mps[1], vel_mps[0]), tuple(vel_mps)))
         while len(stream) > 2 and arrival_s - stream[1][0] >= STREAM_TURN_S:
             stream.popleft()
+
+    def _waypoint(self, point):
+        """Note an AUTO target (east, north m), where it is another than the last noted."""
+        last = self.waypoints[-1] if self.waypoints else None
+        if last is None or math.hypot(point[0] - last[0], point[1] - last[1]) > POLYGON_MIN_LEG_M:
+            self.waypoints.append(tuple(point))
+
+    def polygon(self) -> tuple[float, float] | None:
+        """(corner turn rad, counterclockwise; last leg m) where the last three AUTO
+        targets make two legs of about one length (POLYGON_LEG_RATIO) with a corner of
+        POLYGON_MIN_TURN_DEG to POLYGON_MAX_TURN_DEG between them: a circle flown as a
+        polygon of waypoints, read without its mission. None otherwise."""
+        if len(self.waypoints) < 3:
+            return None
+        (ax, ay), (bx, by), (cx, cy) = self.waypoints
+        first, last = math.hypot(bx - ax, by - ay), math.hypot(cx - bx, cy - by)
+        if abs(first - last) > POLYGON_LEG_RATIO * max(first, last):
+            return None
+        turn = angle_between(math.atan2(cy - by, cx - bx), math.atan2(by - ay, bx - ax))
+        if not POLYGON_MIN_TURN_DEG <= math.degrees(abs(turn)) <= POLYGON_MAX_TURN_DEG:
+            return None
+        return turn, last
 
     def stream_turn_rps(self) -> float:
         """The streamed setpoint's course change over about STREAM_TURN_S (rad/s)."""
@@ -204,11 +244,33 @@ class IntentState:
             if found is not None and now_s - found[1] <= MAX_AGE_S:
                 moving = found is self.target and self.target_moving
                 streamed = moving and self.mode == COPTER_GUIDED and bool(self.stream)
-                return Claim(found[0], stop and not moving, found[1], speed, then, then_stop,
-                             on_plan, self.climb_mps, self.descent_mps,
+                ahead = self._round_the_polygon(found) if auto and not (stop or then) else ()
+                return Claim(found[0], stop and not moving, found[1], speed, then or ahead,
+                             then_stop, on_plan, self.climb_mps, self.descent_mps,
                              self.stream[-1][2] if streamed else None,
-                             self.stream_turn_rps() if streamed else 0.0, auto)
+                             self.stream_turn_rps() if streamed else 0.0, auto, bool(ahead))
         return None
+
+    def _round_the_polygon(self, found) -> tuple:
+        """The next waypoints of the polygon whose last corner the claimed target ends
+        (IntentState.polygon), each leg turned as the last corner turned, at the
+        target's height, up to POLYGON_POINTS and one round; () where there is none (only
+        the 3D target, the last waypoint noted, ends one)."""
+        poly = self.polygon() if found is self.target and not self.target_moving else None
+        if poly is None:
+            return ()
+        (x, y, z), (wx, wy) = found[0], self.waypoints[-1]
+        if math.hypot(x - wx, y - wy) > POLYGON_MIN_LEG_M:
+            return ()
+        turn, leg = poly
+        (bx, by) = self.waypoints[-2]
+        course = math.atan2(y - by, x - bx)
+        out = []
+        for _ in range(min(POLYGON_POINTS, round(2 * math.pi / abs(turn)))):  # one round
+            course += turn
+            x, y = x + leg * math.cos(course), y + leg * math.sin(course)
+            out.append((x, y, z))
+        return tuple(out)
 
     def next_points(self) -> tuple[tuple, bool]:
         """The placed positions of the mission's navigation items after the current one, up
