@@ -398,28 +398,21 @@ def _on_circle(radius_m, degrees):
             for d in degrees]
 
 
-def test_waypoints_of_a_circle_flown_as_a_polygon_go_on_round_it_without_the_mission():
+def test_waypoints_of_a_circle_flown_as_a_polygon_are_told_without_the_mission():
     """Issue 18: without the mission read, a drone just set off on a circle of 10°
     waypoints was predicted straight on past its next waypoint, off the circle by metres
     within seconds, and warned later than constant velocity. Three waypoints of one
-    polygon (equal legs, a gentle corner) are enough to go on round it."""
+    polygon (equal legs, a gentle corner) tell it: its corner, leg and last course."""
     tr = tracker()
     now = _auto_targets(tr, _on_circle(15.0, [0, 10, 20]))
     c = claim(tr, now + 0.1)
-    assert c.polygon and not c.stop
-    assert len(c.then_m) == 24  # POLYGON_POINTS: 240° of the circle
-    for k, (point, expected) in enumerate(zip(c.then_m, _on_circle(15.0, range(30, 270, 10)))):
-        # (the targets' 1e-7° grid, about a centimetre, drifts each leg a little further)
-        assert point[:2] == pytest.approx(expected, abs=0.02 * (k + 1))
-        assert point[2] == pytest.approx(6.0, abs=0.02)
-
-
-def test_a_coarse_polygon_goes_on_for_one_round_at_most():
-    tr = tracker()
-    now = _auto_targets(tr, _on_circle(15.0, [0, 40, 80]))
-    c = claim(tr, now + 0.1)
-    assert len(c.then_m) == 9  # 360 / 40
-    assert c.then_m[-1][:2] == pytest.approx(_on_circle(15.0, [80])[0], abs=0.05)
+    assert not c.stop and c.then_m == ()
+    turn, leg, course = c.polygon
+    assert math.degrees(turn) == pytest.approx(10.0, abs=0.1)  # counterclockwise
+    assert leg == pytest.approx(2 * 15.0 * math.sin(math.radians(5)), abs=0.02)
+    assert math.degrees(course) == pytest.approx(105.0, abs=0.2)  # the chord 10° -> 20°
+    tr.add_intent("a", decode(position_target(*_on_circle(15.0, [10])[0], 6.0)), now + 0.2)
+    assert claim(tr, now + 0.3).polygon is None  # back to an earlier one: no polygon ends there
 
 
 @pytest.mark.parametrize("points", [
@@ -433,30 +426,30 @@ def test_lanes_sharp_corners_and_straight_lines_are_no_polygon(points):
     now = _auto_targets(tr, points)
     c = claim(tr, now + 0.1)
     if points[2] == (34.1, 14.1):  # equal legs, 45°: the coarsest polygon taken
-        assert c.polygon
+        assert c.polygon is not None
         return
-    assert not c.polygon and c.then_m == ()
+    assert c.polygon is None and c.then_m == ()
 
 
 def test_the_polygon_is_forgotten_at_a_mode_change_and_needs_its_own_three_waypoints():
     tr = tracker()
     points = _on_circle(15.0, [0, 10, 20, 30, 40])
     now = _auto_targets(tr, points[:2])
-    assert not claim(tr, now + 0.1).polygon  # two waypoints: one leg, no corner yet
+    assert claim(tr, now + 0.1).polygon is None  # two waypoints: one leg, no corner yet
     tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), now + 0.2)
     tr.add_intent("a", decode(heartbeat_mode(COPTER_AUTO)), now + 0.3)
     tr.add_intent("a", decode(position_target(*points[2], 6.0)), now + 0.4)
     tr.add_intent("a", decode(position_target(*points[3], 6.0)), now + 0.9)
-    assert not claim(tr, now + 1.0).polygon
+    assert claim(tr, now + 1.0).polygon is None
     tr.add_intent("a", decode(position_target(*points[4], 6.0)), now + 1.4)
-    assert claim(tr, now + 1.5).polygon
+    assert claim(tr, now + 1.5).polygon is not None
 
 
 def test_a_repeated_target_is_the_same_waypoint():
     tr = tracker()
     points = _on_circle(15.0, [0, 0, 0, 10, 10, 20])
     now = _auto_targets(tr, points, step_s=0.25)
-    assert claim(tr, now + 0.1).polygon
+    assert claim(tr, now + 0.1).polygon is not None
 
 
 def test_the_read_mission_takes_precedence_over_the_polygon():
@@ -464,4 +457,4 @@ def test_the_read_mission_takes_precedence_over_the_polygon():
     now = _auto_targets(tr, _on_circle(15.0, [0, 10, 20]))
     tr.add_intent("a", decode(mission_current(40, 40)), now)  # its last item: a stop
     c = claim(tr, now + 0.1)
-    assert c.stop and not c.polygon and c.then_m == ()
+    assert c.stop and c.polygon is None and c.then_m == ()

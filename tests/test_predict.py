@@ -228,3 +228,37 @@ def test_the_pair_outlook_has_one_prediction_per_alert_level():
 
     names = {f.name for f in dataclasses.fields(PairOutlook)}
     assert {level.name for level in levels.TABLE} <= names
+
+
+@pytest.mark.parametrize("radius_m, speed_mps, step_deg", [(15.0, 3.0, 10), (10.0, 2.0, 30)])
+def test_a_circle_of_waypoints_told_without_its_mission_is_predicted_round_it(
+        radius_m, speed_mps, step_deg):
+    """A drone on a circle of waypoints (Claim.polygon, told from its last three targets:
+    the mission not read) is predicted round the circle over the whole caution look-ahead:
+    its next corners, then on at their mean rate from the middle of the last leg known.
+    From the last leg's end, half a corner off the circle's course, the path had drifted
+    off the circle by 2.5 m in 20 s (10° waypoints 15 m round); straight on past the next
+    waypoint (before the polygon was told), by metres within seconds."""
+    from types import SimpleNamespace
+
+    from daemon.model import paths
+    from daemon.tracking.intent import Claim
+
+    def on_circle(deg):
+        return (radius_m * math.cos(math.radians(deg)), radius_m * math.sin(math.radians(deg)),
+                6.0)
+
+    here = step_deg / 2  # between two waypoints, heading for the one at step_deg
+    course = math.radians(here + 90)
+    leg = 2 * radius_m * math.sin(math.radians(step_deg / 2))
+    drone = SimpleNamespace(pos_m=on_circle(here), motion=None, floor_m=None,
+                            vel_mps=(speed_mps * math.cos(course),
+                                     speed_mps * math.sin(course), 0.0),
+                            claim=Claim(on_circle(step_deg), False, 0.0, auto=True,
+                                        polygon=(math.radians(step_deg), leg, course)))
+    p, used = motion_models.drone_paths([drone], "manoeuvre+intent", 2.0)
+    times = np.linspace(0.0, 20.0, 41)
+    at = paths.knots(p, times)[0]
+    off = np.abs(np.hypot(at[:, 0], at[:, 1]) - radius_m)  # from the circle (inside: corners)
+    assert used == [True]
+    assert off.max() < 0.2 * leg + 0.1, off.max()

@@ -12,7 +12,9 @@ Motion models (`[model] motion`):
 - any of these + "+intent": where the autopilot claims a target (daemon.tracking.intent) and
   the claim is plausible, the path goes there instead: turning towards it at
   TURN_ACCEL_MPS2, straight to it, then (a stop) braking at `brake_mps2` to stop on
-  it, or (a waypoint flown through) on as the motion model says.
+  it, or (a waypoint flown through) on along the mission's next waypoints where they are
+  known (read, or a circle of waypoints told from the last ones), else on as the motion
+  model says.
 
 A manoeuvre enters a kinematic prediction only where the motion estimator
 (daemon.tracking.motion) both believes the drone is manoeuvring and the acceleration stands out
@@ -64,6 +66,11 @@ FLY_TO_MIN_M = 3.0
 STREAM_FOLLOW_M = 5.0  # a drone farther than this from its streamed setpoint: not following
 STREAM_SPEED_GAP_MPS = 1.5  # ... or this far from its velocity, unless on its course:
 STREAM_COURSE_DEG = 15.0  # flying within this of the stream's course (speeding up, slowing)
+# A circle of waypoints told from the last ones (no mission read, daemon.tracking.intent):
+# past the first of its next waypoints the drone is not about to pass, this many more;
+# then on at their corners' mean rate. At most POLYGON_MAX_POINTS in all.
+POLYGON_CORNERS = 3
+POLYGON_MAX_POINTS = 40
 FOREVER = math.inf
 
 
@@ -192,17 +199,22 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     _speed_up_capped(k, claim.max_speed_mps)
     if claim.stop:
         return _stop_at(state, k, claim, brake_mps2)
+    if claim.polygon is not None and not claim.then_m:
+        claim = dataclasses.replace(claim, then_m=_round_the_polygon(k, (x, y), claim))
     passing = _passing(k, dist)
     if passing and _vertical_next(claim):  # it stops there, then climbs or descends
         passing = False
         if dist <= STOP_ARRIVE_M:  # arriving: its heading says nothing
             off = 0.0
     elif passing and claim.then_m:  # about to pass it, and the mission says where next
-        while passing and claim.then_m:  # (waypoints closer than that: past them too)
-            (tx, ty, tz), then = claim.then_m[0], claim.then_m[1:]
-            dist, bearing = math.hypot(tx - x, ty - y), math.atan2(ty - y, tx - x)
+        then, j = claim.then_m, 0
+        while passing and j < len(then):  # (waypoints closer than that: past them too)
+            tx, ty, _ = then[j]
+            dist = math.hypot(tx - x, ty - y)
             passing = _passing(k, dist)
-            claim = dataclasses.replace(claim, target_m=(tx, ty, tz), then_m=then)
+            j += 1
+        bearing = math.atan2(ty - y, tx - x)
+        claim = dataclasses.replace(claim, target_m=then[j - 1], then_m=then[j:])
         if passing and claim.then_stop and not claim.then_m:
             # Close to the mission's stop as well (dense waypoints before it): a drone
             # does not fly past its stop, it stops there.
@@ -219,6 +231,28 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     speed, turn_s, omega, straight_m, _ = _turn_onto(k, (x, y), (tx, ty))
     k.turn = [(turn_s, omega), (straight_m / speed, 0.0), (FOREVER, after)]
     return True
+
+
+def _round_the_polygon(k: _Kinematic, here, claim) -> tuple:
+    """The next waypoints of the polygon the claim's target ends (Claim.polygon: a circle
+    flown as waypoints, told from the last ones), each leg turned as its last corner
+    turned, at the target's height: up to the first the drone at here (east, north m) is
+    not about to pass (_passing), then POLYGON_CORNERS more."""
+    turn, leg, course = claim.polygon
+    px, py, pz = claim.target_m
+    x, y = here
+    out: list = []
+    near = _passing(k, math.hypot(px - x, py - y))
+    ahead = 0
+    while ahead < POLYGON_CORNERS and len(out) < POLYGON_MAX_POINTS:
+        course += turn
+        px, py = px + leg * math.cos(course), py + leg * math.sin(course)
+        out.append((px, py, pz))
+        if near:
+            near = _passing(k, math.hypot(px - x, py - y))
+        else:
+            ahead += 1
+    return tuple(out)
 
 
 def _stop_at(state, k: _Kinematic, claim, brake_mps2: float) -> bool:
@@ -365,12 +399,13 @@ def _along_the_mission(k: _Kinematic, here, claim, brake_mps2: float, motion=Non
     first (_back_to_cruise: the drone slowed in the corner before it), where no corner
     ahead is timed at the drone's speed. Heights: as the motion model says."""
     speed, turn_s, omega, straight_m, course = _turn_onto(k, here[:2], claim.target_m[:2])
-    points = [here, claim.target_m[:2]] + [p[:2] for p in claim.then_m]
+    then = claim.then_m
+    points = [here, claim.target_m[:2]] + [p[:2] for p in then]
     legs = [(math.hypot(b[0] - a[0], b[1] - a[1]), math.atan2(b[1] - a[1], b[0] - a[0]))
             for a, b in zip(points, points[1:])]
     legs[0] = (straight_m + speed * turn_s, course)  # the turn, then the line to the target
     legs, rise = _up_to_a_vertical_leg(legs, [here[2]] + [claim.target_m[2]]
-                                       + [p[2] for p in claim.then_m])
+                                       + [p[2] for p in then])
     legs = [leg for j, leg in enumerate(legs) if j == 0 or leg[0] > ARRIVE_M]  # repeats
     stops = claim.then_stop or rise is not None
     for j in range(len(legs) - 1):
@@ -390,6 +425,12 @@ def _along_the_mission(k: _Kinematic, here, claim, brake_mps2: float, motion=Non
                 r = cut_out / half if cut_out > 0.1 else radius  # short legs: turn at it
                 cut_out = min(cut_out, r * half)
                 arc = (r * abs(theta) / speed, math.copysign(speed / r, theta))
+        if j == len(legs) - 1 and claim.polygon is not None and not stops:
+            # A polygon's last leg known, turned on at the mean rate from its middle (where
+            # the leg runs as the circle does), not from its end: a chord's end is half a
+            # corner off the circle's course, and that half corner made the path drift
+            # off it by a metre in 10 s (10° waypoints 15 m round).
+            length /= 2.0
         profile.append((max(length - cut_in - cut_out, 0.0) / speed, 0.0))
         if arc is not None:
             profile.append(arc)

@@ -26,8 +26,8 @@ Where the mission was not read, an AUTO waypoint's claim still says where next w
 last three waypoints make two legs of about one length with a gentle corner (a circle
 flown as a polygon of waypoints, the hangar's inspection round): the claim goes on round
 that polygon (`Claim.polygon`). Any other mode, an autopilot other than ArduPilot's
-copter firmware or PX4 on a multicopter, or a target older than MAX_AGE_S: no claim. daemon.model.motion_models
-decides whether a claim is plausible.
+copter firmware or PX4 on a multicopter, or a target older than MAX_AGE_S: no claim.
+daemon.model.motion_models decides whether a claim is plausible.
 
 The tracker feeds one IntentState per track; the conversion to ENU needs the site
 origin and the track's current position and height above home (see Tracker).
@@ -73,7 +73,6 @@ POLYGON_MIN_LEG_M = 1.0  # a target this close to the last one is the same waypo
 POLYGON_LEG_RATIO = 0.25  # two legs differing by more than this share: not one polygon
 POLYGON_MAX_TURN_DEG = 45.0  # a sharper corner: lanes, a turn-in, not a circle
 POLYGON_MIN_TURN_DEG = 1.0  # a gentler one: a straight line of waypoints
-POLYGON_POINTS = 24  # the polygon's waypoints a claim goes on with (at most one round)
 FRAMES_MSL = {0, 5}  # MAV_FRAME_GLOBAL, GLOBAL_INT: alt above mean sea level
 FRAMES_RELATIVE = {3, 6}  # GLOBAL_RELATIVE_ALT(_INT): alt above home
 
@@ -89,7 +88,7 @@ class Claim:
     max_speed_mps: float | None = None  # AUTO with the mission read: the plan's speed
     # AUTO with the mission read and placed: the next items' positions after the target
     # (ENU m; z None where unknown), up to the first the drone stops at, and whether the
-    # last of them is such a stop; not read: the polygon's next corners, if any (polygon).
+    # last of them is such a stop.
     then_m: tuple[tuple[float, float, float | None], ...] = ()
     then_stop: bool = False
     on_plan: bool = False  # AUTO, and the mission was read and placed
@@ -103,9 +102,10 @@ class Claim:
     stream_vel_mps: tuple[float, float, float] | None = None
     stream_turn_rps: float = 0.0
     auto: bool = False  # claimed in AUTO: a mission item, flown to along its leg
-    # AUTO without the mission read: then_m goes on round the polygon the last waypoints
-    # make (IntentState.polygon: a circle flown as waypoints), not the mission's items.
-    polygon: bool = False
+    # AUTO without the mission's next items: the polygon the last waypoints make
+    # (IntentState.polygon: a circle flown as waypoints), as (corner turn rad,
+    # counterclockwise; leg m; course of the leg to the target, rad), or None.
+    polygon: tuple[float, float, float] | None = None
 
 
 class IntentState:
@@ -244,33 +244,24 @@ class IntentState:
             if found is not None and now_s - found[1] <= MAX_AGE_S:
                 moving = found is self.target and self.target_moving
                 streamed = moving and self.mode == COPTER_GUIDED and bool(self.stream)
-                ahead = self._round_the_polygon(found) if auto and not (stop or then) else ()
-                return Claim(found[0], stop and not moving, found[1], speed, then or ahead,
-                             then_stop, on_plan, self.climb_mps, self.descent_mps,
+                polygon = self._polygon_of(found) if auto and not (stop or then) else None
+                return Claim(found[0], stop and not moving, found[1], speed, then, then_stop,
+                             on_plan, self.climb_mps, self.descent_mps,
                              self.stream[-1][2] if streamed else None,
-                             self.stream_turn_rps() if streamed else 0.0, auto, bool(ahead))
+                             self.stream_turn_rps() if streamed else 0.0, auto, polygon)
         return None
 
-    def _round_the_polygon(self, found) -> tuple:
-        """The next waypoints of the polygon whose last corner the claimed target ends
-        (IntentState.polygon), each leg turned as the last corner turned, at the
-        target's height, up to POLYGON_POINTS and one round; () where there is none (only
-        the 3D target, the last waypoint noted, ends one)."""
+    def _polygon_of(self, found) -> tuple[float, float, float] | None:
+        """Claim.polygon: the polygon (IntentState.polygon) whose last corner the claimed
+        target ends, with the course of its leg to the target; None where there is none
+        (only the 3D target, the last waypoint noted, ends one)."""
         poly = self.polygon() if found is self.target and not self.target_moving else None
         if poly is None:
-            return ()
-        (x, y, z), (wx, wy) = found[0], self.waypoints[-1]
+            return None
+        (x, y), (wx, wy), (bx, by) = found[0][:2], self.waypoints[-1], self.waypoints[-2]
         if math.hypot(x - wx, y - wy) > POLYGON_MIN_LEG_M:
-            return ()
-        turn, leg = poly
-        (bx, by) = self.waypoints[-2]
-        course = math.atan2(y - by, x - bx)
-        out = []
-        for _ in range(min(POLYGON_POINTS, round(2 * math.pi / abs(turn)))):  # one round
-            course += turn
-            x, y = x + leg * math.cos(course), y + leg * math.sin(course)
-            out.append((x, y, z))
-        return tuple(out)
+            return None
+        return poly[0], poly[1], math.atan2(y - by, x - bx)
 
     def next_points(self) -> tuple[tuple, bool]:
         """The placed positions of the mission's navigation items after the current one, up
