@@ -199,23 +199,24 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     _speed_up_capped(k, claim.max_speed_mps)
     if claim.stop:
         return _stop_at(state, k, claim, brake_mps2)
-    if claim.polygon is not None and not claim.then_m:
-        claim = dataclasses.replace(claim, then_m=_round_the_polygon(k, (x, y), claim))
+    then = claim.then_m  # the next waypoints: the read mission's, or a polygon's
+    if claim.polygon is not None and not then:
+        then = _round_the_polygon(k, (x, y), claim)
     passing = _passing(k, dist)
     if passing and _vertical_next(claim):  # it stops there, then climbs or descends
         passing = False
         if dist <= STOP_ARRIVE_M:  # arriving: its heading says nothing
             off = 0.0
-    elif passing and claim.then_m:  # about to pass it, and the mission says where next
-        then, j = claim.then_m, 0
+    elif passing and then:  # about to pass it, and the mission says where next
+        j = 0
         while passing and j < len(then):  # (waypoints closer than that: past them too)
             tx, ty, _ = then[j]
             dist = math.hypot(tx - x, ty - y)
             passing = _passing(k, dist)
             j += 1
         bearing = math.atan2(ty - y, tx - x)
-        claim = dataclasses.replace(claim, target_m=then[j - 1], then_m=then[j:])
-        if passing and claim.then_stop and not claim.then_m:
+        claim, then = dataclasses.replace(claim, target_m=then[j - 1], then_m=then[j:]), then[j:]
+        if passing and claim.then_stop and not then:
             # Close to the mission's stop as well (dense waypoints before it): a drone
             # does not fly past its stop, it stops there.
             return _stop_at(state, k, dataclasses.replace(claim, stop=True, then_stop=False),
@@ -223,8 +224,8 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
         off = abs(_angle(bearing, k.course)) if k.speed >= SLOW_MPS else 0.0
     if off > math.radians(FLY_TO_HEADING_DEG) or passing:
         return False  # flying away from it, or about to pass it: where next is unknown
-    if claim.then_m or claim.then_stop:  # (then_stop alone: the next is the mission's stop)
-        _along_the_mission(k, (x, y, z), claim, brake_mps2, state.motion)
+    if then or claim.then_stop:  # (then_stop alone: the next is the mission's stop)
+        _along_the_mission(k, (x, y, z), claim, brake_mps2, state.motion, then)
         return True
     after = k.turn[-1][1]  # past the waypoint: on as the motion model says
     _back_to_cruise(k, state.motion, claim.max_speed_mps)
@@ -389,7 +390,8 @@ def _turn_onto(k: _Kinematic, here, target) -> tuple[float, float, float, float,
     return speed, turning / abs(omega), omega, math.sqrt(d * d - r * r), course
 
 
-def _along_the_mission(k: _Kinematic, here, claim, brake_mps2: float, motion=None):
+def _along_the_mission(k: _Kinematic, here, claim, brake_mps2: float, motion=None,
+                       then=None):
     """k's horizontal profiles along the mission: a turn towards the target (as a lone
     target's), then each leg to the next waypoints, its corners rounded as a turn at
     TURN_ACCEL_MPS2 (the radius v²/a, less where the legs are short: a fillet tangent to
@@ -397,9 +399,10 @@ def _along_the_mission(k: _Kinematic, here, claim, brake_mps2: float, motion=Non
     speed; ending in a stop on the last if the mission stops there (braking at
     brake_mps2), else straight on. A single leg to a stop is flown back up to cruise
     first (_back_to_cruise: the drone slowed in the corner before it), where no corner
-    ahead is timed at the drone's speed. Heights: as the motion model says."""
+    ahead is timed at the drone's speed. Heights: as the motion model says. then: the
+    next waypoints after the claim's target (None: the claim's then_m)."""
     speed, turn_s, omega, straight_m, course = _turn_onto(k, here[:2], claim.target_m[:2])
-    then = claim.then_m
+    then = claim.then_m if then is None else then
     points = [here, claim.target_m[:2]] + [p[:2] for p in then]
     legs = [(math.hypot(b[0] - a[0], b[1] - a[1]), math.atan2(b[1] - a[1], b[0] - a[0]))
             for a, b in zip(points, points[1:])]
