@@ -262,3 +262,26 @@ def test_a_circle_of_waypoints_told_without_its_mission_is_predicted_round_it(
     off = np.abs(np.hypot(at[:, 0], at[:, 1]) - radius_m)  # from the circle (inside: corners)
     assert used == [True]
     assert off.max() < 0.2 * leg + 0.1, off.max()
+
+
+def test_a_young_track_flying_through_a_waypoint_to_no_known_next_takes_the_straight_line_too():
+    """Past an AUTO waypoint with no next one known (no mission read, no polygon told yet)
+    and no turn memory of its own, a drone's path is a guess: its warnings take constant
+    velocity's straight line too (Paths.straight_too), as a lone turn's do. Not so where a
+    polygon tells where next, nor for a stop."""
+    from types import SimpleNamespace
+
+    from daemon.tracking.intent import Claim
+
+    def straight_too(claim, motion=None):
+        drone = SimpleNamespace(pos_m=(0.0, 0.0, 6.0), vel_mps=(3.0, 0.0, 0.0), motion=motion,
+                                floor_m=None, claim=claim)
+        return bool(motion_models.drone_paths([drone], "manoeuvre+intent", 2.0)[0]
+                    .straight_too[0])
+
+    waypoint = Claim((20.0, 0.0, 6.0), False, 0.0, auto=True)
+    assert straight_too(waypoint)
+    assert not straight_too(Claim((20.0, 0.0, 6.0), False, 0.0, auto=True,
+                                  polygon=(math.radians(10), 2.6, 0.0)))
+    assert not straight_too(Claim((20.0, 0.0, 6.0), True, 0.0, auto=True))  # a stop
+    assert not straight_too(Claim((20.0, 0.0, 6.0), False, 0.0))  # not AUTO: no mission

@@ -76,15 +76,18 @@ def test_the_study_drones_report_as_px4_does_with_px4():
 
 
 @pytest.mark.slow
-def test_circles_of_waypoints_flown_opposite_are_warned_no_later_than_the_paper():
+@pytest.mark.parametrize("kind", ["circle-opposite", "polygon-opposite"])
+def test_circles_of_waypoints_flown_opposite_are_warned_no_later_than_the_paper(kind):
     """Issue 18 (never later than the paper), without the mission read (the default): two
-    drones just set off round one airframe on 10° waypoint circles, opposite ways, were
+    drones just set off round one airframe on waypoint circles, opposite ways, were
     predicted straight on past their next waypoint (too young a track to know its turn),
-    off the circle by metres, and the warning came 0.5-1.5 s after constant velocity's: 11
-    of the study's 80 (2026-12-18). Going on round the polygon the last three waypoints
-    make, 2. Here the first 40 encounters: 3 later before the fix, 0 after (1 allowed)."""
-    rows = alerting_study.motion_one(("circle-opposite", "manoeuvre+intent", ENCOUNTERS, SEED))
-    paper = alerting_study.motion_one(("circle-opposite", "constant-velocity", ENCOUNTERS,
-                                       SEED))
+    off the circle by metres, and the warning came 0.5-1.5 s after constant velocity's (11
+    and 11 of the study's 80 circles of 10° and polygons of 15-45°, 2026-12-18). Going on
+    round the polygon the last three waypoints make, 2 and 17 (one drone told, the other
+    not yet); and taking the straight line too where a young track's next waypoint is not
+    known, 0 and 3. Here the first 40 encounters: 3 and 7 later after the polygon alone
+    (circle-opposite: 3 before it), at most 1 now."""
+    rows = alerting_study.motion_one((kind, "manoeuvre+intent", ENCOUNTERS, SEED))
+    paper = alerting_study.motion_one((kind, "constant-velocity", ENCOUNTERS, SEED))
     assert alerting_study.summarise(rows)["missed"] == 0
     assert alerting_study.later_than_cv(rows, paper, alerting_study.DEFAULTS["t0"]) <= 1

@@ -256,6 +256,22 @@ def _round_the_polygon(k: _Kinematic, here, claim) -> tuple:
     return tuple(out)
 
 
+def _next_unknown(state) -> bool:
+    """Whether the drone flies through an AUTO waypoint to no known next one (no mission
+    read, no polygon told from its waypoints) with too young a track to know its own turn
+    (no turn memory): its path past the waypoint is a guess, no surer than the straight
+    line on, so a warning takes both (Paths.straight_too). Two drones just set off round
+    a circle of waypoints, opposite ways, one of them told as a polygon and the other not
+    yet, were warned up to 1.5 s after constant velocity (issue 18: 17 of the study's 80
+    coarse polygons flown so, 3 with this; 5 more false warnings of 1040 encounters)."""
+    c = state.claim
+    if c is None or not c.auto or c.stop or c.then_m or c.polygon is not None \
+            or c.stream_vel_mps is not None:
+        return False
+    m = state.motion
+    return m is None or m.turn_memory_rps is None
+
+
 def _stop_at(state, k: _Kinematic, claim, brake_mps2: float) -> bool:
     """k's profiles to stop at the claim's target (a stop), if the drone can and heads
     for it; True if it was (as _intent_path)."""
@@ -584,6 +600,8 @@ def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
     for s, k, claimed in zip(states, kin, used):
         if claimed:
             k.lone_turn = False  # the claim, not the turn, shapes its path
+        if _next_unknown(s):
+            k.lone_turn = True  # its straight line is as likely (Paths.straight_too)
         floor = getattr(s, "floor_m", None)
         if uses_intent(motion) and floor is not None:
             k.lone_turn = False

@@ -13,8 +13,9 @@ One pipeline for every motion model (ENU, metres, seconds):
    it foresees a conflict within the level's constant-velocity look-ahead (its earlier
    entry where both do): no motion model delays an imminent warning, nor drops a caution.
    A pair with a drone in a turn it may end at any moment (Paths.straight_too: a lone
-   turn read from its track alone) takes constant velocity's warning over the whole
-   warning look-ahead: the turn's rate of the moment is no surer than the straight line.
+   turn read from its track alone), or flying through a waypoint to no known next one
+   with too young a track to know its turn, takes constant velocity's warning over the
+   whole warning look-ahead: the path guessed is no surer than the straight line.
 
 The results are typed (`PairOutlook`, `PairPrediction`), one per pair. A threat against a
 zone (`predict_zones`) is a "pair" of a drone and a fixed volume: the same steps, with the
