@@ -40,6 +40,9 @@ needs_px4 = pytest.mark.skipif(PX4 is None, reason=f"needs PX4 SITL: {NO_PX4}; o
                                "$PX4_SITL_DIR")
 
 
+NO_AUTOPILOT = "no autopilot heard on udp port"  # sitl_scenarios.runner's ground station
+
+
 class Flights:
     """Flights by name, run as subprocesses at most PARALLEL at a time, started
     together; `result(name)` waits for one and returns (exit code, stdout, result)."""
@@ -70,14 +73,20 @@ class Flights:
             cmd = [sys.executable, "-m", "sitl_scenarios", "run", *plan,
                    *(() if "--vehicles" in plan else ("--vehicles", "ardupilot")), "--check",
                    "--record", str(record), "--result", str(result_file)]
-            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                    text=True, env=ENV, cwd=ROOT)
-            self._procs.append(proc)
-            try:
-                out, err = proc.communicate(timeout=self.timeout_s)
-            except subprocess.TimeoutExpired:
-                proc.terminate()  # the runner stops its autopilots on SIGTERM
-                out, err = proc.communicate()
+            for attempt in range(2):
+                proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                        text=True, env=ENV, cwd=ROOT)
+                self._procs.append(proc)
+                try:
+                    out, err = proc.communicate(timeout=self.timeout_s)
+                except subprocess.TimeoutExpired:
+                    proc.terminate()  # the runner stops its autopilots on SIGTERM
+                    out, err = proc.communicate()
+                # A ground station that never heard its autopilot flew nothing (MAVSDK's
+                # discovery missed it: seen once in a CI run of 14 sim flights): once more.
+                if proc.returncode == 0 or NO_AUTOPILOT not in err or attempt:
+                    break
+                print(f"{name}: {NO_AUTOPILOT}; flying it once more", file=sys.stderr)
             result = json.loads(result_file.read_text()) if result_file.exists() else None
             self.outcome[name] = (proc.returncode, out + err[-4000:], result)
             self.done[name].set()
