@@ -215,7 +215,8 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
             passing = _passing(k, dist)
             j += 1
         bearing = math.atan2(ty - y, tx - x)
-        claim, then = dataclasses.replace(claim, target_m=then[j - 1], then_m=then[j:]), then[j:]
+        claim = dataclasses.replace(claim, target_m=then[j - 1], then_m=then[j:])
+        then = claim.then_m
         if passing and claim.then_stop and not then:
             # Close to the mission's stop as well (dense waypoints before it): a drone
             # does not fly past its stop, it stops there.
