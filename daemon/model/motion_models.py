@@ -72,6 +72,7 @@ STREAM_COURSE_DEG = 15.0  # flying within this of the stream's course (speeding 
 POLYGON_CORNERS = 3
 POLYGON_MAX_POINTS = 40
 FOREVER = math.inf
+_REVERSAL_RAD = math.radians(REVERSAL_DEG)
 
 
 # --- one drone's path, as phases ---------------------------------------------------------
@@ -80,8 +81,12 @@ FOREVER = math.inf
 def _merge(along: list, turn: list) -> list:
     """Horizontal phases (duration, along-track accel, turn rate) from two piecewise
     profiles [(duration, value), ...] whose last entries last for ever."""
-    if len(along) == 1 and len(turn) == 1:  # one steady phase (the common case)
-        return [(0.0, along[0][1], turn[0][1])]
+    if len(along) == 1:  # one steady speed (the common case): the turn's phases
+        va = along[0][1]
+        return [(d, va, w) for d, w in turn[:-1] if d > 0] + [(0.0, va, turn[-1][1])]
+    if len(turn) == 1:  # ... or one steady turn: the speed's phases
+        vw = turn[0][1]
+        return [(d, a, vw) for d, a in along[:-1] if d > 0] + [(0.0, along[-1][1], vw)]
     out, a, w = [], list(along), list(turn)
     while True:
         (da, va), (dw, vw) = a[0], w[0]
@@ -420,32 +425,37 @@ def _along_the_mission(k: _Kinematic, here, claim, brake_mps2: float, motion=Non
     next waypoints after the claim's target (None: the claim's then_m)."""
     speed, turn_s, omega, straight_m, course = _turn_onto(k, here[:2], claim.target_m[:2])
     then = claim.then_m if then is None else then
-    points = [here, claim.target_m[:2]] + [p[:2] for p in then]
-    legs = [(math.hypot(b[0] - a[0], b[1] - a[1]), math.atan2(b[1] - a[1], b[0] - a[0]))
-            for a, b in zip(points, points[1:])]
-    legs[0] = (straight_m + speed * turn_s, course)  # the turn, then the line to the target
-    legs, rise = _up_to_a_vertical_leg(legs, [here[2]] + [claim.target_m[2]]
-                                       + [p[2] for p in then])
-    legs = [leg for j, leg in enumerate(legs) if j == 0 or leg[0] > ARRIVE_M]  # repeats
+    points = [claim.target_m] + list(then)
+    # The turn, then the line to the target; then the legs between waypoints.
+    legs = [(straight_m + speed * turn_s, course)] + [
+        (math.hypot(b[0] - a[0], b[1] - a[1]), math.atan2(b[1] - a[1], b[0] - a[0]))
+        for a, b in zip(points, points[1:])]
+    rise = None
+    if any(length <= ARRIVE_M for length, _ in legs):  # (a vertical leg, or repeats)
+        legs, rise = _up_to_a_vertical_leg(legs, [here[2]] + [p[2] for p in points])
+        legs = [leg for j, leg in enumerate(legs) if j == 0 or leg[0] > ARRIVE_M]
     stops = claim.then_stop or rise is not None
-    for j in range(len(legs) - 1):
-        if abs(_angle(legs[j + 1][1], legs[j][1])) > math.radians(REVERSAL_DEG):
+    turns = [_angle(b[1], a[1]) for a, b in zip(legs, legs[1:])]  # at each corner
+    for j, theta in enumerate(turns):
+        if abs(theta) > _REVERSAL_RAD:
             legs, stops = legs[:j + 1], True  # it turns back there: a copter stops first
             break
     profile = [(turn_s, omega)]
     radius = speed * speed / TURN_ACCEL_MPS2
     cut_in = max(speed * turn_s, 0.0)  # the first leg's length the turn towards it takes
-    for j, (length, course) in enumerate(legs):
+    last = len(legs) - 1
+    halve = claim.polygon is not None and not stops
+    for j, (length, _) in enumerate(legs):
         cut_out, arc = 0.0, None
-        if j + 1 < len(legs):
-            theta = _angle(legs[j + 1][1], course)
+        if j < last:
+            theta = turns[j]
             half = math.tan(abs(theta) / 2.0)
             if abs(theta) > 1e-3:
                 cut_out = min(radius * half, length / 2.0, legs[j + 1][0] / 2.0)
                 r = cut_out / half if cut_out > 0.1 else radius  # short legs: turn at it
                 cut_out = min(cut_out, r * half)
                 arc = (r * abs(theta) / speed, math.copysign(speed / r, theta))
-        if j == len(legs) - 1 and claim.polygon is not None and not stops:
+        if j == last and halve:
             # A polygon's last leg known, turned on at the mean rate from its middle (where
             # the leg runs as the circle does), not from its end: a chord's end is half a
             # corner off the circle's course, and that half corner made the path drift
@@ -484,7 +494,7 @@ def _mean_turn_rps(profile: list) -> float:
     # From the second corner on where there are three: the first is where the path
     # joins the mission from the drone's own course, no corner of the mission's.
     span = profile[corners[1 if len(corners) > 2 else 0]:corners[-1]]
-    return sum(d * w for d, w in span) / sum(d for d, _ in span)
+    return sum([d * w for d, w in span]) / sum([d for d, _ in span])
 
 
 def _straight_down_to(k: _Kinematic, dist: float, rise: float, claim):

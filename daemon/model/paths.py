@@ -116,14 +116,18 @@ def _arc(speed, accel, course, turn, tau):
     safe = np.where(small, 1.0, turn)
     e = np.exp(1j * x)
     arc = ((speed + accel * tau) * e - speed) / (1j * safe) + accel * (e - 1) / safe**2
-    if small.any():
-        # The power series, by Horner in ix = iωτ:
+    series = small & (turn != 0)  # (no turn at all: the line, below)
+    if series.any():
+        # The power series, by Horner in ix = iωτ, on those elements alone:
         # τ·(v·Σ (ix)^n / (n!(n+1)) + aτ·Σ (ix)^n / (n!(n+2))).
-        ix = 1j * x
+        if not speed.shape == accel.shape == tau.shape == x.shape:
+            speed, accel, tau = np.broadcast_arrays(speed, accel, tau, x)[:3]
+        ix = 1j * x[series]
         along, accel_part = _SERIES_V[-1], _SERIES_A[-1]
         for cv, ca in zip(_SERIES_V[-2::-1], _SERIES_A[-2::-1]):
             along, accel_part = along * ix + cv, accel_part * ix + ca
-        arc = np.where(small, tau * (speed * along + accel * tau * accel_part), arc)
+        t = tau[series]
+        arc[series] = t * (speed[series] * along + accel[series] * t * accel_part)
     return np.exp(1j * course) * np.where(turn == 0, line, arc)
 
 
@@ -146,8 +150,10 @@ def _phase_lines(p: Paths):
     """Per drone and horizontal phase (N, P): start time, speed and course (the offset
     is phase_starts' work)."""
     d, a, w = p.phase_s[:, :-1], p.accel_mps2[:, :-1], p.turn_rps[:, :-1]
-    return (_running(np.zeros(len(d)), d), _running(p.speed_mps.astype(float), a * d),
-            _running(p.course_rad.astype(float), w * d))
+    first = np.stack([np.zeros(len(d)), p.speed_mps, p.course_rad]).astype(float)
+    steps = np.stack([d, a * d, w * d])  # (3, N, P - 1): the three run in one call
+    running = np.add.accumulate(np.concatenate([first[:, :, None], steps], axis=2), axis=2)
+    return running[0], running[1], running[2]
 
 
 def knots(p: Paths, times_s, starts=None) -> np.ndarray:
