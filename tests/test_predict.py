@@ -285,3 +285,30 @@ def test_a_young_track_flying_through_a_waypoint_to_no_known_next_takes_the_stra
                                   polygon=(math.radians(10), 2.6, 0.0)))
     assert not straight_too(Claim((20.0, 0.0, 6.0), True, 0.0, auto=True))  # a stop
     assert not straight_too(Claim((20.0, 0.0, 6.0), False, 0.0))  # not AUTO: no mission
+
+
+@pytest.mark.parametrize("above_m, climb_mps", [(0.09, 0.08), (-0.2, -0.1), (0.0, 0.3)])
+def test_a_drone_at_its_stops_height_drifting_off_it_slowly_holds_the_height(above_m,
+                                                                             climb_mps):
+    """Flying level to a stop at its own height, a drone whose GPS says it climbs a
+    little away from that height (noise in the climb rate, within SLOW_CLIMB_MPS) is
+    predicted to hold the height, as position control does; carried on, the noise had
+    parted two level drones by a metre in 10 s and a warning of their crossing came and
+    went (the study's straight class, issue 18). A real climb away is carried on."""
+    from types import SimpleNamespace
+
+    from daemon.model import paths
+    from daemon.tracking.intent import Claim
+
+    def heights(climb):
+        drone = SimpleNamespace(pos_m=(0.0, 0.0, 8.0 + above_m), vel_mps=(2.0, 0.0, climb),
+                                motion=None, floor_m=None,
+                                claim=Claim((40.0, 0.0, 8.0), True, 0.0, auto=True))
+        p, used = motion_models.drone_paths([drone], "manoeuvre+intent", 2.0)
+        assert used == [True]
+        return paths.knots(p, np.linspace(0.0, 10.0, 11))[0, :, 2]
+
+    held = heights(climb_mps)
+    assert np.abs(held - (8.0 + above_m)).max() < 0.05
+    climbing = heights(math.copysign(1.0, climb_mps))  # a real climb (or descent)
+    assert abs(climbing[-1] - (8.0 + above_m)) > 5.0

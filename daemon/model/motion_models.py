@@ -589,12 +589,21 @@ def _stop_profile(speed: float, along: list, dist: float, brake: float) -> list:
 
 def _stop_vertical(climb: float, rise: float, brake_mps2: float) -> list:
     """Vertical profile that brakes the climb to stop at the target height, when the
-    drone climbs towards it; else the climb as it is, braked to a hover."""
+    drone climbs towards it; at the target height already (within ARRIVE_M) and
+    drifting off it slower than SLOW_CLIMB_MPS, that height held (the drift braked at
+    VERTICAL_ACCEL_MPS2); else the climb as it is."""
     if climb * rise > 0 and climb * climb / (2 * abs(rise)) <= STOP_MARGIN * brake_mps2:
         b = max(brake_mps2, climb * climb / (2 * abs(rise)))
         cruise = max(abs(rise) - climb * climb / (2 * b), 0.0) / abs(climb)
         return [(min(cruise, 1e3), 0.0), (abs(climb) / b, -math.copysign(b, climb)),
                 (FOREVER, 0.0)]
+    if climb and abs(rise) <= ARRIVE_M and abs(climb) < SLOW_CLIMB_MPS:
+        # Position control holds the leg's height: a slow drift off it is GPS noise in
+        # the climb rate. Carried on for one drone and braked for the other (climbing
+        # towards its height), it parted two level drones by a metre in 10 s, and the
+        # warning of their crossing came and went (issue 18).
+        return [(abs(climb) / VERTICAL_ACCEL_MPS2,
+                 -math.copysign(VERTICAL_ACCEL_MPS2, climb)), (FOREVER, 0.0)]
     return [(FOREVER, 0.0)]
 
 
