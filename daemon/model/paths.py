@@ -105,9 +105,9 @@ def _padded(rows, length: int, steady: tuple) -> list:
 
 
 def _arc(speed, accel, course, turn, tau):
-    """∫0^τ (v + a s) e^{i(θ + ω s)} ds for arrays (complex), element by element: an
-    element's result depends on its own inputs only, not on what else is in the arrays
-    (so that a drone's path is the same whichever drones it is predicted with)."""
+    """∫0^τ (v + a s) e^{i(θ + ω s)} ds for arrays of one shape (complex), element by
+    element: an element's result depends on its own inputs only, not on what else is in
+    the arrays (so that a drone's path is the same whichever drones it is predicted with)."""
     line = speed * tau + accel * tau * tau / 2  # no turn: a straight line
     if not turn.any():  # no turn anywhere (the common case)
         return np.exp(1j * course) * line
@@ -120,8 +120,6 @@ def _arc(speed, accel, course, turn, tau):
     if series.any():
         # The power series, by Horner in ix = iωτ, on those elements alone:
         # τ·(v·Σ (ix)^n / (n!(n+1)) + aτ·Σ (ix)^n / (n!(n+2))).
-        if not speed.shape == accel.shape == tau.shape == x.shape:
-            speed, accel, tau = np.broadcast_arrays(speed, accel, tau, x)[:3]
         ix = 1j * x[series]
         along, accel_part = _SERIES_V[-1], _SERIES_A[-1]
         for cv, ca in zip(_SERIES_V[-2::-1], _SERIES_A[-2::-1]):
