@@ -140,8 +140,9 @@ def phase_starts(p: Paths):
 
 
 def _running(first, steps):
-    """first, first + steps[:, 0], ... added in phase order: (N, P) from (N,), (N, P - 1)."""
-    return np.add.accumulate(np.column_stack([first, steps]), axis=1)
+    """first, first + steps[..., 0], ... added in phase order along the last axis:
+    (..., P) from (...,) and (..., P - 1)."""
+    return np.add.accumulate(np.concatenate([first[..., None], steps], axis=-1), axis=-1)
 
 
 def _phase_lines(p: Paths):
@@ -149,8 +150,7 @@ def _phase_lines(p: Paths):
     is phase_starts' work)."""
     d, a, w = p.phase_s[:, :-1], p.accel_mps2[:, :-1], p.turn_rps[:, :-1]
     first = np.stack([np.zeros(len(d)), p.speed_mps, p.course_rad]).astype(float)
-    steps = np.stack([d, a * d, w * d])  # (3, N, P - 1): the three run in one call
-    running = np.add.accumulate(np.concatenate([first[:, :, None], steps], axis=2), axis=2)
+    running = _running(first, np.stack([d, a * d, w * d]))  # (3, N, P): the three at once
     return running[0], running[1], running[2]
 
 
