@@ -415,6 +415,49 @@ def test_waypoints_of_a_circle_flown_as_a_polygon_are_told_without_the_mission()
     assert claim(tr, now + 0.3).polygon is None  # back to an earlier one: no polygon ends there
 
 
+def _set_off(vel_enu, at_deg=0.0, radius_m=15.0):
+    """A drone at the polygon corner at_deg of a circle of 30° waypoints (legs of 7.8 m)
+    with velocity vel_enu (ENU m/s) as AUTO claims the next two corners of it."""
+    cfg = Config(site=SITE, model=ModelConfig(motion="constant-velocity+intent"))
+    tr = Tracker(["a"], cfg)
+    (e, n), = _on_circle(radius_m, [at_deg])
+    for k in range(5):  # half a second of plots there
+        tr.add_plot("a", plot_from_global_position_int(
+            gpi(1000 + 100 * k, east_m=e, north_m=n, up_m=6, vel_enu=vel_enu)), 1.0 + 0.1 * k)
+    return tr, _auto_targets(tr, _on_circle(radius_m, [at_deg + 30, at_deg + 60]), t0=1.5)
+
+
+def test_a_polygon_set_off_on_from_a_hover_is_told_at_its_first_corner():
+    """In AUTO a copter hovers only at a mission item: where it hovered as its first
+    waypoint was claimed is the corner it set off from, so a circle of waypoints is told
+    from that and the next two corners, at the first corner (issue 18: a drone whose
+    polygon was told one corner late was predicted straight on past it, and a conflict of
+    two drones circling opposite ways was warned of 3 s after constant velocity)."""
+    tr, now = _set_off((0.0, 0.0, 0.0))
+    turn, leg, _ = claim(tr, now + 0.1).polygon
+    assert math.degrees(turn) == pytest.approx(30.0, abs=1.0)
+    assert leg == pytest.approx(2 * 15.0 * math.sin(math.radians(15)), abs=0.05)
+
+
+def test_a_drone_flying_as_its_first_waypoint_is_claimed_sets_off_from_no_corner():
+    """Flying (it was heard first mid-leg, or came from GUIDED), where it is says nothing
+    of the mission's items: two waypoints are one leg, no polygon yet."""
+    tr, now = _set_off((-1.0, 3.0, 0.0))
+    assert claim(tr, now + 0.1).polygon is None
+
+
+def test_a_hover_near_the_first_waypoint_is_not_taken_for_a_corner():
+    """A hover closer than HOVER_MIN_LEG_M to the waypoint is not noted: its GPS error
+    would turn the corner told from it by a good part of a fine polygon's (10° waypoints,
+    legs of 2.6 m)."""
+    cfg = Config(site=SITE, model=ModelConfig(motion="constant-velocity+intent"))
+    tr = Tracker(["a"], cfg)
+    (e, n), = _on_circle(15.0, [0])
+    tr.add_plot("a", plot_from_global_position_int(gpi(1000, east_m=e, north_m=n, up_m=6)), 1.0)
+    now = _auto_targets(tr, _on_circle(15.0, [10, 20]), t0=1.5)
+    assert claim(tr, now + 0.1).polygon is None
+
+
 @pytest.mark.parametrize("points", [
     [(0.0, 0.0), (40.0, 0.0), (40.0, 8.0)],  # a survey's lane, then its short cross leg
     [(0.0, 0.0), (20.0, 0.0), (34.1, 14.1)],  # a turn-in at 45°, legs of 20 m and 20 m: ok

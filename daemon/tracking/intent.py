@@ -73,6 +73,12 @@ POLYGON_MIN_LEG_M = 1.0  # a target this close to the last one is the same waypo
 POLYGON_LEG_RATIO = 0.25  # two legs differing by more than this share: not one polygon
 POLYGON_MAX_TURN_DEG = 45.0  # a sharper corner: lanes, a turn-in, not a circle
 POLYGON_MIN_TURN_DEG = 1.0  # a gentler one: a straight line of waypoints
+# In AUTO a copter hovers only at a mission item (a waypoint, its take-off): where it
+# hovers as its first waypoint is claimed is the item before it.
+HOVER_MPS = 0.5  # slower than this (horizontally), a drone hovers
+# ... but a hover closer than this to the waypoint is not noted: its GPS error (a few
+# decimetres) would turn a fine polygon's corner told from it by a good part of itself.
+HOVER_MIN_LEG_M = 5.0
 FRAMES_MSL = {0, 5}  # MAV_FRAME_GLOBAL, GLOBAL_INT: alt above mean sea level
 FRAMES_RELATIVE = {3, 6}  # GLOBAL_RELATIVE_ALT(_INT): alt above home
 
@@ -177,13 +183,17 @@ class IntentState:
         before = [v for seq, v in self.plan_speeds if seq <= self.mission_seq]
         return before[-1] if before else self.wpnav_speed_mps
 
-    def on_target(self, target_m, arrival_s: float, moving: bool = False, vel_mps=None):
+    def on_target(self, target_m, arrival_s: float, moving: bool = False, vel_mps=None,
+                  hover_m=None):
         """A position target in ENU (z None if its altitude frame is not usable); moving:
         it carries a velocity (vel_mps, ENU m/s: a setpoint stream the drone follows), so
-        it is no stop."""
+        it is no stop. hover_m: where the drone hovers now (east, north m), None if it
+        does not: in AUTO, the mission item before the first waypoint claimed."""
         self.target = (target_m, arrival_s)
         self.target_moving = moving
         if self.mode == COPTER_AUTO and not moving:
+            if hover_m is not None and not self.waypoints:
+                self._set_off_from(hover_m, target_m)
             self._waypoint(target_m[:2])
         stream = self.stream
         if not moving or vel_mps is None or math.hypot(vel_mps[0], vel_mps[1]) < MIN_STREAM_MPS:
@@ -200,6 +210,16 @@ class IntentState:
         last = self.waypoints[-1] if self.waypoints else None
         if last is None or math.hypot(point[0] - last[0], point[1] - last[1]) > POLYGON_MIN_LEG_M:
             self.waypoints.append(tuple(point))
+
+    def _set_off_from(self, here, target_m):
+        """Note where the drone hovered as its first waypoint was claimed (here, east and
+        north m): the mission item it set off from (a polygon's corner, its take-off), so
+        that a circle of waypoints is told at its first corner, not its second. Two drones
+        set off round a coarse polygon opposite ways, the one whose polygon was not told
+        yet was predicted straight on past its first corner, and their conflict warned of
+        up to 3 s after constant velocity's warning (issue 18)."""
+        if math.hypot(target_m[0] - here[0], target_m[1] - here[1]) >= HOVER_MIN_LEG_M:
+            self.waypoints.append((float(here[0]), float(here[1])))
 
     def polygon(self) -> tuple[float, float] | None:
         """(corner turn rad, counterclockwise; last leg m) where the last three AUTO

@@ -332,7 +332,8 @@ class Tracker:
             # PX4's global target is its navigator's waypoint, sent with the velocity
             # setpoint of the moment (type_mask 0): no stream to follow.
             moving = obs.moving and not track.intent.px4
-            track.intent.on_target(target, arrival_s, moving, obs.vel_mps if moving else None)
+            track.intent.on_target(target, arrival_s, moving, obs.vel_mps if moving else None,
+                                   _hovering_at(track))
         return None
 
     def _tie_local_frame(self, track: _Track, local: LocalPosition):
@@ -474,3 +475,12 @@ def _floor_m(track) -> float | None:
     if track.intent.mode != intent.COPTER_LAND or track.height_above_home_m is None:
         return None
     return track.raw_pos_m[2] - track.height_above_home_m if track.raw_pos_m else None
+
+
+def _hovering_at(track) -> tuple[float, float] | None:
+    """Where the drone hovers (its estimated position, east and north m: averaged over
+    the hover; intent.HOVER_MPS), None if it moves or its velocity is not known yet."""
+    v, here = track.vel_mps, track.pos_m
+    if v is None or here is None or math.hypot(v[0], v[1]) >= intent.HOVER_MPS:
+        return None
+    return here[0], here[1]
