@@ -287,6 +287,32 @@ def test_a_young_track_flying_through_a_waypoint_to_no_known_next_takes_the_stra
     assert not straight_too(Claim((20.0, 0.0, 6.0), False, 0.0))  # not AUTO: no mission
 
 
+def test_a_drone_about_to_pass_a_waypoint_to_no_known_next_takes_the_straight_line_too():
+    """A drone with a turn memory of its own is predicted past its AUTO waypoint from its
+    track; about to pass it (within FLY_TO_MIN_S of flight) with no next one known, the
+    claim says nothing more and that path is a guess too: its warnings take the straight
+    line's (issue 18: a drone at its first corner of a polygon, the other drone's polygon
+    told, was warned of a second after constant velocity). Farther from it, its leg is
+    known: no straight line."""
+    from types import SimpleNamespace
+
+    from daemon.model.kinematics import Motion
+    from daemon.tracking.intent import Claim
+
+    known = Motion((0.0, 0.0, 0.0), (0.1, 0.1, 0.1), 0.0, turn_memory_rps=0.05,
+                   turn_before_rps=-0.01)
+
+    def straight_too(target_east_m):
+        drone = SimpleNamespace(pos_m=(0.0, 0.0, 6.0), vel_mps=(3.0, 0.0, 0.0), motion=known,
+                                floor_m=None, claim=Claim((target_east_m, 0.0, 6.0), False,
+                                                          0.0, auto=True))
+        return bool(motion_models.drone_paths([drone], "manoeuvre+intent", 2.0)[0]
+                    .straight_too[0])
+
+    assert straight_too(4.0)  # 1.3 s away at 3 m/s
+    assert not straight_too(20.0)
+
+
 @pytest.mark.parametrize("above_m, climb_mps", [(0.09, 0.08), (-0.2, -0.1), (0.0, 0.3)])
 def test_a_drone_at_its_stops_height_drifting_off_it_slowly_holds_the_height(above_m,
                                                                              climb_mps):

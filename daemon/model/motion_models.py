@@ -265,17 +265,24 @@ def _round_the_polygon(k: _Kinematic, here, claim) -> tuple:
 def _next_unknown(state) -> bool:
     """Whether the drone flies through an AUTO waypoint to no known next one (no mission
     read, no polygon told from its waypoints) with too young a track to know its own turn
-    (no turn memory): its path past the waypoint is a guess, no surer than the straight
-    line on, so a warning takes both (Paths.straight_too). Two drones just set off round
-    a circle of waypoints, opposite ways, one of them told as a polygon and the other not
-    yet, were warned up to 1.5 s after constant velocity (issue 18: 17 of the study's 80
-    coarse polygons flown so, 3 with this; 5 more false warnings of 1040 encounters)."""
+    (no turn memory), or is about to pass it (_passing: the claim is dropped and the
+    path past it guessed from the track): its path past the waypoint is a guess, no surer
+    than the straight line on, so a warning takes both (Paths.straight_too). Two drones
+    just set off round a circle of waypoints, opposite ways, one of them told as a polygon
+    and the other not yet, were warned up to 1.5 s after constant velocity (issue 18: 17
+    of the study's 80 coarse polygons flown so, 3 with the young track's rule; 5 more
+    false warnings of 1040 encounters). The one left, the drone about to pass its first
+    corner, was warned a second late (1 more false warning)."""
     c = state.claim
     if c is None or not c.auto or c.stop or c.then_m or c.polygon is not None \
             or c.stream_vel_mps is not None:
         return False
     m = state.motion
-    return m is None or m.turn_memory_rps is None
+    if m is None or m.turn_memory_rps is None:
+        return True
+    (x, y, _), (tx, ty, _) = state.pos_m, c.target_m
+    return math.hypot(tx - x, ty - y) < max(FLY_TO_MIN_M, FLY_TO_MIN_S * math.hypot(
+        state.vel_mps[0], state.vel_mps[1]))
 
 
 def _stop_at(state, k: _Kinematic, claim, brake_mps2: float) -> bool:
