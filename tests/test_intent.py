@@ -471,7 +471,35 @@ def test_lanes_sharp_corners_and_straight_lines_are_no_polygon(points):
     if points[2] == (34.1, 14.1):  # equal legs, 45°: the coarsest polygon taken
         assert c.polygon is not None
         return
-    assert c.polygon is None and c.then_m == ()
+    assert c.polygon is None
+    if points[2] != (40.0, 8.0):  # (a lane and its cross leg: the lane back, below)
+        assert c.then_m == ()
+
+
+@pytest.mark.parametrize("points, back", [
+    ([(0.0, 0.0), (40.0, 0.0), (40.0, 8.0)], (0.0, 8.0)),  # a lane east, its cross leg north
+    ([(0.0, 30.0), (0.0, 0.0), (-10.0, 0.0)], (-10.0, 30.0)),  # south, then west (right)
+    ([(0.0, 0.0), (20.0, 0.0), (20.0, 12.0)], None),  # the legs too alike: a box, a square
+    ([(0.0, 0.0), (40.0, 0.0), (44.0, 7.0)], None),  # a corner of 60°: no lane's
+    ([(0.0, 0.0), (8.0, 0.0), (8.0, 40.0)], None),  # a cross leg, then a lane: which way next?
+])
+def test_a_lane_and_its_cross_leg_tell_the_lane_back(points, back):
+    """Issue 18: without the mission, a survey drone at the end of its cross leg was
+    predicted on past it (straight, or round at its last corner's rate) into the next
+    survey's lane, where it turned onto its own: most of the default's false warnings in
+    the study's survey lanes. A lane, then a cross leg at about a right angle, tell the next
+    leg: the lane flown back, as long (a lawnmower's; a rectangle round an airframe turns
+    there the same way). After a cross leg and a lane, a lawnmower and a rectangle turn
+    opposite ways: nothing is told."""
+    tr = tracker()
+    now = _auto_targets(tr, points)
+    c = claim(tr, now + 0.1)
+    if back is None:
+        assert c.then_m == ()
+        return
+    (x, y, z), = c.then_m
+    assert (x, y) == pytest.approx(back, abs=0.05) and z == pytest.approx(6.0, abs=0.05)
+    assert not c.stop and not c.then_stop and not c.on_plan
 
 
 def test_the_polygon_is_forgotten_at_a_mode_change_and_needs_its_own_three_waypoints():

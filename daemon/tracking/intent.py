@@ -73,6 +73,11 @@ POLYGON_MIN_LEG_M = 1.0  # a target this close to the last one is the same waypo
 POLYGON_LEG_RATIO = 0.25  # two legs differing by more than this share: not one polygon
 POLYGON_MAX_TURN_DEG = 45.0  # a sharper corner: lanes, a turn-in, not a circle
 POLYGON_MIN_TURN_DEG = 1.0  # a gentler one: a straight line of waypoints
+# A survey's lane, then its cross leg at about a right angle, told from the last three AUTO
+# targets without the mission: the next leg is the lane flown back, as long (a lawnmower's
+# next lane; a rectangle flown round an airframe turns there too, the same way).
+LANE_RATIO = 2.0  # the lane at least this many times as long as the cross leg
+LANE_CORNER_DEG = 15.0  # ... and the corner between them within this of a right angle
 # In AUTO a copter hovers only at a mission item (a waypoint, its take-off): where it
 # hovers as its first waypoint is claimed is the item before it.
 HOVER_MPS = 0.5  # slower than this (horizontally), a drone hovers
@@ -94,7 +99,8 @@ class Claim:
     max_speed_mps: float | None = None  # AUTO with the mission read: the plan's speed
     # AUTO with the mission read and placed: the next items' positions after the target
     # (ENU m; z None where unknown), up to the first the drone stops at, and whether the
-    # last of them is such a stop.
+    # last of them is such a stop. Without it: a survey's lane flown back, told from the
+    # last waypoints (IntentState.lane_back), or ().
     then_m: tuple[tuple[float, float, float | None], ...] = ()
     then_stop: bool = False
     on_plan: bool = False  # AUTO, and the mission was read and placed
@@ -237,6 +243,21 @@ class IntentState:
             return None
         return turn, last
 
+    def lane_back(self) -> tuple[float, float] | None:
+        """The waypoint (east, north m) after the last noted, where the last three AUTO
+        targets make a lane and a cross leg at about a right angle (LANE_RATIO,
+        LANE_CORNER_DEG): the lane flown back, as long, from the cross leg's end. None
+        otherwise."""
+        if len(self.waypoints) < 3:
+            return None
+        (ax, ay), (bx, by), (cx, cy) = self.waypoints
+        if math.hypot(bx - ax, by - ay) < LANE_RATIO * math.hypot(cx - bx, cy - by):
+            return None
+        turn = angle_between(math.atan2(cy - by, cx - bx), math.atan2(by - ay, bx - ax))
+        if abs(abs(math.degrees(turn)) - 90.0) > LANE_CORNER_DEG:
+            return None
+        return cx - (bx - ax), cy - (by - ay)
+
     def stream_turn_rps(self) -> float:
         """The streamed setpoint's course change over about STREAM_TURN_S (rad/s)."""
         if len(self.stream) < 2:
@@ -262,6 +283,8 @@ class IntentState:
         on_plan = auto and bool(self.plan_points)
         for found in (self.target, self.bearing):  # the 3D target first
             if found is not None and now_s - found[1] <= MAX_AGE_S:
+                if auto and not (stop or then):
+                    then = self._lane_back_of(found)
                 moving = found is self.target and self.target_moving
                 streamed = moving and self.mode == COPTER_GUIDED and bool(self.stream)
                 polygon = self._polygon_of(found) if auto and not (stop or then) else None
@@ -270,6 +293,18 @@ class IntentState:
                              self.stream[-1][2] if streamed else None,
                              self.stream_turn_rps() if streamed else 0.0, auto, polygon)
         return None
+
+    def _lane_back_of(self, found) -> tuple:
+        """Claim.then_m without the mission: the lane flown back (IntentState.lane_back)
+        after the claimed target, at its height, where the target is the cross leg's end
+        (the last waypoint noted); () otherwise."""
+        back = self.lane_back() if found is self.target and not self.target_moving else None
+        if back is None:
+            return ()
+        (x, y, z), (wx, wy) = found[0], self.waypoints[-1]
+        if math.hypot(x - wx, y - wy) > POLYGON_MIN_LEG_M:
+            return ()
+        return ((back[0], back[1], z),)
 
     def _polygon_of(self, found) -> tuple[float, float, float] | None:
         """Claim.polygon: the polygon (IntentState.polygon) whose last corner the claimed
