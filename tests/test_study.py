@@ -85,9 +85,24 @@ def test_circles_of_waypoints_flown_opposite_are_warned_no_later_than_the_paper(
     and 11 of the study's 80 circles of 10° and polygons of 15-45°, 2026-12-18). Going on
     round the polygon the last three waypoints make, 2 and 17 (one drone told, the other
     not yet); and taking the straight line too where a young track's next waypoint is not
-    known, 0 and 3. Here the first 40 encounters: 3 and 7 later after the polygon alone
-    (circle-opposite: 3 before it), at most 1 now."""
+    known, 0 and 3; with the polygon told from the corner a drone set off from and the
+    straight line at a waypoint about to be passed (2026-12-22), 0 and 0. Here the first
+    40 encounters: 3 and 7 later after the polygon alone (circle-opposite: 3 before it), 0
+    and 1 before the corner set off from, none now."""
     rows = alerting_study.motion_one((kind, "manoeuvre+intent", ENCOUNTERS, SEED))
     paper = alerting_study.motion_one((kind, "constant-velocity", ENCOUNTERS, SEED))
     assert alerting_study.summarise(rows)["missed"] == 0
-    assert alerting_study.later_than_cv(rows, paper, alerting_study.DEFAULTS["t0"]) <= 1
+    assert alerting_study.later_than_cv(rows, paper, alerting_study.DEFAULTS["t0"]) == 0
+
+
+@pytest.mark.slow
+def test_without_the_mission_a_surveys_next_lane_is_told_and_warned_falsely_far_less():
+    """Issue 18, the default (no mission read): a survey drone at the end of its cross leg
+    was predicted on past it into the next survey's lane: 40 false warnings of the study's
+    80 survey lanes (constant velocity 46), 20 of these 40 (constant velocity 25). With the
+    lane flown back told from the lane and its cross leg (2026-12-22): 4 of 80, 3 of 40.
+    Here: at most a third of constant velocity's, none missed."""
+    default = _class("survey-lanes", "manoeuvre+intent")
+    paper = _class("survey-lanes", "constant-velocity")
+    assert default["missed"] == 0
+    assert default["false"] * 3 <= paper["false"], (default["false"], paper["false"])
