@@ -404,17 +404,28 @@ def converging(enc, from_s: float, to_s: float) -> bool:
     return bool(d.size) and bool(np.all(d <= np.minimum.accumulate(d) * 1.02))
 
 
-def motion_one(args) -> list[dict]:
-    kind, model, n, seed = args
-    rng = np.random.default_rng([seed, encounters.CLASSES.index(kind)])  # same per model
-    setting = dict(DEFAULTS, **model_setting(model))
-    out = []
+def class_encounters(kind: str, n: int, seed: int):
+    """The class's first n encounters, each with the generator of its telemetry's noise:
+    the same for every model."""
+    rng = np.random.default_rng([seed, encounters.CLASSES.index(kind)])
     for _ in range(n):
         enc = encounters.make(kind, rng)
+        yield enc, np.random.default_rng(rng.integers(1 << 32))
+
+
+def fly(enc, setting: dict, noise_rng) -> dict:
+    """run_encounter on a class encounter (encounters.make)."""
+    return run_encounter(Flown(enc.t, enc.pos, enc.vel, enc.target, enc.stop, enc.target_vel,
+                               enc.leg, enc.legs), setting, noise_rng)
+
+
+def motion_one(args) -> list[dict]:
+    kind, model, n, seed = args
+    setting = dict(DEFAULTS, **model_setting(model))
+    out = []
+    for enc, noise_rng in class_encounters(kind, n, seed):
         truth = flown_truth(enc)
-        first = run_encounter(Flown(enc.t, enc.pos, enc.vel, enc.target, enc.stop,
-                                    enc.target_vel, enc.leg, enc.legs), setting,
-                              np.random.default_rng(rng.integers(1 << 32)))
+        first = fly(enc, setting, noise_rng)
         out.append({**truth, "warning": first["warning"], "caution": first["caution"],
                     "up_at_entry": up_at(first["warnings_s"], truth["t_entry"]),
                     "rewarned": sum(t < truth["t_cpa"] for _, t in first["rewarned_s"]),
