@@ -468,10 +468,13 @@ class ScanLoop:
             if level == NONE and not detail_all and key not in active:
                 continue
             # A warning up holds while constant velocity still foresees the conflict,
-            # or while the drones still close on each other (issue 18: a warning that
-            # drops while they converge is worse than a late one).
+            # or while the drones still close on each other, now or on average up to the
+            # predicted closest approach (issue 18: a warning that drops while they
+            # converge is worse than a late one).
             holds = not parked and (o.straight_warning or (
-                active.get(key) == LEVELS[WARNING] and _converging(ok[i], ok[j], self.volume)))
+                active.get(key) == LEVELS[WARNING] and (
+                    _converging(ok[i], ok[j], self.volume)
+                    or _near_ahead(ok[i], ok[j], o.warning, self.volume))))
             out[key] = PairObservation(level, o.inside and not parked,
                                        _details(ok[i], ok[j], o.caution),
                                        WARNING if holds else NONE)
@@ -602,6 +605,12 @@ def grade(outlook: PairOutlook) -> int:
 
 PATH_POINTS = 21  # points of a drawn predicted path
 CLOSING_MPS = 0.5  # a warning up holds while its drones close at this rate or more
+# ... or while their predicted closest approach, still ahead, is within this many of the
+# volume's horizontal size and that closing rate away on average (drones closing slowly
+# now on a curve, whose distance pauses, then shrinks).
+NEAR_SIZES = 2.0
+NOW_S = 0.1  # a closest approach sooner than this is now, not ahead
+NEAR_CLOSER_M = 1.0  # ... and at least this much closer than now: not GPS noise
 GROUND_SPEED_MPS = 1.0  # slower than this, below ground_height_m: on the ground
 
 
@@ -648,6 +657,24 @@ def _converging(a: TrackState, b: TrackState, volume) -> bool:
     rel[2], dv[2] = rel[2] * up_scale, dv[2] * up_scale
     closing = -sum(r * d for r, d in zip(rel, dv))
     return closing >= CLOSING_MPS * math.sqrt(sum(r * r for r in rel))
+
+
+def _near_ahead(a: TrackState, b: TrackState, prediction: PairPrediction, volume) -> bool:
+    """Whether the prediction's closest approach of the two drones is still ahead (more
+    than NOW_S from now), within NEAR_SIZES of the volume's horizontal size, and closer
+    than they are now by CLOSING_MPS times the time to it (NEAR_CLOSER_M at least):
+    drones that will close at CLOSING_MPS on average, if not now (on a curve), measured
+    as _converging measures; not two hovering whose GPS noise makes a closest approach."""
+    t_s = prediction.t_cpa_s
+    if not t_s > NOW_S:
+        return False
+    size_h, size_v = em.sizes_m(volume)
+    up_scale = float(size_h) / float(size_v)
+    rel = [q - p for p, q in zip(a.pos_m, b.pos_m)]
+    now_m = math.hypot(rel[0], rel[1], rel[2] * up_scale)
+    cpa_m = math.hypot(prediction.cpa_horizontal_m, prediction.cpa_vertical_m * up_scale)
+    return cpa_m <= NEAR_SIZES * float(size_h) and now_m - cpa_m >= max(
+        CLOSING_MPS * t_s, NEAR_CLOSER_M)
 
 
 def _details(a: TrackState, b: TrackState, caution: PairPrediction) -> PairDetails:

@@ -1,13 +1,29 @@
 """A warning up is not lowered while its two drones still close on each other (issue 18:
 a warning that drops while the drones converge is worse than a late one), and is
-lowered as usual once they no longer do, or when all that is left is GPS noise."""
+lowered as usual once they no longer do, or when all that is left is GPS noise; and
+is not lowered while the predicted closest approach is near, ahead and fast enough
+coming, though they close slowly now."""
+
+import logging
+import math
+import sys
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
+from daemon import scan
 from daemon.mav.decode import decode
+from daemon.model.em import Ellipsoid
+from daemon.model.pipeline import PairPrediction
 from daemon.scan import CLOSING_MPS, ScanLoop
 from tests.flown import config
 from tests.mavlink_fixtures import gpi
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
+
+import alerting_study  # noqa: E402
 
 T0_S = 0.25
 
@@ -64,3 +80,51 @@ def test_a_warning_is_lowered_when_the_drones_hold_apart_despite_gps_noise():
     raised, lowered = spans[0]
     assert raised < 6.0
     assert lowered is not None and lowered <= 6.0 + 2.0 + 1.0
+
+
+def _prediction(t_cpa_s, cpa_horizontal_m, cpa_vertical_m=0.0):
+    return PairPrediction(False, math.nan, math.nan, t_cpa_s, cpa_horizontal_m, cpa_vertical_m)
+
+
+def _at(east_m, north_m=0.0, up_m=6.0):
+    return SimpleNamespace(pos_m=(east_m, north_m, up_m))
+
+
+@pytest.mark.parametrize("now_m, prediction, holds", [
+    (12.0, _prediction(4.0, 7.0), True),  # 5 m closer in 4 s, to 7 m: held
+    (12.0, _prediction(4.0, 11.0), False),  # to 11 m: more than twice the 5 m volume
+    (12.0, _prediction(8.0, 9.0), False),  # 3 m in 8 s: slower than CLOSING_MPS
+    (10.1, _prediction(0.5, 9.8), False),  # 0.3 m sooner: two hovering drones' GPS noise
+    (9.5, _prediction(0.0, 9.5), False),  # the closest approach is now: nothing ahead
+    (9.0, _prediction(math.nan, math.nan), False),
+])
+def test_a_warning_holds_while_the_predicted_closest_approach_is_near_and_ahead(
+        now_m, prediction, holds):
+    """The second hold (issue 18): drones on curves close slowly now where their paths
+    pause (two circles crossing), then close fast: a warning up holds while the predicted
+    closest approach is ahead, within twice the volume and that much closer on average
+    at CLOSING_MPS or more; not for GPS noise nor once the approach is past."""
+    volume = Ellipsoid(5.0, 2.0)
+    assert scan._near_ahead(_at(0.0), _at(now_m), prediction, volume) is holds
+
+
+def test_a_warning_is_not_lowered_between_two_circles_crossing_where_their_distance_pauses():
+    """The study's circle-crossing encounter 56 (a conflict; default model, mission not
+    read): the warning raised at 22.25 s was lowered at 24.5 s, the drones 16 m apart
+    closing at 0.1 m/s (the first hold needs CLOSING_MPS), and raised again at 25.5 s.
+    The paths predicted then close at about 1 m/s to within the volume: now held."""
+    logging.disable(logging.WARNING)
+    try:
+        setting = dict(alerting_study.DEFAULTS,
+                       **alerting_study.model_setting("manoeuvre+intent"))
+        for k, (enc, noise_rng) in enumerate(
+                alerting_study.class_encounters("circle-crossing", 57, 2026)):
+            if k == 56:
+                first = alerting_study.fly(enc, setting, noise_rng)
+    finally:
+        logging.disable(logging.NOTSET)
+    truth = alerting_study.flown_truth(enc)
+    assert truth["conflict"]
+    raised = [r for r, _ in first["warnings_s"] if r < truth["t_cpa"]]
+    assert len(raised) == 1 and raised[0] < truth["t_entry"], first["warnings_s"]
+    assert first["rewarned_s"] == []
