@@ -43,7 +43,8 @@ WARNING = Level(
     severity="critical", prefix="CONFLICT",
     raised_by="a conflict predicted within the warning look-ahead p along the predicted "
               "paths, or by constant velocity within reaction_s (within p where a drone is "
-              "in a lone turn, which it may end at any moment), or separation lost now")
+              "in a lone turn, which it may end at any moment, or where the predicted paths "
+              "foresee the conflict too, by p + 2 s), or separation lost now")
 
 TABLE = (CAUTION, WARNING)
 """Every level, least urgent first."""

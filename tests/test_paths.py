@@ -349,6 +349,33 @@ def test_a_turn_the_drone_may_end_warns_on_its_straight_line_too():
     assert "where a drone is in a lone turn" in levels.WARNING.raised_by  # the manual's
 
 
+@pytest.mark.parametrize("decel_mps2, warned", [
+    (0.19, True),  # the curve enters at 11.0 s: 1 s past the warning look-ahead
+    (0.24, False),  # at 12.8 s: past EDGE_S; constant velocity's 8.4 s only cautions
+    (0.30, False),  # never (a stops short): constant velocity's entry is its alone
+])
+def test_a_curve_entering_just_past_the_warning_look_ahead_takes_the_lines_warning(
+        decel_mps2, warned):
+    """Issue 18, never later than the paper: a flies east at 4.5 m/s at b, 43 m ahead,
+    slowing at decel_mps2: straight on it enters b's volume in 8.4 s. Where the curve
+    foresees the entry too, by EDGE_S (2 s) past the warning look-ahead (10 s), the two
+    disagree only on when, at the look-ahead's edge: the warning takes the straight
+    line's entry (the study's turn-in 10 and accelerating 24 were warned 0.5-0.75 s after
+    constant velocity). A curve that enters later, or not at all, keeps its answer."""
+    from alerts import levels
+
+    pos, vel = [(-43.0, 0.0, 6.0), (0.0, 0.0, 6.0)], [(4.5, 0.0, 0.0), (0.0, 0.0, 0.0)]
+    looks = pipeline.Looks(caution_s=20.0, warning_s=10.0, reaction_s=1.0)
+    slowing = paths.from_phases(pos, [4.5, 0.0], [0.0, 0.0], [0.0, 0.0],
+                                [[(20.0, -decel_mps2, 0.0)], []], [[], []])
+    (pair,) = pipeline.predict_pairs(pos, vel, slowing, em.Ellipsoid(5.0, 2.0), looks).pairs
+    assert pair.straight_warning and pair.caution.conflict
+    assert pair.warning.conflict is warned
+    if warned:
+        assert pair.warning.t_in_s == pytest.approx(38.0 / 4.5)
+    assert "the predicted paths foresee the conflict too" in levels.WARNING.raised_by
+
+
 @given(st.lists(st.tuples(speed, angle, horizontal), min_size=1, max_size=4))
 def test_phase_starts_in_one_call_are_the_phases_flown_one_by_one(drones):
     """phase_starts solves every phase at once; each phase's numbers must be those of

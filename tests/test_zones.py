@@ -5,6 +5,7 @@ never a late one, and no earlier than the widened zone itself."""
 import math
 
 import numpy as np
+import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
@@ -237,6 +238,23 @@ def test_a_turn_the_drone_may_end_warns_of_the_zone_on_its_straight_line_too():
     unsure, circle = outlook(True), outlook(False)
     assert unsure.warning.conflict and math.isclose(unsure.warning.t_in_s, 18.0 / 5.0)
     assert not circle.warning.conflict and circle.caution.conflict
+
+
+@pytest.mark.parametrize("decel_mps2, warned", [(0.0661, True), (0.1, False)])
+def test_a_curve_entering_the_zone_just_past_the_warning_look_ahead_takes_the_lines_warning(
+        decel_mps2, warned):
+    """As for pairs: a drone flying east at 2 m/s at a mast 20 m ahead, slowing at
+    decel_mps2: straight on it enters in 9 s; along its curve in 11 s (warned, the
+    line's entry) or in 13.7 s (past EDGE_S: a caution only)."""
+    mast = pipeline.ZoneThreat(zones.Cylinder((20.0, 0.0), 2.0, 0.0, 10.0), False, 0.0,
+                               10.0, 20.0)
+    p = paths.from_phases([(0.0, 0.0, 5.0)], [2.0], [0.0], [0.0], [[(20.0, -decel_mps2, 0.0)]],
+                          [[]])
+    (o,) = pipeline.predict_zones([(0.0, 0.0, 5.0)], [(2.0, 0.0, 0.0)], p,
+                                  pipeline.ZoneSet([mast]), 1.0)
+    assert o.caution.conflict and o.warning.conflict is warned
+    if warned:
+        assert math.isclose(o.warning.t_in_s, 9.0)
 
 
 @settings(max_examples=150, deadline=None)

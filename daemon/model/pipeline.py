@@ -15,7 +15,9 @@ One pipeline for every motion model (ENU, metres, seconds):
    A pair with a drone in a turn it may end at any moment (Paths.straight_too: a lone
    turn read from its track alone), or flying through a waypoint to no known next one
    with too young a track to know its turn, takes constant velocity's warning over the
-   whole warning look-ahead: the path guessed is no surer than the straight line.
+   whole warning look-ahead: the path guessed is no surer than the straight line. So does
+   a pair whose curve foresees the conflict too, by EDGE_S past the warning look-ahead:
+   the two disagree only on when, at the edge, by less than a curve's error there.
 
 The results are typed (`PairOutlook`, `PairPrediction`), one per pair. A threat against a
 zone (`predict_zones`) is a "pair" of a drone and a fixed volume: the same steps, with the
@@ -38,6 +40,7 @@ from daemon.model import em, paths, zones
 WARNING_PIECES = 20  # polyline pieces over the warning look-ahead
 CAUTION_PIECES = 10  # ... and over the rest of the caution look-ahead
 PRUNE_SLACK_M = 1e-6  # bounding boxes meet a little early: rounding never prunes a touch
+EDGE_S = 2.0  # a curve's entry this far past the warning look-ahead agrees with the line's
 ALL_PAIRS_UP_TO = 128  # curved paths: up to this many drones, every pair is a candidate
 
 
@@ -190,7 +193,10 @@ def _curved_outlooks(pos_m, vel_mps, drone_paths: paths.Paths, starts, at, pairs
     curve_caution, curve_warning = curve_predictions(drone_paths, looks.knot_times_s, starts,
                                                      at, idx, volume, looks, margins)
     unsure = drone_paths.straight_too[idx].any(axis=1)  # the warning takes the straight line's
-    cv_warn = tuple(np.where(unsure, w, r) for w, r in zip(cv_warning, cv_reaction))
+    with np.errstate(invalid="ignore"):  # NaN entry times where there is no conflict
+        edge = curve_caution.conflict.astype(bool) & (
+            curve_caution.t_in_s <= looks.warning_s + EDGE_S)
+    cv_warn = tuple(np.where(unsure | edge, w, r) for w, r in zip(cv_warning, cv_reaction))
     inside = (cv_caution[0] & (cv_caution[1] == 0.0)).tolist()  # inside: exact
     return list(map(PairOutlook, labels, rows_of(_either(curve_caution, cv_caution)),
                     rows_of(_either(curve_warning, cv_warn)), inside, cv_warning[0].tolist()))
@@ -409,8 +415,10 @@ def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: Zon
         else:
             t_line = t_curve = _entry_or_exit(zone_set, i, z, line, rates, prune)
         line_w: float | np.ndarray = min(reaction_s, w)
-        if drone_paths is not None and curved:  # a drone that may end its turn: the
-            line_w = np.where(drone_paths.straight_too[i], w, line_w)  # line's warning too
+        if drone_paths is not None and curved:  # a drone that may end its turn, or a
+            with np.errstate(invalid="ignore"):  # curve entering by EDGE_S past w too:
+                edge = t_curve <= w + EDGE_S
+            line_w = np.where(drone_paths.straight_too[i] | edge, w, line_w)  # the line's
         found = _zone_outlooks(i, z, t_line, t_curve, w, c, line_w)
         out += [_with_exit_point(o, t_curve[k], pos, vel, curve)
                 if zone_set.keep_in[o.zone] else o for k, o in found]
