@@ -193,10 +193,9 @@ def _curved_outlooks(pos_m, vel_mps, drone_paths: paths.Paths, starts, at, pairs
     curve_caution, curve_warning = curve_predictions(drone_paths, looks.knot_times_s, starts,
                                                      at, idx, volume, looks, margins)
     unsure = drone_paths.straight_too[idx].any(axis=1)  # the warning takes the straight line's
-    with np.errstate(invalid="ignore"):  # NaN entry times where there is no conflict
-        edge = curve_caution.conflict.astype(bool) & (
-            curve_caution.t_in_s <= looks.warning_s + EDGE_S)
-    cv_warn = tuple(np.where(unsure | edge, w, r) for w, r in zip(cv_warning, cv_reaction))
+    # ... as does a curve entering by EDGE_S past the warning look-ahead (NaN: no entry)
+    unsure |= curve_caution.t_in_s <= looks.warning_s + EDGE_S
+    cv_warn = tuple(np.where(unsure, w, r) for w, r in zip(cv_warning, cv_reaction))
     inside = (cv_caution[0] & (cv_caution[1] == 0.0)).tolist()  # inside: exact
     return list(map(PairOutlook, labels, rows_of(_either(curve_caution, cv_caution)),
                     rows_of(_either(curve_warning, cv_warn)), inside, cv_warning[0].tolist()))
@@ -416,8 +415,7 @@ def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: Zon
             t_line = t_curve = _entry_or_exit(zone_set, i, z, line, rates, prune)
         line_w: float | np.ndarray = min(reaction_s, w)
         if drone_paths is not None and curved:  # a drone that may end its turn, or a
-            with np.errstate(invalid="ignore"):  # curve entering by EDGE_S past w too:
-                edge = t_curve <= w + EDGE_S
+            edge = t_curve <= w + EDGE_S  # curve entering by EDGE_S past w (NaN: never)
             line_w = np.where(drone_paths.straight_too[i] | edge, w, line_w)  # the line's
         found = _zone_outlooks(i, z, t_line, t_curve, w, c, line_w)
         out += [_with_exit_point(o, t_curve[k], pos, vel, curve)
