@@ -232,13 +232,12 @@ class IntentState:
         targets make two legs of about one length (POLYGON_LEG_RATIO) with a corner of
         POLYGON_MIN_TURN_DEG to POLYGON_MAX_TURN_DEG between them: a circle flown as a
         polygon of waypoints, read without its mission. None otherwise."""
-        if len(self.waypoints) < 3:
+        legs = self._last_two_legs()
+        if legs is None:
             return None
-        (ax, ay), (bx, by), (cx, cy) = self.waypoints
-        first, last = math.hypot(bx - ax, by - ay), math.hypot(cx - bx, cy - by)
+        first, last, turn = legs
         if abs(first - last) > POLYGON_LEG_RATIO * max(first, last):
             return None
-        turn = angle_between(math.atan2(cy - by, cx - bx), math.atan2(by - ay, bx - ax))
         if not POLYGON_MIN_TURN_DEG <= math.degrees(abs(turn)) <= POLYGON_MAX_TURN_DEG:
             return None
         return turn, last
@@ -248,15 +247,23 @@ class IntentState:
         targets make a lane and a cross leg at about a right angle (LANE_RATIO,
         LANE_CORNER_DEG): the lane flown back, as long, from the cross leg's end. None
         otherwise."""
+        legs = self._last_two_legs()
+        if legs is None:
+            return None
+        lane, cross, turn = legs
+        if lane < LANE_RATIO * cross or abs(abs(math.degrees(turn)) - 90.0) > LANE_CORNER_DEG:
+            return None
+        (ax, ay), (bx, by), (cx, cy) = self.waypoints
+        return cx - (bx - ax), cy - (by - ay)
+
+    def _last_two_legs(self) -> tuple[float, float, float] | None:
+        """The legs between the last three waypoints noted: (first m, last m, the corner's
+        turn rad, counterclockwise); None with fewer than three."""
         if len(self.waypoints) < 3:
             return None
         (ax, ay), (bx, by), (cx, cy) = self.waypoints
-        if math.hypot(bx - ax, by - ay) < LANE_RATIO * math.hypot(cx - bx, cy - by):
-            return None
         turn = angle_between(math.atan2(cy - by, cx - bx), math.atan2(by - ay, bx - ax))
-        if abs(abs(math.degrees(turn)) - 90.0) > LANE_CORNER_DEG:
-            return None
-        return cx - (bx - ax), cy - (by - ay)
+        return math.hypot(bx - ax, by - ay), math.hypot(cx - bx, cy - by), turn
 
     def stream_turn_rps(self) -> float:
         """The streamed setpoint's course change over about STREAM_TURN_S (rad/s)."""
@@ -298,24 +305,27 @@ class IntentState:
         """Claim.then_m without the mission: the lane flown back (IntentState.lane_back)
         after the claimed target, at its height, where the target is the cross leg's end
         (the last waypoint noted); () otherwise."""
-        back = self.lane_back() if found is self.target and not self.target_moving else None
+        back = self.lane_back() if self._ends_last_waypoint(found) else None
         if back is None:
             return ()
-        (x, y, z), (wx, wy) = found[0], self.waypoints[-1]
-        if math.hypot(x - wx, y - wy) > POLYGON_MIN_LEG_M:
-            return ()
-        return ((back[0], back[1], z),)
+        return ((back[0], back[1], found[0][2]),)
+
+    def _ends_last_waypoint(self, found) -> bool:
+        """Whether the claimed target is the 3D one, no setpoint, at the last waypoint
+        noted: the end of the legs polygon() and lane_back() read."""
+        if found is not self.target or self.target_moving or not self.waypoints:
+            return False
+        (x, y), (wx, wy) = found[0][:2], self.waypoints[-1]
+        return math.hypot(x - wx, y - wy) <= POLYGON_MIN_LEG_M
 
     def _polygon_of(self, found) -> tuple[float, float, float] | None:
         """Claim.polygon: the polygon (IntentState.polygon) whose last corner the claimed
         target ends, with the course of its leg to the target; None where there is none
         (only the 3D target, the last waypoint noted, ends one)."""
-        poly = self.polygon() if found is self.target and not self.target_moving else None
+        poly = self.polygon() if self._ends_last_waypoint(found) else None
         if poly is None:
             return None
-        (x, y), (wx, wy), (bx, by) = found[0][:2], self.waypoints[-1], self.waypoints[-2]
-        if math.hypot(x - wx, y - wy) > POLYGON_MIN_LEG_M:
-            return None
+        (x, y), (bx, by) = found[0][:2], self.waypoints[-2]
         return poly[0], poly[1], math.atan2(y - by, x - bx)
 
     def next_points(self) -> tuple[tuple, bool]:
