@@ -207,7 +207,7 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     then = claim.then_m  # the next waypoints: the read mission's, or a polygon's
     if claim.polygon is not None and not then:
         then = _round_the_polygon(k, (x, y), claim)
-    passing = _passing(k, dist)
+    passing = _passing(k.speed, dist)
     if passing and _vertical_next(claim):  # it stops there, then climbs or descends
         passing = False
         if dist <= STOP_ARRIVE_M:  # arriving: its heading says nothing
@@ -217,7 +217,7 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
         while passing and j < len(then):  # (waypoints closer than that: past them too)
             tx, ty, _ = then[j]
             dist = math.hypot(tx - x, ty - y)
-            passing = _passing(k, dist)
+            passing = _passing(k.speed, dist)
             j += 1
         bearing = math.atan2(ty - y, tx - x)
         claim = dataclasses.replace(claim, target_m=then[j - 1], then_m=then[j:])
@@ -249,14 +249,14 @@ def _round_the_polygon(k: _Kinematic, here, claim) -> tuple:
     px, py, pz = claim.target_m
     x, y = here
     out: list = []
-    near = _passing(k, math.hypot(px - x, py - y))
+    near = _passing(k.speed, math.hypot(px - x, py - y))
     ahead = 0
     while ahead < POLYGON_CORNERS and len(out) < POLYGON_MAX_POINTS:
         course += turn
         px, py = px + leg * math.cos(course), py + leg * math.sin(course)
         out.append((px, py, pz))
         if near:
-            near = _passing(k, math.hypot(px - x, py - y))
+            near = _passing(k.speed, math.hypot(px - x, py - y))
         else:
             ahead += 1
     return tuple(out)
@@ -281,8 +281,7 @@ def _next_unknown(state) -> bool:
     if m is None or m.turn_memory_rps is None:
         return True
     (x, y, _), (tx, ty, _) = state.pos_m, c.target_m
-    return math.hypot(tx - x, ty - y) < max(FLY_TO_MIN_M, FLY_TO_MIN_S * math.hypot(
-        state.vel_mps[0], state.vel_mps[1]))
+    return _passing(math.hypot(state.vel_mps[0], state.vel_mps[1]), math.hypot(tx - x, ty - y))
 
 
 def _stop_at(state, k: _Kinematic, claim, brake_mps2: float) -> bool:
@@ -299,7 +298,7 @@ def _stop_at(state, k: _Kinematic, claim, brake_mps2: float) -> bool:
     if need > STOP_MARGIN * brake_mps2:
         return False
     if heading_off and claim.auto and off <= math.radians(TURN_TO_STOP_DEG) and \
-            not _passing(k, dist):
+            not _passing(k.speed, dist):
         # Its mission's next item, just after a corner: it turns towards it and stops
         # (in AUTO, read or not: the mission's last item, a stop of the read mission).
         _along_the_mission(k, (x, y, z), dataclasses.replace(claim, then_m=(), then_stop=True),
@@ -371,10 +370,11 @@ def _vertical_next(claim) -> bool:
             and abs(nz - tz) > ARRIVE_M)
 
 
-def _passing(k: _Kinematic, dist: float) -> bool:
-    """About to pass a waypoint dist (m) ahead: closer than FLY_TO_MIN_S of flight, or
-    FLY_TO_MIN_M (it then says little of where the drone goes next)."""
-    return dist < max(FLY_TO_MIN_M, FLY_TO_MIN_S * k.speed)
+def _passing(speed_mps: float, dist: float) -> bool:
+    """About to pass a waypoint dist (m) ahead at speed_mps (horizontal): closer than
+    FLY_TO_MIN_S of flight, or FLY_TO_MIN_M (it then says little of where the drone goes
+    next)."""
+    return dist < max(FLY_TO_MIN_M, FLY_TO_MIN_S * speed_mps)
 
 
 def _turn_towards(k: _Kinematic, bearing: float) -> tuple[float, float, float]:
