@@ -645,13 +645,19 @@ def _zone_details(track: TrackState, zone, outlook: pipeline.ZoneOutlook) -> Zon
                        height_m=pos[2], face=face, where=where)
 
 
+def _scales(volume) -> tuple[float, float]:
+    """The volume's horizontal size (m), and what heights are multiplied by to measure
+    separation as the volume does (its horizontal size over its vertical)."""
+    size_h, size_v = em.sizes_m(volume)
+    return float(size_h), float(size_h) / float(size_v)
+
+
 def _converging(a: TrackState, b: TrackState, volume) -> bool:
     """Whether the two drones close on each other now at CLOSING_MPS or more, measured
     as the volume measures separation: heights scaled by its horizontal size over its
     vertical, so that drones drawing apart in height while closing slowly across do not
     count; CLOSING_MPS is well above what GPS noise makes of two hovering."""
-    size_h, size_v = em.sizes_m(volume)
-    up_scale = float(size_h) / float(size_v)
+    up_scale = _scales(volume)[1]
     rel = [q - p for p, q in zip(a.pos_m, b.pos_m)]
     dv = [w - v for v, w in zip(a.vel_mps, b.vel_mps)]
     rel[2], dv[2] = rel[2] * up_scale, dv[2] * up_scale
@@ -668,12 +674,11 @@ def _near_ahead(a: TrackState, b: TrackState, prediction: PairPrediction, volume
     t_s = prediction.t_cpa_s
     if not t_s > NOW_S:
         return False
-    size_h, size_v = em.sizes_m(volume)
-    up_scale = float(size_h) / float(size_v)
+    size_h, up_scale = _scales(volume)
     rel = [q - p for p, q in zip(a.pos_m, b.pos_m)]
     now_m = math.hypot(rel[0], rel[1], rel[2] * up_scale)
     cpa_m = math.hypot(prediction.cpa_horizontal_m, prediction.cpa_vertical_m * up_scale)
-    return cpa_m <= NEAR_SIZES * float(size_h) and now_m - cpa_m >= max(
+    return cpa_m <= NEAR_SIZES * size_h and now_m - cpa_m >= max(
         CLOSING_MPS * t_s, NEAR_CLOSER_M)
 
 
