@@ -192,10 +192,11 @@ def _curved_outlooks(pos_m, vel_mps, drone_paths: paths.Paths, starts, at, pairs
         margins, idx)
     curve_caution, curve_warning = curve_predictions(drone_paths, looks.knot_times_s, starts,
                                                      at, idx, volume, looks, margins)
-    unsure = drone_paths.straight_too[idx].any(axis=1)  # the warning takes the straight line's
-    # ... as does a curve entering by EDGE_S past the warning look-ahead (NaN: no entry)
-    unsure |= curve_caution.t_in_s <= looks.warning_s + EDGE_S
-    cv_warn = tuple(np.where(unsure, w, r) for w, r in zip(cv_warning, cv_reaction))
+    # The warning takes the straight line's over p where a drone may end its turn, or the
+    # curve enters by EDGE_S past the warning look-ahead (a NaN entry: none).
+    line_warns = drone_paths.straight_too[idx].any(axis=1)
+    line_warns |= curve_caution.t_in_s <= looks.warning_s + EDGE_S
+    cv_warn = tuple(np.where(line_warns, w, r) for w, r in zip(cv_warning, cv_reaction))
     inside = (cv_caution[0] & (cv_caution[1] == 0.0)).tolist()  # inside: exact
     return list(map(PairOutlook, labels, rows_of(_either(curve_caution, cv_caution)),
                     rows_of(_either(curve_warning, cv_warn)), inside, cv_warning[0].tolist()))
