@@ -329,7 +329,8 @@ class ScanLoop:
         if not chosen:
             return out
         tracks = [t for k in chosen for t in begun[k].predicted]
-        made, _ = motion_models.drone_paths(tracks, mc.motion, mc.manoeuvre_s, mc.brake_mps2)
+        made, _ = motion_models.drone_paths(tracks, mc.motion, mc.manoeuvre_s, mc.brake_mps2,
+                                            mc.lookahead_s)
         sizes = [len(begun[k].predicted) for k in chosen]
         outlooks = pipeline.predict_scans([t.pos_m for t in tracks], [t.vel_mps for t in tracks],
                                           made, sizes, self.volume, self.looks)
@@ -420,7 +421,8 @@ class ScanLoop:
         if made is not None and all(t.name in names for t in tracks):
             return paths.take(made, np.array([names.index(t.name) for t in tracks]))
         mc = self.config.model
-        return motion_models.drone_paths(tracks, mc.motion, mc.manoeuvre_s, mc.brake_mps2)[0]
+        return motion_models.drone_paths(tracks, mc.motion, mc.manoeuvre_s, mc.brake_mps2,
+                                         mc.lookahead_s)[0]
 
     def _exempt_from_zones(self, track: TrackState) -> bool:
         """On the ground (parked): no zone alert. Remembers where, as the drone's home."""
@@ -494,7 +496,7 @@ class ScanLoop:
         drone_paths = made  # constant velocity: None, every drone straight on
         if mc.motion != "constant-velocity" and drone_paths is None and not straight:
             drone_paths, _ = motion_models.drone_paths(ok, mc.motion, mc.manoeuvre_s,
-                                                       mc.brake_mps2)
+                                                       mc.brake_mps2, mc.lookahead_s)
         self._scan_paths = ([t.name for t in ok], drone_paths)
         margins = drone_margins(self.config, ok)
         out = pipeline.predict_pairs(pos, vel, None if straight else drone_paths, self.volume,

@@ -313,6 +313,36 @@ def test_a_drone_about_to_pass_a_waypoint_to_no_known_next_takes_the_straight_li
     assert not straight_too(20.0)
 
 
+def test_a_drone_speeding_up_to_no_told_speed_takes_the_straight_line_too():
+    """A drone setting off (2.5 m/s² along its track at 1 m/s) may be at the speed it was
+    told already: with no speed told (no mission read, no streamed velocity), its warning
+    takes the straight line on too (Paths.straight_too). Before, the speed-up alone was
+    predicted, and two drones whose straight lines met were warned 0.75 s after constant
+    velocity (the study's accelerating 35, issue 18). Not where the mission's speed is
+    known, nor towards a stop the straight line over the look-ahead would fly past."""
+    from types import SimpleNamespace
+
+    from daemon.model.kinematics import Motion
+    from daemon.tracking.intent import Claim
+
+    setting_off = Motion((2.5, 0.0, 0.0), (0.2, 0.2, 0.1), 1.0, mean_speed_mps=0.6,
+                         mean_vel_mps=(0.6, 0.0, 0.0))
+
+    def straight_too(claim, lookahead_s=10.0, motion=setting_off):
+        drone = SimpleNamespace(pos_m=(0.0, 0.0, 6.0), vel_mps=(1.0, 0.0, 0.0),
+                                motion=motion, floor_m=None, claim=claim)
+        return bool(motion_models.drone_paths([drone], "manoeuvre+intent", 1.0,
+                                              lookahead_s=lookahead_s)[0].straight_too[0])
+
+    far_stop = Claim((40.0, 0.0, 6.0), True, 0.0, auto=True)  # its mission's end
+    assert straight_too(None)
+    assert straight_too(far_stop)
+    assert not straight_too(far_stop, lookahead_s=None)
+    assert not straight_too(Claim((8.0, 0.0, 6.0), True, 0.0, auto=True))  # a near stop
+    assert not straight_too(Claim((40.0, 0.0, 6.0), True, 0.0, auto=True, max_speed_mps=1.0))
+    assert not straight_too(None, motion=None)  # flying steady: the straight line is all
+
+
 @pytest.mark.parametrize("above_m, climb_mps", [(0.09, 0.08), (-0.2, -0.1), (0.0, 0.3)])
 def test_a_drone_at_its_stops_height_drifting_off_it_slowly_holds_the_height(above_m,
                                                                              climb_mps):

@@ -106,3 +106,16 @@ def test_without_the_mission_a_surveys_next_lane_is_told_and_warned_falsely_far_
     paper = _class("survey-lanes", "constant-velocity")
     assert default["missed"] == 0
     assert default["false"] * 3 <= paper["false"], (default["false"], paper["false"])
+
+
+@pytest.mark.slow
+def test_drones_setting_off_from_a_hover_are_warned_no_later_than_the_paper():
+    """Issue 18 (never later than the paper), the default: a drone setting off from a
+    hover at 2.5 m/s² to fly at 1 m/s was predicted to go on speeding up, past the other
+    drone's track in front of it, and the warning came 0.75 s after constant velocity's
+    (the study's accelerating 35, 1 of its 10 conflicts, 2026-12-22). Its straight line
+    on is as likely where no speed was told (motion_models._speeds_up_to_unknown)."""
+    rows = alerting_study.motion_one(("accelerating", "manoeuvre+intent", ENCOUNTERS, SEED))
+    paper = alerting_study.motion_one(("accelerating", "constant-velocity", ENCOUNTERS, SEED))
+    assert alerting_study.summarise(rows)["missed"] == 0
+    assert alerting_study.later_than_cv(rows, paper, alerting_study.DEFAULTS["t0"]) == 0

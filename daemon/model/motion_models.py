@@ -284,6 +284,44 @@ def _next_unknown(state) -> bool:
     return _passing(math.hypot(state.vel_mps[0], state.vel_mps[1]), math.hypot(tx - x, ty - y))
 
 
+def _speeds_up_to_unknown(state, k: _Kinematic, claimed: bool,
+                          lookahead_s: float | None) -> bool:
+    """Whether the path carries a speed-up on (the track's acceleration, for manoeuvre_s)
+    to a speed nobody told (the read mission's speed, a streamed setpoint's velocity: a
+    claim that shaped the path with one of these tells it; a drone slower than it cruised
+    at of late speeds back up to that, Motion.cruise_mps): the drone may be at its speed
+    already, so its straight line on is as likely, and a
+    warning takes both (Paths.straight_too). Where the path stops (a claimed stop, a
+    mission's end), only while the straight line over lookahead_s (s; None: never) stays
+    short of the stop: past it, the line is not a way the drone flies. A drone setting
+    off from a hover at 2.5 m/s² towards its last waypoint 40 m away, to fly at 1 m/s, was
+    predicted at 3.5 m/s, past the other drone's track in front of it, and its warning
+    came 0.75 s after constant velocity's (issue 18: the study's accelerating 35)."""
+    lasts, a = k.along[0]
+    if a <= 0 or lasts <= 0:
+        return False
+    m, c = state.motion, state.claim
+    if m is not None and m.cruise_mps is not None and m.cruise_mps > k.speed + CRUISE_GAP_MPS:
+        return False  # back up to the speed it cruised at (out of a corner): known
+    if claimed and c is not None and (c.max_speed_mps is not None
+                                      or c.stream_vel_mps is not None):
+        return False
+    stop_m = _stop_distance(k.speed, k.along)
+    if stop_m is None:
+        return True
+    return lookahead_s is not None and k.speed * lookahead_s < stop_m
+
+
+def _stop_distance(speed: float, along: list) -> float | None:
+    """How far along its track (m) an along-track profile [(duration s, acceleration
+    m/s²), ..., (ever, 0)] from speed (m/s) stops the drone; None if it flies on."""
+    gone = 0.0
+    for d, a in along[:-1]:
+        gone += speed * d + a * d * d / 2
+        speed += a * d
+    return gone if speed <= 1e-6 else None
+
+
 def _stop_at(state, k: _Kinematic, claim, brake_mps2: float) -> bool:
     """k's profiles to stop at the claim's target (a stop), if the drone can and heads
     for it; True if it was (as _intent_path)."""
@@ -614,10 +652,12 @@ def _stop_vertical(climb: float, rise: float, brake_mps2: float) -> list:
     return [(FOREVER, 0.0)]
 
 
-def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
-                ) -> tuple[paths.Paths, list[bool]]:
+def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5,
+                lookahead_s: float | None = None) -> tuple[paths.Paths, list[bool]]:
     """The predicted paths of tracks (daemon.tracking.tracker.TrackState, with `motion` and
-    `claim`), and per track whether its claim shaped the path."""
+    `claim`), and per track whether its claim shaped the path. lookahead_s: the warning
+    look-ahead (s), over which a speed-up to an unknown speed is not surer than the
+    straight line on (_speeds_up_to_unknown)."""
     model = kinematic(motion)
     if model == "constant-velocity" and not uses_intent(motion):
         return (paths.constant_velocity([s.pos_m for s in states], [s.vel_mps for s in states]),
@@ -627,7 +667,7 @@ def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
     for s, k, claimed in zip(states, kin, used):
         if claimed:
             k.lone_turn = False  # the claim, not the turn, shapes its path
-        if _next_unknown(s):
+        if _next_unknown(s) or _speeds_up_to_unknown(s, k, claimed, lookahead_s):
             k.lone_turn = True  # its straight line is as likely (Paths.straight_too)
         floor = getattr(s, "floor_m", None)
         if uses_intent(motion) and floor is not None:
