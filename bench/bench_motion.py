@@ -1,9 +1,12 @@
 """Cost of the motion models, against constant velocity measured in the same run.
 
-    python bench/bench_motion.py [--drones 10] [--scans 400] [--rounds 3]
+    python bench/bench_motion.py [--drones 10] [--scans 400] [--rounds 3] [--waypoints]
 
 N drones circle one airframe (radii 8-30 m, both ways, 2-5 m/s) in AUTO, sending
-GLOBAL_POSITION_INT at 10 Hz and their waypoint targets at 4 Hz; the scan loop runs
+GLOBAL_POSITION_INT at 10 Hz and their waypoint targets at 5 Hz: a target 30° ahead that
+moves with the drone (issue 16's measure: every message a new waypoint, so every drone's
+path is rounded along a new polygon every scan), or with --waypoints fixed waypoints every
+30° round the circle, the next one ahead (an AUTO mission as flown); the scan loop runs
 every t0 = 0.25 s. Reported per motion model: the mean cost of one scan (ms), its
 ratio to constant velocity's, and its share of t0; and the cost of feeding one plot
 to the tracker (the motion estimator's share). Not part of the test run.
@@ -32,8 +35,9 @@ from tests.mavlink_fixtures import ORIGIN, gpi, heartbeat_mode, position_target 
 T0_S = 0.25
 
 
-def flights(n: int, seconds: float, seed: int = 1):
-    """Per drone: (times, positions, velocities, targets) at 10 Hz on its circle."""
+def flights(n: int, seconds: float, seed: int = 1, fixed: bool = False):
+    """Per drone: (times, positions, velocities, targets) at 10 Hz on its circle; the
+    target 30° ahead, or (fixed) the next of the waypoints every 30° round it."""
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, seconds, 0.1)
     out = []
@@ -43,18 +47,24 @@ def flights(n: int, seconds: float, seed: int = 1):
         a = phase + v / r * t
         pos = np.column_stack([r * np.cos(a), r * np.sin(a), np.full_like(t, 6.0)])
         vel = np.column_stack([-v * np.sin(a), v * np.cos(a), np.zeros_like(t)])
-        ahead = a + math.copysign(math.radians(30), v)
+        step = math.radians(30)
+        if not fixed:
+            ahead = a + math.copysign(step, v)
+        elif v > 0:
+            ahead = (np.floor(a / step) + 1) * step
+        else:
+            ahead = (np.ceil(a / step) - 1) * step
         target = np.column_stack([r * np.cos(ahead), r * np.sin(ahead), np.full_like(t, 6.0)])
         out.append((t, pos, vel, target))
     return out
 
 
-def messages_of(n: int, scans: int):
+def messages_of(n: int, scans: int, fixed: bool = False):
     """The flights' messages, (time s, kind 0 plot / 1 other, drone name, message) in
     time order: made once, fed to every model."""
     names = [f"d{k}" for k in range(n)]
     seconds = scans * T0_S + 1.0
-    plan = flights(n, seconds)
+    plan = flights(n, seconds, fixed=fixed)
     messages = []
     for name, (t, pos, vel, target) in zip(names, plan):
         for k in range(len(t)):
@@ -106,11 +116,14 @@ def main():
     parser.add_argument("--drones", type=int, default=10)
     parser.add_argument("--scans", type=int, default=400)
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--waypoints", action="store_true",
+                        help="fixed waypoints every 30° instead of a target moving ahead")
     args = parser.parse_args()
     logging.disable(logging.WARNING)
-    names, messages = messages_of(args.drones, args.scans)
+    names, messages = messages_of(args.drones, args.scans, args.waypoints)
     rounds = in_rounds(MOTIONS, lambda m: run(m, names, messages, args.scans), args.rounds)
-    print(f"{args.drones} drones, {args.scans} scans, t0 = {T0_S} s, median of "
+    targets = "fixed waypoints every 30°" if args.waypoints else "a target moving 30° ahead"
+    print(f"{args.drones} drones, {args.scans} scans, t0 = {T0_S} s, {targets}, median of "
           f"{args.rounds} rounds\n")
     print("| motion | scan (ms) | × constant velocity | share of t0 | plot fed (µs) "
           "| × constant velocity |")
