@@ -310,6 +310,11 @@ def summarise(rows: list[dict]) -> dict:
     false = [r for r in safe if r["warning"] is not None]
     near = [r for r in false if (r["h"] / A_M) ** 2 + (r["v"] / C_M) ** 2 <= 4.0]
     lead = [r["t_cpa"] - r["warning"] for r in conflicts if r not in missed]
+    # The lead of the warning the drones entered under (raised, not lowered before
+    # entry): `lead` counts from a model's first warning, one it may have lowered again
+    # long before the conflict came.
+    held = [r["t_cpa"] - r["up_at_entry"] for r in conflicts
+            if r.get("up_at_entry") is not None]
     lead_c = [r["t_cpa"] - min(x for x in (r["caution"], r["warning"]) if x is not None)
               for r in conflicts if r["caution"] is not None or r["warning"] is not None]
     # Issue 18's defect: a warning lowered and raised again before the closest approach;
@@ -320,6 +325,7 @@ def summarise(rows: list[dict]) -> dict:
             "false": len(false), "false_near": len(near), "safe": len(safe),
             "rewarned": len(rewarned), "rewarned_converging": len(converging),
             "lead_median": q(lead, 50), "lead_p10": q(lead, 10),
+            "held_lead_median": q(held, 50),
             "caution_lead_median": q(lead_c, 50), "leads": lead}
 
 
@@ -466,8 +472,9 @@ def later_than_cv(rows: list[dict], cv_rows: list[dict] | None, scan_s: float) -
 def print_motion_table(table, models):
     print("| class | model | conflicts | missed | false (near) | warning lead median / p10 (s) "
           "| caution lead median (s) | warning lowered, raised again (while converging) "
-          "| warning up at entry raised later than constant velocity's (> 1 scan) |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
+          "| warning up at entry raised later than constant velocity's (> 1 scan) "
+          "| that warning's lead median (s) |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     totals = {}
     classes = [k for k in encounters.CLASSES if (k, models[0]) in table]
     for kind in classes:
@@ -477,13 +484,14 @@ def print_motion_table(table, models):
             print(f"| {kind} | {model} | {s['conflicts']} | {s['missed']} | {s['false']} "
                   f"({s['false_near']}) | {s['lead_median']:.1f} / {s['lead_p10']:.1f} | "
                   f"{s['caution_lead_median']:.1f} | {s['rewarned']} "
-                  f"({s['rewarned_converging']}) | {late if late >= 0 else ''} |")
+                  f"({s['rewarned_converging']}) | {late if late >= 0 else ''} | "
+                  f"{s['held_lead_median']:.1f} |")
     print()
     print("| model | encounters | conflicts | missed | false (near) | warning lead median / p10 "
           "(s) | turning p10 | accelerating p10 | mission & setpoint p10 | warning lowered, "
           "raised again (while converging) | warning at entry later than constant "
-          "velocity's |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "velocity's | that warning's lead median (s) |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
 
     def p10(group, model):
         return summarise([r for k in group if k in classes for r in table[(k, model)]])[
@@ -499,7 +507,8 @@ def print_motion_table(table, models):
               f"| {p10(encounters.TURNING, model):.1f} "
               f"| {p10(encounters.ACCELERATING, model):.1f} "
               f"| {p10(encounters.MISSION_AND_SETPOINT, model):.1f} | {s['rewarned']} "
-              f"({s['rewarned_converging']}) | {late if late >= 0 else ''} |")
+              f"({s['rewarned_converging']}) | {late if late >= 0 else ''} | "
+              f"{s['held_lead_median']:.1f} |")
     return totals
 
 

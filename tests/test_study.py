@@ -119,3 +119,17 @@ def test_drones_setting_off_from_a_hover_are_warned_no_later_than_the_paper():
     paper = alerting_study.motion_one(("accelerating", "constant-velocity", ENCOUNTERS, SEED))
     assert alerting_study.summarise(rows)["missed"] == 0
     assert alerting_study.later_than_cv(rows, paper, alerting_study.DEFAULTS["t0"]) == 0
+
+
+def test_the_study_tells_the_lead_of_the_warning_the_drones_entered_under():
+    """A model that warned early, lowered the warning and raised it again just before
+    the conflict is credited by the first-warning lead with its early warning; the
+    lead of the warning up at entry says what the operator had (survey-lanes: constant
+    velocity 13.6 s by its first warnings, 4.6 s by those up at entry, 2026-12-22)."""
+    rows = [{"conflict": True, "warning": 10.0, "up_at_entry": 20.0, "t_cpa": 25.0,
+             "caution": None, "h": 1.0, "v": 0.0},
+            {"conflict": True, "warning": 18.0, "up_at_entry": 18.0, "t_cpa": 25.0,
+             "caution": None, "h": 1.0, "v": 0.0}]
+    s = alerting_study.summarise(rows)
+    assert s["lead_median"] == 11.0  # (15 + 7) / 2
+    assert s["held_lead_median"] == 6.0  # (5 + 7) / 2
