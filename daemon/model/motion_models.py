@@ -112,7 +112,9 @@ class _Kinematic:
         self.along = [(FOREVER, 0.0)]
         self.turn = [(FOREVER, 0.0)]
         self.vertical = [(FOREVER, 0.0)]
-        self.lone_turn = False  # turning, not on a circle: it may end the turn any moment
+        # Its straight line on is as likely as the path (Paths.straight_too): a lone
+        # turn (not on a circle) it may end any moment, or a guess past a waypoint or speed.
+        self.straight_too = False
         m = state.motion or STILL
         if model == "constant-velocity" or m.manoeuvre_p < MANOEUVRE_P:
             return
@@ -132,7 +134,8 @@ class _Kinematic:
             # carrying that on for manoeuvre_s would bend nothing but raise warnings.
             across = abs(omega) * self.speed
             if model in ("coordinated-turn", "manoeuvre"):
-                self.lone_turn = omega != 0.0 and _lone(m.turn_memory_rps, m.turn_before_rps)
+                self.straight_too = omega != 0.0 and _lone(m.turn_memory_rps,
+                                                          m.turn_before_rps)
                 self.turn = [(TURN_S, omega), (FOREVER, 0.0)] if TURN_S < FOREVER else \
                     [(FOREVER, omega)]
             speeding = model == "constant-acceleration" or (
@@ -666,12 +669,12 @@ def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
     used = [uses_intent(motion) and _intent_path(s, k, brake_mps2) for s, k in zip(states, kin)]
     for s, k, claimed in zip(states, kin, used):
         if claimed:
-            k.lone_turn = False  # the claim, not the turn, shapes its path
+            k.straight_too = False  # the claim, not the turn, shapes its path
         if _next_unknown(s) or _speeds_up_to_unknown(s, k, claimed, lookahead_s):
-            k.lone_turn = True  # its straight line is as likely (Paths.straight_too)
+            k.straight_too = True  # its path is a guess: the straight line as likely
         floor = getattr(s, "floor_m", None)
         if uses_intent(motion) and floor is not None:
-            k.lone_turn = False
+            k.straight_too = False
             # LAND descends where the drone is: ArduCopter and PX4 hold the horizontal
             # position (what drift there is, is position control's, not a course).
             k.along = [(k.speed / brake_mps2, -brake_mps2), (FOREVER, 0.0)]
@@ -681,7 +684,7 @@ def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
                              [k.course for k in kin], [k.climb for k in kin],
                              [_merge(k.along, k.turn) for k in kin],
                              [_vertical(k.vertical) for k in kin],
-                             [k.lone_turn for k in kin]), used
+                             [k.straight_too for k in kin]), used
 
 
 def _land_vertical(climb: float, height_m: float, brake_mps2: float) -> list:

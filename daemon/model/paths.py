@@ -43,9 +43,9 @@ class Paths:
     Horizontal phases (N, P): phase_s durations (the last one's is ignored: it lasts),
     accel_mps2 along the track, turn_rps. Vertical phases (N, Q): climb_phase_s and
     climb_accel_mps2, likewise. straight_too (N,) bool: the path bends by a turn the drone
-    may end at any moment (read from its track alone, not a circle), or is guessed past a
-    waypoint (daemon.model.motion_models): its straight line on is as likely, and a
-    warning takes both (daemon.model.pipeline).
+    may end at any moment (read from its track alone, not a circle), is guessed past a
+    waypoint, or speeds up to a speed nobody told (daemon.model.motion_models): its
+    straight line on is as likely, and a warning takes both (daemon.model.pipeline).
     """
 
     pos_m: np.ndarray

@@ -13,8 +13,9 @@ One pipeline for every motion model (ENU, metres, seconds):
    it foresees a conflict within the level's constant-velocity look-ahead (its earlier
    entry where both do): no motion model delays an imminent warning, nor drops a caution.
    A pair with a drone in a turn it may end at any moment (Paths.straight_too: a lone
-   turn read from its track alone), or flying through a waypoint to no known next one
-   with too young a track to know its turn, takes constant velocity's warning over the
+   turn read from its track alone), flying through a waypoint to no known next one
+   with too young a track to know its turn, or speeding up to a speed nobody told (the
+   mission's, a stream's, the cruise it slowed from), takes constant velocity's warning over the
    whole warning look-ahead: the path guessed is no surer than the straight line. So does
    a pair whose curve foresees the conflict too, by EDGE_S past the warning look-ahead:
    the two disagree only on when, at the edge, by less than a curve's error there.
