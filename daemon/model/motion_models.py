@@ -293,10 +293,10 @@ def _speeds_up_to_unknown(state, k: _Kinematic, claimed: bool,
     to a speed nobody told (the read mission's speed, a streamed setpoint's velocity: a
     claim that shaped the path with one of these tells it; a drone slower than it cruised
     at of late speeds back up to that, Motion.cruise_mps): the drone may be at its speed
-    already, so its straight line on is as likely, and a
-    warning takes both (Paths.straight_too). Where the path stops (a claimed stop, a
-    mission's end), only while the straight line over lookahead_s (s; None: never) stays
-    short of the stop: past it, the line is not a way the drone flies. A drone setting
+    already, so its straight line on is as likely, and a warning takes both
+    (Paths.straight_too). Where the path stops (a claimed stop, a mission's end), only
+    while the straight line over lookahead_s (s; None: never) stays short of the stop:
+    past it, the line is not a way the drone flies. A drone setting
     off from a hover at 2.5 m/s² towards its last waypoint 40 m away, to fly at 1 m/s, was
     predicted at 3.5 m/s, past the other drone's track in front of it, and its warning
     came 0.75 s after constant velocity's (issue 18: the study's accelerating 35)."""
