@@ -193,14 +193,20 @@ def _curved_outlooks(pos_m, vel_mps, drone_paths: paths.Paths, starts, at, pairs
         margins, idx)
     curve_caution, curve_warning = curve_predictions(drone_paths, looks.knot_times_s, starts,
                                                      at, idx, volume, looks, margins)
-    # The warning takes the straight line's over p where a drone may end its turn, or the
-    # curve enters by EDGE_S past the warning look-ahead (a NaN entry: none).
-    line_warns = drone_paths.straight_too[idx].any(axis=1)
-    line_warns |= curve_caution.t_in_s <= looks.warning_s + EDGE_S
+    line_warns = _line_warns(drone_paths.straight_too[idx].any(axis=1), curve_caution.t_in_s,
+                             looks.warning_s)
     cv_warn = tuple(np.where(line_warns, w, r) for w, r in zip(cv_warning, cv_reaction))
     inside = (cv_caution[0] & (cv_caution[1] == 0.0)).tolist()  # inside: exact
     return list(map(PairOutlook, labels, rows_of(_either(curve_caution, cv_caution)),
                     rows_of(_either(curve_warning, cv_warn)), inside, cv_warning[0].tolist()))
+
+
+def _line_warns(straight_too, curve_entry_s, warning_s: float) -> np.ndarray:
+    """Where a warning takes the straight line's entry over the whole warning look-ahead
+    (s), not only within reaction_s: a drone whose straight line on is as likely
+    (Paths.straight_too, per threat), or a curve entering (s; NaN: never) by EDGE_S
+    past the look-ahead."""
+    return np.asarray(straight_too) | (curve_entry_s <= warning_s + EDGE_S)
 
 
 def candidates(pos_m, vel_mps, curved: tuple[paths.Paths, tuple, np.ndarray] | None,
@@ -416,9 +422,8 @@ def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: Zon
         else:
             t_line = t_curve = _entry_or_exit(zone_set, i, z, line, rates, prune)
         line_w: float | np.ndarray = min(reaction_s, w)
-        if drone_paths is not None and curved:  # a drone that may end its turn, or a
-            edge = t_curve <= w + EDGE_S  # curve entering by EDGE_S past w (NaN: never)
-            line_w = np.where(drone_paths.straight_too[i] | edge, w, line_w)  # the line's
+        if drone_paths is not None and curved:
+            line_w = np.where(_line_warns(drone_paths.straight_too[i], t_curve, w), w, line_w)
         found = _zone_outlooks(i, z, t_line, t_curve, w, c, line_w)
         out += [_with_exit_point(o, t_curve[k], pos, vel, curve)
                 if zone_set.keep_in[o.zone] else o for k, o in found]
