@@ -304,7 +304,7 @@ def _speeds_up_to_unknown(state, k: _Kinematic, claimed: bool,
     if a <= 0 or lasts <= 0:
         return False
     m, c = state.motion, state.claim
-    if m is not None and m.cruise_mps is not None and m.cruise_mps > k.speed + CRUISE_GAP_MPS:
+    if m is not None and m.cruise_mps is not None and _slowed_from(m.cruise_mps, k.speed):
         return False  # back up to the speed it cruised at (out of a corner): known
     if claimed and c is not None and (c.max_speed_mps is not None
                                       or c.stream_vel_mps is not None):
@@ -396,8 +396,14 @@ def _back_to_cruise(k: _Kinematic, motion, planned_mps: float | None):
     if motion is None or motion.cruise_mps is None or k.along != [(FOREVER, 0.0)]:
         return
     cruise = motion.cruise_mps if planned_mps is None else min(motion.cruise_mps, planned_mps)
-    if cruise > k.speed + CRUISE_GAP_MPS and k.speed >= SLOW_MPS:
+    if _slowed_from(cruise, k.speed) and k.speed >= SLOW_MPS:
         k.along = [((cruise - k.speed) / TURN_ACCEL_MPS2, TURN_ACCEL_MPS2), (FOREVER, 0.0)]
+
+
+def _slowed_from(cruise_mps: float, speed_mps: float) -> bool:
+    """Whether a drone at speed_mps is slower than the speed it cruised at by more than
+    CRUISE_GAP_MPS: it has slowed (a corner), and speeds back up to that cruise."""
+    return cruise_mps > speed_mps + CRUISE_GAP_MPS
 
 
 def _vertical_next(claim) -> bool:
