@@ -330,7 +330,7 @@ class ScanLoop:
             return out
         tracks = [t for k in chosen for t in begun[k].predicted]
         made, _ = motion_models.drone_paths(tracks, mc.motion, mc.manoeuvre_s, mc.brake_mps2,
-                                            mc.lookahead_s)
+                                            self.looks.warning_s)
         sizes = [len(begun[k].predicted) for k in chosen]
         outlooks = pipeline.predict_scans([t.pos_m for t in tracks], [t.vel_mps for t in tracks],
                                           made, sizes, self.volume, self.looks)
@@ -422,7 +422,7 @@ class ScanLoop:
             return paths.take(made, np.array([names.index(t.name) for t in tracks]))
         mc = self.config.model
         return motion_models.drone_paths(tracks, mc.motion, mc.manoeuvre_s, mc.brake_mps2,
-                                         mc.lookahead_s)[0]
+                                         self.looks.warning_s)[0]
 
     def _exempt_from_zones(self, track: TrackState) -> bool:
         """On the ground (parked): no zone alert. Remembers where, as the drone's home."""
@@ -496,7 +496,7 @@ class ScanLoop:
         drone_paths = made  # constant velocity: None, every drone straight on
         if mc.motion != "constant-velocity" and drone_paths is None and not straight:
             drone_paths, _ = motion_models.drone_paths(ok, mc.motion, mc.manoeuvre_s,
-                                                       mc.brake_mps2, mc.lookahead_s)
+                                                       mc.brake_mps2, self.looks.warning_s)
         self._scan_paths = ([t.name for t in ok], drone_paths)
         margins = drone_margins(self.config, ok)
         out = pipeline.predict_pairs(pos, vel, None if straight else drone_paths, self.volume,
