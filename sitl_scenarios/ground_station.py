@@ -55,7 +55,9 @@ class Rendezvous:
         await self.event.wait()
 
 
-async def _retry(what: str, call, attempts: int, pause_s: float = 1.0):
+async def retry(what: str, call, attempts: int, pause_s: float = 1.0):
+    """await call() until it returns, at most `attempts` times, pause_s seconds apart;
+    the last failure is raised as a RuntimeError naming `what`."""
     for attempt in range(attempts):
         try:
             return await call()
@@ -141,12 +143,12 @@ async def fly(plan: DronePlan, items, url: str, rendezvous: Rendezvous, *,
         mission, action = MissionRawAsync(system), ActionAsync(system)
         telemetry = TelemetryAsync(system)
         if autopilot == "ardupilot":
-            await _retry(f"{plan.name}: stream requests",
+            await retry(f"{plan.name}: stream requests",
                          lambda: request_streams(direct, plan.sysid), 10)
         else:
-            await _retry(f"{plan.name}: stream rates",
+            await retry(f"{plan.name}: stream rates",
                          lambda: request_px4_rates(direct, plan.sysid), 10)
-        await _retry(f"{plan.name}: mission upload", lambda: mission.upload_mission(items), 20)
+        await retry(f"{plan.name}: mission upload", lambda: mission.upload_mission(items), 20)
         if autopilot == "ardupilot":
             await wait_for_position(direct, boot_timeout_s)
         else:
@@ -156,8 +158,8 @@ async def fly(plan: DronePlan, items, url: str, rendezvous: Rendezvous, *,
         await rendezvous.wait()
         await asyncio.sleep(plan.start_delay_s)
         # A few seconds after the EKF's position, the pre-arm checks may still refuse.
-        await _retry(f"{plan.name}: arm", action.arm, 30)
-        await _retry(f"{plan.name}: mission start", mission.start_mission, 10)
+        await retry(f"{plan.name}: arm", action.arm, 30)
+        await retry(f"{plan.name}: mission start", mission.start_mission, 10)
         log.info("%s: mission started", plan.name)
         end = time.monotonic() + flight_timeout_s
         while not await mission.is_mission_finished():
@@ -167,7 +169,7 @@ async def fly(plan: DronePlan, items, url: str, rendezvous: Rendezvous, *,
         log.info("%s: mission done; landing", plan.name)
         if on_mission_done is not None:
             on_mission_done(plan.name)
-        await _retry(f"{plan.name}: land", action.land, 5)
+        await retry(f"{plan.name}: land", action.land, 5)
         await _wait_disarmed(telemetry, 40.0)
     finally:
         mavsdk.destroy()

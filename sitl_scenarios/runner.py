@@ -36,6 +36,7 @@ from sitl_scenarios.delivery import (
     received_traffic,
     zone_delivery_problems,
 )
+from sitl_scenarios.ground_station import retry
 from sitl_scenarios.live_daemon import SIM_SCAN_S, LiveDaemon, sim_daemon_doc
 from sitl_scenarios.measure import (
     check_outcome,
@@ -106,7 +107,7 @@ async def _ground_station(plan, site, port: int, timeout_s: float, vehicle: SimV
         await asyncio.sleep(plan.start_delay_s)
         if daemon is not None:
             await _until_heard(daemon, plan.name)
-        await ActionAsync(system).arm()
+        await arm(ActionAsync(system), plan.name)
         await mission.start_mission()
         for _ in range(5):  # a lost command on a loaded machine: ask again
             await asyncio.sleep(1.0)
@@ -118,6 +119,13 @@ async def _ground_station(plan, site, port: int, timeout_s: float, vehicle: SimV
         log.info("%s: mission done", plan.name)
     finally:
         mavsdk.destroy()
+
+
+async def arm(action, name: str, attempts: int = 10, pause_s: float = 1.0):
+    """Arm through MAVSDK's action plugin, asking again when it fails: a loaded machine
+    can hold the vehicle's heartbeats and acks past MAVSDK's own timeout (CI: arm()
+    TIMEOUT after "Heartbeats from system 1 timed out")."""
+    await retry(f"{name}: arm", action.arm, attempts, pause_s)
 
 
 async def _until_heard(daemon, name: str, timeout_s: float = 20.0):

@@ -293,3 +293,29 @@ def test_a_ground_station_finds_an_autopilot_that_mavsdks_own_wait_missed():
 
     mavsdk = _AutopilotMissedByMavsdksWait()
     assert asyncio.run(_first_autopilot(mavsdk, 1.0)) is mavsdk.system
+
+
+class _ArmTimesOutOnce:
+    """MAVSDK's action plugin on a loaded machine: the first arm() times out."""
+
+    def __init__(self, failures: int):
+        self.failures = failures
+        self.calls = 0
+
+    async def arm(self):
+        self.calls += 1
+        if self.calls <= self.failures:
+            raise RuntimeError("TIMEOUT; origin: arm(); params: ()")
+
+
+def test_a_sim_ground_station_asks_again_when_arming_times_out():
+    import asyncio
+
+    from sitl_scenarios.runner import arm
+
+    action = _ArmTimesOutOnce(failures=1)
+    asyncio.run(arm(action, "drone1", pause_s=0.0))
+    assert action.calls == 2
+    never = _ArmTimesOutOnce(failures=99)
+    with pytest.raises(RuntimeError, match="drone1: arm failed 3 times"):
+        asyncio.run(arm(never, "drone1", attempts=3, pause_s=0.0))
