@@ -108,12 +108,12 @@ async def _ground_station(plan, site, port: int, timeout_s: float, vehicle: SimV
         if daemon is not None:
             await _until_heard(daemon, plan.name)
         await arm(ActionAsync(system), plan.name)
-        await mission.start_mission()
+        await retry(f"{plan.name}: mission start", mission.start_mission, 10)
         for _ in range(5):  # a lost command on a loaded machine: ask again
             await asyncio.sleep(1.0)
             if vehicle.flying_mission:
                 break
-            await mission.start_mission()
+            await retry(f"{plan.name}: mission start", mission.start_mission, 10)
         log.info("%s: mission started", plan.name)
         await asyncio.wait_for(vehicle.mission_done.wait(), timeout_s)
         log.info("%s: mission done", plan.name)
@@ -158,14 +158,16 @@ async def _first_autopilot(mavsdk, timeout_s: float):
 
 async def _upload(mission, items, attempts: int = 10):
     """Upload, retrying while the client has not yet learnt the autopilot's
-    capabilities (MAVSDK answers INT_MESSAGES_NOT_SUPPORTED until AUTOPILOT_VERSION)."""
+    capabilities (MAVSDK answers INT_MESSAGES_NOT_SUPPORTED until AUTOPILOT_VERSION)
+    and when the transfer timed out."""
     from mavsdk.plugins.mission_raw import MissionRawError
 
     for attempt in range(attempts):
         try:
             return await mission.upload_mission(items)
         except MissionRawError as exc:
-            if attempt == attempts - 1 or "INT_MESSAGES_NOT_SUPPORTED" not in str(exc):
+            retried = ("INT_MESSAGES_NOT_SUPPORTED", "TIMEOUT")  # TIMEOUT: a loaded machine
+            if attempt == attempts - 1 or not any(word in str(exc) for word in retried):
                 raise
             await asyncio.sleep(0.5)
 
