@@ -52,24 +52,18 @@ class _Tlog:
             self.file.close()
 
 
-class TcpRelay:
-    """Listens on 127.0.0.1:port for the ground-station software and connects to the
-    vehicle's TCP port (again and again: an autopilot that restarts comes back)."""
+class _Relay:
+    """A relay's thread (its _run, until stop) and its cut: while cut, nothing passes."""
 
-    def __init__(self, upstream: tuple[str, int], tlog_path: Path):
-        self.upstream = upstream
-        self.tlog = _Tlog(tlog_path)
-        self.server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self.server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self.server.bind(("127.0.0.1", 0))
-        self.server.listen(1)
-        self.port = self.server.getsockname()[1]
-        self.connects = 0
+    def __init__(self, name: str):
         self._cut = threading.Event()
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="tcp-relay", daemon=True)
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
 
-    def start(self) -> TcpRelay:
+    def _run(self):
+        raise NotImplementedError
+
+    def start(self):
         self._thread.start()
         return self
 
@@ -78,6 +72,26 @@ class TcpRelay:
 
     def restore(self):
         self._cut.clear()
+
+    def _join(self):
+        self._stop.set()
+        self._thread.join(3)
+
+
+class TcpRelay(_Relay):
+    """Listens on 127.0.0.1:port for the ground-station software and connects to the
+    vehicle's TCP port (again and again: an autopilot that restarts comes back)."""
+
+    def __init__(self, upstream: tuple[str, int], tlog_path: Path):
+        super().__init__("tcp-relay")
+        self.upstream = upstream
+        self.tlog = _Tlog(tlog_path)
+        self.server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.server.bind(("127.0.0.1", 0))
+        self.server.listen(1)
+        self.port = self.server.getsockname()[1]
+        self.connects = 0
 
     def _connect_upstream(self):
         while not self._stop.is_set():
@@ -140,12 +154,11 @@ class TcpRelay:
             pass
 
     def stop(self):
-        self._stop.set()
-        self._thread.join(3)
+        self._join()
         self.tlog.close()
 
 
-class UdpRelay:
+class UdpRelay(_Relay):
     """A router's UDP endpoint on one side (router sends to 127.0.0.1:port), the
     ground-station software on the other (it listens on gcs_port).
 
@@ -155,6 +168,7 @@ class UdpRelay:
 
     def __init__(self, gcs_port: int | None, tlog_path: Path, port: int = 0,
                  upstream: tuple[str, int] | None = None):
+        super().__init__("udp-relay")
         self.gcs = ("127.0.0.1", gcs_port) if gcs_port is not None else None
         self.tlog = _Tlog(tlog_path)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -166,19 +180,6 @@ class UdpRelay:
         self.port = self.sock.getsockname()[1]
         self.upstream = upstream
         self.fixed_upstream = upstream is not None
-        self._cut = threading.Event()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="udp-relay", daemon=True)
-
-    def start(self) -> UdpRelay:
-        self._thread.start()
-        return self
-
-    def cut(self):
-        self._cut.set()
-
-    def restore(self):
-        self._cut.clear()
 
     def _run(self):
         while not self._stop.is_set():
@@ -208,7 +209,6 @@ class UdpRelay:
                     self.sock.sendto(data, self.gcs)
 
     def stop(self):
-        self._stop.set()
-        self._thread.join(3)
+        self._join()
         self.sock.close()
         self.tlog.close()
