@@ -41,6 +41,14 @@ needs_px4 = pytest.mark.skipif(PX4 is None, reason=f"needs PX4 SITL: {NO_PX4}; o
 
 
 NO_AUTOPILOT = "no autopilot heard on udp port"  # sitl_scenarios.runner's ground station
+# A ground station that could not set off (sitl_scenarios.ground_station.retry gave up):
+# the flight says nothing of the daemon, and is flown once more.
+SET_OFF_FAILED = (NO_AUTOPILOT, ": arm failed", ": mission start failed")
+
+
+def set_off_failure(stderr: str) -> str | None:
+    """Which of SET_OFF_FAILED a flight's stderr shows, None if none."""
+    return next((f for f in SET_OFF_FAILED if f in stderr), None)
 
 
 class Flights:
@@ -82,11 +90,13 @@ class Flights:
                 except subprocess.TimeoutExpired:
                     proc.terminate()  # the runner stops its autopilots on SIGTERM
                     out, err = proc.communicate()
-                # A ground station that never heard its autopilot flew nothing (MAVSDK's
-                # discovery missed it: seen once in a CI run of 14 sim flights): once more.
-                if proc.returncode == 0 or NO_AUTOPILOT not in err or attempt:
+                # A ground station that never heard its autopilot, or could not arm it
+                # or start its mission, flew nothing (MAVSDK's discovery missed it, or a
+                # loaded machine held its acks: seen in CI runs of 14 sim flights): once more.
+                failed = set_off_failure(err)
+                if proc.returncode == 0 or failed is None or attempt:
                     break
-                print(f"{name}: {NO_AUTOPILOT}; flying it once more", file=sys.stderr)
+                print(f"{name}: {failed.strip(': ')}; flying it once more", file=sys.stderr)
             result = json.loads(result_file.read_text()) if result_file.exists() else None
             self.outcome[name] = (proc.returncode, out + err[-4000:], result)
             self.done[name].set()

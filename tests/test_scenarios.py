@@ -319,3 +319,15 @@ def test_a_sim_ground_station_asks_again_when_arming_times_out():
     never = _ArmTimesOutOnce(failures=99)
     with pytest.raises(RuntimeError, match="drone1: arm failed 3 times"):
         asyncio.run(arm(never, "drone1", attempts=3, pause_s=0.0))
+
+
+def test_a_flight_whose_ground_station_could_not_arm_is_flown_once_more():
+    import asyncio
+
+    from sitl_scenarios.runner import arm
+    from tests.sitl_helpers import set_off_failure
+
+    with pytest.raises(RuntimeError) as failed:
+        asyncio.run(arm(_ArmTimesOutOnce(failures=99), "drone1", attempts=2, pause_s=0.0))
+    assert set_off_failure(f"Traceback ...\nRuntimeError: {failed.value}\n") == ": arm failed"
+    assert set_off_failure("drone1 (live): 2 warnings, at most 1 expected") is None
