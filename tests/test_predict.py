@@ -368,3 +368,35 @@ def test_a_drone_at_its_stops_height_drifting_off_it_slowly_holds_the_height(abo
     assert np.abs(held - (8.0 + above_m)).max() < 0.05
     climbing = heights(math.copysign(1.0, climb_mps))  # a real climb (or descent)
     assert abs(climbing[-1] - (8.0 + above_m)) > 5.0
+
+
+@pytest.mark.parametrize("climb_mps, accel_mps2", [(1.5, 1.0), (-0.8, -1.0)])
+def test_a_drone_speeding_up_its_climb_in_auto_climbs_no_faster_than_its_mission(
+        climb_mps, accel_mps2):
+    """In AUTO, a drone speeding up its climb (or descent) goes no faster than the
+    mission's vertical speed (WPNAV_SPEED_UP / _DN, PX4's MPC_Z_V_AUTO_UP / _DN): the
+    speed-up ends there, as the horizontal one ends at the mission's speed. Before, a
+    climb at 1.5 m/s speeding up at 1 m/s² was carried on for manoeuvre_s to 4.5 m/s, and
+    held there: 20 m above where the drone climbs to in 10 s."""
+    from types import SimpleNamespace
+
+    from daemon.model import paths
+    from daemon.model.kinematics import Motion
+    from daemon.tracking.intent import Claim
+
+    climbing = Motion((0.0, 0.0, accel_mps2), (0.1, 0.1, 0.1), 1.0, mean_speed_mps=3.0,
+                      mean_vel_mps=(3.0, 0.0, climb_mps / 2))
+
+    def height_in_10_s(claim):
+        drone = SimpleNamespace(pos_m=(0.0, 0.0, 20.0), vel_mps=(3.0, 0.0, climb_mps),
+                                motion=climbing, floor_m=None, claim=claim)
+        made, _ = motion_models.drone_paths([drone], "manoeuvre+intent", 3.0)
+        return float(paths.knots(made, [10.0])[0, 0, 2]) - 20.0
+
+    far = (120.0, 0.0, 60.0 if climb_mps > 0 else 0.0)
+    limit = 2.5 if climb_mps > 0 else 1.5
+    in_auto = Claim(far, False, 0.0, auto=True, climb_mps=2.5, descent_mps=1.5)
+    assert abs(height_in_10_s(in_auto)) <= limit * 10.0
+    assert abs(height_in_10_s(in_auto)) > abs(climb_mps) * 10.0  # it still speeds up
+    carried = abs(climb_mps + accel_mps2 * 3.0) * 10.0 - abs(accel_mps2) * 9.0 / 2.0
+    assert abs(height_in_10_s(None)) == pytest.approx(carried)  # no claim: as the track says

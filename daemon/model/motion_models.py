@@ -205,6 +205,8 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     off = abs(_angle(bearing, k.course)) if k.speed >= SLOW_MPS else 0.0
     _speed_up_only_to(k, dist)
     _speed_up_capped(k, claim.max_speed_mps)
+    if claim.auto:
+        _climb_capped(k, claim.climb_mps, claim.descent_mps)
     if claim.stop:
         return _stop_at(state, k, claim, brake_mps2)
     then = claim.then_m  # the next waypoints: the read mission's, or a polygon's
@@ -618,6 +620,25 @@ def _speed_up_capped(k: _Kinematic, max_speed_mps: float | None):
     if a > 0 and k.speed + a * lasts > max_speed_mps:
         until = max(max_speed_mps - k.speed, 0.0) / a
         k.along = [(until, a), (FOREVER, 0.0)] if until > 0 else [(FOREVER, 0.0)]
+
+
+def _climb_capped(k: _Kinematic, climb_mps: float, descent_mps: float):
+    """A drone speeding up its climb (descent) in AUTO climbs (descends) no faster than
+    the mission's vertical speed, climb_mps (descent_mps) m/s (WPNAV_SPEED_UP / _DN,
+    MPC_Z_V_AUTO_UP / _DN: Claim's, ArduCopter's defaults where unread): the speed-up ends
+    there, as _speed_up_capped's does. Carried on for manoeuvre_s, a climb at 1.5 m/s
+    speeding up at 1 m/s² was predicted at 4.5 m/s, 20 m above the drone in 10 s. Braking
+    towards a hover is left as it is; so is a drone faster than that by SPEED_OVER_PLAN
+    (not flying as the plan says)."""
+    (lasts, a), *_ = k.vertical
+    if a == 0 or lasts <= 0 or k.climb * a < 0:
+        return
+    cap = climb_mps if a > 0 else descent_mps
+    now = abs(k.climb)
+    if now > cap * SPEED_OVER_PLAN or now + abs(a) * lasts <= cap:
+        return
+    until = max(cap - now, 0.0) / abs(a)
+    k.vertical = [(until, a), (FOREVER, 0.0)] if until > 0 else [(FOREVER, 0.0)]
 
 
 def _stop_profile(speed: float, along: list, dist: float, brake: float) -> list:
