@@ -65,6 +65,8 @@ class Flights:
         self._slots = threading.Semaphore(parallel)
         self._px4 = threading.Lock()  # one PX4 flight at a time
         self._procs: list[subprocess.Popen] = []
+        self._stopped = threading.Event()
+        self._launch = threading.Lock()  # a flight starts wholly before stop() or not at all
 
     def start(self):
         for name in self.plans:
@@ -82,9 +84,14 @@ class Flights:
                    *(() if "--vehicles" in plan else ("--vehicles", "ardupilot")), "--check",
                    "--record", str(record), "--result", str(result_file)]
             for attempt in range(2):
-                proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                        text=True, env=ENV, cwd=ROOT)
-                self._procs.append(proc)
+                with self._launch:
+                    if self._stopped.is_set():  # torn down while it waited its turn
+                        self.outcome[name] = (None, "not flown: the flights were stopped", None)
+                        self.done[name].set()
+                        return
+                    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE,
+                                            stderr=subprocess.PIPE, text=True, env=ENV, cwd=ROOT)
+                    self._procs.append(proc)
                 try:
                     out, err = proc.communicate(timeout=self.timeout_s)
                 except subprocess.TimeoutExpired:
@@ -106,6 +113,11 @@ class Flights:
         return self.outcome[name]
 
     def stop(self):
-        for proc in self._procs:
+        """Stop the flights under way, and start no more (a test run that asked for a
+        few of the flights only: those still waiting would fly on past its end)."""
+        with self._launch:
+            self._stopped.set()
+            procs = list(self._procs)
+        for proc in procs:
             if proc.poll() is None:
                 proc.terminate()

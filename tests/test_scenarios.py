@@ -331,3 +331,19 @@ def test_a_flight_whose_ground_station_could_not_arm_is_flown_once_more():
         asyncio.run(arm(_ArmTimesOutOnce(failures=99), "drone1", attempts=2, pause_s=0.0))
     assert set_off_failure(f"Traceback ...\nRuntimeError: {failed.value}\n") == ": arm failed"
     assert set_off_failure("drone1 (live): 2 warnings, at most 1 expected") is None
+
+
+def test_flights_still_waiting_their_turn_when_stopped_are_not_flown(tmp_path):
+    """A test run that asks for a few flights of a module's fixture stops the rest at its
+    end: those still waiting for a slot must not start then, past the run (seen: a PX4
+    flight started after pytest had finished held PX4's fixed ports for the next run)."""
+    from tests.sitl_helpers import Flights
+
+    flights = Flights({"head_on": ["head_on"], "tail_climb": ["tail_climb"]}, tmp_path,
+                      parallel=0).start()  # no slot: every flight waits
+    flights.stop()
+    flights._slots.release(2)  # the slots a finished flight would give back
+    for name in ("head_on", "tail_climb"):
+        code, out, _ = flights.result(name)
+        assert code is None and "not flown" in out
+    assert flights._procs == []
