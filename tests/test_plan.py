@@ -175,6 +175,21 @@ def test_a_px4s_mission_is_read_with_its_own_parameters_in_metres_per_second():
     assert (state.climb_mps, state.descent_mps) == (3.0, 1.0)
 
 
+def test_unread_vertical_speeds_are_the_autopilots_own_defaults():
+    """Where the parameters were not read, the climb and descent speeds are the
+    autopilot's defaults: ArduCopter's WPNAV_SPEED_UP / _DN (2.5 / 1.5 m/s), PX4's
+    MPC_Z_V_AUTO_UP / _DN (3.0 / 1.5 m/s, as the PX4 SITL reports them). A PX4 used to
+    be given ArduCopter's 2.5 m/s, and a climb speeding up in its mission was predicted
+    at most at that."""
+    ardupilot, px4 = intent.IntentState(), intent.IntentState()
+    ardupilot.on_heartbeat(mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, mavlink.MAV_TYPE_QUADROTOR, 3)
+    px4.on_heartbeat(mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_TYPE_QUADROTOR, 4 << 16 | 4 << 24)
+    assert (ardupilot.climb_mps, ardupilot.descent_mps) == (2.5, 1.5)
+    assert (px4.climb_mps, px4.descent_mps) == (3.0, 1.5)
+    px4.on_plan(MISSION[1:], (("MPC_Z_V_AUTO_UP", 2.0),))
+    assert (px4.climb_mps, px4.descent_mps) == (2.0, 1.5)  # read; the other unread
+
+
 def _path_speeds(max_speed_mps):
     """A drone at 3 m/s, speeding up at 2 m/s² towards a waypoint 80 m east in AUTO: its
     predicted speeds over 10 s (the manoeuvre+intent model)."""

@@ -62,6 +62,8 @@ NAV_COMMANDS = {NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIM
 STOP_COMMANDS = {NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LAND}
 MAX_NEXT = 8  # the mission's next waypoints a claim carries
 WPNAV_SPEED_UP_MPS, WPNAV_SPEED_DN_MPS = 2.5, 1.5  # ArduCopter's defaults (250, 150 cm/s)
+# PX4's MPC_Z_V_AUTO_UP / _DN defaults (m/s; read from the PX4 SITL, 2026-12-23)
+PX4_Z_V_AUTO_UP_MPS, PX4_Z_V_AUTO_DN_MPS = 3.0, 1.5
 MAX_AGE_S = 2.0  # ArduPilot sends these at 2-4 Hz: older than this, the claim is stale
 MAX_RANGE_M = 1000.0  # a target farther than this from the drone is not a target here
 STREAM_TURN_S = 1.0  # a streamed setpoint's turn rate: its course change over this long
@@ -105,7 +107,7 @@ class Claim:
     then_stop: bool = False
     on_plan: bool = False  # AUTO, and the mission was read and placed
     # The vertical speeds the mission climbs and descends at (WPNAV_SPEED_UP / _DN, m/s;
-    # ArduCopter's defaults where the parameters were not read).
+    # the autopilot's defaults where the parameters were not read: IntentState).
     climb_mps: float = 2.5
     descent_mps: float = 1.5
     # A streamed setpoint (a moving target, ArduPilot): its velocity (ENU m/s) and the rate
@@ -133,7 +135,10 @@ class IntentState:
         self.plan_stops: frozenset[int] = frozenset()  # seqs of the read mission's stops
         self.plan_speeds: tuple[tuple[int, float], ...] = ()  # (seq, m/s) of speed changes
         self.wpnav_speed_mps: float | None = None  # WPNAV_SPEED, MPC_XY_CRUISE (m/s)
-        self.climb_mps, self.descent_mps = WPNAV_SPEED_UP_MPS, WPNAV_SPEED_DN_MPS
+        # The vertical speeds read with the mission (m/s), None where not read: climb_mps
+        # and descent_mps are then the autopilot's defaults.
+        self.read_climb_mps: float | None = None
+        self.read_descent_mps: float | None = None
         self.plan_items: tuple = ()  # the read mission's items, to be placed in ENU
         self.plan_points: tuple[tuple[int, tuple[float, float, float | None]], ...] = ()
         self.target: tuple[tuple[float, float, float | None], float] | None = None
@@ -178,8 +183,24 @@ class IntentState:
         values = dict(params)
         cruise = plan_speed_mps(values, "cruise")
         self.wpnav_speed_mps = cruise if items else None
-        self.climb_mps = plan_speed_mps(values, "climb") or WPNAV_SPEED_UP_MPS
-        self.descent_mps = plan_speed_mps(values, "descent") or WPNAV_SPEED_DN_MPS
+        self.read_climb_mps = plan_speed_mps(values, "climb")
+        self.read_descent_mps = plan_speed_mps(values, "descent")
+
+    @property
+    def climb_mps(self) -> float:
+        """The speed the mission climbs at (m/s): WPNAV_SPEED_UP (PX4: MPC_Z_V_AUTO_UP) as
+        read, else the autopilot's default."""
+        if self.read_climb_mps:
+            return self.read_climb_mps
+        return PX4_Z_V_AUTO_UP_MPS if self.px4 else WPNAV_SPEED_UP_MPS
+
+    @property
+    def descent_mps(self) -> float:
+        """The speed the mission descends at (m/s): WPNAV_SPEED_DN (MPC_Z_V_AUTO_DN) as
+        read, else the autopilot's default."""
+        if self.read_descent_mps:
+            return self.read_descent_mps
+        return PX4_Z_V_AUTO_DN_MPS if self.px4 else WPNAV_SPEED_DN_MPS
 
     def planned_speed_mps(self) -> float | None:
         """The horizontal speed the mission flies the current item at: the last speed
