@@ -20,6 +20,7 @@ the others PX4.
 from __future__ import annotations
 
 import asyncio
+import functools
 import json
 import logging
 import socket
@@ -108,12 +109,13 @@ async def _ground_station(plan, site, port: int, timeout_s: float, vehicle: SimV
         if daemon is not None:
             await _until_heard(daemon, plan.name)
         await arm(ActionAsync(system), plan.name)
-        await retry(f"{plan.name}: mission start", mission.start_mission, 10)
+        start = functools.partial(retry, f"{plan.name}: mission start", mission.start_mission, 10)
+        await start()
         for _ in range(5):  # a lost command on a loaded machine: ask again
             await asyncio.sleep(1.0)
             if vehicle.flying_mission:
                 break
-            await retry(f"{plan.name}: mission start", mission.start_mission, 10)
+            await start()
         log.info("%s: mission started", plan.name)
         await asyncio.wait_for(vehicle.mission_done.wait(), timeout_s)
         log.info("%s: mission done", plan.name)

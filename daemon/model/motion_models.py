@@ -625,7 +625,7 @@ def _speed_up_capped(k: _Kinematic, max_speed_mps: float | None):
 def _climb_capped(k: _Kinematic, climb_mps: float, descent_mps: float):
     """A drone speeding up its climb (descent) in AUTO climbs (descends) no faster than
     the mission's vertical speed, climb_mps (descent_mps) m/s (WPNAV_SPEED_UP / _DN,
-    MPC_Z_V_AUTO_UP / _DN: Claim's, ArduCopter's defaults where unread): the speed-up ends
+    MPC_Z_V_AUTO_UP / _DN: Claim's, the autopilot's defaults where unread): the speed-up ends
     there, as _speed_up_capped's does. Carried on for manoeuvre_s, a climb at 1.5 m/s
     speeding up at 1 m/s² was predicted at 4.5 m/s, 20 m above the drone in 10 s. Braking
     towards a hover is left as it is; so is a drone faster than that by SPEED_OVER_PLAN

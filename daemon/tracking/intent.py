@@ -190,7 +190,7 @@ class IntentState:
     def climb_mps(self) -> float:
         """The speed the mission climbs at (m/s): WPNAV_SPEED_UP (PX4: MPC_Z_V_AUTO_UP) as
         read, else the autopilot's default."""
-        if self.read_climb_mps:
+        if self.read_climb_mps is not None:
             return self.read_climb_mps
         return PX4_Z_V_AUTO_UP_MPS if self.px4 else WPNAV_SPEED_UP_MPS
 
@@ -198,7 +198,7 @@ class IntentState:
     def descent_mps(self) -> float:
         """The speed the mission descends at (m/s): WPNAV_SPEED_DN (MPC_Z_V_AUTO_DN) as
         read, else the autopilot's default."""
-        if self.read_descent_mps:
+        if self.read_descent_mps is not None:
             return self.read_descent_mps
         return PX4_Z_V_AUTO_DN_MPS if self.px4 else WPNAV_SPEED_DN_MPS
 
