@@ -618,8 +618,14 @@ def _speed_up_capped(k: _Kinematic, max_speed_mps: float | None):
         return
     (lasts, a), *_ = k.along
     if a > 0 and k.speed + a * lasts > max_speed_mps:
-        until = max(max_speed_mps - k.speed, 0.0) / a
-        k.along = [(until, a), (FOREVER, 0.0)] if until > 0 else [(FOREVER, 0.0)]
+        k.along = _speed_up_ending_at(a, k.speed, max_speed_mps)
+
+
+def _speed_up_ending_at(a: float, now_mps: float, cap_mps: float) -> list:
+    """A speed-up at a m/s² (signed) from now_mps to cap_mps (both unsigned speeds) and
+    held there: the (lasts s, m/s²) profile of _speed_up_capped and _climb_capped."""
+    until = max(cap_mps - now_mps, 0.0) / abs(a)
+    return [(until, a), (FOREVER, 0.0)] if until > 0 else [(FOREVER, 0.0)]
 
 
 def _climb_capped(k: _Kinematic, climb_mps: float, descent_mps: float):
@@ -637,8 +643,7 @@ def _climb_capped(k: _Kinematic, climb_mps: float, descent_mps: float):
     now = abs(k.climb)
     if now > cap * SPEED_OVER_PLAN or now + abs(a) * lasts <= cap:
         return
-    until = max(cap - now, 0.0) / abs(a)
-    k.vertical = [(until, a), (FOREVER, 0.0)] if until > 0 else [(FOREVER, 0.0)]
+    k.vertical = _speed_up_ending_at(a, now, cap)
 
 
 def _stop_profile(speed: float, along: list, dist: float, brake: float) -> list:

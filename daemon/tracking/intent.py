@@ -108,8 +108,8 @@ class Claim:
     on_plan: bool = False  # AUTO, and the mission was read and placed
     # The vertical speeds the mission climbs and descends at (WPNAV_SPEED_UP / _DN, m/s;
     # the autopilot's defaults where the parameters were not read: IntentState).
-    climb_mps: float = 2.5
-    descent_mps: float = 1.5
+    climb_mps: float = WPNAV_SPEED_UP_MPS
+    descent_mps: float = WPNAV_SPEED_DN_MPS
     # A streamed setpoint (a moving target, ArduPilot): its velocity (ENU m/s) and the rate
     # its course turns at over the last STREAM_TURN_S (rad/s, counterclockwise; 0 until
     # two setpoints that far apart were seen).
@@ -188,19 +188,22 @@ class IntentState:
 
     @property
     def climb_mps(self) -> float:
-        """The speed the mission climbs at (m/s): WPNAV_SPEED_UP (PX4: MPC_Z_V_AUTO_UP) as
-        read, else the autopilot's default."""
-        if self.read_climb_mps is not None:
-            return self.read_climb_mps
-        return PX4_Z_V_AUTO_UP_MPS if self.px4 else WPNAV_SPEED_UP_MPS
+        """The speed the mission climbs at (m/s): WPNAV_SPEED_UP (PX4: MPC_Z_V_AUTO_UP)."""
+        return self._read_or_default(self.read_climb_mps, PX4_Z_V_AUTO_UP_MPS,
+                                     WPNAV_SPEED_UP_MPS)
 
     @property
     def descent_mps(self) -> float:
-        """The speed the mission descends at (m/s): WPNAV_SPEED_DN (MPC_Z_V_AUTO_DN) as
-        read, else the autopilot's default."""
-        if self.read_descent_mps is not None:
-            return self.read_descent_mps
-        return PX4_Z_V_AUTO_DN_MPS if self.px4 else WPNAV_SPEED_DN_MPS
+        """The speed the mission descends at (m/s): WPNAV_SPEED_DN (MPC_Z_V_AUTO_DN)."""
+        return self._read_or_default(self.read_descent_mps, PX4_Z_V_AUTO_DN_MPS,
+                                     WPNAV_SPEED_DN_MPS)
+
+    def _read_or_default(self, read: float | None, px4_default: float,
+                         ardupilot_default: float) -> float:
+        """A speed as read with the mission, else this autopilot's default (m/s)."""
+        if read is not None:
+            return read
+        return px4_default if self.px4 else ardupilot_default
 
     def planned_speed_mps(self) -> float | None:
         """The horizontal speed the mission flies the current item at: the last speed
