@@ -12,7 +12,7 @@ from daemon.config import config_from_dict
 from daemon.mav.dialect import mavlink
 from daemon.mav.links import Link, parse_datagram
 from daemon.service.live import Service
-from tests.import_graph import ROOT, layer, module_name
+from tests.import_graph import PACKAGES, ROOT, layer, module_name
 from tests.mavlink_fixtures import ORIGIN, gpi, packed
 
 DOC = {"site": dict(zip(("origin_lat_deg", "origin_lon_deg", "origin_alt_m"), ORIGIN)),
@@ -42,7 +42,7 @@ def follow_one_position():
     def profile(frame, event, arg):
         if event == "call" and frame.f_back is not None:
             callee, caller = frame.f_code.co_filename, frame.f_back.f_code.co_filename
-            if callee.startswith(str(ROOT)) and "/tests/" not in callee:
+            if _module(callee) is not None:
                 calls.add((_module(caller), _module(callee)))
 
     sys.setprofile(profile)
@@ -57,9 +57,11 @@ def follow_one_position():
 
 
 def _module(filename: str) -> str | None:
+    """The project module of a source file, or None: not the tests, nor a package installed
+    into a virtual environment inside the checkout (README's .venv)."""
     path = Path(filename)
-    return module_name(path) if path.is_relative_to(ROOT) and "tests" not in path.parts \
-        else None
+    inside = any(path.is_relative_to(ROOT / package) for package in PACKAGES)
+    return module_name(path) if inside else None
 
 
 def test_one_position_becomes_a_statustext_for_each_operator():
