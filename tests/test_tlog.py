@@ -200,3 +200,40 @@ def test_a_newer_dialects_longer_frame_is_a_record_and_decodes_its_known_fields(
     assert len(good) == 10 and fields["seq"].tolist() == [3] * 10
     assert fields["total"].tolist() == [4] * 10
     assert counts["bad_frame"] == (1 if garbage else 0)
+
+
+@pytest.mark.parametrize("head", [b"\x00" * 2_900_000, bytes(range(256)) * 40,
+                                  b"\x00" * 3000 + b"\xfd\x1c\x00garbage" * 50])
+def test_a_damaged_or_zeroed_start_is_skipped_to_the_first_record(tmp_path, head):
+    """One public log starts with 2.9 MB of zeros; another with garbage: each was 'not a
+    tlog' although pymavlink reads them, while the same damage mid-file was survived."""
+    path = write_flight(tmp_path / "a.tlog")
+    path.write_bytes(head + path.read_bytes())
+    counts = Counter()
+    ix = tlog.index(path.read_bytes(), counts)
+    fields, _ = tlog.decode(ix, np.flatnonzero(ix.msgid == GPI), GPI, counts)
+    assert fields["time_boot_ms"].tolist() == [1000 + k * 100 for k in range(200)]
+    assert counts == Counter(bad_frame=1) and ix.head_skipped_bytes == len(head)
+
+
+def test_a_file_with_no_record_in_its_first_megabyte_has_none():
+    data = bytes(range(1, 256)) * 5000 + clean_tlog()  # 1.27 MB of garbage first
+    assert tlog.first_record(data) is None
+    assert tlog.first_record(b"\x00" * 2_000_000 + clean_tlog()) == 2_000_000
+
+
+def test_timestamps_a_few_microseconds_out_of_order_are_kept_in_file_order(tmp_path):
+    """A ground station's writer threads put records 3 µs out of order: each was counted
+    as clock_backwards and dropped, heartbeats among them."""
+    with TlogWriter(tmp_path / "a.tlog") as w:
+        for k in range(50):
+            t = T0 + k * 0.1
+            w.write(t, gpi(1000 + k * 100, east_m=k))
+            w.write(t - 3e-6 if k % 5 == 0 else t + 0.001, heartbeat())
+        w.write(T0 + 3.0, gpi(9_999_100))  # a real step back (2 s before the last)
+        w.write(T0 + 3.001, gpi(9_999_200))
+    counts = Counter()
+    ix = tlog.index((tmp_path / "a.tlog").read_bytes(), counts)
+    assert (ix.msgid == 0).sum() == 50  # every heartbeat kept
+    assert np.all(np.diff(ix.time_s) >= 0)  # in file order, on a time line that never goes back
+    assert counts == Counter(clock_backwards=2)

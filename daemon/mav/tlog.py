@@ -14,9 +14,12 @@ is clean when each record ends exactly where the next begins. Anything else
 (garbage, a truncated frame) is walked one record at a time: a record whose
 frame is not there is counted as bad_frame and the walk resumes at the next
 position holding a record (a timestamp between 2000 and 2100, then a frame)
-followed by another one. Timestamps are judged apart from the framing: one far
-from those around it, one that goes backwards or leaps more than a day ahead
-is counted (bad_timestamp, clock_backwards) and its record dropped.
+followed by another one. A file whose start is damaged (zeros a logger wrote ahead,
+garbage) is read from its first such record on, the bytes before it counted as one
+bad_frame (`Index.head_skipped_bytes` says how many). Timestamps are judged apart from
+the framing: one far from those around it, one that goes backwards (by 1 ms or more:
+smaller steps are a logger's threads writing out of turn, kept in file order) or leaps
+more than a day ahead is counted (bad_timestamp, clock_backwards) and its record dropped.
 
 `decode` unpacks the payloads of the records of one message id into numpy
 fields, checking each frame's X.25 CRC (bad ones counted as bad_frame); the
@@ -39,6 +42,8 @@ MAGIC_V2, MAGIC_V1 = 0xFD, 0xFE
 SIGNED = 0x01
 SIGNATURE_LEN = 13
 MAX_FORWARD_JUMP_S = 86_400.0  # a tlog timestamp leaping further ahead is corrupt
+BACKSTEP_KEPT_S = 1e-3  # a timestamp this little before the last is kept, in file order
+HEAD_SEARCH_BYTES = 1 << 20  # a tlog holds a record in its first megabyte (after zeros)
 EARLIEST_S, LATEST_S = 946_684_800, 4_102_444_800  # 2000 .. 2100
 
 _TIMESTAMP = struct.Struct(">Q")
@@ -75,6 +80,7 @@ class Index:
     compid: np.ndarray
     start: np.ndarray
     length: np.ndarray
+    head_skipped_bytes: int = 0  # damage (or zeros) before the first record, skipped
 
     def __len__(self) -> int:
         return len(self.time_s)
@@ -120,12 +126,15 @@ def _frame_columns(buf: np.ndarray, starts: np.ndarray):
     return length, msgid, sysid, compid, plausible
 
 
-def _index_clean(data) -> tuple | None:
-    """Frame a clean file in numpy: (starts of records, frame columns), or None."""
+def _index_clean(data, head: int = 0) -> tuple | None:
+    """Frame a clean file from offset head on in numpy: (starts of records, frame
+    columns), or None."""
     size = len(data)
-    if size < 9:
+    if size - head < 9:
         return None
-    buf = np.frombuffer(data, dtype=np.uint8)
+    full = np.frombuffer(data, dtype=np.uint8)
+    buf = full[head:]
+    size -= head
     # The top 24 bits of a µs timestamp change every 12.7 days: a record may start where
     # they are the first record's and a magic byte follows the timestamp. (A log that
     # crosses such a change is walked.)
@@ -163,7 +172,7 @@ def _index_clean(data) -> tuple | None:
             a[keep] for a in (starts, length, msgid, sysid, compid, ends))
     if ends[-1] != size:
         return None
-    return starts, length, msgid, sysid, compid
+    return starts + head, length, msgid, sysid, compid
 
 
 def _record_at(data, pos: int, strict: bool = False):
@@ -194,14 +203,14 @@ def _chained(data, pos: int):
     return frame if end == len(data) or _record_at(data, end) is not None else None
 
 
-def _index_walk(data, counts: Counter) -> tuple:
+def _index_walk(data, counts: Counter, head: int = 0) -> tuple:
     """Frame a file one record at a time, resynchronising after bad ones.
 
     A frame is skipped by its length, its CRC unchecked; so that a truncated frame
     (whose length runs into the next record) cannot swallow that record, a record not
     followed by another is taken only if no record starts inside it. Timestamps are
     judged afterwards (_good_times)."""
-    pos, size = 0, len(data)
+    pos, size = head, len(data)
     rows = []
     while pos + 9 <= size:
         frame = _record_at(data, pos)
@@ -221,9 +230,10 @@ def _index_walk(data, counts: Counter) -> tuple:
     return tuple(cols[:, k] for k in range(5))
 
 
-def _resync(data, start: int) -> int:
-    """The next offset from start that holds a record followed by another one."""
-    size = len(data)
+def _resync(data, start: int, limit: int | None = None) -> int:
+    """The next offset from start (up to limit) that holds a record followed by another
+    one (or ending the file); the file's size (or limit) if none does."""
+    size = len(data) if limit is None else min(limit, len(data))
     pos = start
     while pos + 9 <= size:
         found = [c for c in (data.find(b"\xfd", pos + 8), data.find(b"\xfe", pos + 8))
@@ -231,10 +241,34 @@ def _resync(data, start: int) -> int:
         if not found:
             return size
         pos = min(found) - 8
-        if _chained(data, pos) is not None:
+        if pos >= start and _chained(data, pos) is not None:
             return pos
         pos += 1
     return size
+
+
+def _leading_zeros(data) -> int:
+    """How many NUL bytes the data starts with (a logger's preallocated, unwritten space)."""
+    buf = np.frombuffer(data, dtype=np.uint8) if len(data) else np.zeros(0, np.uint8)
+    pos, chunk = 0, 1 << 20
+    while pos < len(buf):
+        nonzero = np.flatnonzero(buf[pos:pos + chunk])
+        if len(nonzero):
+            return pos + int(nonzero[0])
+        pos += chunk
+    return len(buf)
+
+
+def first_record(data) -> int | None:
+    """The offset of the first record (a timestamp, then a whole frame, then another
+    record or the end of the file) within the first megabyte after any leading zeros;
+    None if there is none there: not a tlog."""
+    if _chained(data, 0) is not None:
+        return 0
+    zeros = max(_leading_zeros(data) - 8, 0)  # a timestamp begins with zero bytes too
+    limit = zeros + HEAD_SEARCH_BYTES
+    pos = _resync(data, zeros, limit)
+    return pos if pos < min(limit, len(data)) else None
 
 
 def _timestamps(data, starts: np.ndarray) -> np.ndarray:
@@ -267,7 +301,9 @@ def _longest_in_order(times: list[float]) -> list[bool]:
 
 def _good_times(time_s: np.ndarray, counts: Counter) -> np.ndarray:
     """Mask of records whose timestamp is believable (checked record by record only
-    where the fast check fails), in three steps:
+    where the fast check fails); time_s is changed in place where a record's timestamp is
+    less than BACKSTEP_KEPT_S before the one kept before it (it becomes that one's, so
+    that the file's order is kept). In three steps:
 
     1. a timestamp more than a day from the median of the eight records around it is
        corrupt (a flipped bit), whichever way it went: bad_timestamp;
@@ -277,7 +313,9 @@ def _good_times(time_s: np.ndarray, counts: Counter) -> np.ndarray:
     3. a record more than a day ahead of the last one kept is bad_timestamp.
     """
     steps = np.diff(time_s)
-    if not len(steps) or (steps.min() >= 0 and steps.max() <= MAX_FORWARD_JUMP_S):
+    if not len(steps) or (steps.min() > -BACKSTEP_KEPT_S and steps.max() <= MAX_FORWARD_JUMP_S):
+        if len(steps) and steps.min() < 0:
+            np.maximum.accumulate(time_s, out=time_s)
         return np.ones(len(time_s), dtype=bool)
     padded = np.concatenate([np.full(4, np.nan), time_s, np.full(4, np.nan)])
     around = np.lib.stride_tricks.sliding_window_view(padded, 9)[:, [0, 1, 2, 3, 5, 6, 7, 8]]
@@ -285,6 +323,10 @@ def _good_times(time_s: np.ndarray, counts: Counter) -> np.ndarray:
     counts["bad_timestamp"] += int((~believable).sum())
     rows = np.flatnonzero(believable).tolist()
     times = time_s[rows].tolist()
+    for n in range(1, len(times)):  # a small step back: in file order, at the same time
+        if times[n - 1] - BACKSTEP_KEPT_S < times[n] < times[n - 1]:
+            times[n] = times[n - 1]
+    time_s[rows] = times
     keep = np.zeros(len(time_s), dtype=bool)
     last = None
     for k, t, in_order in zip(rows, times, _longest_in_order(times)):
@@ -299,15 +341,22 @@ def _good_times(time_s: np.ndarray, counts: Counter) -> np.ndarray:
 
 
 def index(data, counts: Counter) -> Index:
-    """Every good record of the tlog bytes (or mmap) `data`; bad ones counted in counts."""
-    cols = _index_clean(data)
+    """Every good record of the tlog bytes (or mmap) `data`; bad ones counted in counts.
+    A damaged start (or zeros) before the first record is skipped and counted as one
+    bad_frame; a file with no record in its first megabyte after any zeros has none."""
+    head = first_record(data) if len(data) >= 9 else None
+    if head is None:
+        head = len(data)
+    elif head > 0:
+        counts["bad_frame"] += 1
+    cols = _index_clean(data, head)
     if cols is None:
-        cols = _index_walk(data, counts)
+        cols = _index_walk(data, counts, head)
     starts, length, msgid, sysid, compid = cols
     time_s = _timestamps(data, starts) if len(starts) else np.empty(0)
     keep = _good_times(time_s, counts)
     return Index(data, time_s[keep], msgid[keep], sysid[keep], compid[keep],
-                 (starts + 8)[keep], length[keep])
+                 (starts + 8)[keep], length[keep], head if len(starts) else 0)
 
 
 # --- decoding -------------------------------------------------------------------

@@ -11,7 +11,6 @@ from __future__ import annotations
 import logging
 import mmap
 import os
-import struct
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,8 +37,6 @@ from daemon.tracking.geodesy import BatchEnu
 log = logging.getLogger("uav_stca.replay")
 
 PX4 = mavlink.MAV_AUTOPILOT_PX4
-EARLIEST_US = 946_684_800 * 10**6  # 2000-01-01
-LATEST_US = 4_102_444_800 * 10**6  # 2100-01-01
 
 
 class TlogError(ValueError):
@@ -55,18 +52,19 @@ class DroneLog:
 
 
 def check_tlog(path: str) -> None:
-    """Raise TlogError unless the file starts like a tlog (timestamp, then a frame)."""
+    """Raise TlogError unless the file holds a tlog record (a microsecond timestamp, then a
+    whole MAVLink frame, then another record) in its first megabyte after any zeros a
+    logger wrote ahead; damage before it is skipped when the file is read."""
+    data = map_tlog(path)
     try:
-        with open(path, "rb") as f:
-            head = f.read(9)
-    except OSError as exc:
-        raise TlogError(f"{path}: cannot read ({exc.strerror or exc})") from exc
-    if len(head) < 9:
-        raise TlogError(f"{path}: not a tlog (too short to hold one timestamped frame)")
-    (t_us,) = struct.unpack(">Q", head[:8])
-    if not EARLIEST_US <= t_us <= LATEST_US or head[8] not in (0xFE, 0xFD):
-        raise TlogError(f"{path}: not a tlog (no microsecond timestamp followed by a "
-                        "MAVLink frame at its start)")
+        if len(data) < 9:
+            raise TlogError(f"{path}: not a tlog (too short to hold one timestamped frame)")
+        if tlog.first_record(data) is None:
+            raise TlogError(f"{path}: not a tlog (no microsecond timestamp followed by a "
+                            "MAVLink frame in its first megabyte)")
+    finally:
+        if hasattr(data, "close"):
+            data.close()
 
 
 def decoders_for(config: Config):
@@ -110,6 +108,9 @@ def load_recording(drone: DroneLog, counts: Counter, decoders=COLUMN_DECODERS) -
     intent messages, the missions the link carried too (a PlanReport where one became
     whole, from its autopilot's record), as the daemon's own read would have given."""
     ix = tlog.index(map_tlog(drone.path), counts)
+    if ix.head_skipped_bytes:
+        log.warning("%s: %d bytes before its first record skipped (a damaged or zeroed "
+                    "start; counted as one bad_frame)", drone.path, ix.head_skipped_bytes)
     before = counts["bad_frame"]
     rows, kinds, items = [], [], []
     intent = decoders is INTENT_COLUMN_DECODERS
