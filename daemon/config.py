@@ -177,8 +177,8 @@ class TrackerConfig:
         doc="slack on the implied-speed test, for GPS noise")
     reboot_backstep_s: float = _num(2.0, 0.1, 3600, "s",
         doc="the autopilot's time_boot going back further than this is a reboot")
-    max_range_m: float = _num(20000.0, 10, 1e6, "m",
-        doc="plots further than this from the origin are rejected")
+    max_range_m: float = _num(50000.0, 10, 1e6, "m",
+        doc="plots further than this from the origin are rejected (not at this site)")
     position_sigma_h_m: float = _num(1.0, 0.01, 100, "m",
         doc="1-sigma horizontal position error when the drone sends no GPS_RAW_INT accuracy")
     position_sigma_v_m: float = _num(1.5, 0.01, 100, "m", doc="the same, vertical")

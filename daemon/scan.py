@@ -42,6 +42,7 @@ from daemon.tracking.observations import (
     FenceReport,
     GpsAccuracy,
     ModeReport,
+    OriginReport,
     PlanReport,
     Plot,
 )
@@ -164,6 +165,8 @@ class ScanLoop:
         self.looks = looks(config)
         self._fence_zones: dict[str, tuple] = {}  # each drone's own fence, as zones
         self.fence_status: dict[str, str] = {}  # and what became of its last read
+        self._fences_waiting: dict[str, FenceReport] = {}  # read before the site origin
+        self._home_reports: dict[str, OriginReport] = {}  # each autopilot's HOME_POSITION
         self.plan_status: dict[str, str] = {}  # each drone's mission read (daemon.mav.plan)
         self._set_zones(config)
         self._homes_m: dict[str, tuple[float, float, float]] = {}  # seen on the ground here
@@ -207,14 +210,16 @@ class ScanLoop:
         zones_of, problems = (), [report.reason] if report.reason else []
         if report.reason is None:
             config = self._with_origin()
-            home = self._homes_m.get(name)
-            if config is None:
-                problems.append("no site origin yet to place the fence")
-            else:
-                tables = fence_items_to_zones(list(report.tables), name, f"{name}'s fence") \
-                    if report.tables else []
-                zones_of, more = fence_zones(name, tables, dict(report.params), config, home)
-                problems += more
+            if config is None:  # placed the moment the origin is known (_origin_known)
+                self._fences_waiting[name] = report
+                self.fence_status[name] = "waiting for the site origin"
+                log.info("%s's fence: read; placed once the site origin is known", name)
+                return
+            tables = fence_items_to_zones(list(report.tables), name, f"{name}'s fence") \
+                if report.tables else []
+            zones_of, more = fence_zones(name, tables, dict(report.params), config,
+                                         self._home_of(name))
+            problems += more
         self._fence_zones[name] = zones_of
         self.fence_status[name] = (f"{len(zones_of)} zones" + (f"; {problems[0]}" if problems
                                                                else "")
@@ -222,6 +227,22 @@ class ScanLoop:
         log.log(logging.WARNING if problems else logging.INFO, "%s's fence: %s", name,
                 self.fence_status[name])
         self._place_zones()
+
+    def _home_of(self, name: str) -> tuple[float, float, float] | None:
+        """The drone's home (ENU m): its autopilot's HOME_POSITION where it sent one, else
+        where this loop saw it on the ground."""
+        report = self._home_reports.get(name)
+        if report is not None and self.tracker.origin is not None:
+            point = Plot(0.0, report.lat_deg, report.lon_deg, report.alt_msl_m, 0.0,
+                         (0.0, 0.0, 0.0), None, 0, 0)
+            return plot_to_enu(point, self.tracker.origin, "msl")
+        return self._homes_m.get(name)
+
+    def _origin_known(self):
+        """The site origin has just become known: place what waited for it."""
+        waiting, self._fences_waiting = self._fences_waiting, {}
+        for name, report in sorted(waiting.items()):
+            self._on_fence(name, report)
 
     def _on_plan(self, name: str, report: PlanReport):
         """A drone's mission, read from its autopilot: its stops shape the intent claims
@@ -258,9 +279,18 @@ class ScanLoop:
         kind = type(obs)
         if kind is Plot:
             self.positions += 1
-            return self.tracker.add_plot(name, obs, arrival_s)
+            reason = self.tracker.add_plot(name, obs, arrival_s)
+            if self._fences_waiting and self.tracker.origin is not None:
+                self._origin_known()
+            return reason
         if kind is GpsAccuracy:
             self.tracker.add_accuracy(name, obs)
+        elif kind is OriginReport:
+            if obs.what == "HOME_POSITION":
+                self._home_reports[name] = obs
+            self.tracker.add_origin_report(name, obs)
+            if self._fences_waiting and self.tracker.origin is not None:
+                self._origin_known()
         elif kind is FenceReport:
             self._on_fence(name, obs)
         elif kind is PlanReport:

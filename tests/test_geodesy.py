@@ -6,7 +6,7 @@ import pymap3d
 import pytest
 
 from daemon.mav.units import Plot
-from daemon.tracking.geodesy import SiteOrigin, geodetic_to_enu, origin_from_plot, plot_to_enu
+from daemon.tracking.geodesy import SiteOrigin, geodetic_to_enu, plot_to_enu
 
 
 def plot(lat, lon, alt_msl, alt_rel=0.0):
@@ -48,11 +48,3 @@ def test_relative_altitude_source_uses_height_above_home():
     p = plot(-35.3632, 149.1652, 590.2, alt_rel=6.0)
     assert plot_to_enu(p, o, "relative")[2] == pytest.approx(6.0, abs=1e-6)
     assert plot_to_enu(p, o, "msl")[2] == pytest.approx(6.2, abs=1e-6)
-
-
-def test_origin_from_first_fix():
-    p = plot(-35.36, 149.16, 590.0, alt_rel=6.0)
-    assert origin_from_plot(p, "msl") == SiteOrigin(-35.36, 149.16, 590.0)
-    assert origin_from_plot(p, "relative") == SiteOrigin(-35.36, 149.16, 584.0)
-    assert plot_to_enu(p, origin_from_plot(p, "relative"), "relative") == pytest.approx(
-        (0, 0, 6.0), abs=1e-6)

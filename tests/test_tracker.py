@@ -55,8 +55,8 @@ def test_impossible_altitude_and_speed_are_rejected():
     msg.alt = -1_000_000_000  # -1e6 m
     assert tr.add_plot("a", plot_from_global_position_int(msg), 1.0) == "out_of_range"
     assert feed(tr, "a", 1.0, 1.0, vel_enu=(200.0, 0, 0)) == "out_of_range"
-    # 50 km from the configured site origin is not at this site.
-    assert feed(tr, "a", 1.0, 1.0, east_m=50_000.0) == "out_of_range"
+    # 60 km from the configured site origin is not at this site.
+    assert feed(tr, "a", 1.0, 1.0, east_m=60_000.0) == "out_of_range"
     assert tr.rejected["out_of_range"] == 3
 
 
@@ -191,13 +191,19 @@ def test_uncertainty_grows_with_age():
     assert old.pos_sigma_h_m > fresh.pos_sigma_h_m + 2 * 0.5 - 1e-9
 
 
-def test_first_fix_sets_the_origin_when_none_is_configured():
+def test_first_settled_fix_sets_the_origin_when_none_is_configured():
+    """The origin is the first of three plots in a row within reach of each other, on the
+    ground below it (a drone first heard 10 m up does not lift the ground to its height);
+    the plots are held until then and taken as if it had been known."""
     # The raw plot, not a filtered estimate: this test is about the origin.
     tr = Tracker(["a"], Config(tracker=TrackerConfig(velocity="reported")))
     feed(tr, "a", 1.0, 1.0, east_m=30.0, north_m=30.0)
-    assert state(tr, "a", 1.0).pos_m == pytest.approx((0, 0, 0), abs=1e-6)
     feed(tr, "a", 1.1, 1.1, east_m=31.0, north_m=30.0)
-    assert state(tr, "a", 1.1).pos_m[0] == pytest.approx(1.0, abs=0.02)
+    assert tr.origin is None and state(tr, "a", 1.1).status == "waiting"
+    feed(tr, "a", 1.2, 1.2, east_m=32.0, north_m=30.0)
+    assert tr.origin is not None and tr.origin.source == "a's first settled fix"
+    assert state(tr, "a", 1.2).pos_m == pytest.approx((2.0, 0, 10.0), abs=0.02)
+    assert tr.tracks["a"].plots == 3 and tr.rejected == {}
 
 
 def test_a_vehicle_whose_time_boot_ms_never_advances_is_timed_by_arrival():

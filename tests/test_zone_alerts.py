@@ -135,7 +135,7 @@ def test_taking_off_and_landing_at_home_and_a_commanded_land_are_not_low():
      "'z' size_m = [4.0, 0.0, 2.0]: must be [length, width, height], each > 0 m"),
     ({"name": "z", "shape": "cylinder", "center_m": [0, 0], "radius_m": 0, "lower_m": 0,
       "upper_m": 3}, "'z' radius_m = 0.0: must be > 0 m"),
-    ({"name": "z", "shape": "box", "center_m": [30000, 0, 1], "size_m": [4, 4, 2]},
+    ({"name": "z", "shape": "box", "center_m": [60000, 0, 1], "size_m": [4, 4, 2]},
      "beyond [tracker] max_range_m"),
 ])
 def test_check_config_names_the_zone_and_the_key(zone, needle):

@@ -9,12 +9,15 @@ a position target with no position in it, decodes to None.
 from __future__ import annotations
 
 import math
+from functools import partial
 
 from daemon.mav.dialect import mavlink
 from daemon.mav.source import is_vehicle
 from daemon.mav.units import (
     accuracies_from_columns,
     accuracy_from_gps_raw_int,
+    origin_report,
+    origin_reports_from_columns,
     plot_from_global_position_int,
     plots_from_columns,
 )
@@ -87,8 +90,15 @@ def nav_target(msg) -> NavTarget:
     return NavTarget(msg.target_bearing, msg.wp_dist)
 
 
+def autopilot_origin(msg):
+    """GPS_GLOBAL_ORIGIN or HOME_POSITION: where the autopilot's own frame is."""
+    return origin_report(msg.get_type(), msg.latitude, msg.longitude, msg.altitude)
+
+
 DECODE = {
     "GLOBAL_POSITION_INT": plot_from_global_position_int,
+    "GPS_GLOBAL_ORIGIN": autopilot_origin,
+    "HOME_POSITION": autopilot_origin,
     "GPS_RAW_INT": accuracy_from_gps_raw_int,
     "HEARTBEAT": mode_report,
     "MISSION_CURRENT": mission_progress,
@@ -147,9 +157,15 @@ HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
 GPS_RAW_INT = mavlink.MAVLINK_MSG_ID_GPS_RAW_INT
 GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 
+GPS_GLOBAL_ORIGIN = mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN
+HOME_POSITION = mavlink.MAVLINK_MSG_ID_HOME_POSITION
+
 COLUMN_DECODERS = ((HEARTBEAT, mode_reports), (GPS_RAW_INT, accuracies_from_columns),
-                   (GLOBAL_POSITION_INT, plots_from_columns))
-"""What replay decodes of a tlog: who is the autopilot, GPS accuracy, the plots."""
+                   (GLOBAL_POSITION_INT, plots_from_columns),
+                   (GPS_GLOBAL_ORIGIN, partial(origin_reports_from_columns, "GPS_GLOBAL_ORIGIN")),
+                   (HOME_POSITION, partial(origin_reports_from_columns, "HOME_POSITION")))
+"""What replay decodes of a tlog: who is the autopilot, GPS accuracy and fix, the plots,
+where the autopilot's own frame is."""
 INTENT_COLUMN_DECODERS = COLUMN_DECODERS + (
     (mavlink.MAVLINK_MSG_ID_MISSION_CURRENT, mission_progresses),
     (mavlink.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT, nav_targets),

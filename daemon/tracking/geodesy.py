@@ -10,7 +10,7 @@ drone's altitude above its home, which is right when all homes share one floor.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pymap3d
@@ -22,11 +22,13 @@ ALTITUDE_SOURCES = ("msl", "relative")
 
 @dataclass(frozen=True)
 class SiteOrigin:
-    """Origin of the local ENU frame: latitude, longitude (deg), altitude MSL (m)."""
+    """Origin of the local ENU frame: latitude, longitude (deg), altitude MSL (m); source:
+    where it came from, for messages ("[site] origin", "drone1's HOME_POSITION", ...)."""
 
     lat_deg: float
     lon_deg: float
     alt_msl_m: float
+    source: str = field(default="", compare=False)
 
 
 def plot_height_m(plot: Plot, origin: SiteOrigin, altitude_source: str) -> float:
@@ -54,16 +56,6 @@ def plot_to_enu(plot: Plot, origin: SiteOrigin, altitude_source: str) -> tuple[f
         plot.lat_deg, plot.lon_deg, plot_height_m(plot, origin, altitude_source), origin
     )
     return float(e), float(n), float(u)
-
-
-def origin_from_plot(plot: Plot, altitude_source: str) -> SiteOrigin:
-    """A site origin at a plot (the first valid fix, when none is configured).
-
-    With relative altitudes the origin is at the drone's home height, so that
-    ENU up equals height above home.
-    """
-    alt = plot.alt_msl_m if altitude_source == "msl" else plot.alt_msl_m - plot.alt_rel_m
-    return SiteOrigin(plot.lat_deg, plot.lon_deg, alt)
 
 
 class BatchEnu:

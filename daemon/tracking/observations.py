@@ -49,6 +49,18 @@ class GpsAccuracy(NamedTuple):
     speed_mps: float | None
     hdop: float | None
     vdop: float | None
+    fix_type: int | None = None  # GPS_FIX_TYPE: 3 is a 3-D fix; None where not known
+    alt_msl_m: float | None = None  # the GPS's own altitude (m MSL)
+
+
+class OriginReport(NamedTuple):
+    """Where an autopilot's own frame is: its EKF origin (GPS_GLOBAL_ORIGIN) or its home
+    (HOME_POSITION); `what` names the message. WGS-84 degrees, metres MSL."""
+
+    what: str
+    lat_deg: float
+    lon_deg: float
+    alt_msl_m: float
 
 
 class ModeReport(NamedTuple):

@@ -7,20 +7,22 @@ arrival - time_boot seen (the least-delayed plot), allowed to creep up by
 DRIFT_ALLOWANCE so that a slowly drifting autopilot clock is followed. Scan
 instants then propagate each track from its own plot to one common time.
 
-Every plot is either accepted or rejected with one reason, counted.
+Every plot is either accepted or rejected with one reason, counted. Without a configured
+site origin, plots are held back until one is known (daemon.tracking.origin), then taken
+in the order they came, as if the origin had been known all along.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass
 
 from daemon.config import Config
 from daemon.model.motions import uses_intent, uses_motion
 from daemon.tracking import intent
-from daemon.tracking.geodesy import SiteOrigin, origin_from_plot, plot_to_enu
+from daemon.tracking.geodesy import SiteOrigin, plot_to_enu
 from daemon.tracking.motion import Motion, make_motion_filter
 from daemon.tracking.observations import (
     GpsAccuracy,
@@ -29,10 +31,12 @@ from daemon.tracking.observations import (
     MissionProgress,
     ModeReport,
     NavTarget,
+    OriginReport,
     PlanReport,
     Plot,
     PositionTarget,
 )
+from daemon.tracking.origin import GpsFix, OriginFinder, near_null_island
 from daemon.tracking.velocity import make_estimator
 
 log = logging.getLogger("uav_stca.tracker")
@@ -40,7 +44,9 @@ log = logging.getLogger("uav_stca.tracker")
 DRIFT_ALLOWANCE = 1e-3  # s of clock offset creep allowed per s (1000 ppm)
 
 REJECT_REASONS = {
-    "no_fix": "lat = lon = 0, the autopilot has no position yet",
+    "no_fix": "within 1 km of lat = lon = 0: the autopilot has no position yet",
+    "no_origin": "held while no site origin was known, and more came than are held "
+                 "(600 per drone): the oldest is dropped",
     "out_of_range": "a coordinate, altitude, speed or distance from the site that is impossible",
     "duplicate": "same time_boot_ms as the previous plot",
     "out_of_order": "time_boot_ms older than the previous plot (reordered or delayed)",
@@ -60,6 +66,8 @@ FROZEN_CLOCK_PLOTS = 5  # moved plots with one time_boot_ms before timing by arr
 FROZEN_CLOCK_S = 1.0  # ... over at least this long
 FROZEN_MOVE_M = 0.01
 TARGETS_KEPT = 1024  # target points whose ENU position is remembered (Tracker._point_enu)
+PENDING_PLOTS = 600  # plots held per drone while no site origin is known (a minute at 10 Hz)
+DATUM_STEP_M = 5.0  # a home altitude stepping this far: the autopilot moved its datum
 
 STATUS_WAITING, STATUS_OK, STATUS_LOST = "waiting", "ok", "lost"
 
@@ -103,6 +111,7 @@ class _Track:
         self.frozen_plots = 0  # successive plots with the same time_boot_ms but moved
         self.frozen_since_s: float | None = None  # arrival of the first of them
         self.clock_frozen = False  # time_boot_ms never advances: time plots by arrival
+        self.pending: deque = deque()  # (plot, arrival, accuracy) held for the site origin
         self.reset()
 
     def reset(self):
@@ -158,7 +167,10 @@ class Tracker:
         site = config.site
         self.origin: SiteOrigin | None = None
         if site.origin_lat_deg is not None:
-            self.origin = SiteOrigin(site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m)
+            self.origin = SiteOrigin(site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m,
+                                     "[site] origin")
+        tc = config.tracker
+        self.finder = OriginFinder(tc.max_speed_mps, tc.jump_tolerance_m)
         self.rejected: Counter[str] = Counter()
         self.accepted = 0
         self._targets_enu: dict[tuple, tuple[float, float, float]] = {}  # _point_enu's
@@ -167,32 +179,102 @@ class Tracker:
 
     def add_accuracy(self, name: str, accuracy: GpsAccuracy):
         self.tracks[name].accuracy = accuracy
+        if self.origin is None and accuracy.fix_type is not None:
+            self.finder.gps(name, GpsFix(accuracy.fix_type, accuracy.alt_msl_m))
+
+    def add_origin_report(self, name: str, report: OriginReport):
+        """The autopilot's own EKF origin or home: the site origin, if none is known yet."""
+        if self.origin is None:
+            origin = self.finder.reported(name, report.what, report.lat_deg, report.lon_deg,
+                                          report.alt_msl_m)
+            if origin is not None:
+                self._set_origin(origin)
 
     def add_plot(self, name: str, plot: Plot, arrival_s: float) -> str | None:
-        """Accept the plot into the drone's track, or return why it was rejected."""
+        """Accept the plot into the drone's track, or return why it was rejected. Without a
+        site origin yet it is held (None), and taken or rejected once the origin is known."""
         track = self.tracks[name]
+        if self.origin is not None:
+            return self._add(track, plot, arrival_s)
+        reason, detail = self._plausible(plot)
+        if reason is not None:
+            return self._reject(track, reason, detail)
+        if len(track.pending) >= PENDING_PLOTS:
+            track.pending.popleft()
+            self._reject(track, "no_origin", f"{PENDING_PLOTS} plots held already")
+        track.pending.append((plot, arrival_s, track.accuracy))
+        origin = self.finder.plot(name, plot, arrival_s)
+        if origin is not None:
+            self._set_origin(origin)
+        return None
+
+    def _set_origin(self, origin: SiteOrigin):
+        """The site origin is known: take every plot held for it, in the order they came."""
+        self.origin = origin
+        log.log(logging.WARNING if self.finder.unbacked else logging.INFO,
+                "site origin from %s: %.7f, %.7f, %.2f m MSL", origin.source, origin.lat_deg,
+                origin.lon_deg, origin.alt_msl_m)
+        held = sorted(((arrival, k, track, plot, accuracy)
+                       for k, track in enumerate(self.tracks.values())
+                       for plot, arrival, accuracy in track.pending), key=lambda x: x[:2])
+        latest = {track.name: track.accuracy for track in self.tracks.values()}
+        for track in self.tracks.values():
+            track.pending = deque()
+        for arrival, _, track, plot, accuracy in held:
+            track.accuracy = accuracy
+            self._add(track, plot, arrival)
+        for track in self.tracks.values():
+            track.accuracy = latest[track.name]
+
+    def _add(self, track: _Track, plot: Plot, arrival_s: float) -> str | None:
         if track.clock_frozen:
             plot = plot._replace(time_boot_s=arrival_s)
-        reason, pos = self._check(track, plot, arrival_s)
+        reason, pos, detail = self._check(track, plot, arrival_s)
         if reason == "frozen_clock":
             self._note_frozen_clock(track, plot, arrival_s)
+        if reason == "jump" and self._datum_moved(track, plot, pos):
+            reason = None
         if reason is None:
             track.frozen_plots, track.frozen_since_s = 0, None
             self._accept(track, plot, arrival_s, pos)
             self.accepted += 1
             track.plots += 1
             return None
-        self.rejected[reason] += 1
-        track.rejected += 1
         if reason == "reboot":
             track.restart_clock()
+        return self._reject(track, reason, detail)
+
+    def _reject(self, track: _Track, reason: str, detail: str) -> str:
+        """Count the rejection; the 1st, 10th, 100th ... of each kind is logged, naming the
+        check and the value that failed it."""
+        self.rejected[reason] += 1
+        track.rejected += 1
         n = track.rejected_by[reason] = track.rejected_by.get(reason, 0) + 1
-        if math.log10(n).is_integer():  # the 1st, 10th, 100th ... of each kind
+        if math.log10(n).is_integer():
             # No fix is normal for the first seconds after boot: not a warning.
-            level = logging.INFO if reason == "no_fix" else logging.WARNING
-            log.log(level, "%s: plot rejected (%s: %s); %d so far", name, reason,
-                    REJECT_REASONS[reason], n)
+            level = logging.INFO if reason in ("no_fix", "no_origin") else logging.WARNING
+            log.log(level, "%s: plot rejected (%s: %s); %d so far", track.name, reason,
+                    detail, n)
         return reason
+
+    def _datum_moved(self, track: _Track, plot: Plot, pos) -> bool:
+        """A jump that is the autopilot moving its altitude datum (its EKF origin set:
+        heights about 0 m MSL, then the site's): its home altitude stepped and the plot is
+        within reach across. The track starts again from this plot instead of rejecting
+        every plot until the old position is out of reach."""
+        if track.home_msl_m is None or track.raw_pos_m is None or pos is None:
+            return False
+        step = (plot.alt_msl_m - plot.alt_rel_m) - track.home_msl_m
+        if abs(step) < DATUM_STEP_M:
+            return False
+        if math.dist(pos[:2], track.raw_pos_m[:2]) > self.config.tracker.jump_tolerance_m + \
+                DATUM_STEP_M:
+            return False  # it moved across too: a jump, not a datum
+        log.warning("%s: its home altitude moved by %+.1f m (the autopilot set its altitude "
+                    "datum); its track starts again", track.name, step)
+        track.restart_clock()
+        track.raw_pos_m = None
+        return True
 
     def _note_frozen_clock(self, track: _Track, plot: Plot, arrival_s: float):
         """A plot with the last plot's time_boot_ms that moved. Some MAVLink vehicles
@@ -211,55 +293,78 @@ class Tracker:
             log.warning("%s: time_boot_ms does not advance (%.3f s); timing its plots by "
                         "arrival", track.name, plot.time_boot_s)
 
-    def _check(self, track: _Track, plot: Plot, arrival_s: float
-               ) -> tuple[str | None, tuple | None]:
-        """(why the plot is rejected or None, its ENU position when it got that far)."""
+    def _plausible(self, plot: Plot) -> tuple[str | None, str]:
+        """(no_fix or out_of_range, what failed) for a plot nobody could use, else None."""
         tc = self.config.tracker
-        if plot.raw_lat == 0 and plot.raw_lon == 0:
-            return "no_fix", None
+        if (plot.raw_lat == 0 and plot.raw_lon == 0) or near_null_island(plot.lat_deg,
+                                                                          plot.lon_deg):
+            return "no_fix", f"lat {plot.lat_deg:.7f}, lon {plot.lon_deg:.7f}"
         ve, vn, vu = plot.vel_enu_mps
         speed = math.sqrt(ve * ve + vn * vn + vu * vu)
-        if (abs(plot.lat_deg) > 90 or abs(plot.lon_deg) > 180
-                or not -500 <= plot.alt_msl_m <= 9000 or not -1000 <= plot.alt_rel_m <= 9000
-                or speed > tc.max_speed_mps):
-            return "out_of_range", None
-        # Without an origin yet, this plot would become it: its position about itself.
-        origin = self.origin or origin_from_plot(plot, self.config.site.altitude_source)
-        pos = self.to_enu(plot, origin, self.config.site.altitude_source)
-        if math.hypot(pos[0], pos[1]) > tc.max_range_m:
-            return "out_of_range", pos
+        for bad, what in ((abs(plot.lat_deg) > 90, f"lat {plot.lat_deg:g} deg not in [-90, 90]"),
+                          (abs(plot.lon_deg) > 180,
+                           f"lon {plot.lon_deg:g} deg not in [-180, 180]"),
+                          (not -500 <= plot.alt_msl_m <= 9000,
+                           f"altitude {plot.alt_msl_m:g} m MSL not in [-500, 9000]"),
+                          (not -1000 <= plot.alt_rel_m <= 9000,
+                           f"height above home {plot.alt_rel_m:g} m not in [-1000, 9000]"),
+                          (speed > tc.max_speed_mps,
+                           f"reported speed {speed:.1f} m/s above [tracker] max_speed_mps "
+                           f"{tc.max_speed_mps:g}")):
+            if bad:
+                return "out_of_range", what
+        return None, ""
+
+    def _check(self, track: _Track, plot: Plot, arrival_s: float
+               ) -> tuple[str | None, tuple | None, str]:
+        """(why the plot is rejected or None, its ENU position when it got that far, what
+        failed the check)."""
+        tc = self.config.tracker
+        reason, detail = self._plausible(plot)
+        if reason is not None:
+            return reason, None, detail
+        pos = self.to_enu(plot, self.origin, self.config.site.altitude_source)
+        away = math.hypot(pos[0], pos[1])
+        if away > tc.max_range_m:
+            return "out_of_range", pos, (
+                f"{_distance(away)} from the site origin ({self.origin.source or 'given'}), "
+                f"beyond [tracker] max_range_m {_distance(tc.max_range_m)}")
         if track.raw_pos_m is None:
-            return None, pos  # the first plot: nothing to compare with
+            return None, pos, ""  # the first plot: nothing to compare with
         if track.status == STATUS_LOST or track.last_boot_s is None:
             # A fresh start (after a loss or a reboot): the autopilot's clock cannot be
             # compared, but the drone cannot have gone further than it can fly since.
-            return self._jump(pos, track.raw_pos_m, arrival_s - track.last_arrival_s), pos
+            reason, detail = self._jump(pos, track.raw_pos_m, arrival_s - track.last_arrival_s)
+            return reason, pos, detail
         back_s = track.last_boot_s - plot.time_boot_s
         if back_s == 0:  # the same frame again, or an autopilot clock that does not advance
             moved = math.dist(pos, track.raw_pos_m)
-            return ("duplicate" if moved < FROZEN_MOVE_M else "frozen_clock"), pos
+            return (("duplicate" if moved < FROZEN_MOVE_M else "frozen_clock"), pos,
+                    f"time_boot {plot.time_boot_s:.3f} s again, moved {moved:.2f} m")
         if back_s > tc.reboot_backstep_s:
-            return "reboot", pos
+            return "reboot", pos, (f"time_boot went back {back_s:.1f} s, more than [tracker] "
+                                   f"reboot_backstep_s {tc.reboot_backstep_s:g}")
         if back_s > 0:
-            return "out_of_order", pos
+            return "out_of_order", pos, f"time_boot {back_s:.3f} s older than the last plot's"
         dt = -back_s
-        if dt > (arrival_s - track.last_arrival_s) + TIME_JUMP_SLACK_S:
-            return "time_jump", pos
-        return self._jump(pos, track.raw_pos_m, dt), pos
+        passed = arrival_s - track.last_arrival_s
+        if dt > passed + TIME_JUMP_SLACK_S:
+            return "time_jump", pos, (f"time_boot ran {dt:.1f} s ahead while {passed:.1f} s "
+                                      "passed here")
+        reason, detail = self._jump(pos, track.raw_pos_m, dt)
+        return reason, pos, detail
 
-    def _jump(self, pos, last_pos, dt_s: float) -> str | None:
+    def _jump(self, pos, last_pos, dt_s: float) -> tuple[str | None, str]:
         tc = self.config.tracker
-        if math.dist(pos, last_pos) > tc.max_speed_mps * max(dt_s, 0.0) + tc.jump_tolerance_m:
-            return "jump"
-        return None
+        moved = math.dist(pos, last_pos)
+        if moved > tc.max_speed_mps * max(dt_s, 0.0) + tc.jump_tolerance_m:
+            return "jump", (f"moved {moved:.1f} m in {max(dt_s, 0.0):.2f} s, more than "
+                            f"[tracker] max_speed_mps {tc.max_speed_mps:g} (+ "
+                            f"jump_tolerance_m {tc.jump_tolerance_m:g}) allows")
+        return None, ""
 
     def _accept(self, track: _Track, plot: Plot, arrival_s: float, pos):
-        """Take the plot; pos: its ENU position, from _check (the same origin: the
-        configured one, the one set from an earlier fix, or this plot's own)."""
-        if self.origin is None:
-            self.origin = origin_from_plot(plot, self.config.site.altitude_source)
-            log.info("site origin set from %s's first fix: %.7f, %.7f, %.2f m", track.name,
-                     self.origin.lat_deg, self.origin.lon_deg, self.origin.alt_msl_m)
+        """Take the plot; pos: its ENU position about the site origin, from _check."""
         if track.status == STATUS_LOST:
             track.reset()
             track.restored = True
@@ -484,3 +589,8 @@ def _hovering_at(track) -> tuple[float, float] | None:
     if v is None or here is None or math.hypot(v[0], v[1]) >= intent.HOVER_MPS:
         return None
     return here[0], here[1]
+
+
+def _distance(m: float) -> str:
+    """A distance for a message: metres below 10 km, else km."""
+    return f"{m:.0f} m" if m < 10_000 else f"{m / 1000:.1f} km"
