@@ -28,6 +28,7 @@ from daemon.mav import tlog
 from daemon.mav.dialect import mavlink
 from daemon.model import em, zones
 from daemon.tracking import intent
+from daemon.tracking.origin import EARTH_M_PER_DEG, NULL_ISLAND_M
 
 SIM_STATE = mavlink.MAVLINK_MSG_ID_SIM_STATE
 GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
@@ -95,7 +96,7 @@ def _decode_autopilot(rec, source, kind: int):
 def heights(rec, source) -> tuple[np.ndarray, np.ndarray]:
     """(time_s, height above home m) of the autopilot's GLOBAL_POSITION_INT with a fix."""
     fields, rows = _decode_autopilot(rec, source, GLOBAL_POSITION_INT)
-    fix = (fields["lat"] != 0) | (fields["lon"] != 0)
+    fix = _fixed(fields["lat"], fields["lon"])
     return rec.index.time_s[rows][fix], fields["relative_alt"][fix] / 1000.0
 
 
@@ -108,6 +109,13 @@ def landing(rec, source) -> tuple[np.ndarray, np.ndarray]:
     return rec.index.time_s[rows], copter & (fields["custom_mode"] == intent.COPTER_LAND)
 
 
+def _fixed(lat_e7: np.ndarray, lon_e7: np.ndarray) -> np.ndarray:
+    """Which samples are a position: not within NULL_ISLAND_M of 0/0 (where an EKF with no
+    GPS reports 0/0, or a position creeping from it), as the tracker judges them."""
+    degrees = np.hypot(lat_e7 * 1e-7, lon_e7 * 1e-7)
+    return degrees * EARTH_M_PER_DEG >= NULL_ISLAND_M
+
+
 def samples(rec, source, kind: int) -> tuple[np.ndarray, np.ndarray]:
     """(time_s, (lat deg, lon deg, alt m MSL) rows) of the autopilot's GLOBAL_POSITION_INT
     or SIM_STATE in a replay.Recording; source: its SourceFilter after the replay."""
@@ -115,10 +123,10 @@ def samples(rec, source, kind: int) -> tuple[np.ndarray, np.ndarray]:
     ix = rec.index
     if kind == SIM_STATE:
         lat, lon, alt = fields["lat_int"] * 1e-7, fields["lon_int"] * 1e-7, fields["alt"]
-        fix = (fields["lat_int"] != 0) | (fields["lon_int"] != 0)
+        fix = _fixed(fields["lat_int"], fields["lon_int"])
     else:
         lat, lon, alt = fields["lat"] * 1e-7, fields["lon"] * 1e-7, fields["alt"] / 1000.0
-        fix = (fields["lat"] != 0) | (fields["lon"] != 0)
+        fix = _fixed(fields["lat"], fields["lon"])
     geo = np.column_stack([lat, lon, alt.astype(float)])[fix]
     return ix.time_s[rows][fix], geo
 
