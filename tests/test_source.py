@@ -69,3 +69,22 @@ def test_log_lines_name_the_drone_or_start_with_what_happened(caplog):
     assert [r.getMessage() for r in caplog.records] == [
         "listening to the autopilot sysid 2 compid 1",
         "alpha: listening to the autopilot sysid 2 compid 1"]
+
+
+def test_an_autopilot_sending_its_heartbeats_in_bursts_locks_the_link():
+    """A PX4 (or a radio) sending three heartbeats within 5 ms every 2 s was never locked:
+    each burst broke the pace, and nothing was tracked, silently."""
+    f = SourceFilter()
+    for t in (0.0, 2.0, 4.0):
+        for d in (0.0, 0.002, 0.004):
+            f.accepts(beat(1), t + d)
+    assert (f.sysid, f.compid) == (1, 1)
+
+
+def test_a_flood_in_one_long_burst_never_locks_the_link():
+    f = SourceFilter()
+    for k in range(1000):  # 100 Hz for 10 s: one burst that never ends
+        f.accepts(beat(99), k / 100)
+    for k in range(300):  # then pauses of 1 s between floods of 1 s
+        f.accepts(beat(98), 20 + (k // 100) * 2 + (k % 100) / 100)
+    assert not f.locked

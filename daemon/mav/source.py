@@ -7,8 +7,12 @@ sysid/compid, or else from the first source that behaves like a vehicle's
 autopilot: a vehicle type, an autopilot, and HEARTBEATs from the same
 sysid/compid at an autopilot's pace: two successive gaps of 0.5 to 3 s
 (autopilots beat at 1 Hz; one stray or fuzzed frame, or a flood of heartbeats
-from a stranger at 10 Hz, does not lock the link). Everything else is ignored,
-counted by the caller, and a second vehicle on a link is reported once.
+from a stranger at 10 Hz, does not lock the link). Heartbeats that come in a burst
+(each within BURST_GAP_S of the last, the burst over within MAX_BURST_S: a PX4 or a
+radio that sends them several at once) count as one; a longer run of them is a flood.
+Everything else is ignored, counted by the caller, and a second vehicle on a link is
+reported once. `tlog_vehicles` lists the vehicles a whole tlog holds (replay judges a
+recording by all of it).
 """
 
 from __future__ import annotations
@@ -28,6 +32,8 @@ NOT_VEHICLES = {
 }
 BEAT_GAP_S = (0.5, 3.0)
 BEATS_TO_LOCK = 2  # successive heartbeat gaps in BEAT_GAP_S
+BURST_GAP_S = 0.05  # a heartbeat this soon after the last is the same burst
+MAX_BURST_S = 0.3  # ... and a burst lasting longer is a flood, not an autopilot
 FORGET_ABOVE = 1000  # would-be autopilots remembered before the stale ones are forgotten
 
 
@@ -42,7 +48,8 @@ class SourceFilter:
         self.name = name
         self._prefix = f"{name}: " if name else ""
         self._siblings = set(siblings) - {sysid}
-        self._first_beat: dict[tuple[int, int], tuple[float, int]] = {}  # last beat, paced
+        # per sender: (first beat of its last burst, its last beat, gaps in pace so far)
+        self._first_beat: dict[tuple[int, int], tuple[float, float, int]] = {}
         self._forget_above = FORGET_ABOVE
         self._reported: set[tuple[int, int]] = set()
 
@@ -86,15 +93,19 @@ class SourceFilter:
             return
         if self.compid is not None and src[1] != self.compid:
             return
-        last, paced = self._first_beat.get(src, (None, 0))
-        in_pace = last is not None and BEAT_GAP_S[0] <= now_s - last <= BEAT_GAP_S[1]
+        burst, last, paced = self._first_beat.get(src, (None, None, 0))
+        if last is not None and 0 <= now_s - last < BURST_GAP_S:  # the same burst
+            self._first_beat[src] = (burst, now_s, 0 if now_s - burst > MAX_BURST_S else paced)
+            return
+        in_pace = (burst is not None and BEAT_GAP_S[0] <= now_s - burst <= BEAT_GAP_S[1]
+                   and last - burst <= MAX_BURST_S)
         paced = paced + 1 if in_pace else 0
         if paced >= BEATS_TO_LOCK:
             self.sysid, self.compid = src
             self._first_beat.clear()
             log.info("%slistening to the autopilot sysid %d compid %d", self._prefix, *src)
             return
-        self._first_beat[src] = (now_s, paced)
+        self._first_beat[src] = (now_s, now_s, paced)
         if len(self._first_beat) > self._forget_above:
             self._forget_stale(now_s)
 
@@ -103,7 +114,7 @@ class SourceFilter:
         gap. Never anything fresher, so an autopilot beating at 1 Hz keeps its place
         whatever the flood; the sysid x compid space bounds what is left (65025)."""
         self._first_beat = {src: v for src, v in self._first_beat.items()
-                            if now_s - v[0] <= BEAT_GAP_S[1]}
+                            if now_s - v[1] <= BEAT_GAP_S[1]}
         # Amortised: look again only once the dict has doubled.
         self._forget_above = max(FORGET_ABOVE, 2 * len(self._first_beat))
 
