@@ -136,6 +136,11 @@ class AlertEngine:
         self.config = config
         self._pairs: dict[tuple[str, str], _PairState] = {}
 
+    @property
+    def idle(self) -> bool:
+        """No alert up, and none on its way up (no pair with a scan that called for one)."""
+        return not self._pairs
+
     def active(self) -> dict[tuple[str, str], str]:
         """Pairs with an alert up, and its level name."""
         return {k: LEVELS[s.level] for k, s in self._pairs.items() if s.level > NONE}

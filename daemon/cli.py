@@ -62,6 +62,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="replay at the recorded pace, with the dashboard on a terminal")
     rp.add_argument("--no-dashboard", action="store_true",
                     help="with --realtime: no dashboard, event lines only")
+    rp.add_argument("--align", choices=["first-fix"],
+                    help="first-fix: shift each later tlog so that its first fix comes when "
+                    "the first tlog's does (flights recorded at different times)")
+    rp.add_argument("--shift", action="append", default=[], metavar="NAME=SECONDS",
+                    help="shift one drone's tlog clock by SECONDS (repeatable; after --align)")
     model = rp.add_argument_group("model (override the configuration)")
     model.add_argument("--shape", choices=["ellipsoid", "cylinder"])
     model.add_argument("--horizontal-m", type=float, metavar="M",
@@ -123,6 +128,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     cc = sub.add_parser("check-config", help="validate a configuration file")
     cc.add_argument("file")
+    for command in sub.choices.values():  # -v after the subcommand too
+        command.add_argument("-v", "--verbose", action="count", default=0, dest="sub_verbose",
+                             help="more log lines on stderr (-vv for debug)")
     return parser
 
 
@@ -158,6 +166,7 @@ def cmd_replay(args) -> int:
     try:
         config = _config_for_replay(args)
         drones = parse_drone_args(args.drones)
+        shifts = _shifts(args.shift)
     except (ConfigError, TlogError) as exc:
         print(f"uav-stca replay: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -168,6 +177,13 @@ def cmd_replay(args) -> int:
         print(f"uav-stca replay: --report {args.report}: must end in .html, .svg or .png",
               file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.report:
+        try:
+            import matplotlib  # noqa: F401 (checked before the replay, not after it)
+        except ImportError:
+            print("uav-stca replay: --report needs matplotlib: pip install 'uav-stca[report]'",
+                  file=sys.stderr)
+            return EXIT_BAD_INPUT
 
     def emit(event):
         line = to_json(event_to_dict(event)) if args.json else event_to_text(event)
@@ -185,7 +201,7 @@ def cmd_replay(args) -> int:
     try:
         with display or _nothing(), (_nothing() if args.realtime else _progress(drones)) as bar:
             summary = replay(drones, config, on_event=emit, on_progress=bar,
-                             on_scan=_fan_out(sinks))
+                             on_scan=_fan_out(sinks), align=args.align, shifts=shifts)
     except TlogError as exc:
         print(f"uav-stca replay: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -199,10 +215,41 @@ def cmd_replay(args) -> int:
     if args.json:
         print(to_json(summary), flush=True)
     else:
-        rejected = ", ".join(f"{k} {v}" for k, v in summary["rejected"].items()) or "none"
-        print(f"summary: {summary['messages']} messages, {summary['positions']} positions, "
-              f"{summary['alerts']} alerts; rejected: {rejected}")
+        _print_replay_summary(summary)
     return EXIT_OK
+
+
+def _shifts(items: list[str]) -> dict[str, float]:
+    """--shift NAME=SECONDS items as {name: s}."""
+    from daemon.offline.replay import TlogError
+
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            seconds = float(value)
+        except ValueError:
+            seconds = float("nan")
+        if not sep or not name or not -1e9 < seconds < 1e9:
+            raise TlogError(f"--shift {item}: expected NAME=SECONDS (a drone's name, seconds "
+                            "to add to its tlog's clock)")
+        out[name] = out.get(name, 0.0) + seconds
+    return out
+
+
+def _print_replay_summary(summary: dict):
+    """Each drone (its autopilot, positions accepted of received), then the summary line."""
+    for d in summary["drones"]:
+        who = ("no autopilot heard" if d["sysid"] is None
+               else f"sysid {d['sysid']} compid {d['compid']}")
+        print(f"drone {d['name']}: {who}, {d['positions_accepted']} of "
+              f"{d['positions_received']} positions accepted")
+    rejected = ", ".join(f"{k} {v}" for k, v in summary["rejected"].items()) or "none"
+    ignored = ", ".join(f"{k} {v}" for k, v in summary["ignored"].items()) or "none"
+    print(f"summary: {summary['messages']} messages, {summary['positions']} positions received "
+          f"({summary['positions_accepted']} accepted), {summary['alerts']} alerts; rejected: "
+          f"{rejected}; ignored: {ignored} (before_lock: before the autopilot was heard; "
+          "other_source: other senders, the ground station's own frames among them)")
 
 
 def _fan_out(sinks):
@@ -452,7 +499,7 @@ def _print_verdicts(results, summary, roots):
     from daemon.offline.evaluate import FAILING
 
     colour = {"hit": "green", "quiet": "green", "near": "yellow", "late": "red",
-              "missed": "bold red", "nuisance": "red"}
+              "missed": "bold red", "nuisance": "red", "untracked": "bold red"}
     table = Table(title="uav-stca evaluate", box=None, pad_edge=False)
     for col, justify in (("encounter", "left"), ("pair", "left"), ("cpa h m", "right"),
                          ("v m", "right"), ("x vol", "right"), ("in", "right"),
@@ -470,7 +517,8 @@ def _print_verdicts(results, summary, roots):
                       f"[{colour[r.verdict]}]{r.verdict}[/]")
     kinds = Counter(r.truth for r in results)
     notes = ("cpa: the flown closest approach (horizontal, vertical, and as a fraction of "
-             "the volume: < 1 inside); in: entries; lead: warning before entry; truth: "
+             "the volume: < 1 inside); in: entries; lead: warning before entry; untracked: a "
+             "drone tracked for less than half the time it flew; truth: "
              + ", ".join(f"{n} from {'SIM_STATE' if k == 'sim_state' else 'telemetry'}"
                          for k, n in sorted(kinds.items()))
              + ("; * stated by expected.toml" if any(r.stated for r in results) else ""))
@@ -504,8 +552,9 @@ def _print_sweep(grid, rows, encounters: int):
     table = Table(title=f"uav-stca evaluate --sweep ({encounters} encounters per setting)",
                   box=None, pad_edge=False)
     keys = [key for (_, key), _ in grid[0].values] if grid else []
-    stats = ("missed", "late", "nuisance", "near", "hit", "quiet")
-    for col in (*keys, "miss", "late", "nuis", "near", "hit", "quiet", "med s", "p10 s"):
+    stats = ("missed", "late", "nuisance", "near", "hit", "quiet", "untracked")
+    for col in (*keys, "miss", "late", "nuis", "near", "hit", "quiet", "untr", "med s",
+                "p10 s"):
         table.add_column(col, justify="right", no_wrap=True)
 
     def num(x):
@@ -515,7 +564,8 @@ def _print_sweep(grid, rows, encounters: int):
         table.add_row(*(f"{v:g}" if isinstance(v, float) else str(v) for _, v in s.values),
                       *(str(row[k]) for k in stats),
                       num(row["warning_lead_median_s"]), num(row["warning_lead_p10_s"]))
-    table.caption = ("miss(ed), late, nuis(ance), near, hit, quiet: pairs; med s, p10 s: "
+    table.caption = ("miss(ed), late, nuis(ance), near, hit, quiet, untr(acked): pairs; med s, "
+                     "p10 s: "
                      "warning lead before entry, median and 10th percentile")
     Console().print(table)
 
@@ -587,7 +637,7 @@ def reference_markdown() -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    _setup_logging(args.verbose, args.command)
+    _setup_logging(args.verbose + getattr(args, "sub_verbose", 0), args.command)
     if args.command == "replay":
         return cmd_replay(args)
     if args.command == "check-config":

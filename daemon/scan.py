@@ -172,6 +172,8 @@ class ScanLoop:
         self._homes_m: dict[str, tuple[float, float, float]] = {}  # seen on the ground here
         self._scan_paths: tuple[list[str], paths.Paths | None] = ([], None)  # this scan's
         self.positions = 0
+        self.positions_by: Counter = Counter()  # per drone
+        self.tracked_scans: Counter = Counter()  # per drone: scans with its track ok
         self.alerts = 0
         self.scans = 0
         self._paths_m: tuple = ()  # the last scan's predicted paths, for ScanResult
@@ -279,6 +281,7 @@ class ScanLoop:
         kind = type(obs)
         if kind is Plot:
             self.positions += 1
+            self.positions_by[name] += 1
             reason = self.tracker.add_plot(name, obs, arrival_s)
             if self._fences_waiting and self.tracker.origin is not None:
                 self._origin_known()
@@ -317,6 +320,12 @@ class ScanLoop:
         before the first fix fixed it."""
         return self.tracker.origin
 
+    def idle(self) -> bool:
+        """Whether a scan now would do nothing: no drone tracked, no alert up or pending.
+        Replay skips such scans (a gap between recordings)."""
+        return (self.engine.idle and self.zone_engine.idle
+                and not any(t.status == STATUS_OK for t in self.tracker.tracks.values()))
+
     def active_alerts(self) -> dict[tuple[str, str], str]:
         """Pairs with an alert up, and its level; then (drone, zone name) with one up."""
         return {**self.engine.active(), **self.zone_engine.active()}
@@ -334,6 +343,7 @@ class ScanLoop:
                   self.tracker.update_status(now_s)]
         states = self.tracker.states(now_s)
         ok = [s for s in states if s.status == STATUS_OK]
+        self.tracked_scans.update(s.name for s in ok)
         grounded = [on_ground(t, self.config.alerts.ground_height_m) for t in ok]
         return ScanStart(now_s, tuple(events), tuple(states), tuple(ok), tuple(grounded),
                          tuple(_parked(t) if g else t for t, g in zip(ok, grounded)))

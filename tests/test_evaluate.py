@@ -232,15 +232,16 @@ def test_warned_then_turned_away_far_is_a_nuisance_and_near_is_near(tmp_path, ca
     assert 1.0 < pair["flown_cpa_normalized"] <= 2.0
 
 
-def test_a_conflict_flown_after_the_telemetry_stopped_is_missed(tmp_path, capsys):
-    # SIM_STATE (the truth) goes on; bravo's GLOBAL_POSITION_INT stops at 3 s: the
-    # daemon lost the track and could not warn.
+def test_a_conflict_flown_after_the_telemetry_stopped_is_untracked(tmp_path, capsys):
+    # SIM_STATE (the truth) goes on; bravo's GLOBAL_POSITION_INT stops at 3 s of 24: the
+    # daemon lost the track and could not warn; it tracked bravo for a quarter of its flight.
     folder = encounter(tmp_path / "deaf", line((-60, 0, 10), (60, 0, 10), 24),
                        line((60, 1, 10), (-60, 1, 10), 24), truth=True,
                        bravo={"telemetry_until_s": 3.0})
     code, pair = verdict_of(capsys, folder)
-    assert pair["truth"] == "sim_state" and pair["verdict"] == "missed" and code == 1
+    assert pair["truth"] == "sim_state" and pair["verdict"] == "untracked" and code == 1
     assert pair["warning_lead_s"] is None and pair["first_entry_unix_s"] is not None
+    assert pair["flown_cpa_horizontal_m"] == pytest.approx(1.0, abs=0.05)  # still measured
 
 
 def test_a_safe_pass_is_quiet(tmp_path, capsys):

@@ -18,7 +18,11 @@ recording by all of it).
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 
+import numpy as np
+
+from daemon.mav import tlog
 from daemon.mav.dialect import mavlink
 
 log = logging.getLogger("uav_stca.source")
@@ -122,3 +126,56 @@ class SourceFilter:
 def is_vehicle(mav_type: int, autopilot: int) -> bool:
     """A HEARTBEAT's type and autopilot: a vehicle's autopilot (not a GCS, companion, ...)."""
     return mav_type not in NOT_VEHICLES and autopilot != mavlink.MAV_AUTOPILOT_INVALID
+
+
+@dataclass(frozen=True)
+class TlogVehicle:
+    """A vehicle's autopilot a tlog holds: its ids, its HEARTBEATs (how many, the record
+    and time of the first), its GLOBAL_POSITION_INT records and its MAV_TYPE/MAV_AUTOPILOT."""
+
+    sysid: int
+    compid: int
+    beats: int
+    first_row: int
+    first_time_s: float
+    positions: int
+    mav_type: int
+    autopilot: int
+
+
+def tlog_vehicles(ix, counts) -> list[TlogVehicle]:
+    """Every sender of a tlog (daemon.mav.tlog.Index) whose HEARTBEATs say it is a
+    vehicle's autopilot, in the order they were first heard; bad CRCs counted."""
+    rows = np.flatnonzero(ix.msgid == mavlink.MAVLINK_MSG_ID_HEARTBEAT)
+    fields, good = tlog.decode(ix, rows, mavlink.MAVLINK_MSG_ID_HEARTBEAT, counts)
+    found: dict[tuple[int, int], list] = {}
+    for row, mav_type, autopilot in zip(good.tolist(), fields["type"].tolist(),
+                                        fields["autopilot"].tolist()):
+        if not is_vehicle(mav_type, autopilot):
+            continue
+        src = (int(ix.sysid[row]), int(ix.compid[row]))
+        entry = found.setdefault(src, [0, row, mav_type, autopilot])
+        entry[0] += 1
+    gpi = ix.msgid == mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
+    out = []
+    for (sysid, compid), (beats, first, mav_type, autopilot) in found.items():
+        positions = int((gpi & (ix.sysid == sysid) & (ix.compid == compid)).sum())
+        out.append(TlogVehicle(sysid, compid, beats, first, float(ix.time_s[first]), positions,
+                               mav_type, autopilot))
+    return sorted(out, key=lambda v: v.first_row)
+
+
+def live_lock(ix, counts, sysid: int | None = None, compid: int | None = None
+              ) -> tuple[int, int] | None:
+    """The sender a live link's SourceFilter would have locked onto, reading the tlog's
+    HEARTBEATs in time order (None: it never would)."""
+    rows = np.flatnonzero(ix.msgid == mavlink.MAVLINK_MSG_ID_HEARTBEAT)
+    fields, good = tlog.decode(ix, rows, mavlink.MAVLINK_MSG_ID_HEARTBEAT, counts)
+    f = SourceFilter(sysid, compid)
+    for row, mav_type, autopilot in zip(good.tolist(), fields["type"].tolist(),
+                                        fields["autopilot"].tolist()):
+        f.accepts_heartbeat(int(ix.sysid[row]), int(ix.compid[row]),
+                            is_vehicle(mav_type, autopilot), float(ix.time_s[row]))
+        if f.locked:
+            return f.sysid, f.compid
+    return None

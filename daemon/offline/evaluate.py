@@ -11,7 +11,10 @@ truth measured from the recording itself (daemon.offline.truth). Per pair, a ver
   volume (normalised distance > K);
 - near: a warning, and the flown closest approach was inside K times the volume
   but never inside the volume itself: worth hearing about;
-- quiet: no warning and no entry.
+- quiet: no warning and no entry;
+- untracked: a drone of the pair was never tracked, or for less than half the time it
+  flew (its tlog's telemetry or SIM_STATE): nothing said of it can be trusted, and CI
+  fails, whatever the rest (the flown_* fields are still measured).
 
 A pair that enters several times gets the worst verdict of its entries. With site zones
 (`--config SITE.toml`), each drone and zone is judged alike against the flown path: entry
@@ -20,12 +23,16 @@ that drone; nuisance when the flown path stayed more than ZONE_NEAR_M clear of t
 and a folder may then hold a single drone's tlog. A folder may carry its own site:
 `site.toml` beside the tlogs (a site configuration; its [site] and [[zones]] are used for
 that encounter in place of the --config's, the rest comes from --config), and may then
-hold a single drone's tlog too. An
+hold a single drone's tlog too. One tlog of several vehicles is one drone per vehicle
+(daemon.offline.drones: STEM-SYSID; a `[[drones]]` entry of the configuration or of
+site.toml named after a tlog's stem selects its sysid). Tlogs that have no time in common
+are bad input, unless expected.toml aligns them. An
 optional expected.toml in the folder states the truth instead (a flight judged
 by its crew, a recording whose telemetry is known to be off):
 
     conflict = true        # the volume was entered (true) or not (false)
     min_lead_s = 3.0       # this encounter's minimum lead
+    align = "first-fix"    # tlogs recorded apart: each later one shifted to the first's fix
     [[pairs]]              # per pair, the same keys, overriding the ones above
     drones = ["drone1", "drone2"]
     conflict = false
@@ -41,14 +48,19 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from xml.etree import ElementTree
 
+import numpy as np
+
 from daemon.config import Config, ConfigError, load_config
+from daemon.mav import source as source_mod
+from daemon.offline import drones as drones_mod
 from daemon.offline import truth as truth_mod
 from daemon.offline.replay import (
     DroneLog,
     TlogError,
     check_tlog,
     decoders_for,
-    load_recording,
+    index_tlog,
+    load_recordings,
     replay_recordings,
 )
 from daemon.scan import volume_from_config
@@ -60,12 +72,13 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-VERDICTS = ("hit", "late", "missed", "nuisance", "near", "quiet")
-FAILING = ("missed", "late", "nuisance")
+VERDICTS = ("hit", "late", "missed", "nuisance", "near", "quiet", "untracked")
+FAILING = ("missed", "late", "nuisance", "untracked")
+TRACKED_AT_LEAST = 0.5  # of the time a drone flew, or its rows are "untracked"
 WORST_FIRST = ("missed", "late", "hit")  # over several entries of one pair
 DEFAULT_MIN_LEAD_S = 3.0
 DEFAULT_NUISANCE_FACTOR = 2.0
-EXPECTED_KEYS = {"conflict": bool, "min_lead_s": (int, float)}
+EXPECTED_KEYS = {"conflict": bool, "min_lead_s": (int, float), "align": str}
 SITE_FILE = "site.toml"  # an encounter's own site and zones, beside its tlogs
 ZONE_NEAR_M = 3.0  # a zone warning for a path that came this close (m) is near, not nuisance
 
@@ -87,6 +100,10 @@ class Encounter:
 
     def drones(self) -> list[DroneLog]:
         return [DroneLog(p.stem, str(p)) for p in self.tlogs]
+
+    @property
+    def align(self) -> str | None:
+        return self.expected.get("align")
 
 
 @dataclass(frozen=True)
@@ -175,16 +192,25 @@ def find_encounters(dirs: list[str], single: bool = False) -> list[Encounter]:
 
 def _encounter(folder: Path, tlogs: tuple[Path, ...], single: bool = False) -> Encounter:
     site = _site(folder / SITE_FILE)
-    if len(tlogs) < 2 and not (single or (site is not None and site_zones(site))):
-        raise EvaluateError(f"{folder}: one tlog ({tlogs[0].name}); an encounter needs one "
-                            f"tlog per drone, at least two (or site zones: --config, or a "
-                            f"{SITE_FILE} in the folder)")
     for path in tlogs:
         try:
             check_tlog(str(path))
         except TlogError as exc:
             raise EvaluateError(str(exc)) from exc
+    if len(tlogs) < 2 and not (single or (site is not None and site_zones(site))
+                               or _vehicles(tlogs[0]) >= 2):
+        raise EvaluateError(f"{folder}: one tlog ({tlogs[0].name}) of one vehicle; an "
+                            "encounter needs one tlog per drone, at least two (or one tlog of "
+                            f"several vehicles, or site zones: --config, or a {SITE_FILE} in "
+                            "the folder)")
     return Encounter(folder, tlogs, _expected(folder / "expected.toml"), site)
+
+
+def _vehicles(path: Path) -> int:
+    """How many vehicles flew in a tlog (daemon.offline.drones splits it into as many)."""
+    counts: Counter = Counter()
+    vehicles = source_mod.tlog_vehicles(index_tlog(str(path), counts), counts)
+    return len(drones_mod.flying(vehicles))
 
 
 def _site(path: Path) -> Config | None:
@@ -229,16 +255,20 @@ def _expected(path: Path) -> dict:
                 raise EvaluateError(f"{path}: {where}{key}: unknown key (known: "
                                     f"{', '.join(EXPECTED_KEYS)}{', pairs' if not where else ''})")
             if not isinstance(value, kind) or isinstance(value, bool) != (kind is bool):
-                raise EvaluateError(f"{path}: {where}{key} = {value!r}: must be "
-                                    f"{'true or false' if kind is bool else 'a number'}")
+                want = {bool: "true or false", str: "a string"}.get(kind, "a number")
+                raise EvaluateError(f"{path}: {where}{key} = {value!r}: must be {want}")
             if key == "min_lead_s" and not 0 <= value <= 600:
                 raise EvaluateError(f"{path}: {where}min_lead_s = {value!r}: must be in [0, 600]")
+            if key == "align" and (where or value not in drones_mod.ALIGNS):
+                raise EvaluateError(f"{path}: {where}align = {value!r}: must be "
+                                    f"{' or '.join(map(repr, drones_mod.ALIGNS))}, for the "
+                                    "whole encounter")
     return doc
 
 
 def stated_for(expected: dict, pair: tuple[str, str]) -> dict:
     """The expected.toml keys that apply to a pair (its [[pairs]] entry over the top)."""
-    out = {k: v for k, v in expected.items() if k != "pairs"}
+    out = {k: v for k, v in expected.items() if k not in ("pairs", "align")}
     for entry in expected.get("pairs", []):
         if set(entry.get("drones", ())) == set(pair):
             out.update({k: v for k, v in entry.items() if k != "drones"})
@@ -315,13 +345,17 @@ def evaluate_encounter(encounter: Encounter, config: Config,
     the tlogs' clock: a flown scenario checked as it was flown)."""
     config = with_site(config, encounter)
     counts: Counter = Counter()
+    configured = tuple(config.drones) + (tuple(encounter.site.drones) if encounter.site else ())
     try:
-        recordings = [load_recording(d, counts, decoders_for(config)) for d in encounter.drones()]
+        recordings = load_recordings(encounter.drones(), counts, decoders_for(config),
+                                     configured, encounter.align)
     except TlogError as exc:
-        raise EvaluateError(str(exc)) from exc
+        raise EvaluateError(f"{encounter.folder}: {exc}") from exc
+    _no_time_in_common(encounter, recordings)
     replayed: list[dict] = []
-    _, sources = replay_recordings(recordings, config, counts,
-                                   on_event=lambda e: replayed.append(event_to_dict(e)))
+    summary, sources = replay_recordings(recordings, config, counts,
+                                         on_event=lambda e: replayed.append(event_to_dict(e)))
+    tracked_s = {d["name"]: d["tracked_s"] for d in summary["drones"]}
     events = replayed if events is None else events
     site = config.site
     origin = (None if site.origin_lat_deg is None else
@@ -329,6 +363,7 @@ def evaluate_encounter(encounter: Encounter, config: Config,
     kind, tracks = truth_mod.tracks_of(recordings, sources, origin)
     volume = volume_from_config(config)
     names = [r.drone.name for r in recordings]
+    untracked = {n for n in names if _untracked(tracked_s.get(n, 0.0), tracks[n])}
     out = []
     for i, a in enumerate(names):
         for b in names[i + 1:]:
@@ -339,6 +374,8 @@ def evaluate_encounter(encounter: Encounter, config: Config,
             spans = warning_spans(events, pair)
             lead_needed = float(stated.get("min_lead_s", min_lead_s))
             verdict, entries, lead = judge(flown, spans, lead_needed, nuisance_factor, stated)
+            if untracked & set(pair):
+                verdict = "untracked"
             out.append(PairResult(
                 encounter.name, pair, verdict, kind, bool(stated), flown.cpa_horizontal_m,
                 flown.cpa_vertical_m, flown.cpa_normalized, flown.cpa_time_s,
@@ -346,11 +383,35 @@ def evaluate_encounter(encounter: Encounter, config: Config,
                 spans[0][0] if spans else None, lead, lead_needed,
                 rewarned(spans, flown.cpa_time_s)))
     zone_lead_s = float(encounter.expected.get("min_lead_s", min_lead_s))  # as stated
-    return out + _zone_results(encounter, config, names, tracks, kind, events, zone_lead_s)
+    return out + _zone_results(encounter, config, names, tracks, kind, events, zone_lead_s,
+                               untracked)
+
+
+def _untracked(tracked_s: float, flown: truth_mod.Track) -> bool:
+    """Never tracked, or tracked for less than TRACKED_AT_LEAST of the time it flew (its
+    flown samples' span, holes longer than truth.MAX_GAP_S left out)."""
+    if tracked_s <= 0:
+        return True
+    steps = np.diff(flown.time_s)
+    flew_s = float(steps[steps <= truth_mod.MAX_GAP_S].sum()) if len(steps) else 0.0
+    return tracked_s < TRACKED_AT_LEAST * flew_s
+
+
+def _no_time_in_common(encounter: Encounter, recordings):
+    """EvaluateError for an encounter whose tlogs were not recorded at the same time
+    (unless expected.toml aligns them): judging them together would compare nothing."""
+    spans = {r.drone.path: r.span_s() for r in recordings}
+    ranges = [s for s in spans.values() if s is not None]
+    if len(spans) > 1 and not drones_mod.overlap(ranges):
+        raise EvaluateError(
+            f"{encounter.folder}: its tlogs have no time in common ("
+            + drones_mod.describe_ranges([r.drone for r in recordings],
+                                         {p: s for p, s in spans.items() if s is not None})
+            + "); give expected.toml align = \"first-fix\" to judge them flown together")
 
 
 def _zone_results(encounter: Encounter, config: Config, names, tracks, kind: str, events,
-                  min_lead_s: float) -> list[ZoneResult]:
+                  min_lead_s: float, untracked: set[str] = frozenset()) -> list[ZoneResult]:
     """Each drone against each of the site's zones, judged against its flown path."""
     out = []
     for zone in site_zones(config):
@@ -368,6 +429,8 @@ def _zone_results(encounter: Encounter, config: Config, names, tracks, kind: str
                 verdict = ("quiet" if not spans else "near" if clearance is not None
                            and clearance <= ZONE_NEAR_M else "nuisance")
                 lead = None
+            if name in untracked:
+                verdict = "untracked"
             out.append(ZoneResult(
                 encounter.name, zone.name, zone.kind, (name,), verdict, kind,
                 flown.min_clearance_m, flown.entries[0][0] if flown.entries else None,
@@ -450,4 +513,7 @@ def describe(r) -> str:
         flown += f", entered {r.entries}x"
     warned = (f"warning {r.warning_lead_s:.1f} s before entry" if r.warning_lead_s is not None
               else f"{r.warnings} warning(s)" if r.warnings else "no warning")
+    if r.verdict == "untracked":
+        warned += ("; a drone was tracked for less than half the time it flew: the daemon "
+                   "did not see it (replay its tlog for why)")
     return f"{flown}; {warned} (truth: {r.truth}{', stated' if r.stated else ''})"

@@ -97,7 +97,7 @@ def heights(rec, source) -> tuple[np.ndarray, np.ndarray]:
     """(time_s, height above home m) of the autopilot's GLOBAL_POSITION_INT with a fix."""
     fields, rows = _decode_autopilot(rec, source, GLOBAL_POSITION_INT)
     fix = _fixed(fields["lat"], fields["lon"])
-    return rec.index.time_s[rows][fix], fields["relative_alt"][fix] / 1000.0
+    return rec.times_s(rows)[fix], fields["relative_alt"][fix] / 1000.0
 
 
 def landing(rec, source) -> tuple[np.ndarray, np.ndarray]:
@@ -106,7 +106,7 @@ def landing(rec, source) -> tuple[np.ndarray, np.ndarray]:
     fields, rows = _decode_autopilot(rec, source, HEARTBEAT)
     copter = ((fields["autopilot"] == intent.MAV_AUTOPILOT_ARDUPILOTMEGA)
               & np.isin(fields["type"], list(intent.COPTER_TYPES)))
-    return rec.index.time_s[rows], copter & (fields["custom_mode"] == intent.COPTER_LAND)
+    return rec.times_s(rows), copter & (fields["custom_mode"] == intent.COPTER_LAND)
 
 
 def _fixed(lat_e7: np.ndarray, lon_e7: np.ndarray) -> np.ndarray:
@@ -120,7 +120,6 @@ def samples(rec, source, kind: int) -> tuple[np.ndarray, np.ndarray]:
     """(time_s, (lat deg, lon deg, alt m MSL) rows) of the autopilot's GLOBAL_POSITION_INT
     or SIM_STATE in a replay.Recording; source: its SourceFilter after the replay."""
     fields, rows = _decode_autopilot(rec, source, kind)
-    ix = rec.index
     if kind == SIM_STATE:
         lat, lon, alt = fields["lat_int"] * 1e-7, fields["lon_int"] * 1e-7, fields["alt"]
         fix = _fixed(fields["lat_int"], fields["lon_int"])
@@ -128,7 +127,7 @@ def samples(rec, source, kind: int) -> tuple[np.ndarray, np.ndarray]:
         lat, lon, alt = fields["lat"] * 1e-7, fields["lon"] * 1e-7, fields["alt"] / 1000.0
         fix = _fixed(fields["lat"], fields["lon"])
     geo = np.column_stack([lat, lon, alt.astype(float)])[fix]
-    return ix.time_s[rows][fix], geo
+    return rec.times_s(rows)[fix], geo
 
 
 def tracks_of(recordings, sources, origin=None) -> tuple[str, dict[str, Track]]:
