@@ -224,3 +224,21 @@ def test_a_drone_never_tracked_is_untracked_and_fails_ci(tmp_path, capsys):
     assert '<failure type="untracked"' in junit.read_text()
     code, out, _ = run(capsys, "evaluate", folder)
     assert code == 1 and "all good" not in out and "untracked" in out
+
+
+def test_the_live_service_names_a_drone_of_which_no_position_is_accepted(caplog):
+    from daemon.config import config_from_dict
+    from daemon.mav.units import plot_from_global_position_int
+    from daemon.service.live import BLIND_CHECK_SCANS, Service
+    from tests.mavlink_fixtures import gpi
+
+    config = config_from_dict({"drones": [{"name": "a", "url": "udpin:127.0.0.1:9"}]})
+    service = Service(config)
+    for k in range(60):
+        service.loop.feed("a", plot_from_global_position_int(gpi(1000 + k * 100,
+                                                                 lat_lon=(k, k))), T0 + k / 10)
+    with caplog.at_level("WARNING"):
+        for _ in range(2 * BLIND_CHECK_SCANS):
+            service._scan()
+    assert caplog.text.count("a: nothing tracked: 60 positions") == 1
+    assert "60 rejected as no_fix" in caplog.text

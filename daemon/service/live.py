@@ -40,6 +40,8 @@ LINK_IGNORED = ("other_source", "before_lock")
 # With position_rate_hz set and an intent-aware model: the rate asked for the intent
 # messages (daemon.tracking.intent; a claim is stale after 2 s), as a ground station asks for them.
 INTENT_RATE_HZ = 2.0
+BLIND_CHECK_SCANS = 40  # how often (scans) the service asks whether a drone is blind
+BLIND_AFTER_POSITIONS = 50  # ... once this many positions came and none was accepted
 
 
 class SteadyClock:
@@ -81,6 +83,8 @@ class Service:
         self._chunk_id = 0
         self.internal_errors = 0
         self._last_links = []
+        self._last_drones: list[dict] = []
+        self._said_blind: set[str] = set()
         self._configure(config)
 
     # --- setup ---------------------------------------------------------------
@@ -139,11 +143,47 @@ class Service:
                     ignored[key] += n
         summary = summary_dict(sum(s.messages for s in links), self.loop.positions, rejected,
                                ignored, self.loop.alerts, self.loop.active_alerts())
+        summary["positions_accepted"] = self.loop.tracker.accepted
+        summary["drones"] = self._drone_rows() if self.links else self._last_drones
         summary["links"] = {s.name: dict(sorted(s.counts.items())) for s in links}
         if self.eventlog.path is not None:
             summary["event_file"] = {"written": self.eventlog.written,
                                      "failures": self.eventlog.failures}
         return summary
+
+    def _drone_rows(self) -> list[dict]:
+        """Each drone as replay's summary gives it: its autopilot, its positions."""
+        rows = []
+        for d in self.config.drones:
+            link = self.links.get(d.name)
+            source = link.sources.get(d.name) if link is not None else None
+            rows.append({"name": d.name,
+                         "sysid": source.sysid if source is not None else d.sysid,
+                         "compid": source.compid if source is not None else d.compid,
+                         "positions_received": self.loop.positions_by[d.name],
+                         "positions_accepted": self.loop.tracker.tracks[d.name].plots,
+                         "tracked_s": round(self.loop.tracked_scans[d.name]
+                                            * self.config.scan.interval_s, 3)})
+        return rows
+
+    def _say_blind(self, rows: list[dict], least: int = 1):
+        """A drone whose autopilot sent positions (least of them at least) of which none was
+        accepted, named once with what it heard and why (daemon.tracking.tracker's
+        reasons): while running, and at the end."""
+        for row in rows:
+            if row["name"] in self._said_blind:
+                continue
+            if row["positions_received"] >= least and not row["positions_accepted"]:
+                self._said_blind.add(row["name"])
+                track = self.loop.tracker.tracks[row["name"]]
+                if track.pending:
+                    why = f"{len(track.pending)} held for a site origin that never came"
+                else:
+                    reason, n = max(track.rejected_by.items(), key=lambda kv: kv[1])
+                    why = f"{n} rejected as {reason}"
+                log.warning("%s: nothing tracked: %d positions from sysid %s compid %s, none "
+                            "accepted: %s", row["name"], row["positions_received"], row["sysid"],
+                            row["compid"], why)
 
     def request_reload(self, *_):
         self._reload.set()
@@ -186,9 +226,11 @@ class Service:
         finally:
             self.notify.stopping()
             self._last_links = self.link_statuses()
+            self._last_drones = self._drone_rows()  # while the links say whom they heard
             self._stop_links()
             self.eventlog.close()
             summary = self.summary()
+            self._say_blind(self._last_drones)
             rejected = ", ".join(f"{k} {v}" for k, v in summary["rejected"].items()) or "none"
             ignored = ", ".join(f"{k} {v}" for k, v in summary["ignored"].items()) or "none"
             log.info("stopped: %d messages, %d positions, %d alerts; rejected: %s; ignored: %s",
@@ -222,6 +264,8 @@ class Service:
             stamped = dataclasses.replace(event, time_s=event.time_s + wall)
             self._emit(stamped)
         self.plans = dict(result.plans)
+        if self.loop.scans % BLIND_CHECK_SCANS == 0:
+            self._say_blind(self._drone_rows(), BLIND_AFTER_POSITIONS)
         if self.on_scan is not None:
             self.on_scan(result, self.link_statuses())
         self._send_notices(result)
