@@ -104,7 +104,8 @@ class PairObservation:
 
 @dataclass(frozen=True)
 class AlertEvent:
-    """event: "alert" | "clear" | "track_lost" | "track_restored".
+    """event: "alert" | "clear" | "track_lost" | "track_restored" | "zone_active" |
+    "zone_inactive" (a zone with periods begins or ends applying; no drones).
 
     A zone alert names one drone and the zone (zone, zone_kind); a pair alert two drones.
 

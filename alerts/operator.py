@@ -10,8 +10,9 @@ nothing here commands a drone.
 
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -30,6 +31,7 @@ class NoticeRules(Protocol):
 # maps them to MAVLink's MAV_SEVERITY.
 SEVERITY = {level.name: level.severity for level in levels.TABLE}
 PREFIX = {level.name: level.prefix for level in levels.TABLE}
+RANK = {level.name: level.rank for level in levels.TABLE}
 
 
 @dataclass(frozen=True)
@@ -120,29 +122,53 @@ class OperatorNotifier:
     """Turns scans into Notices, with repeats and a per-link rate limit."""
 
     def __init__(self, config: NoticeRules, names: Sequence[str] = (),
-                 safe_height_m: float | None = None):
-        """safe_height_m: the site's, for LOW notices (None: not set)."""
+                 safe_height_m: float | None = None, labels: Mapping[str, str] | None = None):
+        """safe_height_m: the site's, for LOW notices (None: not set); labels: each zone's
+        name as operators read it (parts of one zone share one: their group, in its
+        shortest unambiguous form), default the zone's own."""
         self.config = config
         self.names = list(names)
         self.safe_height_m = safe_height_m
+        self.labels = labels if labels is not None else {}  # read at each notice: kept current
         self._last_sent: dict[tuple[str, str], float] = {}
         self._sent_times: dict[str, deque] = {}
+        self._parts: dict[tuple[str, str], dict[str, int]] = {}  # (drone, label): part levels
         self.dropped = 0
 
-    def _zone_notice(self, ev: AlertEvent) -> Notice:
+    def _label(self, zone: str) -> str:
+        return self.labels.get(zone, zone)
+
+    def _zone_notice(self, ev: AlertEvent) -> Notice | None:
+        """The notice of a zone's alert or clear, for its label: one alert however many of
+        its parts are up (the first, or one more urgent), one clear when the last clears."""
         me, zone = ev.drones[0], ev.zone or ""
+        label = self._label(zone)
+        parts = self._parts.setdefault((me, label), {})
+        was = max(parts.values(), default=0)
+        if ev.event == "alert":
+            parts[zone] = RANK[ev.level or "caution"]
+        else:
+            parts.pop(zone, None)
+        now = max(parts.values(), default=0)
+        if not parts:
+            del self._parts[(me, label)]
+        if (ev.event == "alert" and now <= was) or (ev.event == "clear" and parts):
+            return None  # another part of it is up: told already
         details = ev.details if isinstance(ev.details, ZoneDetails) else None
+        if details is not None and label != zone:
+            details = dataclasses.replace(details, zone=label)
         if ev.event == "alert" and details is not None:
             text = zone_alert_text(details, self.safe_height_m)
         else:
-            text = zone_clear_text(zone, ev.zone_kind, ev.reason or "resolved")
+            text = zone_clear_text(label, ev.zone_kind, ev.reason or "resolved")
         level = ev.level or "caution"
         if ev.event == "alert":
-            return Notice(me, zone, "alert", level, text, SEVERITY[level], details)
-        return Notice(me, zone, "clear", level, text, "warning", details)
+            return Notice(me, label, "alert", level, text, SEVERITY[level], details)
+        return Notice(me, label, "clear", level, text, "warning", details)
 
     def notices(self, now_s: float, events: tuple[AlertEvent, ...],
-                active: dict[tuple[str, str], tuple[str, PairDetails]]) -> list[Notice]:
+                active: dict[tuple[str, str], tuple[str, PairDetails | ZoneDetails]]
+                ) -> list[Notice]:
         """events: this scan's; active: pair -> (level, current details) of every
         alert still up after the scan."""
         urgent, repeats = [], []
@@ -152,8 +178,10 @@ class OperatorNotifier:
                 urgent += self._track_notices(ev)
                 continue
             if ev.zone is not None and ev.event in ("alert", "clear"):
-                changed.add((ev.drones[0], ev.zone))
-                urgent.append(self._zone_notice(ev))
+                changed.add((ev.drones[0], self._label(ev.zone)))
+                notice = self._zone_notice(ev)
+                if notice is not None:
+                    urgent.append(notice)
                 continue
             if ev.event not in ("alert", "clear") or len(ev.drones) != 2:
                 continue
@@ -164,15 +192,22 @@ class OperatorNotifier:
                 continue
             for me, other in (ev.drones, ev.drones[::-1]):
                 urgent.append(self._notice(ev, me, other))
-        for pair, (level, details) in sorted(active.items()):
-            if pair in changed:
-                continue
+        repeated = set()
+        for pair, (level, details) in sorted(active.items(), key=lambda kv: (
+                -RANK.get(kv[1][0], 0), kv[0])):
             if isinstance(details, ZoneDetails):
-                me, zone = pair
-                if now_s - self._last_sent.get((me, zone), -1e18) >= self.config.repeat_s:
-                    repeats.append(Notice(me, zone, "repeat", level,
-                                          zone_alert_text(details, self.safe_height_m),
-                                          SEVERITY[level], details))
+                me, label = pair[0], self._label(pair[1])
+                if (me, label) in changed or (me, label) in repeated:
+                    continue
+                repeated.add((me, label))
+                if now_s - self._last_sent.get((me, label), -1e18) >= self.config.repeat_s:
+                    shown = dataclasses.replace(details, zone=label) if label != pair[1] \
+                        else details
+                    repeats.append(Notice(me, label, "repeat", level,
+                                          zone_alert_text(shown, self.safe_height_m),
+                                          SEVERITY[level], shown))
+                continue
+            if pair in changed:
                 continue
             for me, other in (pair, pair[::-1]):
                 if now_s - self._last_sent.get((me, other), -1e18) >= self.config.repeat_s:

@@ -126,8 +126,17 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--jobs", type=int, default=None, metavar="N",
                     help="with --sweep: processes (default: every core)")
 
-    cc = sub.add_parser("check-config", help="validate a configuration file")
+    cc = sub.add_parser("check-config", help="validate a configuration file",
+                        description="Validate a configuration file and say what it gave: per "
+                        "zone file, the zones loaded by kind, the features skipped and why, "
+                        "those beyond [site] zone_radius_m. Exit 2 on a problem (a zone file "
+                        "that yields nothing usable among them).")
     cc.add_argument("file")
+    cc.add_argument("--list", action="store_true",
+                    help="also list every zone: name, identifier, kind, shape, heights, "
+                    "distance from the origin")
+    cc.add_argument("--strict", action="store_true",
+                    help="exit 2 when any feature of a zone file was skipped")
     for command in sub.choices.values():  # -v after the subcommand too
         command.add_argument("-v", "--verbose", action="count", default=0, dest="sub_verbose",
                              help="more log lines on stderr (-vv for debug)")
@@ -599,6 +608,8 @@ class _Bar:
 
 
 def cmd_check_config(args) -> int:
+    from daemon.site.report import zone_file_lines, zone_list
+
     try:
         config = load_config(args.file)
     except ConfigError as exc:
@@ -608,6 +619,18 @@ def cmd_check_config(args) -> int:
     print(f"{args.file}: ok ({len(config.drones)} drones, {config.model.shape} "
           f"{config.model.horizontal_m:g} m / {config.model.vertical_m:g} m, "
           f"p = {config.model.lookahead_s:g} s, t0 = {config.scan.interval_s:g} s)")
+    print(f"zones: {len(config.zones)} of [[zones]], {len(config.file_zones)} from "
+          f"{len(config.zone_files)} zone files")
+    for line in zone_file_lines(config):
+        print(line)
+    if args.list:
+        for line in zone_list(config):
+            print(line)
+    skipped = sum(len(read.skipped) for read in config.zone_files)
+    if args.strict and skipped:
+        print(f"{args.file}: --strict: {skipped} features of zone files skipped",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
     return EXIT_OK
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -57,6 +58,15 @@ def _paths(doc=""):
     return field(default=(), metadata={"kind": "paths", "doc": doc})
 
 
+def _names(doc=""):
+    return field(default=(), metadata={"kind": "names", "doc": doc})
+
+
+def _internal(doc=""):
+    """A key zone files set (daemon.site.files), not a TOML key."""
+    return field(default=None, metadata={"kind": "internal", "optional": True, "doc": doc})
+
+
 def _numbers(default=None, doc=""):
     """A list of numbers, or of lists of numbers (vertices); its length is checked with the
     keys it goes with."""
@@ -86,13 +96,20 @@ class SiteConfig:
     home_radius_m: float = _num(3.0, 0, 100, "m",
         doc=("below min_height_m this close (horizontally) to where the drone was first seen on "
              "the ground is taking off or landing at home"))
+    zone_radius_m: float = _num(5000.0, 10, 1e6, "m",
+        doc=("zones of zones_files farther than this from the origin are dropped (counted): a "
+             "national dataset loads what is near the site"))
+    authorised_zones: tuple = _names(
+        doc=("identifiers of zone files' zones this site is authorised to fly in: their "
+             "REQ_AUTHORIZATION and CONDITIONAL zones raise nothing (drawn only)"))
 
 
-ZONE_KINDS = ("obstacle", "restricted", "keep-in", "area")
+ZONE_KINDS = ("obstacle", "restricted", "keep-in", "area", "info")
 ZONE_SHAPES = ("box", "cylinder", "polygon")
 SHAPE_KEYS = {"box": ("center_m", "size_m", "heading_deg"),
               "cylinder": ("center_m", "center_deg", "radius_m", "lower_m", "upper_m"),
-              "polygon": ("vertices_m", "vertices_deg", "lower_m", "upper_m")}
+              "polygon": ("vertices_m", "vertices_deg", "holes_m", "holes_deg", "lower_m",
+                          "upper_m")}
 
 
 @dataclass(frozen=True)
@@ -104,7 +121,8 @@ class ZoneConfig:
     name: str = _str(doc="unique among zones; shown to operators")
     kind: str = _choice("obstacle", *ZONE_KINDS,
         doc=("obstacle and restricted warn before entry; keep-in (the hangar's inside) before "
-             "exit; area raises nothing and gives pairs with a drone inside its look-aheads"))
+             "exit; area raises nothing and gives pairs with a drone inside its look-aheads; "
+             "info raises nothing and is drawn on the dashboard"))
     shape: str = _choice("box", *ZONE_SHAPES, doc="box, cylinder or polygon (a vertical prism)")
     center_m: tuple | None = _numbers(
         doc="box: [east, north, up] of its centre; cylinder: [east, north] of its axis (m)")
@@ -121,12 +139,29 @@ class ZoneConfig:
     vertices_m: tuple | None = _numbers(doc="polygon: [[east, north], ...] (m), at least 3")
     vertices_deg: tuple | None = _numbers(
         doc="polygon: [[lat, lon], ...] (deg, WGS-84) instead, with the site origin given")
+    holes_m: tuple | None = _numbers(
+        doc="polygon: its holes, [[[east, north], ...], ...] (m): not part of the zone")
+    holes_deg: tuple | None = _numbers(
+        doc="polygon: its holes in [lat, lon] (deg) instead, with vertices_deg")
     margin_m: float = _num(0.0, 0, 100, "m",
         doc="clearance added around the zone (obstacle, restricted) or inside it (keep-in)")
     lookahead_s: float | None = _num(None, 0.5, 300, "s", optional=True,
         doc="the zone's warning look-ahead (default [model] lookahead_s)")
     caution_lookahead_s: float | None = _num(None, 0.5, 600, "s", optional=True,
         doc="the zone's caution look-ahead (default [alerts] caution_lookahead_s)")
+    identifier: str | None = _str(optional=True,
+        doc="the zone's identifier where an authority gave one (in events; authorised_zones)")
+    group: str | None = _str(optional=True,
+        doc=("parts of one zone to the operator: zones of one group raise one alert, named "
+             "after the group (default: the zone's name)"))
+    applicability: tuple | None = _internal(
+        doc=("when the zone applies (zone files: ED-318 limitedApplicability, ED-269 "
+             "applicability); none: always"))
+
+    @property
+    def shown_as(self) -> str:
+        """The name operators see: its group's, else its own."""
+        return self.group or self.name
 
 
 @dataclass(frozen=True)
@@ -312,6 +347,9 @@ class Config:
     zones: tuple[ZoneConfig, ...] = ()
     file_zones: tuple[ZoneConfig, ...] = ()  # read from [site] zones_files
     source_dir: str | None = field(default=None, compare=False)  # where zones_files are
+    # What each of [site] zones_files gave (daemon.site.files.ZoneFile, its tables read into
+    # file_zones): for check-config and the log at start-up.
+    zone_files: tuple = field(default=(), compare=False)
 
     @property
     def all_zones(self) -> tuple[ZoneConfig, ...]:
@@ -343,10 +381,13 @@ def _check(where: str, meta: dict, value):
         if isinstance(value, bool):
             return value, None
         return None, f"{where} = {value!r}: must be true or false"
-    if kind == "paths":
+    if kind in ("paths", "names"):
         if isinstance(value, (list, tuple)) and all(isinstance(x, str) and x for x in value):
             return tuple(value), None
-        return None, f"{where} = {value!r}: must be a list of file paths"
+        what = "file paths" if kind == "paths" else "non-empty strings"
+        return None, f"{where} = {value!r}: must be a list of {what}"
+    if kind == "internal":
+        return value, None
     if kind == "numbers":
         converted = _as_numbers(value)
         if converted is not None:
@@ -357,8 +398,9 @@ def _check(where: str, meta: dict, value):
     return None, f"{where} = {value!r}: must be a non-empty string"
 
 
-def _as_numbers(value):
-    """A TOML list of finite numbers, or of lists of them, as tuples; None if not."""
+def _as_numbers(value, depth: int = 0):
+    """A TOML list of finite numbers, or of lists of them (of lists: holes' rings), as
+    tuples; None if not."""
     def number(x):
         return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
@@ -366,16 +408,20 @@ def _as_numbers(value):
         return None
     if all(number(x) for x in value):
         return tuple(float(x) for x in value)
-    if all(isinstance(x, (list, tuple)) and x and all(number(y) for y in x) for x in value):
-        return tuple(tuple(float(y) for y in x) for x in value)
+    if depth < 2 and all(isinstance(x, (list, tuple)) for x in value):
+        inner = [_as_numbers(x, depth + 1) for x in value]
+        return None if any(x is None for x in inner) else tuple(inner)
     return None
 
 
-def _build(cls, where: str, table, problems: list[str]):
+def _build(cls, where: str, table, problems: list[str], internal: bool = False):
+    """cls from a table, or None; each problem appended naming the key. internal: keys
+    zone files set are accepted too."""
     if not isinstance(table, dict):
         problems.append(f"{where}: must be a table")
         return cls() if not where.startswith("[[") else None
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    fields = {f.name: f for f in dataclasses.fields(cls)
+              if internal or f.metadata.get("kind") != "internal"}
     values = {}
     for key, value in table.items():
         if key not in fields:
@@ -410,10 +456,11 @@ def config_from_dict(data: dict, base_dir=None) -> Config:
         problems.append(f"[[drones]] name = {name!r}: names must be unique")
     zones = _array_of_tables(data, "zones", ZoneConfig, problems)
     site = sections.get("site") or SiteConfig()
-    file_zones = _file_zones(site, base_dir, problems)
+    file_zones, zone_files = _file_zones(site, base_dir, problems)
     config = Config(**sections, drones=tuple(drones), zones=tuple(zones),
                     file_zones=tuple(file_zones),
-                    source_dir=None if base_dir is None else str(base_dir))
+                    source_dir=None if base_dir is None else str(base_dir),
+                    zone_files=tuple(zone_files))
     problems += _cross_checks(config)
     problems += _zone_checks(config)
     if problems:
@@ -465,24 +512,52 @@ def _array_of_tables(data: dict, key: str, cls, problems: list[str]) -> list:
     return [b for b in built if b is not None]
 
 
-def _file_zones(site: SiteConfig, base_dir, problems: list[str]) -> list[ZoneConfig]:
-    """The zones of [site] zones_files, each checked as a [[zones]] table."""
-    from daemon.site.files import ZoneFileError, read_zone_file
+def _file_zones(site: SiteConfig, base_dir, problems: list[str]) -> tuple[list, list]:
+    """(the zones of [site] zones_files, what each file gave). Each zone is checked as a
+    [[zones]] table is; a feature that fails is skipped with its line in the file's
+    report, not a problem: only a file that cannot be read, or gives nothing usable, is."""
+    from daemon.site.files import SiteFrame, ZoneFileError, read_zone_file
 
-    out = []
+    origin = (None if site.origin_lat_deg is None else
+              (site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m))
+    frame = SiteFrame(origin, site.zone_radius_m, frozenset(site.authorised_zones))
+    probe = Config(site=site)  # the origin, for checking degrees
+    files = []
     for name in site.zones_files:
         path = Path(base_dir or ".") / name
         try:
-            tables = read_zone_file(path, site.origin_alt_m)
+            read = read_zone_file(path, frame)
         except ZoneFileError as exc:
             problems.append(f"[site] zones_files: {exc}")
             continue
-        for table in tables:
-            zone = _build(ZoneConfig, f"[site] zones_files {path}: zone {table.get('name')!r}",
-                          table, problems)
-            if zone is not None:
-                out.append(zone)
-    return out
+        kept = []
+        for table in read.tables:
+            where = f"{path}: zone {table.get('name')!r}"
+            found: list[str] = []
+            zone = _build(ZoneConfig, where, table, found, internal=True)
+            if zone is not None and not found:
+                found = [f"{where} {p}" for p in _zone_geometry(zone, probe, waits=True)]
+            if found:
+                read.skipped.append("; ".join(found))
+            else:
+                kept.append(zone)
+        if not kept and not read.beyond:  # every zone far from the site is not a problem
+            why = read.skipped[0] if read.skipped else "no zones in it"
+            problems.append(f"[site] zones_files: {path}: nothing usable ({why})")
+        read.zones = kept
+        files.append(read)
+    _named_apart(files)
+    return [z for read in files for z in read.zones], files
+
+
+def _named_apart(files):
+    """Zones of different files with one name: each named with its file, "NAME (file)",
+    keeping the name as its group (what operators read)."""
+    names = Counter(z.name for read in files for z in read.zones)
+    for read in files:
+        read.zones = [z if names[z.name] < 2 else dataclasses.replace(
+            z, name=f"{z.name} ({read.path.name})", group=z.group or z.name)
+            for z in read.zones]
 
 
 def zone_from_table(table: dict, config: Config, where: str) -> ZoneConfig:
@@ -498,23 +573,27 @@ def zone_from_table(table: dict, config: Config, where: str) -> ZoneConfig:
 
 
 def _zone_checks(config: Config) -> list[str]:
-    """Each zone's geometry: the keys its shape needs and no others, sizes positive,
-    lower below upper, polygons simple with 3 or more vertices (shapely), degrees only
-    with a site origin, and every zone within [tracker] max_range_m of the origin."""
+    """Each [[zones]] zone's geometry: the keys its shape needs and no others, sizes
+    positive, lower below upper, polygons simple with 3 or more vertices and holes inside
+    (shapely), degrees only with a site origin, and every zone within [tracker]
+    max_range_m of the origin (zones_files' zones were checked as they were read). Names
+    unique: a zone file's zone named as one of [[zones]] is named with its file."""
     problems = []
-    names = [z.name for z in config.all_zones]
+    names = [z.name for z in config.zones]
     for name in sorted({n for n in names if names.count(n) > 1}):
-        problems.append(f"[[zones]] name = {name!r}: names must be unique (zones_files "
-                        "included)")
-    for z in config.all_zones:
+        problems.append(f"[[zones]] name = {name!r}: names must be unique")
+    for z in config.zones:
         problems += [f"[[zones]] {z.name!r} {p}" for p in _zone_geometry(z, config)]
     return problems
 
 
-def _zone_geometry(z: ZoneConfig, config: Config) -> list[str]:
+def _zone_geometry(z: ZoneConfig, config: Config, waits: bool = False) -> list[str]:
+    """What is wrong with a zone's geometry (none: []). waits: a zone in degrees may wait
+    for the site origin (a zone file's): without one it is checked about itself."""
     need = SHAPE_KEYS[z.shape]
     given = {k for k in ("center_m", "center_deg", "size_m", "radius_m", "lower_m", "upper_m",
-                         "vertices_m", "vertices_deg") if getattr(z, k) is not None}
+                         "vertices_m", "vertices_deg", "holes_m", "holes_deg")
+             if getattr(z, k) is not None}
     if z.heading_deg != 0.0:
         given.add("heading_deg")
     out = [f"{k}: does not apply to shape {z.shape!r} (its keys: {', '.join(need)})"
@@ -540,14 +619,15 @@ def _zone_geometry(z: ZoneConfig, config: Config) -> list[str]:
                                                <= 90 and -180 <= z.center_deg[1] <= 180):
             out.append(f"center_deg = {list(z.center_deg)}: must be [lat, lon] in degrees")
         elif z.center_deg is not None and config.site.origin_lat_deg is None:
-            out.append("center_deg: needs the site origin ([site] origin_lat_deg, "
-                       "origin_lon_deg, origin_alt_m) to place degrees in the local frame")
+            if not waits:
+                out.append("center_deg: needs the site origin ([site] origin_lat_deg, "
+                           "origin_lon_deg, origin_alt_m) to place degrees in the local frame")
         else:
             reach = math.hypot(*zone_center_m(z, config))
         if z.radius_m <= 0:
             out.append(f"radius_m = {z.radius_m}: must be > 0 m")
     else:
-        reach, polygon_problems = _polygon_checks(z, config)
+        reach, polygon_problems = _polygon_checks(z, config, waits)
         out += polygon_problems
     if z.lower_m is not None and z.upper_m is not None and z.lower_m >= z.upper_m:
         out.append(f"lower_m = {z.lower_m}: must be below upper_m ({z.upper_m})")
@@ -566,38 +646,77 @@ def _flat(value, n: int) -> bool:
             and all(isinstance(x, float) for x in value))
 
 
-def _polygon_checks(z: ZoneConfig, config: Config) -> tuple[float, list[str]]:
+def _polygon_checks(z: ZoneConfig, config: Config, waits: bool = False
+                    ) -> tuple[float, list[str]]:
     """(the furthest vertex from the origin (m), problems) of a polygon zone."""
     from shapely.geometry import Polygon  # validity of simple polygons, not by hand
 
     key = "vertices_m" if z.vertices_m is not None else "vertices_deg"
     if (z.vertices_m is None) == (z.vertices_deg is None):
         return 0.0, ["give vertices_m or vertices_deg (one of them)"]
-    vertices = getattr(z, key)
-    if not all(isinstance(v, tuple) and len(v) == 2 for v in vertices):
-        return 0.0, [f"{key}: must be a list of [a, b] pairs"]
-    if len(set(vertices)) < 3:
-        return 0.0, [f"{key}: {len(set(vertices))} distinct vertices; a polygon needs at least 3"]
+    holes_key = "holes_m" if key == "vertices_m" else "holes_deg"
+    wrong = "holes_deg" if key == "vertices_m" else "holes_m"
+    if getattr(z, wrong) is not None:
+        return 0.0, [f"{wrong}: give {holes_key} with {key}"]
+    rings = [getattr(z, key)] + list(getattr(z, holes_key) or ())
+    for ring in rings:
+        if not all(isinstance(v, tuple) and len(v) == 2 and all(isinstance(c, float) for c in v)
+                   for v in ring):
+            return 0.0, [f"{key if ring is rings[0] else holes_key}: must be a list of "
+                         "[a, b] pairs"]
+        if len(set(ring)) < 3:
+            what = "a polygon" if ring is rings[0] else "a hole"
+            return 0.0, [f"{key if ring is rings[0] else holes_key}: {len(set(ring))} "
+                         f"distinct vertices; {what} needs at least 3"]
+    provisional = False
     if key == "vertices_deg":
-        site = config.site
-        if site.origin_lat_deg is None:
-            return 0.0, ["vertices_deg: needs the site origin ([site] origin_lat_deg, "
-                         "origin_lon_deg, origin_alt_m) to place degrees in the local frame"]
-        bad = [v for v in vertices if not (-90 <= v[0] <= 90 and -180 <= v[1] <= 180)]
+        bad = [v for ring in rings for v in ring
+               if not (-90 <= v[0] <= 90 and -180 <= v[1] <= 180)]
         if bad:
-            return 0.0, [f"vertices_deg: {list(bad[0])} is not a [lat, lon] in degrees"]
-        vertices = zone_vertices_m(z, config)
-    poly = Polygon(vertices)
+            return 0.0, [f"{key}: {list(bad[0])} is not a [lat, lon] in degrees"]
+        if config.site.origin_lat_deg is None:
+            if not waits:
+                return 0.0, ["vertices_deg: needs the site origin ([site] origin_lat_deg, "
+                             "origin_lon_deg, origin_alt_m) to place degrees in the local "
+                             "frame"]
+            first = rings[0][0]  # checked about itself until the origin is known
+            config = dataclasses.replace(config, site=dataclasses.replace(
+                config.site, origin_lat_deg=first[0], origin_lon_deg=first[1],
+                origin_alt_m=0.0))
+            provisional = True
+        rings = [ring_m(ring, config) for ring in rings]
+    poly = Polygon(rings[0], rings[1:])
     if not poly.is_valid or poly.area <= 0:
-        return 0.0, [f"{key}: the polygon is not simple (its edges cross or touch)"]
-    return max(math.hypot(*v) for v in vertices), []
+        what = "with its holes is not valid (an edge crosses, or a hole is not inside)" \
+            if len(rings) > 1 else "is not simple (its edges cross or touch)"
+        return 0.0, [f"{key}: the polygon {what}"]
+    if provisional:
+        return 0.0, []  # its distance from the site is known once the origin is
+    return max(math.hypot(*v) for v in rings[0]), []
+
+
+def ring_m(ring, config: Config) -> tuple[tuple[float, float], ...]:
+    """A ring of [lat, lon] (deg) in the local frame (east, north m)."""
+    return tuple(_east_north(lat, lon, config) for lat, lon in ring)
 
 
 def zone_vertices_m(z: ZoneConfig, config: Config) -> tuple[tuple[float, float], ...]:
     """A polygon zone's vertices (east, north) in the local frame (m)."""
     if z.vertices_m is not None:
         return z.vertices_m
-    return tuple(_east_north(lat, lon, config) for lat, lon in z.vertices_deg)
+    return ring_m(z.vertices_deg, config)
+
+
+def zone_holes_m(z: ZoneConfig, config: Config) -> tuple:
+    """A polygon zone's holes, each a ring (east, north) in the local frame (m)."""
+    if z.holes_m is not None:
+        return z.holes_m
+    return tuple(ring_m(ring, config) for ring in z.holes_deg or ())
+
+
+def needs_origin(z: ZoneConfig) -> bool:
+    """Whether a zone is given in degrees (placed once the site origin is known)."""
+    return z.vertices_deg is not None or z.center_deg is not None
 
 
 def zone_center_m(z: ZoneConfig, config: Config) -> tuple[float, float]:
@@ -725,7 +844,8 @@ def _accepts_text(meta: dict) -> str:
     if kind == "choice":
         return " \\| ".join(f'"{c}"' for c in meta["choices"])
     return {"bool": "true \\| false", "str": "non-empty string",
-            "numbers": "list of numbers", "paths": "list of file paths"}[kind]
+            "numbers": "list of numbers", "paths": "list of file paths",
+            "names": "list of strings", "internal": "set by zone files only"}[kind]
 
 
 def reference_markdown() -> str:

@@ -26,7 +26,7 @@ from rich.panel import Panel
 from rich.table import Table
 from rich.text import Text
 
-from daemon.site.zones import outline_m, site_zones
+from daemon.site.zones import drawn_zones, outline_m
 
 LEVEL_STYLE = {"none": "green", "caution": "bold yellow", "warning": "bold white on red"}
 RING_STYLE = {"caution": "yellow", "warning": "red"}
@@ -97,7 +97,7 @@ class DashboardState:
     def __init__(self, config, title="uav-stca"):
         self.config = config
         self.title = title
-        outlines = ((z.name, z.kind, outline_m(z.shape)) for z in site_zones(config))
+        outlines = ((z.name, z.kind, outline_m(z.shape)) for z in drawn_zones(config))
         self._outlines = tuple(o for o in outlines if o[2])  # the safe height has none
         self._log: deque[tuple[str, str]] = deque(maxlen=LOG_LINES)
         self._reads: dict[tuple[str, str], str] = {}  # (drone, "fence"/"mission"): status
@@ -158,6 +158,9 @@ def log_line(event) -> str:
     clock = time.strftime("%H:%M:%S", time.gmtime(event.time_s))
     who = "/".join(event.drones)
     d = event.details
+    if event.event in ("zone_active", "zone_inactive"):
+        state = "applies from now" if event.event == "zone_active" else "does not apply now"
+        return f"{clock} {event.zone_kind} {event.zone} {state}"
     if getattr(event, "zone", None) is not None:
         what = f"{who} {event.zone_kind} {event.zone}"
         if event.event == "clear":

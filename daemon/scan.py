@@ -29,12 +29,12 @@ from alerts.engine import (
     ZoneDetails,
 )
 from alerts.geometry import Relatives, relative
-from daemon.config import Config
+from daemon.config import Config, needs_origin
 from daemon.model import em, motion_models, paths, pipeline, zones
 from daemon.model.motions import uses_intent
 from daemon.model.pipeline import PairOutlook, PairPrediction, ZoneThreat
 from daemon.site.files import fence_items_to_zones
-from daemon.site.zones import LOW, area_zones, fence_zones, site_zones
+from daemon.site.zones import LOW, area_zones, fence_zones, site_zones, zone_labels
 from daemon.tracking.geodesy import plot_to_enu
 from daemon.tracking.intent import COPTER_LAND, plan_stops
 from daemon.tracking.observations import (
@@ -167,6 +167,7 @@ class ScanLoop:
         self.fence_status: dict[str, str] = {}  # and what became of its last read
         self._fences_waiting: dict[str, FenceReport] = {}  # read before the site origin
         self._home_reports: dict[str, OriginReport] = {}  # each autopilot's HOME_POSITION
+        self.zone_labels: dict[str, str] = {}  # each zone's name as operators read it
         self.plan_status: dict[str, str] = {}  # each drone's mission read (daemon.mav.plan)
         self._set_zones(config)
         self._homes_m: dict[str, tuple[float, float, float]] = {}  # seen on the ground here
@@ -192,8 +193,13 @@ class ScanLoop:
         self._set_zones(config)
 
     def _set_zones(self, config: Config):
-        self.site_zones = site_zones(config)
-        self.areas = area_zones(config)
+        """The site's zones, placed about the site origin: zones in degrees without one
+        wait for it (_origin_known places them)."""
+        placed = self._with_origin() or config
+        self.site_zones = site_zones(placed)
+        self.areas = area_zones(placed)
+        self._zones_waiting = placed.site.origin_lat_deg is None and any(
+            needs_origin(z) for z in config.all_zones)
         self._area_looks: dict[tuple, pipeline.Looks] = {}  # made once per look-aheads
         self._place_zones()
 
@@ -202,6 +208,10 @@ class ScanLoop:
         self.zones = self.site_zones + tuple(z for name in sorted(self._fence_zones)
                                              for z in self._fence_zones[name])
         self._zone_kinds = {z.name: z.kind for z in self.zones}
+        self.zone_labels.clear()
+        self.zone_labels.update(zone_labels(self.zones))  # kept current for the notifier
+        self._timed = [k for k, z in enumerate(self.zones) if z.periods is not None]
+        self._applying: dict[str, bool] = {}  # the timed zones' state at the last scan
         self.zone_set = pipeline.ZoneSet(
             ZoneThreat(z.shape, z.keep_in, z.margin_m, z.lookahead_s, z.caution_lookahead_s,
                        z.drone) for z in self.zones)
@@ -240,8 +250,17 @@ class ScanLoop:
             return plot_to_enu(point, self.tracker.origin, "msl")
         return self._homes_m.get(name)
 
+    @property
+    def _waiting(self) -> bool:
+        """Whether zones wait for the site origin (an autopilot's fence, zone files in
+        degrees)."""
+        return bool(self._fences_waiting) or self._zones_waiting
+
     def _origin_known(self):
         """The site origin has just become known: place what waited for it."""
+        if self._zones_waiting:
+            self._set_zones(self.config)
+            log.info("zones placed about the site origin: %d", len(self.site_zones))
         waiting, self._fences_waiting = self._fences_waiting, {}
         for name, report in sorted(waiting.items()):
             self._on_fence(name, report)
@@ -283,7 +302,7 @@ class ScanLoop:
             self.positions += 1
             self.positions_by[name] += 1
             reason = self.tracker.add_plot(name, obs, arrival_s)
-            if self._fences_waiting and self.tracker.origin is not None:
+            if self._waiting and self.tracker.origin is not None:
                 self._origin_known()
             return reason
         if kind is GpsAccuracy:
@@ -292,7 +311,7 @@ class ScanLoop:
             if obs.what == "HOME_POSITION":
                 self._home_reports[name] = obs
             self.tracker.add_origin_report(name, obs)
-            if self._fences_waiting and self.tracker.origin is not None:
+            if self._waiting and self.tracker.origin is not None:
                 self._origin_known()
         elif kind is FenceReport:
             self._on_fence(name, obs)
@@ -411,13 +430,13 @@ class ScanLoop:
                           tuple(sorted(self.plan_status.items())))
 
     def _zone_scan(self, now_s: float, ok: list[TrackState], lost: set[str]):
-        """Every tracked drone against the site's zones: (views, events)."""
+        """Every tracked drone against the site's zones that apply now: (views, events)."""
         if not len(self.zone_set):
             return (), []
         kinds = self._zone_kinds
+        events = self._applicability(now_s)
         observations = self._observe_zones(ok)
         unavailable = {(name, z.name) for name in lost for z in self.zones}
-        events = []
         for ev in self.zone_engine.update(now_s, observations, unavailable):
             drone, zone = ev.drones
             events.append(dataclasses.replace(ev, drones=(drone,), zone=zone,
@@ -430,6 +449,22 @@ class ScanLoop:
             for key, obs in sorted(observations.items(), key=lambda kv: (
                 kv[0] not in active, kv[0])))
         return views, events
+
+    def _applicability(self, now_s: float) -> list[AlertEvent]:
+        """Which timed zones apply now (a zone file's periods); an event where one begins
+        or ends applying (and once, at the first scan, for each that does not apply)."""
+        events = []
+        for k in self._timed:
+            zone = self.zones[k]
+            now = zone.applies_at(now_s)
+            before = self._applying.get(zone.name)
+            if before != now and (before is not None or not now):
+                events.append(AlertEvent("zone_active" if now else "zone_inactive", now_s, (),
+                                         zone=zone.name, zone_kind=zone.kind))
+                log.info("zone %r %s", zone.name, "applies from now" if now
+                         else "does not apply now (outside its periods)")
+            self._applying[zone.name] = now
+        return events
 
     def _observe_zones(self, ok: list[TrackState]) -> dict[tuple[str, str], PairObservation]:
         """Each drone and zone whose entry (keep-in: exit) the pipeline foresees within
@@ -450,6 +485,8 @@ class ScanLoop:
             track, zone = flying[o.drone], self.zones[o.zone]
             if zone.kind == LOW and self._landing(track):
                 continue
+            if self._timed and not self._applying.get(zone.name, True):
+                continue  # outside its periods: it restricts nothing now
             out[(track.name, zone.name)] = PairObservation(
                 grade(o), o.inside, _zone_details(track, zone, o))
         return out

@@ -41,7 +41,29 @@ def prisms(draw):
     return zones.Prism(tuple(v), lo, lo + draw(size))
 
 
-shapes = st.one_of(boxes, cylinders, floors, prisms())
+@st.composite
+def holed_prisms(draw):
+    """A star-shaped polygon with one or two star-shaped holes well inside it (a canton
+    with its airport cut out): the holes are not part of the zone."""
+    outer = draw(prisms())
+    v = np.array(outer.vertices_m)
+    c = v.mean(axis=0)
+    inner = float(np.min(np.linalg.norm(v - c, axis=1)))
+    holes = []
+    for k in range(draw(st.integers(1, 2))):
+        n = draw(st.integers(3, 6))
+        r = draw(st.lists(st.floats(0.15, 0.4), min_size=n, max_size=n))
+        shift = (-1) ** k * 0.45 * inner if draw(st.booleans()) else 0.0
+        if k and not shift:
+            break
+        ring = [(c[0] + shift + inner * rr * 0.5 * math.cos(2 * math.pi * j / n),
+                 c[1] + inner * rr * 0.5 * math.sin(2 * math.pi * j / n))
+                for j, rr in enumerate(r)]
+        holes.append(tuple(ring[::-1] if draw(st.booleans()) else ring))
+    return zones.Prism(outer.vertices_m, outer.lower_m, outer.upper_m, tuple(holes))
+
+
+shapes = st.one_of(boxes, cylinders, floors, prisms(), holed_prisms())
 point = st.tuples(st.floats(-45, 45), st.floats(-45, 45), st.floats(-3, 18))
 
 
@@ -103,7 +125,7 @@ def test_entry_is_never_missed_nor_late(shape, path):
         assert zones.contains(shape, at, gh[k] + 1e-6, gv[k] + 1e-6)
 
 
-keep_in = st.one_of(boxes, cylinders, prisms())
+keep_in = st.one_of(boxes, cylinders, prisms(), holed_prisms())
 
 
 @settings(max_examples=400, deadline=None)
@@ -258,8 +280,8 @@ def test_a_curve_entering_the_zone_just_past_the_warning_look_ahead_takes_the_li
 
 
 @settings(max_examples=150, deadline=None)
-@given(st.lists(st.tuples(st.one_of(boxes, cylinders, floors, prisms()), polylines()),
-                min_size=1, max_size=6))
+@given(st.lists(st.tuples(st.one_of(boxes, cylinders, floors, prisms(), holed_prisms()),
+                          polylines()), min_size=1, max_size=6))
 def test_many_entries_at_once_are_each_ones_entry(cases):
     """zones.entry_times_s (every test of one kind in one numpy call) gives what
     entry_time_s gives test by test, padding included."""
@@ -280,7 +302,7 @@ def test_many_entries_at_once_are_each_ones_entry(cases):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.one_of(boxes, cylinders, floors, prisms()), point)
+@given(st.one_of(boxes, cylinders, floors, prisms(), holed_prisms()), point)
 def test_signed_distance_agrees_with_contains(shape, p):
     """Negative exactly inside; and a point is inside the shape widened by g exactly when
     its distance is at most g (outside, where widening is the Minkowski sum's, for
@@ -292,3 +314,17 @@ def test_signed_distance_agrees_with_contains(shape, p):
     near = zones.nearest_point_m(shape, p)
     if d > 1e-9 and not isinstance(shape, zones.Floor):
         assert math.isclose(d, math.dist(p, near), rel_tol=1e-6, abs_tol=1e-6)
+
+
+HOLED = zones.Prism(((-50, -50), (50, -50), (50, 50), (-50, 50)), 0.0, 100.0,
+                    (((-10, -10), (10, -10), (10, 10), (-10, 10)),))
+
+
+def test_a_flight_inside_a_holes_hole_never_enters_the_zone():
+    """A restricted area with an airport cut out: flying in the cut-out is not entering."""
+    times, pts = np.array([0.0, 10.0]), np.array([[-8.0, 0.0, 20.0], [8.0, 0.0, 20.0]])
+    assert math.isnan(zones.entry_time_s(HOLED, times, pts, [0.0], [0.0]))
+    out = np.array([[0.0, 0.0, 20.0], [30.0, 0.0, 20.0]])  # from the hole out into the zone
+    assert math.isclose(zones.entry_time_s(HOLED, times, out, [0.0], [0.0]), 10 / 3)
+    assert not zones.contains(HOLED, np.array([0.0, 0.0, 20.0]))
+    assert zones.nearest_point_m(HOLED, (0.0, 2.0, 20.0)) == (0.0, 10.0, 20.0)

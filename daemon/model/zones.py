@@ -11,9 +11,11 @@ enters the widened zone is never reported clear:
   solved in closed form (slabs, a quadratic). Widening a box horizontally by r along
   both axes holds the true Minkowski sum (rounded corners): a little early at corners,
   never late.
-- Polygon prisms may be concave: a piece enters the widened polygon where it starts
-  inside it or where it first meets a capsule (the points within r of an edge): every
-  way into the inside crosses the boundary, and the capsules cover the boundary.
+- Polygon prisms may be concave, and may have holes (not part of the zone): a piece enters
+  the widened polygon where it starts inside it or where it first meets a capsule (the
+  points within r of an edge of any ring, the outer one or a hole's): every way into the
+  inside crosses the boundary, and the capsules cover the boundary. Inside is the
+  crossing number over every ring's edges, so a hole's inside is outside.
 
 Keep-in zones are the same shapes narrowed by the margins instead; `exit_time_s` is the
 first time a piece leaves the narrowed shape. No I/O, no clocks.
@@ -52,11 +54,12 @@ class Cylinder:
 @dataclass(frozen=True)
 class Prism:
     """A vertical prism over a simple polygon vertices_m ((east, north), ...), from
-    lower_m to upper_m."""
+    lower_m to upper_m; holes_m: rings inside it that are not part of it."""
 
     vertices_m: tuple[tuple[float, float], ...]
     lower_m: float
     upper_m: float
+    holes_m: tuple[tuple[tuple[float, float], ...], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -193,8 +196,26 @@ def _convex_interval(shape, p0, d, grow_h, grow_v, eps=EPS):
 
 
 def _edges(shape: Prism):
-    v = np.asarray(shape.vertices_m, dtype=float)
-    return v, np.roll(v, -1, axis=0)
+    """(a, b): the start and end (E, 2) of every edge of every ring, the outer one first."""
+    rings = [np.asarray(r, dtype=float) for r in (shape.vertices_m, *shape.holes_m)]
+    return (np.concatenate(rings), np.concatenate([np.roll(r, -1, axis=0) for r in rings]))
+
+
+def _inside_edges(points, a, b) -> np.ndarray:
+    """Crossing number parity over edges a_i -> b_i (E, 2): inside the region they bound
+    (holes included as outside; points on the boundary may go either way)."""
+    pts = np.asarray(points, dtype=float)
+    x, y = pts[..., None, 0], pts[..., None, 1]
+    straddle = (a[:, 1] > y) != (b[:, 1] > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_cross = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    return (straddle & (x < x_cross)).sum(axis=-1) % 2 == 1
+
+
+def inside_prism(points_m, shape: Prism) -> np.ndarray:
+    """Whether each (east, north) point (..., 2) is inside the prism's polygon and not in
+    one of its holes."""
+    return _inside_edges(points_m, *_edges(shape))
 
 
 def inside_polygon(points_m, vertices_m) -> np.ndarray:
@@ -242,7 +263,7 @@ def _prism_entry(shape: Prism, p0, d, grow_h, grow_v):
     open_ = u_from <= u_to
     a, b = _edges(shape)
     start = p0[:, :2] + np.where(open_, u_from, 0.0)[:, None] * d[:, :2]
-    inside = inside_polygon(start, a)
+    inside = _inside_edges(start, a, b)
     crossing = _capsule_start(p0[:, :2], d[:, :2], a, b, np.maximum(grow_h, 0.0),
                               u_from, u_to)
     return np.where(open_, np.where(inside, u_from, crossing), np.inf)
@@ -254,7 +275,7 @@ def _prism_exit(shape: Prism, p0, d, shrink_h, shrink_v):
     z_inside_at_start = (zlo <= 0.0) & (zhi >= 0.0)
     z_exit = np.where(z_inside_at_start, np.where(zhi < 1.0, zhi, np.inf), 0.0)
     a, b = _edges(shape)
-    inside = inside_polygon(p0[:, :2], a)
+    inside = _inside_edges(p0[:, :2], a, b)
     band = _capsule_start(p0[:, :2], d[:, :2], a, b, np.maximum(shrink_h, 0.0),
                           np.zeros(len(p0)), np.ones(len(p0)))
     h_exit = np.where(inside, band, 0.0)
@@ -284,17 +305,16 @@ def contains(shape: Shape, points_m, grow_h_m: float = 0.0, grow_v_m: float = 0.
         return ((np.abs(along) <= L + grow_h_m) & (np.abs(across) <= W + grow_h_m)
                 & (np.abs(qz) <= H + grow_v_m))
     if isinstance(shape, Prism):
-        dist = _polygon_boundary_distance(p[..., :2], shape.vertices_m)
-        inside = inside_polygon(p[..., :2], shape.vertices_m)
+        dist = _boundary_distance(p[..., :2], shape)
+        inside = inside_prism(p[..., :2], shape)
         h_ok = (inside & (dist >= -grow_h_m)) if grow_h_m < 0 else (inside | (dist <= grow_h_m))
         return h_ok & (z >= shape.lower_m - grow_v_m) & (z <= shape.upper_m + grow_v_m)
     raise TypeError(f"not a zone shape: {shape!r}")
 
 
-def _polygon_boundary_distance(points, vertices) -> np.ndarray:
-    """Distance (m) from each 2-D point (..., 2) to the polygon's boundary."""
-    a = np.asarray(vertices, dtype=float)
-    b = np.roll(a, -1, axis=0)
+def _boundary_distance(points, shape: Prism) -> np.ndarray:
+    """Distance (m) from each 2-D point (..., 2) to the prism's boundary (every ring)."""
+    a, b = _edges(shape)
     q = np.asarray(points, dtype=float)[..., None, :] - a
     e = b - a
     f = np.clip((q * e).sum(-1) / np.maximum((e * e).sum(-1), EPS), 0.0, 1.0)
@@ -324,10 +344,10 @@ def nearest_point_m(shape: Shape, point_m) -> tuple[float, float, float]:
                 shape.center_m[1] + along * ca - across * sa, shape.center_m[2] + up)
     if isinstance(shape, Prism):
         zc = min(max(z, shape.lower_m), shape.upper_m)
-        if inside_polygon(np.array([x, y]), shape.vertices_m):
+        if inside_prism(np.array([x, y]), shape):
             return (x, y, zc)
-        a = np.asarray(shape.vertices_m, dtype=float)
-        e = np.roll(a, -1, axis=0) - a
+        a, b = _edges(shape)
+        e = b - a
         q = np.array([x, y]) - a
         f = np.clip((q * e).sum(-1) / np.maximum((e * e).sum(-1), EPS), 0.0, 1.0)
         on = a + f[:, None] * e
@@ -363,7 +383,7 @@ def face_of(shape: Shape, point_m) -> str:
     if isinstance(shape, Cylinder):
         side = shape.radius_m - math.hypot(x - shape.center_m[0], y - shape.center_m[1])
     elif isinstance(shape, Prism):
-        side = float(_polygon_boundary_distance(np.array([x, y]), shape.vertices_m))
+        side = float(_boundary_distance(np.array([x, y]), shape))
     else:
         raise TypeError(f"not a zone shape: {shape!r}")
     gaps = {"ceiling": shape.upper_m - z, "floor": z - shape.lower_m, "wall": side}
@@ -480,13 +500,16 @@ def _pack_boxes(shapes):
 
 
 def _pack_prisms(shapes):
-    """Polygons padded to the most vertices (the last repeated: edges of no length,
-    which meet nothing but their end's disk)."""
-    most = max(len(s.vertices_m) for s in shapes)
-    a = np.array([list(s.vertices_m) + [s.vertices_m[-1]] * (most - len(s.vertices_m))
-                  for s in shapes], dtype=float)  # (S, V, 2)
-    b = np.array([list(s.vertices_m[1:]) + [s.vertices_m[-1]] * (most - len(s.vertices_m))
-                  + [s.vertices_m[0]] for s in shapes], dtype=float)
+    """Every ring's edges of each polygon, padded to the most edges (edges of no length at
+    the first vertex, which meet nothing but that vertex's disk: the polygon's anyway)."""
+    edges = [_edges(s) for s in shapes]
+    most = max(len(a) for a, _ in edges)
+
+    def padded(points, first):
+        return np.concatenate([points, np.repeat(first[None], most - len(points), axis=0)])
+
+    a = np.array([padded(ea, ea[0]) for ea, _ in edges], dtype=float)  # (S, V, 2)
+    b = np.array([padded(eb, ea[0]) for ea, eb in edges], dtype=float)
     edge = b - a
     length = np.linalg.norm(edge, axis=-1)  # (S, V)
     t_hat = edge / np.maximum(length, EPS)[..., None]
@@ -577,8 +600,8 @@ def signed_distance_m(shape: Shape, points_m) -> np.ndarray:
     if isinstance(shape, Cylinder):
         dh = np.hypot(x - shape.center_m[0], y - shape.center_m[1]) - shape.radius_m
     elif isinstance(shape, Prism):
-        db = _polygon_boundary_distance(p[..., :2], shape.vertices_m)
-        dh = np.where(inside_polygon(p[..., :2], shape.vertices_m), -db, db)
+        db = _boundary_distance(p[..., :2], shape)
+        dh = np.where(inside_prism(p[..., :2], shape), -db, db)
     else:
         raise TypeError(f"not a zone shape: {shape!r}")
     dz = np.maximum(shape.lower_m - z, z - shape.upper_m)

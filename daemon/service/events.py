@@ -70,6 +70,11 @@ def event_to_text(event: AlertEvent) -> str:
     head = f"{_clock(event.time_s)}  "
     if event.event in ("track_lost", "track_restored"):
         return head + f"{event.event.upper().replace('_', ' '):<19} {who}"
+    if event.event in ("zone_active", "zone_inactive"):
+        now = "applies from now" if event.event == "zone_active" else \
+            "does not apply now (outside its periods)"
+        return head + f"{event.event.upper().replace('_', ' '):<19} {event.zone_kind} " \
+            f"{event.zone!r} {now}"
     d = event.details
     if event.event == "alert":
         tag = f"{event.level.upper():<8} {event.change:<10}"

@@ -30,6 +30,7 @@ from daemon.scan import ScanLoop, ScanResult
 from daemon.service.eventlog import EventLog
 from daemon.service.events import event_to_dict, event_to_text, summary_dict, to_json
 from daemon.service.notify import Notifier
+from daemon.site.report import zone_file_lines
 
 log = logging.getLogger("uav_stca.service")
 
@@ -96,8 +97,11 @@ class Service:
                              draw_paths=self.on_scan is not None)
         self._tracked = set(self.loop.tracks())
         self.notifier = OperatorNotifier(config.output, self.loop.names,
-                                         config.site.min_height_m or None)
+                                         config.site.min_height_m or None,
+                                         self.loop.zone_labels)
         self.eventlog = EventLog(config.service.events_file)
+        for line in zone_file_lines(config):
+            log.log(logging.WARNING if "skipped" in line else logging.INFO, "%s", line)
 
     def _start_links(self):
         out = self.config.output
@@ -326,7 +330,8 @@ class Service:
             self.config = config
             self.loop.reconfigure(config)
             self.notifier = OperatorNotifier(config.output, self.loop.names,
-                                         config.site.min_height_m or None)
+                                             config.site.min_height_m or None,
+                                             self.loop.zone_labels)
             self.eventlog.close()
             self.eventlog = EventLog(config.service.events_file)
         else:

@@ -8,15 +8,20 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from daemon.config import (
     Config,
     ConfigError,
     ZoneConfig,
+    needs_origin,
     zone_center_m,
     zone_from_table,
+    zone_holes_m,
     zone_vertices_m,
 )
 from daemon.model import zones
+from daemon.site import applicability
 
 LOW = "low"  # the kind of the safe-height zone
 SAFE_HEIGHT = "safe height"  # ... and its name
@@ -26,7 +31,9 @@ SAFE_HEIGHT = "safe height"  # ... and its name
 class SiteZone:
     """One zone: name, kind ("obstacle", "restricted", "keep-in", "low"), its shape,
     margin_m (m: widens obstacles, narrows keep-in zones), and its warning and caution
-    look-aheads (s)."""
+    look-aheads (s); group: the name operators see (parts of one zone share it);
+    identifier: an authority's; periods: when it applies (daemon.site.applicability;
+    None: always)."""
 
     name: str
     kind: str
@@ -35,22 +42,58 @@ class SiteZone:
     lookahead_s: float
     caution_lookahead_s: float
     drone: str | None = None  # an autopilot's own fence: that drone's alone
+    group: str | None = None
+    identifier: str | None = None
+    periods: tuple | None = None
 
     @property
     def keep_in(self) -> bool:
         return self.kind == "keep-in"
 
+    @property
+    def shown_as(self) -> str:
+        return self.group or self.name
+
+    def applies_at(self, unix_s: float) -> bool:
+        return applicability.applies(self.periods, unix_s)
+
+
+SILENT_KINDS = ("area", "info")  # zones that raise no alert of their own
+
+
+def placeable(z: ZoneConfig, config: Config) -> bool:
+    """Whether a zone can be placed in the local frame now: one in degrees needs the site
+    origin (a zone file's waits for it), and lies within [site] zone_radius_m of it."""
+    if not needs_origin(z):
+        return True
+    if config.site.origin_lat_deg is None:
+        return False
+    if z in config.zones:
+        return True
+    return _distance_m(z, config) <= config.site.zone_radius_m
+
+
+def _distance_m(z: ZoneConfig, config: Config) -> float:
+    """How far (m, horizontally) a zone's nearest point is from the site origin (0 inside)."""
+    if z.shape == "box":
+        return 0.0  # a box is given in metres: never waits
+    shape = shape_of(z, config)
+    at = np.array([[0.0, 0.0, (shape.lower_m + shape.upper_m) / 2.0]])
+    return max(float(zones.signed_distance_m(shape, at)[0]), 0.0)
+
 
 def site_zones(config: Config) -> tuple[SiteZone, ...]:
-    """Every zone that raises alerts (not "area"), then the safe height when set."""
+    """Every zone that raises alerts (not "area" nor "info"), then the safe height when set;
+    zones in degrees only once there is a site origin to place them about."""
     out = []
     for z in config.all_zones:
-        if z.kind == "area":
+        if z.kind in SILENT_KINDS or not placeable(z, config):
             continue
         shape = shape_of(z, config)
         if z.kind == "keep-in":
             shape = open_floor(shape)
-        out.append(SiteZone(z.name, z.kind, shape, z.margin_m, *_looks(z, config)))
+        out.append(SiteZone(z.name, z.kind, shape, z.margin_m, *_looks(z, config),
+                            group=z.group, identifier=z.identifier, periods=z.applicability))
     if config.site.min_height_m > 0:
         out.append(SiteZone(SAFE_HEIGHT, LOW, zones.Floor(config.site.min_height_m), 0.0,
                             config.model.lookahead_s, config.alerts.caution_lookahead_s))
@@ -85,7 +128,15 @@ def open_floor(shape: zones.Shape) -> zones.Shape:
 def area_zones(config: Config) -> tuple[SiteZone, ...]:
     """The `area` zones: places whose pairs take the area's own look-aheads."""
     return tuple(SiteZone(z.name, z.kind, shape_of(z, config), 0.0, *_looks(z, config))
-                 for z in config.all_zones if z.kind == "area")
+                 for z in config.all_zones if z.kind == "area" and placeable(z, config))
+
+
+def drawn_zones(config: Config) -> tuple[SiteZone, ...]:
+    """Every zone the dashboard draws: the alerting ones and the silent (area, info)."""
+    silent = tuple(SiteZone(z.name, z.kind, shape_of(z, config), 0.0, *_looks(z, config),
+                            group=z.group, identifier=z.identifier, periods=z.applicability)
+                   for z in config.all_zones if z.kind == "info" and placeable(z, config))
+    return site_zones(config) + area_zones(config) + silent
 
 
 def fence_zones(drone: str, tables, params: dict, config: Config,
@@ -129,7 +180,8 @@ def shape_of(z: ZoneConfig, config: Config) -> zones.Shape:
     if z.shape == "cylinder":
         assert z.radius_m is not None
         return zones.Cylinder(zone_center_m(z, config), z.radius_m, z.lower_m, z.upper_m)
-    return zones.Prism(zone_vertices_m(z, config), z.lower_m, z.upper_m)
+    return zones.Prism(zone_vertices_m(z, config), z.lower_m, z.upper_m,
+                       zone_holes_m(z, config))
 
 
 def outline_m(shape: zones.Shape, arc_points: int = 36) -> tuple[tuple[float, float], ...]:
@@ -153,3 +205,29 @@ def outline_m(shape: zones.Shape, arc_points: int = 36) -> tuple[tuple[float, fl
         return tuple(corners + corners[:1])
     vertices = list(shape.vertices_m)
     return tuple(vertices + vertices[:1])
+
+
+LABEL_ROOM = 26  # characters a zone's name may take in a STATUSTEXT before it is shortened
+
+
+def zone_labels(zones_: tuple[SiteZone, ...]) -> dict[str, str]:
+    """Each zone's name as operators read it: its group (parts of one zone share it),
+    shortened where it would not fit a STATUSTEXT to the shortest unambiguous form, the
+    authority's identifier of the zone (or of all its parts), where that is unique and
+    shorter."""
+    groups: dict[str, list[SiteZone]] = {}
+    for z in zones_:
+        groups.setdefault(z.shown_as, []).append(z)
+    taken = set(groups)
+    out = {}
+    for label, members in groups.items():
+        shown = label
+        ids = {z.identifier.split("/")[0] for z in members if z.identifier}
+        if len(label) > LABEL_ROOM and len(ids) == 1:
+            short = ids.pop()
+            if short not in taken and len(short) < len(label):
+                shown = short
+                taken.add(short)
+        for z in members:
+            out[z.name] = shown
+    return out
