@@ -57,13 +57,13 @@ def ed318_zone(identifier, name, geometry, type_="PROHIBITED", periods=None):
     return {"type": "Feature", "geometry": geometry, "properties": props}
 
 
-def polygon(outer_m, holes_m=(), **lay):
-    return {"type": "Polygon", "coordinates": [ring(outer_m)] + [ring(h) for h in holes_m],
-            "layer": layer(**lay)}
+def polygon(outer_m, holes_m=(), origin=BERN, **lay):
+    return {"type": "Polygon", "coordinates": [ring(outer_m, origin)]
+            + [ring(h, origin) for h in holes_m], "layer": layer(**lay)}
 
 
-def circle(cx, cy, radius_m, **lay):
-    return {"type": "Point", "coordinates": lon_lat(cx, cy), "extent": {
+def circle(cx, cy, radius_m, origin=BERN, **lay):
+    return {"type": "Point", "coordinates": lon_lat(cx, cy, origin), "extent": {
         "subType": "Circle", "radius": radius_m}, "layer": layer(**lay)}
 
 
@@ -97,10 +97,11 @@ def ed269_list(zones):
             "UASZoneList": zones}
 
 
-def national(n_zones: int, seed: int = 1, spread_m: float = 150_000.0, near: int = 40):
-    """An ED-318 dataset of n_zones around a country: `near` of them within 4 km of BERN
-    (some with holes, some sharing a name), the rest spread over `spread_m`; a tenth
-    REQ_AUTHORIZATION, a twentieth NO_RESTRICTION, most with no upper limit."""
+def national(n_zones: int, seed: int = 1, spread_m: float = 150_000.0, near: int = 40,
+             origin=BERN):
+    """An ED-318 dataset of n_zones around a country: `near` of them within 4 km of the
+    origin (BERN; some with holes, some sharing a name), the rest spread over `spread_m`; a
+    tenth REQ_AUTHORIZATION, a twentieth NO_RESTRICTION, most with no upper limit."""
     rng = random.Random(seed)
     features = []
     for k in range(n_zones):
@@ -114,8 +115,9 @@ def national(n_zones: int, seed: int = 1, spread_m: float = 150_000.0, near: int
         type_ = ("REQ_AUTHORIZATION" if k % 10 == 3 else "NO_RESTRICTION" if k % 20 == 7
                  else "PROHIBITED")
         name = f"Zone {k // 2}" if k % 9 == 0 else f"Zone {k}"  # repeated names among them
-        geometry = (circle(cx, cy, half) if k % 5 == 4
-                    else polygon(square(cx, cy, half), holes, upper=99999 if k % 3 else 150))
+        geometry = (circle(cx, cy, half, origin=origin) if k % 5 == 4
+                    else polygon(square(cx, cy, half), holes, upper=99999 if k % 3 else 150,
+                                 origin=origin))
         features.append(ed318_zone(f"CH{k:05d}", name, geometry, type_))
     return collection(features)
 
