@@ -879,9 +879,14 @@ def reference_markdown() -> str:
             "`require_signed`; two urls may not listen on one port",
             "- `[[zones]]`: names unique; each shape takes its own keys only (box: `center_m`, "
             "`size_m`, `heading_deg`; cylinder: `center_m`, `radius_m`, `lower_m`, `upper_m`; "
-            "polygon: `vertices_m` or `vertices_deg`, `lower_m`, `upper_m`); sizes and radius "
-            "> 0; `lower_m` < `upper_m`; a polygon has 3 or more vertices and is simple; "
-            "`vertices_deg` needs the site origin; every zone within `[tracker] max_range_m`",
+            "polygon: `vertices_m` or `vertices_deg`, `holes_m` or `holes_deg` with them, "
+            "`lower_m`, `upper_m`); sizes and radius > 0; `lower_m` < `upper_m`; a polygon has "
+            "3 or more vertices and is simple, its holes inside it; `vertices_deg` needs the "
+            "site origin; every zone within `[tracker] max_range_m`",
+            "- `[site] zones_files`: each zone checked as a `[[zones]]` one; a feature that fails "
+            "is skipped (check-config lists it), a file with nothing usable is a problem; zones "
+            "in degrees without a site origin wait for it; a zone named as another file's or a "
+            "`[[zones]]` one is named with its file",
             "", "## Alert levels", "",
             "What each level looks ahead and what raises it (`alerts/levels.py`, read by the "
             "scan, the alert engine and the operator's messages).", "",
