@@ -456,7 +456,7 @@ def config_from_dict(data: dict, base_dir=None) -> Config:
         problems.append(f"[[drones]] name = {name!r}: names must be unique")
     zones = _array_of_tables(data, "zones", ZoneConfig, problems)
     site = sections.get("site") or SiteConfig()
-    file_zones, zone_files = _file_zones(site, base_dir, problems)
+    file_zones, zone_files = _file_zones(site, base_dir, problems, {z.name for z in zones})
     config = Config(**sections, drones=tuple(drones), zones=tuple(zones),
                     file_zones=tuple(file_zones),
                     source_dir=None if base_dir is None else str(base_dir),
@@ -512,7 +512,8 @@ def _array_of_tables(data: dict, key: str, cls, problems: list[str]) -> list:
     return [b for b in built if b is not None]
 
 
-def _file_zones(site: SiteConfig, base_dir, problems: list[str]) -> tuple[list, list]:
+def _file_zones(site: SiteConfig, base_dir, problems: list[str], taken=frozenset()
+                ) -> tuple[list, list]:
     """(the zones of [site] zones_files, what each file gave). Each zone is checked as a
     [[zones]] table is; a feature that fails is skipped with its line in the file's
     report, not a problem: only a file that cannot be read, or gives nothing usable, is."""
@@ -546,14 +547,16 @@ def _file_zones(site: SiteConfig, base_dir, problems: list[str]) -> tuple[list, 
             problems.append(f"[site] zones_files: {path}: nothing usable ({why})")
         read.zones = kept
         files.append(read)
-    _named_apart(files)
+    _named_apart(files, taken)
     return [z for read in files for z in read.zones], files
 
 
-def _named_apart(files):
-    """Zones of different files with one name: each named with its file, "NAME (file)",
-    keeping the name as its group (what operators read)."""
+def _named_apart(files, taken):
+    """Zones of different files with one name, or named as one of [[zones]] (taken): each
+    named with its file, "NAME (file)", keeping the name as its group (what operators
+    read)."""
     names = Counter(z.name for read in files for z in read.zones)
+    names.update({name: 2 for name in taken})
     for read in files:
         read.zones = [z if names[z.name] < 2 else dataclasses.replace(
             z, name=f"{z.name} ({read.path.name})", group=z.group or z.name)

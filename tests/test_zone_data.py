@@ -317,3 +317,12 @@ def test_periods_read_and_asked():
     with pytest.raises(ap.BadPeriod, match="startTime = '25h'"):
         ap.from_ed318([{"schedule": [{"day": ["ANY"], "startTime": "25h"}]}])
     assert math.isclose(ap._time_of_day("08:30:00.00Z", "t")[0], 8.5 * 3600)
+
+
+def test_a_file_zone_named_as_a_site_zone_is_named_with_its_file(tmp_path):
+    a = pub.collection([pub.ed318_zone("A-1", "Hangar", pub.polygon(pub.square(0, 0, 50)))])
+    (tmp_path / "a.json").write_text(json.dumps(a))
+    config = config_from_dict({"site": {**SITE, "zones_files": ["a.json"]}, "zones": [
+        {"name": "Hangar", "kind": "keep-in", "shape": "box", "center_m": [0, 0, 5],
+         "size_m": [80, 60, 10]}]}, tmp_path)
+    assert [z.name for z in config.all_zones] == ["Hangar", "Hangar (a.json)"]
