@@ -326,3 +326,19 @@ def test_a_file_zone_named_as_a_site_zone_is_named_with_its_file(tmp_path):
         {"name": "Hangar", "kind": "keep-in", "shape": "box", "center_m": [0, 0, 5],
          "size_m": [80, 60, 10]}]}, tmp_path)
     assert [z.name for z in config.all_zones] == ["Hangar", "Hangar (a.json)"]
+
+
+def test_a_mission_planner_wpl_fence_with_crlf_line_ends(tmp_path):
+    """Mission Planner writes QGC WPL 110 with CRLF line ends, fence items 5001-5004 mixed."""
+    corners = [pub.lon_lat(e, n) for e, n in pub.square(0, 0, 60)]
+    lines = ["QGC WPL 110", f"0\t1\t0\t16\t0\t0\t0\t0\t{pub.BERN[0]:.8f}\t{pub.BERN[1]:.8f}\t"
+             f"{pub.BERN[2]:.6f}\t1"]
+    for k, (lon, lat) in enumerate(corners, start=1):
+        lines.append(f"{k}\t0\t0\t5002\t4.000000\t0\t0\t0\t{lat:.8f}\t{lon:.8f}\t0.000000\t1")
+    lon, lat = pub.lon_lat(100, 0)
+    lines.append(f"5\t0\t0\t5003\t30.000000\t0\t0\t0\t{lat:.8f}\t{lon:.8f}\t0.000000\t1")
+    (tmp_path / "mp.waypoints").write_bytes(("\r\n".join(lines) + "\r\n").encode())
+    zones = {z.name: z for z in site_zones(config_from_dict(
+        {"site": {**SITE, "zones_files": ["mp.waypoints"]}}, tmp_path))}
+    assert zones["mp polygon 1"].kind == "restricted" and zones["mp circle 1"].kind == "keep-in"
+    assert zones["mp circle 1"].shape.radius_m == 30.0

@@ -62,6 +62,7 @@ EARTH_M_PER_DEG = 111_320.0
 POLYGON_INCLUSION, POLYGON_EXCLUSION = 5001, 5002
 CIRCLE_INCLUSION, CIRCLE_EXCLUSION = 5003, 5004
 RETURN_POINT = 5000
+NAV_WAYPOINT = 16  # MAV_CMD_NAV_WAYPOINT: home, first in a mission-style file
 
 
 class ZoneFileError(ValueError):
@@ -637,8 +638,8 @@ def fence_items_to_zones(items, prefix: str, where: str) -> list[dict]:
                                    {"shape": "cylinder", "center_deg": (float(lat), float(lon)),
                                     "radius_m": float(p1)}))
             k += 1
-        elif command == RETURN_POINT:
-            k += 1
+        elif command == RETURN_POINT or (k == 0 and command == NAV_WAYPOINT):
+            k += 1  # the return point; a file's first item may be home, as in a mission
         else:
             raise ZoneFileError(f"{where}: item {k}: command {command} is not a fence item")
     return out
