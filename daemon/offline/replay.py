@@ -359,10 +359,10 @@ def _say_if_blind(rec: Recording, row: dict, loop: ScanLoop):
     local = int((ix.msgid == mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED).sum())
     name = rec.drone.name
     if not senders:
-        if local:
-            log.warning("%s: nothing tracked: its tlog has no GLOBAL_POSITION_INT, only %d "
-                        "LOCAL_POSITION_NED (a local frame: not placed without a global "
-                        "position)", name, local)
+        what = (f"only {local} LOCAL_POSITION_NED (a local frame: not placed without a "
+                "global position)" if local else "no position message at all (the ground "
+                "station did not ask for them, or did not log them)")
+        log.warning("%s: nothing tracked: its tlog has no GLOBAL_POSITION_INT, %s", name, what)
         return
     heard = ", ".join(f"{n} from sysid {s} compid {c}" for (s, c), n in senders.most_common(3))
     if row["sysid"] is None:
