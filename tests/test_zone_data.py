@@ -342,3 +342,20 @@ def test_a_mission_planner_wpl_fence_with_crlf_line_ends(tmp_path):
         {"site": {**SITE, "zones_files": ["mp.waypoints"]}}, tmp_path))}
     assert zones["mp polygon 1"].kind == "restricted" and zones["mp circle 1"].kind == "keep-in"
     assert zones["mp circle 1"].shape.radius_m == 30.0
+
+
+def test_a_zone_warning_dropped_to_a_caution_is_cleared_once():
+    """uav-stca demo: the operator got CLEAR aircraft when the warning dropped to a caution
+    (a downgrade has no details: it was worded as a clear), and again when it cleared."""
+    notifier = OperatorNotifier(OutputConfig(max_per_s=50), ["drone1"])
+    details = ZoneDetails("aircraft", "obstacle", 1.0, 5.0)
+    texts = []
+    for t, kind, level, change, d in ((0, "alert", "caution", "raised", details),
+                                      (3, "alert", "warning", "escalated", details),
+                                      (6, "alert", "caution", "downgraded", None),
+                                      (7, "clear", "caution", None, None)):
+        ev = AlertEvent(kind, T0 + t, ("drone1",), level, change,
+                        "resolved" if kind == "clear" else None, d, "aircraft", "obstacle")
+        texts += [n.text for n in notifier.notices(T0 + t, (ev,), {})]
+    assert [x for x in texts if x.startswith("CLEAR")] == ["CLEAR aircraft"]
+    assert texts[-1] == "CLEAR aircraft" and len(texts) == 3
