@@ -301,19 +301,20 @@ class Tracker:
             return "no_fix", f"lat {plot.lat_deg:.7f}, lon {plot.lon_deg:.7f}"
         ve, vn, vu = plot.vel_enu_mps
         speed = math.sqrt(ve * ve + vn * vn + vu * vu)
-        for bad, what in ((abs(plot.lat_deg) > 90, f"lat {plot.lat_deg:g} deg not in [-90, 90]"),
-                          (abs(plot.lon_deg) > 180,
-                           f"lon {plot.lon_deg:g} deg not in [-180, 180]"),
-                          (not -500 <= plot.alt_msl_m <= 9000,
-                           f"altitude {plot.alt_msl_m:g} m MSL not in [-500, 9000]"),
-                          (not -1000 <= plot.alt_rel_m <= 9000,
-                           f"height above home {plot.alt_rel_m:g} m not in [-1000, 9000]"),
-                          (speed > tc.max_speed_mps,
-                           f"reported speed {speed:.1f} m/s above [tracker] max_speed_mps "
-                           f"{tc.max_speed_mps:g}")):
-            if bad:
-                return "out_of_range", what
-        return None, ""
+        if (abs(plot.lat_deg) <= 90 and abs(plot.lon_deg) <= 180
+                and -500 <= plot.alt_msl_m <= 9000 and -1000 <= plot.alt_rel_m <= 9000
+                and speed <= tc.max_speed_mps):
+            return None, ""  # the common case: nothing to say
+        if abs(plot.lat_deg) > 90:
+            return "out_of_range", f"lat {plot.lat_deg:g} deg not in [-90, 90]"
+        if abs(plot.lon_deg) > 180:
+            return "out_of_range", f"lon {plot.lon_deg:g} deg not in [-180, 180]"
+        if not -500 <= plot.alt_msl_m <= 9000:
+            return "out_of_range", f"altitude {plot.alt_msl_m:g} m MSL not in [-500, 9000]"
+        if not -1000 <= plot.alt_rel_m <= 9000:
+            return "out_of_range", f"height above home {plot.alt_rel_m:g} m not in [-1000, 9000]"
+        return "out_of_range", (f"reported speed {speed:.1f} m/s above [tracker] max_speed_mps "
+                                f"{tc.max_speed_mps:g}")
 
     def _check(self, track: _Track, plot: Plot, arrival_s: float
                ) -> tuple[str | None, tuple | None, str]:
