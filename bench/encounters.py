@@ -19,6 +19,14 @@ Classes (name: what; conflict or not by the random draw):
 - decel-stop: one hovers, the other approaches at 3-6 m/s and stops 1-12 m short;
 - climb-past: one hovers, the other climbs past it 1-9 m beside.
 
+Issue 36:
+- setpoint-circles: concentric circles flown by streamed setpoints over radii 5-30 m (6-20 m
+  apart: safe) at 2-6 m/s, either sense each;
+- lane-corner: in AUTO, one drone east along a lane; the other south to a corner waypoint,
+  then west along a lane 6-12 m beside the first one's (safe), passing it;
+- hover-head-on: one drone hovers, then accelerates at 1.5-2.5 m/s² into a head-on with
+  the other, flying at it at 2-6 m/s (a miss of 0-3 m: conflicts).
+
 Mission-flown and setpoint-streamed (issue 18):
 - polygon-opposite, polygon-concentric: circle-opposite and circle-concentric flown as
   coarser waypoint polygons, 15-45° between waypoints (ArduCopter cuts each corner);
@@ -49,11 +57,13 @@ DURATION_S = 45.0
 # New classes go at the end: each class's encounters are drawn from its own index.
 CLASSES = ("straight", "accelerating", "circle-opposite", "circle-concentric", "circle-crossing",
            "turn-in", "decel-stop", "climb-past", "polygon-opposite", "polygon-concentric",
-           "survey-lanes", "setpoint-opposite", "setpoint-concentric")
+           "survey-lanes", "setpoint-opposite", "setpoint-concentric",
+           "setpoint-circles", "lane-corner", "hover-head-on")
 TURNING = ("circle-opposite", "circle-concentric", "circle-crossing", "turn-in")
 MISSION_AND_SETPOINT = ("polygon-opposite", "polygon-concentric", "survey-lanes",
-                        "setpoint-opposite", "setpoint-concentric")
-ACCELERATING = ("accelerating", "decel-stop", "climb-past")
+                        "setpoint-opposite", "setpoint-concentric", "setpoint-circles",
+                        "lane-corner")
+ACCELERATING = ("accelerating", "decel-stop", "climb-past", "hover-head-on")
 MAX_ACCEL = 2.5  # m/s², as ArduCopter's WPNAV_ACCEL default
 
 
@@ -75,6 +85,7 @@ class Flight:
     initial_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)
     # A streamed setpoint instead of legs: time (s) -> (position, velocity), ENU.
     setpoint: object = None
+    accel_mps2: float = 2.5  # how hard it accelerates (ArduCopter's WPNAV_ACCEL default)
 
 
 SETPOINT_GAIN = 1.0  # a setpoint follower closes its position error at this rate (1/s)
@@ -110,7 +121,7 @@ class Encounter:
 
 def fly(f: Flight, t: np.ndarray):
     dt = t[1] - t[0]
-    st = Kinematic(list(f.start), list(f.initial_vel), 12.0, MAX_ACCEL)
+    st = Kinematic(list(f.start), list(f.initial_vel), 12.0, f.accel_mps2)
     pos, vel = np.empty((t.size, 3)), np.empty((t.size, 3))
     target = np.full((t.size, 3), np.nan)
     target_vel = np.full((t.size, 3), np.nan)
@@ -394,6 +405,69 @@ def climb_past(rng) -> Encounter:
     return encounter("climb-past", flights, offset_m=offset)
 
 
+def setpoint_circles(rng) -> Encounter:
+    """Concentric circles flown by streamed setpoints, radii 5-30 m and 6-20 m apart (safe),
+    2-6 m/s (at most what a copter follows round its circle: 2 m/s² towards the centre),
+    each either sense."""
+    while True:
+        r, gap = rng.uniform(5, 24), rng.uniform(6, 20)
+        if r + gap <= 30:
+            break
+    v = np.minimum(rng.uniform(2, 6, 2), np.sqrt(2.0 * np.array([r, r + gap])))
+    senses = rng.random(2) < 0.5
+    flights = []
+    for d, radius in enumerate((r, r + gap)):
+        sp = setpoint_circle((0, 0), radius, 8.0, rng.uniform(0, 360), bool(senses[d]), v[d],
+                             0.0)
+        pos, vel = sp(0.0)
+        flights.append(Flight(pos, [], initial_vel=vel, setpoint=sp))
+    return encounter("setpoint-circles", tuple(flights), gap_m=gap)
+
+
+def lane_corner(rng) -> Encounter:
+    """AUTO at 2-5 m/s, 8 m up: drone 0 east along n = 0; drone 1 south along e = east_m to
+    a corner waypoint at (east_m, gap), then west along n = gap, passing drone 0 gap m
+    (6-12) apart, the two abeam 2-12 s after the corner."""
+    v, gap, east = rng.uniform(2, 5), rng.uniform(6, 12), rng.uniform(5, 20)
+    abeam_s = rng.uniform(2, 12)  # after drone 1's corner
+    north_m = rng.uniform(25, 40)  # drone 1's southward leg
+    t_corner = 4.0 + north_m / v
+    t_abeam = t_corner + abeam_s
+    x_abeam = east - v * abeam_s  # where drone 1 is then (westward from the corner)
+    start0 = (x_abeam - v * t_abeam, 0.0, 8.0)
+    f0 = Flight(start0, [Leg((x_abeam + 60.0, 0.0, 8.0), v), Leg((x_abeam + 61.0, 20.0, 8.0), v)],
+                initial_vel=(v, 0.0, 0.0))
+    f1 = Flight((east, gap + north_m, 8.0), [Leg((east, gap, 8.0), v),
+                                             Leg((east - 120.0, gap, 8.0), v),
+                                             Leg((east - 121.0, gap + 20.0, 8.0), v)],
+                start_s=4.0, initial_vel=(0.0, -v, 0.0))
+    return encounter("lane-corner", (f0, f1), gap_m=gap)
+
+
+def hover_head_on(rng) -> Encounter:
+    """One drone hovers, then accelerates at 1.5-2.5 m/s² to 3-6 m/s into a head-on with the
+    other, which flies at it at 2-6 m/s; they meet 0-3 m apart, 25 s in."""
+    v0, v1 = rng.uniform(3, 6), rng.uniform(2, 6)
+    accel, head = rng.uniform(1.5, 2.5), rng.uniform(0, 2 * math.pi)
+    miss = rng.uniform(0, 3)
+    lead = rng.uniform(8.0, 16.0)  # the hovering drone sets off this long before they meet
+    t_meet = 25.0
+    meet = np.array([0.0, 0.0, 8.0])
+    across = np.array([-math.cos(head), math.sin(head), 0.0])
+    # Drone 0: hovers, sets off at t_meet - lead, reaching the meeting point at t_meet.
+    ramp = v0 / accel  # s to its speed
+    run = v0 * (lead - ramp) + v0 * ramp / 2  # metres flown by t_meet
+    start0 = meet - _dir(head) * run
+    f0 = Flight(tuple(start0), [Leg(tuple(meet + _dir(head) * 40), v0)], start_s=t_meet - lead,
+                accel_mps2=accel)
+    start1 = meet + across * miss + _dir(head) * v1 * t_meet
+    f1 = Flight(tuple(start1), [Leg(tuple(start1 - _dir(head) * (v1 * t_meet + 40)), v1)],
+                initial_vel=tuple(-_dir(head) * v1))
+    flights = (f0, f1)
+    # ArduCopter's WPNAV_ACCEL sets how hard it sets off: the hovering one's.
+    return encounter("hover-head-on", flights, accel_mps2=accel)
+
+
 MAKERS = {"straight": straight, "accelerating": lambda rng: straight(rng, True),
           "circle-opposite": circle_opposite, "circle-concentric": circle_concentric,
           "circle-crossing": circle_crossing, "turn-in": turn_in, "decel-stop": decel_stop,
@@ -401,7 +475,8 @@ MAKERS = {"straight": straight, "accelerating": lambda rng: straight(rng, True),
           "polygon-opposite": lambda rng: polygon(rng, False),
           "polygon-concentric": lambda rng: polygon(rng, True),
           "survey-lanes": survey_lanes, "setpoint-opposite": setpoint_opposite,
-          "setpoint-concentric": setpoint_concentric}
+          "setpoint-concentric": setpoint_concentric, "setpoint-circles": setpoint_circles,
+          "lane-corner": lane_corner, "hover-head-on": hover_head_on}
 
 
 def make(kind: str, rng) -> Encounter:

@@ -96,6 +96,10 @@ class SiteConfig:
     home_radius_m: float = _num(3.0, 0, 100, "m",
         doc=("below min_height_m this close (horizontally) to where the drone was first seen on "
              "the ground is taking off or landing at home"))
+    takeoff_height_m: float = _num(5.0, 0.5, 100, "m",
+        doc=("a drone taking off from the ground climbs to this height above home where neither "
+             "its take-off command, its mission's NAV_TAKEOFF nor its PILOT_TKOFF_ALT / "
+             "MIS_TAKEOFF_ALT says (its climb is predicted to stop there)"))
     zone_radius_m: float = _num(5000.0, 10, 1e6, "m",
         doc=("zones of zones_files farther than this from the origin are dropped (counted): a "
              "national dataset loads what is near the site"))

@@ -51,6 +51,7 @@ class Vehicle:
     autopilot: int = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
     boot_s: float = 30.0  # its clock at the log's start
     origin: tuple = ORIGIN
+    mode: int = 5  # ArduCopter's custom_mode (5 LOITER, 4 GUIDED, 3 AUTO)
 
     def heartbeat_times(self):
         if self.beat == "burst":
@@ -61,8 +62,8 @@ class Vehicle:
     def messages(self):
         """(time s, message) of everything it sends, in time order."""
         out = [(t, mavlink.MAVLink_heartbeat_message(
-            self.mav_type, self.autopilot, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 5,
-            mavlink.MAV_STATE_ACTIVE, 3)) for t in self.heartbeat_times()]
+            self.mav_type, self.autopilot, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+            self.mode, mavlink.MAV_STATE_ACTIVE, 3)) for t in self.heartbeat_times()]
         for k, t in enumerate(frange(0.05, self.duration_s, 0.1)):
             out.append((t, mavlink.MAVLink_attitude_message(
                 int((self.boot_s + t) * 1000), 0.01, -0.02, 1.5, 0.0, 0.0, 0.0)))
@@ -110,9 +111,43 @@ def frange(start, stop, step):
     return (start + k * step for k in range(n))
 
 
-def write(path, vehicles, t0_unix, gcs=True):
-    """One tlog of the ground station's own heartbeat and every vehicle's traffic."""
+def takeoff_command(t_s: float, height_m: float, sysid: int = 1):
+    """The ground station's MAV_CMD_NAV_TAKEOFF to sysid, as a record for write(extra=)."""
+    return (t_s, *GCS, mavlink.MAVLink_command_long_message(
+        sysid, 1, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 0, height_m))
+
+
+def climb(height_m: float, climb_mps: float = 1.5, start_s: float = 5.0, accel_mps2=1.0,
+          then_mps: float = 0.0, east=0.0, north=0.0):
+    """A take-off as ArduCopter flies one: on the ground until start_s, up at accel_mps2 to
+    climb_mps, braking at accel_mps2 to stop at height_m; then_mps: instead of stopping there,
+    climb on at that speed (a drone that climbs on through the ceiling)."""
+    brake_at = height_m - climb_mps ** 2 / (2 * accel_mps2)
+
+    def at(t):
+        dt = t - start_s
+        if dt <= 0:
+            return (east, north, 0.0), (0.0, 0.0, 0.0)
+        ramp = climb_mps / accel_mps2
+        if dt < ramp:
+            return (east, north, accel_mps2 * dt * dt / 2), (0.0, 0.0, accel_mps2 * dt)
+        z = climb_mps * ramp / 2 + climb_mps * (dt - ramp)
+        if then_mps or z < brake_at:
+            return (east, north, z), (0.0, 0.0, climb_mps)
+        t_brake = (brake_at - climb_mps * ramp / 2) / climb_mps + ramp
+        b = dt - t_brake
+        if b >= climb_mps / accel_mps2:
+            return (east, north, height_m), (0.0, 0.0, 0.0)
+        return ((east, north, brake_at + climb_mps * b - accel_mps2 * b * b / 2),
+                (0.0, 0.0, climb_mps - accel_mps2 * b))
+    return at
+
+
+def write(path, vehicles, t0_unix, gcs=True, extra=()):
+    """One tlog of the ground station's own heartbeat and every vehicle's traffic; extra:
+    more records (t s, sysid, compid, message), the ground station's commands."""
     records = [(t, v.sysid, v.compid, m) for v in vehicles for t, m in v.messages()]
+    records += list(extra)
     if gcs:
         end = max((v.duration_s for v in vehicles), default=0.0)
         records += [(t, *GCS, mavlink.MAVLink_heartbeat_message(

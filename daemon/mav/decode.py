@@ -28,6 +28,7 @@ from daemon.tracking.observations import (
     ModeReport,
     NavTarget,
     PositionTarget,
+    TakeoffCommand,
 )
 
 POSITION_IGNORED = 0b111  # POSITION_TARGET type_mask bits: x, y, z ignored
@@ -82,6 +83,19 @@ def _local(type_mask, frame, x, y, z, vx, vy, vz, time_boot_ms) -> LocalTarget |
                        time_boot_ms / 1000.0)
 
 
+NAV_TAKEOFF = 22  # MAV_CMD_NAV_TAKEOFF
+
+
+def takeoff_command(msg) -> TakeoffCommand | None:
+    """A ground station's COMMAND_LONG / COMMAND_INT NAV_TAKEOFF (param7 / z: the height);
+    None for any other command."""
+    if msg.command != NAV_TAKEOFF:
+        return None
+    if msg.get_type() == "COMMAND_INT":
+        return TakeoffCommand(int(msg.target_system), float(msg.z), int(msg.frame))
+    return TakeoffCommand(int(msg.target_system), float(msg.param7), None)
+
+
 def local_position(msg) -> LocalPosition:
     return LocalPosition(msg.time_boot_ms / 1000.0, float(msg.x), float(msg.y), float(msg.z))
 
@@ -106,6 +120,8 @@ DECODE = {
     "NAV_CONTROLLER_OUTPUT": nav_target,
     "POSITION_TARGET_LOCAL_NED": local_target,
     "LOCAL_POSITION_NED": local_position,
+    "COMMAND_LONG": takeoff_command,
+    "COMMAND_INT": takeoff_command,
 }
 
 
@@ -148,6 +164,17 @@ def local_targets(fields) -> list[LocalTarget | None]:
                                                    "z", "vx", "vy", "vz", "time_boot_ms"))]
 
 
+def takeoff_commands_long(fields) -> list[TakeoffCommand | None]:
+    return [TakeoffCommand(target, z, None) if command == NAV_TAKEOFF else None
+            for command, target, z in _rows(fields, ("command", "target_system", "param7"))]
+
+
+def takeoff_commands_int(fields) -> list[TakeoffCommand | None]:
+    return [TakeoffCommand(target, z, frame) if command == NAV_TAKEOFF else None
+            for command, target, z, frame in _rows(fields, ("command", "target_system", "z",
+                                                            "frame"))]
+
+
 def local_positions(fields) -> list[LocalPosition]:
     return [LocalPosition(t / 1000.0, x, y, z)
             for t, x, y, z in _rows(fields, ("time_boot_ms", "x", "y", "z"))]
@@ -166,11 +193,16 @@ COLUMN_DECODERS = ((HEARTBEAT, mode_reports), (GPS_RAW_INT, accuracies_from_colu
                    (HOME_POSITION, partial(origin_reports_from_columns, "HOME_POSITION")))
 """What replay decodes of a tlog: who is the autopilot, GPS accuracy and fix, the plots,
 where the autopilot's own frame is."""
+COMMAND_LONG = mavlink.MAVLINK_MSG_ID_COMMAND_LONG
+COMMAND_INT = mavlink.MAVLINK_MSG_ID_COMMAND_INT
+COMMANDS = (COMMAND_LONG, COMMAND_INT)  # a ground station's, to the drone: not the drone's
 INTENT_COLUMN_DECODERS = COLUMN_DECODERS + (
     (mavlink.MAVLINK_MSG_ID_MISSION_CURRENT, mission_progresses),
     (mavlink.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT, nav_targets),
-    (mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT, position_targets))
-"""... and with a motion model that uses intent (daemon.tracking.intent), the intent messages."""
+    (mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT, position_targets),
+    (COMMAND_LONG, takeoff_commands_long), (COMMAND_INT, takeoff_commands_int))
+"""... and with a motion model that uses intent (daemon.tracking.intent), the intent messages
+(a ground station's take-off command to the drone among them)."""
 PX4_LOCAL_DECODERS = (
     (mavlink.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED, local_targets),
     (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, local_positions))

@@ -271,6 +271,8 @@ class Link:
             reason = str(getattr(msg, "reason", ""))
             self.counts["bad_signature" if "signature" in reason else "bad_frame"] += 1
             return
+        if kind in ("COMMAND_LONG", "COMMAND_INT") and self._command_to_a_drone(msg, arrival):
+            return
         name = self._drone_of(msg, arrival)
         if name is None:
             return
@@ -318,6 +320,21 @@ class Link:
                         "on: block ADSB_VEHICLE (246) into the autopilots at the router, see "
                         "docs/guide/wiring.md, or set [output] adsb_vehicle = false)",
                         self.name, name, len(echoes))
+
+    def _command_to_a_drone(self, msg, arrival: float) -> bool:
+        """A ground station's take-off command to one of this link's autopilots (a link it
+        shares, a router's): to that drone's inbox, as what its autopilot was told to do."""
+        obs = decode(msg)
+        if obs is None:
+            return False
+        for name, source in self.sources.items():
+            if source.locked and source.sysid == obs.target_system:
+                try:
+                    self.inbox.put_nowait((name, obs, arrival))
+                except queue.Full:
+                    self.counts["inbox_full"] += 1
+                return True
+        return False
 
     def _drone_of(self, msg, arrival: float) -> str | None:
         """The drone whose autopilot sent msg, or None (counted as ignored)."""

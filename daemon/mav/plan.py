@@ -20,9 +20,10 @@ from daemon.mav.dialect import mavlink
 from daemon.mav.mission_protocol import MESSAGES, ItemsRead, position_problem
 
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
-PARAMS = ("WPNAV_SPEED", "WPNAV_ACCEL", "WPNAV_SPEED_UP", "WPNAV_SPEED_DN", "WPNAV_RADIUS")
+PARAMS = ("WPNAV_SPEED", "WPNAV_ACCEL", "WPNAV_SPEED_UP", "WPNAV_SPEED_DN", "WPNAV_RADIUS",
+          "PILOT_TKOFF_ALT")
 PX4_PARAMS = ("MPC_XY_CRUISE", "MPC_ACC_HOR", "MPC_Z_V_AUTO_UP", "MPC_Z_V_AUTO_DN",
-              "NAV_ACC_RAD")
+              "NAV_ACC_RAD", "MIS_TAKEOFF_ALT")
 MAV_AUTOPILOT_PX4 = mavlink.MAV_AUTOPILOT_PX4
 MAX_ITEMS = 1024  # more than a copter's mission storage holds
 DEADLINE_S = 30.0

@@ -699,11 +699,16 @@ def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
                 [False] * len(states))
     kin = [_Kinematic(s, model, manoeuvre_s) for s in states]
     used = [uses_intent(motion) and _intent_path(s, k, brake_mps2) for s, k in zip(states, kin)]
-    for s, k, claimed in zip(states, kin, used):
+    level = [False] * len(states)
+    for n, (s, k, claimed) in enumerate(zip(states, kin, used)):
         if claimed:
             k.straight_too = False  # the claim, not the turn, shapes its path
         if _next_unknown(s) or _speeds_up_to_unknown(s, k, claimed, lookahead_s):
             k.straight_too = True  # its path is a guess: the straight line as likely
+        takeoff = getattr(s, "takeoff_m", None)
+        if uses_intent(motion) and takeoff is not None and _take_off(k, s.pos_m[2], takeoff):
+            k.straight_too = False
+            level[n] = True  # its climb stops: the straight line on is flown level
         floor = getattr(s, "floor_m", None)
         if uses_intent(motion) and floor is not None:
             k.straight_too = False
@@ -716,7 +721,30 @@ def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
                              [k.course for k in kin], [k.climb for k in kin],
                              [_merge(k.along, k.turn) for k in kin],
                              [_vertical(k.vertical) for k in kin],
-                             [k.straight_too for k in kin]), used
+                             [k.straight_too for k in kin], level if any(level) else None), used
+
+
+def _take_off(k: _Kinematic, z_m: float, top_m: float) -> bool:
+    """A drone taking off (TrackState.takeoff_m: the height top_m its climb stops at, ENU
+    m; it is at z_m) climbs to that height and stops there, braking at up to
+    VERTICAL_ACCEL_MPS2 (ArduCopter's take-off: WPNAV_ACCEL_Z), holding its horizontal
+    position: a climb from the hangar's floor to 4 m under a 12 m ceiling, carried on,
+    warned of the ceiling at every take-off. Only while it can still stop there (no more
+    than STOP_MARGIN of that braking needed): a drone climbing on past it is predicted as
+    the motion model says, at that scan. True if the path is the take-off's."""
+    rise = top_m - z_m
+    if k.climb <= SLOW_DESCENT_MPS or rise <= 0:
+        return False
+    need = k.climb * k.climb / (2 * rise)
+    if need > STOP_MARGIN * VERTICAL_ACCEL_MPS2:
+        return False
+    b = max(VERTICAL_ACCEL_MPS2, need)
+    cruise = max(rise - k.climb * k.climb / (2 * b), 0.0) / k.climb
+    k.vertical = [(cruise, 0.0), (k.climb / b, -b), (FOREVER, 0.0)]
+    k.along = [(k.speed / VERTICAL_ACCEL_MPS2, -VERTICAL_ACCEL_MPS2), (FOREVER, 0.0)] \
+        if k.speed > 0 else [(FOREVER, 0.0)]
+    k.turn = [(FOREVER, 0.0)]
+    return True
 
 
 def _land_vertical(climb: float, height_m: float, brake_mps2: float) -> list:

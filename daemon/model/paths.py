@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -46,6 +47,9 @@ class Paths:
     may end at any moment (read from its track alone, not a circle), is guessed past a
     waypoint, or speeds up to a speed nobody told (daemon.model.motion_models): its
     straight line on is as likely, and a warning takes both (daemon.model.pipeline).
+    level_line (N,) bool, or None for none: the drone's climb stops (a take-off, at its
+    height), so its straight line on is flown level, not climbing on (constant velocity's
+    prediction of it, in the pipeline).
     """
 
     pos_m: np.ndarray
@@ -58,11 +62,24 @@ class Paths:
     climb_phase_s: np.ndarray
     climb_accel_mps2: np.ndarray
     straight_too: np.ndarray
+    level_line: np.ndarray | None = None
 
 
 def take(p: Paths, rows) -> Paths:
     """The paths of some drones: rows, an index array or a slice of p's rows."""
-    return Paths(*(np.asarray(getattr(p, f.name))[rows] for f in dataclasses.fields(Paths)))
+    taken: dict[str, Any] = {}
+    for f in dataclasses.fields(Paths):
+        value = getattr(p, f.name)
+        taken[f.name] = value if value is None else np.asarray(value)[rows]
+    return Paths(**taken)
+
+
+def line_velocities(vel_mps, p: Paths | None):
+    """The velocities constant velocity's straight lines take (vel_mps, per drone): level
+    where the drone's climb stops (Paths.level_line); vel_mps itself where none does."""
+    if p is None or p.level_line is None or not p.level_line.any():
+        return vel_mps
+    return [(v[0], v[1], 0.0) if level else v for v, level in zip(vel_mps, p.level_line.tolist())]
 
 
 def constant_velocity(pos_m, vel_mps) -> Paths:
@@ -76,7 +93,7 @@ def constant_velocity(pos_m, vel_mps) -> Paths:
 
 
 def from_phases(pos_m, speed_mps, course_rad, climb_mps, horizontal, vertical,
-                straight_too=None) -> Paths:
+                straight_too=None, level_line=None) -> Paths:
     """Paths from per-drone phase lists: horizontal[n] a list of (duration s, along-track
     acceleration m/s², turn rate rad/s), vertical[n] of (duration s, acceleration m/s²);
     an empty list is one steady phase. Shorter lists are padded with steady phases of
@@ -94,7 +111,8 @@ def from_phases(pos_m, speed_mps, course_rad, climb_mps, horizontal, vertical,
                  np.asarray(climb_mps, dtype=float), h[..., 0], h[..., 1], h[..., 2],
                  v[..., 0], v[..., 1],
                  np.zeros(n, dtype=bool) if straight_too is None
-                 else np.asarray(straight_too, dtype=bool))
+                 else np.asarray(straight_too, dtype=bool),
+                 None if level_line is None else np.asarray(level_line, dtype=bool))
 
 
 def _padded(rows, length: int, steady: tuple) -> list:

@@ -124,6 +124,7 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks
         return ScanOutlook([PairOutlook(p, c, w, _inside(w), w.conflict)
                             for p, c, w in zip(pairs, caution, warning)])
     assert drone_paths is not None  # not straight
+    vel_mps = paths.line_velocities(vel_mps, drone_paths)
     times = looks.knot_times_s
     starts, at = paths.starts_and_knots(drone_paths, times)  # at: (N, T, 3)
     n = len(pos_m)
@@ -151,6 +152,7 @@ def predict_scans(pos_m, vel_mps, drone_paths: paths.Paths, sizes: list[int], vo
     predict it alone."""
     bounds = np.cumsum([0, *sizes]).tolist()
     bent = paths.bent_rows(drone_paths)
+    vel_mps = paths.line_velocities(vel_mps, drone_paths)
     rows: list[int] = []
     pairs: list[tuple[int, int]] = []
     local: list[tuple[int, int]] = []
@@ -400,7 +402,7 @@ def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: Zon
     same answer, slower: for tests). names: the drones' names, for zones of one drone
     only (ZoneThreat.drone)."""
     pos = np.asarray(pos_m, dtype=float).reshape(-1, 3)
-    vel = np.asarray(vel_mps, dtype=float).reshape(-1, 3)
+    vel = np.asarray(paths.line_velocities(vel_mps, drone_paths), dtype=float).reshape(-1, 3)
     curved = drone_paths is not None and not paths.straight(drone_paths)
     rates = np.array(_shares(margins, len(pos)), dtype=float).reshape(-1, 4)
     out = []

@@ -26,6 +26,7 @@ from daemon.config import Config
 from daemon.mav import mission_watch, tlog
 from daemon.mav.decode import (
     COLUMN_DECODERS,
+    COMMANDS,
     GLOBAL_POSITION_INT,
     HEARTBEAT,
     INTENT_COLUMN_DECODERS,
@@ -179,7 +180,7 @@ def _recording(drone: DroneLog, ix: tlog.Index, counts: Counter, decoders, share
         msgid, convert = todo.pop(0)
         decoded.append(msgid)
         wanted = ix.msgid == msgid
-        if mine is not None:
+        if mine is not None and msgid not in COMMANDS:  # a command comes from another
             wanted &= mine
         fields, good = tlog.decode(ix, np.flatnonzero(wanted), msgid, counts)
         rows.append(good)
@@ -284,6 +285,10 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
             if source.locked and not was_locked:
                 locked_at[name] = row
                 _feed_early_plan(scans, name, source, early.pop(name, None), t)
+        elif kind in COMMANDS:  # a ground station's command, to this drone's autopilot
+            accepted = item is not None and source.locked and item.target_system == source.sysid
+            if not accepted and recordings[i].shared:
+                continue  # counted once for the file (_not_decoded_ignored)
         else:
             accepted = source.accepts_source(sysid, compid)
         if accepted:

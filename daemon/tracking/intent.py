@@ -57,8 +57,12 @@ PX4_OTHER = -1
 # Mission commands (MAV_CMD): those that move the drone, and those it stops at.
 NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LAND = 16, 17, 18, 19, 21
 DO_CHANGE_SPEED = 178  # param1 speed type (0 air, 1 ground), param2 m/s
+NAV_TAKEOFF = 22
 NAV_COMMANDS = {NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LAND,
-                22, 82}  # ... and TAKEOFF, SPLINE_WAYPOINT
+                NAV_TAKEOFF, 82}  # ... and SPLINE_WAYPOINT
+# The take-off height an autopilot climbs to when nobody says: ArduCopter's PILOT_TKOFF_ALT
+# (cm, a pilot's take-off in LOITER or ALT_HOLD), PX4's MIS_TAKEOFF_ALT (m).
+TAKEOFF_PARAMS = (("PILOT_TKOFF_ALT", 0.01), ("MIS_TAKEOFF_ALT", 1.0))
 STOP_COMMANDS = {NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LAND}
 MAX_NEXT = 8  # the mission's next waypoints a claim carries
 WPNAV_SPEED_UP_MPS, WPNAV_SPEED_DN_MPS = 2.5, 1.5  # ArduCopter's defaults (250, 150 cm/s)
@@ -146,6 +150,13 @@ class IntentState:
         self.stream: deque = deque(maxlen=64)  # (arrival s, course, velocity) of a stream
         self.bearing: tuple[tuple[float, float, float | None], float] | None = None
         self.waypoints: deque = deque(maxlen=3)  # (east, north) m of the last AUTO targets
+        # Where a take-off climbs to: (altitude m, MAV_FRAME or None) of the last take-off
+        # command to the autopilot, of the read mission's NAV_TAKEOFF, and the height above
+        # home its take-off parameter gives (m); None where unknown (daemon.tracking.tracker
+        # places them).
+        self.takeoff_command: tuple[float, int | None] | None = None
+        self.plan_takeoff: tuple[float, int] | None = None
+        self.takeoff_param_m: float | None = None
 
     def on_heartbeat(self, autopilot: int, mav_type: int, custom_mode: int):
         copter = mav_type in COPTER_TYPES
@@ -164,6 +175,12 @@ class IntentState:
             self.waypoints.clear()
         self.mode = mode
 
+    def on_takeoff(self, alt_m: float, frame: int | None):
+        """A take-off command to the autopilot (daemon.tracking.observations.TakeoffCommand);
+        NaN (the autopilot's default) is not a height."""
+        if math.isfinite(alt_m):
+            self.takeoff_command = (alt_m, frame)
+
     def on_mission_current(self, seq: int, total: int):
         # ArduPilot's total leaves out its home (item 0), PX4's does not: on the last
         # item seq is total there, total - 1 here.
@@ -181,6 +198,12 @@ class IntentState:
                                  if item[1] == DO_CHANGE_SPEED and item[3] in (0.0, 1.0)
                                  and math.isfinite(item[4]) and item[4] > 0)
         values = dict(params)
+        takeoffs = [(item[9], item[2]) for item in items if item[1] == NAV_TAKEOFF]
+        self.plan_takeoff = takeoffs[0] if takeoffs else None
+        for name, to_m in TAKEOFF_PARAMS:
+            value = values.get(name)
+            if value is not None and value > 0:
+                self.takeoff_param_m = value * to_m
         cruise = plan_speed_mps(values, "cruise")
         self.wpnav_speed_mps = cruise if items else None
         self.read_climb_mps = plan_speed_mps(values, "climb")

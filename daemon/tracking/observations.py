@@ -77,6 +77,18 @@ class ModeReport(NamedTuple):
     custom_mode: int
 
 
+class TakeoffCommand(NamedTuple):
+    """A MAV_CMD_NAV_TAKEOFF (COMMAND_LONG or COMMAND_INT) to the drone's autopilot: the
+    height it climbs to, alt_m in MAV_FRAME `frame` (None: COMMAND_LONG's param7, which
+    ArduPilot takes above home and PX4 above mean sea level), NaN where the autopilot's
+    own default applies. target_system: the autopilot it was sent to (a ground station
+    sends it: not from the drone)."""
+
+    target_system: int
+    alt_m: float
+    frame: int | None
+
+
 class MissionProgress(NamedTuple):
     """A MISSION_CURRENT: the item flown now and the mission's item count (0 unknown)."""
 
@@ -153,5 +165,5 @@ class FenceReport(NamedTuple):
 
 
 INTENT_TYPES = (ModeReport, MissionProgress, PositionTarget, NavTarget, PlanReport, LocalTarget,
-                LocalPosition)
+                LocalPosition, TakeoffCommand)
 """What daemon.tracking.intent reads (a motion model with "+intent")."""

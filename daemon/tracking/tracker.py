@@ -35,6 +35,7 @@ from daemon.tracking.observations import (
     PlanReport,
     Plot,
     PositionTarget,
+    TakeoffCommand,
 )
 from daemon.tracking.origin import GpsFix, OriginFinder, near_null_island
 from daemon.tracking.velocity import make_estimator
@@ -68,6 +69,12 @@ FROZEN_MOVE_M = 0.01
 TARGETS_KEPT = 1024  # target points whose ENU position is remembered (Tracker._point_enu)
 PENDING_PLOTS = 600  # plots held per drone while no site origin is known (a minute at 10 Hz)
 DATUM_STEP_M = 5.0  # a home altitude stepping this far: the autopilot moved its datum
+GROUND_SPEED_MPS = 1.0  # on the ground: below ground_height_m and slower than this
+TAKEOFF_REACHED_M = 0.3  # a take-off this close to its height, and still, has reached it
+TAKEOFF_STILL_MPS = 0.2  # ... still: climbing slower than this
+TAKEOFF_OVER_M = 0.5  # a drone this far above its take-off height climbs on: no take-off
+TAKEOFF_ACROSS_MPS = 1.5  # ... and one flying across faster than this is over
+TAKEOFF_DESCENT_MPS = 0.3  # ... as is one descending
 
 STATUS_WAITING, STATUS_OK, STATUS_LOST = "waiting", "ok", "lost"
 
@@ -96,6 +103,7 @@ class TrackState:
     claim: intent.Claim | None = None  # where its autopilot says it goes, when asked
     mode: int | None = None  # an ArduPilot copter's flight mode (HEARTBEAT custom_mode)
     floor_m: float | None = None  # in LAND: the ENU height of the ground it lands on (home's)
+    takeoff_m: float | None = None  # taking off: the ENU height its climb stops at
 
 
 class _Track:
@@ -112,6 +120,8 @@ class _Track:
         self.frozen_since_s: float | None = None  # arrival of the first of them
         self.clock_frozen = False  # time_boot_ms never advances: time plots by arrival
         self.pending: deque = deque()  # (plot, arrival, accuracy) held for the site origin
+        self.grounded = False  # its last plot: on the ground (ground_height_m, slow)
+        self.taking_off = False  # left the ground since, and not yet at its take-off height
         self.reset()
 
     def reset(self):
@@ -385,6 +395,7 @@ class Tracker:
         track.heading_deg = plot.heading_deg
         track.height_above_home_m = plot.alt_rel_m
         track.home_msl_m = plot.alt_msl_m - plot.alt_rel_m
+        self._take_off(track, plot)
         track.last_boot_s = plot.time_boot_s
         track.last_arrival_s = arrival_s
         track.status = STATUS_OK
@@ -401,6 +412,9 @@ class Tracker:
         kind = type(obs)
         if kind is ModeReport:
             track.intent.on_heartbeat(obs.autopilot, obs.mav_type, obs.custom_mode)
+        elif kind is TakeoffCommand:
+            track.intent.on_takeoff(obs.alt_m, obs.frame)
+            return None
         elif kind is PlanReport:
             read = obs.reason is None  # a failed read: no plan (its stops are not known)
             track.intent.on_plan(obs.items if read else (), obs.params if read else ())
@@ -522,6 +536,47 @@ class Tracker:
             enu = self._targets_enu[key] = plot_to_enu(point, self.origin, source)
         return enu
 
+    def _take_off(self, track: _Track, plot: Plot):
+        """Whether the drone is taking off: it left the ground (on it: below ground_height_m
+        above home and slower than GROUND_SPEED_MPS) and has not yet stopped at its take-off
+        height (takeoff_height_m: within TAKEOFF_REACHED_M, climbing slower than
+        TAKEOFF_STILL_MPS), climbed on past it (TAKEOFF_OVER_M), turned to fly across or
+        begun to descend."""
+        ve, vn, vu = plot.vel_enu_mps
+        across = math.hypot(ve, vn)
+        ground = self.config.alerts.ground_height_m
+        on_ground = plot.alt_rel_m < ground and across < GROUND_SPEED_MPS and abs(vu) < \
+            GROUND_SPEED_MPS
+        if on_ground:
+            track.grounded, track.taking_off = True, False
+            return
+        if track.grounded:
+            track.taking_off = True
+        track.grounded = False
+        if track.taking_off:
+            height = self.takeoff_height_m(track)
+            stopped = plot.alt_rel_m >= height - TAKEOFF_REACHED_M and vu < TAKEOFF_STILL_MPS
+            done = (stopped or plot.alt_rel_m > height + TAKEOFF_OVER_M
+                    or across > TAKEOFF_ACROSS_MPS or vu < -TAKEOFF_DESCENT_MPS)
+            track.taking_off = not done
+
+    def takeoff_height_m(self, track: _Track) -> float:
+        """The height above home (m) the drone's take-off climbs to: its last take-off
+        command's, else its mission's NAV_TAKEOFF, else its take-off parameter's, else
+        [site] takeoff_height_m."""
+        i = track.intent
+        for given in (i.takeoff_command, i.plan_takeoff):
+            if given is not None:
+                alt, frame = given
+                msl = frame in intent.FRAMES_MSL or (frame is None and i.px4)
+                if not msl:
+                    return alt
+                if track.home_msl_m is not None:
+                    return alt - track.home_msl_m
+        if i.takeoff_param_m is not None:
+            return i.takeoff_param_m
+        return self.config.site.takeoff_height_m
+
     def _bad_intent(self, track: _Track) -> str:
         self.rejected["bad_intent"] += 1
         n = track.rejected_by["bad_intent"] = track.rejected_by.get("bad_intent", 0) + 1
@@ -571,8 +626,17 @@ class Tracker:
                                   track.heading_deg, dt, h + growth, v + growth, s,
                                   track.plots, track.rejected, track.height_above_home_m,
                                   track.motion(), track.intent.claim(now_s) if claims else None,
-                                  track.intent.mode, _floor_m(track)))
+                                  track.intent.mode, _floor_m(track), self._takeoff_m(track)))
         return out
+
+
+    def _takeoff_m(self, track: _Track) -> float | None:
+        """Taking off: the ENU height its climb stops at (home's height and its take-off
+        height); else None."""
+        if not track.taking_off or track.raw_pos_m is None or track.height_above_home_m is None:
+            return None
+        home_z = track.raw_pos_m[2] - track.height_above_home_m
+        return home_z + self.takeoff_height_m(track)
 
 
 def _floor_m(track) -> float | None:
