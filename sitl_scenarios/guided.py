@@ -30,6 +30,11 @@ from sitl_scenarios.relay import TcpRelay
 HOME = Home(-35.3632621, 149.1652374, 584.0)
 GUIDED = 4
 POS_VEL_MASK = 0b0000_1100_0000  # position and velocity set; acceleration, yaw ignored
+POS_MASK = 0b0000_1111_1000  # the position alone
+# The intent messages, asked for as the daemon's link asks (daemon.service.live)
+INTENT_IDS = (mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT,
+              mavlink.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT, mavlink.MAVLINK_MSG_ID_MISSION_CURRENT)
+INTENT_HZ = 2.0
 
 
 class GuidedDrone:
@@ -79,6 +84,8 @@ class GuidedDrone:
         self.gcs.mav.request_data_stream_send(self.sysid, 1, mavlink.MAV_DATA_STREAM_ALL, 2, 1)
         self.gcs.mav.request_data_stream_send(self.sysid, 1, mavlink.MAV_DATA_STREAM_POSITION,
                                               10, 1)
+        for msgid in INTENT_IDS:  # as the daemon asks for them (intent_rate_hz)
+            self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msgid, 1e6 / INTENT_HZ)
         self.wait("GLOBAL_POSITION_INT", lambda m: m.lat != 0, timeout_s)
 
     def wait(self, kind: str, test, timeout_s: float):
@@ -107,12 +114,13 @@ class GuidedDrone:
         while time.monotonic() < end:
             self.gcs.recv_match(blocking=True, timeout=0.2)
 
-    def setpoint(self, enu_m, vel_enu_mps, t_ms: int):
+    def setpoint(self, enu_m, vel_enu_mps, t_ms: int, position_only: bool = False):
         lat, lon, _ = pymap3d.enu2geodetic(*enu_m[:2], 0.0, HOME.lat_deg, HOME.lon_deg,
                                            HOME.alt_msl_m)
         ve, vn, vu = vel_enu_mps
         self.gcs.mav.set_position_target_global_int_send(
-            t_ms, self.sysid, 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, POS_VEL_MASK,
+            t_ms, self.sysid, 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            POS_MASK if position_only else POS_VEL_MASK,
             round(float(lat) * 1e7), round(float(lon) * 1e7), float(enu_m[2]), vn, ve, -vu,
             0, 0, 0, 0, 0)
 
@@ -139,8 +147,11 @@ def takeoff(folder: Path, height_m: float, climb_mps: float, hover_s: float = 10
         drone.close()
 
 
-def circles(folder: Path, rings, seconds: float, height_m: float = 8.0):
-    """rings: (radius m, speed m/s: + counterclockwise) per drone, about (0, 0)."""
+def circles(folder: Path, rings, seconds: float, height_m: float = 8.0,
+            position_only: bool = False, lead_s: float = 0.0):
+    """rings: (radius m, speed m/s: + counterclockwise) per drone, about (0, 0);
+    position_only: position targets alone (no velocity), lead_s ahead of where the drone
+    should be (a companion streaming a moving target)."""
     binary = find_arducopter()
     instances = free_instances(len(rings))
     drones = [GuidedDrone(binary, instances[k], k + 1, (r, 0.0), folder, f"drone{k + 1}")
@@ -156,10 +167,10 @@ def circles(folder: Path, rings, seconds: float, height_m: float = 8.0):
         while time.monotonic() - start < seconds:
             t = time.monotonic() - start
             for d, (r, v) in zip(drones, rings):
-                a = v * t / r  # each starts at bearing east (angle 0), on its circle
+                a = v * (t + lead_s) / r  # each starts at bearing east (angle 0), on its circle
                 pos = (r * math.cos(a), r * math.sin(a), height_m)
                 vel = (-v * math.sin(a), v * math.cos(a), 0.0)
-                d.setpoint(pos, vel, int(t * 1000))
+                d.setpoint(pos, vel, int(t * 1000), position_only)
                 while d.gcs.recv_match(blocking=False) is not None:
                     pass
             time.sleep(0.1)
@@ -179,13 +190,18 @@ def main():
     parser.add_argument("--r2", type=float, default=20.0)
     parser.add_argument("--v2", type=float, default=-4.0)
     parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--position-only", action="store_true",
+                        help="circles: stream position targets alone (no velocity)")
+    parser.add_argument("--lead-s", type=float, default=0.0,
+                        help="circles: each target this far ahead of the drone's place (s)")
     args = parser.parse_args()
     folder = Path(args.folder)
     folder.mkdir(parents=True, exist_ok=True)
     if args.flight == "takeoff":
         takeoff(folder, args.height_m, args.climb_mps)
     else:
-        circles(folder, [(args.r1, args.v1), (args.r2, args.v2)], args.seconds)
+        circles(folder, [(args.r1, args.v1), (args.r2, args.v2)], args.seconds,
+                position_only=args.position_only, lead_s=args.lead_s)
 
 
 if __name__ == "__main__":

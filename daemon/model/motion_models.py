@@ -48,6 +48,7 @@ ALONG_OVER_ACROSS = 1.0  # "manoeuvre": the speed changes only where it dominate
 TURN_S = math.inf  # how long a kinematic turn goes on
 SUSTAINED_TURN = 0.5  # turned before at this share of the mean turn rate or more: a circle
 SLOW_MPS = 0.5  # slower than this a drone has no course of its own
+SET_OFF_MPS = 0.3  # in AUTO, moving off towards its waypoint this fast: setting off
 TURN_ACCEL_MPS2 = 2.5  # how hard a drone turns towards a new target (ArduCopter's WPNAV_ACCEL)
 STOP_HEADING_DEG = 30.0
 CRUISE_GAP_MPS = 0.3  # slower than its cruise by more: it has slowed (a corner)
@@ -203,6 +204,8 @@ def _intent_path(state, k: _Kinematic, brake_mps2: float) -> bool:
     dist = math.hypot(tx - x, ty - y)
     bearing = math.atan2(ty - y, tx - x)
     off = abs(_angle(bearing, k.course)) if k.speed >= SLOW_MPS else 0.0
+    if claim.auto and not claim.stop:
+        _speed_up_to_plan(k, claim.max_speed_mps, off)
     _speed_up_only_to(k, dist)
     _speed_up_capped(k, claim.max_speed_mps)
     if claim.auto:
@@ -352,6 +355,7 @@ def _stop_at(state, k: _Kinematic, claim, brake_mps2: float) -> bool:
     k.course = bearing
     if claim.auto:  # slowed by the corner before this leg: back up to cruise first
         _back_to_cruise(k, state.motion, claim.max_speed_mps)
+        _speed_up_to_plan(k, claim.max_speed_mps, off)  # setting off: up to the plan's
     exact = k.speed * k.speed / (2 * dist) if dist > 0 else 0.0  # to stop right on it
     k.along = _stop_profile(k.speed, k.along, dist, max(brake_mps2, exact))
     k.turn = [(FOREVER, 0.0)]
@@ -608,6 +612,24 @@ def _speed_up_only_to(k: _Kinematic, dist: float):
     (lasts, a), *_ = k.along
     if a > 0 and k.speed * lasts + a * lasts * lasts / 2 > dist:
         k.along = [(FOREVER, 0.0)]
+
+
+def _speed_up_to_plan(k: _Kinematic, plan_mps: float | None, off_rad: float):
+    """A drone speeding up in AUTO towards its waypoint (heading within STOP_HEADING_DEG of
+    it), or moving off towards it from a hover (SET_OFF_MPS to twice SLOW_MPS, before the
+    track's acceleration shows), speeds up to its mission's speed (plan_mps: the read
+    mission's), at WPNAV_ACCEL (TURN_ACCEL_MPS2) or as fast as the track shows, not only
+    for manoeuvre_s: a drone setting off from a hover into a head-on was warned of no
+    sooner than constant velocity warned of it (issue 36). Unknown where the mission was
+    not read."""
+    (lasts, a), *_ = k.along
+    setting_off = SET_OFF_MPS <= k.speed < SLOW_MPS * 2  # moving off towards it: just began
+    speeding = a > 0 and lasts > 0
+    if plan_mps is None or not (speeding or setting_off) or \
+            off_rad > math.radians(STOP_HEADING_DEG) or k.speed >= plan_mps - CRUISE_GAP_MPS:
+        return
+    a = max(a, TURN_ACCEL_MPS2)
+    k.along = [((plan_mps - k.speed) / a, a), (FOREVER, 0.0)]
 
 
 def _speed_up_capped(k: _Kinematic, max_speed_mps: float | None):
