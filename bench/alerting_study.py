@@ -19,6 +19,17 @@ Counted per setting:
 
     python bench/alerting_study.py [--encounters N] [--plot bench/alerting_study.png]
 
+With --takeoff N, instead: N take-offs under a hangar's ceiling (a keep-in box) per motion
+model: GUIDED from the floor at 1-3 m/s (ArduCopter's climb, braking at 1 m/s² to stop)
+to a take-off height of 2-6 m, the ceiling 2-10 m above it; the ground station's
+MAV_CMD_NAV_TAKEOFF heard in half of them (as a tlog holds it), else the site's own take-off
+height known ([site] takeoff_height_m set to it) in half of the rest, else unknown (the
+default, 5 m); in one of five the drone climbs on through the ceiling instead. Counted:
+ceiling warnings (and cautions) of the take-offs that stop below it, by the ceiling's
+clearance; and of the climbs on, missed and the warning's lead before the exit:
+
+    python bench/alerting_study.py --takeoff 200 [--models a,b,...]
+
 With --motion N, instead: N encounters of each manoeuvring class of bench/encounters.py
 (circles, turn-ins, accelerations, stops short, climbs past; the drones send their
 intent as ArduPilot does) per motion model (--models, default every one of
@@ -512,6 +523,110 @@ def print_motion_table(table, models):
     return totals
 
 
+TAKEOFF_ACCEL_MPS2 = 1.0  # ArduCopter's take-off: WPNAV_ACCEL_Z
+
+
+def takeoff_flight(rng):
+    """One take-off: (track(t) -> (pos, vel) ENU, take-off height m, ceiling m, climbs on,
+    commanded)."""
+    from tests.others_tlogs import climb
+
+    height, clearance = rng.uniform(2.0, 6.0), rng.uniform(2.0, 10.0)
+    speed = rng.uniform(1.0, 3.0)
+    on = rng.random() < 0.2
+    track = climb(height, speed, start_s=3.0, accel_mps2=TAKEOFF_ACCEL_MPS2,
+                  then_mps=speed if on else 0.0)
+    told = rng.choice(["command", "site", "unknown"], p=[0.5, 0.25, 0.25])
+    return track, height, height + clearance, on, str(told)
+
+
+def run_takeoff(flight, motion: str, noise_rng) -> dict:
+    """One take-off through the real tracker, scan loop and zone alerts: its ceiling alerts
+    (the first warning's and caution's time), the exit's time (climbing on)."""
+    from daemon.mav.units import plot_from_fields
+    from daemon.tracking.observations import ModeReport, TakeoffCommand
+
+    track, height, ceiling, on, told = flight
+    commanded = told == "command"
+    site = {"takeoff_height_m": round(height, 2)} if told == "site" else {}
+    config = config_from_dict({
+        "model": {"motion": motion},
+        "site": {"origin_lat_deg": SITE[0], "origin_lon_deg": SITE[1], "origin_alt_m": SITE[2],
+                 **site},
+        "zones": [{"name": "hangar", "kind": "keep-in", "shape": "box",
+                   "center_m": [0.0, 0.0, ceiling / 2], "size_m": [80.0, 60.0, ceiling]}]})
+    loop = ScanLoop(["a"], config, draw_paths=False)
+    first: dict = {"warning": None, "caution": None}
+    end_s = 3.0 + (ceiling + 3.0) / 1.0 + 6.0
+    feed: list = [(k * 1.0, ModeReport(True, 2, 3, 4)) for k in range(int(end_s) + 1)]
+    if commanded:
+        feed.append((2.5, TakeoffCommand(1, height, None)))
+    for k in range(int(end_s * RATE_HZ)):
+        t = k / RATE_HZ
+        (e, n, u), (ve, vn, vu) = track(t)
+        u_n = u + float(noise_rng.normal(0.0, 0.05))  # a barometer's noise
+        lat, lon, alt = pymap3d.enu2geodetic(e, n, u_n, *SITE)
+        feed.append((t + 0.05, plot_from_fields(
+            int((100 + t) * 1000), round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
+            round(u_n * 1000), round(vn * 100), round(ve * 100), round(-vu * 100), 65535)))
+    feed.sort(key=lambda x: x[0])
+    i, scan_t = 0, 0.25
+    while scan_t < end_s:
+        while i < len(feed) and feed[i][0] <= scan_t:
+            loop.feed("a", feed[i][1], feed[i][0])
+            i += 1
+        for e in loop.scan(scan_t).events:
+            if e.event == "alert" and e.zone == "hangar" and first[e.level] is None:
+                first[e.level] = scan_t
+        scan_t += 0.25
+    exit_s = None
+    if on:
+        t = np.arange(0.0, end_s, 0.01)
+        z = np.array([track(x)[0][2] for x in t])
+        exit_s = float(t[np.argmax(z > ceiling)]) if (z > ceiling).any() else None
+    return {**first, "exit": exit_s, "clearance": ceiling - height, "on": on, "told": told}
+
+
+def takeoff_one(args) -> list[dict]:
+    model, n, seed = args
+    rng = np.random.default_rng([seed, 99])
+    out = []
+    for _ in range(n):
+        flight = takeoff_flight(rng)
+        out.append(run_takeoff(flight, model, np.random.default_rng(rng.integers(1 << 32))))
+    return out
+
+
+def takeoff_study(n: int, seed: int, models) -> None:
+    with multiprocessing.Pool() as pool:
+        results = pool.map(takeoff_one, [(m, n, seed) for m in models])
+    print("| model | take-offs stopping below | ceiling >= 3 m above: warned (cautioned) | "
+          "2-3 m above: warned (cautioned) | climbs on through | missed | warning lead "
+          "before the exit, median / p10 (s) |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for model, rows in zip(models, results):
+        safe = [r for r in rows if not r["on"]]
+        far = [r for r in safe if r["clearance"] >= 3.0]
+        near = [r for r in safe if r["clearance"] < 3.0]
+        on = [r for r in rows if r["on"] and r["exit"] is not None]
+        missed = [r for r in on if r["warning"] is None or r["warning"] >= r["exit"]]
+        leads = [r["exit"] - r["warning"] for r in on if r not in missed]
+
+        def counted(group):
+            warned = sum(r["warning"] is not None for r in group)
+            cautioned = sum(r["caution"] is not None for r in group)
+            return f"{warned} of {len(group)} ({cautioned})"
+        print(f"| {model} | {len(safe)} | {counted(far)} | {counted(near)} | {len(on)} | "
+              f"{len(missed)} | {q(leads, 50):.1f} / {q(leads, 10):.1f} |")
+        for how, what in (("command", "the take-off command heard"),
+                          ("site", "the site's take-off height"),
+                          ("unknown", "the height unknown (5 m by default)")):
+            mine = [r for r in safe if r["told"] == how]
+            print(f"|   of which {what} | {len(mine)} | "
+                  f"{counted([r for r in mine if r['clearance'] >= 3.0])} | "
+                  f"{counted([r for r in mine if r['clearance'] < 3.0])} | | | |")
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--encounters", type=int, default=1000)
@@ -521,10 +636,15 @@ def main():
                         help="instead: N manoeuvring encounters of each class per motion model")
     parser.add_argument("--models", default=",".join(MOTION_MODELS),
                         help="with --motion: the motion models, comma-separated")
+    parser.add_argument("--takeoff", type=int, default=0, metavar="N",
+                        help="instead: N take-offs under a hangar's ceiling per motion model")
     parser.add_argument("--classes", default=",".join(encounters.CLASSES),
                         help="with --motion: the encounter classes, comma-separated")
     args = parser.parse_args()
     logging.disable(logging.WARNING)  # rejections are counted by the tracker, not printed
+    if args.takeoff:
+        takeoff_study(args.takeoff, args.seed, args.models.split(","))
+        return
     if args.motion:
         models = args.models.split(",")
         classes = args.classes.split(",")

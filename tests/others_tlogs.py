@@ -122,6 +122,8 @@ def climb(height_m: float, climb_mps: float = 1.5, start_s: float = 5.0, accel_m
     """A take-off as ArduCopter flies one: on the ground until start_s, up at accel_mps2 to
     climb_mps, braking at accel_mps2 to stop at height_m; then_mps: instead of stopping there,
     climb on at that speed (a drone that climbs on through the ceiling)."""
+    if not then_mps:  # too low to reach climb_mps before braking: up, then straight down
+        climb_mps = min(climb_mps, math.sqrt(accel_mps2 * height_m))
     brake_at = height_m - climb_mps ** 2 / (2 * accel_mps2)
 
     def at(t):

@@ -61,6 +61,13 @@ def test_the_take_off_height_comes_from_the_command_the_mission_or_the_site(tmp_
     assert zone_alerts(tmp_path, climb, takeoff_height_m=9.0) == []
 
 
+def test_a_take_off_past_the_sites_default_height_is_not_held_as_a_climb_on(tmp_path):
+    """A take-off to 7 m nobody told (the site's default is 5 m): the climb past 5 m may be
+    warned of (it could climb on), but once it brakes it is a take-off ending there, no
+    caution after (there was one, until the climb stopped)."""
+    assert [e.level for e in zone_alerts(tmp_path, others.climb(7.0))] == ["warning"]
+
+
 def test_takeoff_height_m_is_checked(tmp_path):
     from daemon.config import ConfigError
 

@@ -755,18 +755,31 @@ def _take_off(k: _Kinematic, z_m: float, top_m: float) -> bool:
     than STOP_MARGIN of that braking needed): a drone climbing on past it is predicted as
     the motion model says, at that scan. True if the path is the take-off's."""
     rise = top_m - z_m
-    if k.climb <= SLOW_DESCENT_MPS or rise <= 0:
+    if k.climb <= SLOW_DESCENT_MPS:
         return False
-    need = k.climb * k.climb / (2 * rise)
+    need = k.climb * k.climb / (2 * rise) if rise > 0 else math.inf
     if need > STOP_MARGIN * VERTICAL_ACCEL_MPS2:
-        return False
+        # Past its height (one nobody said: the site's), or too fast to stop there: a climb
+        # that brakes all the same ends where its braking does (not after manoeuvre_s);
+        # one that does not, climbs on.
+        (lasts, az), *_ = k.vertical
+        if az >= 0 or lasts <= 0:
+            return False
+        k.vertical = [(k.climb / -az, az), (FOREVER, 0.0)]
+        _hold_place(k)
+        return True
     b = max(VERTICAL_ACCEL_MPS2, need)
     cruise = max(rise - k.climb * k.climb / (2 * b), 0.0) / k.climb
     k.vertical = [(cruise, 0.0), (k.climb / b, -b), (FOREVER, 0.0)]
+    _hold_place(k)
+    return True
+
+
+def _hold_place(k: _Kinematic):
+    """A copter taking off holds its place: what drift it has is braked to a stop."""
     k.along = [(k.speed / VERTICAL_ACCEL_MPS2, -VERTICAL_ACCEL_MPS2), (FOREVER, 0.0)] \
         if k.speed > 0 else [(FOREVER, 0.0)]
     k.turn = [(FOREVER, 0.0)]
-    return True
 
 
 def _land_vertical(climb: float, height_m: float, brake_mps2: float) -> list:

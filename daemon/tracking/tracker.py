@@ -73,6 +73,7 @@ GROUND_SPEED_MPS = 1.0  # on the ground: below ground_height_m and slower than t
 TAKEOFF_REACHED_M = 0.3  # a take-off this close to its height, and still, has reached it
 TAKEOFF_STILL_MPS = 0.2  # ... still: climbing slower than this
 TAKEOFF_OVER_M = 0.5  # a drone this far above its take-off height climbs on: no take-off
+TAKEOFF_UNTOLD_OVER_M = 3.0  # ... the site's default height: it may have been told another
 TAKEOFF_ACROSS_MPS = 1.5  # ... and one flying across faster than this is over
 TAKEOFF_DESCENT_MPS = 0.3  # ... as is one descending
 
@@ -554,11 +555,19 @@ class Tracker:
             track.taking_off = True
         track.grounded = False
         if track.taking_off:
-            height = self.takeoff_height_m(track)
+            height, told = self.takeoff_height_m(track), self._takeoff_told(track)
             stopped = plot.alt_rel_m >= height - TAKEOFF_REACHED_M and vu < TAKEOFF_STILL_MPS
-            done = (stopped or plot.alt_rel_m > height + TAKEOFF_OVER_M
-                    or across > TAKEOFF_ACROSS_MPS or vu < -TAKEOFF_DESCENT_MPS)
+            over = height + (TAKEOFF_OVER_M if told else TAKEOFF_UNTOLD_OVER_M)
+            done = (stopped or plot.alt_rel_m > over or across > TAKEOFF_ACROSS_MPS
+                    or vu < -TAKEOFF_DESCENT_MPS)
             track.taking_off = not done
+
+    def _takeoff_told(self, track: _Track) -> bool:
+        """Whether the drone's take-off height was told (a command, its mission, its
+        parameter), not the site's default."""
+        i = track.intent
+        return any(x is not None for x in (i.takeoff_command, i.plan_takeoff,
+                                           i.takeoff_param_m))
 
     def takeoff_height_m(self, track: _Track) -> float:
         """The height above home (m) the drone's take-off climbs to: its last take-off
