@@ -5,7 +5,7 @@ as orbit scripts do). Each drone's ground-station link is recorded (sitl_scenari
 both directions, MAVProxy-style), so the tlogs hold the take-off command and the stream as
 the autopilot reported them.
 
-    python -m sitl_scenarios.guided takeoff DIR [--height-m 4] [--climb-mps 1.5]
+    python -m sitl_scenarios.guided takeoff DIR [--height-m 4] [--climb-mps 1.5] [--climb-on-m 20]
     python -m sitl_scenarios.guided circles DIR [--r1 8 --v1 3 --r2 20 --v2 -4]
 
 takeoff: one drone takes off to --height-m at WPNAV_SPEED_UP --climb-mps and hovers 10 s.
@@ -86,6 +86,9 @@ class GuidedDrone:
                                               10, 1)
         for msgid in INTENT_IDS:  # as the daemon asks for them (intent_rate_hz)
             self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msgid, 1e6 / INTENT_HZ)
+        # The simulator's truth, for `uav-stca evaluate` (as the scenarios' ground stations)
+        self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_SIM_STATE,
+                     1e5)
         self.wait("GLOBAL_POSITION_INT", lambda m: m.lat != 0, timeout_s)
 
     def wait(self, kind: str, test, timeout_s: float):
@@ -134,7 +137,10 @@ class GuidedDrone:
         self.autopilot.stop()
 
 
-def takeoff(folder: Path, height_m: float, climb_mps: float, hover_s: float = 10.0):
+def takeoff(folder: Path, height_m: float, climb_mps: float, hover_s: float = 10.0,
+            climb_on_m: float | None = None):
+    """climb_on_m: after the take-off, a position target that high above home at once (a
+    climb on, through whatever ceiling is in between)."""
     binary = find_arducopter()
     drone = GuidedDrone(binary, free_instances(1)[0], 1, (0.0, 0.0), folder, "drone1")
     try:
@@ -142,6 +148,10 @@ def takeoff(folder: Path, height_m: float, climb_mps: float, hover_s: float = 10
         drone.param("WPNAV_SPEED_UP", climb_mps * 100)
         drone.take_off(height_m)
         drone.wait("GLOBAL_POSITION_INT", lambda m: m.relative_alt > (height_m - 0.2) * 1000, 60)
+        if climb_on_m is not None:
+            drone.setpoint((0.0, 0.0, climb_on_m), (0.0, 0.0, 0.0), 0, position_only=True)
+            drone.wait("GLOBAL_POSITION_INT",
+                       lambda m: m.relative_alt > (climb_on_m - 0.5) * 1000, 60)
         drone.drain(hover_s)
     finally:
         drone.close()
@@ -190,6 +200,8 @@ def main():
     parser.add_argument("--r2", type=float, default=20.0)
     parser.add_argument("--v2", type=float, default=-4.0)
     parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--climb-on-m", type=float, default=None,
+                        help="takeoff: then climb on to this height above home at once")
     parser.add_argument("--position-only", action="store_true",
                         help="circles: stream position targets alone (no velocity)")
     parser.add_argument("--lead-s", type=float, default=0.0,
@@ -198,7 +210,7 @@ def main():
     folder = Path(args.folder)
     folder.mkdir(parents=True, exist_ok=True)
     if args.flight == "takeoff":
-        takeoff(folder, args.height_m, args.climb_mps)
+        takeoff(folder, args.height_m, args.climb_mps, climb_on_m=args.climb_on_m)
     else:
         circles(folder, [(args.r1, args.v1), (args.r2, args.v2)], args.seconds,
                 position_only=args.position_only, lead_s=args.lead_s)

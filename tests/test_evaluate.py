@@ -40,15 +40,24 @@ RECORDED_VERDICTS = {
     # Flown on PX4 SITL (and mixed_head_on: drone1 ArduPilot, drone2 PX4), 2026-12-17.
     "px4_head_on": "hit", "px4_crossing_same_alt": "hit", "px4_circling_opposite": "hit",
     "px4_stop_short_8m": "quiet", "px4_turn_in": "hit", "mixed_head_on": "hit",
+    # Issue 36, flown on ArduCopter SITL 2026-12-24: a corner into a lane 8 m beside the
+    # other's (AUTO), a head-on out of a hover, concentric circles (8 m counterclockwise at
+    # 3 m/s, 20 m clockwise at 4 m/s) flown by streamed setpoints in GUIDED, with their
+    # velocity and as positions alone (sitl_scenarios/guided.py).
+    "lane_corner": "quiet", "hover_head_on": "hit", "guided_circles": "quiet",
+    "guided_target_circles": "quiet",
 }
 # The single-drone zone recordings (each folder carries its site.toml): (encounter, zone).
 RECORDED_ZONE_VERDICTS = {
     ("zones_crossing", "paint bay"): "hit", ("zones_crossing", "fuselage"): "quiet",
     ("zones_crossing", "safe height"): "hit", ("zones_stop_short", "fuselage"): "quiet",
     ("zones_stop_short", "safe height"): "quiet",
+    # Issue 36: GUIDED take-offs to 4 m under a 12 m ceiling; the second climbs on to 20 m.
+    ("guided_takeoff", "hangar"): "quiet", ("guided_climb_through", "hangar"): "hit",
 }
 CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late", "tail_climb": "late",
-                             "px4_stop_short_8m": "near", "sim_turn_in": "late"}
+                             "px4_stop_short_8m": "near", "sim_turn_in": "late",
+                             "lane_corner": "near"}
 
 
 def run(capsys, *argv):
@@ -150,7 +159,8 @@ def test_junit_has_one_testcase_per_pair_and_a_failure_for_each_late_one(tmp_pat
     by one run)."""
     junit = tmp_path / "evaluate.xml"
     code, out = evaluate(RECORDED, "--json", "--junit", junit, "--min-lead-s", "6")
-    late = sorted(Path(p["encounter"]).name for p in lines(out)[0] if p["verdict"] == "late")
+    rows = lines(out)[0] + list(zone_lines(out).values())
+    late = sorted(Path(p["encounter"]).name for p in rows if p["verdict"] == "late")
     assert late  # a_head_on_same_alt (5.3 s), tail_climb (5.8 s), ...
     suite = ElementTree.parse(junit).getroot()
     assert code == 1 and suite.tag == "testsuite"

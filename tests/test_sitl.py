@@ -30,6 +30,8 @@ FLIGHTS = {
     "circling_concentric-second-port": ["circling_concentric", "--topology", "second-port"],
     "zones_crossing-second-port": ["zones_crossing", "--topology", "second-port"],
     "zones_stop_short-second-port": ["zones_stop_short", "--topology", "second-port"],
+    "lane_corner-second-port": ["lane_corner", "--topology", "second-port"],
+    "hover_head_on-second-port": ["hover_head_on", "--topology", "second-port"],
 }
 # With the mission read live, the warning of the descent below the safe height (raised
 # 10-12 s ahead from the mission's vertical leg) dropped to a caution once as the drone
@@ -144,6 +146,29 @@ def test_two_drones_circling_one_airframe_on_their_missions_raise_no_warning_liv
                                        "drone2": "19 items, stops at 18"}
     assert_no_warning_at_either_ground_station(result)
     assert 6.0 < result["closest_approach"]["horizontal_m"] < 10.0
+
+
+def test_a_mission_corner_into_a_lane_beside_the_other_drone_raises_no_warning_live(flights):
+    """lane_corner on real SITL (issue 36): drone2 flies south at drone1's lane, turns at
+    its corner waypoint 8 m short of it and flies on beside it. The live daemon reads the
+    mission: no warning at either operator (constant velocity warns)."""
+    code, out, result = flights.result("lane_corner-second-port")
+    assert code == 0, out
+    assert_no_warning_at_either_ground_station(result)
+    assert 5.0 < result["closest_approach"]["horizontal_m"] < 11.0
+
+
+def test_a_head_on_out_of_a_hover_is_warned_to_both_operators_early(flights):
+    """hover_head_on on real SITL (issue 36): drone2 hovers in drone1's path and sets off
+    towards it at 5 m/s; both operators get the CONFLICT at least 5 s before the closest
+    approach (replayed, the warning comes 6.6 s before entry)."""
+    code, out, result = flights.result("hover_head_on-second-port")
+    assert code == 0, out
+    assert result["closest_approach"]["horizontal_m"] < 3.0
+    for me, other in (("drone1", "drone2"), ("drone2", "drone1")):
+        got = result["delivery"]["ground_stations"][me]
+        assert got["conflict_text"].startswith(f"CONFLICT {other} ")
+        assert got["conflict_lead_s"] >= 5.0
 
 
 def test_mavproxy_hub_on_real_sitl_takes_the_alert_to_the_autopilot_not_to_another_out(
