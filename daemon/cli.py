@@ -26,6 +26,7 @@ _check_package(daemon)
 
 from daemon import __version__  # noqa: E402
 from daemon.config import Config, ConfigError, load_config, with_overrides  # noqa: E402
+from daemon.service.sinks import JsonLines, Sink  # noqa: E402
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 DEFAULT_CONFIG = "/etc/uav-stca/uav-stca.toml"
@@ -170,7 +171,6 @@ def _config_for_replay(args) -> Config:
 
 def cmd_replay(args) -> int:
     from daemon.offline.replay import TlogError, parse_drone_args, replay
-    from daemon.service.events import event_to_dict, event_to_text, to_json
 
     try:
         config = _config_for_replay(args)
@@ -194,23 +194,19 @@ def cmd_replay(args) -> int:
                   file=sys.stderr)
             return EXIT_BAD_INPUT
 
-    def emit(event):
-        line = to_json(event_to_dict(event)) if args.json else event_to_text(event)
-        print(line, flush=True)
-
-    sinks = []
+    sinks: list = [JsonLines(_Stdout()) if args.json else _TextLines()]
     collector = ReportCollector(config.scan.interval_s) if args.report else None
     if collector is not None:
         sinks.append(collector)
     display = _DashboardFor(args, "uav-stca replay") if args.realtime else None
     if display is not None and display.wanted:
-        sinks.append(display.attach_state(config))
+        sinks.insert(0, display.attach_state(config))
     if args.realtime:
-        sinks.append(_Pacer())
+        sinks.insert(0, _Pacer())
     try:
         with display or _nothing(), (_nothing() if args.realtime else _progress(drones)) as bar:
-            summary = replay(drones, config, on_event=emit, on_progress=bar,
-                             on_scan=_fan_out(sinks), align=args.align, shifts=shifts)
+            summary = replay(drones, config, on_progress=bar, align=args.align, shifts=shifts,
+                             sinks=sinks)
     except TlogError as exc:
         print(f"uav-stca replay: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -222,6 +218,8 @@ def cmd_replay(args) -> int:
             print(f"uav-stca replay: report not written: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
     if args.json:
+        from daemon.service.events import to_json
+
         print(to_json(summary), flush=True)
     else:
         _print_replay_summary(summary)
@@ -261,14 +259,13 @@ def _print_replay_summary(summary: dict):
           "other_source: other senders, the ground station's own frames among them)")
 
 
-def _fan_out(sinks):
-    if not sinks:
-        return None
+class _TextLines(Sink):
+    """Each event as a readable line on stdout (replay without --json)."""
 
-    def on_scan(result):
-        for sink in sinks:
-            sink(result)
-    return on_scan
+    def on_event(self, event):
+        from daemon.service.events import event_to_text
+
+        print(event_to_text(event), flush=True)
 
 
 class _nothing:
@@ -279,7 +276,7 @@ class _nothing:
         return False
 
 
-class _Pacer:
+class _Pacer(Sink):
     """Holds each scan back to the recorded pace (replay --realtime)."""
 
     def __init__(self):
@@ -288,7 +285,7 @@ class _Pacer:
         self.sleep, self.clock = time.sleep, time.monotonic
         self.origin = None
 
-    def __call__(self, result):
+    def on_scan(self, result, links=()):
         if self.origin is None:
             self.origin = (result.time_s, self.clock())
         delay = self.origin[1] + (result.time_s - self.origin[0]) - self.clock()
@@ -399,12 +396,11 @@ class _DashboardFor:
     def attach(self, service):
         """Show the dashboard for a live Service (when wanted)."""
         if self.wanted:
-            update = self.attach_state(service.config)
-            service.on_scan = lambda result, links: update(result, links)
+            service.add_sink(self.attach_state(service.config))
         return service
 
     def attach_state(self, config):
-        """Start the dashboard; returns the per-scan update(result, links=())."""
+        """Start the dashboard; returns its state, a sink of the scans."""
         from daemon.dashboard import Dashboard, DashboardLogHandler, DashboardState
 
         state = DashboardState(config, self.title)
@@ -412,7 +408,7 @@ class _DashboardFor:
         self.saved = root.handlers[:]
         root.handlers = [DashboardLogHandler(state)]
         self.dashboard = Dashboard(state).__enter__()
-        return state.update
+        return state
 
     def __enter__(self):
         return self

@@ -26,6 +26,7 @@ from rich.panel import Panel
 from rich.table import Table
 from rich.text import Text
 
+from daemon.service.sinks import Sink
 from daemon.site.zones import drawn_zones, outline_m
 
 LEVEL_STYLE = {"none": "green", "caution": "bold yellow", "warning": "bold white on red"}
@@ -91,7 +92,7 @@ class Snapshot:
     outlines: tuple[tuple[str, str, tuple[tuple[float, float], ...]], ...] = ()
 
 
-class DashboardState:
+class DashboardState(Sink):
     """Keeps what a snapshot needs across scans: plot rates and the alert log."""
 
     def __init__(self, config, title="uav-stca"):
@@ -109,6 +110,11 @@ class DashboardState:
     def add_log(self, style: str, line: str):
         with self._lock:
             self._log.appendleft((style, line))
+
+    wants_paths = True  # the plan view draws each drone's predicted path
+
+    def on_scan(self, result, links=()):
+        self.update(result, links)
 
     def update(self, result, links=()) -> Snapshot:
         """Build the snapshot for one ScanResult (and the links' statuses)."""

@@ -16,7 +16,7 @@ import math
 import mmap
 import os
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,6 +43,7 @@ from daemon.offline.drones import (  # noqa: F401 (the replay API: drones as the
 )
 from daemon.scan import DeferredScans, ScanLoop, ScanResult
 from daemon.service.events import summary_dict
+from daemon.service.sinks import CallbackSink, Sink, wants_paths
 from daemon.tracking.geodesy import BatchEnu
 from daemon.tracking.tracker import REJECT_REASONS
 
@@ -210,13 +211,16 @@ def replay(drones: list[DroneLog], config: Config,
            on_scan: Callable[[ScanResult], None] | None = None,
            on_event: Callable[[AlertEvent], None] | None = None,
            on_progress: Callable[[int], None] | None = None, phase_s: float = 0.0,
-           align: str | None = None, shifts: dict[str, float] | None = None) -> dict:
+           align: str | None = None, shifts: dict[str, float] | None = None,
+           sinks: Sequence[Sink] = ()) -> dict:
     """Run the tlogs through a ScanLoop; returns the summary (replay schema).
 
-    on_event gets every event as it happens, on_scan every scan's snapshot,
-    on_progress the bytes read so far of all tlogs (every 2000 messages). The
-    configuration's [[drones]] select each named drone's sysid; align ("first-fix")
-    and shifts ({name: s}) move the tlogs' clocks (daemon.offline.drones).
+    sinks (daemon.service.sinks, as the live service takes them) get every scan's snapshot
+    and every event, and are closed at the end; on_scan(result) (every scan's snapshot)
+    and on_event(event) (every event as it happens) are functions as a sink; on_progress
+    gets the bytes read so far of all tlogs (every 2000 messages). The configuration's
+    [[drones]] select each named drone's sysid; align ("first-fix") and shifts ({name: s})
+    move the tlogs' clocks (daemon.offline.drones).
 
     Scans run at start + phase_s + k·t0 (start: the first record of any tlog) up to
     the last record and once more after it, each before the first message at or after
@@ -232,14 +236,26 @@ def replay(drones: list[DroneLog], config: Config,
     recordings = load_recordings(drones, counts, decoders_for(config), config.drones, align,
                                  shifts)
     return replay_recordings(recordings, config, counts, on_scan, on_event, on_progress,
-                             phase_s)[0]
+                             phase_s, sinks)[0]
 
 
 def replay_recordings(recordings: list[Recording], config: Config, counts: Counter,
-                      on_scan=None, on_event=None, on_progress=None, phase_s: float = 0.0
-                      ) -> tuple[dict, dict[str, SourceFilter]]:
+                      on_scan=None, on_event=None, on_progress=None, phase_s: float = 0.0,
+                      sinks: Sequence[Sink] = ()) -> tuple[dict, dict[str, SourceFilter]]:
     """`replay` of recordings already loaded (counts: what loading them counted);
     returns (summary, each drone's source filter: which sender was its autopilot)."""
+    outputs = [*sinks]
+    if on_scan is not None or on_event is not None:
+        outputs.append(CallbackSink(None if on_scan is None else lambda r, links: on_scan(r),
+                                    on_event, wants_paths=on_scan is not None))
+    try:
+        return _replay(recordings, config, counts, outputs, on_progress, phase_s)
+    finally:
+        for sink in outputs:
+            sink.close()
+
+
+def _replay(recordings, config, counts, outputs, on_progress, phase_s):
     if not 0.0 <= phase_s < config.scan.interval_s:
         raise ValueError(f"phase_s = {phase_s}: must be in [0, the scan interval "
                          f"{config.scan.interval_s})")
@@ -247,8 +263,8 @@ def replay_recordings(recordings: list[Recording], config: Config, counts: Count
     plots = [item for r in recordings for kind, item in zip(r.kinds.tolist(), r.items)
              if kind == GLOBAL_POSITION_INT]
     loop = ScanLoop([d.name for d in drones], config, to_enu=BatchEnu(plots),
-                    draw_paths=on_scan is not None)
-    scans = DeferredScans(loop, lambda result: _emit(result, on_scan, on_event))
+                    draw_paths=wants_paths(outputs))
+    scans = DeferredScans(loop, lambda result: _emit(result, outputs))
     siblings = {id(r.index): [q.drone.sysid for q in recordings if q.index is r.index]
                 for r in recordings}
     filters = {r.drone.name: SourceFilter(r.drone.sysid, r.drone.compid, r.drone.name,
@@ -444,9 +460,9 @@ def _not_decoded_ignored(group: list[Recording], filters: dict[str, SourceFilter
     return out
 
 
-def _emit(result: ScanResult, on_scan, on_event):
-    if on_scan is not None:
-        on_scan(result)
-    if on_event is not None:
-        for event in result.events:
-            on_event(event)
+def _emit(result: ScanResult, outputs):
+    for sink in outputs:
+        sink.on_scan(result, ())
+    for event in result.events:
+        for sink in outputs:
+            sink.on_event(event)

@@ -19,6 +19,8 @@ import json
 import math
 from dataclasses import dataclass, field
 
+from daemon.service.sinks import Sink
+
 LEVEL_COLOURS = {"caution": "#f5c518", "warning": "#e03131"}
 
 
@@ -55,8 +57,8 @@ def _dist(point) -> float:
     return math.hypot(point[1], point[2])
 
 
-class ReportCollector:
-    """Gathers, scan by scan, what the report draws (pass as replay's on_scan)."""
+class ReportCollector(Sink):
+    """Gathers, scan by scan, what the report draws (a sink of replay's scans)."""
 
     def __init__(self, interval_s: float):
         self.interval_s = interval_s
@@ -65,6 +67,9 @@ class ReportCollector:
         self.alert_points: list[dict] = []
         self.zone_alerts: list[dict] = []  # drone-zone alerts and clears, in order
         self.t0: float | None = None
+
+    def on_scan(self, result, links=()):
+        self(result)
 
     def __call__(self, result):
         if self.t0 is None:

@@ -20,16 +20,15 @@ import threading
 import time
 from collections import Counter
 
-from alerts.operator import OperatorNotifier
 from daemon.config import Config, load_config
 from daemon.mav.dialect import mavlink
 from daemon.mav.links import Link
-from daemon.mav.outbound import adsb_vehicle_message, collision_message, statustext_messages
+from daemon.mav.operator_output import OperatorOutput
 from daemon.mav.signing import signing_key
-from daemon.scan import ScanLoop, ScanResult
-from daemon.service.eventlog import EventLog
-from daemon.service.events import event_to_dict, event_to_text, summary_dict, to_json
+from daemon.scan import ScanLoop
+from daemon.service.events import summary_dict
 from daemon.service.notify import Notifier
+from daemon.service.sinks import CallbackSink, EventFile, JsonLines, LogLines, wants_paths
 from daemon.site.report import zone_file_lines
 
 log = logging.getLogger("uav_stca.service")
@@ -69,11 +68,18 @@ def daemon_heartbeat():
 
 
 class Service:
+    """sinks (daemon.service.sinks): outputs of every scan and event besides the service's
+    own (the log, [service] events_file, the operators' MAVLink output); json_out: a
+    stream for JSON lines; on_scan(result, links): a function as a sink."""
+
     def __init__(self, config: Config, config_path: str | None = None, json_out=None,
-                 on_scan=None):
+                 on_scan=None, sinks=()):
         self.config_path = config_path
-        self.json_out = json_out
-        self.on_scan = on_scan
+        self.sinks = list(sinks)
+        if json_out is not None:
+            self.sinks.insert(0, JsonLines(json_out))
+        if on_scan is not None:
+            self.sinks.append(CallbackSink(on_scan))
         self.plans: dict[str, str] = {}  # each drone's mission read, as of the last scan
         self.clock = SteadyClock()
         self.notify = Notifier()
@@ -81,7 +87,6 @@ class Service:
         self._stop = threading.Event()
         self._reload = threading.Event()
         self.links: dict[str, Link] = {}
-        self._chunk_id = 0
         self.internal_errors = 0
         self._last_links = []
         self._last_drones: list[dict] = []
@@ -92,16 +97,50 @@ class Service:
 
     def _configure(self, config: Config):
         self.config = config
-        # Predicted paths are drawn only for a dashboard (on_scan): not in a headless service.
+        # Predicted paths are drawn only where a sink wants them (a dashboard's plan view).
         self.loop = ScanLoop([d.name for d in config.drones], config,
-                             draw_paths=self.on_scan is not None)
+                             draw_paths=wants_paths(self.sinks))
         self._tracked = set(self.loop.tracks())
-        self.notifier = OperatorNotifier(config.output, self.loop.names,
-                                         config.site.min_height_m or None,
-                                         self.loop.zone_labels)
-        self.eventlog = EventLog(config.service.events_file)
+        self._own_sinks(config)
         for line in zone_file_lines(config):
             log.log(logging.WARNING if "skipped" in line else logging.INFO, "%s", line)
+
+    def _own_sinks(self, config: Config):
+        """The service's own outputs, (re)made for a configuration: the log, the event
+        file, the operators' MAVLink output."""
+        self.eventfile = EventFile(config.service.events_file)
+        self.operators = OperatorOutput(config.output, self.loop.names,
+                                        config.site.min_height_m or None, self.loop.zone_labels,
+                                        self._send, lambda: self.loop.origin(),
+                                        lambda drone: drone in self.links)
+        self._outputs = [LogLines(), self.eventfile, *self.sinks, self.operators]
+
+    @property
+    def eventlog(self):
+        """The event file's writer (its path, written and failures counts)."""
+        return self.eventfile.log
+
+    def add_sink(self, sink):
+        """Another output, from the next scan on (a dashboard attached to a built Service):
+        a sink that wants predicted paths gets them from then on."""
+        self.sinks.append(sink)
+        self._outputs.insert(-1, sink)
+        if sink.wants_paths:
+            self.loop.draw_paths = True
+
+    @property
+    def on_scan(self):
+        return None
+
+    @on_scan.setter
+    def on_scan(self, function):
+        """service.on_scan = f(result, links): as add_sink(CallbackSink(f))."""
+        self.add_sink(CallbackSink(function))
+
+    def _send(self, msg, drone: str):
+        link = self.links.get(drone)
+        if link is not None:
+            link.send(msg, drone)
 
     def _start_links(self):
         out = self.config.output
@@ -232,7 +271,8 @@ class Service:
             self._last_links = self.link_statuses()
             self._last_drones = self._drone_rows()  # while the links say whom they heard
             self._stop_links()
-            self.eventlog.close()
+            for sink in self._outputs:
+                sink.close()
             summary = self.summary()
             self._say_blind(self._last_drones)
             rejected = ", ".join(f"{k} {v}" for k, v in summary["rejected"].items()) or "none"
@@ -266,55 +306,27 @@ class Service:
         wall = self.clock.wall_offset()
         for event in result.events:
             stamped = dataclasses.replace(event, time_s=event.time_s + wall)
-            self._emit(stamped)
+            for sink in self._outputs:
+                self._guarded(sink.on_event, stamped)
         self.plans = dict(result.plans)
         if self.loop.scans % BLIND_CHECK_SCANS == 0:
             self._say_blind(self._drone_rows(), BLIND_AFTER_POSITIONS)
-        if self.on_scan is not None:
-            self.on_scan(result, self.link_statuses())
-        self._send_notices(result)
+        links = self.link_statuses()
+        for sink in self._outputs:
+            self._guarded(sink.on_scan, result, links)
+
+    def _guarded(self, call, *args):
+        """One output failing must not keep the others (the operators) from theirs."""
+        try:
+            call(*args)
+        except Exception:
+            self._internal_error(f"output {type(getattr(call, '__self__', call)).__name__}")
 
     def _internal_error(self, what: str):
         self.internal_errors += 1
         if self.internal_errors == 1 or self.internal_errors % 100 == 0:
             log.exception("%s failed (%d internal errors so far); the loop goes on", what,
                           self.internal_errors)
-
-    def _emit(self, event):
-        record = event_to_dict(event)
-        if self.json_out is not None:
-            print(to_json(record), file=self.json_out, flush=True)
-        level = logging.WARNING if event.event in ("alert", "track_lost") else logging.INFO
-        log.log(level, "%s", event_to_text(event), extra={"stca_event": True})
-        self.eventlog.write(record)
-
-    def _send_notices(self, result: ScanResult):
-        out = self.config.output
-        active = {p.drones: (p.level, p.details) for p in result.pairs if p.level != "none"}
-        active.update({(z.drone, z.zone): (z.level, z.details) for z in result.zones
-                       if z.level != "none"})
-        tracks = {t.name: t for t in result.tracks}
-        index = {name: i for i, name in enumerate(self.loop.names)}
-        origin = self.loop.origin()
-        for notice in self.notifier.notices(result.time_s, result.events, active):
-            link = self.links.get(notice.drone)
-            if link is None:
-                continue
-            if out.statustext:
-                self._chunk_id = self._chunk_id % 65535 + 1
-                for msg in statustext_messages(notice, self._chunk_id):
-                    link.send(msg, notice.drone)
-                log.info("to %s's operator: %s", notice.drone, notice.text,
-                         extra={"stca_sent": True})
-            if notice.kind.startswith("track_") or notice.other not in index:
-                continue  # COLLISION and ADSB_VEHICLE tell of another drone, not of a zone
-            if out.collision:
-                link.send(collision_message(notice, index[notice.other] + 1), notice.drone)
-            other = tracks.get(notice.other)
-            if (out.adsb_vehicle and notice.kind != "clear" and other is not None
-                    and other.pos_m is not None and origin is not None):
-                link.send(adsb_vehicle_message(other, index[notice.other], origin),
-                          notice.drone)
 
     def _do_reload(self):
         self._reload.clear()
@@ -329,15 +341,12 @@ class Service:
             # Same links: keep them and the tracks, take the new model and alerting.
             self.config = config
             self.loop.reconfigure(config)
-            self.notifier = OperatorNotifier(config.output, self.loop.names,
-                                             config.site.min_height_m or None,
-                                             self.loop.zone_labels)
-            self.eventlog.close()
-            self.eventlog = EventLog(config.service.events_file)
+            self.eventfile.close()
+            self._own_sinks(config)
         else:
             log.warning("reload: the drones changed; reopening every link, tracks restart")
             self._stop_links()
-            self.eventlog.close()
+            self.eventfile.close()
             self._configure(config)
             self._start_links()
         log.warning("configuration reloaded from %s", self.config_path)
