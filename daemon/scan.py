@@ -35,8 +35,8 @@ from daemon.model.motions import uses_intent
 from daemon.model.pipeline import PairOutlook, PairPrediction, ZoneThreat
 from daemon.site.files import fence_items_to_zones
 from daemon.site.zones import LOW, area_zones, fence_zones, site_zones, zone_labels
-from daemon.tracking.geodesy import plot_to_enu
-from daemon.tracking.intent import COPTER_LAND, plan_stops
+from daemon.tracking.geodesy import SiteOrigin, plot_to_enu
+from daemon.tracking.intent import plan_stops
 from daemon.tracking.observations import (
     INTENT_TYPES,
     FenceReport,
@@ -80,6 +80,7 @@ class ScanResult:
     zones: tuple[ZoneView, ...] = ()  # drones against the site's zones, alerts up first
     fences: tuple[tuple[str, str], ...] = ()  # (drone, what became of its fence's last read)
     plans: tuple[tuple[str, str], ...] = ()  # (drone, what became of its mission's last read)
+    origin: SiteOrigin | None = None  # the site origin of the ENU frame, None until known
 
 
 @dataclass(frozen=True)
@@ -427,7 +428,7 @@ class ScanLoop:
         return ScanResult(now_s, states, pairs, tuple(sorted(unavailable)),
                           tuple(events), drawn, zone_views,
                           tuple(sorted(self.fence_status.items())),
-                          tuple(sorted(self.plan_status.items())))
+                          tuple(sorted(self.plan_status.items())), self.tracker.origin)
 
     def _zone_scan(self, now_s: float, ok: list[TrackState], lost: set[str]):
         """Every tracked drone against the site's zones that apply now: (views, events)."""
@@ -512,7 +513,7 @@ class ScanLoop:
     def _landing(self, track: TrackState) -> bool:
         """Below the safe height is taking off or landing, not sinking: in LAND mode, or
         within [site] home_radius_m of where the drone was seen on the ground."""
-        if track.mode == COPTER_LAND:
+        if track.landing:
             return True
         home = self._homes_m.get(track.name)
         return (home is not None and track.pos_m is not None and math.hypot(

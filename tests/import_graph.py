@@ -12,6 +12,7 @@ PACKAGES = ("daemon", "alerts", "sitl_scenarios")
 LAYERS = (
     ("alerts",),
     ("daemon.model",),
+    ("daemon.autopilots",),  # what each autopilot family does its own way
     ("daemon.em", "daemon.config", "daemon.site"),  # the site: zones the config names
     ("daemon.tracking",),
     ("daemon.mav",),

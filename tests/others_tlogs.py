@@ -52,6 +52,10 @@ class Vehicle:
     boot_s: float = 30.0  # its clock at the log's start
     origin: tuple = ORIGIN
     mode: int = 5  # ArduCopter's custom_mode (5 LOITER, 4 GUIDED, 3 AUTO)
+    modes: tuple = ()  # ((from s, custom_mode), ...): the mode changed then
+
+    def mode_at(self, t: float) -> int:
+        return ([m for since, m in self.modes if since <= t] or [self.mode])[-1]
 
     def heartbeat_times(self):
         if self.beat == "burst":
@@ -63,7 +67,7 @@ class Vehicle:
         """(time s, message) of everything it sends, in time order."""
         out = [(t, mavlink.MAVLink_heartbeat_message(
             self.mav_type, self.autopilot, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-            self.mode, mavlink.MAV_STATE_ACTIVE, 3)) for t in self.heartbeat_times()]
+            self.mode_at(t), mavlink.MAV_STATE_ACTIVE, 3)) for t in self.heartbeat_times()]
         for k, t in enumerate(frange(0.05, self.duration_s, 0.1)):
             out.append((t, mavlink.MAVLink_attitude_message(
                 int((self.boot_s + t) * 1000), 0.01, -0.02, 1.5, 0.0, 0.0, 0.0)))

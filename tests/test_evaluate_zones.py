@@ -112,3 +112,44 @@ def test_a_bad_site_file_in_a_folder_exits_2_naming_it(tmp_path):
                           capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert proc.returncode == 2
     assert "site.toml" in proc.stderr and "radius_m" in proc.stderr
+
+
+PX4_AUTO_LAND = (6 << 24) | (4 << 16)  # PX4's custom_mode: main mode AUTO, sub mode LAND
+PX4_AUTO_LOITER = (3 << 24) | (4 << 16)
+
+
+def _fly_out_and_land(t):
+    """On the ground at home until 5 s, up to 6 m by 10 s, 30 m east by 20 s, hovering,
+    then down at 1 m/s from 22 s to the ground there (ENU m, m/s)."""
+    if t < 5:
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    if t < 10:
+        return (0.0, 0.0, 1.2 * (t - 5)), (0.0, 0.0, 1.2)
+    if t < 20:
+        return (3.0 * (t - 10), 0.0, 6.0), (3.0, 0.0, 0.0)
+    if t < 22:
+        return (30.0, 0.0, 6.0), (0.0, 0.0, 0.0)
+    if t < 28:
+        return (30.0, 0.0, 6.0 - (t - 22)), (0.0, 0.0, -1.0)
+    return (30.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+
+
+def test_a_px4_landing_away_from_home_is_judged_as_the_scan_judges_it(tmp_path):
+    """A PX4 copter lands 30 m from home in its Land mode: the scan takes that for a
+    landing (no safe-height alert), and the truth must too. It took only ArduPilot's LAND
+    for one, so evaluate called the quiet daemon 'missed'."""
+    from tests import others_tlogs as others
+    from tests.mavlink_fixtures import ORIGIN
+
+    folder = tmp_path / "px4_lands_out"
+    folder.mkdir()
+    v = others.Vehicle(_fly_out_and_land, duration_s=35.0, autopilot=12,
+                       mode=PX4_AUTO_LOITER, modes=((21.0, PX4_AUTO_LAND),))
+    others.write(folder / "drone1.tlog", [v], 1_797_000_000.0)
+    (folder / "site.toml").write_text(
+        f"[site]\norigin_lat_deg = {ORIGIN[0]}\norigin_lon_deg = {ORIGIN[1]}\n"
+        f"origin_alt_m = {ORIGIN[2]}\nmin_height_m = 3.0\n")
+    proc, zones = _zone_rows(folder)
+    low = zones["safe height"]
+    assert low["warnings"] == 0, low  # the scan: a landing
+    assert low["verdict"] == "quiet" and low["entries"] == 0, low

@@ -9,7 +9,7 @@ import pytest
 from daemon import cli
 
 
-@pytest.mark.live
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["demo", "run"])
 def test_the_dashboard_gets_the_models_predicted_paths_in_every_scan(monkeypatch, tmp_path,
                                                                      command):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+from daemon.autopilots import profile_for
 from daemon.mav.dialect import mavlink
 from daemon.mav.mission_protocol import MESSAGES, ItemsRead, position_problem
 from daemon.site.files import (
@@ -32,7 +33,6 @@ FENCE_TYPE_ALT_MAX, FENCE_TYPE_CIRCLE = 1, 2  # FENCE_TYPE bits (ArduPilot AC_Fe
 MAX_ITEMS = 256  # more than any ArduPilot fence holds: a count above is hostile or broken
 DEADLINE_S = 20.0  # for the whole read
 PX4_PARAMS = ("GF_ACTION", "GF_MAX_HOR_DIST", "GF_MAX_VER_DIST")
-MAV_AUTOPILOT_PX4 = 12
 __all__ = ["FENCE", "MESSAGES", "FenceRead", "Px4FenceRead", "read_for"]
 
 
@@ -85,6 +85,7 @@ class Px4FenceRead(FenceRead):
 
 
 def read_for(autopilot: int | None) -> type[FenceRead]:
-    """The fence read for a HEARTBEAT's autopilot (MAV_AUTOPILOT): PX4's, else ArduPilot's."""
-    return Px4FenceRead if autopilot == MAV_AUTOPILOT_PX4 else FenceRead
+    """The fence read for a HEARTBEAT's autopilot (MAV_AUTOPILOT): its profile's protocol
+    (daemon.autopilots), PX4's or ArduPilot's."""
+    return Px4FenceRead if profile_for(autopilot).fence_protocol == "px4" else FenceRead
 

@@ -27,6 +27,7 @@ import time
 from collections import Counter, deque
 from dataclasses import dataclass
 
+from daemon.autopilots import profile_for
 from daemon.config import DroneConfig
 from daemon.mav import fence, mission_protocol, plan
 from daemon.mav.decode import decode
@@ -47,7 +48,7 @@ BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
 OUTBOX_SIZE = 256
 MISSION_REREAD_S = 2.0  # a mission read again for a MISSION_CURRENT past it: not sooner
 READ_TIMEOUT_S = 0.2
-PX4_LOCAL = ("POSITION_TARGET_LOCAL_NED", "LOCAL_POSITION_NED")  # decoded from a PX4 only
+LOCAL_FRAME = ("POSITION_TARGET_LOCAL_NED", "LOCAL_POSITION_NED")  # decoded from a PX4 only
 DROPS_CHECK_S = 5.0  # how often a UDP link asks the kernel what it dropped
 DROPS_WARN_S = 60.0  # at most one warning a minute about them
 # The daemon's own traffic reports (ADSB_VEHICLE, its synthetic ICAO addresses) sent
@@ -292,8 +293,8 @@ class Link:
                 if what == "mission" and kind == "MISSION_CURRENT":
                     self._mission_moved(name, msg)
                 self._read_step(what, name, msg, kind, arrival)
-        if kind in PX4_LOCAL and self._autopilot.get(name) != mavlink.MAV_AUTOPILOT_PX4:
-            return  # only a PX4's Offboard target is read in the local frame (as replay)
+        if kind in LOCAL_FRAME and not profile_for(self._autopilot.get(name)).local_frame:
+            return  # only an autopilot reporting its target locally is read there (as replay)
         obs = decode(msg)
         if obs is None:
             return  # nothing the tracker reads

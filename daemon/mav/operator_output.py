@@ -15,18 +15,16 @@ log = logging.getLogger("uav_stca.service")
 
 
 class OperatorOutput:
-    """send(message, drone) puts a message on that drone's link; reachable(drone) says
-    whether it has one now (a notice for a drone without is dropped); origin() is the
-    site's origin (None until known), for ADSB_VEHICLE's position."""
+    """links: each drone's Link (daemon.mav.links) by name, as the service holds them now
+    (a notice for a drone without one is dropped)."""
 
     wants_paths = False
 
-    def __init__(self, output, names, min_height_m, zone_labels, send, origin,
-                 reachable=lambda drone: True):
+    def __init__(self, output, names, min_height_m, zone_labels, links):
         self.output = output
         self.notifier = OperatorNotifier(output, names, min_height_m, zone_labels)
         self.index = {name: i for i, name in enumerate(names)}
-        self.send, self.origin, self.reachable = send, origin, reachable
+        self.links = links
         self.chunk_id = 0
 
     def on_event(self, event):
@@ -41,23 +39,24 @@ class OperatorOutput:
                        if z.level != "none"})
         tracks = {t.name: t for t in result.tracks}
         for notice in self.notifier.notices(result.time_s, result.events, active):
-            if self.reachable(notice.drone):
-                self._send(notice, tracks)
+            link = self.links.get(notice.drone)
+            if link is not None:
+                self._send(notice, link, tracks, result.origin)
 
-    def _send(self, notice, tracks):
-        out = self.output
+    def _send(self, notice, link, tracks, origin):
+        out, drone = self.output, notice.drone
         if out.statustext:
             self.chunk_id = self.chunk_id % 65535 + 1
             for msg in statustext_messages(notice, self.chunk_id):
-                self.send(msg, notice.drone)
+                link.send(msg, drone)
             log.info("to %s's operator: %s", notice.drone, notice.text,
                      extra={"stca_sent": True})
         if notice.kind.startswith("track_") or notice.other not in self.index:
             return  # COLLISION and ADSB_VEHICLE tell of another drone, not of a zone
         other_id = self.index[notice.other]
         if out.collision:
-            self.send(collision_message(notice, other_id + 1), notice.drone)
-        other, origin = tracks.get(notice.other), self.origin()
+            link.send(collision_message(notice, other_id + 1), drone)
+        other = tracks.get(notice.other)
         if (out.adsb_vehicle and notice.kind != "clear" and other is not None
                 and other.pos_m is not None and origin is not None):
-            self.send(adsb_vehicle_message(other, other_id, origin), notice.drone)
+            link.send(adsb_vehicle_message(other, other_id, origin), drone)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 
+from daemon.autopilots import profile_for
 from daemon.mav.dialect import mavlink
 from daemon.mav.mission_protocol import MESSAGES, ItemsRead, position_problem
 
@@ -24,7 +25,6 @@ PARAMS = ("WPNAV_SPEED", "WPNAV_ACCEL", "WPNAV_SPEED_UP", "WPNAV_SPEED_DN", "WPN
           "PILOT_TKOFF_ALT")
 PX4_PARAMS = ("MPC_XY_CRUISE", "MPC_ACC_HOR", "MPC_Z_V_AUTO_UP", "MPC_Z_V_AUTO_DN",
               "NAV_ACC_RAD", "MIS_TAKEOFF_ALT")
-MAV_AUTOPILOT_PX4 = mavlink.MAV_AUTOPILOT_PX4
 MAX_ITEMS = 1024  # more than a copter's mission storage holds
 DEADLINE_S = 30.0
 MAX_FRAME = 21  # MAV_FRAME values defined
@@ -56,9 +56,9 @@ class Px4PlanRead(PlanRead):
 
 
 def read_for(autopilot: int | None) -> type[PlanRead]:
-    """The mission read for a HEARTBEAT's autopilot (MAV_AUTOPILOT): PX4's, else
-    ArduPilot's."""
-    return Px4PlanRead if autopilot == MAV_AUTOPILOT_PX4 else PlanRead
+    """The mission read for a HEARTBEAT's autopilot (MAV_AUTOPILOT): its profile's
+    protocol (daemon.autopilots), PX4's or ArduPilot's."""
+    return Px4PlanRead if profile_for(autopilot).mission_protocol == "px4" else PlanRead
 
 
 def plan_item(msg) -> tuple | str:

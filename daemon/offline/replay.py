@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from alerts.engine import AlertEvent
+from daemon.autopilots import profile_for
 from daemon.config import Config
 from daemon.mav import mission_watch, tlog
 from daemon.mav.decode import (
@@ -49,7 +50,6 @@ from daemon.tracking.tracker import REJECT_REASONS
 
 log = logging.getLogger("uav_stca.replay")
 
-PX4 = mavlink.MAV_AUTOPILOT_PX4
 
 
 def check_tlog(path: str) -> None:
@@ -187,7 +187,8 @@ def _recording(drone: DroneLog, ix: tlog.Index, counts: Counter, decoders, share
         rows.append(good)
         kinds.append(np.full(len(good), msgid))
         items += convert(fields)
-        if intent and msgid == HEARTBEAT and any(r.autopilot == PX4 for r in items):
+        if intent and msgid == HEARTBEAT and any(profile_for(r.autopilot).local_frame
+                                                 for r in items):
             todo += PX4_LOCAL_DECODERS  # a PX4's Offboard target, in its local frame
     if intent:
         if drone.path not in plans:

@@ -24,10 +24,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pymap3d
 
+from daemon.autopilots import profile_for
 from daemon.mav import tlog
 from daemon.mav.dialect import mavlink
 from daemon.model import em, zones
-from daemon.tracking import intent
 from daemon.tracking.origin import EARTH_M_PER_DEG, NULL_ISLAND_M
 
 SIM_STATE = mavlink.MAVLINK_MSG_ID_SIM_STATE
@@ -44,7 +44,7 @@ class Track:
     pos_m (ENU about the encounter's origin), shape (N,) and (N, 3); and its height
     above home (m) as its autopilot reports it (GLOBAL_POSITION_INT relative_alt),
     at height_time_s: what tells a drone parked on the ground; land_time_s, landing:
-    at each of its autopilot's HEARTBEATs, whether it was in ArduCopter's LAND mode."""
+    at each of its autopilot's HEARTBEATs, whether it was landing (its landing mode)."""
 
     time_s: np.ndarray
     pos_m: np.ndarray
@@ -59,7 +59,7 @@ class Track:
         return np.interp(t, self.height_time_s, self.height_m)
 
     def landing_at(self, t: np.ndarray) -> np.ndarray:
-        """Whether the last HEARTBEAT before each time said LAND."""
+        """Whether the last HEARTBEAT before each time said it was landing."""
         k = np.searchsorted(self.land_time_s, t, side="right") - 1
         return (k >= 0) & self.landing[np.maximum(k, 0)] if len(self.landing) else \
             np.zeros(len(t), dtype=bool)
@@ -101,12 +101,17 @@ def heights(rec, source) -> tuple[np.ndarray, np.ndarray]:
 
 
 def landing(rec, source) -> tuple[np.ndarray, np.ndarray]:
-    """(time_s, in LAND) at each HEARTBEAT of the autopilot: an ArduPilot copter's
-    custom_mode LAND (as the scan reads it: daemon.tracking.intent)."""
+    """(time_s, landing) at each HEARTBEAT of the autopilot: in its landing mode by its
+    autopilot's rule (daemon.autopilots: ArduCopter's LAND, PX4's Land), as the scan reads it."""
     fields, rows = _decode_autopilot(rec, source, HEARTBEAT)
-    copter = ((fields["autopilot"] == intent.MAV_AUTOPILOT_ARDUPILOTMEGA)
-              & np.isin(fields["type"], list(intent.COPTER_TYPES)))
-    return rec.times_s(rows), copter & (fields["custom_mode"] == intent.COPTER_LAND)
+    landing = [_landing_mode(int(a), int(t), int(m)) for a, t, m in
+               zip(fields["autopilot"], fields["type"], fields["custom_mode"])]
+    return rec.times_s(rows), np.array(landing, dtype=bool)
+
+
+def _landing_mode(autopilot: int, mav_type: int, custom_mode: int) -> bool:
+    profile = profile_for(autopilot)
+    return profile.landing(profile.mode(mav_type, custom_mode))
 
 
 def _fixed(lat_e7: np.ndarray, lon_e7: np.ndarray) -> np.ndarray:

@@ -86,7 +86,7 @@ class Service:
         self.inbox: queue.Queue = queue.Queue(maxsize=INBOX_SIZE)
         self._stop = threading.Event()
         self._reload = threading.Event()
-        self.links: dict[str, Link] = {}
+        self._links: dict[str, Link] = {}  # each drone's link (a shared one, once per drone)
         self.internal_errors = 0
         self._last_links = []
         self._last_drones: list[dict] = []
@@ -111,9 +111,18 @@ class Service:
         self.eventfile = EventFile(config.service.events_file)
         self.operators = OperatorOutput(config.output, self.loop.names,
                                         config.site.min_height_m or None, self.loop.zone_labels,
-                                        self._send, lambda: self.loop.origin(),
-                                        lambda drone: drone in self.links)
+                                        self.links)
         self._outputs = [LogLines(), self.eventfile, *self.sinks, self.operators]
+
+    @property
+    def links(self) -> dict[str, Link]:
+        return self._links
+
+    @links.setter
+    def links(self, links: dict[str, Link]):
+        """Kept in the same dict: the operators' output holds it."""
+        self._links.clear()
+        self._links.update(links)
 
     @property
     def eventlog(self):
@@ -136,11 +145,6 @@ class Service:
     def on_scan(self, function):
         """service.on_scan = f(result, links): as add_sink(CallbackSink(f))."""
         self.add_sink(CallbackSink(function))
-
-    def _send(self, msg, drone: str):
-        link = self.links.get(drone)
-        if link is not None:
-            link.send(msg, drone)
 
     def _start_links(self):
         out = self.config.output

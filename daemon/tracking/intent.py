@@ -12,9 +12,9 @@ daemon.tracking.observations types):
 PX4 streams HEARTBEAT (its main and sub mode), POSITION_TARGET_GLOBAL_INT (1 Hz on a
 ground station's link, 10 Hz on an Onboard one; not in Offboard; its navigator's current
 waypoint, always with the velocity setpoint of the moment) and MISSION_CURRENT (on
-the last item, seq == total - 1), and no NAV_CONTROLLER_OUTPUT on a multicopter; its
-modes are read as the ArduCopter ones that fly the same way (PX4_AUTO_AS_COPTER), and the
-rules below are the same.
+the last item, seq == total - 1), and no NAV_CONTROLLER_OUTPUT on a multicopter. Each
+autopilot's modes are read as the project's (daemon.autopilots.Mode: PX4's Hold as GUIDED,
+its Offboard flown as GUIDED is), and the rules below are the same.
 
 A claim is a target and whether the drone stops there: in GUIDED it does (a guided
 position target is a stop, unless it carries a velocity too: a trajectory streamed by a
@@ -39,21 +39,28 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+from daemon.autopilots import ARDUPILOT, GENERIC, PX4, SETPOINT_MODES, Mode, Profile, profile_for
+from daemon.autopilots.ardupilot import (  # noqa: F401 (named here too)
+    COPTER_AUTO,
+    COPTER_GUIDED,
+    COPTER_LAND,
+    WPNAV_SPEED_DN_MPS,
+    WPNAV_SPEED_UP_MPS,
+)
+from daemon.autopilots.base import COPTER_TYPES  # noqa: F401
+from daemon.autopilots.px4 import (  # noqa: F401
+    PX4_MAIN_AUTO,
+    PX4_MAIN_OFFBOARD,
+    PX4_Z_V_AUTO_DN_MPS,
+    PX4_Z_V_AUTO_UP_MPS,
+    px4_main_mode,
+)
 from daemon.model.kinematics import angle_between
 from daemon.tracking.observations import PositionTarget
 
-MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_AUTOPILOT_PX4 = 3, 12
-COPTER_TYPES = {2, 3, 4, 13, 14, 15}  # quad, coaxial, helicopter, hexa, octo, tricopter
-COPTER_AUTO, COPTER_GUIDED = 3, 4
-COPTER_LAND = 9  # LAND: the operator's landing, where the drone is (custom_mode)
-# PX4's custom_mode: main mode in bits 16-23, sub mode in bits 24-31. Its modes are read
-# as the ArduCopter mode that flies the same way: Mission as AUTO, Hold (which also flies
-# a DO_REPOSITION to its target and stops there) and Offboard (streamed setpoints) as
-# GUIDED, Land as LAND; any other (Takeoff, Return, the manual modes) as none of them.
-PX4_MAIN_AUTO = 4
-PX4_MAIN_OFFBOARD = 6  # flown to setpoints a companion or script streams: as GUIDED
-PX4_AUTO_AS_COPTER = {3: COPTER_GUIDED, 4: COPTER_AUTO, 6: COPTER_LAND}  # LOITER, MISSION, LAND
-PX4_OTHER = -1
+# The autopilots' own numbers live in daemon.autopilots (named here as tests and tools
+# have imported them from here).
+MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_AUTOPILOT_PX4 = ARDUPILOT.autopilot, PX4.autopilot
 # Mission commands (MAV_CMD): those that move the drone, and those it stops at.
 NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LAND = 16, 17, 18, 19, 21
 DO_CHANGE_SPEED = 178  # param1 speed type (0 air, 1 ground), param2 m/s
@@ -65,9 +72,6 @@ NAV_COMMANDS = {NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIM
 TAKEOFF_PARAMS = (("PILOT_TKOFF_ALT", 0.01), ("MIS_TAKEOFF_ALT", 1.0))
 STOP_COMMANDS = {NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LAND}
 MAX_NEXT = 8  # the mission's next waypoints a claim carries
-WPNAV_SPEED_UP_MPS, WPNAV_SPEED_DN_MPS = 2.5, 1.5  # ArduCopter's defaults (250, 150 cm/s)
-# PX4's MPC_Z_V_AUTO_UP / _DN defaults (m/s; read from the PX4 SITL, 2026-12-23)
-PX4_Z_V_AUTO_UP_MPS, PX4_Z_V_AUTO_DN_MPS = 3.0, 1.5
 MAX_AGE_S = 2.0  # ArduPilot sends these at 2-4 Hz: older than this, the claim is stale
 MAX_RANGE_M = 1000.0  # a target farther than this from the drone is not a target here
 STREAM_TURN_S = 1.0  # a streamed setpoint's turn rate: its course change over this long
@@ -131,9 +135,8 @@ class IntentState:
     its mission was read (daemon.mav.plan), the items of it that the drone stops at."""
 
     def __init__(self):
-        self.mode: int | None = None  # custom_mode of an ArduPilot copter (PX4's as one), else None
-        self.px4 = False  # the autopilot is PX4 (its mission has no home item)
-        self.offboard = False  # a PX4 in Offboard (its target in its local frame only)
+        self.profile: Profile = GENERIC  # its autopilot's (daemon.autopilots), by HEARTBEAT
+        self.mode: Mode | None = None  # its flight mode, where its profile reads them
         self.mission_last = False
         self.mission_seq: int | None = None
         self.plan_stops: frozenset[int] = frozenset()  # seqs of the read mission's stops
@@ -158,17 +161,19 @@ class IntentState:
         self.plan_takeoff: tuple[float, int] | None = None
         self.takeoff_param_m: float | None = None
 
+    @property
+    def px4(self) -> bool:
+        """The autopilot is PX4."""
+        return self.profile is PX4
+
+    @property
+    def offboard(self) -> bool:
+        """In Offboard: the target is reported only in the autopilot's local frame."""
+        return self.mode is Mode.OFFBOARD
+
     def on_heartbeat(self, autopilot: int, mav_type: int, custom_mode: int):
-        copter = mav_type in COPTER_TYPES
-        self.px4 = autopilot == MAV_AUTOPILOT_PX4
-        # In Offboard PX4 reports its target only in its local frame (POSITION_TARGET_LOCAL_NED)
-        self.offboard = self.px4 and px4_main_mode(custom_mode) == PX4_MAIN_OFFBOARD
-        if copter and autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA:
-            mode: int | None = custom_mode
-        elif copter and self.px4:
-            mode = px4_as_copter_mode(custom_mode)
-        else:
-            mode = None
+        self.profile = profile_for(autopilot)
+        mode = self.profile.mode(mav_type, custom_mode)
         if mode != self.mode:
             self.target = self.bearing = None  # a new mode: old targets mean nothing
             self.stream.clear()
@@ -184,7 +189,7 @@ class IntentState:
     def on_mission_current(self, seq: int, total: int):
         # ArduPilot's total leaves out its home (item 0), PX4's does not: on the last
         # item seq is total there, total - 1 here.
-        last = total - 1 if self.px4 else total
+        last = total - 1 if self.profile.mission_total_has_home else total
         self.mission_last = 0 < total < 0xFFFF and seq >= last
         self.mission_seq = seq
 
@@ -212,21 +217,17 @@ class IntentState:
     @property
     def climb_mps(self) -> float:
         """The speed the mission climbs at (m/s): WPNAV_SPEED_UP (PX4: MPC_Z_V_AUTO_UP)."""
-        return self._read_or_default(self.read_climb_mps, PX4_Z_V_AUTO_UP_MPS,
-                                     WPNAV_SPEED_UP_MPS)
+        return self._read_or(self.read_climb_mps, self.profile.climb_mps)
 
     @property
     def descent_mps(self) -> float:
         """The speed the mission descends at (m/s): WPNAV_SPEED_DN (MPC_Z_V_AUTO_DN)."""
-        return self._read_or_default(self.read_descent_mps, PX4_Z_V_AUTO_DN_MPS,
-                                     WPNAV_SPEED_DN_MPS)
+        return self._read_or(self.read_descent_mps, self.profile.descent_mps)
 
-    def _read_or_default(self, read: float | None, px4_default: float,
-                         ardupilot_default: float) -> float:
+    @staticmethod
+    def _read_or(read: float | None, default: float) -> float:
         """A speed as read with the mission, else this autopilot's default (m/s)."""
-        if read is not None:
-            return read
-        return px4_default if self.px4 else ardupilot_default
+        return read if read is not None else default
 
     def planned_speed_mps(self) -> float | None:
         """The horizontal speed the mission flies the current item at: the last speed
@@ -244,7 +245,7 @@ class IntentState:
         does not: in AUTO, the mission item before the first waypoint claimed."""
         self.target = (target_m, arrival_s)
         self.target_moving = moving
-        if self.mode == COPTER_AUTO and not moving:
+        if self.mode is Mode.AUTO and not moving:
             if hover_m is not None and not self.waypoints:
                 self._set_off_from(hover_m, target_m)
             self._waypoint(target_m[:2])
@@ -327,11 +328,12 @@ class IntentState:
         self.bearing = None if target_m is None else (target_m, arrival_s)
 
     def claim(self, now_s: float) -> Claim | None:
-        if self.mode not in (COPTER_AUTO, COPTER_GUIDED):
+        guided = self.mode in SETPOINT_MODES
+        if not (guided or self.mode is Mode.AUTO):
             return None
-        stop = (self.mode == COPTER_GUIDED or self.mission_last
+        stop = (guided or self.mission_last
                 or (self.mission_seq is not None and self.mission_seq in self.plan_stops))
-        auto = self.mode == COPTER_AUTO
+        auto = self.mode is Mode.AUTO
         speed = self.planned_speed_mps() if auto else None
         then, then_stop = self.next_points() if auto and not stop else ((), False)
         on_plan = auto and bool(self.plan_points)
@@ -340,7 +342,7 @@ class IntentState:
                 if auto and not (stop or then):
                     then = self._lane_back_of(found)
                 moving = found is self.target and self.target_moving
-                streamed = moving and self.mode == COPTER_GUIDED and bool(self.stream)
+                streamed = moving and guided and bool(self.stream)
                 polygon = self._polygon_of(found) if auto and not (stop or then) else None
                 return Claim(found[0], stop and not moving, found[1], speed, then, then_stop,
                              on_plan, self.climb_mps, self.descent_mps,
@@ -410,20 +412,6 @@ def plan_speed_mps(values: dict, role: str) -> float | None:
         if value is not None and value > 0:
             return value * to_mps
     return None
-
-
-def px4_main_mode(custom_mode: int) -> int:
-    """A PX4 custom_mode's main mode (bits 16-23)."""
-    return (custom_mode >> 16) & 0xFF
-
-
-def px4_as_copter_mode(custom_mode: int) -> int:
-    """A PX4 copter's custom_mode as the ArduCopter mode that flies the same way
-    (PX4_AUTO_AS_COPTER; Offboard as GUIDED: both fly to streamed setpoints), or PX4_OTHER."""
-    main, sub = px4_main_mode(custom_mode), (custom_mode >> 24) & 0xFF
-    if main == PX4_MAIN_OFFBOARD:
-        return COPTER_GUIDED
-    return PX4_AUTO_AS_COPTER.get(sub, PX4_OTHER) if main == PX4_MAIN_AUTO else PX4_OTHER
 
 
 def plan_stops(items) -> frozenset[int]:

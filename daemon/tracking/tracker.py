@@ -19,6 +19,7 @@ import math
 from collections import Counter, deque
 from dataclasses import dataclass
 
+from daemon.autopilots import Mode
 from daemon.config import Config
 from daemon.model.motions import uses_intent, uses_motion
 from daemon.tracking import intent
@@ -102,9 +103,10 @@ class TrackState:
     height_above_home_m: float | None = None  # relative_alt of the last plot
     motion: Motion | None = None  # acceleration and manoeuvre (daemon.tracking.motion), when asked
     claim: intent.Claim | None = None  # where its autopilot says it goes, when asked
-    mode: int | None = None  # an ArduPilot copter's flight mode (HEARTBEAT custom_mode)
+    mode: Mode | None = None  # its flight mode (daemon.autopilots), where its modes are read
     floor_m: float | None = None  # in LAND: the ENU height of the ground it lands on (home's)
     takeoff_m: float | None = None  # taking off: the ENU height its climb stops at
+    landing: bool = False  # landing where it is, by its autopilot's rule (its LAND mode)
 
 
 class _Track:
@@ -452,7 +454,7 @@ class Tracker:
                 return self._bad_intent(track)
             # PX4's global target is its navigator's waypoint, sent with the velocity
             # setpoint of the moment (type_mask 0): no stream to follow.
-            moving = obs.moving and not track.intent.px4
+            moving = obs.moving and track.intent.profile.target_streams
             track.intent.on_target(target, arrival_s, moving, obs.vel_mps if moving else None,
                                    _hovering_at(track))
         return None
@@ -577,7 +579,8 @@ class Tracker:
         for given in (i.takeoff_command, i.plan_takeoff):
             if given is not None:
                 alt, frame = given
-                msl = frame in intent.FRAMES_MSL or (frame is None and i.px4)
+                unsaid_msl = frame is None and i.profile.takeoff_msl_unsaid
+                msl = frame in intent.FRAMES_MSL or unsaid_msl
                 if not msl:
                     return alt
                 if track.home_msl_m is not None:
@@ -635,7 +638,8 @@ class Tracker:
                                   track.heading_deg, dt, h + growth, v + growth, s,
                                   track.plots, track.rejected, track.height_above_home_m,
                                   track.motion(), track.intent.claim(now_s) if claims else None,
-                                  track.intent.mode, _floor_m(track), self._takeoff_m(track)))
+                                  track.intent.mode, _floor_m(track), self._takeoff_m(track),
+                                  _landing(track)))
         return out
 
 
@@ -648,10 +652,15 @@ class Tracker:
         return home_z + self.takeoff_height_m(track)
 
 
+def _landing(track) -> bool:
+    """Landing where it is: in its autopilot's landing mode (ArduCopter's LAND, PX4's Land)."""
+    return track.intent.profile.landing(track.intent.mode)
+
+
 def _floor_m(track) -> float | None:
-    """The ENU height of the ground a drone in ArduCopter's LAND mode descends to: its
-    home's (the last plot's height less its height above home); None in any other mode."""
-    if track.intent.mode != intent.COPTER_LAND or track.height_above_home_m is None:
+    """The ENU height of the ground a landing drone descends to: its home's (the last
+    plot's height less its height above home); None if it is not landing."""
+    if not _landing(track) or track.height_above_home_m is None:
         return None
     return track.raw_pos_m[2] - track.height_above_home_m if track.raw_pos_m else None
 
