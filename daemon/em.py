@@ -8,10 +8,25 @@ Novák, Novák Sedláčková, Pecho (2022): drone M moves relative to drone L wi
 relative velocity R = V_M - V_L; a conflict is predicted when the segment
 M -> M + p·R enters the pair's conflict space within the look-ahead p. Frame: local
 ENU, metres, seconds, m/s. The implementation lives in daemon.model.em; this module
-names what users call, and keeps its import path.
+names what users call (`__all__`), and keeps its import path.
 """
 
-from daemon.model import em as _em
-from daemon.model.em import *  # noqa: F403  (the names below, one list: daemon.model.em's)
+from daemon.model.em import (  # noqa: F401 (beyond __all__: importable as before)
+    Cylinder,
+    Ellipsoid,
+    Margins,
+    Prediction,
+    candidate_pairs,
+    entries_graded,
+    grown,
+    predict,
+    predict_graded,
+    predict_pairs,
+    predict_pairs_few,
+    predict_pairs_graded,
+    predict_polyline,
+    predict_polyline_graded,
+    predict_sampled,
+)
 
-__all__ = list(_em.__all__)
+__all__ = ["Cylinder", "Ellipsoid", "Margins", "Prediction", "predict", "predict_pairs"]

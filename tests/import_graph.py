@@ -23,7 +23,7 @@ LAYERS = (
     ("daemon.cli", "daemon.__main__"),
     ("sitl_scenarios",),
 )
-BASE = ("daemon",)  # daemon/__init__.py: the version and the moved-module names, no imports
+BASE = ("daemon",)  # daemon/__init__.py: the version, no imports
 
 
 def module_name(path: Path) -> str:
@@ -51,6 +51,8 @@ def imports_of(path: Path, name: str, known) -> set[str]:
                 base = ".".join(package.split(".")[:len(package.split(".")) - node.level + 1]
                                 + ([base] if base else []))
             targets = [f"{base}.{a.name}" for a in node.names] + [base]
+        elif isinstance(node, ast.Call) and _dynamic_import(node):
+            targets = [node.args[0].value]  # importlib.import_module("daemon.x"), __import__
         else:
             continue
         for target in targets:
@@ -59,6 +61,14 @@ def imports_of(path: Path, name: str, known) -> set[str]:
             if target and target != name:
                 found.add(target)
     return found
+
+
+def _dynamic_import(call: ast.Call) -> bool:
+    """importlib.import_module(...), import_module(...) or __import__(...) of a literal name."""
+    f = call.func
+    name = f.attr if isinstance(f, ast.Attribute) else f.id if isinstance(f, ast.Name) else None
+    return (name in ("import_module", "__import__") and bool(call.args)
+            and isinstance(call.args[0], ast.Constant) and isinstance(call.args[0].value, str))
 
 
 def graph() -> dict[str, set[str]]:

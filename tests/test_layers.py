@@ -36,3 +36,15 @@ def test_no_import_cycle():
 
 def test_the_cycle_finder_finds_a_cycle():
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_an_import_by_importlib_is_an_import_too(tmp_path):
+    from tests.import_graph import imports_of
+
+    source = tmp_path / "m.py"
+    source.write_text("import importlib\n"
+                      "def f():\n"
+                      "    a = importlib.import_module('daemon.cli')\n"
+                      "    return a, __import__('daemon.scan')\n")
+    known = {"daemon.cli": None, "daemon.scan": None, "daemon.model": None}
+    assert imports_of(source, "daemon.model.x", known) == {"daemon.cli", "daemon.scan"}

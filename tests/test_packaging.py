@@ -106,21 +106,22 @@ def test_python_daemon_installed_over_uav_stca_gives_one_clear_line_and_exit_2(t
         assert len(lines) == 1 and "is not uav-stca's" in lines[0], proc.stderr
 
 
-def test_old_module_paths_still_import_as_the_module_they_moved_to():
-    code = ("import warnings, importlib\n"
-            "warnings.simplefilter('error', DeprecationWarning)\n"
-            "try:\n"
-            "    import daemon.replay\n"
-            "except DeprecationWarning as w:\n"
-            "    assert 'daemon.replay moved to daemon.offline.replay' in str(w), w\n"
-            "else:\n"
-            "    raise SystemExit('no DeprecationWarning')\n"
-            "warnings.simplefilter('ignore', DeprecationWarning)\n"
-            "from daemon.tracker import Tracker\n"
-            "from daemon.tracking.tracker import Tracker as New\n"
-            "assert Tracker is New\n"
+def test_the_public_model_imports_and_old_module_paths_are_gone():
+    """daemon.em is the model's public face; the modules that moved into subpackages in the
+    first redesign no longer import under their old names (the alias hook is gone: nobody
+    imported them, and it ran at every start)."""
+    code = ("import importlib, sys\n"
             "import daemon.em, daemon.model.em\n"
-            "assert daemon.em.predict is daemon.model.em.predict\n")
+            "assert daemon.em.predict is daemon.model.em.predict\n"
+            "assert daemon.em.__all__ == ['Cylinder', 'Ellipsoid', 'Margins', 'Prediction', "
+            "'predict', 'predict_pairs']\n"
+            "for old in ('daemon.replay', 'daemon.tracker', 'daemon.links'):\n"
+            "    try:\n"
+            "        importlib.import_module(old)\n"
+            "    except ModuleNotFoundError:\n"
+            "        continue\n"
+            "    raise SystemExit(old + ' still imports')\n"
+            "assert not [f for f in sys.meta_path if 'Moved' in type(f).__name__]\n")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT, timeout=60)
 
 

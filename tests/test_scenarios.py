@@ -128,9 +128,14 @@ def test_ardupilot_without_a_sitl_binary_says_how_to_build_one_and_exits_2(tmp_p
 
 @pytest.mark.parametrize("vehicles", ["px4", "mixed"])
 def test_px4_without_a_bundle_says_how_to_get_one_and_exits_2(tmp_path, vehicles):
+    # mixed also needs an ArduCopter SITL, looked for first: a stand-in, so that this test
+    # does not depend on ../shared/sitl being there.
+    arducopter = tmp_path / "arducopter"
+    arducopter.write_text("#!/bin/sh\n")
+    arducopter.chmod(0o755)
     proc = subprocess.run([sys.executable, "-m", "sitl_scenarios", "run", "head_on",
                            "--vehicles", vehicles, "--px4-dir", str(tmp_path),
-                           "--record", str(tmp_path / "out")],
+                           "--sitl-binary", str(arducopter), "--record", str(tmp_path / "out")],
                           capture_output=True, text=True, timeout=60, env=ENV)
     assert proc.returncode == 2
     assert "no PX4 SITL" in proc.stderr and "px4_sitl_sih" in proc.stderr
