@@ -31,9 +31,14 @@ class AlertRules(Protocol):
     when raise_scans of the last window_scans scans call for it, and lowered or
     cleared after hold_s (s) without a call."""
 
-    raise_scans: int
-    window_scans: int
-    hold_s: float
+    @property
+    def raise_scans(self) -> int: ...
+
+    @property
+    def window_scans(self) -> int: ...
+
+    @property
+    def hold_s(self) -> float: ...
 
 
 LEVELS = levels.NAMES

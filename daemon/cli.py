@@ -230,7 +230,7 @@ def _shifts(items: list[str]) -> dict[str, float]:
     """--shift NAME=SECONDS items as {name: s}."""
     from daemon.offline.replay import TlogError
 
-    out = {}
+    out: dict[str, float] = {}
     for item in items:
         name, sep, value = item.partition("=")
         try:
@@ -357,7 +357,7 @@ def cmd_demo(args) -> int:
         holder.append(service)
         return service
 
-    holder = []
+    holder: list[Service] = []
     dashboard = _DashboardFor(args, "uav-stca demo: two simulated drones, head-on")
     with dashboard:
         code = run_demo(lambda config: dashboard.attach(make(config)), args.duration)

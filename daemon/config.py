@@ -10,8 +10,10 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from daemon.model.motions import MOTIONS
 
@@ -360,7 +362,7 @@ class Config:
         return self.zones + self.file_zones
 
 
-def _check(where: str, meta: dict, value):
+def _check(where: str, meta: Mapping, value):
     """The value converted to its kind, or a problem string naming the key."""
     kind = meta["kind"]
     if value is None and meta.get("optional"):
@@ -523,8 +525,8 @@ def _file_zones(site: SiteConfig, base_dir, problems: list[str], taken=frozenset
     report, not a problem: only a file that cannot be read, or gives nothing usable, is."""
     from daemon.site.files import SiteFrame, ZoneFileError, read_zone_file
 
-    origin = (None if site.origin_lat_deg is None else
-              (site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m))
+    lat, lon, alt = site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m
+    origin = None if lat is None or lon is None or alt is None else (lat, lon, alt)
     frame = SiteFrame(origin, site.zone_radius_m, frozenset(site.authorised_zones))
     probe = Config(site=site)  # the origin, for checking degrees
     files = []
@@ -611,6 +613,7 @@ def _zone_geometry(z: ZoneConfig, config: Config, waits: bool = False) -> list[s
     if out:
         return out
     if z.shape == "box":
+        assert z.center_m is not None and z.size_m is not None  # required above
         if not _flat(z.center_m, 3):
             out.append(f"center_m = {list(z.center_m)}: must be [east, north, up] (m)")
         if not _flat(z.size_m, 3) or min(z.size_m) <= 0:
@@ -631,7 +634,7 @@ def _zone_geometry(z: ZoneConfig, config: Config, waits: bool = False) -> list[s
                            "origin_lon_deg, origin_alt_m) to place degrees in the local frame")
         else:
             reach = math.hypot(*zone_center_m(z, config))
-        if z.radius_m <= 0:
+        if z.radius_m is not None and z.radius_m <= 0:
             out.append(f"radius_m = {z.radius_m}: must be > 0 m")
     else:
         reach, polygon_problems = _polygon_checks(z, config, waits)
@@ -730,6 +733,7 @@ def zone_center_m(z: ZoneConfig, config: Config) -> tuple[float, float]:
     """A cylinder zone's axis (east, north) in the local frame (m)."""
     if z.center_m is not None:
         return (z.center_m[0], z.center_m[1])
+    assert z.center_deg is not None  # checked: one of the two
     return _east_north(z.center_deg[0], z.center_deg[1], config)
 
 
@@ -815,7 +819,8 @@ def load_config(path) -> Config:
 
 def with_overrides(config: Config, overrides: dict[tuple[str, str], object]) -> Config:
     """A copy with (section, key) -> value overrides, validated like the file."""
-    data = {name: dataclasses.asdict(getattr(config, name)) for name in SECTIONS}
+    data: dict[str, Any] = {name: dataclasses.asdict(getattr(config, name))
+                            for name in SECTIONS}
     for (section, key), value in overrides.items():
         data[section][key] = value
     for table in data.values():
@@ -841,7 +846,7 @@ def _default_text(f: dataclasses.Field) -> str:
     return f"{f.default:g}" if isinstance(f.default, float) else str(f.default)
 
 
-def _accepts_text(meta: dict) -> str:
+def _accepts_text(meta: Mapping) -> str:
     kind = meta["kind"]
     if kind in ("num", "int"):
         lo, hi = meta["range"]

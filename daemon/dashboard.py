@@ -12,6 +12,7 @@ tall as wide, so one row spans two columns' worth of metres.
 
 from __future__ import annotations
 
+import io
 import logging
 import math
 import threading
@@ -245,7 +246,7 @@ def drones_table(snap: Snapshot) -> Table:
     for col, justify in (("drone", "left"), ("link", "left"), ("age s", "right"),
                          ("rate Hz", "right"), ("height m", "right"), ("speed m/s", "right"),
                          ("plots/rej", "right"), ("σh m", "right")):
-        table.add_column(col, justify=justify, no_wrap=True)
+        table.add_column(col, justify=justify, no_wrap=True)  # type: ignore[arg-type]
     for d in snap.drones:
         link = d.link if d.status == "ok" else f"{d.link}/{d.status}"
         style = "" if d.status == "ok" else "yellow"
@@ -261,7 +262,7 @@ def pairs_table(snap: Snapshot) -> Table:
     for col, justify in (("pair", "left"), ("level", "left"), ("horiz m", "right"),
                          ("vert m", "right"), ("conflict s", "right"),
                          ("CPA h/v m", "right"), ("CPA s", "right")):
-        table.add_column(col, justify=justify, no_wrap=True)
+        table.add_column(col, justify=justify, no_wrap=True)  # type: ignore[arg-type]
     if not snap.pairs:
         table.add_row(Text("fewer than two drones tracked", style="dim"), "", "", "", "", "", "")
     for p in sorted(snap.pairs, key=lambda p: -_rank(p.level)):
@@ -322,6 +323,7 @@ def plan_view(snap: Snapshot, cols: int, rows: int) -> tuple[Text, str]:
         for x, y in _predicted(d, snap.lookahead_s)[1:]:
             view.put(grid, x, y, "·", "cyan")
     for d in tracked:
+        assert d.pos_m is not None  # tracked
         c, r = view.cell(d.pos_m[0], d.pos_m[1])
         label = d.name[: max(1, cols - c - 1)]
         for i, ch in enumerate("●" + label):
@@ -341,6 +343,8 @@ def _predicted(d: DroneRow, lookahead_s: float) -> list[tuple[float, float]]:
     model's curve where the scan drew one, else the straight segment."""
     if d.path_m:
         return list(d.path_m)
+    if d.pos_m is None or d.vel_mps is None:
+        return []
     return [(d.pos_m[0] + d.vel_mps[0] * lookahead_s * k / 20,
              d.pos_m[1] + d.vel_mps[1] * lookahead_s * k / 20) for k in range(21)]
 
@@ -441,15 +445,7 @@ class Dashboard:
 
 def render_text(snap: Snapshot, width: int, height: int) -> str:
     """The dashboard as plain text at width x height (snapshot tests, reports)."""
-    console = Console(width=width, height=height, record=True, file=_Null(),
+    console = Console(width=width, height=height, record=True, file=io.StringIO(),
                       color_system=None, legacy_windows=False)
     console.print(render(snap, width, height))
     return console.export_text()
-
-
-class _Null:
-    def write(self, _):
-        return 0
-
-    def flush(self):
-        pass

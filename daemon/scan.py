@@ -417,7 +417,8 @@ class ScanLoop:
         events = list(begun.events) + alert_events
         active = self.engine.active()
         pairs = tuple(
-            PairView(key, active.get(key, LEVELS[NONE]), LEVELS[obs.level], obs.details)
+            PairView(key, active.get(key, LEVELS[NONE]), LEVELS[obs.level],
+                     _pair_details(obs.details))
             for key, obs in sorted(observations.items())
         )
         if len(ok) < 2:
@@ -674,7 +675,7 @@ def looks(config: Config) -> pipeline.Looks:
                           value(levels.WARNING.constant_velocity))
 
 
-def grade(outlook: PairOutlook) -> int:
+def grade(outlook: PairOutlook | pipeline.ZoneOutlook) -> int:
     """The most urgent level whose prediction foresees a conflict, or 0: the outlook holds
     one prediction per level of the table (alerts.levels), named as the level."""
     for level in reversed(levels.TABLE):
@@ -711,7 +712,7 @@ def on_ground(track: TrackState, ground_height_m: float) -> bool:
 def _zone_details(track: TrackState, zone, outlook: pipeline.ZoneOutlook) -> ZoneDetails:
     """A drone's details against a zone, from its caution-look-ahead prediction (and for a
     keep-in zone, the face its predicted path leaves by)."""
-    pos, caution = track.pos_m, outlook.caution
+    pos, caution = _pos(track), outlook.caution
     face = (zones.face_of(zone.shape, outlook.point_m)
             if zone.kind == "keep-in" and outlook.point_m is not None else None)
 
@@ -723,6 +724,21 @@ def _zone_details(track: TrackState, zone, outlook: pipeline.ZoneOutlook) -> Zon
     return ZoneDetails(zone=zone.name, zone_kind=zone.kind,
                        time_to_entry_s=None if math.isnan(caution.t_in_s) else caution.t_in_s,
                        height_m=pos[2], face=face, where=where)
+
+
+def _pair_details(d: PairDetails | ZoneDetails) -> PairDetails:
+    assert isinstance(d, PairDetails), "a pair's"
+    return d
+
+
+def _pos(t: TrackState) -> tuple[float, float, float]:
+    assert t.pos_m is not None, "a tracked drone's"
+    return t.pos_m
+
+
+def _vel(t: TrackState) -> tuple[float, float, float]:
+    assert t.vel_mps is not None, "a tracked drone's"
+    return t.vel_mps
 
 
 def _scales(volume) -> tuple[float, float]:
@@ -738,8 +754,8 @@ def _converging(a: TrackState, b: TrackState, volume) -> bool:
     vertical, so that drones drawing apart in height while closing slowly across do not
     count; CLOSING_MPS is well above what GPS noise makes of two hovering."""
     up_scale = _scales(volume)[1]
-    rel = [q - p for p, q in zip(a.pos_m, b.pos_m)]
-    dv = [w - v for v, w in zip(a.vel_mps, b.vel_mps)]
+    rel = [q - p for p, q in zip(_pos(a), _pos(b))]
+    dv = [w - v for v, w in zip(_vel(a), _vel(b))]
     rel[2], dv[2] = rel[2] * up_scale, dv[2] * up_scale
     closing = -sum(r * d for r, d in zip(rel, dv))
     return closing >= CLOSING_MPS * math.sqrt(sum(r * r for r in rel))
@@ -755,7 +771,7 @@ def _near_ahead(a: TrackState, b: TrackState, prediction: PairPrediction, volume
     if not t_s > NOW_S:
         return False
     size_h, up_scale = _scales(volume)
-    rel = [q - p for p, q in zip(a.pos_m, b.pos_m)]
+    rel = [q - p for p, q in zip(_pos(a), _pos(b))]
     now_m = math.hypot(rel[0], rel[1], rel[2] * up_scale)
     cpa_m = math.hypot(prediction.cpa_horizontal_m, prediction.cpa_vertical_m * up_scale)
     return cpa_m <= NEAR_SIZES * size_h and now_m - cpa_m >= max(
@@ -764,7 +780,7 @@ def _near_ahead(a: TrackState, b: TrackState, prediction: PairPrediction, volume
 
 def _details(a: TrackState, b: TrackState, caution: PairPrediction) -> PairDetails:
     """A pair's details from its caution-look-ahead prediction."""
-    rel = [q - p for p, q in zip(a.pos_m, b.pos_m)]
+    rel = [q - p for p, q in zip(_pos(a), _pos(b))]
     return PairDetails(
         time_to_conflict_s=None if math.isnan(caution.t_in_s) else caution.t_in_s,
         horizontal_m=math.hypot(rel[0], rel[1]),

@@ -28,7 +28,7 @@ from daemon.site.files import (
 FENCE = mavlink.MAV_MISSION_TYPE_FENCE
 FENCE_COMMANDS = {POLYGON_INCLUSION, POLYGON_EXCLUSION, CIRCLE_INCLUSION, CIRCLE_EXCLUSION,
                   RETURN_POINT}
-PARAMS = ("FENCE_ENABLE", "FENCE_TYPE", "FENCE_ALT_MAX", "FENCE_RADIUS")
+PARAMS: tuple[str, ...] = ("FENCE_ENABLE", "FENCE_TYPE", "FENCE_ALT_MAX", "FENCE_RADIUS")
 FENCE_TYPE_ALT_MAX, FENCE_TYPE_CIRCLE = 1, 2  # FENCE_TYPE bits (ArduPilot AC_Fence)
 MAX_ITEMS = 256  # more than any ArduPilot fence holds: a count above is hostile or broken
 DEADLINE_S = 20.0  # for the whole read

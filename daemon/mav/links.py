@@ -388,6 +388,7 @@ class Link:
             source = self.sources[name]
             make = (fence.read_for if what == "fence" else plan.read_for)(
                 self._autopilot.get(name))
+            assert source.sysid is not None and source.compid is not None  # heard from
             read = self._reads[what][name] = make(source.sysid, source.compid)
             replies = read.start(arrival)
         else:

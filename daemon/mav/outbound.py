@@ -11,6 +11,7 @@ import math
 
 import pymap3d
 
+from alerts.engine import PairDetails
 from alerts.operator import Notice
 from daemon.mav.dialect import mavlink
 from daemon.tracking.geodesy import SiteOrigin
@@ -48,7 +49,7 @@ def statustext_messages(notice: Notice, chunk_id: int) -> list:
 def collision_message(notice: Notice, other_id: int):
     """COLLISION (#247): action REPORT only, threat level by alert level, and the
     time / altitude / horizontal minimum deltas of the predicted approach."""
-    d = notice.details
+    d = notice.details if isinstance(notice.details, PairDetails) else None  # of a pair only
     level = None if notice.kind == "clear" else notice.level
     return mavlink.MAVLink_collision_message(
         mavlink.MAV_COLLISION_SRC_MAVLINK_GPS_GLOBAL_INT, other_id,
@@ -60,6 +61,7 @@ def collision_message(notice: Notice, other_id: int):
 def adsb_vehicle_message(other: TrackState, other_index: int, origin: SiteOrigin):
     """ADSB_VEHICLE (#246) for the other drone: position, altitude, velocity,
     its name as callsign, emitter type UAV."""
+    assert other.pos_m is not None and other.vel_mps is not None  # a tracked drone
     e, n, u = other.pos_m
     lat, lon, alt = pymap3d.enu2geodetic(e, n, u, origin.lat_deg, origin.lon_deg,
                                          origin.alt_msl_m)

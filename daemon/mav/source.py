@@ -97,12 +97,16 @@ class SourceFilter:
             return
         if self.compid is not None and src[1] != self.compid:
             return
-        burst, last, paced = self._first_beat.get(src, (None, None, 0))
-        if last is not None and 0 <= now_s - last < BURST_GAP_S:  # the same burst
-            self._first_beat[src] = (burst, now_s, 0 if now_s - burst > MAX_BURST_S else paced)
-            return
-        in_pace = (burst is not None and BEAT_GAP_S[0] <= now_s - burst <= BEAT_GAP_S[1]
-                   and last - burst <= MAX_BURST_S)
+        seen = self._first_beat.get(src)
+        in_pace, paced = False, 0
+        if seen is not None:
+            burst, last, paced = seen
+            if 0 <= now_s - last < BURST_GAP_S:  # the same burst
+                self._first_beat[src] = (burst, now_s,
+                                         0 if now_s - burst > MAX_BURST_S else paced)
+                return
+            in_pace = (BEAT_GAP_S[0] <= now_s - burst <= BEAT_GAP_S[1]
+                       and last - burst <= MAX_BURST_S)
         paced = paced + 1 if in_pace else 0
         if paced >= BEATS_TO_LOCK:
             self.sysid, self.compid = src
@@ -176,6 +180,6 @@ def live_lock(ix, counts, sysid: int | None = None, compid: int | None = None
                                         fields["autopilot"].tolist()):
         f.accepts_heartbeat(int(ix.sysid[row]), int(ix.compid[row]),
                             is_vehicle(mav_type, autopilot), float(ix.time_s[row]))
-        if f.locked:
+        if f.sysid is not None and f.compid is not None:  # locked
             return f.sysid, f.compid
     return None

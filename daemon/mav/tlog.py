@@ -29,6 +29,7 @@ layout and CRC_EXTRA come from pymavlink's message definitions.
 from __future__ import annotations
 
 import bisect
+import mmap
 import re
 import struct
 from collections import Counter
@@ -73,7 +74,7 @@ class Index:
     the frame (after the timestamp); length: the frame's length in bytes.
     """
 
-    data: object  # bytes or mmap
+    data: bytes | mmap.mmap
     time_s: np.ndarray
     msgid: np.ndarray
     sysid: np.ndarray
@@ -367,7 +368,8 @@ def _dtype(msgtype) -> np.dtype:
     fmt = msgtype.unpacker.format
     fmt = fmt.decode() if isinstance(fmt, bytes) else fmt
     names = list(msgtype.ordered_fieldnames)
-    fields, k = [], 0
+    fields: list[tuple] = []
+    k = 0
     for count, code in re.findall(r"(\d*)([a-zA-Z])", fmt.lstrip("<")):
         n = int(count) if count else 1
         if code == "s":

@@ -217,14 +217,14 @@ def aligned(drones: list[DroneLog], indexes, how: str | None,
                         f"{', '.join(d.name for d in drones)})")
     out = list(drones)
     if how == "first-fix" and drones:
-        fixes = {}
+        fixes: dict[str, float] = {}
         for d in drones:
             if d.path not in fixes:
-                fixes[d.path] = first_fix_s(indexes[d.path], d.sysid, d.compid)
+                fix = first_fix_s(indexes[d.path], d.sysid, d.compid)
+                if fix is None:
+                    raise TlogError(f"--align first-fix: {d.path} holds no position to "
+                                    "align by")
+                fixes[d.path] = fix
         first = fixes[drones[0].path]
-        missing = [p for p, t in fixes.items() if t is None]
-        if first is None or missing:
-            raise TlogError(f"--align first-fix: {missing[0] if missing else drones[0].path} "
-                            "holds no position to align by")
         out = [replace(d, shift_s=first - fixes[d.path]) for d in drones]
     return [replace(d, shift_s=d.shift_s + shifts.get(d.name, 0.0)) for d in out]

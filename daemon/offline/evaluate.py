@@ -78,7 +78,8 @@ TRACKED_AT_LEAST = 0.5  # of the time a drone flew, or its rows are "untracked"
 WORST_FIRST = ("missed", "late", "hit")  # over several entries of one pair
 DEFAULT_MIN_LEAD_S = 3.0
 DEFAULT_NUISANCE_FACTOR = 2.0
-EXPECTED_KEYS = {"conflict": bool, "min_lead_s": (int, float), "align": str}
+EXPECTED_KEYS: dict[str, type | tuple[type, ...]] = {"conflict": bool, "min_lead_s": (int, float),
+                                                     "align": str}
 SITE_FILE = "site.toml"  # an encounter's own site and zones, beside its tlogs
 ZONE_NEAR_M = 3.0  # a zone warning for a path that came this close (m) is near, not nuisance
 
@@ -255,9 +256,10 @@ def _expected(path: Path) -> dict:
                 raise EvaluateError(f"{path}: {where}{key}: unknown key (known: "
                                     f"{', '.join(EXPECTED_KEYS)}{', pairs' if not where else ''})")
             if not isinstance(value, kind) or isinstance(value, bool) != (kind is bool):
-                want = {bool: "true or false", str: "a string"}.get(kind, "a number")
+                want = ("true or false" if kind is bool else "a string" if kind is str
+                        else "a number")
                 raise EvaluateError(f"{path}: {where}{key} = {value!r}: must be {want}")
-            if key == "min_lead_s" and not 0 <= value <= 600:
+            if key == "min_lead_s" and isinstance(value, (int, float)) and not 0 <= value <= 600:
                 raise EvaluateError(f"{path}: {where}min_lead_s = {value!r}: must be in [0, 600]")
             if key == "align" and (where or value not in drones_mod.ALIGNS):
                 raise EvaluateError(f"{path}: {where}align = {value!r}: must be "
@@ -278,7 +280,7 @@ def stated_for(expected: dict, pair: tuple[str, str]) -> dict:
 # --- judging ----------------------------------------------------------------------
 
 
-def warning_spans(events: list[dict], pair: tuple[str, str]) -> list[tuple[float, float]]:
+def warning_spans(events: list[dict], pair: tuple[str, ...]) -> list[tuple[float, float]]:
     """(start, end) of each time the pair's alert was at the warning level (end: inf
     while still up at the end of the recording)."""
     spans, start = [], None
@@ -339,7 +341,7 @@ def judge(pair_truth: truth_mod.PairTruth, spans, min_lead_s: float, nuisance_fa
 def evaluate_encounter(encounter: Encounter, config: Config,
                        min_lead_s: float = DEFAULT_MIN_LEAD_S,
                        nuisance_factor: float = DEFAULT_NUISANCE_FACTOR,
-                       events: list[dict] | None = None) -> list[PairResult]:
+                       events: list[dict] | None = None) -> list[PairResult | ZoneResult]:
     """Replay one encounter and judge each of its pairs (and each drone against each
     zone). events: judge these instead of the replay's (a live daemon's event dicts, on
     the tlogs' clock: a flown scenario checked as it was flown)."""
@@ -364,7 +366,7 @@ def evaluate_encounter(encounter: Encounter, config: Config,
     volume = volume_from_config(config)
     names = [r.drone.name for r in recordings]
     untracked = {n for n in names if _untracked(tracked_s.get(n, 0.0), tracks[n])}
-    out = []
+    out: list[PairResult | ZoneResult] = []
     for i, a in enumerate(names):
         for b in names[i + 1:]:
             pair = (a, b)
@@ -383,8 +385,9 @@ def evaluate_encounter(encounter: Encounter, config: Config,
                 spans[0][0] if spans else None, lead, lead_needed,
                 rewarned(spans, flown.cpa_time_s)))
     zone_lead_s = float(encounter.expected.get("min_lead_s", min_lead_s))  # as stated
-    return out + _zone_results(encounter, config, names, tracks, kind, events, zone_lead_s,
-                               untracked)
+    out += _zone_results(encounter, config, names, tracks, kind, events, zone_lead_s,
+                         untracked)
+    return out
 
 
 def _untracked(tracked_s: float, flown: truth_mod.Track) -> bool:
@@ -411,7 +414,8 @@ def _no_time_in_common(encounter: Encounter, recordings):
 
 
 def _zone_results(encounter: Encounter, config: Config, names, tracks, kind: str, events,
-                  min_lead_s: float, untracked: set[str] = frozenset()) -> list[ZoneResult]:
+                  min_lead_s: float, untracked: frozenset[str] | set[str] = frozenset()
+                  ) -> list[ZoneResult]:
     """Each drone against each of the site's zones, judged against its flown path."""
     out = []
     for zone in site_zones(config):
@@ -453,7 +457,7 @@ def percentile(values: list[float], q: float) -> float | None:
     return values[lo] + (values[hi] - values[lo]) * (pos - lo)
 
 
-def summary(results: list[PairResult]) -> dict:
+def summary(results: list[PairResult | ZoneResult]) -> dict:
     """The last JSON line: counts per verdict, lead statistics, whether CI passes."""
     verdicts = Counter(r.verdict for r in results)
     leads = [r.warning_lead_s for r in results if r.warning_lead_s is not None]
@@ -476,7 +480,7 @@ def _round(x):
     return None if x is None else round(x, 3) + 0.0
 
 
-def junit_xml(results: list[PairResult], seconds: float = 0.0) -> str:
+def junit_xml(results: list[PairResult | ZoneResult], seconds: float = 0.0) -> str:
     """JUnit XML: one testsuite, one testcase per encounter pair, a failure for
     missed, late and nuisance (GitLab and Jenkins render it)."""
     failures = sum(r.verdict in FAILING for r in results)

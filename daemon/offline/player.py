@@ -83,6 +83,7 @@ class TlogPlayer:
 
     def wall_time_of(self, tlog_t: float) -> float:
         """When a frame recorded at tlog_t is (or was) sent, in wall time."""
+        assert self.started_wall is not None, "not started"
         return self.started_wall + (tlog_t - self.tlog_origin) / self.speed
 
     def start(self, at_wall: float | None = None):

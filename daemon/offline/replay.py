@@ -436,11 +436,13 @@ def _not_decoded_ignored(group: list[Recording], filters: dict[str, SourceFilter
     sender than the autopilot. A file several drones share: the records of none of them."""
     rec = group[0]
     ix = rec.index
-    out = Counter()
+    out: Counter = Counter()
     if len(group) > 1:  # each drone decoded its own autopilot's records only
         other = np.ones(len(ix), dtype=bool)
         for r in group:
-            other &= ~r.own()
+            mine = r.own()
+            if mine is not None:  # a shared file: each has its own records
+                other &= ~mine
         if other.any():
             out["other_source"] = int(other.sum())
         return out

@@ -114,6 +114,7 @@ class ReportCollector(Sink):
                "lookahead_s": config.model.lookahead_s, "pairs": [], "alerts": self.alert_points,
                "zone_alerts": self.zone_alerts}
         for s in self.reported_pairs():
+            assert s.closest_point is not None  # a reported pair was seen
             t, h, v = s.closest_point
             out["pairs"].append({
                 "drones": list(s.drones), "time_s": _rounded(s.time_s),

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import os
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
@@ -118,6 +119,7 @@ def run(encounters: list[Encounter], grid: list[Setting], min_lead_s: float, fac
              for e in encounters]
     results: list[list[PairResult]] = [[] for _ in grid]
     jobs = jobs or os.cpu_count() or 1
+    done: Iterator
     if jobs == 1:
         done = map(_run, tasks)
     else:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 import os
+from typing import BinaryIO
 
 from daemon.service.events import to_json
 
@@ -17,7 +18,7 @@ class EventLog:
         self.path = path
         self.failures = 0
         self.written = 0
-        self._f = None
+        self._f: BinaryIO | None = None
 
     def write(self, event: dict) -> bool:
         if self.path is None:

@@ -77,7 +77,7 @@ def event_to_text(event: AlertEvent) -> str:
             f"{event.zone!r} {now}"
     d = event.details
     if event.event == "alert":
-        tag = f"{event.level.upper():<8} {event.change:<10}"
+        tag = f"{(event.level or '').upper():<8} {event.change:<10}"
     else:
         tag = f"{'CLEAR':<8} {event.reason:<10}"
     line = head + f"{tag} {who}"

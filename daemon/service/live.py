@@ -88,7 +88,7 @@ class Service:
         self._reload = threading.Event()
         self._links: dict[str, Link] = {}  # each drone's link (a shared one, once per drone)
         self.internal_errors = 0
-        self._last_links = []
+        self._last_links: list = []  # the links' statuses when they stopped
         self._last_drones: list[dict] = []
         self._said_blind: set[str] = set()
         self._configure(config)
@@ -181,7 +181,7 @@ class Service:
     def summary(self) -> dict:
         """The replay schema's summary, for what this run has seen so far."""
         links = self.link_statuses() or self._last_links
-        rejected, ignored = Counter(self.loop.rejected), Counter()
+        rejected, ignored = Counter(self.loop.rejected), Counter[str]()
         for status in links:
             for key, n in status.counts.items():
                 if key in LINK_REJECTIONS and n:

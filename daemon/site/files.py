@@ -536,8 +536,9 @@ def _plan_file(path: Path, doc: dict) -> ZoneFile:
     for k, item in enumerate(circles):
         circle = item.get("circle") if isinstance(item, dict) else None
         center = circle.get("center") if isinstance(circle, dict) else None
-        if not (isinstance(center, list) and len(center) >= 2 and _number(center[0])
-                and _number(center[1]) and _number(circle.get("radius"))):
+        if not (isinstance(circle, dict) and isinstance(center, list) and len(center) >= 2
+                and _number(center[0]) and _number(center[1])
+                and _number(circle.get("radius"))):
             out.skipped.append(f"{path}: geoFence circle {k}: 'circle' must give 'center' "
                                "[lat, lon] and 'radius'")
             continue

@@ -78,6 +78,7 @@ def _distance_m(z: ZoneConfig, config: Config) -> float:
     if z.shape == "box":
         return 0.0  # a box is given in metres: never waits
     shape = shape_of(z, config)
+    assert isinstance(shape, (zones.Cylinder, zones.Prism))  # the shapes given in degrees
     at = np.array([[0.0, 0.0, (shape.lower_m + shape.upper_m) / 2.0]])
     return max(float(zones.signed_distance_m(shape, at)[0]), 0.0)
 
@@ -175,7 +176,8 @@ def shape_of(z: ZoneConfig, config: Config) -> zones.Shape:
     """A validated zone's shape in the local frame."""
     if z.shape == "box":
         assert z.center_m is not None and z.size_m is not None
-        return zones.Box(tuple(z.center_m), tuple(z.size_m), z.heading_deg)  # type: ignore[arg-type]
+        (e, n, u), (length, width, height) = z.center_m, z.size_m
+        return zones.Box((e, n, u), (length, width, height), z.heading_deg)
     assert z.lower_m is not None and z.upper_m is not None
     if z.shape == "cylinder":
         assert z.radius_m is not None

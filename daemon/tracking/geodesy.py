@@ -76,7 +76,8 @@ class BatchEnu:
         self._lon = np.array([p.lon_deg for p in plots])
         self._msl = np.array([p.alt_msl_m for p in plots])
         self._rel = np.array([p.alt_rel_m for p in plots])
-        self._key = self._seen = None
+        self._key: tuple[SiteOrigin, str] | None = None
+        self._seen: tuple[SiteOrigin, str] | None = None
         self._enu: list[tuple[float, float, float]] = []
 
     def __call__(self, plot: Plot, origin: SiteOrigin, altitude_source: str):

@@ -362,7 +362,8 @@ class IntentState:
     def _ends_last_waypoint(self, found) -> bool:
         """Whether the claimed target is the 3D one, no setpoint, at the last waypoint
         noted: the end of the legs polygon() and lane_back() read."""
-        if found is not self.target or self.target_moving or not self.waypoints:
+        if (self.target is None or found is not self.target or self.target_moving
+                or not self.waypoints):
             return False
         (x, y), (wx, wy) = found[0][:2], self.waypoints[-1]
         return math.hypot(x - wx, y - wy) <= POLYGON_MIN_LEG_M
@@ -383,7 +384,7 @@ class IntentState:
         at such a stop. ((), False) without a placed plan or past an item with no place."""
         if self.mission_seq is None or not self.plan_points:
             return (), False
-        out = []
+        out: list[tuple[float, float, float | None]] = []
         for seq, point in self.plan_points:
             if seq <= self.mission_seq:
                 continue

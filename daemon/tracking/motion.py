@@ -49,7 +49,7 @@ class ImmFilter:
         self._mu = [0.9, 0.1]
         self._mean_vel: Vec | None = None  # velocity averaged over MEAN_VEL_TAU_S
         # per model, per axis: [v, a, p00, p01, p11]
-        self._x = [[[0.0] * 5 for _ in range(3)] for _ in range(2)]
+        self._x: list[list[list[float]]] = [[[0.0] * 5 for _ in range(3)] for _ in range(2)]
         self._last = STILL
 
     def add(self, t_s: float, vel_mps: Vec, vel_sigma_mps: float):
@@ -64,7 +64,7 @@ class ImmFilter:
         r = vel_sigma_mps * vel_sigma_mps
         if self._t is None or t_s <= self._t:
             if self._t is None:
-                self._mean_vel = tuple(vel_mps)
+                self._mean_vel = vel_mps
                 for model in self._x:
                     for k, axis in enumerate(model):
                         axis[:] = [vel_mps[k], 0.0, r, 0.0, 4.0 if model is self._x[1] else 0.0]
@@ -73,13 +73,15 @@ class ImmFilter:
         dt = min(t_s - self._t, 1.0)
         self._t = t_s
         w = 1.0 - math.exp(-dt / MEAN_VEL_TAU_S)
-        self._mean_vel = tuple(m + w * (v - m) for m, v in zip(self._mean_vel, vel_mps))
+        m = self._mean_vel or vel_mps
+        self._mean_vel = (m[0] + w * (vel_mps[0] - m[0]), m[1] + w * (vel_mps[1] - m[1]),
+                          m[2] + w * (vel_mps[2] - m[2]))
         stay = (math.exp(-dt / CV_SOJOURN_S), math.exp(-dt / CA_SOJOURN_S))
         pi = ((stay[0], 1.0 - stay[0]), (1.0 - stay[1], stay[1]))  # pi[i][j]: i -> j
         mu = self._mu
         c = [pi[0][j] * mu[0] + pi[1][j] * mu[1] for j in (0, 1)]
         likelihood = [1.0, 1.0]
-        new = [[None] * 3, [None] * 3]
+        new: list[list[list[float]]] = [[[], [], []], [[], [], []]]
         for k in range(3):
             for j in (0, 1):
                 w0, w1 = pi[0][j] * mu[0] / c[j], pi[1][j] * mu[1] / c[j]
@@ -114,14 +116,16 @@ class ImmFilter:
 
     def _combined(self) -> Motion:
         m0, m1 = self._mu
-        accel, sigma = [], []
+        accel: list[float] = []
+        sigma: list[float] = []
         for k in range(3):
             x0, x1 = self._x[0][k], self._x[1][k]
             a = m0 * x0[1] + m1 * x1[1]
             var = m0 * (x0[4] + (x0[1] - a) ** 2) + m1 * (x1[4] + (x1[1] - a) ** 2)
             accel.append(a)
             sigma.append(math.sqrt(max(var, 0.0)))
-        return Motion(tuple(accel), tuple(sigma), m1, None, self._mean_vel)
+        return Motion((accel[0], accel[1], accel[2]), (sigma[0], sigma[1], sigma[2]), m1, None,
+                      self._mean_vel)
 
 
 class _SlopeFit:

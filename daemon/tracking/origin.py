@@ -97,7 +97,8 @@ class OriginFinder:
             <= GPS_ALTITUDE_AGREES_M))
         if not backed:
             no_fix = s.gps is not None and s.gps.fix_type < GPS_3D_FIX
-            if not (no_fix and arrival_s - s.since_s >= UNBACKED_SETTLE_S):
+            settled = s.since_s is not None and arrival_s - s.since_s >= UNBACKED_SETTLE_S
+            if not (no_fix and settled):
                 return None
             self.unbacked = True
         first = s.plots[0][0]

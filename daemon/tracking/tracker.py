@@ -130,7 +130,7 @@ class _Track:
     def reset(self):
         """Forget everything: a new track starts with the next plot."""
         self.restart_clock()
-        self.last_arrival_s: float | None = None
+        self.last_arrival_s = -math.inf  # arrival of the last plot taken (none yet)
         self.pos_m = self.vel_mps = self.raw_pos_m = None
         self.heading_deg = None
         self.height_above_home_m = None
@@ -179,9 +179,9 @@ class Tracker:
         self.tracks = {name: _Track(name, config) for name in names}
         site = config.site
         self.origin: SiteOrigin | None = None
-        if site.origin_lat_deg is not None:
-            self.origin = SiteOrigin(site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m,
-                                     "[site] origin")
+        lat, lon, alt = site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m
+        if lat is not None and lon is not None and alt is not None:
+            self.origin = SiteOrigin(lat, lon, alt, "[site] origin")
         tc = config.tracker
         self.finder = OriginFinder(tc.max_speed_mps, tc.jump_tolerance_m)
         self.rejected: Counter[str] = Counter()
@@ -337,6 +337,7 @@ class Tracker:
         reason, detail = self._plausible(plot)
         if reason is not None:
             return reason, None, detail
+        assert self.origin is not None  # plots wait for it (pending)
         pos = self.to_enu(plot, self.origin, self.config.site.altitude_source)
         away = math.hypot(pos[0], pos[1])
         if away > tc.max_range_m:
@@ -535,6 +536,7 @@ class Tracker:
         if enu is None:
             if len(self._targets_enu) >= TARGETS_KEPT:
                 self._targets_enu.clear()
+            assert self.origin is not None  # targets are placed once it is known
             point = Plot(0.0, lat, lon, msl_m, rel_m, (0.0, 0.0, 0.0), None, 0, 0)
             enu = self._targets_enu[key] = plot_to_enu(point, self.origin, source)
         return enu
@@ -628,7 +630,7 @@ class Tracker:
                 continue
             # After a reboot the plot's time is its arrival until the next plot.
             plot_time = (track.last_arrival_s if track.last_boot_s is None
-                         else track.last_boot_s + track.offset_s)
+                         else track.last_boot_s + (track.offset_s or 0.0))
             dt = max(now_s - plot_time, 0.0)
             (x, y, z), (ve, vn, vu) = track.pos_m, track.vel_mps
             pos = (x + ve * dt, y + vn * dt, z + vu * dt)

@@ -34,7 +34,7 @@ class DifferenceEstimator:
         if self._last is not None and t_s > self._last[0]:
             t0, p0 = self._last
             dt = t_s - t0
-            vel = tuple((p - q) / dt for p, q in zip(pos_m, p0))
+            vel = ((pos_m[0] - p0[0]) / dt, (pos_m[1] - p0[1]) / dt, (pos_m[2] - p0[2]) / dt)
         self._last = (t_s, pos_m)
         return Estimate(pos_m, vel)
 
@@ -95,6 +95,7 @@ class FilteredEstimator:
             self._axes = [_Axis(p, v, s * s, var_v)
                           for p, v, s in zip(pos_m, reported_vel_mps, pos_sigma_m)]
         else:
+            assert self._t is not None  # set with the axes
             dt = max(t_s - self._t, 0.0)
             (x, y, z), (sx, sy, sz) = self._axes, pos_sigma_m
             x.step(dt, self._q, pos_m[0], sx * sx, reported_vel_mps[0], var_v)
