@@ -88,8 +88,32 @@ class Recorder:
         self.file.close()
 
 
+class Starts:
+    """When the first undelayed drone's mission started, so that a drone's start_delay_s
+    counts from the others' motion, not from its own ground station's progress (on a loaded
+    machine an arm or a mission start asked twice took the 3 s of crossing_miss_12m's delay
+    and flew its 8.5 m miss at 4.8 m)."""
+
+    def __init__(self):
+        self._first = asyncio.Event()
+        self._at = 0.0
+
+    def started(self):
+        if not self._first.is_set():
+            self._at = time.monotonic()
+            self._first.set()
+
+    async def after_first(self, delay_s: float, timeout_s: float = 60.0):
+        try:
+            await asyncio.wait_for(self._first.wait(), timeout_s)
+        except asyncio.TimeoutError:
+            log.warning("no undelayed drone started in %.0f s; starting anyway", timeout_s)
+            return
+        await asyncio.sleep(max(0.0, self._at + delay_s - time.monotonic()))
+
+
 async def _ground_station(plan, site, port: int, timeout_s: float, vehicle: SimVehicle,
-                          daemon=None):
+                          starts: Starts, daemon=None):
     """Fly one drone as a ground station would, with MAVSDK; with the live daemon, only
     once it tracks the drone (as at a site, where it runs before anyone takes off: one
     first heard in the air below the safe height is told LOW)."""
@@ -105,17 +129,21 @@ async def _ground_station(plan, site, port: int, timeout_s: float, vehicle: SimV
             raise RuntimeError(f"{plan.name}: no autopilot heard on udp port {port}")
         mission = MissionRawAsync(system)
         await _upload(mission, mission_items(plan, site))
-        await asyncio.sleep(plan.start_delay_s)
         if daemon is not None:
             await _until_heard(daemon, plan.name)
         await arm(ActionAsync(system), plan.name)
+        if plan.start_delay_s > 0:
+            await starts.after_first(plan.start_delay_s)
         start = functools.partial(retry, f"{plan.name}: mission start", mission.start_mission, 10)
         await start()
-        for _ in range(5):  # a lost command on a loaded machine: ask again
-            await asyncio.sleep(1.0)
+        for tick in range(50):  # a lost command on a loaded machine: ask again
+            await asyncio.sleep(0.1)
             if vehicle.flying_mission:
                 break
-            await start()
+            if tick % 10 == 9:
+                await start()
+        if plan.start_delay_s == 0:
+            starts.started()
         log.info("%s: mission started", plan.name)
         await asyncio.wait_for(vehicle.mission_done.wait(), timeout_s)
         log.info("%s: mission done", plan.name)
@@ -186,10 +214,13 @@ async def _fly_sim(scenario: Scenario, gcs_ports, rec_ports, daemon_ports, rate_
                              dropout_per_s=plan.dropout_per_s, dropout_s=plan.dropout_s)
         vehicles.append(SimVehicle(plan.sysid, scenario.site, plan.home_en_m, conns, options))
     runs = [asyncio.create_task(v.run(stop)) for v in vehicles]
+    starts = Starts()
+    if all(plan.start_delay_s > 0 for plan in scenario.drones):
+        starts.started()  # every drone delayed: from now
     try:
         await asyncio.gather(*(
             _ground_station(plan, scenario.site, gcs_ports[k], scenario.duration_s, vehicles[k],
-                            daemon)
+                            starts, daemon)
             for k, plan in enumerate(scenario.drones)))
         await asyncio.sleep(LINGER_S)
     finally:
