@@ -473,3 +473,43 @@ def test_scans_predicted_together_are_each_scan_predicted_alone(scans, volume):
         want = pipeline.predict_pairs(alone.pos_m, paths.velocities(alone), alone, volume,
                                       looks).pairs
         assert outlooks is not None and _same(outlooks, want)
+
+
+def test_a_site_of_many_drones_is_pruned_to_the_same_alerts_as_every_pair_predicted(
+        monkeypatch):
+    """Above pipeline.ALL_PAIRS_UP_TO drones the pairs whose paths cannot meet are pruned
+    first: two hangars 200 m apart, twelve drones circling each airframe both ways, give
+    the same conflicts at both levels, with the same entry times, as predicting every
+    pair, and no pair across the hangars is predicted."""
+    rng = np.random.default_rng(7)
+    pos, speed, course, turns = [], [], [], []
+    for hangar_e in (0.0, 200.0):
+        for _ in range(12):
+            r, angle = rng.uniform(8.0, 30.0), rng.uniform(0.0, 2 * math.pi)
+            v = rng.uniform(2.0, 5.0) * rng.choice([-1.0, 1.0])
+            pos.append([hangar_e + r * math.cos(angle), r * math.sin(angle), 6.0])
+            speed.append(abs(v))
+            course.append(math.degrees(angle + math.copysign(math.pi / 2, v)))
+            turns.append([(0.0, 0.0, math.copysign(abs(v) / r, v))])
+    p = paths.from_phases(pos, speed, [math.radians(90.0 - c) for c in course],
+                          [0.0] * len(pos), turns, [[] for _ in pos])
+    vel = paths.velocities(p)
+    looks = pipeline.Looks(caution_s=10.0, warning_s=6.0, reaction_s=2.0)
+    volume = em.Ellipsoid(5.0, 2.0)
+    assert len(pos) > pipeline.ALL_PAIRS_UP_TO
+    pruned = pipeline.predict_pairs(pos, vel, p, volume, looks).pairs
+    monkeypatch.setattr(pipeline, "ALL_PAIRS_UP_TO", 10_000)
+    every = {o.pair: o for o in pipeline.predict_pairs(pos, vel, p, volume, looks).pairs}
+    assert len(every) == 24 * 23 // 2 and len(pruned) < 2 * 12 * 11 // 2 + 1
+    assert all((i < 12) == (j < 12) for i, j in (o.pair for o in pruned))
+    kept = {o.pair: o for o in pruned}
+    for pair, o in every.items():
+        levels = (o.caution.conflict, o.warning.conflict)
+        if pair not in kept:
+            assert levels == (False, False), f"pair {pair} conflicts but was pruned"
+            continue
+        k = kept[pair]
+        assert (k.caution.conflict, k.warning.conflict) == levels
+        if o.warning.conflict:
+            assert k.warning.t_in_s == o.warning.t_in_s
+    assert any(o.warning.conflict for o in every.values())  # the test has conflicts to keep

@@ -42,7 +42,10 @@ WARNING_PIECES = 20  # polyline pieces over the warning look-ahead
 CAUTION_PIECES = 10  # ... and over the rest of the caution look-ahead
 PRUNE_SLACK_M = 1e-6  # bounding boxes meet a little early: rounding never prunes a touch
 EDGE_S = 2.0  # a curve's entry this far past the warning look-ahead agrees with the line's
-ALL_PAIRS_UP_TO = 128  # curved paths: up to this many drones, every pair is a candidate
+# Curved paths: up to this many drones every pair is predicted (the polyline test of a few
+# pairs is cheaper than pruning them); above, the pairs that cannot meet are pruned first
+# (a site of several hangars: most of its pairs are far apart).
+ALL_PAIRS_UP_TO = 16
 
 
 class PairPrediction(NamedTuple):
@@ -217,10 +220,10 @@ def candidates(pos_m, vel_mps, curved: tuple[paths.Paths, tuple, np.ndarray] | N
     """The pairs (i < j) that could come within the volume over the caution look-ahead,
     then those in `active` not among them. Straight paths (curved None): the
     straight-line candidate test (daemon.model.em.candidate_pairs). Curved: (paths, their
-    phase_starts, their knots (N, T, 3) at looks.knot_times_s); the straight-line test
-    widened by how far each path strays from its straight line (its knots' largest
-    departure plus its chord bound): a pair can come no closer along its paths than that
-    allows."""
+    phase_starts, their knots (N, T, 3) at looks.knot_times_s); each drone's box over the
+    caution look-ahead (its knots, grown by its chord bound, and its straight line at
+    vel_mps, constant velocity's, which the outlook tests too): a pair whose boxes stay
+    further apart than the volume reaches cannot meet, along its paths nor those lines."""
     n = len(pos_m)
     if n < 2:
         return []
@@ -229,25 +232,38 @@ def candidates(pos_m, vel_mps, curved: tuple[paths.Paths, tuple, np.ndarray] | N
         pairs = em.candidates_few(pos_m, vel_mps, caution_s, volume.reach_m())
     else:
         pos = np.asarray(pos_m, dtype=float)
-        if curved is None:
-            vel, reach = np.asarray(vel_mps, dtype=float), volume.reach_m()
-        else:
-            vel = paths.velocities(curved[0])
-            reach = _curved_reach(pos, vel, *curved, looks, volume)
+        vel = np.asarray(vel_mps, dtype=float)
+        reach = volume.reach_m()
         if margins is not None:
             reach += 2.0 * margins.max_reach_m(caution_s)
-        pairs = [tuple(p) for p in em.candidate_pairs(pos, vel, caution_s, reach).tolist()]
+        if curved is None:
+            pairs = [tuple(p) for p in em.candidate_pairs(pos, vel, caution_s, reach).tolist()]
+        else:
+            pairs = _boxes_meeting(_curved_boxes(pos, vel, *curved, looks), reach)
     known = set(pairs)
     return pairs + [p for p in active if p not in known]
 
 
-def _curved_reach(pos, vel, drone_paths: paths.Paths, starts, at, looks: Looks,
-                  volume) -> float:
+def _curved_boxes(pos, vel, drone_paths: paths.Paths, starts, at, looks: Looks) -> np.ndarray:
+    """(N, 2, 3): each drone's lowest and highest east, north, up over the caution
+    look-ahead, along its path (the knots at, grown by the chord bound of its acceleration:
+    the path strays no further from the polyline) and along its straight line at vel."""
     times = looks.knot_times_s
-    straight = pos[:, None, :] + times[None, :, None] * vel[:, None]
-    stray = np.linalg.norm(at - straight, axis=2).max(axis=1)
     bound = paths.largest_accel(drone_paths, starts) * np.diff(times).max() ** 2 / 8.0
-    return em.grown(volume, 2.0 * float(bound.max())).reach_m() + 2.0 * float(stray.max())
+    end = pos + times[-1] * vel
+    lo = np.minimum(np.minimum(at.min(axis=1) - bound[:, None], pos), end)
+    hi = np.maximum(np.maximum(at.max(axis=1) + bound[:, None], pos), end)
+    return np.stack([lo, hi], axis=1)
+
+
+def _boxes_meeting(boxes: np.ndarray, reach_m: float) -> list[tuple[int, int]]:
+    """The pairs (i < j) whose boxes come within reach_m of each other on every axis."""
+    lo, hi = boxes[:, 0], boxes[:, 1]
+    slack = reach_m * (1 + 1e-9) + PRUNE_SLACK_M
+    apart = ((lo[:, None, :] - hi[None, :, :] > slack)
+             | (lo[None, :, :] - hi[:, None, :] > slack)).any(axis=2)
+    i, j = np.nonzero(np.triu(~apart, k=1))
+    return list(zip(i.tolist(), j.tolist()))
 
 
 def straight_predictions(pos_m, vel_mps, volume, windows, pairs,
