@@ -202,6 +202,9 @@ class ScanConfig:
 
     interval_s: float = _num(0.25, 0.02, 10, "s",
         doc="t0, the time between two scans (predictions of every pair)")
+    budget_share: float = _num(0.8, 0.1, 1.0,
+        doc=("the share of t0 a live scan may take: three scans in a row over it and the scans "
+             "predict with constant velocity (logged once) until the model fits again"))
 
 
 @dataclass(frozen=True)
@@ -867,7 +870,7 @@ def reference_markdown() -> str:
     from alerts import levels
 
     out = ["# Configuration reference", "",
-           "Generated from `daemon/config.py` by `python -m daemon.config`; do not edit by "
+           "Generated from `daemon/config.py` by `python docs/generate.py`; do not edit by "
            "hand. A TOML file; `uav-stca check-config FILE` validates one (each problem names "
            "the key and its accepted range; unknown keys are errors). Units are SI, the frame "
            "ENU about the site origin. `configs/uav-stca.example.toml` is a commented example.",

@@ -179,6 +179,7 @@ class ScanLoop:
         self.alerts = 0
         self.scans = 0
         self._paths_m: tuple = ()  # the last scan's predicted paths, for ScanResult
+        self.degraded = False  # over the scan budget: constant velocity (service.budget)
 
     def reconfigure(self, config: Config):
         """Take a new configuration (model, alerting, tracker limits), keeping the
@@ -323,6 +324,12 @@ class ScanLoop:
         return None
 
     @property
+    def motion(self) -> str:
+        """The motion model the scans predict with: [model] motion, or constant velocity
+        while the loop is `degraded` (the service's scans over their budget)."""
+        return "constant-velocity" if self.degraded else self.config.model.motion
+
+    @property
     def uses_intent(self) -> bool:
         return uses_intent(self.config.model.motion)
 
@@ -373,7 +380,7 @@ class ScanLoop:
         """Whether predict_scans predicts scans together: not when drawing paths (which a
         scan draws as it predicts), with margins or areas (whose look-aheads are each
         pair's own) or with constant velocity (straight lines, predicted on plain floats)."""
-        return not (self.config.model.motion == "constant-velocity" or self.draw_paths
+        return not (self.motion == "constant-velocity" or self.draw_paths
                     or self.areas or self.config.margins.enabled)
 
     def predict_scans(self, begun: list[ScanStart]) -> list[ScanPrediction | None]:
@@ -389,7 +396,7 @@ class ScanLoop:
         if not chosen:
             return out
         tracks = [t for k in chosen for t in begun[k].predicted]
-        made, _ = motion_models.drone_paths(tracks, mc.motion, mc.manoeuvre_s, mc.brake_mps2,
+        made, _ = motion_models.drone_paths(tracks, self.motion, mc.manoeuvre_s, mc.brake_mps2,
                                             self.looks.warning_s)
         sizes = [len(begun[k].predicted) for k in chosen]
         outlooks = pipeline.predict_scans([t.pos_m for t in tracks], [t.vel_mps for t in tracks],
@@ -476,7 +483,7 @@ class ScanLoop:
             return {}
         mc = self.config.model
         drone_paths = None
-        if mc.motion != "constant-velocity":
+        if self.motion != "constant-velocity":
             drone_paths = self._paths_of(flying)
         outlooks = pipeline.predict_zones([t.pos_m for t in flying], [t.vel_mps for t in flying],
                                           drone_paths, self.zone_set, mc.reaction_s,
@@ -500,7 +507,7 @@ class ScanLoop:
         if made is not None and all(t.name in names for t in tracks):
             return paths.take(made, np.array([names.index(t.name) for t in tracks]))
         mc = self.config.model
-        return motion_models.drone_paths(tracks, mc.motion, mc.manoeuvre_s, mc.brake_mps2,
+        return motion_models.drone_paths(tracks, self.motion, mc.manoeuvre_s, mc.brake_mps2,
                                          self.looks.warning_s)[0]
 
     def _exempt_from_zones(self, track: TrackState) -> bool:
@@ -573,8 +580,8 @@ class ScanLoop:
                   if a in index and b in index]
         pos, vel = [t.pos_m for t in ok], [t.vel_mps for t in ok]
         drone_paths = made  # constant velocity: None, every drone straight on
-        if mc.motion != "constant-velocity" and drone_paths is None and not straight:
-            drone_paths, _ = motion_models.drone_paths(ok, mc.motion, mc.manoeuvre_s,
+        if self.motion != "constant-velocity" and drone_paths is None and not straight:
+            drone_paths, _ = motion_models.drone_paths(ok, self.motion, mc.manoeuvre_s,
                                                        mc.brake_mps2, self.looks.warning_s)
         self._scan_paths = ([t.name for t in ok], drone_paths)
         margins = drone_margins(self.config, ok)

@@ -54,10 +54,12 @@ def config(motion: str, **model) -> Config:
                   tracker=TrackerConfig(motion_estimator="window"))
 
 
-def fly(drones: list[Drone], cfg: Config, duration_s: float):
+def fly(drones: list[Drone], cfg: Config, duration_s: float, degraded: bool = False):
     """Fly and scan every t0; returns (first warning time or None, first caution time
-    or None, each drone's positions per step, the step times)."""
+    or None, each drone's positions per step, the step times). degraded: the scans as a
+    live service's over their budget make them (constant velocity)."""
     loop = ScanLoop([d.name for d in drones], cfg)
+    loop.degraded = degraded
     states = [Kinematic(list(d.start), list(d.initial_vel), 12.0, d.max_accel_mps2)
               for d in drones]
     leg = [0] * len(drones)
@@ -111,3 +113,12 @@ def closest(track, times, a: str, b: str, horizontal_m=5.0, vertical_m=2.0):
         if d <= 1.0 and entry is None:
             entry = t
     return best_t, best, entry
+
+
+def approach_to_a_stop(short_m: float, speed_mps: float = 5.0, honest: bool = True):
+    """b flies at a hovering a from 45 m west and (claims to) stop short_m before it;
+    not honest: it flies on to 20 m past a instead."""
+    return [Drone("a", (0.0, 0.0, 6.0)),
+            Drone("b", (-45.0, 0.0, 6.0), [Leg((-short_m, 0.0, 6.0), speed_mps, True,
+                                               None if honest else (20.0, 0.0, 6.0))],
+                  start_s=2.0)]

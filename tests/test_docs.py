@@ -67,6 +67,14 @@ def test_generated_reference_pages_are_current(name):
         f"docs/{name} is out of date: run python docs/generate.py")
 
 
+@pytest.mark.parametrize("name", sorted(generate.PAGES))
+def test_generated_pages_name_the_command_that_regenerates_them(name):
+    """The configuration reference said `python -m daemon.config`, which does nothing."""
+    said = re.search(r"by `python ([^`]+)`", (ROOT / "docs" / name).read_text())
+    assert said is not None and (ROOT / said.group(1)).is_file()
+    assert Path(said.group(1)) == Path("docs/generate.py")
+
+
 def test_the_example_configuration_shows_every_key():
     import dataclasses
 

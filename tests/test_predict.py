@@ -9,16 +9,13 @@ import pytest
 from daemon.config import ConfigError, config_from_dict
 from daemon.model import motion_models
 from daemon.model.motions import MOTIONS
-from tests.flown import Drone, Leg, closest, config, fly
+from tests.flown import Drone, Leg, approach_to_a_stop, closest, config, fly
 
 
 def approach(short_m: float, honest: bool = True, speed_mps: float = 5.0):
     """b flies at a hovering a from 45 m west and (claims to) stop short_m before it;
     not honest: it flies on to 20 m past a instead."""
-    return [Drone("a", (0.0, 0.0, 6.0)),
-            Drone("b", (-45.0, 0.0, 6.0), [Leg((-short_m, 0.0, 6.0), speed_mps, True,
-                                               None if honest else (20.0, 0.0, 6.0))],
-                  start_s=2.0)]
+    return approach_to_a_stop(short_m, speed_mps, honest)
 
 
 def test_a_drone_stopping_short_by_plan_raises_no_warning():

@@ -26,6 +26,7 @@ from daemon.mav.links import Link
 from daemon.mav.operator_output import OperatorOutput
 from daemon.mav.signing import signing_key
 from daemon.scan import ScanLoop
+from daemon.service.budget import ScanBudget
 from daemon.service.events import summary_dict
 from daemon.service.notify import Notifier
 from daemon.service.sinks import CallbackSink, EventFile, JsonLines, LogLines, wants_paths
@@ -88,6 +89,7 @@ class Service:
         self._reload = threading.Event()
         self._links: dict[str, Link] = {}  # each drone's link (a shared one, once per drone)
         self.internal_errors = 0
+        self.scan_timer = time.perf_counter  # what a scan costs (s): its budget's clock
         self._last_links: list = []  # the links' statuses when they stopped
         self._last_drones: list[dict] = []
         self._said_blind: set[str] = set()
@@ -101,6 +103,7 @@ class Service:
         self.loop = ScanLoop([d.name for d in config.drones], config,
                              draw_paths=wants_paths(self.sinks))
         self._tracked = set(self.loop.tracks())
+        self.budget = ScanBudget(config.scan.interval_s, config.scan.budget_share)
         self._own_sinks(config)
         for line in zone_file_lines(config):
             log.log(logging.WARNING if "skipped" in line else logging.INFO, "%s", line)
@@ -193,6 +196,8 @@ class Service:
         summary["positions_accepted"] = self.loop.tracker.accepted
         summary["drones"] = self._drone_rows() if self.links else self._last_drones
         summary["links"] = {s.name: dict(sorted(s.counts.items())) for s in links}
+        if self.budget.times_degraded:
+            summary["degraded_scans"] = self.budget.degraded_scans
         if self.eventlog.path is not None:
             summary["event_file"] = {"written": self.eventlog.written,
                                      "failures": self.eventlog.failures}
@@ -302,11 +307,16 @@ class Service:
                     self._internal_error(f"feeding {type(obs).__name__}")
 
     def _scan(self):
+        probing = self.budget.probing()
+        self.loop.degraded = self.budget.degraded and not probing
+        started = self.scan_timer()
         try:
             result = self.loop.scan(self.clock())
         except Exception:  # a bug must not stop the alerting of the next scan
             self._internal_error("scan")
             return
+        finally:
+            self.budget.after_scan(self.scan_timer() - started, probing)
         wall = self.clock.wall_offset()
         for event in result.events:
             stamped = dataclasses.replace(event, time_s=event.time_s + wall)
@@ -345,6 +355,7 @@ class Service:
             # Same links: keep them and the tracks, take the new model and alerting.
             self.config = config
             self.loop.reconfigure(config)
+            self.budget = ScanBudget(config.scan.interval_s, config.scan.budget_share)
             self.eventfile.close()
             self._own_sinks(config)
         else:
