@@ -9,7 +9,8 @@ In one run, on this machine:
 2. `uav-stca replay A B --json` of that pair (the default, intent-aware model, and the
    paper's constant-velocity model), against a pymavlink script that does nothing but
    `recv_match(type=[the messages the default model reads])` over the same two files;
-3. `uav-stca evaluate sitl_scenarios/recorded --json`, the whole recorded corpus.
+3. `uav-stca evaluate sitl_scenarios/recorded --json`, the whole recorded corpus, with
+   `--jobs 1` and `--jobs 2`.
 
 Each command runs once per round, `--repeat` rounds, each round in another order; the
 median wall time is shown and each ratio is the median of the rounds' own. Ratio > 1:
@@ -90,8 +91,11 @@ def main(argv=None) -> int:
                       for n in ("replay", "cv"))
     corpus = ROOT / "sitl_scenarios" / "recorded"
     evaluate = [sys.executable, "-m", "daemon.cli", "evaluate", "--json", str(corpus)]
-    t_evaluate = statistics.median(run_once(evaluate, ok=(0, 1))  # 1: a late verdict
-                                   for _ in range(max(1, args.repeat // 2)))
+    jobs = [{1: run_once(evaluate + ["--jobs", "1"], ok=(0, 1)),  # 1: a late verdict
+             2: run_once(evaluate + ["--jobs", "2"], ok=(0, 1))}
+            for _ in range(max(1, args.repeat // 2))]
+    t_evaluate, t_evaluate_2 = (statistics.median(r[k] for r in jobs) for k in (1, 2))
+    x_jobs = statistics.median(r[1] / r[2] for r in jobs)
     corpus_mb = sum(p.stat().st_size for p in corpus.rglob("*.tlog")) / 1e6
     minutes = args.copies * 2
     print(f"{args.copies} flights, {minutes} minutes per drone, 2 tlogs, {size_mb:.1f} MB; "
@@ -105,8 +109,9 @@ def main(argv=None) -> int:
           f"{x_replay:.2f}x faster |")
     print(f"| ... with `motion = \"constant-velocity\"` | {t_replay_cv:.2f} s | "
           f"{x_cv:.2f}x faster |")
-    print(f"| `uav-stca evaluate --json sitl_scenarios/recorded` ({corpus_mb:.1f} MB of tlogs) "
-          f"| {t_evaluate:.2f} s | |")
+    print(f"| `uav-stca evaluate --json --jobs 1 sitl_scenarios/recorded` ({corpus_mb:.1f} MB "
+          f"of tlogs) | {t_evaluate:.2f} s | |")
+    print(f"| ... `--jobs 2` | {t_evaluate_2:.2f} s | {x_jobs:.2f}x `--jobs 1` |")
     return 0
 
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from daemon.mav.urls import ACCEPTED, listen_port, url_ok
 from daemon.model.motions import MOTIONS
 
 try:
@@ -493,10 +494,9 @@ def _cross_checks(config: Config) -> list[str]:
             f"[alerts] raise_scans = {config.alerts.raise_scans}: must be <= window_scans "
             f"({config.alerts.window_scans})")
     for d in config.drones:
-        if d.url is not None and not _url_ok(d.url):
+        if d.url is not None and not url_ok(d.url):
             problems.append(f"[[drones]] url = {d.url!r} ({d.name}): must be a pymavlink "
-                            "connection string: udpin:HOST:PORT, udpout:HOST:PORT, "
-                            "tcp:HOST:PORT, tcpin:HOST:PORT or a serial device path")
+                            f"connection string: {ACCEPTED}")
         if d.require_signed and not d.signing_key:
             problems.append(f"[[drones]] require_signed ({d.name}): needs a signing_key")
     problems += _shared_url_checks(config.drones)
@@ -778,7 +778,7 @@ def _shared_url_checks(drones) -> list[str]:
                                 "one connection and must give the same value")
     listeners: dict[tuple[str, int], str] = {}
     for url, group in by_url.items():
-        port = _listen_port(url)
+        port = listen_port(url)
         if port is None:
             continue
         other = listeners.setdefault(port, url)
@@ -790,22 +790,6 @@ def _shared_url_checks(drones) -> list[str]:
     return problems
 
 
-def _listen_port(url: str) -> tuple[str, int] | None:
-    """("udp" | "tcp", port) for a url the daemon listens on, else None."""
-    for prefix, proto in (("udpin:", "udp"), ("udp:", "udp"), ("tcpin:", "tcp")):
-        if url.startswith(prefix) and _url_ok(url):
-            return proto, int(url.rpartition(":")[2])
-    return None
-
-
-URL_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:")
-
-
-def _url_ok(url: str) -> bool:
-    if url.startswith(URL_PREFIXES):
-        host, _, port = url.split(":", 1)[1].rpartition(":")
-        return bool(host) and port.isdigit() and 0 < int(port) < 65536
-    return url.startswith("/") or url.upper().startswith("COM")
 
 
 def load_config(path) -> Config:

@@ -13,6 +13,7 @@ LAYERS = (
     ("alerts",),
     ("daemon.model",),
     ("daemon.autopilots",),  # what each autopilot family does its own way
+    ("daemon.mav.urls",),  # the connection-string grammar, read by the config's checks
     ("daemon.em", "daemon.config", "daemon.site"),  # the site: zones the config names
     ("daemon.tracking",),
     ("daemon.mav",),

@@ -36,6 +36,7 @@ from daemon.mav.outbound import ICAO_BASE
 from daemon.mav.signing import signing_timestamp, verify_signature_first
 from daemon.mav.socket_drops import socket_drops
 from daemon.mav.source import SourceFilter
+from daemon.mav.urls import link_kind
 from daemon.tracking.observations import FenceReport, PlanReport
 
 log = logging.getLogger("uav_stca.links")
@@ -55,8 +56,6 @@ DROPS_WARN_S = 60.0  # at most one warning a minute about them
 # back by an autopilot: PX4 passes each on once; faster than this is a routing loop.
 ECHO_STORM_PER_S = 20
 ECHO_WARN_EVERY_S = 60.0
-UDP_SCHEMES = ("udpin:", "udpout:", "udp:", "udpbcast:")
-URL_SCHEMES = UDP_SCHEMES + ("tcp:", "tcpin:")
 
 
 @dataclass(frozen=True)
@@ -532,15 +531,6 @@ def _type_of(msg) -> str:
         return "message"
 
 
-def link_kind(url: str) -> str:
-    """udp, tcp, tcpin or serial, from a pymavlink connection string."""
-    if url.startswith(UDP_SCHEMES):
-        return "udp"
-    if url.startswith("tcpin:"):
-        return "tcpin"
-    if url.startswith("tcp:"):
-        return "tcp"
-    return "serial"
 
 
 def _read_chunk(conn, kind: str) -> bytes:
