@@ -125,7 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--plot", metavar="FILE",
                     help="with --sweep: a picture of lead against nuisance rate (.png, .svg)")
     ev.add_argument("--jobs", type=int, default=None, metavar="N",
-                    help="with --sweep: processes (default: every core)")
+                    help="processes to evaluate the encounters (and a sweep's settings) on "
+                    "(default: every core); the output is the same in the same order")
 
     cc = sub.add_parser("check-config", help="validate a configuration file",
                         description="Validate a configuration file and say what it gave: per "
@@ -445,11 +446,11 @@ def cmd_evaluate(args) -> int:
         encounters = ev.find_encounters(args.dirs, single=bool(site_zones(config)))
         if args.sweep:
             return _evaluate_sweep(args, config, encounters, min_lead, factor)
-        results = []
-        with _Bar(len(encounters), "evaluate") as bar:
-            for encounter in encounters:
-                results += ev.evaluate_encounter(encounter, config, min_lead, factor)
-                bar()
+        from daemon.offline import sweep
+
+        with _Bar(len(encounters), "evaluate") as bar:  # the encounters over --jobs processes
+            results = sweep.run(encounters, [sweep.Setting((), config)], min_lead, factor,
+                                args.jobs, bar)[0]
     except (ConfigError, ev.EvaluateError) as exc:
         return bad(str(exc))
     summary = ev.summary(results)

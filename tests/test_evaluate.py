@@ -340,3 +340,14 @@ def test_a_sweep_of_an_unknown_key_or_bad_value_names_it(capsys):
                            ("velocity=psychic", "[tracker] velocity = 'psychic'")):
         code, _, err = run(capsys, RECORDED / "head_on", "--sweep", sweep)
         assert code == 2 and message in err, err
+
+
+def test_evaluate_over_two_processes_prints_what_one_prints_in_the_same_order():
+    """--jobs spreads the encounters over processes (it was read only with --sweep)."""
+    folders = [str(RECORDED / n) for n in ("head_on", "stop_short_8m", "crossing_vsep10")]
+    one = subprocess.run([sys.executable, "-m", "daemon.cli", "evaluate", "--json", "--jobs",
+                          "1", *folders], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    two = subprocess.run([sys.executable, "-m", "daemon.cli", "evaluate", "--json", "--jobs",
+                          "2", *folders], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert one.returncode == two.returncode == 0, one.stderr + two.stderr
+    assert len(one.stdout.splitlines()) == 4 and one.stdout == two.stdout

@@ -118,7 +118,7 @@ def run(encounters: list[Encounter], grid: list[Setting], min_lead_s: float, fac
     tasks = [(k, e, s.config, min_lead_s, factor) for k, s in enumerate(grid)
              for e in encounters]
     results: list[list[PairResult]] = [[] for _ in grid]
-    jobs = jobs or os.cpu_count() or 1
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
     done: Iterator
     if jobs == 1:
         done = map(_run, tasks)
