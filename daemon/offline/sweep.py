@@ -23,6 +23,7 @@ from daemon.offline.evaluate import (
     FAILING,
     Encounter,
     PairResult,
+    ZoneResult,
     evaluate_encounter,
     percentile,
 )
@@ -112,12 +113,12 @@ def _run(task):
 
 
 def run(encounters: list[Encounter], grid: list[Setting], min_lead_s: float, factor: float,
-        jobs: int | None = None, on_done=None) -> list[list[PairResult]]:
+        jobs: int | None = None, on_done=None) -> list[list[PairResult | ZoneResult]]:
     """Evaluate every encounter under every setting, over `jobs` processes (default:
     every core); on_done() after each (setting, encounter). Results per setting."""
     tasks = [(k, e, s.config, min_lead_s, factor) for k, s in enumerate(grid)
              for e in encounters]
-    results: list[list[PairResult]] = [[] for _ in grid]
+    results: list[list[PairResult | ZoneResult]] = [[] for _ in grid]
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
     done: Iterator
     if jobs == 1:
@@ -136,7 +137,7 @@ def run(encounters: list[Encounter], grid: list[Setting], min_lead_s: float, fac
     return results
 
 
-def setting_row(setting: Setting, results: list[PairResult]) -> dict:
+def setting_row(setting: Setting, results: list[PairResult | ZoneResult]) -> dict:
     """One setting's line of the sweep table (and of its JSON)."""
     counts = {v: sum(r.verdict == v for r in results) for v in
               ("missed", "late", "nuisance", "near", "hit", "quiet", "untracked")}
