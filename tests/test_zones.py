@@ -19,7 +19,7 @@ margin = st.floats(0.0, 2.0)
 boxes = st.builds(lambda c, z, s, h: zones.Box((c[0], c[1], z), s, h),
                   st.tuples(coord, coord), height, st.tuples(size, size, size),
                   st.floats(-180, 360))
-cylinders = st.builds(lambda c, r, lo, dh: zones.Cylinder(c, r, lo, lo + dh),
+cylinders = st.builds(lambda c, r, lo, dh: zones.Column(c, r, lo, lo + dh),
                       st.tuples(coord, coord), size, height, size)
 floors = st.builds(zones.Floor, st.floats(0.0, 5.0))
 
@@ -144,7 +144,7 @@ keep_in = st.one_of(boxes, cylinders, prisms(), holed_prisms())
           np.array([0.0]), np.array([0.0])))
 # ... and a keep-in zone 1 m tall narrowed by a 1 m vertical margin to nothing: the path is
 # outside it from the start (the inverted slab was taken for one from 0 to half the piece).
-@example(zones.Cylinder((0.0, 0.0), 1.0, 0.0, 1.0),
+@example(zones.Column((0.0, 0.0), 1.0, 0.0, 1.0),
          (np.array([0.0, 10.0]), np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
           np.array([0.0]), np.array([1.0])))
 def test_exit_from_a_keep_in_zone_is_never_missed_nor_late(shape, path):
@@ -195,7 +195,7 @@ def test_sinking_below_the_safe_height():
 def test_bounds_hold_every_point_of_the_shape():
     rng = np.random.default_rng(3)
     for shape in (zones.Box((3.0, -2.0, 4.0), (20.0, 6.0, 8.0), 33.0),
-                  zones.Cylinder((1.0, 2.0), 5.0, 0.0, 9.0),
+                  zones.Column((1.0, 2.0), 5.0, 0.0, 9.0),
                   zones.Prism(((0, 0), (10, 0), (10, 10), (5, 2), (0, 10)), 1.0, 4.0)):
         lo, hi = zones.bounds_m(shape)
         pts = rng.uniform(-40, 40, (20000, 3))
@@ -220,7 +220,7 @@ threat = st.builds(pipeline.ZoneThreat, st.one_of(boxes, cylinders, prisms(), fl
 @settings(max_examples=150, deadline=None)
 @given(drones, st.lists(threat, min_size=1, max_size=6), st.booleans())
 @example([((0.0, 0.0, 5.0), 5.0, 0.0, 0.0, [(0.0, 0.0, 0.5)])],  # east, turning north:
-         [pipeline.ZoneThreat(zones.Cylinder((10.0, 10.0), 2.0, 0.0, 10.0), False, 0.0, 10.0,
+         [pipeline.ZoneThreat(zones.Column((10.0, 10.0), 2.0, 0.0, 10.0), False, 0.0, 10.0,
                               20.0)], True)  # its circle runs through the mast, its line not
 def test_pruning_zones_never_drops_a_reachable_one(drone_list, threats, curved):
     """predict_zones with its bounding-box pruning says exactly what it says testing every
@@ -247,7 +247,7 @@ def test_a_turn_the_drone_may_end_warns_of_the_zone_on_its_straight_line_too():
     on. As for pairs, a lone turn read from the track alone (straight_too) warns on the
     straight line too; a circle keeps the curve's answer (the line's 3.6 s, past
     reaction_s: a caution)."""
-    mast = pipeline.ZoneThreat(zones.Cylinder((20.0, 0.0), 2.0, 0.0, 10.0), False, 0.0,
+    mast = pipeline.ZoneThreat(zones.Column((20.0, 0.0), 2.0, 0.0, 10.0), False, 0.0,
                                10.0, 20.0)
 
     def outlook(straight_too):
@@ -268,7 +268,7 @@ def test_a_curve_entering_the_zone_just_past_the_warning_look_ahead_takes_the_li
     """As for pairs: a drone flying east at 2 m/s at a mast 20 m ahead, slowing at
     decel_mps2: straight on it enters in 9 s; along its curve in 11 s (warned, the
     line's entry) or in 13.7 s (past EDGE_S: a caution only)."""
-    mast = pipeline.ZoneThreat(zones.Cylinder((20.0, 0.0), 2.0, 0.0, 10.0), False, 0.0,
+    mast = pipeline.ZoneThreat(zones.Column((20.0, 0.0), 2.0, 0.0, 10.0), False, 0.0,
                                10.0, 20.0)
     p = paths.from_phases([(0.0, 0.0, 5.0)], [2.0], [0.0], [0.0], [[(20.0, -decel_mps2, 0.0)]],
                           [[]])

@@ -546,7 +546,7 @@ def _entry_or_exit(zone_set: ZoneSet, i, z, path, rates, prune: bool = True) -> 
     for zone in np.unique(z[keep_in]):
         shape = zone_set.threats[zone].shape
         rows = np.flatnonzero(z == zone)
-        if isinstance(shape, (zones.Box, zones.Cylinder)):
+        if isinstance(shape, (zones.Box, zones.Column)):
             # Convex: every knot deep enough inside, so every chord: no exit.
             deep = zones.contains(shape, at[i[rows]], -gh[rows].max(axis=1)[:, None],
                                   -gv[rows].max(axis=1)[:, None]).all(axis=1)

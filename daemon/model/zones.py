@@ -42,8 +42,10 @@ class Box:
 
 
 @dataclass(frozen=True)
-class Cylinder:
-    """A vertical cylinder: center_m (east, north), radius_m, from lower_m to upper_m."""
+class Column:
+    """A vertical cylinder zone (a `[[zones]]` shape = "cylinder": a mast, a tail fin, an
+    exclusion circle): center_m (east, north), radius_m, from lower_m to upper_m. Not the
+    drone's conflict volume, daemon.model.em.Cylinder, which moves with the drone."""
 
     center_m: tuple[float, float]
     radius_m: float
@@ -69,7 +71,7 @@ class Floor:
     height_m: float
 
 
-Shape = Box | Cylinder | Prism | Floor
+Shape = Box | Column | Prism | Floor
 
 
 def entry_time_s(shape: Shape, times_s, pts_m, grow_h_m, grow_v_m, pieces=None) -> float:
@@ -172,7 +174,7 @@ def _convex_interval(shape, p0, d, grow_h, grow_v, eps=EPS):
     for _slab."""
     if isinstance(shape, Floor):
         return _slab(p0[:, 2], d[:, 2], -np.inf, shape.height_m + grow_v, eps)
-    if isinstance(shape, Cylinder):
+    if isinstance(shape, Column):
         c = np.asarray(shape.center_m, dtype=float)
         lo, hi = _disk(p0[:, :2], d[:, :2], c, shape.radius_m + grow_h)
         zlo, zhi = _slab(p0[:, 2], d[:, 2], shape.lower_m - grow_v, shape.upper_m + grow_v,
@@ -292,7 +294,7 @@ def contains(shape: Shape, points_m, grow_h_m: float = 0.0, grow_v_m: float = 0.
     x, y, z = p[..., 0], p[..., 1], p[..., 2]
     if isinstance(shape, Floor):
         return z <= shape.height_m + grow_v_m
-    if isinstance(shape, Cylinder):
+    if isinstance(shape, Column):
         dh = np.hypot(x - shape.center_m[0], y - shape.center_m[1])
         return ((dh <= shape.radius_m + grow_h_m) & (z >= shape.lower_m - grow_v_m)
                 & (z <= shape.upper_m + grow_v_m))
@@ -327,7 +329,7 @@ def nearest_point_m(shape: Shape, point_m) -> tuple[float, float, float]:
     x, y, z = (float(c) for c in point_m)
     if isinstance(shape, Floor):
         return (x, y, min(z, shape.height_m))
-    if isinstance(shape, Cylinder):
+    if isinstance(shape, Column):
         cx, cy = shape.center_m
         dh = math.hypot(x - cx, y - cy)
         f = 1.0 if dh <= shape.radius_m else shape.radius_m / dh
@@ -380,7 +382,7 @@ def face_of(shape: Shape, point_m) -> str:
         if (along if face == "along" else across) < 0:
             bearing += 180.0
         return f"{_COMPASS[round(bearing / 90.0) % 4]} wall"
-    if isinstance(shape, Cylinder):
+    if isinstance(shape, Column):
         side = shape.radius_m - math.hypot(x - shape.center_m[0], y - shape.center_m[1])
     elif isinstance(shape, Prism):
         side = float(_boundary_distance(np.array([x, y]), shape))
@@ -397,7 +399,7 @@ def bounds_m(shape: Shape) -> tuple[np.ndarray, np.ndarray]:
     """The shape's axis-aligned bounding box (lo (3,), hi (3,)), for pruning."""
     if isinstance(shape, Floor):
         return np.array([-np.inf, -np.inf, -np.inf]), np.array([np.inf, np.inf, shape.height_m])
-    if isinstance(shape, Cylinder):
+    if isinstance(shape, Column):
         cx, cy = shape.center_m
         r = shape.radius_m
         return np.array([cx - r, cy - r, shape.lower_m]), np.array([cx + r, cy + r, shape.upper_m])
@@ -576,9 +578,9 @@ def _prisms(P, row, p0, d, gh, gv):
     return np.where(open_, np.where(inside, u_from, best), np.inf)
 
 
-_KINDS = (Floor, Cylinder, Box, Prism)
-_BATCH = {Floor: _floors, Cylinder: _cylinders, Box: _boxes, Prism: _prisms}
-_PACK = {Floor: _pack_floors, Cylinder: _pack_cylinders, Box: _pack_boxes, Prism: _pack_prisms}
+_KINDS = (Floor, Column, Box, Prism)
+_BATCH = {Floor: _floors, Column: _cylinders, Box: _boxes, Prism: _prisms}
+_PACK = {Floor: _pack_floors, Column: _pack_cylinders, Box: _pack_boxes, Prism: _pack_prisms}
 
 
 def signed_distance_m(shape: Shape, points_m) -> np.ndarray:
@@ -597,7 +599,7 @@ def signed_distance_m(shape: Shape, points_m) -> np.ndarray:
         over = q - np.asarray(shape.size_m, dtype=float) / 2.0
         outside = np.linalg.norm(np.maximum(over, 0.0), axis=-1)
         return np.where(outside > 0, outside, over.max(axis=-1))
-    if isinstance(shape, Cylinder):
+    if isinstance(shape, Column):
         dh = np.hypot(x - shape.center_m[0], y - shape.center_m[1]) - shape.radius_m
     elif isinstance(shape, Prism):
         db = _boundary_distance(p[..., :2], shape)

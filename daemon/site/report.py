@@ -63,7 +63,7 @@ def _distance(z, config: Config) -> float:
     from daemon.model import zones
 
     shape = shape_of(z, config)
-    mid = ((shape.lower_m + shape.upper_m) / 2.0 if isinstance(shape, (zones.Cylinder, zones.Prism))
+    mid = ((shape.lower_m + shape.upper_m) / 2.0 if isinstance(shape, (zones.Column, zones.Prism))
            else shape.center_m[2] if isinstance(shape, zones.Box) else 0.0)
     d = float(zones.signed_distance_m(shape, np.array([0.0, 0.0, mid])))
     return max(d, 0.0) if math.isfinite(d) else d

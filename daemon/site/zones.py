@@ -78,7 +78,7 @@ def _distance_m(z: ZoneConfig, config: Config) -> float:
     if z.shape == "box":
         return 0.0  # a box is given in metres: never waits
     shape = shape_of(z, config)
-    assert isinstance(shape, (zones.Cylinder, zones.Prism))  # the shapes given in degrees
+    assert isinstance(shape, (zones.Column, zones.Prism))  # the shapes given in degrees
     at = np.array([[0.0, 0.0, (shape.lower_m + shape.upper_m) / 2.0]])
     return max(float(zones.signed_distance_m(shape, at)[0]), 0.0)
 
@@ -121,7 +121,7 @@ def open_floor(shape: zones.Shape) -> zones.Shape:
         return zones.Box((shape.center_m[0], shape.center_m[1], (top + FLOOR_BELOW_M) / 2.0),
                          (shape.size_m[0], shape.size_m[1], top - FLOOR_BELOW_M),
                          shape.heading_deg)
-    if isinstance(shape, (zones.Cylinder, zones.Prism)):
+    if isinstance(shape, (zones.Column, zones.Prism)):
         return dataclasses.replace(shape, lower_m=min(shape.lower_m, FLOOR_BELOW_M))
     return shape
 
@@ -167,7 +167,7 @@ def fence_zones(drone: str, tables, params: dict, config: Config,
             radius = params["FENCE_RADIUS"] if circle else config.tracker.max_range_m
             upper = home_m[2] + params["FENCE_ALT_MAX"] if ceiling else 1e4
             out.append(SiteZone(f"{drone} fence {'circle' if circle else 'ceiling'}", "keep-in",
-                                zones.Cylinder((home_m[0], home_m[1]), radius, -1e3, upper),
+                                zones.Column((home_m[0], home_m[1]), radius, -1e3, upper),
                                 margin, look, caution, drone))
     return tuple(out), problems
 
@@ -181,7 +181,7 @@ def shape_of(z: ZoneConfig, config: Config) -> zones.Shape:
     assert z.lower_m is not None and z.upper_m is not None
     if z.shape == "cylinder":
         assert z.radius_m is not None
-        return zones.Cylinder(zone_center_m(z, config), z.radius_m, z.lower_m, z.upper_m)
+        return zones.Column(zone_center_m(z, config), z.radius_m, z.lower_m, z.upper_m)
     return zones.Prism(zone_vertices_m(z, config), z.lower_m, z.upper_m,
                        zone_holes_m(z, config))
 
@@ -191,7 +191,7 @@ def outline_m(shape: zones.Shape, arc_points: int = 36) -> tuple[tuple[float, fl
     again at the end); none for the safe height (it is everywhere)."""
     if isinstance(shape, zones.Floor):
         return ()
-    if isinstance(shape, zones.Cylinder):
+    if isinstance(shape, zones.Column):
         cx, cy = shape.center_m
         return tuple((cx + shape.radius_m * math.cos(2 * math.pi * k / arc_points),
                       cy + shape.radius_m * math.sin(2 * math.pi * k / arc_points))
