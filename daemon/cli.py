@@ -25,7 +25,13 @@ def _check_package(package) -> None:
 _check_package(daemon)
 
 from daemon import __version__  # noqa: E402
-from daemon.config import Config, ConfigError, load_config, with_overrides  # noqa: E402
+from daemon.config import (  # noqa: E402
+    Config,
+    ConfigError,
+    keep_orders,
+    load_config,
+    with_overrides,
+)
 from daemon.service.sinks import JsonLines, Sink  # noqa: E402
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -162,11 +168,8 @@ def _model_overrides(args) -> dict:
 
 def _config_for_replay(args) -> Config:
     config = load_config(args.config) if args.config else Config()
-    overrides = _model_overrides(args)
-    p = overrides.get(("model", "lookahead_s"))
-    if p is not None and p > config.alerts.caution_lookahead_s:
-        # A warning look-ahead past the caution one: caution then looks as far.
-        overrides[("alerts", "caution_lookahead_s")] = p
+    # A warning look-ahead past the caution one: caution then looks as far.
+    overrides = keep_orders(config, _model_overrides(args))
     return with_overrides(config, overrides) if overrides else config
 
 

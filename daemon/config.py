@@ -478,21 +478,79 @@ def config_from_dict(data: dict, base_dir=None) -> Config:
     return config
 
 
+@dataclass(frozen=True)
+class Order:
+    """A rule across two keys ("section.key" each): key op other, op "<=" or ">="; why,
+    said with the problem. The checks and the generated reference both read ORDERS."""
+
+    key: str
+    op: str
+    other: str
+    why: str
+
+    def values(self, config: Config) -> tuple[float, float]:
+        return _value(config, self.key), _value(config, self.other)
+
+    def holds(self, config: Config) -> bool:
+        a, b = self.values(config)
+        return a <= b if self.op == "<=" else a >= b
+
+    def problem(self, config: Config) -> str:
+        a, b = self.values(config)
+        return (f"{_bracketed(self.key)} = {a}: must be {self.op} {_bracketed(self.other)} "
+                f"({b}): {self.why}")
+
+    def text(self) -> str:
+        return f"`{_bracketed(self.key)}` {self.op} `{_bracketed(self.other)}`: {self.why}"
+
+
+def _value(config: Config, dotted: str) -> float:
+    section, key = dotted.split(".")
+    return getattr(getattr(config, section), key)
+
+
+def _bracketed(dotted: str) -> str:
+    section, key = dotted.split(".")
+    return f"[{section}] {key}"
+
+
+def _level_orders() -> tuple[Order, ...]:
+    """What the level table (alerts.levels) asks of the keys it names: a more urgent level
+    looks no further ahead than a less urgent one, and a level's constant-velocity rule
+    lies within its look-ahead."""
+    from alerts import levels
+
+    out = [Order(lower.lookahead, ">=", higher.lookahead,
+                 f"the {lower.name} looks at least as far ahead as the {higher.name}")
+           for lower, higher in zip(levels.TABLE, levels.TABLE[1:])]
+    out += [Order(level.constant_velocity, "<=", level.lookahead,
+                  f"constant velocity's {level.name}s within it are {level.name}s within the "
+                  f"{level.name} look-ahead")
+            for level in levels.TABLE if level.constant_velocity != level.lookahead]
+    return tuple(out)
+
+
+ORDERS = _level_orders() + (
+    Order("alerts.raise_scans", "<=", "alerts.window_scans",
+          "an alert is raised by raise_scans of the last window_scans scans"),)
+
+
+def keep_orders(config: Config, overrides: dict) -> dict:
+    """overrides ({(section, key): value}) with what keeps ORDERS' ">=" rules: a key raised
+    past the one that must stay at least as large (a warning look-ahead past the caution
+    one) raises that one too, unless it is overridden itself."""
+    out = dict(overrides)
+    for order in ORDERS:
+        key, other = tuple(order.key.split(".")), tuple(order.other.split("."))
+        if order.op != ">=" or key in out or other not in out:
+            continue
+        if out[other] > _value(config, order.key):
+            out[key] = out[other]
+    return out
+
+
 def _cross_checks(config: Config) -> list[str]:
-    problems = []
-    if config.alerts.caution_lookahead_s < config.model.lookahead_s:
-        problems.append(
-            f"[alerts] caution_lookahead_s = {config.alerts.caution_lookahead_s}: must be >= "
-            f"[model] lookahead_s ({config.model.lookahead_s}), caution looks further ahead")
-    if config.model.reaction_s > config.model.lookahead_s:
-        problems.append(
-            f"[model] reaction_s = {config.model.reaction_s}: must be <= [model] lookahead_s "
-            f"({config.model.lookahead_s}): constant velocity's warnings within reaction_s "
-            "are warnings within the warning look-ahead")
-    if config.alerts.raise_scans > config.alerts.window_scans:
-        problems.append(
-            f"[alerts] raise_scans = {config.alerts.raise_scans}: must be <= window_scans "
-            f"({config.alerts.window_scans})")
+    problems = [order.problem(config) for order in ORDERS if not order.holds(config)]
     for d in config.drones:
         if d.url is not None and not url_ok(d.url):
             problems.append(f"[[drones]] url = {d.url!r} ({d.name}): must be a pymavlink "
@@ -868,10 +926,7 @@ def reference_markdown() -> str:
             out.append(f"| `{f.name}` | {_accepts_text(f.metadata)} | {_default_text(f)} | "
                        f"{f.metadata['doc']} |")
         out.append("")
-    out += ["## Checks across keys", "",
-            "- `[alerts] caution_lookahead_s` >= `[model] lookahead_s`",
-            "- `[model] reaction_s` <= `[model] lookahead_s`",
-            "- `[alerts] raise_scans` <= `[alerts] window_scans`",
+    out += ["## Checks across keys", ""] + [f"- {order.text()}" for order in ORDERS] + [
             "- `[site] origin_lat_deg`, `origin_lon_deg`, `origin_alt_m`: all three or none",
             "- `[[drones]]`: names unique; `require_signed` needs `signing_key`; drones sharing "
             "a url each give their own `sysid` and the same `baud`, `signing_key`, "

@@ -9,7 +9,16 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from daemon.cli import main
-from daemon.config import SECTIONS, Config, ConfigError, config_from_dict, load_config
+from daemon.config import (
+    ORDERS,
+    SECTIONS,
+    Config,
+    ConfigError,
+    config_from_dict,
+    keep_orders,
+    load_config,
+    reference_markdown,
+)
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "configs" / "uav-stca.example.toml"
 
@@ -125,3 +134,35 @@ def test_reaction_longer_than_the_warning_look_ahead_is_refused_naming_both_keys
     with pytest.raises(ConfigError) as err:
         config_from_dict({"model": {"lookahead_s": 2.0, "reaction_s": 5.0}})
     assert "[model] reaction_s = 5.0: must be <= [model] lookahead_s (2.0)" in str(err.value)
+
+
+@pytest.mark.parametrize("order", ORDERS, ids=lambda o: f"{o.key}{o.op}{o.other}")
+def test_every_rule_across_keys_is_checked_and_in_the_reference(order):
+    """The rules across keys are data (daemon.config.ORDERS, two from the level table):
+    breaking each is refused naming both keys and the values, and the generated reference
+    states each."""
+    base = Config()
+    section, key = order.key.split(".")
+    other = getattr(getattr(base, order.other.split(".")[0]), order.other.split(".")[1])
+    broken = other + 1 if order.op == "<=" else other - 1
+    with pytest.raises(ConfigError) as refused:
+        config_from_dict({section: {key: broken}})
+    said = str(refused.value)
+    assert f"[{section}] {key} = {broken}" in said and f"must be {order.op}" in said
+    assert f"[{order.other.split('.')[0]}] {order.other.split('.')[1]} ({other})" in said
+    assert order.text() in reference_markdown()
+
+
+def test_the_level_table_gives_the_look_ahead_rules():
+    keys = {(o.key, o.op, o.other) for o in ORDERS}
+    assert ("alerts.caution_lookahead_s", ">=", "model.lookahead_s") in keys
+    assert ("model.reaction_s", "<=", "model.lookahead_s") in keys
+
+
+def test_a_warning_look_ahead_past_the_caution_one_takes_the_caution_with_it():
+    base = Config()
+    assert keep_orders(base, {("model", "lookahead_s"): 30.0}) == {
+        ("model", "lookahead_s"): 30.0, ("alerts", "caution_lookahead_s"): 30.0}
+    both = {("model", "lookahead_s"): 30.0, ("alerts", "caution_lookahead_s"): 25.0}
+    assert keep_orders(base, both) == both  # overridden itself: refused later, not changed
+    assert keep_orders(base, {("model", "lookahead_s"): 8.0}) == {("model", "lookahead_s"): 8.0}

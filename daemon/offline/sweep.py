@@ -18,7 +18,7 @@ from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
-from daemon.config import SECTIONS, Config, ConfigError, with_overrides
+from daemon.config import SECTIONS, Config, ConfigError, keep_orders, with_overrides
 from daemon.offline.evaluate import (
     FAILING,
     Encounter,
@@ -98,11 +98,7 @@ def settings(base: Config, sweeps: list[str]) -> list[Setting]:
                      for v in values.split(",") if v.strip()])
     out = []
     for combo in itertools.product(*axes):
-        overrides = dict(combo)
-        p = overrides.get(("model", "lookahead_s"))
-        if p is not None and ("alerts", "caution_lookahead_s") not in overrides \
-                and p > base.alerts.caution_lookahead_s:
-            overrides[("alerts", "caution_lookahead_s")] = p
+        overrides = keep_orders(base, dict(combo))  # p past the caution: caution as far
         out.append(Setting(tuple(combo), with_overrides(base, overrides)))
     return out
 
