@@ -17,7 +17,7 @@ from functools import cached_property
 
 import numpy as np
 
-from alerts import levels
+from alerts import hold, levels
 from alerts.engine import (
     LEVELS,
     NONE,
@@ -29,13 +29,14 @@ from alerts.engine import (
     ZoneDetails,
 )
 from alerts.geometry import Relatives, relative
-from daemon.config import Config, needs_origin
+from daemon.config import Config
 from daemon.model import em, motion_models, paths, pipeline, zones
 from daemon.model.motions import uses_intent
-from daemon.model.pipeline import PairOutlook, PairPrediction, ZoneThreat
-from daemon.site.files import fence_items_to_zones
-from daemon.site.zones import LOW, area_zones, fence_zones, site_zones, zone_labels
+from daemon.model.pipeline import PairOutlook, PairPrediction
+from daemon.site.placement import ZonePlacement
+from daemon.site.zones import LOW
 from daemon.tracking.geodesy import SiteOrigin, plot_to_enu
+from daemon.tracking.ground import Homes, on_ground, parked
 from daemon.tracking.intent import plan_stops
 from daemon.tracking.observations import (
     INTENT_TYPES,
@@ -164,14 +165,11 @@ class ScanLoop:
         self.zone_engine = AlertEngine(config.alerts)  # keyed (drone, zone name)
         self.volume = volume_from_config(config)
         self.looks = looks(config)
-        self._fence_zones: dict[str, tuple] = {}  # each drone's own fence, as zones
-        self.fence_status: dict[str, str] = {}  # and what became of its last read
-        self._fences_waiting: dict[str, FenceReport] = {}  # read before the site origin
-        self._home_reports: dict[str, OriginReport] = {}  # each autopilot's HOME_POSITION
-        self.zone_labels: dict[str, str] = {}  # each zone's name as operators read it
         self.plan_status: dict[str, str] = {}  # each drone's mission read (daemon.mav.plan)
-        self._set_zones(config)
-        self._homes_m: dict[str, tuple[float, float, float]] = {}  # seen on the ground here
+        self.homes = Homes()  # each drone's (daemon.tracking.ground)
+        self.placement = ZonePlacement(
+            config, lambda: self.tracker.origin,
+            lambda name: self.homes.home_of(name, self.tracker.origin))
         self._scan_paths: tuple[list[str], paths.Paths | None] = ([], None)  # this scan's
         self.positions = 0
         self.positions_by: Counter = Counter()  # per drone
@@ -192,80 +190,7 @@ class ScanLoop:
         self.zone_engine.config = config.alerts
         self.volume = volume_from_config(config)
         self.looks = looks(config)
-        self._set_zones(config)
-
-    def _set_zones(self, config: Config):
-        """The site's zones, placed about the site origin: zones in degrees without one
-        wait for it (_origin_known places them)."""
-        placed = self._with_origin() or config
-        self.site_zones = site_zones(placed)
-        self.areas = area_zones(placed)
-        self._zones_waiting = placed.site.origin_lat_deg is None and any(
-            needs_origin(z) for z in config.all_zones)
-        self._area_looks: dict[tuple, pipeline.Looks] = {}  # made once per look-aheads
-        self._place_zones()
-
-    def _place_zones(self):
-        """The zones the scan predicts against: the site's, then each drone's own fence."""
-        self.zones = self.site_zones + tuple(z for name in sorted(self._fence_zones)
-                                             for z in self._fence_zones[name])
-        self._zone_kinds = {z.name: z.kind for z in self.zones}
-        self.zone_labels.clear()
-        self.zone_labels.update(zone_labels(self.zones))  # kept current for the notifier
-        self._timed = [k for k, z in enumerate(self.zones) if z.periods is not None]
-        self._applying: dict[str, bool] = {}  # the timed zones' state at the last scan
-        self.zone_set = pipeline.ZoneSet(
-            ZoneThreat(z.shape, z.keep_in, z.margin_m, z.lookahead_s, z.caution_lookahead_s,
-                       z.drone) for z in self.zones)
-
-    def _on_fence(self, name: str, report: FenceReport):
-        """A drone's own fence, read from its autopilot: its zones replace the last read's;
-        a fence that could not be read (or placed) keeps none, and says why."""
-        zones_of, problems = (), [report.reason] if report.reason else []
-        if report.reason is None:
-            config = self._with_origin()
-            if config is None:  # placed the moment the origin is known (_origin_known)
-                self._fences_waiting[name] = report
-                self.fence_status[name] = "waiting for the site origin"
-                log.info("%s's fence: read; placed once the site origin is known", name)
-                return
-            tables = fence_items_to_zones(list(report.tables), name, f"{name}'s fence") \
-                if report.tables else []
-            zones_of, more = fence_zones(name, tables, dict(report.params), config,
-                                         self._home_of(name))
-            problems += more
-        self._fence_zones[name] = zones_of
-        self.fence_status[name] = (f"{len(zones_of)} zones" + (f"; {problems[0]}" if problems
-                                                               else "")
-                                   if zones_of or not problems else f"not used: {problems[0]}")
-        log.log(logging.WARNING if problems else logging.INFO, "%s's fence: %s", name,
-                self.fence_status[name])
-        self._place_zones()
-
-    def _home_of(self, name: str) -> tuple[float, float, float] | None:
-        """The drone's home (ENU m): its autopilot's HOME_POSITION where it sent one, else
-        where this loop saw it on the ground."""
-        report = self._home_reports.get(name)
-        if report is not None and self.tracker.origin is not None:
-            point = Plot(0.0, report.lat_deg, report.lon_deg, report.alt_msl_m, 0.0,
-                         (0.0, 0.0, 0.0), None, 0, 0)
-            return plot_to_enu(point, self.tracker.origin, "msl")
-        return self._homes_m.get(name)
-
-    @property
-    def _waiting(self) -> bool:
-        """Whether zones wait for the site origin (an autopilot's fence, zone files in
-        degrees)."""
-        return bool(self._fences_waiting) or self._zones_waiting
-
-    def _origin_known(self):
-        """The site origin has just become known: place what waited for it."""
-        if self._zones_waiting:
-            self._set_zones(self.config)
-            log.info("zones placed about the site origin: %d", len(self.site_zones))
-        waiting, self._fences_waiting = self._fences_waiting, {}
-        for name, report in sorted(waiting.items()):
-            self._on_fence(name, report)
+        self.placement.reconfigure(config)
 
     def _on_plan(self, name: str, report: PlanReport):
         """A drone's mission, read from its autopilot: its stops shape the intent claims
@@ -281,16 +206,12 @@ class ScanLoop:
         if self.uses_intent:
             self.tracker.add_intent(name, report, 0.0)
 
-    def _with_origin(self) -> Config | None:
-        """The configuration with a site origin: its own, or the tracker's first fix."""
-        if self.config.site.origin_lat_deg is not None:
-            return self.config
-        origin = self.tracker.origin
-        if origin is None:
-            return None
-        site = dataclasses.replace(self.config.site, origin_lat_deg=origin.lat_deg,
-                                   origin_lon_deg=origin.lon_deg, origin_alt_m=origin.alt_msl_m)
-        return dataclasses.replace(self.config, site=site)
+    # The zones, as placed (daemon.site.placement).
+    zones = property(lambda self: self.placement.zones)
+    zone_set = property(lambda self: self.placement.zone_set)
+    areas = property(lambda self: self.placement.areas)
+    fence_status = property(lambda self: self.placement.fence_status)
+    zone_labels = property(lambda self: self.placement.zone_labels)
 
     @property
     def rejected(self) -> Counter:
@@ -304,19 +225,19 @@ class ScanLoop:
             self.positions += 1
             self.positions_by[name] += 1
             reason = self.tracker.add_plot(name, obs, arrival_s)
-            if self._waiting and self.tracker.origin is not None:
-                self._origin_known()
+            if self.placement.waiting and self.tracker.origin is not None:
+                self.placement.origin_known()
             return reason
         if kind is GpsAccuracy:
             self.tracker.add_accuracy(name, obs)
         elif kind is OriginReport:
             if obs.what == "HOME_POSITION":
-                self._home_reports[name] = obs
+                self.homes.report(name, obs)
             self.tracker.add_origin_report(name, obs)
-            if self._waiting and self.tracker.origin is not None:
-                self._origin_known()
+            if self.placement.waiting and self.tracker.origin is not None:
+                self.placement.origin_known()
         elif kind is FenceReport:
-            self._on_fence(name, obs)
+            self.placement.on_fence(name, obs)
         elif kind is PlanReport:
             self._on_plan(name, obs)
         elif kind in INTENT_TYPES and (self.uses_intent or kind is ModeReport):
@@ -373,7 +294,7 @@ class ScanLoop:
         self.tracked_scans.update(s.name for s in ok)
         grounded = [on_ground(t, self.config.alerts.ground_height_m) for t in ok]
         return ScanStart(now_s, tuple(events), tuple(states), tuple(ok), tuple(grounded),
-                         tuple(_parked(t) if g else t for t, g in zip(ok, grounded)))
+                         tuple(parked(t) if g else t for t, g in zip(ok, grounded)))
 
     @property
     def batches(self) -> bool:
@@ -442,8 +363,8 @@ class ScanLoop:
         """Every tracked drone against the site's zones that apply now: (views, events)."""
         if not len(self.zone_set):
             return (), []
-        kinds = self._zone_kinds
-        events = self._applicability(now_s)
+        kinds = self.placement.zone_kinds
+        events = self.placement.applicability(now_s)
         observations = self._observe_zones(ok)
         unavailable = {(name, z.name) for name in lost for z in self.zones}
         for ev in self.zone_engine.update(now_s, observations, unavailable):
@@ -459,26 +380,11 @@ class ScanLoop:
                 kv[0] not in active, kv[0])))
         return views, events
 
-    def _applicability(self, now_s: float) -> list[AlertEvent]:
-        """Which timed zones apply now (a zone file's periods); an event where one begins
-        or ends applying (and once, at the first scan, for each that does not apply)."""
-        events = []
-        for k in self._timed:
-            zone = self.zones[k]
-            now = zone.applies_at(now_s)
-            before = self._applying.get(zone.name)
-            if before != now and (before is not None or not now):
-                events.append(AlertEvent("zone_active" if now else "zone_inactive", now_s, (),
-                                         zone=zone.name, zone_kind=zone.kind))
-                log.info("zone %r %s", zone.name, "applies from now" if now
-                         else "does not apply now (outside its periods)")
-            self._applying[zone.name] = now
-        return events
-
     def _observe_zones(self, ok: list[TrackState]) -> dict[tuple[str, str], PairObservation]:
         """Each drone and zone whose entry (keep-in: exit) the pipeline foresees within
         a level's look-ahead, and each with an alert up, graded by the level table."""
-        flying = [t for t in ok if not self._exempt_from_zones(t)]
+        ground_m = self.config.alerts.ground_height_m
+        flying = [t for t in ok if not self.homes.parked_now(t, ground_m)]  # no zone alert
         if not flying:
             return {}
         mc = self.config.model
@@ -492,9 +398,9 @@ class ScanLoop:
         out = {}
         for o in outlooks:
             track, zone = flying[o.drone], self.zones[o.zone]
-            if zone.kind == LOW and self._landing(track):
+            if zone.kind == LOW and self.homes.landing(track, self.config.site.home_radius_m):
                 continue
-            if self._timed and not self._applying.get(zone.name, True):
+            if not self.placement.restricts_now(zone.name):
                 continue  # outside its periods: it restricts nothing now
             out[(track.name, zone.name)] = PairObservation(
                 grade(o), o.inside, _zone_details(track, zone, o))
@@ -509,23 +415,6 @@ class ScanLoop:
         mc = self.config.model
         return motion_models.drone_paths(tracks, self.motion, mc.manoeuvre_s, mc.brake_mps2,
                                          self.looks.warning_s)[0]
-
-    def _exempt_from_zones(self, track: TrackState) -> bool:
-        """On the ground (parked): no zone alert. Remembers where, as the drone's home."""
-        if on_ground(track, self.config.alerts.ground_height_m):
-            if track.name not in self._homes_m and track.pos_m is not None:
-                self._homes_m[track.name] = track.pos_m
-            return True
-        return False
-
-    def _landing(self, track: TrackState) -> bool:
-        """Below the safe height is taking off or landing, not sinking: in LAND mode, or
-        within [site] home_radius_m of where the drone was seen on the ground."""
-        if track.landing:
-            return True
-        home = self._homes_m.get(track.name)
-        return (home is not None and track.pos_m is not None and math.hypot(
-            track.pos_m[0] - home[0], track.pos_m[1] - home[1]) <= self.config.site.home_radius_m)
 
     def _observe(self, begun: ScanStart, predicted: ScanPrediction | None = None
                  ) -> dict[tuple[str, str], PairObservation]:
@@ -556,13 +445,10 @@ class ScanLoop:
             if level == NONE and not detail_all and key not in active:
                 continue
             # A warning up holds while constant velocity still foresees the conflict,
-            # or while the drones still close on each other, now or on average up to the
-            # predicted closest approach (issue 18: a warning that drops while they
-            # converge is worse than a late one).
+            # or while the drones still close on each other (alerts.hold).
             holds = not parked and (o.straight_warning or (
-                active.get(key) == LEVELS[WARNING] and (
-                    _converging(ok[i], ok[j], self.volume)
-                    or _near_ahead(ok[i], ok[j], o.warning, self.volume))))
+                active.get(key) == LEVELS[WARNING]
+                and _holds(ok[i], ok[j], o.warning, self.volume)))
             out[key] = PairObservation(level, o.inside and not parked,
                                        _details(ok[i], ok[j], o.caution),
                                        WARNING if holds else NONE)
@@ -622,7 +508,7 @@ class ScanLoop:
                 if mine:
                     w, c = max(m[0] for m in mine), max(m[1] for m in mine)
                     key = (max(c, w), w, min(reaction, w))
-                    looks = self._area_looks.setdefault(key, pipeline.Looks(*key))
+                    looks = self.placement.area_looks.setdefault(key, pipeline.Looks(*key))
                     out.setdefault(looks, set()).add((i, j))
         return out
 
@@ -692,30 +578,6 @@ def grade(outlook: PairOutlook | pipeline.ZoneOutlook) -> int:
 
 
 PATH_POINTS = 21  # points of a drawn predicted path
-CLOSING_MPS = 0.5  # a warning up holds while its drones close at this rate or more
-# ... or while their predicted closest approach, still ahead, is within this many of the
-# volume's horizontal size and that closing rate away on average (drones closing slowly
-# now on a curve, whose distance pauses, then shrinks).
-NEAR_SIZES = 2.0
-NOW_S = 0.1  # a closest approach sooner than this is now, not ahead
-NEAR_CLOSER_M = 1.0  # ... and at least this much closer than now: not GPS noise
-GROUND_SPEED_MPS = 1.0  # slower than this, below ground_height_m: on the ground
-
-
-def _parked(track: TrackState) -> TrackState:
-    """A drone on the ground, predicted where it is: what velocity it reports there is
-    its GPS's (PX4 SITL's reports up to 0.4 m/s on the ground after landing), not a course."""
-    return dataclasses.replace(track, vel_mps=(0.0, 0.0, 0.0), motion=None, claim=None)
-
-
-def on_ground(track: TrackState, ground_height_m: float) -> bool:
-    """Below ground_height_m above its home and (nearly) still: parked, not flying."""
-    if ground_height_m <= 0 or track.height_above_home_m is None or track.vel_mps is None:
-        return False
-    speed = math.sqrt(sum(v * v for v in track.vel_mps))
-    return track.height_above_home_m < ground_height_m and speed < GROUND_SPEED_MPS
-
-
 def _zone_details(track: TrackState, zone, outlook: pipeline.ZoneOutlook) -> ZoneDetails:
     """A drone's details against a zone, from its caution-look-ahead prediction (and for a
     keep-in zone, the face its predicted path leaves by)."""
@@ -755,34 +617,14 @@ def _scales(volume) -> tuple[float, float]:
     return float(size_h), float(size_h) / float(size_v)
 
 
-def _converging(a: TrackState, b: TrackState, volume) -> bool:
-    """Whether the two drones close on each other now at CLOSING_MPS or more, measured
-    as the volume measures separation: heights scaled by its horizontal size over its
-    vertical, so that drones drawing apart in height while closing slowly across do not
-    count; CLOSING_MPS is well above what GPS noise makes of two hovering."""
-    up_scale = _scales(volume)[1]
-    rel = [q - p for p, q in zip(_pos(a), _pos(b))]
-    dv = [w - v for v, w in zip(_vel(a), _vel(b))]
-    rel[2], dv[2] = rel[2] * up_scale, dv[2] * up_scale
-    closing = -sum(r * d for r, d in zip(rel, dv))
-    return closing >= CLOSING_MPS * math.sqrt(sum(r * r for r in rel))
-
-
-def _near_ahead(a: TrackState, b: TrackState, prediction: PairPrediction, volume) -> bool:
-    """Whether the prediction's closest approach of the two drones is still ahead (more
-    than NOW_S from now), within NEAR_SIZES of the volume's horizontal size, and closer
-    than they are now by CLOSING_MPS times the time to it (NEAR_CLOSER_M at least):
-    drones that will close at CLOSING_MPS on average, if not now (on a curve), measured
-    as _converging measures; not two hovering whose GPS noise makes a closest approach."""
-    t_s = prediction.t_cpa_s
-    if not t_s > NOW_S:
-        return False
+def _holds(a: TrackState, b: TrackState, warning: PairPrediction, volume) -> bool:
+    """Whether the pair's warning up holds (alerts.hold), from its relative state and
+    the warning look-ahead's closest approach."""
     size_h, up_scale = _scales(volume)
     rel = [q - p for p, q in zip(_pos(a), _pos(b))]
-    now_m = math.hypot(rel[0], rel[1], rel[2] * up_scale)
-    cpa_m = math.hypot(prediction.cpa_horizontal_m, prediction.cpa_vertical_m * up_scale)
-    return cpa_m <= NEAR_SIZES * size_h and now_m - cpa_m >= max(
-        CLOSING_MPS * t_s, NEAR_CLOSER_M)
+    dv = [w - v for v, w in zip(_vel(a), _vel(b))]
+    return hold.holds_warning(rel, dv, warning.t_cpa_s, warning.cpa_horizontal_m,
+                              warning.cpa_vertical_m, size_h, up_scale)
 
 
 def _details(a: TrackState, b: TrackState, caution: PairPrediction) -> PairDetails:

@@ -8,16 +8,17 @@ import logging
 import math
 import sys
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from alerts import hold
+from alerts.hold import CLOSING_MPS
 from daemon import scan
 from daemon.mav.decode import decode
 from daemon.model.em import Ellipsoid
 from daemon.model.pipeline import PairPrediction
-from daemon.scan import CLOSING_MPS, ScanLoop
+from daemon.scan import ScanLoop
 from tests.flown import config
 from tests.mavlink_fixtures import gpi
 
@@ -86,10 +87,6 @@ def _prediction(t_cpa_s, cpa_horizontal_m, cpa_vertical_m=0.0):
     return PairPrediction(False, math.nan, math.nan, t_cpa_s, cpa_horizontal_m, cpa_vertical_m)
 
 
-def _at(east_m, north_m=0.0, up_m=6.0):
-    return SimpleNamespace(pos_m=(east_m, north_m, up_m))
-
-
 @pytest.mark.parametrize("now_m, prediction, holds", [
     (12.0, _prediction(4.0, 7.0), True),  # 5 m closer in 4 s, to 7 m: held
     (12.0, _prediction(4.0, 11.0), False),  # to 11 m: more than twice the 5 m volume
@@ -104,8 +101,9 @@ def test_a_warning_holds_while_the_predicted_closest_approach_is_near_and_ahead(
     pause (two circles crossing), then close fast: a warning up holds while the predicted
     closest approach is ahead, within twice the volume and that much closer on average
     at CLOSING_MPS or more; not for GPS noise nor once the approach is past."""
-    volume = Ellipsoid(5.0, 2.0)
-    assert scan._near_ahead(_at(0.0), _at(now_m), prediction, volume) is holds
+    size_h, up_scale = scan._scales(Ellipsoid(5.0, 2.0))
+    assert hold.near_ahead((now_m, 0.0, 0.0), prediction.t_cpa_s, prediction.cpa_horizontal_m,
+                           prediction.cpa_vertical_m, size_h, up_scale) is holds
 
 
 def test_a_warning_is_not_lowered_between_two_circles_crossing_where_their_distance_pauses():
