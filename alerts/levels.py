@@ -51,3 +51,13 @@ TABLE = (CAUTION, WARNING)
 BY_NAME = {level.name: level for level in TABLE}
 NAMES = ("none",) + tuple(level.name for level in TABLE)
 """Level names by rank: NAMES[0] is no alert."""
+
+
+def grade(outlook) -> int:
+    """The rank of the most urgent level whose prediction foresees a conflict, or 0: the
+    outlook (a pair's or a drone-and-zone's) holds one prediction per level of the table,
+    an attribute named as the level, with its `conflict`."""
+    for level in reversed(TABLE):
+        if getattr(outlook, level.name).conflict:
+            return level.rank
+    return 0

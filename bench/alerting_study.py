@@ -67,7 +67,8 @@ from daemon.mav.decode import decode  # noqa: E402
 from daemon.mav.dialect import mavlink  # noqa: E402
 from daemon.mav.units import Plot  # noqa: E402
 from daemon.model.motions import MOTIONS  # noqa: E402
-from daemon.scan import DeferredScans, ScanLoop  # noqa: E402
+from daemon.offline.batches import DeferredScans  # noqa: E402
+from daemon.scan import ScanLoop  # noqa: E402
 from daemon.tracking.observations import PlanReport  # noqa: E402
 
 SITE = (-35.3632, 149.1652, 584.0)

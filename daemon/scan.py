@@ -8,7 +8,6 @@ service (wall time) run exactly the same code.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 from collections import Counter
@@ -28,16 +27,16 @@ from alerts.engine import (
     PairObservation,
     ZoneDetails,
 )
-from alerts.geometry import Relatives, relative
+from alerts.geometry import Relatives
 from daemon.config import Config
-from daemon.model import em, motion_models, paths, pipeline, zones
+from daemon.model import em, motion_models, paths, pipeline
 from daemon.model.motions import uses_intent
 from daemon.model.pipeline import PairOutlook, PairPrediction
+from daemon.scan_zones import ZoneScan, ZoneView
 from daemon.site.placement import ZonePlacement
-from daemon.site.zones import LOW
 from daemon.tracking.geodesy import SiteOrigin, plot_to_enu
 from daemon.tracking.ground import Homes, on_ground, parked
-from daemon.tracking.intent import plan_stops
+from daemon.tracking.intent import plan_status
 from daemon.tracking.observations import (
     INTENT_TYPES,
     FenceReport,
@@ -52,8 +51,6 @@ from daemon.tracking.tracker import STATUS_LOST, STATUS_OK, Tracker, TrackState
 log = logging.getLogger("uav_stca.scan")
 
 DETAIL_ALL_PAIRS_UP_TO = 64  # below this many candidate pairs, detail every pair for display
-DEFERRED_SCANS = 256  # scans replay predicts in one call (DeferredScans)
-LOOP_INPUT = (FenceReport, PlanReport)  # input the scan loop keeps, not (only) its tracker
 
 
 @dataclass(frozen=True)
@@ -85,19 +82,6 @@ class ScanResult:
 
 
 @dataclass(frozen=True)
-class ZoneView:
-    """A drone against a zone as the dashboard shows it: the alert level up, the level
-    this scan predicts, and the details."""
-
-    drone: str
-    zone: str
-    zone_kind: str
-    level: str
-    predicted: str
-    details: ZoneDetails
-
-
-@dataclass(frozen=True)
 class ScanStart:
     """A scan begun (ScanLoop.begin_scan): its time, the tracks' events (lost,
     restored), every track's state at now_s, those tracked (ok), whether each of those
@@ -113,9 +97,10 @@ class ScanStart:
 
 @dataclass(frozen=True)
 class ScanPrediction:
-    """What ScanLoop.predict_scans made of a begun scan: its pairs' outlooks (None: the
-    scan predicts them itself) and its drones' paths, rows of the paths made of every
-    scan predicted with it (taken when asked: most scans never ask)."""
+    """What replay's batches (daemon.offline.batches.predict_scans) made of a begun scan:
+    its pairs' outlooks (None: the scan predicts them itself) and its drones' paths, rows
+    of the paths made of every scan predicted with it (taken when asked: most scans never
+    ask)."""
 
     outlooks: list[PairOutlook] | None
     made: paths.Paths
@@ -162,7 +147,6 @@ class ScanLoop:
         self.config = config
         self.tracker = Tracker(self.names, config, to_enu)
         self.engine = AlertEngine(config.alerts)
-        self.zone_engine = AlertEngine(config.alerts)  # keyed (drone, zone name)
         self.volume = volume_from_config(config)
         self.looks = looks(config)
         self.plan_status: dict[str, str] = {}  # each drone's mission read (daemon.mav.plan)
@@ -170,6 +154,7 @@ class ScanLoop:
         self.placement = ZonePlacement(
             config, lambda: self.tracker.origin,
             lambda name: self.homes.home_of(name, self.tracker.origin))
+        self.zone_scan = ZoneScan(config, self.placement, self.homes)
         self._scan_paths: tuple[list[str], paths.Paths | None] = ([], None)  # this scan's
         self.positions = 0
         self.positions_by: Counter = Counter()  # per drone
@@ -183,9 +168,7 @@ class ScanLoop:
         """Take a new configuration (model, alerting, tracker limits), keeping the
         tracks and any alert up. The drone names must be the same."""
         self.config = config
-        self.tracker.config = config
-        for track in self.tracker.tracks.values():
-            track.config = config
+        self.tracker.reconfigure(config)
         self.engine.config = config.alerts
         self.zone_engine.config = config.alerts
         self.volume = volume_from_config(config)
@@ -195,12 +178,7 @@ class ScanLoop:
     def _on_plan(self, name: str, report: PlanReport):
         """A drone's mission, read from its autopilot: its stops shape the intent claims
         (daemon.tracking.intent); one that could not be read says why."""
-        if report.reason is None:
-            stops = sorted(plan_stops(report.items))
-            self.plan_status[name] = (f"{len(report.items)} items, stops at "
-                                      f"{', '.join(map(str, stops)) or 'none'}")
-        else:
-            self.plan_status[name] = f"not used: {report.reason}"
+        self.plan_status[name] = plan_status(report)
         log.log(logging.WARNING if report.reason else logging.INFO, "%s's mission: %s", name,
                 self.plan_status[name])
         if self.uses_intent:
@@ -212,6 +190,7 @@ class ScanLoop:
     areas = property(lambda self: self.placement.areas)
     fence_status = property(lambda self: self.placement.fence_status)
     zone_labels = property(lambda self: self.placement.zone_labels)
+    zone_engine = property(lambda self: self.zone_scan.engine)  # keyed (drone, zone name)
 
     @property
     def rejected(self) -> Counter:
@@ -285,7 +264,7 @@ class ScanLoop:
     def begin_scan(self, now_s: float) -> ScanStart:
         """A scan's first half, the tracks' (their status, each propagated to now_s);
         finish_scan predicts and alerts. Replay begins scans as it reads and finishes
-        them in batches (DeferredScans): in between, only the tracker may be fed."""
+        them in batches (daemon.offline.batches): in between, only the tracker may be fed."""
         self.scans += 1
         events = [AlertEvent(kind, now_s, (name,)) for kind, name in
                   self.tracker.update_status(now_s)]
@@ -296,49 +275,13 @@ class ScanLoop:
         return ScanStart(now_s, tuple(events), tuple(states), tuple(ok), tuple(grounded),
                          tuple(parked(t) if g else t for t, g in zip(ok, grounded)))
 
-    @property
-    def batches(self) -> bool:
-        """Whether predict_scans predicts scans together: not when drawing paths (which a
-        scan draws as it predicts), with margins or areas (whose look-aheads are each
-        pair's own) or with constant velocity (straight lines, predicted on plain floats)."""
-        return not (self.motion == "constant-velocity" or self.draw_paths
-                    or self.areas or self.config.margins.enabled)
-
-    def predict_scans(self, begun: list[ScanStart]) -> list[ScanPrediction | None]:
-        """The motion model's paths and the pair pipeline's outlooks of several begun
-        scans at once (pipeline.predict_scans: the same numbers as each scan's own), or
-        None for a scan finish_scan must predict itself: all of them unless the loop
-        `batches`."""
-        if not self.batches:
-            return [None] * len(begun)
-        mc = self.config.model
-        chosen = [k for k, b in enumerate(begun) if len(b.predicted) >= 2]
-        out: list[ScanPrediction | None] = [None] * len(begun)
-        if not chosen:
-            return out
-        tracks = [t for k in chosen for t in begun[k].predicted]
-        made, _ = motion_models.drone_paths(tracks, self.motion, mc.manoeuvre_s, mc.brake_mps2,
-                                            self.looks.warning_s)
-        sizes = [len(begun[k].predicted) for k in chosen]
-        outlooks = pipeline.predict_scans([t.pos_m for t in tracks], [t.vel_mps for t in tracks],
-                                          made, sizes, self.volume, self.looks)
-        bent, lo = paths.bent_rows(made), 0
-        for k, size, scan_outlooks in zip(chosen, sizes, outlooks):
-            out[k] = ScanPrediction(scan_outlooks, made, slice(lo, lo + size),
-                                    not any(bent[lo:lo + size]))
-            lo += size
-        return out
-
     def finish_scan(self, begun: ScanStart, predicted: ScanPrediction | None = None
                     ) -> ScanResult:
-        """A begun scan's second half: every pair predicted (or as predict_scans
+        """A begun scan's second half: every pair predicted (or as replay's batches
         predicted it) and graded, the alert engine advanced, the zones scanned."""
         now_s, states, ok = begun.now_s, begun.states, list(begun.ok)
         lost = {s.name for s in states if s.status == STATUS_LOST}
-        unavailable = {
-            (a, b) for i, a in enumerate(self.names) for b in self.names[i + 1:]
-            if a in lost or b in lost
-        }
+        unavailable = _pairs_with(self.names, lost)
         observations = self._observe(begun, predicted)
         alert_events = self.engine.update(now_s, observations, unavailable)
         self.alerts += sum(e.event == "alert" for e in alert_events)
@@ -351,60 +294,17 @@ class ScanLoop:
         )
         if len(ok) < 2:
             self._scan_paths = ([], None)  # no pair predicted: no paths of this scan
-        zone_views, zone_events = self._zone_scan(now_s, ok, lost)
+        zone_views, zone_events = self.zone_scan.scan(
+            now_s, ok, lost, self.config,
+            self._paths_of if self.motion != "constant-velocity" else None,
+            lambda tracks: drone_margins(self.config, tracks))
+        self.alerts += sum(e.event == "alert" for e in zone_events)
         events += zone_events
         drawn, self._paths_m = self._paths_m, ()
         return ScanResult(now_s, states, pairs, tuple(sorted(unavailable)),
                           tuple(events), drawn, zone_views,
                           tuple(sorted(self.fence_status.items())),
                           tuple(sorted(self.plan_status.items())), self.tracker.origin)
-
-    def _zone_scan(self, now_s: float, ok: list[TrackState], lost: set[str]):
-        """Every tracked drone against the site's zones that apply now: (views, events)."""
-        if not len(self.zone_set):
-            return (), []
-        kinds = self.placement.zone_kinds
-        events = self.placement.applicability(now_s)
-        observations = self._observe_zones(ok)
-        unavailable = {(name, z.name) for name in lost for z in self.zones}
-        for ev in self.zone_engine.update(now_s, observations, unavailable):
-            drone, zone = ev.drones
-            events.append(dataclasses.replace(ev, drones=(drone,), zone=zone,
-                                              zone_kind=kinds[zone]))
-        self.alerts += sum(e.event == "alert" for e in events)
-        active = self.zone_engine.active()
-        views = tuple(
-            ZoneView(key[0], key[1], kinds[key[1]], active.get(key, LEVELS[NONE]),
-                     LEVELS[obs.level], obs.details)  # type: ignore[arg-type]
-            for key, obs in sorted(observations.items(), key=lambda kv: (
-                kv[0] not in active, kv[0])))
-        return views, events
-
-    def _observe_zones(self, ok: list[TrackState]) -> dict[tuple[str, str], PairObservation]:
-        """Each drone and zone whose entry (keep-in: exit) the pipeline foresees within
-        a level's look-ahead, and each with an alert up, graded by the level table."""
-        ground_m = self.config.alerts.ground_height_m
-        flying = [t for t in ok if not self.homes.parked_now(t, ground_m)]  # no zone alert
-        if not flying:
-            return {}
-        mc = self.config.model
-        drone_paths = None
-        if self.motion != "constant-velocity":
-            drone_paths = self._paths_of(flying)
-        outlooks = pipeline.predict_zones([t.pos_m for t in flying], [t.vel_mps for t in flying],
-                                          drone_paths, self.zone_set, mc.reaction_s,
-                                          drone_margins(self.config, flying),
-                                          names=[t.name for t in flying])
-        out = {}
-        for o in outlooks:
-            track, zone = flying[o.drone], self.zones[o.zone]
-            if zone.kind == LOW and self.homes.landing(track, self.config.site.home_radius_m):
-                continue
-            if not self.placement.restricts_now(zone.name):
-                continue  # outside its periods: it restricts nothing now
-            out[(track.name, zone.name)] = PairObservation(
-                grade(o), o.inside, _zone_details(track, zone, o))
-        return out
 
     def _paths_of(self, tracks: list[TrackState]) -> paths.Paths:
         """The motion model's paths of these tracks: the pair pipeline's of this scan
@@ -475,73 +375,32 @@ class ScanLoop:
                                      self.looks, active, margins)
         if self.draw_paths and drone_paths is not None:
             self._paths_m = _drawn(ok, drone_paths, out, mc.lookahead_s)
-        graded = self._graded_pairs(ok)
+        graded = self.placement.graded_pairs(pos, mc.reaction_s)
         if not graded:
             return out.pairs
-        pairs = {o.pair: o for o in out.pairs}
-        for looks, chosen in graded.items():  # pairs in an area: its own look-aheads
-            again = pipeline.predict_pairs(pos, vel, drone_paths, self.volume, looks,
-                                           sorted(chosen), margins)
-            for o in again.pairs:
-                if o.pair in chosen:
-                    pairs[o.pair] = o
-            for pair in chosen - {o.pair for o in again.pairs}:
-                pairs.pop(pair, None)  # pruned under the area's look-aheads: no conflict
-        return [pairs[p] for p in sorted(pairs)]
-
-    def _graded_pairs(self, ok: list[TrackState]) -> dict[pipeline.Looks, set]:
-        """The pairs with a drone inside an `area` zone, by the look-aheads they take: the
-        longest of every area either drone is in (the paper's graded look-ahead)."""
-        if not self.areas:
-            return {}
-        looks_of = {}
-        for k, t in enumerate(ok):
-            inside = [a for a in self.areas if zones.contains(a.shape, np.array(t.pos_m))]
-            if inside:
-                looks_of[k] = (max(a.lookahead_s for a in inside),
-                               max(a.caution_lookahead_s for a in inside))
-        out: dict[pipeline.Looks, set] = {}
-        reaction = self.config.model.reaction_s
-        for i in range(len(ok)):
-            for j in range(i + 1, len(ok)):
-                mine = [looks_of[k] for k in (i, j) if k in looks_of]
-                if mine:
-                    w, c = max(m[0] for m in mine), max(m[1] for m in mine)
-                    key = (max(c, w), w, min(reaction, w))
-                    looks = self.placement.area_looks.setdefault(key, pipeline.Looks(*key))
-                    out.setdefault(looks, set()).add((i, j))
-        return out
+        return _in_areas(out.pairs, graded, pos, vel, drone_paths, self.volume, margins)
 
 
-class DeferredScans:
-    """A ScanLoop's scans begun at their time and finished in batches, their pairs
-    predicted in one call (ScanLoop.predict_scans): replay's, where nothing waits on a
-    scan's result. Results come out in scan order, to emit(ScanResult), at the latest
-    at flush(); input the loop keeps itself (a fence, a mission: LOOP_INPUT) finishes
-    every begun scan first, as each was finished before it came."""
+def _pairs_with(names: list[str], lost: set[str]) -> set[tuple[str, str]]:
+    """The pairs (in names' order) with a drone among lost."""
+    return {(a, b) for i, a in enumerate(names) for b in names[i + 1:]
+            if a in lost or b in lost}
 
-    def __init__(self, loop: ScanLoop, emit, size: int = DEFERRED_SCANS):
-        self.loop, self.emit, self.size = loop, emit, size
-        self.begun: list[ScanStart] = []
 
-    def feed(self, name: str, obs, arrival_s: float) -> str | None:
-        """ScanLoop.feed, after the begun scans where the input is not the tracker's."""
-        if type(obs) in LOOP_INPUT:
-            self.flush()
-        return self.loop.feed(name, obs, arrival_s)
-
-    def scan(self, now_s: float):
-        """Begin the scan of now_s (finished with its batch; at once where the loop does
-        not predict scans in batches: a paced replay shows each scan as it comes)."""
-        self.begun.append(self.loop.begin_scan(now_s))
-        if len(self.begun) >= self.size or not self.loop.batches:
-            self.flush()
-
-    def flush(self):
-        """Finish every begun scan."""
-        begun, self.begun = self.begun, []
-        for start, predicted in zip(begun, self.loop.predict_scans(begun)):
-            self.emit(self.loop.finish_scan(start, predicted))
+def _in_areas(outlooks: list[PairOutlook], graded: dict[pipeline.Looks, set], pos, vel,
+              drone_paths, volume, margins) -> list[PairOutlook]:
+    """The outlooks with the pairs in an `area` zone predicted again under its own
+    look-aheads (graded: ZonePlacement.graded_pairs); a pair those prune has none."""
+    pairs = {o.pair: o for o in outlooks}
+    for looks, chosen in graded.items():
+        again = pipeline.predict_pairs(pos, vel, drone_paths, volume, looks, sorted(chosen),
+                                       margins)
+        for o in again.pairs:
+            if o.pair in chosen:
+                pairs[o.pair] = o
+        for pair in chosen - {o.pair for o in again.pairs}:
+            pairs.pop(pair, None)  # pruned under the area's look-aheads: no conflict
+    return [pairs[p] for p in sorted(pairs)]
 
 
 def _drawn(ok: list[TrackState], drone_paths, out: pipeline.ScanOutlook, lookahead_s: float):
@@ -568,33 +427,10 @@ def looks(config: Config) -> pipeline.Looks:
                           value(levels.WARNING.constant_velocity))
 
 
-def grade(outlook: PairOutlook | pipeline.ZoneOutlook) -> int:
-    """The most urgent level whose prediction foresees a conflict, or 0: the outlook holds
-    one prediction per level of the table (alerts.levels), named as the level."""
-    for level in reversed(levels.TABLE):
-        if getattr(outlook, level.name).conflict:
-            return level.rank
-    return NONE
+grade = levels.grade  # the most urgent level an outlook foresees (alerts.levels)
 
 
 PATH_POINTS = 21  # points of a drawn predicted path
-def _zone_details(track: TrackState, zone, outlook: pipeline.ZoneOutlook) -> ZoneDetails:
-    """A drone's details against a zone, from its caution-look-ahead prediction (and for a
-    keep-in zone, the face its predicted path leaves by)."""
-    pos, caution = _pos(track), outlook.caution
-    face = (zones.face_of(zone.shape, outlook.point_m)
-            if zone.kind == "keep-in" and outlook.point_m is not None else None)
-
-    def where():
-        near = zones.nearest_point_m(zone.shape, pos)
-        return (math.dist(pos, near) if zone.kind != "keep-in" else 0.0,
-                relative(pos, track.heading_deg, track.vel_mps, near))
-
-    return ZoneDetails(zone=zone.name, zone_kind=zone.kind,
-                       time_to_entry_s=None if math.isnan(caution.t_in_s) else caution.t_in_s,
-                       height_m=pos[2], face=face, where=where)
-
-
 def _pair_details(d: PairDetails | ZoneDetails) -> PairDetails:
     assert isinstance(d, PairDetails), "a pair's"
     return d

@@ -17,7 +17,7 @@ LAYERS = (
     ("daemon.em", "daemon.config", "daemon.site"),  # the site: zones the config names
     ("daemon.tracking",),
     ("daemon.mav",),
-    ("daemon.scan",),
+    ("daemon.scan", "daemon.scan_zones"),
     ("daemon.service",),
     ("daemon.offline",),
     ("daemon.dashboard",),

@@ -1,6 +1,6 @@
-"""Replay's deferred scans (daemon.scan.DeferredScans): scans begun as the tlog is read and
-finished in batches, their pairs predicted in one call, must give every scan exactly what
-scanning it at its time gives, alerts, tracks, events and all."""
+"""Replay's deferred scans (daemon.offline.batches.DeferredScans): scans begun as the tlog
+is read and finished in batches, their pairs predicted in one call, must give every scan
+exactly what scanning it at its time gives, alerts, tracks, events and all."""
 
 from __future__ import annotations
 
@@ -11,7 +11,8 @@ import pytest
 
 from daemon.config import config_from_dict
 from daemon.mav.decode import decode
-from daemon.scan import DeferredScans, ScanLoop
+from daemon.offline.batches import DeferredScans
+from daemon.scan import ScanLoop
 from daemon.tracking.observations import PlanReport
 from tests.mavlink_fixtures import ORIGIN, gpi, heartbeat_mode, position_target
 
@@ -71,16 +72,16 @@ def _run(batch: int | None, zones=()):
                                         "origin_alt_m": ORIGIN[2]}, "zones": list(zones)})
     loop = ScanLoop(["a", "b"], config, draw_paths=False)
     results, batched = [], []
-    if batch is not None:
-        predict = loop.predict_scans
+    scans = DeferredScans(loop, results.append, batch) if batch else None
+    if scans is not None:
+        predict = scans.predict
 
         def counted(begun):
             out = predict(begun)
             batched.extend(p is not None and p.outlooks is not None for p in out)
             return out
 
-        loop.predict_scans = counted  # type: ignore[method-assign]
-    scans = DeferredScans(loop, results.append, batch) if batch else None
+        scans.predict = counted
     k = 1
     for t, name, obs in _messages():
         while t >= k * T0_S:

@@ -37,12 +37,13 @@ from daemon.mav.dialect import mavlink
 from daemon.mav.source import SourceFilter
 from daemon.model.motions import uses_intent
 from daemon.offline import drones as drones_mod
+from daemon.offline.batches import DeferredScans
 from daemon.offline.drones import (  # noqa: F401 (the replay API: drones as the CLI gives them)
     DroneLog,
     TlogError,
     parse_drone_args,
 )
-from daemon.scan import DeferredScans, ScanLoop, ScanResult
+from daemon.scan import ScanLoop, ScanResult
 from daemon.service.events import summary_dict
 from daemon.service.sinks import CallbackSink, Sink, wants_paths
 from daemon.tracking.geodesy import BatchEnu

@@ -14,9 +14,11 @@ import logging
 from collections.abc import Callable
 from typing import Any, Protocol
 
+import numpy as np
+
 from alerts.engine import AlertEvent
 from daemon.config import Config, needs_origin
-from daemon.model import pipeline
+from daemon.model import pipeline, zones
 from daemon.model.pipeline import ZoneThreat
 from daemon.site.files import fence_items_to_zones
 from daemon.site.zones import area_zones, fence_zones, site_zones, zone_labels
@@ -139,6 +141,29 @@ class ZonePlacement:
                          else "does not apply now (outside its periods)")
             self._applying[zone.name] = now
         return events
+
+    def graded_pairs(self, pos_m, reaction_s: float) -> dict[pipeline.Looks, set]:
+        """The pairs (i < j) of drones at pos_m (ENU m) with a drone inside an `area` zone,
+        by the look-aheads they take: the longest of every area either drone is in (the
+        paper's graded look-ahead)."""
+        if not self.areas:
+            return {}
+        looks_of = {}
+        for k, p in enumerate(pos_m):
+            inside = [a for a in self.areas if zones.contains(a.shape, np.array(p))]
+            if inside:
+                looks_of[k] = (max(a.lookahead_s for a in inside),
+                               max(a.caution_lookahead_s for a in inside))
+        out: dict[pipeline.Looks, set] = {}
+        for i in range(len(pos_m)):
+            for j in range(i + 1, len(pos_m)):
+                mine = [looks_of[k] for k in (i, j) if k in looks_of]
+                if mine:
+                    w, c = max(m[0] for m in mine), max(m[1] for m in mine)
+                    key = (max(c, w), w, min(reaction_s, w))
+                    looks = self.area_looks.setdefault(key, pipeline.Looks(*key))
+                    out.setdefault(looks, set()).add((i, j))
+        return out
 
     def restricts_now(self, zone_name: str) -> bool:
         """Whether the zone applies at the last scan (a timed zone outside its periods

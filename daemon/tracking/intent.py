@@ -415,6 +415,15 @@ def plan_speed_mps(values: dict, role: str) -> float | None:
     return None
 
 
+def plan_status(report) -> str:
+    """What became of a drone's mission read (a PlanReport), in words: its items and the
+    ones it stops at, or why it is not used."""
+    if report.reason is not None:
+        return f"not used: {report.reason}"
+    stops = sorted(plan_stops(report.items))
+    return f"{len(report.items)} items, stops at {', '.join(map(str, stops)) or 'none'}"
+
+
 def plan_stops(items) -> frozenset[int]:
     """The seqs of a mission's items (PlanReport items: seq, command, frame, param1, ...)
     where a copter stops: a waypoint with a hold time (param1 > 0 s), a loiter, a land,

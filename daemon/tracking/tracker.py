@@ -188,6 +188,12 @@ class Tracker:
         self.accepted = 0
         self._targets_enu: dict[tuple, tuple[float, float, float]] = {}  # _point_enu's
 
+    def reconfigure(self, config: Config):
+        """A new configuration's limits, for every track kept."""
+        self.config = config
+        for track in self.tracks.values():
+            track.config = config
+
     # --- input ---------------------------------------------------------------
 
     def add_accuracy(self, name: str, accuracy: GpsAccuracy):

@@ -1,0 +1,110 @@
+"""One scan's drones against the zones (the site's, each drone's fence, the safe height):
+the drone-against-zone pipeline (daemon.model.pipeline.predict_zones), graded by the level
+table, through its own alert engine keyed (drone, zone name). The scan loop (daemon.scan)
+hands it the tracks of each scan; the zones come placed (daemon.site.placement).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from alerts import levels
+from alerts.engine import LEVELS, NONE, AlertEngine, AlertEvent, PairObservation, ZoneDetails
+from alerts.geometry import relative
+from daemon.config import Config
+from daemon.model import paths, pipeline, zones
+from daemon.site.placement import ZonePlacement
+from daemon.site.zones import LOW
+from daemon.tracking.ground import Homes
+from daemon.tracking.tracker import TrackState
+
+
+@dataclass(frozen=True)
+class ZoneView:
+    """A drone against a zone as the dashboard shows it: the alert level up, the level
+    this scan predicts, and the details."""
+
+    drone: str
+    zone: str
+    zone_kind: str
+    level: str
+    predicted: str
+    details: ZoneDetails
+
+
+class ZoneScan:
+    """The zones' half of a scan, with its alert engine (`engine`)."""
+
+    def __init__(self, config: Config, placement: ZonePlacement, homes: Homes):
+        self.engine = AlertEngine(config.alerts)  # keyed (drone, zone name)
+        self.placement, self.homes = placement, homes
+
+    def scan(self, now_s: float, ok: list[TrackState], lost: set[str], config: Config,
+             paths_of: Callable[[list[TrackState]], paths.Paths] | None,
+             margins_of) -> tuple[tuple[ZoneView, ...], list[AlertEvent]]:
+        """Every tracked drone against the zones that apply now: (views, events).
+        paths_of(tracks): their predicted paths (None: constant velocity);
+        margins_of(tracks): their uncertainty margins (daemon.model.em.Margins) or None."""
+        placement = self.placement
+        if not len(placement.zone_set):
+            return (), []
+        kinds = placement.zone_kinds
+        events = placement.applicability(now_s)
+        observations = self._observe(ok, config, paths_of, margins_of)
+        unavailable = {(name, z.name) for name in lost for z in placement.zones}
+        for ev in self.engine.update(now_s, observations, unavailable):
+            drone, zone = ev.drones
+            events.append(dataclasses.replace(ev, drones=(drone,), zone=zone,
+                                              zone_kind=kinds[zone]))
+        active = self.engine.active()
+        views = tuple(
+            ZoneView(key[0], key[1], kinds[key[1]], active.get(key, LEVELS[NONE]),
+                     LEVELS[obs.level], obs.details)  # type: ignore[arg-type]
+            for key, obs in sorted(observations.items(), key=lambda kv: (
+                kv[0] not in active, kv[0])))
+        return views, events
+
+    def _observe(self, ok: list[TrackState], config: Config, paths_of, margins_of
+                 ) -> dict[tuple[str, str], PairObservation]:
+        """Each drone and zone whose entry (keep-in: exit) the pipeline foresees within
+        a level's look-ahead, and each with an alert up, graded by the level table."""
+        ground_m = config.alerts.ground_height_m
+        flying = [t for t in ok if not self.homes.parked_now(t, ground_m)]  # no zone alert
+        if not flying:
+            return {}
+        drone_paths = paths_of(flying) if paths_of is not None else None
+        outlooks = pipeline.predict_zones([t.pos_m for t in flying], [t.vel_mps for t in flying],
+                                          drone_paths, self.placement.zone_set,
+                                          config.model.reaction_s, margins_of(flying),
+                                          names=[t.name for t in flying])
+        out = {}
+        for o in outlooks:
+            track, zone = flying[o.drone], self.placement.zones[o.zone]
+            if zone.kind == LOW and self.homes.landing(track, config.site.home_radius_m):
+                continue
+            if not self.placement.restricts_now(zone.name):
+                continue  # outside its periods: it restricts nothing now
+            out[(track.name, zone.name)] = PairObservation(
+                levels.grade(o), o.inside, zone_details(track, zone, o))
+        return out
+
+
+def zone_details(track: TrackState, zone, outlook: pipeline.ZoneOutlook) -> ZoneDetails:
+    """A drone's details against a zone, from its caution-look-ahead prediction (and for a
+    keep-in zone, the face its predicted path leaves by)."""
+    assert track.pos_m is not None, "a tracked drone's"
+    pos, caution = track.pos_m, outlook.caution
+    face = (zones.face_of(zone.shape, outlook.point_m)
+            if zone.kind == "keep-in" and outlook.point_m is not None else None)
+
+    def where():
+        near = zones.nearest_point_m(zone.shape, pos)
+        return (math.dist(pos, near) if zone.kind != "keep-in" else 0.0,
+                relative(pos, track.heading_deg, track.vel_mps, near))
+
+    return ZoneDetails(zone=zone.name, zone_kind=zone.kind,
+                       time_to_entry_s=None if math.isnan(caution.t_in_s) else caution.t_in_s,
+                       height_m=pos[2], face=face, where=where)
