@@ -11,7 +11,7 @@ HEARTBEAT at 1 Hz); the daemon is the real Service with its real links, in this 
 
 Measured per warning raised: the newest plot of either drone of the pair taken in by the
 scan that raised it (its arrival, the link's clock) to the first CONFLICT STATUSTEXT for
-that pair written to the socket (the link writer's conn.write returning), on the service's
+that pair written to the socket (LinkWriter.write returning), on the service's
 clock. Reported: count, p50, p99, worst (ms), and p99 against t0 + 20 ms. Not part of the
 test run.
 """
@@ -30,7 +30,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from daemon.config import config_from_dict  # noqa: E402
-from daemon.mav import links as links_mod  # noqa: E402
+from daemon.mav.link_writer import LinkWriter  # noqa: E402
 from daemon.offline.player import free_udp_port  # noqa: E402
 from daemon.service.live import Service  # noqa: E402
 from daemon.service.sinks import CallbackSink  # noqa: E402
@@ -144,15 +144,15 @@ def run(n: int, seconds: float) -> list[float]:
            "model": {"motion": "manoeuvre+intent"}}
     service = Service(config_from_dict(doc))
     probe = Latency(service)
-    write = links_mod.Link._write
+    write = LinkWriter.write
 
-    def timed_write(link, msg, drone, as_daemon=False):
-        write(link, msg, drone, as_daemon)
+    def timed_write(writer, msg, drone, as_daemon=False):
+        write(writer, msg, drone, as_daemon)
         if msg.get_type() == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
             probe.written(text, drone)
 
-    links_mod.Link._write = timed_write
+    LinkWriter.write = timed_write  # type: ignore[method-assign]
     ready = multiprocessing.Event()
     drones = multiprocessing.Process(target=fly, args=(ports, seconds, ready), daemon=True)
     drones.start()
@@ -165,7 +165,7 @@ def run(n: int, seconds: float) -> list[float]:
     finally:
         service.request_stop()
         thread.join(10)
-        links_mod.Link._write = write
+        LinkWriter.write = write  # type: ignore[method-assign]
     return probe.samples_s
 
 

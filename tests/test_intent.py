@@ -372,7 +372,7 @@ def test_targets_are_placed_alike_however_many_were_seen_and_memory_stays_bounde
     """A target's ENU position is remembered (autopilots repeat it several times a
     second); an autopilot sending endless different targets must not grow that memory,
     and a target placed again after it was forgotten lands where it did."""
-    from daemon.tracking.tracker import TARGETS_KEPT
+    from daemon.tracking.targets import TARGETS_KEPT
 
     tr = tracker()
     tr.add_intent("a", decode(heartbeat_mode(COPTER_GUIDED)), 1.0)
@@ -380,7 +380,7 @@ def test_targets_are_placed_alike_however_many_were_seen_and_memory_stays_bounde
     first = claim(tr).target_m
     for k in range(TARGETS_KEPT + 50):
         tr.add_intent("a", decode(position_target(0.01 * k, 3.0, 8.0)), 1.2)
-        assert len(tr._targets_enu) <= TARGETS_KEPT
+        assert len(tr.targets.cache) <= TARGETS_KEPT
     tr.add_intent("a", decode(position_target(20.0, -5.0, 8.0)), 1.3)
     assert claim(tr).target_m == first
 

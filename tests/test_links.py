@@ -271,13 +271,14 @@ def test_a_link_without_a_heartbeat_does_not_spin_its_writer():
     requests. Idle, the writer now wakes twice a second."""
     link = Link(DroneConfig(name="alpha", url=f"udpin:127.0.0.1:{free_udp_port()}"),
                 queue.Queue(), time.time, heartbeat_msg=None)
-    link._outbox = _CountingQueue(maxsize=link._outbox.maxsize)
+    link.writer.outbox = _CountingQueue(maxsize=link.writer.outbox.maxsize)
     link.start()
     try:
         time.sleep(1.0)
     finally:
         link.stop()
-    assert link._outbox.gets <= 10, f"the writer polled its outbox {link._outbox.gets} times"
+    gets = link.writer.outbox.gets
+    assert gets <= 10, f"the writer polled its outbox {gets} times"
 
 
 def test_datagrams_lost_in_a_udp_links_socket_are_counted(monkeypatch, caplog):

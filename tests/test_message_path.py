@@ -52,7 +52,7 @@ def follow_one_position():
         service._scan()
     finally:
         sys.setprofile(None)
-    sent = [item[0] for item in list(link._outbox.queue)]
+    sent = [item[0] for item in list(link.writer.outbox.queue)]
     return calls, sent
 
 

@@ -365,8 +365,8 @@ def _link_and_beats(v1=False):
 
 def _sent(link):
     out = []
-    while not link._outbox.empty():
-        out.append(link._outbox.get_nowait()[0])
+    while not link.writer.outbox.empty():
+        out.append(link.writer.outbox.get_nowait()[0])
     return out
 
 

@@ -29,25 +29,22 @@ from dataclasses import dataclass
 
 from daemon.autopilots import profile_for
 from daemon.config import DroneConfig
-from daemon.mav import fence, mission_protocol, plan
+from daemon.mav.autopilot_reads import AutopilotReads
 from daemon.mav.decode import decode
 from daemon.mav.dialect import mavlink, mavutil
+from daemon.mav.link_writer import LinkWriter
 from daemon.mav.outbound import ICAO_BASE
-from daemon.mav.signing import signing_timestamp, verify_signature_first
+from daemon.mav.signing import verify_signature_first
 from daemon.mav.socket_drops import socket_drops
 from daemon.mav.source import SourceFilter
 from daemon.mav.urls import link_kind
-from daemon.tracking.observations import FenceReport, PlanReport
 
 log = logging.getLogger("uav_stca.links")
 
-HEARTBEAT_INTERVAL_S = 1.0
 INTENT_MESSAGE_IDS = (mavlink.MAVLINK_MSG_ID_MISSION_CURRENT,  # daemon.tracking.intent reads these
                       mavlink.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT,
                       mavlink.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT)
 BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
-OUTBOX_SIZE = 256
-MISSION_REREAD_S = 2.0  # a mission read again for a MISSION_CURRENT past it: not sooner
 READ_TIMEOUT_S = 0.2
 LOCAL_FRAME = ("POSITION_TARGET_LOCAL_NED", "LOCAL_POSITION_NED")  # decoded from a PX4 only
 DROPS_CHECK_S = 5.0  # how often a UDP link asks the kernel what it dropped
@@ -101,7 +98,7 @@ class Link:
         # One rate per drone: its own position_rate_hz unless the caller gives one for all.
         self.position_rate_hz = {d.name: d.position_rate_hz if position_rate_hz is None
                                  else position_rate_hz for d in self.drones}
-        # With a position rate asked for, the intent messages too (0: not), see _request_rates.
+        # With a position rate asked for, the intent messages too (0: not), see rate_requests.
         self.intent_rate_hz = intent_rate_hz
         self.key = key
         self.require_signed = require_signed
@@ -112,34 +109,27 @@ class Link:
         self.drone_last_message_s: dict[str, float] = {}
         self.state = "connecting"
         self.identity = identity
-        self._encoder = mavlink.MAVLink(None, srcSystem=daemon_sysid,
-                                        srcComponent=daemon_compid)
-        if key is not None:
-            self._encoder.signing.secret_key = key
-            self._encoder.signing.sign_outgoing = True
-            self._encoder.signing.timestamp = signing_timestamp()
-        self._outbox: queue.Queue = queue.Queue(maxsize=OUTBOX_SIZE)
         self._conn = None
         self._conn_lock = threading.Lock()
         self._stop = threading.Event()
+        self.writer = LinkWriter(self.name, self.drones[0].name, self.sources, identity=identity,
+                                 daemon_sysid=daemon_sysid, daemon_compid=daemon_compid,
+                                 heartbeat_msg=heartbeat_msg, key=key, conn=self._current,
+                                 counts=self.counts)
         self._threads = [
             threading.Thread(target=self._read_loop, name=f"link-{self.name}-rx", daemon=True),
-            threading.Thread(target=self._write_loop, name=f"link-{self.name}-tx", daemon=True),
+            threading.Thread(target=self.writer.loop, args=(self._stop,),
+                             name=f"link-{self.name}-tx", daemon=True),
         ]
         self._rate_requested: set[str] = set()
         self._daemon_sysid = daemon_sysid
-        # What is read of each drone's autopilot (daemon.mav.fence, daemon.mav.plan): per
-        # kind, the drones and how often, the read under way, if any, and when to read
-        # again; of the mission, how many items the last read had.
-        self._read_drones = {
-            "fence": {d.name: d.fence_poll_s for d in self.drones if d.fence},
-            "mission": {d.name: d.mission_poll_s for d in self.drones if d.mission}}
-        self._reads: dict[str, dict] = {"fence": {}, "mission": {}}
-        self._read_next_s: dict[str, dict[str, float]] = {"fence": {}, "mission": {}}
         self._autopilot: dict[str, int] = {}  # each drone's HEARTBEAT autopilot (MAV_AUTOPILOT)
-        self._echoes: deque = deque()  # arrival times of the last second's echoes
-        self._echo_warned_s = -float("inf")
-        self._mission_read: dict[str, tuple[tuple[int, ...], float]] = {}  # seqs, when
+        # What is read of each drone's autopilot, per kind the drones and how often.
+        self._reads = AutopilotReads(
+            self.name, {"fence": {d.name: d.fence_poll_s for d in self.drones if d.fence},
+                        "mission": {d.name: d.mission_poll_s for d in self.drones if d.mission}},
+            self.sources, self._autopilot, daemon_sysid, self.send, self._put, self.counts)
+        self._echoes = _Echoes(self.name, self.counts)
 
     @property
     def source(self) -> SourceFilter:
@@ -169,30 +159,16 @@ class Link:
                           self.drone_last_message_s.get(name), dict(self.counts), (name,))
 
     def send(self, msg, drone: str | None = None, as_daemon: bool = False) -> bool:
-        """Queue a message for a drone's operator (on a one-drone link, drone may be
-        left out); as_daemon: as the daemon's own sysid whatever the identity (a request
-        the autopilot answers to its sender); False (and counted) when the queue is full."""
-        try:
-            self._outbox.put_nowait((msg, drone or self.drones[0].name, as_daemon))
-            return True
-        except queue.Full:
-            self.counts["outbox_full"] += 1
-            return False
+        """Queue a message for a drone's operator (daemon.mav.link_writer.LinkWriter.send:
+        on a one-drone link, drone may be left out)."""
+        return self.writer.send(msg, drone, as_daemon)
+
+    def _current(self):
+        """The connection, or None while the link is down (the writer's)."""
+        with self._conn_lock:
+            return self._conn
 
     # --- reading -------------------------------------------------------------
-
-    def _open(self):
-        conn = mavutil.mavlink_connection(self.drone.url, baud=self.drone.baud, source_system=255,
-                                          source_component=0, robust_parsing=True,
-                                          autoreconnect=False, retries=0)
-        conn.mav.robust_parsing = True
-        if self.key is not None:
-            conn.mav.signing.secret_key = self.key
-            conn.mav.signing.sign_outgoing = False
-            allow = not self.require_signed
-            conn.mav.signing.allow_unsigned_callback = lambda _mav, _msgid: allow
-            verify_signature_first(conn.mav)
-        return conn
 
     def _close(self):
         with self._conn_lock:
@@ -207,7 +183,7 @@ class Link:
         failures = 0
         while not self._stop.is_set():
             try:
-                conn = self._open()
+                conn = _open(self.drone, self.key, self.require_signed)
             except Exception as exc:  # any failure to open: log, back off, retry
                 self._down(f"cannot open {self.drone.url}: {exc}", failures)
                 failures += 1
@@ -283,43 +259,26 @@ class Link:
         if kind == "HEARTBEAT":
             self._autopilot[name] = msg.autopilot  # which fence read suits it
         elif kind == "ADSB_VEHICLE" and ICAO_BASE <= msg.ICAO_address < ICAO_BASE + 256:
-            self._echo(name, arrival)
+            self._echoes.heard(name, arrival)
         if (kind == "HEARTBEAT" and self.position_rate_hz[name] > 0
                 and name not in self._rate_requested):
-            self._request_rates(name)
-        for what, drones in self._read_drones.items():
-            if name in drones:
-                if what == "mission" and kind == "MISSION_CURRENT":
-                    self._mission_moved(name, msg)
-                self._read_step(what, name, msg, kind, arrival)
+            self._rate_requested.add(name)
+            for request in rate_requests(self.sources[name], self.position_rate_hz[name],
+                                         self.intent_rate_hz):
+                self.send(request, name)
+        self._reads.on_message(name, msg, kind, arrival)
         if kind in LOCAL_FRAME and not profile_for(self._autopilot.get(name)).local_frame:
             return  # only an autopilot reporting its target locally is read there (as replay)
         obs = decode(msg)
-        if obs is None:
-            return  # nothing the tracker reads
+        if obs is not None:  # else nothing the tracker reads
+            self._put(name, obs, arrival)
+
+    def _put(self, name: str, obs, arrival: float):
+        """An observation of name's autopilot to the inbox (counted when full)."""
         try:
             self.inbox.put_nowait((name, obs, arrival))
         except queue.Full:
             self.counts["inbox_full"] += 1
-
-    def _echo(self, name: str, arrival: float):
-        """One of the daemon's own ADSB_VEHICLE reports, sent back by name's autopilot
-        (counted). Many a second: a loop, most likely PX4s behind one router passing each
-        other's traffic reports on, which grows until links overflow: warned, once a
-        minute at most."""
-        self.counts["adsb_echo"] += 1
-        echoes = self._echoes
-        echoes.append(arrival)
-        while arrival - echoes[0] > 1.0:
-            echoes.popleft()
-        if len(echoes) > ECHO_STORM_PER_S and arrival - self._echo_warned_s >= ECHO_WARN_EVERY_S:
-            self._echo_warned_s = arrival
-            self.counts["adsb_echo_storm"] += 1
-            log.warning("%s: %s's autopilot sends the daemon's own ADSB_VEHICLE reports back, "
-                        "%d in the last second: a routing loop (PX4 passes traffic reports "
-                        "on: block ADSB_VEHICLE (246) into the autopilots at the router, see "
-                        "docs/guide/wiring.md, or set [output] adsb_vehicle = false)",
-                        self.name, name, len(echoes))
 
     def _command_to_a_drone(self, msg, arrival: float) -> bool:
         """A ground station's take-off command to one of this link's autopilots (a link it
@@ -329,10 +288,7 @@ class Link:
             return False
         for name, source in self.sources.items():
             if source.locked and source.sysid == obs.target_system:
-                try:
-                    self.inbox.put_nowait((name, obs, arrival))
-                except queue.Full:
-                    self.counts["inbox_full"] += 1
+                self._put(name, obs, arrival)
                 return True
         return False
 
@@ -354,135 +310,60 @@ class Link:
                 return source.ignore_reason
         return "other_source"
 
-    def _request_rates(self, name: str):
-        """SET_MESSAGE_INTERVAL for GLOBAL_POSITION_INT and, with intent_rate_hz, for the
-        intent messages (an ArduPilot port streams nothing it was not asked for): the
-        only command the daemon ever sends, and only when configured. It changes
-        telemetry rates, nothing else."""
-        self._rate_requested.add(name)
-        rates = [(mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, self.position_rate_hz[name])]
-        if self.intent_rate_hz > 0:
-            rates += [(msgid, self.intent_rate_hz) for msgid in INTENT_MESSAGE_IDS]
-        source = self.sources[name]
-        for msgid, rate_hz in rates:
-            self.send(mavlink.MAVLink_command_long_message(
-                source.sysid, source.compid, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
-                msgid, 1e6 / rate_hz, 0, 0, 0, 0, 0), name)
 
-    def _read_step(self, what: str, name: str, msg, kind: str, arrival: float):
-        """Advance the reading of this drone's own fence or mission: start one at lock and
-        every poll period, feed it the autopilot's answers to the daemon, send its requests
-        as the daemon; a finished read goes to the inbox (FenceReport, PlanReport)."""
-        read = self._reads[what].get(name)
-        if read is None:
-            if (arrival < self._read_next_s[what].get(name, 0.0)
-                    or not self.sources[name].locked):
-                return
-            if any(self._reads[other].get(name) is not None for other in self._reads):
-                return  # one transfer at a time, as the mission protocol keeps one
-            if msg.get_msgbuf()[:1] == b"\xfe":
-                self._read_done(what, name, None, f"MAVLink 1 link: reading a {what} needs "
-                                "MAVLink 2 (the mission protocol's mission_type)", arrival)
-                return
-            source = self.sources[name]
-            make = (fence.read_for if what == "fence" else plan.read_for)(
-                self._autopilot.get(name))
-            assert source.sysid is not None and source.compid is not None  # heard from
-            read = self._reads[what][name] = make(source.sysid, source.compid)
-            replies = read.start(arrival)
-        else:
-            replies = []
-            to_daemon = getattr(msg, "target_system", self._daemon_sysid) == self._daemon_sysid
-            if kind in mission_protocol.MESSAGES and to_daemon:
-                replies = read.on_message(msg, arrival)
-            replies += read.tick(arrival)
-        for reply in replies:
-            self.send(reply, name, as_daemon=True)
-        if read.done or read.failed:
-            self._read_done(what, name, read, read.reason if read.failed else None, arrival)
+def _open(drone: DroneConfig, key: bytes | None, require_signed: bool):
+    """A pymavlink connection to the drone's url, robust parsing, and with a key its
+    signatures checked (unsigned frames refused where require_signed)."""
+    conn = mavutil.mavlink_connection(drone.url, baud=drone.baud, source_system=255,
+                                      source_component=0, robust_parsing=True,
+                                      autoreconnect=False, retries=0)
+    conn.mav.robust_parsing = True
+    if key is not None:
+        conn.mav.signing.secret_key = key
+        conn.mav.signing.sign_outgoing = False
+        allow = not require_signed
+        conn.mav.signing.allow_unsigned_callback = lambda _mav, _msgid: allow
+        verify_signature_first(conn.mav)
+    return conn
 
-    def _mission_moved(self, name: str, msg):
-        """MISSION_CURRENT: read the mission again soon (MISSION_REREAD_S after the last
-        read, not in a loop) when it points at an item the last read did not have: the
-        plan changed (ArduCopter announces no change of plan)."""
-        read = self._mission_read.get(name)
-        if read is None or self._reads["mission"].get(name) is not None:
-            return
-        seqs, done_s = read
-        if msg.seq not in seqs:
-            next_s = self._read_next_s["mission"]
-            next_s[name] = min(next_s.get(name, 0.0), done_s + MISSION_REREAD_S)
 
-    def _read_done(self, what: str, name: str, read, reason: str | None, arrival: float):
-        self._reads[what][name] = None
-        self._read_next_s[what][name] = arrival + self._read_drones[what][name]
-        if what == "fence" and reason is None and read is not None and not read.enabled:
-            reason = "FENCE_ENABLE is 0: the autopilot's fence is off"
-        self.counts[f"{what}_reads" if reason is None else f"{what}_unreadable"] += 1
-        items = tuple(read.items) if read is not None and reason is None else ()
-        if reason is None:
-            log.info("%s: %s's %s read: %d items", self.name, name, what, len(items))
-        else:
-            log.warning("%s: %s's %s not used: %s", self.name, name, what, reason)
-        if what == "mission" and reason is None:
-            self._mission_read[name] = (tuple(item[0] for item in items), arrival)
-        elif what == "mission":  # failed: poll only (a MAVLink 1 link fails each time)
-            self._mission_read.pop(name, None)
-        params = tuple(sorted(read.params.items())) if read is not None else ()
-        report = (FenceReport if what == "fence" else PlanReport)(items, params, reason)
-        try:
-            self.inbox.put_nowait((name, report, arrival))
-        except queue.Full:
-            self.counts["inbox_full"] += 1
+def rate_requests(source: SourceFilter, position_rate_hz: float, intent_rate_hz: float):
+    """SET_MESSAGE_INTERVAL for GLOBAL_POSITION_INT and, with intent_rate_hz, for the
+    intent messages (an ArduPilot port streams nothing it was not asked for): the only
+    command the daemon ever sends, and only when configured. It changes telemetry rates,
+    nothing else."""
+    rates = [(mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, position_rate_hz)]
+    if intent_rate_hz > 0:
+        rates += [(msgid, intent_rate_hz) for msgid in INTENT_MESSAGE_IDS]
+    return [mavlink.MAVLink_command_long_message(
+        source.sysid, source.compid, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msgid,
+        1e6 / rate_hz, 0, 0, 0, 0, 0) for msgid, rate_hz in rates]
 
-    # --- writing -------------------------------------------------------------
 
-    def _write_loop(self):
-        next_heartbeat = 0.0
-        while not self._stop.is_set():
-            now = time.monotonic()
-            if self.heartbeat_msg is not None and now >= next_heartbeat:
-                self._heartbeat()
-                next_heartbeat = now + HEARTBEAT_INTERVAL_S
-            try:
-                item = self._outbox.get(timeout=_outbox_wait_s(
-                    next_heartbeat - now if self.heartbeat_msg is not None else None))
-            except queue.Empty:
-                continue
-            if item is not None:
-                self._write(*item)
+class _Echoes:
+    """The daemon's own ADSB_VEHICLE reports sent back by an autopilot (counted). Many a
+    second: a loop, most likely PX4s behind one router passing each other's traffic reports
+    on, which grows until links overflow: warned, once a minute at most."""
 
-    def _heartbeat(self):
-        """The daemon's HEARTBEAT: once as the daemon, or as each drone's identity (so a
-        router learns where each of them is)."""
-        if self.identity == "daemon":
-            self._write(self.heartbeat_msg, None)
-            return
-        for name in self.sources:
-            self._write(self.heartbeat_msg, name)
+    def __init__(self, link_name: str, counts: Counter):
+        self.link_name, self.counts = link_name, counts
+        self._times: deque = deque()  # arrival times of the last second's echoes
+        self._warned_s = -float("inf")
 
-    def _write(self, msg, drone: str | None, as_daemon: bool = False):
-        with self._conn_lock:
-            conn = self._conn
-        if conn is None:
-            self.counts["send_link_down"] += 1
-            return
-        if as_daemon:
-            self._encoder.srcSystem = self._daemon_sysid
-        elif self.identity == "vehicle":
-            source = self.sources[drone or self.drones[0].name]
-            if not source.locked:
-                self.counts["send_before_autopilot_heard"] += 1
-                return
-            self._encoder.srcSystem = source.sysid
-        try:
-            buf = msg.pack(self._encoder)
-            self._encoder.seq = (self._encoder.seq + 1) % 256
-            conn.write(buf)
-            self.counts["sent"] += 1
-        except Exception as exc:  # a send must never take the daemon down
-            self.counts["send_failed"] += 1
-            log.warning("%s: send failed: %s", self.name, exc)
+    def heard(self, name: str, arrival: float):
+        self.counts["adsb_echo"] += 1
+        echoes = self._times
+        echoes.append(arrival)
+        while arrival - echoes[0] > 1.0:
+            echoes.popleft()
+        if len(echoes) > ECHO_STORM_PER_S and arrival - self._warned_s >= ECHO_WARN_EVERY_S:
+            self._warned_s = arrival
+            self.counts["adsb_echo_storm"] += 1
+            log.warning("%s: %s's autopilot sends the daemon's own ADSB_VEHICLE reports back, "
+                        "%d in the last second: a routing loop (PX4 passes traffic reports "
+                        "on: block ADSB_VEHICLE (246) into the autopilots at the router, see "
+                        "docs/guide/wiring.md, or set [output] adsb_vehicle = false)",
+                        self.link_name, name, len(echoes))
 
 
 class _Drops:
@@ -514,14 +395,6 @@ class _Drops:
                         self.counts["socket_drops"])
 
 
-def _outbox_wait_s(to_heartbeat_s: float | None) -> float:
-    """How long the writer waits for the outbox: until the next HEARTBEAT is due (none:
-    None), at most 0.5 s so a stop is seen, and never 0 s: a writer that polled would
-    spin, and through the GIL starve the reader (which then read half of a PX4's API
-    link, and lost the answers to the daemon's mission and fence requests)."""
-    if to_heartbeat_s is None:
-        return 0.5
-    return min(max(to_heartbeat_s, 0.001), 0.5)
 
 
 def _type_of(msg) -> str:

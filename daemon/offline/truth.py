@@ -29,12 +29,12 @@ from daemon.mav import tlog
 from daemon.mav.dialect import mavlink
 from daemon.model import em, zones
 from daemon.tracking.origin import EARTH_M_PER_DEG, NULL_ISLAND_M
+from daemon.tracking.takeoff import GROUND_SPEED_MPS  # as the scan's: slower, and low, is parked
 
 SIM_STATE = mavlink.MAVLINK_MSG_ID_SIM_STATE
 GLOBAL_POSITION_INT = mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT
 HEARTBEAT = mavlink.MAVLINK_MSG_ID_HEARTBEAT
 MAX_GAP_S = 1.0  # samples further apart are not joined: the track has a hole there
-GROUND_SPEED_MPS = 1.0  # as daemon.scan's: slower, and low, is parked
 GOLDEN_STEPS = 60  # golden-section iterations per piece: 0.618**60 ~ 3e-13 of its length
 
 

@@ -14,9 +14,8 @@ import math
 
 from daemon.tracking.geodesy import plot_to_enu
 from daemon.tracking.observations import OriginReport, Plot
+from daemon.tracking.takeoff import GROUND_SPEED_MPS  # one number, both rules
 from daemon.tracking.tracker import TrackState
-
-GROUND_SPEED_MPS = 1.0  # slower than this, below ground_height_m: on the ground
 
 Point = tuple[float, float, float]
 

@@ -22,23 +22,17 @@ from dataclasses import dataclass
 from daemon.autopilots import Mode
 from daemon.config import Config
 from daemon.model.motions import uses_intent, uses_motion
-from daemon.tracking import intent
+from daemon.tracking import intent, plot_checks, takeoff
 from daemon.tracking.geodesy import SiteOrigin, plot_to_enu
 from daemon.tracking.motion import Motion, make_motion_filter
 from daemon.tracking.observations import (
     GpsAccuracy,
     LocalPosition,
-    LocalTarget,
-    MissionProgress,
-    ModeReport,
-    NavTarget,
     OriginReport,
-    PlanReport,
     Plot,
-    PositionTarget,
-    TakeoffCommand,
 )
-from daemon.tracking.origin import GpsFix, OriginFinder, near_null_island
+from daemon.tracking.origin import GpsFix, OriginFinder
+from daemon.tracking.targets import BAD_INTENT, Targets
 from daemon.tracking.velocity import make_estimator
 
 log = logging.getLogger("uav_stca.tracker")
@@ -58,25 +52,12 @@ REJECT_REASONS = {
                     "clock does not advance (after 5 over 1 s, plots are timed by arrival)",
     "time_jump": "time_boot_ms ran ahead of the time that passed here by more than 5 s "
                  "(an autopilot's clock never jumps forward)",
-    "bad_intent": "a POSITION_TARGET_GLOBAL_INT or NAV_CONTROLLER_OUTPUT target that is "
-                  f"impossible or over {intent.MAX_RANGE_M:.0f} m from the drone (ignored)",
+    "bad_intent": BAD_INTENT,
 }
-TIME_JUMP_SLACK_S = 5.0  # a radio may hold plots back this long and then burst them
-LOCAL_TARGET_GAP_S = 2.0  # a PX4 local target this soon after the last tells if it moves
-MOVING_TARGET_MPS = 0.2  # ... and moving faster than this, it is a trajectory followed
 FROZEN_CLOCK_PLOTS = 5  # moved plots with one time_boot_ms before timing by arrival
 FROZEN_CLOCK_S = 1.0  # ... over at least this long
-FROZEN_MOVE_M = 0.01
-TARGETS_KEPT = 1024  # target points whose ENU position is remembered (Tracker._point_enu)
 PENDING_PLOTS = 600  # plots held per drone while no site origin is known (a minute at 10 Hz)
 DATUM_STEP_M = 5.0  # a home altitude stepping this far: the autopilot moved its datum
-GROUND_SPEED_MPS = 1.0  # on the ground: below ground_height_m and slower than this
-TAKEOFF_REACHED_M = 0.3  # a take-off this close to its height, and still, has reached it
-TAKEOFF_STILL_MPS = 0.2  # ... still: climbing slower than this
-TAKEOFF_OVER_M = 0.5  # a drone this far above its take-off height climbs on: no take-off
-TAKEOFF_UNTOLD_OVER_M = 3.0  # ... the site's default height: it may have been told another
-TAKEOFF_ACROSS_MPS = 1.5  # ... and one flying across faster than this is over
-TAKEOFF_DESCENT_MPS = 0.3  # ... as is one descending
 
 STATUS_WAITING, STATUS_OK, STATUS_LOST = "waiting", "ok", "lost"
 
@@ -186,7 +167,7 @@ class Tracker:
         self.finder = OriginFinder(tc.max_speed_mps, tc.jump_tolerance_m)
         self.rejected: Counter[str] = Counter()
         self.accepted = 0
-        self._targets_enu: dict[tuple, tuple[float, float, float]] = {}  # _point_enu's
+        self.targets = Targets(lambda: self.config, lambda: self.origin, self.rejected)
 
     def reconfigure(self, config: Config):
         """A new configuration's limits, for every track kept."""
@@ -215,7 +196,7 @@ class Tracker:
         track = self.tracks[name]
         if self.origin is not None:
             return self._add(track, plot, arrival_s)
-        reason, detail = self._plausible(plot)
+        reason, detail = plot_checks.plausible(plot, self.config.tracker)
         if reason is not None:
             return self._reject(track, reason, detail)
         if len(track.pending) >= PENDING_PLOTS:
@@ -248,7 +229,11 @@ class Tracker:
     def _add(self, track: _Track, plot: Plot, arrival_s: float) -> str | None:
         if track.clock_frozen:
             plot = plot._replace(time_boot_s=arrival_s)
-        reason, pos, detail = self._check(track, plot, arrival_s)
+        assert self.origin is not None  # plots wait for it (pending)
+        origin, source = self.origin, self.config.site.altitude_source
+        reason, pos, detail = plot_checks.check(
+            track, plot, arrival_s, lambda p: self.to_enu(p, origin, source), origin.source,
+            track.status == STATUS_LOST or track.last_boot_s is None, self.config.tracker)
         if reason == "frozen_clock":
             self._note_frozen_clock(track, plot, arrival_s)
         if reason == "jump" and self._datum_moved(track, plot, pos):
@@ -312,78 +297,6 @@ class Tracker:
             log.warning("%s: time_boot_ms does not advance (%.3f s); timing its plots by "
                         "arrival", track.name, plot.time_boot_s)
 
-    def _plausible(self, plot: Plot) -> tuple[str | None, str]:
-        """(no_fix or out_of_range, what failed) for a plot nobody could use, else None."""
-        tc = self.config.tracker
-        if (plot.raw_lat == 0 and plot.raw_lon == 0) or near_null_island(plot.lat_deg,
-                                                                          plot.lon_deg):
-            return "no_fix", f"lat {plot.lat_deg:.7f}, lon {plot.lon_deg:.7f}"
-        ve, vn, vu = plot.vel_enu_mps
-        speed = math.sqrt(ve * ve + vn * vn + vu * vu)
-        if (abs(plot.lat_deg) <= 90 and abs(plot.lon_deg) <= 180
-                and -500 <= plot.alt_msl_m <= 9000 and -1000 <= plot.alt_rel_m <= 9000
-                and speed <= tc.max_speed_mps):
-            return None, ""  # the common case: nothing to say
-        if abs(plot.lat_deg) > 90:
-            return "out_of_range", f"lat {plot.lat_deg:g} deg not in [-90, 90]"
-        if abs(plot.lon_deg) > 180:
-            return "out_of_range", f"lon {plot.lon_deg:g} deg not in [-180, 180]"
-        if not -500 <= plot.alt_msl_m <= 9000:
-            return "out_of_range", f"altitude {plot.alt_msl_m:g} m MSL not in [-500, 9000]"
-        if not -1000 <= plot.alt_rel_m <= 9000:
-            return "out_of_range", f"height above home {plot.alt_rel_m:g} m not in [-1000, 9000]"
-        return "out_of_range", (f"reported speed {speed:.1f} m/s above [tracker] max_speed_mps "
-                                f"{tc.max_speed_mps:g}")
-
-    def _check(self, track: _Track, plot: Plot, arrival_s: float
-               ) -> tuple[str | None, tuple | None, str]:
-        """(why the plot is rejected or None, its ENU position when it got that far, what
-        failed the check)."""
-        tc = self.config.tracker
-        reason, detail = self._plausible(plot)
-        if reason is not None:
-            return reason, None, detail
-        assert self.origin is not None  # plots wait for it (pending)
-        pos = self.to_enu(plot, self.origin, self.config.site.altitude_source)
-        away = math.hypot(pos[0], pos[1])
-        if away > tc.max_range_m:
-            return "out_of_range", pos, (
-                f"{_distance(away)} from the site origin ({self.origin.source or 'given'}), "
-                f"beyond [tracker] max_range_m {_distance(tc.max_range_m)}")
-        if track.raw_pos_m is None:
-            return None, pos, ""  # the first plot: nothing to compare with
-        if track.status == STATUS_LOST or track.last_boot_s is None:
-            # A fresh start (after a loss or a reboot): the autopilot's clock cannot be
-            # compared, but the drone cannot have gone further than it can fly since.
-            reason, detail = self._jump(pos, track.raw_pos_m, arrival_s - track.last_arrival_s)
-            return reason, pos, detail
-        back_s = track.last_boot_s - plot.time_boot_s
-        if back_s == 0:  # the same frame again, or an autopilot clock that does not advance
-            moved = math.dist(pos, track.raw_pos_m)
-            return (("duplicate" if moved < FROZEN_MOVE_M else "frozen_clock"), pos,
-                    f"time_boot {plot.time_boot_s:.3f} s again, moved {moved:.2f} m")
-        if back_s > tc.reboot_backstep_s:
-            return "reboot", pos, (f"time_boot went back {back_s:.1f} s, more than [tracker] "
-                                   f"reboot_backstep_s {tc.reboot_backstep_s:g}")
-        if back_s > 0:
-            return "out_of_order", pos, f"time_boot {back_s:.3f} s older than the last plot's"
-        dt = -back_s
-        passed = arrival_s - track.last_arrival_s
-        if dt > passed + TIME_JUMP_SLACK_S:
-            return "time_jump", pos, (f"time_boot ran {dt:.1f} s ahead while {passed:.1f} s "
-                                      "passed here")
-        reason, detail = self._jump(pos, track.raw_pos_m, dt)
-        return reason, pos, detail
-
-    def _jump(self, pos, last_pos, dt_s: float) -> tuple[str | None, str]:
-        tc = self.config.tracker
-        moved = math.dist(pos, last_pos)
-        if moved > tc.max_speed_mps * max(dt_s, 0.0) + tc.jump_tolerance_m:
-            return "jump", (f"moved {moved:.1f} m in {max(dt_s, 0.0):.2f} s, more than "
-                            f"[tracker] max_speed_mps {tc.max_speed_mps:g} (+ "
-                            f"jump_tolerance_m {tc.jump_tolerance_m:g}) allows")
-        return None, ""
-
     def _accept(self, track: _Track, plot: Plot, arrival_s: float, pos):
         """Take the plot; pos: its ENU position about the site origin, from _check."""
         if track.status == STATUS_LOST:
@@ -405,205 +318,20 @@ class Tracker:
         track.heading_deg = plot.heading_deg
         track.height_above_home_m = plot.alt_rel_m
         track.home_msl_m = plot.alt_msl_m - plot.alt_rel_m
-        self._take_off(track, plot)
+        takeoff.update(track, plot, self.config)
         track.last_boot_s = plot.time_boot_s
         track.last_arrival_s = arrival_s
         track.status = STATUS_OK
         if track.last_local is not None:  # PX4 sends its local position first, mostly
-            self._tie_local_frame(track, track.last_local)
+            self.targets.tie_local_frame(track, track.last_local)
 
     # --- intent (daemon.tracking.intent) --------------------------------------------------
 
     def add_intent(self, name: str, obs, arrival_s: float) -> str | None:
         """Feed a ModeReport, MissionProgress, PositionTarget or NavTarget of the drone's
         autopilot (daemon.tracking.observations); returns a rejection reason for an impossible
-        target."""
-        track = self.tracks[name]
-        kind = type(obs)
-        if kind is ModeReport:
-            track.intent.on_heartbeat(obs.autopilot, obs.mav_type, obs.custom_mode)
-        elif kind is TakeoffCommand:
-            track.intent.on_takeoff(obs.alt_m, obs.frame)
-            return None
-        elif kind is PlanReport:
-            read = obs.reason is None  # a failed read: no plan (its stops are not known)
-            track.intent.on_plan(obs.items if read else (), obs.params if read else ())
-            self._place_plan(track)
-        elif kind is MissionProgress:
-            track.intent.on_mission_current(obs.seq, obs.total)
-        elif track.raw_pos_m is None or self.origin is None:
-            return None  # no position yet to put a target beside
-        if kind is LocalPosition:
-            self._tie_local_frame(track, obs)
-            return None
-        if kind is LocalTarget:
-            return self._local_target(track, obs, arrival_s)
-        if track.intent.plan_items and not track.intent.plan_points:
-            self._place_plan(track)
-        if kind is NavTarget:
-            if obs.distance_m > intent.MAX_RANGE_M:
-                return self._bad_intent(track)
-            if obs.distance_m <= 0:
-                # ArduCopter's wp_dist is 0 where no waypoint is flown (GUIDED following a
-                # stream of velocity or position+velocity setpoints): no target, not a stop
-                # where the drone is.
-                track.intent.on_nav_controller(None, arrival_s)
-                return None
-            track.intent.on_nav_controller(
-                intent.target_from_bearing(track.raw_pos_m, obs.bearing_deg, obs.distance_m),
-                arrival_s)
-        elif kind is PositionTarget:
-            if track.intent.offboard:
-                return None  # not sent in Offboard; one that were would be the navigator's old
-            target = (self._target_enu(track, obs.lat_deg, obs.lon_deg, obs.alt_m, obs.frame)
-                      if intent.plausible_target(obs) else None)
-            if target is None:
-                return self._bad_intent(track)
-            # PX4's global target is its navigator's waypoint, sent with the velocity
-            # setpoint of the moment (type_mask 0): no stream to follow.
-            moving = obs.moving and track.intent.profile.target_streams
-            track.intent.on_target(target, arrival_s, moving, obs.vel_mps if moving else None,
-                                   _hovering_at(track))
-        return None
-
-    def _tie_local_frame(self, track: _Track, local: LocalPosition):
-        """Where the autopilot's local frame's origin is in ENU: the plot of the same
-        time_boot less the local position (NED to ENU); PX4 sends both from one estimate,
-        the local position mostly first (then the plot that follows ties them)."""
-        track.last_local = local
-        if track.last_boot_s is None or abs(local.time_boot_s - track.last_boot_s) > 5e-4:
-            return
-        e, n, u = track.raw_pos_m
-        origin = (e - local.east_m, n - local.north_m, u + local.down_m)
-        if all(math.isfinite(x) for x in origin):
-            track.local_origin_m = origin
-
-    def _local_target(self, track: _Track, obs: LocalTarget, arrival_s: float) -> str | None:
-        """A PX4's Offboard target, placed by its local frame (none placed yet: not used).
-        Only in Offboard: elsewhere PX4 reports the same target globally too."""
-        if not track.intent.offboard or track.local_origin_m is None:
-            return None
-        o, here = track.local_origin_m, track.raw_pos_m
-        target = (o[0] + obs.east_m, o[1] + obs.north_m, o[2] - obs.down_m)
-        if not all(math.isfinite(x) for x in target) or math.dist(target, here) > \
-                intent.MAX_RANGE_M:
-            return self._bad_intent(track)
-        # PX4 sends its controller's velocity setpoint with any target (as with its global
-        # one, above): a trajectory followed is a target that moves itself, a fixed
-        # setpoint a place to stop.
-        t = arrival_s if obs.time_boot_s is None else obs.time_boot_s
-        last, track.last_local_target = track.last_local_target, (t, target)
-        moving = obs.moving and last is not None and 0 < t - last[0] <= LOCAL_TARGET_GAP_S \
-            and math.dist(target, last[1]) > MOVING_TARGET_MPS * (t - last[0])
-        track.intent.on_target(target, arrival_s, moving, obs.vel_mps if moving else None)
-        return None
-
-    def _place_plan(self, track: _Track):
-        """The read mission's navigation items in ENU (intent.plan_points), once there is
-        an origin and a position to put them beside; items with no place (lat = lon = 0:
-        "here", as a take-off), or too far, are None."""
-        items = track.intent.plan_items
-        if not items or track.raw_pos_m is None or self.origin is None:
-            return
-        points = []
-        for seq, command, frame, *_, lat, lon, z in items:
-            if seq == 0 or command not in intent.NAV_COMMANDS:
-                continue  # ArduPilot's home, and the DO_/CONDITION_ commands
-            placed = None if lat == 0 and lon == 0 else self._target_enu(track, lat, lon, z,
-                                                                          frame)
-            points.append((seq, placed))
-        track.intent.plan_points = tuple(points)
-
-    def _target_enu(self, track: _Track, lat, lon, alt, frame):
-        """A position target in ENU (z None if its altitude frame cannot be placed), or
-        None if farther than intent.MAX_RANGE_M from the drone."""
-        home = track.home_msl_m
-        if frame in intent.FRAMES_MSL:
-            msl, rel = alt, None if home is None else alt - home
-        elif frame in intent.FRAMES_RELATIVE and home is not None:
-            msl, rel = home + alt, alt
-        else:
-            msl = rel = None
-        source = self.config.site.altitude_source
-        usable = (msl if source == "msl" else rel) is not None
-        here = track.raw_pos_m
-        e, n, u = self._point_enu(lat, lon, msl or 0.0, rel or 0.0, source)
-        target = (e, n, u if usable else None)
-        if math.dist((e, n), here[:2]) > intent.MAX_RANGE_M or (
-                usable and abs(u - here[2]) > intent.MAX_RANGE_M):
-            return None
-        return target
-
-    def _point_enu(self, lat, lon, msl_m: float, rel_m: float, source: str):
-        """plot_to_enu of a target's point about the site origin, remembered: an autopilot
-        repeats its target several times a second (bounded: forgotten past TARGETS_KEPT)."""
-        key = (lat, lon, msl_m, rel_m, source, self.origin)
-        enu = self._targets_enu.get(key)
-        if enu is None:
-            if len(self._targets_enu) >= TARGETS_KEPT:
-                self._targets_enu.clear()
-            assert self.origin is not None  # targets are placed once it is known
-            point = Plot(0.0, lat, lon, msl_m, rel_m, (0.0, 0.0, 0.0), None, 0, 0)
-            enu = self._targets_enu[key] = plot_to_enu(point, self.origin, source)
-        return enu
-
-    def _take_off(self, track: _Track, plot: Plot):
-        """Whether the drone is taking off: it left the ground (on it: below ground_height_m
-        above home and slower than GROUND_SPEED_MPS) and has not yet stopped at its take-off
-        height (takeoff_height_m: within TAKEOFF_REACHED_M, climbing slower than
-        TAKEOFF_STILL_MPS), climbed on past it (TAKEOFF_OVER_M), turned to fly across or
-        begun to descend."""
-        ve, vn, vu = plot.vel_enu_mps
-        across = math.hypot(ve, vn)
-        ground = self.config.alerts.ground_height_m
-        on_ground = plot.alt_rel_m < ground and across < GROUND_SPEED_MPS and abs(vu) < \
-            GROUND_SPEED_MPS
-        if on_ground:
-            track.grounded, track.taking_off = True, False
-            return
-        if track.grounded:
-            track.taking_off = True
-        track.grounded = False
-        if track.taking_off:
-            height, told = self.takeoff_height_m(track), self._takeoff_told(track)
-            stopped = plot.alt_rel_m >= height - TAKEOFF_REACHED_M and vu < TAKEOFF_STILL_MPS
-            over = height + (TAKEOFF_OVER_M if told else TAKEOFF_UNTOLD_OVER_M)
-            done = (stopped or plot.alt_rel_m > over or across > TAKEOFF_ACROSS_MPS
-                    or vu < -TAKEOFF_DESCENT_MPS)
-            track.taking_off = not done
-
-    def _takeoff_told(self, track: _Track) -> bool:
-        """Whether the drone's take-off height was told (a command, its mission, its
-        parameter), not the site's default."""
-        i = track.intent
-        return any(x is not None for x in (i.takeoff_command, i.plan_takeoff,
-                                           i.takeoff_param_m))
-
-    def takeoff_height_m(self, track: _Track) -> float:
-        """The height above home (m) the drone's take-off climbs to: its last take-off
-        command's, else its mission's NAV_TAKEOFF, else its take-off parameter's, else
-        [site] takeoff_height_m."""
-        i = track.intent
-        for given in (i.takeoff_command, i.plan_takeoff):
-            if given is not None:
-                alt, frame = given
-                unsaid_msl = frame is None and i.profile.takeoff_msl_unsaid
-                msl = frame in intent.FRAMES_MSL or unsaid_msl
-                if not msl:
-                    return alt
-                if track.home_msl_m is not None:
-                    return alt - track.home_msl_m
-        if i.takeoff_param_m is not None:
-            return i.takeoff_param_m
-        return self.config.site.takeoff_height_m
-
-    def _bad_intent(self, track: _Track) -> str:
-        self.rejected["bad_intent"] += 1
-        n = track.rejected_by["bad_intent"] = track.rejected_by.get("bad_intent", 0) + 1
-        if math.log10(n).is_integer():
-            log.warning("%s: intent ignored (bad_intent: %s); %d so far", track.name,
-                        REJECT_REASONS["bad_intent"], n)
-        return "bad_intent"
+        target (daemon.tracking.targets)."""
+        return self.targets.add(self.tracks[name], obs, arrival_s)
 
     # --- output --------------------------------------------------------------
 
@@ -646,18 +374,9 @@ class Tracker:
                                   track.heading_deg, dt, h + growth, v + growth, s,
                                   track.plots, track.rejected, track.height_above_home_m,
                                   track.motion(), track.intent.claim(now_s) if claims else None,
-                                  track.intent.mode, _floor_m(track), self._takeoff_m(track),
-                                  _landing(track)))
+                                  track.intent.mode, _floor_m(track),
+                                  takeoff.stops_at_m(track, self.config), _landing(track)))
         return out
-
-
-    def _takeoff_m(self, track: _Track) -> float | None:
-        """Taking off: the ENU height its climb stops at (home's height and its take-off
-        height); else None."""
-        if not track.taking_off or track.raw_pos_m is None or track.height_above_home_m is None:
-            return None
-        home_z = track.raw_pos_m[2] - track.height_above_home_m
-        return home_z + self.takeoff_height_m(track)
 
 
 def _landing(track) -> bool:
@@ -671,17 +390,3 @@ def _floor_m(track) -> float | None:
     if not _landing(track) or track.height_above_home_m is None:
         return None
     return track.raw_pos_m[2] - track.height_above_home_m if track.raw_pos_m else None
-
-
-def _hovering_at(track) -> tuple[float, float] | None:
-    """Where the drone hovers (its estimated position, east and north m: averaged over
-    the hover; intent.HOVER_MPS), None if it moves or its velocity is not known yet."""
-    v, here = track.vel_mps, track.pos_m
-    if v is None or here is None or math.hypot(v[0], v[1]) >= intent.HOVER_MPS:
-        return None
-    return here[0], here[1]
-
-
-def _distance(m: float) -> str:
-    """A distance for a message: metres below 10 km, else km."""
-    return f"{m:.0f} m" if m < 10_000 else f"{m / 1000:.1f} km"
