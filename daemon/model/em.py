@@ -20,6 +20,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -72,6 +73,35 @@ def _non_negative(name: str, value) -> np.ndarray | float:
     if not np.all(np.isfinite(arr) & (arr >= 0)):
         raise ValueError(f"{name} must be finite and >= 0 (got {value!r})")
     return value if arr.ndim else float(arr)
+
+
+class Volume(Protocol):
+    """A conflict volume about a drone, the shape the other drone's relative position
+    must not enter: `Ellipsoid` (the paper's eq. 9, closed) or `Cylinder` (eq. 1, open).
+    Sizes are floats, or arrays with one per pair. Not a zone: zones are fixed in the
+    site's frame (daemon.model.zones)."""
+
+    closed: bool
+
+    def inflated(self, horizontal_m, vertical_m) -> Volume:
+        """The same shape grown by the given margins (m)."""
+        ...
+
+    def reach_m(self) -> float:
+        """The largest distance from the centre to a point of the volume (m)."""
+        ...
+
+    def contains(self, rel_pos_m) -> np.ndarray:
+        """True where the relative position (..., 3) lies in the volume."""
+        ...
+
+    def _interval(self, s, v):
+        """The exact entry and exit of relative positions s moving at v (this module's)."""
+        ...
+
+    def _interval_scalar(self, k: int):
+        """em_scalar's interval function and pair k's sizes (this module's)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -370,7 +400,7 @@ def _check_lookahead(lookahead_s):
     return float(lookahead_s)
 
 
-def predict(rel_pos_m, rel_vel_mps, volume, lookahead_s, margins: Margins | None = None):
+def predict(rel_pos_m, rel_vel_mps, volume: Volume, lookahead_s, margins: Margins | None = None):
     """Predict whether M enters L's volume within the look-ahead, exactly.
 
     rel_pos_m: position of M minus position of L, ENU metres, (N, 3) or (3,).
@@ -383,7 +413,7 @@ def predict(rel_pos_m, rel_vel_mps, volume, lookahead_s, margins: Margins | None
     return predict_graded(rel_pos_m, rel_vel_mps, volume, (lookahead_s,), margins)[0]
 
 
-def predict_graded(rel_pos_m, rel_vel_mps, volume, lookaheads_s,
+def predict_graded(rel_pos_m, rel_vel_mps, volume: Volume, lookaheads_s,
                    margins: Margins | None = None) -> tuple[Prediction, ...]:
     """`predict` for several look-aheads at once (a caution's and a warning's): the
     conflict interval is solved once and clipped to each. One Prediction per
@@ -399,7 +429,7 @@ def predict_graded(rel_pos_m, rel_vel_mps, volume, lookaheads_s,
     return tuple(Prediction(*fields) for fields in graded)
 
 
-def entries_graded(rel_pos_m, rel_vel_mps, volume, lookaheads_s,
+def entries_graded(rel_pos_m, rel_vel_mps, volume: Volume, lookaheads_s,
                    margins: Margins | None = None) -> list[tuple[np.ndarray, ...]]:
     """`predict_graded`'s entry alone, for those who want no closest approach: per
     look-ahead, (conflict, t_in_s, t_out_s) arrays of shape (N,), the same numbers."""
@@ -409,7 +439,7 @@ def entries_graded(rel_pos_m, rel_vel_mps, volume, lookaheads_s,
     return _graded(s, v, volume, windows, margins, cpa=False)
 
 
-def _graded(s, v, volume, windows, margins: Margins | None, cpa: bool):
+def _graded(s, v, volume: Volume, windows, margins: Margins | None, cpa: bool):
     """Per window, (conflict, t_in, t_out) and with cpa the closest approach's
     (t_cpa, horizontal, vertical): s, v (3, N)."""
     grows = margins is not None and margins.grows()
@@ -427,7 +457,7 @@ def _graded(s, v, volume, windows, margins: Margins | None, cpa: bool):
     return [(*entry, *_cpa(s, v, p)) for entry, p in zip(entries, windows)]
 
 
-def _predict_few(s, v, volume, windows, cpa: bool = True):
+def _predict_few(s, v, volume: Volume, windows, cpa: bool = True):
     """_graded's fields per window for a few pairs, pair by pair on floats
     (daemon.model.em_scalar)."""
     rows: list[list[tuple]] = [[] for _ in windows]
@@ -445,7 +475,7 @@ def _predict_few(s, v, volume, windows, cpa: bool = True):
     return graded
 
 
-def _growing_conflict(s, v, volume, lookahead_s, margins):
+def _growing_conflict(s, v, volume: Volume, lookahead_s, margins):
     """Conservative bound for a margin that grows with t (see `Margins`)."""
     edges = np.linspace(0.0, lookahead_s, GROWTH_STEPS + 1)
     conflict = np.zeros(s.shape[1], dtype=bool)
@@ -464,15 +494,16 @@ def _growing_conflict(s, v, volume, lookahead_s, margins):
     return conflict, np.where(conflict, t_in, np.nan), np.where(conflict, t_out, np.nan)
 
 
-def sizes_m(volume) -> tuple:
+def sizes_m(volume: Volume) -> tuple:
     """A volume's horizontal and vertical size (m; floats or per-pair arrays): an
     ellipsoid's semi-axes a and c, a cylinder's radius and half-height."""
     if isinstance(volume, Cylinder):
         return volume.radius_m, volume.half_height_m
+    assert isinstance(volume, Ellipsoid), f"not a conflict volume: {volume!r}"
     return volume.horizontal_m, volume.vertical_m
 
 
-def grown(volume, by_m):
+def grown(volume: Volume, by_m):
     """A volume of the same shape containing the given volume grown by by_m in every
     direction (its Minkowski sum with a ball): the cylinder's radius and half-height
     grow by by_m; the ellipsoid is scaled by 1 + by_m / (its smaller semi-axis), since
@@ -480,7 +511,7 @@ def grown(volume, by_m):
     return type(volume)(*_grown_sizes(volume, by_m))
 
 
-def _grown_sizes(volume, by_m) -> tuple:
+def _grown_sizes(volume: Volume, by_m) -> tuple:
     """sizes_m(grown(volume, by_m)), without building (and checking) the grown volume."""
     size_h, size_v = sizes_m(volume)
     if isinstance(volume, Cylinder):
@@ -492,7 +523,7 @@ def _grown_sizes(volume, by_m) -> tuple:
 REACH_SLACK = 1e-9  # relative and in metres: a piece this near the grown reach is solved
 
 
-def _pieces_entered(volume, grow_m, s, v, dist_m):
+def _pieces_entered(volume: Volume, grow_m, s, v, dist_m):
     """Per polyline piece s + t·v, t in [0, 1] (s, v: (3, N, K)): whether it enters the
     volume grown by grow_m (N, K) (`grown`), and the fractions of the piece where it is
     in, t_in and t_out (NaN where not): the exact interval, solved only for the pieces
@@ -515,7 +546,7 @@ def _pieces_entered(volume, grow_m, s, v, dist_m):
     return hit, t_in, t_out
 
 
-def predict_polyline(knot_times_s, rel_knots_m, deviation_m, volume,
+def predict_polyline(knot_times_s, rel_knots_m, deviation_m, volume: Volume,
                      margins: Margins | None = None) -> Prediction:
     """Predict conflicts along curved relative paths, exactly and conservatively.
 
@@ -535,7 +566,7 @@ def predict_polyline(knot_times_s, rel_knots_m, deviation_m, volume,
                                    (float(knot_t[-1]),), margins)[0]
 
 
-def predict_polyline_graded(knot_times_s, rel_knots_m, deviation_m, volume, lookaheads_s,
+def predict_polyline_graded(knot_times_s, rel_knots_m, deviation_m, volume: Volume, lookaheads_s,
                             margins: Margins | None = None) -> tuple[Prediction, ...]:
     """`predict_polyline` for several look-ahead times at once (each one of the knot
     times): the pieces are solved once, and each look-ahead's Prediction is taken over
@@ -587,7 +618,7 @@ def predict_polyline_graded(knot_times_s, rel_knots_m, deviation_m, volume, look
     return tuple(out)
 
 
-def predict_sampled(rel_pos_m, rel_vel_mps, volume, lookahead_s, n: int) -> np.ndarray:
+def predict_sampled(rel_pos_m, rel_vel_mps, volume: Volume, lookahead_s, n: int) -> np.ndarray:
     """The paper's section-4 algorithm exactly as published, to show what sampling misses.
 
     Tests the points M + p_i·R, p_i = i·p/n, for i = n, n-1, ..., 0, and signals
@@ -658,7 +689,7 @@ def candidates_few(pos, vel, lookahead_s, reach_m) -> list[tuple[int, int]]:
     return keep
 
 
-def predict_pairs_few(pos_m, vel_mps, volume, lookaheads_s, pairs=None):
+def predict_pairs_few(pos_m, vel_mps, volume: Volume, lookaheads_s, pairs=None):
     """`predict_pairs_graded` for a few drones (no margins), on plain floats and lists,
     as a scan of a few drones wants it: numpy's overhead per call would be most of it.
 
@@ -674,14 +705,14 @@ def predict_pairs_few(pos_m, vel_mps, volume, lookaheads_s, pairs=None):
     return pairs, _pairs_few(pos_m, vel_mps, volume, windows, pairs, cpa=True)
 
 
-def entries_few(pos_m, vel_mps, volume, lookaheads_s, pairs):
+def entries_few(pos_m, vel_mps, volume: Volume, lookaheads_s, pairs):
     """`predict_pairs_few`'s entries alone: per look-ahead, per pair (i, j) in pairs,
     (conflict, t_in_s, t_out_s), without the closest approach."""
     windows = [_check_lookahead(p) for p in lookaheads_s]
     return _pairs_few(pos_m, vel_mps, volume, windows, pairs, cpa=False)
 
 
-def _pairs_few(pos_m, vel_mps, volume, windows, pairs, cpa: bool) -> list[list[tuple]]:
+def _pairs_few(pos_m, vel_mps, volume: Volume, windows, pairs, cpa: bool) -> list[list[tuple]]:
     """Per window, per pair (i, j): the entry (conflict, t_in_s, t_out_s) and with cpa
     the closest approach's (t_cpa_s, horizontal, vertical), on floats (em_scalar)."""
     graded: list[list[tuple]] = [[] for _ in windows]
@@ -696,7 +727,7 @@ def _pairs_few(pos_m, vel_mps, volume, windows, pairs, cpa: bool) -> list[list[t
     return graded
 
 
-def predict_pairs(pos_m, vel_mps, volume, lookahead_s, margins: Margins | None = None):
+def predict_pairs(pos_m, vel_mps, volume: Volume, lookahead_s, margins: Margins | None = None):
     """Predict every pair of N drones that could conflict within the look-ahead.
 
     pos_m, vel_mps: (N, 3) ENU positions (m) and velocities (m/s) of the drones
@@ -710,7 +741,7 @@ def predict_pairs(pos_m, vel_mps, volume, lookahead_s, margins: Margins | None =
     return pairs, prediction
 
 
-def predict_pairs_graded(pos_m, vel_mps, volume, lookaheads_s,
+def predict_pairs_graded(pos_m, vel_mps, volume: Volume, lookaheads_s,
                          margins: Margins | None = None):
     """`predict_pairs` for several look-aheads at once: (pairs, one Prediction per
     look-ahead). Pairs are left out only when they cannot conflict within the

@@ -37,6 +37,7 @@ from typing import NamedTuple
 import numpy as np
 
 from daemon.model import em, paths, zones
+from daemon.model.em import Volume
 
 WARNING_PIECES = 20  # polyline pieces over the warning look-ahead
 CAUTION_PIECES = 10  # ... and over the rest of the caution look-ahead
@@ -110,7 +111,7 @@ def knot_times(warning_s: float, caution_s: float) -> np.ndarray:
     return np.concatenate([near, np.linspace(warning_s, caution_s, CAUTION_PIECES + 1)[1:]])
 
 
-def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks: Looks,
+def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume: Volume, looks: Looks,
                   active=(), margins: em.Margins | None = None) -> ScanOutlook:
     """Every candidate pair's outlook. pos_m, vel_mps: per drone (east, north, up) now;
     drone_paths: their predicted paths (daemon.model.motion_models), None when every drone
@@ -142,7 +143,7 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume, looks
                                         volume, looks, margins), times, at)
 
 
-def predict_scans(pos_m, vel_mps, drone_paths: paths.Paths, sizes: list[int], volume,
+def predict_scans(pos_m, vel_mps, drone_paths: paths.Paths, sizes: list[int], volume: Volume,
                   looks: Looks) -> list[list[PairOutlook] | None]:
     """predict_pairs of several scans at once, without margins or alerts up (replay
     predicts its scans in batches: one call instead of one per scan). Scan k is
@@ -266,7 +267,7 @@ def _boxes_meeting(boxes: np.ndarray, reach_m: float) -> list[tuple[int, int]]:
     return list(zip(i.tolist(), j.tolist()))
 
 
-def straight_predictions(pos_m, vel_mps, volume, windows, pairs,
+def straight_predictions(pos_m, vel_mps, volume: Volume, windows, pairs,
                          margins: em.Margins | None = None) -> list[list[PairPrediction]]:
     """Constant velocity's prediction of each pair, per look-ahead in windows: on plain
     floats for a few pairs without margins (the same numbers, daemon.model.em_scalar),
@@ -279,7 +280,7 @@ def straight_predictions(pos_m, vel_mps, volume, windows, pairs,
     return [rows_of(g) for g in graded]
 
 
-def straight_entries(pos_m, vel_mps, volume, windows, pairs,
+def straight_entries(pos_m, vel_mps, volume: Volume, windows, pairs,
                      margins: em.Margins | None = None, idx=None) -> list[tuple[np.ndarray, ...]]:
     """Constant velocity's entry of each pair, per look-ahead in windows: (conflict,
     t_in_s, t_out_s) arrays (K,), as straight_predictions gives them, without the
@@ -304,7 +305,7 @@ def _relative(pos_m, vel_mps, pairs, margins: em.Margins | None, idx=None):
             None if margins is None else margins.for_pairs(idx))
 
 
-def curve_predictions(drone_paths: paths.Paths, times, starts, at, idx, volume,
+def curve_predictions(drone_paths: paths.Paths, times, starts, at, idx, volume: Volume,
                       looks: Looks, margins: em.Margins | None = None
                       ) -> tuple[em.Prediction, em.Prediction]:
     """Each pair's prediction along its relative path, at the caution and the warning
