@@ -204,7 +204,7 @@ class ScanConfig:
     interval_s: float = _num(0.25, 0.02, 10, "s",
         doc="t0, the time between two scans (predictions of every pair)")
     budget_share: float = _num(0.8, 0.1, 1.0,
-        doc=("the share of t0 a live scan may take: three scans in a row over it and the scans "
+        doc=("the share of t0 a live scan may take: five scans in a row over it and the scans "
              "predict with constant velocity (logged once) until the model fits again"))
 
 

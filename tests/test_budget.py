@@ -15,7 +15,8 @@ from tests.flown import approach_to_a_stop, config, fly
 def test_three_scans_over_the_budget_degrade_and_a_probe_that_fits_restores_the_model(caplog):
     b = ScanBudget(interval_s=0.25, share=0.8)  # 200 ms
     caplog.set_level(logging.DEBUG, "uav_stca.service")
-    for cost_s in (0.3, 0.1, 0.3, 0.3):  # one fit in between: not three in a row
+    over = budget_mod.OVER_IN_A_ROW
+    for cost_s in [0.3] * (over - 1) + [0.1] + [0.3] * (over - 1):  # a fit in between
         b.after_scan(cost_s)
     assert not b.degraded
     b.after_scan(0.3)
@@ -31,7 +32,7 @@ def test_three_scans_over_the_budget_degrade_and_a_probe_that_fits_restores_the_
         b.after_scan(0.02)
     b.after_scan(0.1, probed=True)  # fits (under 0.8 of the budget)
     assert not b.degraded
-    for _ in range(3):
+    for _ in range(budget_mod.OVER_IN_A_ROW):
         b.after_scan(0.25)
     assert b.degraded and b.times_degraded == 2
     warned = [r for r in caplog.records if r.levelno == logging.WARNING]
@@ -41,7 +42,7 @@ def test_three_scans_over_the_budget_degrade_and_a_probe_that_fits_restores_the_
 
 def test_a_probe_just_over_the_fitting_share_stays_degraded():
     b = ScanBudget(interval_s=0.1, share=0.5)  # 50 ms; fits under 40 ms
-    for _ in range(3):
+    for _ in range(budget_mod.OVER_IN_A_ROW):
         b.after_scan(0.06)
     while not b.probing():
         b.after_scan(0.001)
@@ -67,7 +68,7 @@ def test_the_service_degrades_its_slow_scans_and_says_so_in_its_summary(caplog):
     clock = iter(x * 0.06 for x in range(1000))  # every scan costs 60 ms: over 50 ms
     service.scan_timer = lambda: next(clock)
     caplog.set_level(logging.WARNING, "uav_stca.service")
-    for _ in range(3):
+    for _ in range(budget_mod.OVER_IN_A_ROW):
         assert not service.loop.degraded
         service._scan()
     for _ in range(5):

@@ -11,7 +11,8 @@ import logging
 
 log = logging.getLogger("uav_stca.service")
 
-OVER_IN_A_ROW = 3  # scans over the budget before degrading (one slow scan is a hiccup)
+OVER_IN_A_ROW = 5  # scans over the budget in a row before degrading (a few slow ones are a
+# hiccup: a busy host descheduling the daemon; a site too big for it is over every scan)
 PROBE_EVERY = 40  # while degraded, one scan in this many tries the model again
 FITS_SHARE = 0.8  # ... and the model is back when that scan takes under this share of it
 
