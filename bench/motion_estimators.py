@@ -32,6 +32,7 @@ sys.path.insert(0, str(ROOT))
 from daemon.config import ModelConfig  # noqa: E402
 from daemon.mav.dialect import mavutil  # noqa: E402
 from daemon.model import kinematics, motion_models  # noqa: E402
+from daemon.model.inputs import DroneState  # noqa: E402
 from daemon.model.motions import KINEMATIC  # noqa: E402
 from daemon.model.paths import knots  # noqa: E402
 from daemon.tracking import motion  # noqa: E402
@@ -87,16 +88,6 @@ def truth_at(f: Flight, t: np.ndarray) -> np.ndarray:
     return np.column_stack([np.interp(t, f.truth_t_s, f.truth_pos_m[:, k]) for k in range(3)])
 
 
-@dataclass
-class State:
-    """What daemon.model.motion_models reads of a track."""
-
-    pos_m: tuple
-    vel_mps: tuple
-    motion: kinematics.Motion | None
-    claim: None = None
-
-
 def run(flights, kind: str):
     acc_err_h, acc_err_v, turn_err = [], [], []
     pred_err = {(m, h): [] for m in KINEMATIC for h in HORIZONS_S}
@@ -116,7 +107,7 @@ def run(flights, kind: str):
                 true_turn, _ = kinematics.turn_and_along(tuple(v), tuple(ta[k]))
                 est_turn, _ = kinematics.turn_and_along(tuple(v), tuple(a))
                 turn_err.append(math.degrees(est_turn - true_turn))
-            state = State(tuple(f.pos_m[k]), tuple(v), m)
+            state = DroneState(tuple(f.pos_m[k]), tuple(v), m)
             ahead = truth_at(f, f.t_s[k] + np.array(HORIZONS_S))
             for model in KINEMATIC:
                 p, _ = motion_models.drone_paths([state], model, MANOEUVRE_S)

@@ -514,6 +514,26 @@ def _bracketed(dotted: str) -> str:
     return f"[{section}] {key}"
 
 
+@dataclass(frozen=True)
+class LevelSetting:
+    """One level of the table (alerts.levels) resolved against a configuration: its
+    look-ahead and the look-ahead within which constant velocity always raises it (s)."""
+
+    level: Any  # alerts.levels.Level
+    lookahead_s: float
+    constant_velocity_s: float
+
+
+def level_settings(config: Config) -> tuple[LevelSetting, ...]:
+    """The level table as values of this configuration, least urgent first: the keys the
+    table names are read here once, not by the scan."""
+    from alerts import levels
+
+    return tuple(LevelSetting(level, _value(config, level.lookahead),
+                              _value(config, level.constant_velocity))
+                 for level in levels.TABLE)
+
+
 def _level_orders() -> tuple[Order, ...]:
     """What the level table (alerts.levels) asks of the keys it names: a more urgent level
     looks no further ahead than a less urgent one, and a level's constant-velocity rule

@@ -28,7 +28,7 @@ from alerts.engine import (
     ZoneDetails,
 )
 from alerts.geometry import Relatives
-from daemon.config import Config
+from daemon.config import Config, level_settings
 from daemon.model import em, motion_models, paths, pipeline
 from daemon.model.motions import uses_intent
 from daemon.model.pipeline import PairOutlook, PairPrediction
@@ -417,14 +417,11 @@ def _drawn(ok: list[TrackState], drone_paths, out: pipeline.ScanOutlook, lookahe
 
 
 def looks(config: Config) -> pipeline.Looks:
-    """The scan's look-aheads (s), read from the configuration keys the level table
-    (alerts.levels) names."""
-    def value(key: str) -> float:
-        section, _, name = key.partition(".")
-        return getattr(getattr(config, section), name)
-
-    return pipeline.Looks(value(levels.CAUTION.lookahead), value(levels.WARNING.lookahead),
-                          value(levels.WARNING.constant_velocity))
+    """The scan's look-aheads (s): the level table resolved against the configuration
+    (daemon.config.level_settings), the caution's, the warning's and the warning's
+    constant-velocity rule's."""
+    caution, warning = level_settings(config)
+    return pipeline.Looks(caution.lookahead_s, warning.lookahead_s, warning.constant_velocity_s)
 
 
 grade = levels.grade  # the most urgent level an outlook foresees (alerts.levels)

@@ -166,3 +166,17 @@ def test_a_warning_look_ahead_past_the_caution_one_takes_the_caution_with_it():
     both = {("model", "lookahead_s"): 30.0, ("alerts", "caution_lookahead_s"): 25.0}
     assert keep_orders(base, both) == both  # overridden itself: refused later, not changed
     assert keep_orders(base, {("model", "lookahead_s"): 8.0}) == {("model", "lookahead_s"): 8.0}
+
+
+def test_the_level_table_is_resolved_to_values_once():
+    """Each level of alerts.levels as this configuration's numbers: the caution's and the
+    warning's look-aheads, and the look-ahead of constant velocity's rule for each."""
+    from daemon.config import level_settings
+
+    cfg = config_from_dict({"model": {"lookahead_s": 8.0, "reaction_s": 2.0},
+                            "alerts": {"caution_lookahead_s": 15.0}})
+    caution, warning = level_settings(cfg)
+    assert (caution.level.name, caution.lookahead_s, caution.constant_velocity_s) == (
+        "caution", 15.0, 15.0)
+    assert (warning.level.name, warning.lookahead_s, warning.constant_velocity_s) == (
+        "warning", 8.0, 2.0)

@@ -193,16 +193,15 @@ def test_unread_vertical_speeds_are_the_autopilots_own_defaults():
 def _path_speeds(max_speed_mps):
     """A drone at 3 m/s, speeding up at 2 m/s² towards a waypoint 80 m east in AUTO: its
     predicted speeds over 10 s (the manoeuvre+intent model)."""
-    from types import SimpleNamespace
-
     import numpy as np
 
     from daemon.model import motion_models, paths
+    from daemon.model.inputs import DroneState
     from daemon.model.kinematics import Motion
 
     speeding = Motion((2.0, 0.0, 0.0), (0.1, 0.1, 0.1), 1.0, 0.0, (3.0, 0.0, 0.0))
     claim_ = intent.Claim((80.0, 0.0, 5.0), False, 0.0, max_speed_mps)
-    d = SimpleNamespace(pos_m=(0.0, 0.0, 5.0), vel_mps=(3.0, 0.0, 0.0), motion=speeding,
+    d = DroneState(pos_m=(0.0, 0.0, 5.0), vel_mps=(3.0, 0.0, 0.0), motion=speeding,
                         claim=claim_)
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
     assert used == [True]
@@ -314,15 +313,14 @@ def test_the_path_along_the_mission_passes_its_next_waypoints():
     """The predicted path (manoeuvre+intent) of a drone at 5 m/s heading for a waypoint
     20 m east, then one 20 m north of it, then a stop 20 m west of that: it rounds each
     corner within a few metres of the waypoint and stops at the last."""
-    from types import SimpleNamespace
-
     import numpy as np
 
     from daemon.model import motion_models, paths
+    from daemon.model.inputs import DroneState
 
     claim_ = intent.Claim((20.0, 0.0, 5.0), False, 0.0, None,
                           ((20.0, 20.0, 5.0), (0.0, 20.0, 5.0)), True)
-    d = SimpleNamespace(pos_m=(0.0, 0.0, 5.0), vel_mps=(5.0, 0.0, 0.0), motion=None,
+    d = DroneState(pos_m=(0.0, 0.0, 5.0), vel_mps=(5.0, 0.0, 0.0), motion=None,
                         claim=claim_)
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
     assert used == [True]
@@ -409,14 +407,13 @@ def test_a_mavlink_1_link_says_why_once_per_poll_not_at_every_mission_current():
 
 
 def _mission_path(here, vel, target, then, then_stop=False, seconds=20.0):
-    from types import SimpleNamespace
-
     import numpy as np
 
     from daemon.model import motion_models, paths
+    from daemon.model.inputs import DroneState
 
     claim_ = intent.Claim(target, False, 0.0, None, tuple(then), then_stop)
-    d = SimpleNamespace(pos_m=here, vel_mps=vel, motion=None, claim=claim_)
+    d = DroneState(pos_m=here, vel_mps=vel, motion=None, claim=claim_)
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
     return used[0], paths.knots(p, np.linspace(0.0, seconds, 201))[0]
 
@@ -499,14 +496,13 @@ def test_a_drone_just_past_its_stop_still_stops_there():
     """PX4 stops about 1 m past a waypoint (its acceptance radius), drifting on at
     0.6 m/s: within 2 m of its stop the claim holds and the path stops; it used to be
     dropped for the straight line on (stop_short_8m on PX4: a warning 7.5 m short)."""
-    from types import SimpleNamespace
-
     import numpy as np
 
     from daemon.model import motion_models, paths
+    from daemon.model.inputs import DroneState
 
     claim_ = intent.Claim((0.0, 0.0, 6.0), True, 0.0)
-    d = SimpleNamespace(pos_m=(1.1, 0.0, 6.0), vel_mps=(0.6, 0.0, 0.0), motion=None,
+    d = DroneState(pos_m=(1.1, 0.0, 6.0), vel_mps=(0.6, 0.0, 0.0), motion=None,
                         claim=claim_)
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
     at = paths.knots(p, np.linspace(0.0, 20.0, 201))[0]
@@ -518,14 +514,13 @@ def test_arrived_above_a_stop_below_the_path_goes_straight_down_now():
     to the stop 4 m below while the drone is still level: the path descends at once (at
     WPNAV_SPEED_DN); it stayed level until the descent showed in the track, and the
     safe-height warning dropped for 0.5 s and came back (2 warnings where 1 was expected)."""
-    from types import SimpleNamespace
-
     import numpy as np
 
     from daemon.model import motion_models, paths
+    from daemon.model.inputs import DroneState
 
     claim_ = intent.Claim((0.5, 0.0, 1.0), True, 0.0)
-    d = SimpleNamespace(pos_m=(0.0, 0.0, 5.0), vel_mps=(0.3, 0.0, 0.0), motion=None,
+    d = DroneState(pos_m=(0.0, 0.0, 5.0), vel_mps=(0.3, 0.0, 0.0), motion=None,
                         claim=claim_)
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
     at = paths.knots(p, np.linspace(0.0, 10.0, 101))[0]
@@ -556,16 +551,15 @@ def test_slowed_by_a_corner_a_drone_heading_for_its_next_waypoint_speeds_back_up
     100° turn towards its next waypoint, 40 m on. Its path speeds back up to 3.4 m/s; it
     used to go on at 1.6 m/s, reaching the other drone's path seconds late, just when the
     other was there (9 of the class's false warnings, constant velocity's 4)."""
-    from types import SimpleNamespace
-
     import numpy as np
 
     from daemon.model import motion_models, paths
+    from daemon.model.inputs import DroneState
     from daemon.model.kinematics import Motion
 
     def path(cruise):
         motion = Motion((0.0, 0.0, 0.0), (0.1, 0.1, 0.1), 0.0, 2.4, (1.0, 2.0, 0.0), cruise)
-        d = SimpleNamespace(pos_m=(0.0, 0.0, 6.0), vel_mps=(0.0, 1.6, 0.0), motion=motion,
+        d = DroneState(pos_m=(0.0, 0.0, 6.0), vel_mps=(0.0, 1.6, 0.0), motion=motion,
                             claim=intent.Claim((0.0, 40.0, 6.0), False, 0.0))
         p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
         return used[0], paths.knots(p, np.array([6.0]))[0][0]
@@ -581,11 +575,10 @@ def _on_a_waypoint_circle(radius_m, speed_mps, known, seconds):
     -130° from the centre), its claim the next one and known - 1 after it (the mission
     read, in AUTO): how far (m) its predicted path strays from the circle over `seconds`,
     and whether the claim shaped it."""
-    from types import SimpleNamespace
-
     import numpy as np
 
     from daemon.model import motion_models, paths
+    from daemon.model.inputs import DroneState
 
     bearings = np.radians(np.arange(-130.0, 50.0, 10.0))
     points = [(radius_m * math.cos(b), radius_m * math.sin(b), 6.0) for b in bearings]
@@ -593,7 +586,7 @@ def _on_a_waypoint_circle(radius_m, speed_mps, known, seconds):
     course = bearings[0] + math.pi / 2
     claim_ = intent.Claim(target, False, 0.0, speed_mps, tuple(then), on_plan=True,
                           auto=True)
-    d = SimpleNamespace(pos_m=here, vel_mps=(speed_mps * math.cos(course),
+    d = DroneState(pos_m=here, vel_mps=(speed_mps * math.cos(course),
                                              speed_mps * math.sin(course), 0.0),
                         motion=None, claim=claim_)
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
@@ -628,15 +621,14 @@ def test_a_drone_entering_a_leg_far_off_its_heading_is_predicted_to_reach_its_en
     bearing of the moment and flew beside it, stopping 5 m off, in the next lane, where
     the other survey was (a warning for lanes 10.7 m apart). A waypoint flown through,
     likewise: the path passes it."""
-    from types import SimpleNamespace
-
     import numpy as np
 
     from daemon.model import motion_models, paths
+    from daemon.model.inputs import DroneState
 
     for stop in (True, False):
         claim_ = intent.Claim((-4.1, 0.0, 6.0), stop, 0.0, 4.7, on_plan=stop, auto=True)
-        d = SimpleNamespace(pos_m=(-8.4, 26.8, 6.0), vel_mps=(3.9, -0.34, 0.0), motion=None,
+        d = DroneState(pos_m=(-8.4, 26.8, 6.0), vel_mps=(3.9, -0.34, 0.0), motion=None,
                             claim=claim_)
         p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
         at = paths.knots(p, np.linspace(0.0, 12.0, 241))[0]
@@ -652,11 +644,10 @@ def test_a_turn_onto_a_waypoint_ends_on_the_line_through_it(course, speed, off, 
     """Any waypoint up to 115° off the drone's course, outside its turn's circle: the
     path turns at most that far plus a quarter turn and then passes within 0.3 m of it
     (a rounding the other way once made a turn of nearly a full circle possible)."""
-    from types import SimpleNamespace
-
     import numpy as np
 
     from daemon.model import motion_models, paths
+    from daemon.model.inputs import DroneState
 
     bearing = course + off
     target = (dist * math.cos(bearing), dist * math.sin(bearing), 6.0)
@@ -666,7 +657,7 @@ def test_a_turn_onto_a_waypoint_ends_on_the_line_through_it(course, speed, off, 
     if math.hypot(target[0] - centre[0], target[1] - centre[1]) < r + 0.5:
         return  # inside the turn's circle (or nearly): no line through it
     claim_ = intent.Claim(target, False, 0.0, auto=True)
-    d = SimpleNamespace(pos_m=(0.0, 0.0, 6.0), vel_mps=(speed * math.cos(course),
+    d = DroneState(pos_m=(0.0, 0.0, 6.0), vel_mps=(speed * math.cos(course),
                                                         speed * math.sin(course), 0.0),
                         motion=None, claim=claim_)
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
@@ -682,15 +673,14 @@ def _out_of_the_corner(claim_, cruise=3.9, seconds=(6.0, 30.0)):
     3.9 m/s comes out of its mission's last corner at 2.2 m/s, still turning (its course
     63° off the bearing to the mission's last item, 40 m north, where it stops). Whether
     the claim shaped its path, and its positions at `seconds`."""
-    from types import SimpleNamespace
-
     import numpy as np
 
     from daemon.model import motion_models, paths
+    from daemon.model.inputs import DroneState
     from daemon.model.kinematics import Motion
 
     turning = Motion((-1.0, 2.0, 0.0), (0.1, 0.1, 0.1), 1.0, 2.4, (2.0, 0.5, 0.0), cruise)
-    d = SimpleNamespace(pos_m=(0.0, 0.0, 6.0), vel_mps=(2.0, 1.0, 0.0), motion=turning,
+    d = DroneState(pos_m=(0.0, 0.0, 6.0), vel_mps=(2.0, 1.0, 0.0), motion=turning,
                         claim=claim_)
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
     return used[0], paths.knots(p, np.array(seconds))[0]
@@ -801,23 +791,22 @@ def test_a_drone_following_a_streamed_circle_is_predicted_along_it():
     """A drone on its setpoint, 4 m/s round a 15 m circle: predicted 5 s on where the
     setpoint circle takes it (within 1 m), where the straight line is 9 m off it; a drone
     5 m or more from its setpoint is not following it (the kinematic path instead)."""
-    from types import SimpleNamespace
-
     import numpy as np
 
     from daemon.model import motion_models, paths
+    from daemon.model.inputs import DroneState
 
     tr = tracker()
     rate = circle_stream(tr)
     c = claim(tr)
     a = rate * 2.75  # the last setpoint's angle: the drone is on it
     here = (15.0 * math.cos(a), 15.0 * math.sin(a), 6.0)
-    d = SimpleNamespace(pos_m=here, vel_mps=c.stream_vel_mps, motion=None, claim=c)
+    d = DroneState(pos_m=here, vel_mps=c.stream_vel_mps, motion=None, claim=c)
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
     at = paths.knots(p, np.array([5.0]))[0][0]
     b = a + rate * 5.0
     assert used[0] and math.dist(at[:2], (15.0 * math.cos(b), 15.0 * math.sin(b))) < 1.0
-    away = SimpleNamespace(pos_m=(here[0] + 5.5, here[1], 6.0), vel_mps=c.stream_vel_mps,
+    away = DroneState(pos_m=(here[0] + 5.5, here[1], 6.0), vel_mps=c.stream_vel_mps,
                            motion=None, claim=c)
     assert motion_models.drone_paths([away], "manoeuvre+intent", 3.0)[1] == [False]
 
@@ -829,11 +818,10 @@ def test_a_drone_speeding_up_after_its_setpoint_that_just_set_off_is_predicted_a
     up at entry 2 scans later than constant velocity's). Predicted along the setpoint's
     circle, speeding up to its speed; a drone as far from the setpoint's velocity but
     flying 40 degrees off its course is not following it."""
-    from types import SimpleNamespace
-
     import numpy as np
 
     from daemon.model import motion_models, paths
+    from daemon.model.inputs import DroneState
 
     tr = tracker()
     rate = circle_stream(tr)
@@ -841,7 +829,7 @@ def test_a_drone_speeding_up_after_its_setpoint_that_just_set_off_is_predicted_a
     a = rate * 2.75 - 3.0 / 15.0  # 3 m behind the last setpoint, on the circle
     here = (15.0 * math.cos(a), 15.0 * math.sin(a), 6.0)
     slow = tuple(0.5 * v for v in c.stream_vel_mps)  # 2 m/s on the setpoint's course
-    d = SimpleNamespace(pos_m=here, vel_mps=slow, motion=None, claim=c)
+    d = DroneState(pos_m=here, vel_mps=slow, motion=None, claim=c)
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)
     assert used[0] and p.turn_rps[0, -1] == pytest.approx(rate, rel=0.02)
     # 5 s on: 2.4 m speeding up to 4 m/s at 2.5 m/s², then 16.8 m, along the circle; the
@@ -855,7 +843,7 @@ def test_a_drone_speeding_up_after_its_setpoint_that_just_set_off_is_predicted_a
     ve, vn = slow[0], slow[1]
     turned = (ve * math.cos(off) - vn * math.sin(off), ve * math.sin(off) + vn * math.cos(off),
               0.0)
-    away = SimpleNamespace(pos_m=here, vel_mps=turned, motion=None, claim=c)
+    away = DroneState(pos_m=here, vel_mps=turned, motion=None, claim=c)
     assert motion_models.drone_paths([away], "manoeuvre+intent", 3.0)[1] == [False]
 
 
@@ -866,11 +854,10 @@ def test_close_to_its_missions_stop_past_dense_waypoints_a_drone_stops_there():
     no waypoint left it was not about to pass, and the turn rate flew the path on round
     the circle into the other drone's (the study's circle-crossing with the mission read,
     the warning lowered and raised again while the drones converged: 5 -> 3)."""
-    from types import SimpleNamespace
-
     import numpy as np
 
     from daemon.model import motion_models, paths
+    from daemon.model.inputs import DroneState
 
     bearings = np.radians(np.arange(-130.0, -80.0, 10.0))
     points = [(9.0 * math.cos(b), 9.0 * math.sin(b), 6.0) for b in bearings]
@@ -878,7 +865,7 @@ def test_close_to_its_missions_stop_past_dense_waypoints_a_drone_stops_there():
     course = bearings[0] + math.pi / 2
     claim_ = intent.Claim(target, False, 0.0, 4.5, tuple(then), then_stop=True,
                           on_plan=True, auto=True)
-    d = SimpleNamespace(pos_m=here, vel_mps=(4.5 * math.cos(course), 4.5 * math.sin(course),
+    d = DroneState(pos_m=here, vel_mps=(4.5 * math.cos(course), 4.5 * math.sin(course),
                                              0.0),
                         motion=None, claim=claim_)
     p, used = motion_models.drone_paths([d], "manoeuvre+intent", 3.0)

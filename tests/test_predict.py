@@ -190,13 +190,12 @@ def test_a_climb_braked_to_a_hover_is_not_carried_on_downwards():
     climbing (its speed a hair below zero, the climb's braking still in the window, the
     recent vertical speed upwards). Its predicted height stays put; before the fix b
     was predicted to fall at the braking deceleration (a warning for a drone 8 m below)."""
-    from types import SimpleNamespace
-
     from daemon.model import paths
+    from daemon.model.inputs import DroneState
     from daemon.model.kinematics import Motion
 
     stopped = Motion((0.0, 0.0, -2.85), (0.1, 0.1, 0.1), 1.0, 0.0, (0.0, 0.0, 1.2))
-    b = SimpleNamespace(pos_m=(0.0, 0.0, 12.0), vel_mps=(0.0, 0.0, -0.01), motion=stopped,
+    b = DroneState(pos_m=(0.0, 0.0, 12.0), vel_mps=(0.0, 0.0, -0.01), motion=stopped,
                         claim=None)
     p, _ = motion_models.drone_paths([b], "manoeuvre", 1.0)
     heights = paths.knots(p, np.linspace(0.0, 10.0, 11))[0, :, 2]
@@ -236,9 +235,8 @@ def test_a_circle_of_waypoints_told_without_its_mission_is_predicted_round_it(
     From the last leg's end, half a corner off the circle's course, the path had drifted
     off the circle by 2.5 m in 20 s (10° waypoints 15 m round); straight on past the next
     waypoint (before the polygon was told), by metres within seconds."""
-    from types import SimpleNamespace
-
     from daemon.model import paths
+    from daemon.model.inputs import DroneState
     from daemon.tracking.intent import Claim
 
     def on_circle(deg):
@@ -248,7 +246,7 @@ def test_a_circle_of_waypoints_told_without_its_mission_is_predicted_round_it(
     here = step_deg / 2  # between two waypoints, heading for the one at step_deg
     course = math.radians(here + 90)
     leg = 2 * radius_m * math.sin(math.radians(step_deg / 2))
-    drone = SimpleNamespace(pos_m=on_circle(here), motion=None, floor_m=None,
+    drone = DroneState(pos_m=on_circle(here), motion=None, floor_m=None,
                             vel_mps=(speed_mps * math.cos(course),
                                      speed_mps * math.sin(course), 0.0),
                             claim=Claim(on_circle(step_deg), False, 0.0, auto=True,
@@ -266,12 +264,11 @@ def test_a_young_track_flying_through_a_waypoint_to_no_known_next_takes_the_stra
     and no turn memory of its own, a drone's path is a guess: its warnings take constant
     velocity's straight line too (Paths.straight_too), as a lone turn's do. Not so where a
     polygon tells where next, nor for a stop."""
-    from types import SimpleNamespace
-
+    from daemon.model.inputs import DroneState
     from daemon.tracking.intent import Claim
 
     def straight_too(claim, motion=None):
-        drone = SimpleNamespace(pos_m=(0.0, 0.0, 6.0), vel_mps=(3.0, 0.0, 0.0), motion=motion,
+        drone = DroneState(pos_m=(0.0, 0.0, 6.0), vel_mps=(3.0, 0.0, 0.0), motion=motion,
                                 floor_m=None, claim=claim)
         return bool(motion_models.drone_paths([drone], "manoeuvre+intent", 2.0)[0]
                     .straight_too[0])
@@ -291,8 +288,7 @@ def test_a_drone_about_to_pass_a_waypoint_to_no_known_next_takes_the_straight_li
     line's (issue 18: a drone at its first corner of a polygon, the other drone's polygon
     told, was warned of a second after constant velocity). Farther from it, its leg is
     known: no straight line."""
-    from types import SimpleNamespace
-
+    from daemon.model.inputs import DroneState
     from daemon.model.kinematics import Motion
     from daemon.tracking.intent import Claim
 
@@ -300,7 +296,7 @@ def test_a_drone_about_to_pass_a_waypoint_to_no_known_next_takes_the_straight_li
                    turn_before_rps=-0.01)
 
     def straight_too(target_east_m):
-        drone = SimpleNamespace(pos_m=(0.0, 0.0, 6.0), vel_mps=(3.0, 0.0, 0.0), motion=known,
+        drone = DroneState(pos_m=(0.0, 0.0, 6.0), vel_mps=(3.0, 0.0, 0.0), motion=known,
                                 floor_m=None, claim=Claim((target_east_m, 0.0, 6.0), False,
                                                           0.0, auto=True))
         return bool(motion_models.drone_paths([drone], "manoeuvre+intent", 2.0)[0]
@@ -317,8 +313,7 @@ def test_a_drone_speeding_up_to_no_told_speed_takes_the_straight_line_too():
     predicted, and two drones whose straight lines met were warned 0.75 s after constant
     velocity (the study's accelerating 35, issue 18). Not where the mission's speed is
     known, nor towards a stop the straight line over the look-ahead would fly past."""
-    from types import SimpleNamespace
-
+    from daemon.model.inputs import DroneState
     from daemon.model.kinematics import Motion
     from daemon.tracking.intent import Claim
 
@@ -326,7 +321,7 @@ def test_a_drone_speeding_up_to_no_told_speed_takes_the_straight_line_too():
                          mean_vel_mps=(0.6, 0.0, 0.0))
 
     def straight_too(claim, lookahead_s=10.0, motion=setting_off):
-        drone = SimpleNamespace(pos_m=(0.0, 0.0, 6.0), vel_mps=(1.0, 0.0, 0.0),
+        drone = DroneState(pos_m=(0.0, 0.0, 6.0), vel_mps=(1.0, 0.0, 0.0),
                                 motion=motion, floor_m=None, claim=claim)
         return bool(motion_models.drone_paths([drone], "manoeuvre+intent", 1.0,
                                               lookahead_s=lookahead_s)[0].straight_too[0])
@@ -348,13 +343,12 @@ def test_a_drone_at_its_stops_height_drifting_off_it_slowly_holds_the_height(abo
     predicted to hold the height, as position control does; carried on, the noise had
     parted two level drones by a metre in 10 s and a warning of their crossing came and
     went (the study's straight class, issue 18). A real climb away is carried on."""
-    from types import SimpleNamespace
-
     from daemon.model import paths
+    from daemon.model.inputs import DroneState
     from daemon.tracking.intent import Claim
 
     def heights(climb):
-        drone = SimpleNamespace(pos_m=(0.0, 0.0, 8.0 + above_m), vel_mps=(2.0, 0.0, climb),
+        drone = DroneState(pos_m=(0.0, 0.0, 8.0 + above_m), vel_mps=(2.0, 0.0, climb),
                                 motion=None, floor_m=None,
                                 claim=Claim((40.0, 0.0, 8.0), True, 0.0, auto=True))
         p, used = motion_models.drone_paths([drone], "manoeuvre+intent", 2.0)
@@ -375,9 +369,8 @@ def test_a_drone_speeding_up_its_climb_in_auto_climbs_no_faster_than_its_mission
     speed-up ends there, as the horizontal one ends at the mission's speed. Before, a
     climb at 1.5 m/s speeding up at 1 m/s² was carried on for manoeuvre_s to 4.5 m/s, and
     held there: 20 m above where the drone climbs to in 10 s."""
-    from types import SimpleNamespace
-
     from daemon.model import paths
+    from daemon.model.inputs import DroneState
     from daemon.model.kinematics import Motion
     from daemon.tracking.intent import Claim
 
@@ -385,7 +378,7 @@ def test_a_drone_speeding_up_its_climb_in_auto_climbs_no_faster_than_its_mission
                       mean_vel_mps=(3.0, 0.0, climb_mps / 2))
 
     def height_in_10_s(claim):
-        drone = SimpleNamespace(pos_m=(0.0, 0.0, 20.0), vel_mps=(3.0, 0.0, climb_mps),
+        drone = DroneState(pos_m=(0.0, 0.0, 20.0), vel_mps=(3.0, 0.0, climb_mps),
                                 motion=climbing, floor_m=None, claim=claim)
         made, _ = motion_models.drone_paths([drone], "manoeuvre+intent", 3.0)
         return float(paths.knots(made, [10.0])[0, 0, 2]) - 20.0

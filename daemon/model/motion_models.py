@@ -711,8 +711,8 @@ def _stop_vertical(climb: float, rise: float, brake_mps2: float) -> list:
 
 def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5,
                 lookahead_s: float | None = None) -> tuple[paths.Paths, list[bool]]:
-    """The predicted paths of tracks (daemon.tracking.tracker.TrackState, with `motion` and
-    `claim`), and per track whether its claim shaped the path. lookahead_s: the warning
+    """The predicted paths of drones (daemon.model.inputs.DroneState's fields: the tracker's
+    TrackState has them), and per drone whether its claim shaped the path. lookahead_s: the warning
     look-ahead (s), over which a speed-up to an unknown speed is not surer than the
     straight line on (_speeds_up_to_unknown)."""
     model = kinematic(motion)
@@ -727,11 +727,11 @@ def drone_paths(states, motion: str, manoeuvre_s: float, brake_mps2: float = 2.5
             k.straight_too = False  # the claim, not the turn, shapes its path
         if _next_unknown(s) or _speeds_up_to_unknown(s, k, claimed, lookahead_s):
             k.straight_too = True  # its path is a guess: the straight line as likely
-        takeoff = getattr(s, "takeoff_m", None)
+        takeoff = s.takeoff_m
         if uses_intent(motion) and takeoff is not None and _take_off(k, s.pos_m[2], takeoff):
             k.straight_too = False
             level[n] = True  # its climb stops: the straight line on is flown level
-        floor = getattr(s, "floor_m", None)
+        floor = s.floor_m
         if uses_intent(motion) and floor is not None:
             k.straight_too = False
             # LAND descends where the drone is: ArduCopter and PX4 hold the horizontal
