@@ -295,7 +295,7 @@ class ScanLoop:
         if len(ok) < 2:
             self._scan_paths = ([], None)  # no pair predicted: no paths of this scan
         zone_views, zone_events = self.zone_scan.scan(
-            now_s, ok, lost, self.config,
+            now_s, ok, begun.grounded, lost, self.config,
             self._paths_of if self.motion != "constant-velocity" else None,
             lambda tracks: drone_margins(self.config, tracks))
         self.alerts += sum(e.event == "alert" for e in zone_events)

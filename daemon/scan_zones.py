@@ -42,18 +42,20 @@ class ZoneScan:
         self.engine = AlertEngine(config.alerts)  # keyed (drone, zone name)
         self.placement, self.homes = placement, homes
 
-    def scan(self, now_s: float, ok: list[TrackState], lost: set[str], config: Config,
-             paths_of: Callable[[list[TrackState]], paths.Paths] | None,
+    def scan(self, now_s: float, ok: list[TrackState], grounded, lost: set[str],
+             config: Config, paths_of: Callable[[list[TrackState]], paths.Paths] | None,
              margins_of) -> tuple[tuple[ZoneView, ...], list[AlertEvent]]:
         """Every tracked drone against the zones that apply now: (views, events).
-        paths_of(tracks): their predicted paths (None: constant velocity);
-        margins_of(tracks): their uncertainty margins (daemon.model.em.Margins) or None."""
+        grounded: per drone of ok, whether it is parked (daemon.tracking.ground.on_ground,
+        as the scan found it); paths_of(tracks): their predicted paths (None: constant
+        velocity); margins_of(tracks): their uncertainty margins (daemon.model.em.Margins)
+        or None."""
         placement = self.placement
         if not len(placement.zone_set):
             return (), []
         kinds = placement.zone_kinds
         events = placement.applicability(now_s)
-        observations = self._observe(ok, config, paths_of, margins_of)
+        observations = self._observe(ok, grounded, config, paths_of, margins_of)
         unavailable = {(name, z.name) for name in lost for z in placement.zones}
         for ev in self.engine.update(now_s, observations, unavailable):
             drone, zone = ev.drones
@@ -67,12 +69,14 @@ class ZoneScan:
                 kv[0] not in active, kv[0])))
         return views, events
 
-    def _observe(self, ok: list[TrackState], config: Config, paths_of, margins_of
+    def _observe(self, ok: list[TrackState], grounded, config: Config, paths_of, margins_of
                  ) -> dict[tuple[str, str], PairObservation]:
         """Each drone and zone whose entry (keep-in: exit) the pipeline foresees within
         a level's look-ahead, and each with an alert up, graded by the level table."""
-        ground_m = config.alerts.ground_height_m
-        flying = [t for t in ok if not self.homes.parked_now(t, ground_m)]  # no zone alert
+        for track, parked in zip(ok, grounded):
+            if parked:
+                self.homes.seen_parked(track)
+        flying = [t for t, parked in zip(ok, grounded) if not parked]  # parked: no zone alert
         if not flying:
             return {}
         drone_paths = paths_of(flying) if paths_of is not None else None

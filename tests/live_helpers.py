@@ -17,6 +17,19 @@ def free_tcp_port() -> int:
         return s.getsockname()[1]
 
 
+def head_on_pair(**sections):
+    """(doc, alpha, bravo): two SyntheticVehicles 80 m apart at 10 m, closing head-on at
+    5 m/s each (not started), and a service configuration listening to them on free UDP
+    ports, scanning every 0.1 s; sections: more of its tables."""
+    ports = [free_udp_port(), free_udp_port()]
+    doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}"},
+                      {"name": "bravo", "url": f"udpin:127.0.0.1:{ports[1]}"}],
+           "scan": {"interval_s": 0.1}, **sections}
+    a = SyntheticVehicle(("127.0.0.1", ports[0]), (-40, 0, 10), (5, 0, 0), sysid=1)
+    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (-5, 0, 0), sysid=2)
+    return doc, a, b
+
+
 class ServiceThread:
     """A Service running in a thread of the test process (no signal handlers)."""
 

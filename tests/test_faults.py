@@ -13,7 +13,7 @@ from daemon.config import config_from_dict
 from daemon.mav.units import plot_from_global_position_int
 from daemon.scan import ScanLoop
 from daemon.service.live import SteadyClock
-from tests.live_helpers import ServiceThread, SyntheticVehicle, free_udp_port
+from tests.live_helpers import ServiceThread, head_on_pair
 from tests.mavlink_fixtures import ORIGIN, gpi
 
 SITE = {"origin_lat_deg": ORIGIN[0], "origin_lon_deg": ORIGIN[1], "origin_alt_m": ORIGIN[2]}
@@ -76,12 +76,7 @@ def test_the_scan_clock_does_not_step_with_the_wall_clock():
 @pytest.mark.slow
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full")
 def test_a_full_disk_under_the_event_file_does_not_stop_alerting():
-    ports = [free_udp_port(), free_udp_port()]
-    doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}"},
-                      {"name": "bravo", "url": f"udpin:127.0.0.1:{ports[1]}"}],
-           "scan": {"interval_s": 0.1}, "service": {"events_file": "/dev/full"}}
-    a = SyntheticVehicle(("127.0.0.1", ports[0]), (-40, 0, 10), (5, 0, 0), sysid=1)
-    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (-5, 0, 0), sysid=2)
+    doc, a, b = head_on_pair(service={"events_file": "/dev/full"})
     with ServiceThread(doc) as st:
         a.start(), b.start()
         assert st.wait_for(lambda: any(e.event == "alert" for e in st.events()), 10)
@@ -96,12 +91,7 @@ def head_on_through_the_service():
     """Two drones closing head-on through a running service, until its first alert;
     returns (the service, whether its loop was still running then, its links' statuses
     then)."""
-    ports = [free_udp_port(), free_udp_port()]
-    doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}"},
-                      {"name": "bravo", "url": f"udpin:127.0.0.1:{ports[1]}"}],
-           "scan": {"interval_s": 0.1}}
-    a = SyntheticVehicle(("127.0.0.1", ports[0]), (-40, 0, 10), (5, 0, 0), sysid=1)
-    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (-5, 0, 0), sysid=2)
+    doc, a, b = head_on_pair()
     with ServiceThread(doc) as st:
         a.start(), b.start()
         assert st.wait_for(lambda: any(e.event == "alert" for e in st.events()), 15)

@@ -84,17 +84,12 @@ def test_a_failing_output_does_not_keep_the_operators_from_their_alert():
     """The dashboard (or any sink) raising on every scan: counted as an internal error, the
     service goes on and each operator still gets the CONFLICT."""
     from daemon.service.sinks import CallbackSink
-    from tests.live_helpers import ServiceThread, SyntheticVehicle, free_udp_port
+    from tests.live_helpers import ServiceThread, head_on_pair
 
     def broken(result, links):
         raise RuntimeError("a bug in an output")
 
-    ports = [free_udp_port(), free_udp_port()]
-    doc = {"drones": [{"name": "alpha", "url": f"udpin:127.0.0.1:{ports[0]}"},
-                      {"name": "bravo", "url": f"udpin:127.0.0.1:{ports[1]}"}],
-           "scan": {"interval_s": 0.1}}
-    a = SyntheticVehicle(("127.0.0.1", ports[0]), (-40, 0, 10), (5, 0, 0), sysid=1)
-    b = SyntheticVehicle(("127.0.0.1", ports[1]), (40, 0, 10), (-5, 0, 0), sysid=2)
+    doc, a, b = head_on_pair()
     with ServiceThread(doc) as st:
         st.service.add_sink(CallbackSink(broken))
         a.start(), b.start()

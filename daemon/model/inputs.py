@@ -12,9 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from daemon.model.kinematics import Motion
-
-Vec = tuple[float, float, float]
+from daemon.model.kinematics import Motion, Vec
 
 
 @dataclass(frozen=True)

@@ -52,7 +52,6 @@ from daemon.tracking.tracker import REJECT_REASONS
 log = logging.getLogger("uav_stca.replay")
 
 
-
 def check_tlog(path: str) -> None:
     """Raise TlogError unless the file holds a tlog record (a microsecond timestamp, then a
     whole MAVLink frame, then another record) in its first megabyte after any zeros a

@@ -27,7 +27,8 @@ class Sink:
     wants_paths = False
 
     def on_scan(self, result, links=()) -> None:
-        """Each scan's ScanResult (daemon.scan), after its events."""
+        """Each scan's ScanResult (daemon.scan): live after the scan's events, in replay
+        before them (a paced replay holds the scan back, then gives its events)."""
 
     def on_event(self, event) -> None:
         """Each AlertEvent (alerts.engine) as it is emitted."""

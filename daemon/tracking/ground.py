@@ -45,13 +45,11 @@ class Homes:
         """An autopilot's HOME_POSITION."""
         self._reports[name] = report
 
-    def parked_now(self, track: TrackState, ground_height_m: float) -> bool:
-        """Whether the drone is on the ground now; remembers where, as its home."""
-        if on_ground(track, ground_height_m):
-            if track.name not in self._seen_m and track.pos_m is not None:
-                self._seen_m[track.name] = track.pos_m
-            return True
-        return False
+    def seen_parked(self, track: TrackState):
+        """The drone is on the ground now (on_ground): remembers where, the first time, as
+        its home."""
+        if track.name not in self._seen_m and track.pos_m is not None:
+            self._seen_m[track.name] = track.pos_m
 
     def home_of(self, name: str, origin) -> Point | None:
         """The drone's home (ENU m about origin, a daemon.tracking.geodesy.SiteOrigin or
