@@ -11,7 +11,9 @@ holds a warning the paper's constant-velocity prediction still foresees within t
 warning look-ahead, so a motion model's curve that bends away for a moment (a turn rate
 between corner and leg) cannot lower a warning while the straight line still meets.
 
-Pure: the scan loop passes the time and what each pair looks like now.
+One engine for every kind of threat (alerts.threats: a pair of drones, a drone and a
+zone), keyed by threat. Pure: the scan loop passes the time and what each threat looks
+like now.
 """
 
 from __future__ import annotations
@@ -21,9 +23,10 @@ from collections.abc import Callable, Mapping
 from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 from alerts import levels
+from alerts.threats import PAIR, ZONE, Threat
 
 
 class AlertRules(Protocol):
@@ -55,6 +58,7 @@ class PairDetails:
     an alerts.geometry.Relative for the other drone.
     """
 
+    kind: ClassVar[str] = PAIR
     time_to_conflict_s: float | None
     horizontal_m: float
     vertical_m: float
@@ -75,6 +79,7 @@ class ZoneDetails:
     alerts.geometry.Relative seen from the drone.
     """
 
+    kind: ClassVar[str] = ZONE
     zone: str
     zone_kind: str
     time_to_entry_s: float | None
@@ -96,15 +101,23 @@ class ZoneDetails:
         return self._where[1]
 
 
+Details = PairDetails | ZoneDetails
+"""What an alert says of its threat, one type per kind (its `kind`: alerts.threats)."""
+
+
 @dataclass(frozen=True)
-class PairObservation:
-    """One pair at one scan: the level the prediction calls for, and details; holds: a
-    level this scan keeps up if it is up (it cannot raise it), or 0."""
+class Observation:
+    """One threat at one scan: the level the prediction calls for, whether separation
+    is lost now (inside the volume, or the zone entered), and details; holds: a level
+    this scan keeps up if it is up (it cannot raise it), or 0."""
 
     level: int
     inside: bool
-    details: PairDetails | ZoneDetails
+    details: Details
     holds: int = NONE
+
+
+PairObservation = Observation  # the name it had when only pairs were observed
 
 
 @dataclass(frozen=True)
@@ -125,43 +138,51 @@ class AlertEvent:
     level: str | None = None
     change: str | None = None
     reason: str | None = None
-    details: PairDetails | ZoneDetails | None = None
+    details: Details | None = None
     zone: str | None = None  # a zone alert: the zone's name (drones: the one drone)
     zone_kind: str | None = None
 
+    @property
+    def threat(self) -> Threat:
+        """The threat an alert or a clear is about (alerts.threats)."""
+        return Threat(self.drones, self.zone, self.zone_kind)
+
 
 @dataclass
-class _PairState:
+class _ThreatState:
     level: int
     history: deque
     last_seen_s: dict = field(default_factory=dict)
 
 
 class AlertEngine:
+    """One alert engine for every threat: state per Threat (alerts.threats)."""
+
     def __init__(self, config: AlertRules):
         self.config = config
-        self._pairs: dict[tuple[str, str], _PairState] = {}
+        self._threats: dict[Threat, _ThreatState] = {}
 
     @property
     def idle(self) -> bool:
-        """No alert up, and none on its way up (no pair with a scan that called for one)."""
-        return not self._pairs
+        """No alert up, and none on its way up (no threat with a scan that called for one)."""
+        return not self._threats
 
-    def active(self) -> dict[tuple[str, str], str]:
-        """Pairs with an alert up, and its level name."""
-        return {k: LEVELS[s.level] for k, s in self._pairs.items() if s.level > NONE}
+    def active(self) -> dict[Threat, str]:
+        """Threats with an alert up, and its level name."""
+        return {k: LEVELS[s.level] for k, s in self._threats.items() if s.level > NONE}
 
-    def update(self, now_s: float, observations: dict[tuple[str, str], PairObservation],
-               unavailable: AbstractSet[tuple[str, str]] = frozenset()) -> list[AlertEvent]:
-        """Advance one scan. observations: every pair predicted this scan (a pair
-        absent is taken as no conflict); unavailable: pairs with a lost track."""
+    def update(self, now_s: float, observations: Mapping[Threat, Observation],
+               unavailable: AbstractSet[Threat] = frozenset()) -> list[AlertEvent]:
+        """Advance one scan. observations: every threat predicted this scan (one absent is
+        taken as no conflict); unavailable: threats with a lost track. The events come in
+        the threats' order (Threat.sort_key: every pair's, then every zone's)."""
         events = []
-        for key in sorted(set(observations) | set(self._pairs)):
+        for key in sorted(set(observations) | set(self._threats), key=Threat.sort_key):
             if key in unavailable:
-                state = self._pairs.pop(key, None)
+                state = self._threats.pop(key, None)
                 if state is not None and state.level > NONE:
-                    events.append(AlertEvent("clear", now_s, key, LEVELS[state.level],
-                                             reason="track_lost"))
+                    events.append(_event("clear", now_s, key, LEVELS[state.level],
+                                         reason="track_lost"))
                 continue
             obs = observations.get(key)
             event = self._step(now_s, key, obs)
@@ -169,14 +190,14 @@ class AlertEngine:
                 events.append(event)
         return events
 
-    def _step(self, now_s, key, obs: PairObservation | None) -> AlertEvent | None:
+    def _step(self, now_s: float, key: Threat, obs: Observation | None) -> AlertEvent | None:
         cfg = self.config
         level = obs.level if obs is not None else NONE
-        state = self._pairs.get(key)
+        state = self._threats.get(key)
         if state is None:
             if level == NONE:
                 return None
-            state = self._pairs[key] = _PairState(NONE, deque(maxlen=cfg.window_scans))
+            state = self._threats[key] = _ThreatState(NONE, deque(maxlen=cfg.window_scans))
         state.history.append(level)
         for lv in range(CAUTION, level + 1):
             state.last_seen_s[lv] = now_s
@@ -194,12 +215,12 @@ class AlertEngine:
         if target > state.level and obs is not None:  # raised by what this scan saw
             change = "raised" if state.level == NONE else "escalated"
             state.level = target
-            return AlertEvent("alert", now_s, key, LEVELS[target], change=change,
-                              details=obs.details)
+            return _event("alert", now_s, key, LEVELS[target], change=change,
+                          details=obs.details)
 
         if state.level == NONE:  # pending: keep the history while it has any call
             if not any(state.history):
-                del self._pairs[key]
+                del self._threats[key]
             return None
         held = NONE
         for lv in range(state.level, NONE, -1):
@@ -208,11 +229,17 @@ class AlertEngine:
                 break
         details = obs.details if obs is not None else None
         if held == NONE:
-            del self._pairs[key]
-            return AlertEvent("clear", now_s, key, LEVELS[state.level], reason="resolved",
-                              details=details)
+            del self._threats[key]
+            return _event("clear", now_s, key, LEVELS[state.level], reason="resolved",
+                          details=details)
         if held < state.level:
             state.level = held
-            return AlertEvent("alert", now_s, key, LEVELS[held], change="downgraded",
-                              details=details)
+            return _event("alert", now_s, key, LEVELS[held], change="downgraded",
+                          details=details)
         return None
+
+
+def _event(event: str, now_s: float, threat: Threat, level: str, **fields) -> AlertEvent:
+    """An alert or a clear of the threat: its drones, and its zone where it has one."""
+    return AlertEvent(event, now_s, threat.drones, level, zone=threat.zone,
+                      zone_kind=threat.zone_kind, **fields)

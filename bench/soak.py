@@ -135,7 +135,7 @@ def soak(minutes: float, drones: int, rate_hz: float, seed: int = 1, events_path
             if on_sample:
                 on_sample(sample)
     eventlog.close()
-    active_end = set(loop.engine.active())
+    active_end = set(loop.active_alerts())
     return {"simulated_min": minutes, "drones": drones, "rate_hz": rate_hz,
             "positions": loop.positions, "scans": loop.scans, "alerts_raised": raised,
             "clears": cleared, "active_at_end": sorted(active_end),

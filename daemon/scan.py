@@ -1,6 +1,8 @@
 """The scan loop: every t0, tracks -> EM model -> alert engine.
 
-`ScanLoop` owns a Tracker and an AlertEngine and is driven from outside:
+`ScanLoop` owns a Tracker and one AlertEngine, for every threat (alerts.threats: the
+pairs of drones, and each drone against the zones: daemon.scan_zones), and is driven
+from outside:
 `feed` with each observation (daemon.tracking.observations) and its arrival time, `scan` at each
 scan instant. No clock is read here, so replay (tlog time) and the live
 service (wall time) run exactly the same code.
@@ -23,16 +25,17 @@ from alerts.engine import (
     WARNING,
     AlertEngine,
     AlertEvent,
+    Details,
+    Observation,
     PairDetails,
-    PairObservation,
-    ZoneDetails,
 )
 from alerts.geometry import Relatives
+from alerts.threats import Threat
 from daemon.config import Config, level_settings
 from daemon.model import em, motion_models, paths, pipeline
 from daemon.model.motions import uses_intent
 from daemon.model.pipeline import PairOutlook, PairPrediction
-from daemon.scan_zones import ZoneScan, ZoneView
+from daemon.scan_zones import ZoneScan, ZoneView, zone_views
 from daemon.site.placement import ZonePlacement
 from daemon.tracking.geodesy import SiteOrigin, plot_to_enu
 from daemon.tracking.ground import Homes, on_ground, parked
@@ -154,7 +157,7 @@ class ScanLoop:
         self.placement = ZonePlacement(
             config, lambda: self.tracker.origin,
             lambda name: self.homes.home_of(name, self.tracker.origin))
-        self.zone_scan = ZoneScan(config, self.placement, self.homes)
+        self.zone_scan = ZoneScan(self.placement, self.homes)
         self._scan_paths: tuple[list[str], paths.Paths | None] = ([], None)  # this scan's
         self.positions = 0
         self.positions_by: Counter = Counter()  # per drone
@@ -170,7 +173,6 @@ class ScanLoop:
         self.config = config
         self.tracker.reconfigure(config)
         self.engine.config = config.alerts
-        self.zone_engine.config = config.alerts
         self.volume = volume_from_config(config)
         self.looks = looks(config)
         self.placement.reconfigure(config)
@@ -190,7 +192,6 @@ class ScanLoop:
     areas = property(lambda self: self.placement.areas)
     fence_status = property(lambda self: self.placement.fence_status)
     zone_labels = property(lambda self: self.placement.zone_labels)
-    zone_engine = property(lambda self: self.zone_scan.engine)  # keyed (drone, zone name)
 
     @property
     def rejected(self) -> Counter:
@@ -250,12 +251,14 @@ class ScanLoop:
     def idle(self) -> bool:
         """Whether a scan now would do nothing: no drone tracked, no alert up or pending.
         Replay skips such scans (a gap between recordings)."""
-        return (self.engine.idle and self.zone_engine.idle
+        return (self.engine.idle
                 and not any(t.status == STATUS_OK for t in self.tracker.tracks.values()))
 
-    def active_alerts(self) -> dict[tuple[str, str], str]:
-        """Pairs with an alert up, and its level; then (drone, zone name) with one up."""
-        return {**self.engine.active(), **self.zone_engine.active()}
+    def active_alerts(self) -> dict[tuple[str, ...], str]:
+        """Pairs with an alert up, and its level; then (drone, zone name) with one up
+        (Threat.key)."""
+        active = self.engine.active()
+        return {t.key: active[t] for t in sorted(active, key=Threat.sort_key)}
 
     def scan(self, now_s: float) -> ScanResult:
         """Predict every pair at now_s and advance the alert engine."""
@@ -281,28 +284,32 @@ class ScanLoop:
         predicted it) and graded, the alert engine advanced, the zones scanned."""
         now_s, states, ok = begun.now_s, begun.states, list(begun.ok)
         lost = {s.name for s in states if s.status == STATUS_LOST}
-        unavailable = _pairs_with(self.names, lost)
+        lost_pairs = _pairs_with(self.names, lost)
         observations = self._observe(begun, predicted)
-        alert_events = self.engine.update(now_s, observations, unavailable)
-        self.alerts += sum(e.event == "alert" for e in alert_events)
-        events = list(begun.events) + alert_events
-        active = self.engine.active()
-        pairs = tuple(
-            PairView(key, active.get(key, LEVELS[NONE]), LEVELS[obs.level],
-                     _pair_details(obs.details))
-            for key, obs in sorted(observations.items())
-        )
         if len(ok) < 2:
             self._scan_paths = ([], None)  # no pair predicted: no paths of this scan
-        zone_views, zone_events = self.zone_scan.scan(
-            now_s, ok, begun.grounded, lost, self.config,
+        zone_events, zone_observations = self.zone_scan.observe(
+            now_s, ok, begun.grounded, self.config,
             self._paths_of if self.motion != "constant-velocity" else None,
             lambda tracks: drone_margins(self.config, tracks))
-        self.alerts += sum(e.event == "alert" for e in zone_events)
-        events += zone_events
+        alert_events = self.engine.update(now_s, {**observations, **zone_observations},
+                                          lost_pairs | self.zone_scan.unavailable(lost))
+        self.alerts += sum(e.event == "alert" for e in alert_events)
+        # The tracks' events, the pairs', the zones' applying or not, the zones' alerts.
+        split = next((k for k, e in enumerate(alert_events) if e.zone is not None),
+                     len(alert_events))
+        events = (list(begun.events) + alert_events[:split] + zone_events
+                  + alert_events[split:])
+        active = self.engine.active()
+        pairs = tuple(
+            PairView((key.drones[0], key.drones[1]), active.get(key, LEVELS[NONE]),
+                     LEVELS[obs.level], _pair_details(obs.details))
+            for key, obs in sorted(observations.items(), key=lambda kv: kv[0].drones)
+        )
         drawn, self._paths_m = self._paths_m, ()
-        return ScanResult(now_s, states, pairs, tuple(sorted(unavailable)),
-                          tuple(events), drawn, zone_views,
+        unavailable = tuple(sorted((t.drones[0], t.drones[1]) for t in lost_pairs))
+        return ScanResult(now_s, states, pairs, unavailable,
+                          tuple(events), drawn, zone_views(zone_observations, active),
                           tuple(sorted(self.fence_status.items())),
                           tuple(sorted(self.plan_status.items())), self.tracker.origin)
 
@@ -317,7 +324,7 @@ class ScanLoop:
                                          self.looks.warning_s)[0]
 
     def _observe(self, begun: ScanStart, predicted: ScanPrediction | None = None
-                 ) -> dict[tuple[str, str], PairObservation]:
+                 ) -> dict[Threat, Observation]:
         """Each pair of tracked drones that could conflict (and each with an alert up),
         graded by the level table (alerts.levels) from the pair pipeline's outlook."""
         ok, grounded = begun.ok, begun.grounded
@@ -341,7 +348,7 @@ class ScanLoop:
             i, j = o.pair
             parked = grounded[i] and grounded[j]  # two drones on the ground cannot collide
             level = NONE if parked else grade(o)
-            key = (ok[i].name, ok[j].name)
+            key = Threat.pair(ok[i].name, ok[j].name)
             if level == NONE and not detail_all and key not in active:
                 continue
             # A warning up holds while constant velocity still foresees the conflict,
@@ -349,7 +356,7 @@ class ScanLoop:
             holds = not parked and (o.straight_warning or (
                 active.get(key) == LEVELS[WARNING]
                 and _holds(ok[i], ok[j], o.warning, self.volume)))
-            out[key] = PairObservation(level, o.inside and not parked,
+            out[key] = Observation(level, o.inside and not parked,
                                        _details(ok[i], ok[j], o.caution),
                                        WARNING if holds else NONE)
         return out
@@ -362,7 +369,8 @@ class ScanLoop:
         predicted as constant velocity's, and made only where the zones read them)."""
         mc = self.config.model
         index = {t.name: i for i, t in enumerate(ok)}
-        active = [(index[a], index[b]) for a, b in self.engine.active()
+        active = [(index[a], index[b]) for a, b in
+                  (t.drones for t in self.engine.active() if t.zone is None)
                   if a in index and b in index]
         pos, vel = [t.pos_m for t in ok], [t.vel_mps for t in ok]
         drone_paths = made  # constant velocity: None, every drone straight on
@@ -381,9 +389,9 @@ class ScanLoop:
         return _in_areas(out.pairs, graded, pos, vel, drone_paths, self.volume, margins)
 
 
-def _pairs_with(names: list[str], lost: set[str]) -> set[tuple[str, str]]:
+def _pairs_with(names: list[str], lost: set[str]) -> set[Threat]:
     """The pairs (in names' order) with a drone among lost."""
-    return {(a, b) for i, a in enumerate(names) for b in names[i + 1:]
+    return {Threat.pair(a, b) for i, a in enumerate(names) for b in names[i + 1:]
             if a in lost or b in lost}
 
 
@@ -428,7 +436,7 @@ grade = levels.grade  # the most urgent level an outlook foresees (alerts.levels
 
 
 PATH_POINTS = 21  # points of a drawn predicted path
-def _pair_details(d: PairDetails | ZoneDetails) -> PairDetails:
+def _pair_details(d: Details) -> PairDetails:
     assert isinstance(d, PairDetails), "a pair's"
     return d
 

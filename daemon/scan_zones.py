@@ -1,19 +1,20 @@
 """One scan's drones against the zones (the site's, each drone's fence, the safe height):
 the drone-against-zone pipeline (daemon.model.pipeline.predict_zones), graded by the level
-table, through its own alert engine keyed (drone, zone name). The scan loop (daemon.scan)
-hands it the tracks of each scan; the zones come placed (daemon.site.placement).
+table, observed for the scan's one alert engine (each a Threat of kind "zone",
+alerts.threats). The scan loop (daemon.scan) hands it the tracks of each scan; the zones
+come placed (daemon.site.placement).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from alerts import levels
-from alerts.engine import LEVELS, NONE, AlertEngine, AlertEvent, PairObservation, ZoneDetails
+from alerts.engine import LEVELS, NONE, AlertEvent, Observation, ZoneDetails
 from alerts.geometry import relative
+from alerts.threats import Threat
 from daemon.config import Config
 from daemon.model import paths, pipeline, zones
 from daemon.site.placement import ZonePlacement
@@ -36,43 +37,34 @@ class ZoneView:
 
 
 class ZoneScan:
-    """The zones' half of a scan, with its alert engine (`engine`)."""
+    """The zones' half of a scan: each drone against the zones, observed for the scan's
+    alert engine."""
 
-    def __init__(self, config: Config, placement: ZonePlacement, homes: Homes):
-        self.engine = AlertEngine(config.alerts)  # keyed (drone, zone name)
+    def __init__(self, placement: ZonePlacement, homes: Homes):
         self.placement, self.homes = placement, homes
 
-    def scan(self, now_s: float, ok: list[TrackState], grounded, lost: set[str],
-             config: Config, paths_of: Callable[[list[TrackState]], paths.Paths] | None,
-             margins_of) -> tuple[tuple[ZoneView, ...], list[AlertEvent]]:
-        """Every tracked drone against the zones that apply now: (views, events).
-        grounded: per drone of ok, whether it is parked (daemon.tracking.ground.on_ground,
-        as the scan found it); paths_of(tracks): their predicted paths (None: constant
-        velocity); margins_of(tracks): their uncertainty margins (daemon.model.em.Margins)
-        or None."""
-        placement = self.placement
-        if not len(placement.zone_set):
-            return (), []
-        kinds = placement.zone_kinds
-        events = placement.applicability(now_s)
-        observations = self._observe(ok, grounded, config, paths_of, margins_of)
-        unavailable = {(name, z.name) for name in lost for z in placement.zones}
-        for ev in self.engine.update(now_s, observations, unavailable):
-            drone, zone = ev.drones
-            events.append(dataclasses.replace(ev, drones=(drone,), zone=zone,
-                                              zone_kind=kinds[zone]))
-        active = self.engine.active()
-        views = tuple(
-            ZoneView(key[0], key[1], kinds[key[1]], active.get(key, LEVELS[NONE]),
-                     LEVELS[obs.level], obs.details)  # type: ignore[arg-type]
-            for key, obs in sorted(observations.items(), key=lambda kv: (
-                kv[0] not in active, kv[0])))
-        return views, events
+    def observe(self, now_s: float, ok: list[TrackState], grounded, config: Config,
+                paths_of: Callable[[list[TrackState]], paths.Paths] | None, margins_of
+                ) -> tuple[list[AlertEvent], dict[Threat, Observation]]:
+        """Every tracked drone against the zones that apply now: (the zones' events of
+        beginning or ending to apply, the observations). grounded: per drone of ok,
+        whether it is parked (daemon.tracking.ground.on_ground, as the scan found it);
+        paths_of(tracks): their predicted paths (None: constant velocity);
+        margins_of(tracks): their uncertainty margins (daemon.model.em.Margins) or None."""
+        if not len(self.placement.zone_set):
+            return [], {}
+        events = self.placement.applicability(now_s)
+        return events, self._observe(ok, grounded, config, paths_of, margins_of)
+
+    def unavailable(self, lost: set[str]) -> set[Threat]:
+        """Every zone's threat of each drone whose track is lost."""
+        return {Threat.of_zone(name, z.name, z.kind) for name in lost
+                for z in self.placement.zones}
 
     def _observe(self, ok: list[TrackState], grounded, config: Config, paths_of, margins_of
-                 ) -> dict[tuple[str, str], PairObservation]:
+                 ) -> dict[Threat, Observation]:
         """Each drone and zone whose entry (keep-in: exit) the pipeline foresees within
-        a level's look-ahead, and each with an alert up, graded by the level table."""
+        a level's look-ahead, graded by the level table."""
         for track, parked in zip(ok, grounded):
             if parked:
                 self.homes.seen_parked(track)
@@ -91,9 +83,20 @@ class ZoneScan:
                 continue
             if not self.placement.restricts_now(zone.name):
                 continue  # outside its periods: it restricts nothing now
-            out[(track.name, zone.name)] = PairObservation(
+            out[Threat.of_zone(track.name, zone.name, zone.kind)] = Observation(
                 levels.grade(o), o.inside, zone_details(track, zone, o))
         return out
+
+
+def zone_views(observations: Mapping[Threat, Observation], active: Mapping[Threat, str]
+               ) -> tuple[ZoneView, ...]:
+    """The zones' threats of a scan as the dashboard shows them, alerts up first."""
+    zoned = [(k, o) for k, o in observations.items() if k.zone is not None]
+    return tuple(
+        ZoneView(key.drones[0], key.zone or "", key.zone_kind or "", active.get(key, LEVELS[NONE]),
+                 LEVELS[obs.level], obs.details)  # type: ignore[arg-type]
+        for key, obs in sorted(zoned, key=lambda kv: (kv[0] not in active,
+                                                      kv[0].drones, kv[0].zone)))
 
 
 def zone_details(track: TrackState, zone, outlook: pipeline.ZoneOutlook) -> ZoneDetails:

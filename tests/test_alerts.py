@@ -4,9 +4,10 @@ import pytest
 
 from alerts.engine import CAUTION, NONE, WARNING, AlertEngine, PairDetails, PairObservation
 from alerts.geometry import bearing_deg, clock_position, relative
+from alerts.threats import Threat
 from daemon.config import AlertsConfig
 
-KEY = ("alpha", "bravo")
+KEY = Threat.pair("alpha", "bravo")
 DETAILS = PairDetails(5.0, 40.0, 0.0, 1.0, 0.0, 5.0, {})
 
 

@@ -61,7 +61,7 @@ def test_reboot_mid_flight_resets_the_track_and_keeps_alerting():
         assert len(warnings) == 1
         # The reset did not end the alert: the encounter is still on.
         assert not [e for e in st.events() if e.event == "clear"]
-        assert st.service.loop.engine.active() == {("alpha", "bravo"): "warning"}
+        assert st.service.loop.active_alerts() == {("alpha", "bravo"): "warning"}
     assert any(t.startswith("CONFLICT bravo") for t in a.texts())
 
 

@@ -235,3 +235,28 @@ def test_taking_off_from_the_hangar_floor_is_no_keep_in_exit():
     events, _ = fly(legs, [HANGAR], "constant-velocity")
     # A caution of the ceiling, 13 s ahead at this climb, is right; a warning is not.
     assert [e for e in events if e.event == "alert" and e.level == "warning"] == []
+
+
+def test_a_zone_alert_up_when_a_reload_removes_the_zone_clears_after_the_hold():
+    # The pairs and the zones share one alert engine (alerts.threats): a zone alert whose
+    # zone a reload took away is no longer observed, and ends as any alert does. With an
+    # engine of the zones' own, stepped only while zones remained, it stayed up for ever.
+    with_zone = config_from_dict({"site": SITE, "zones": [FUSELAGE]})
+    without = config_from_dict({"site": SITE})
+    loop = ScanLoop(["alpha", "bravo"], with_zone)
+    events = []
+    for k in range(100):  # north at 3 m/s from 30 m south of the fuselage, 5 s, then hover
+        t = k / 10
+        pos = (5.0, -30.0 + 3.0 * min(t, 5.0), 2.0)
+        vel = (0.0, 3.0 if t < 5.0 else 0.0, 0.0)
+        loop.feed("alpha", decode(gpi(1000 * t + 1000, *pos, vel_enu=vel)), t)
+        loop.feed("bravo", decode(gpi(1000 * t + 1000, 300.0, 300.0, 0.0)), t)
+        if k == 50:
+            assert ("alpha", "fuselage") in loop.active_alerts()
+            loop.reconfigure(without)
+        if k % 2 == 0:
+            events += loop.scan(t + 0.01).events
+    clears = [e for e in events if e.event == "clear" and e.zone == "fuselage"]
+    assert [e.reason for e in clears] == ["resolved"]
+    assert clears[0].time_s <= 5.0 + without.alerts.hold_s + 0.5
+    assert loop.active_alerts() == {}
