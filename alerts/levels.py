@@ -55,9 +55,10 @@ NAMES = ("none",) + tuple(level.name for level in TABLE)
 
 def grade(outlook) -> int:
     """The rank of the most urgent level whose prediction foresees a conflict, or 0: the
-    outlook (a pair's or a drone-and-zone's) holds one prediction per level of the table,
-    an attribute named as the level, with its `conflict`."""
-    for level in reversed(TABLE):
-        if getattr(outlook, level.name).conflict:
+    outlook (daemon.model.pipeline.Outlook, a pair's or a drone-and-zone's) holds one
+    prediction per level of the table in its order (`by_level`), each with its
+    `conflict`."""
+    for level, prediction in zip(reversed(TABLE), reversed(outlook.by_level)):
+        if prediction.conflict:
             return level.rank
     return 0

@@ -34,7 +34,7 @@ from alerts.threats import Threat
 from daemon.config import Config, level_settings
 from daemon.model import em, motion_models, paths, pipeline
 from daemon.model.motions import uses_intent
-from daemon.model.pipeline import PairOutlook, PairPrediction
+from daemon.model.pipeline import Outlook, PairPrediction
 from daemon.scan_zones import ZoneScan, ZoneView, zone_views
 from daemon.site.placement import ZonePlacement
 from daemon.tracking.geodesy import SiteOrigin, plot_to_enu
@@ -105,7 +105,7 @@ class ScanPrediction:
     of the paths made of every scan predicted with it (taken when asked: most scans never
     ask)."""
 
-    outlooks: list[PairOutlook] | None
+    outlooks: list[Outlook] | None
     made: paths.Paths
     rows: slice
     straight: bool  # every path of the scan a straight line at constant velocity
@@ -355,14 +355,14 @@ class ScanLoop:
             # or while the drones still close on each other (alerts.hold).
             holds = not parked and (o.straight_warning or (
                 active.get(key) == LEVELS[WARNING]
-                and _holds(ok[i], ok[j], o.warning, self.volume)))
+                and _holds(ok[i], ok[j], o.at(levels.WARNING), self.volume)))
             out[key] = Observation(level, o.inside and not parked,
-                                       _details(ok[i], ok[j], o.caution),
+                                       _details(ok[i], ok[j], o.at(levels.CAUTION)),
                                        WARNING if holds else NONE)
         return out
 
     def _predict(self, ok: list[TrackState], made: paths.Paths | None = None,
-                 straight: bool = False) -> list[PairOutlook]:
+                 straight: bool = False) -> list[Outlook]:
         """The pipeline's outlook of every candidate pair of `ok`, and of those with an
         alert up although pruned, along the paths the motion model predicts (made:
         those paths, where already made; straight: they are known to be straight lines,
@@ -395,8 +395,8 @@ def _pairs_with(names: list[str], lost: set[str]) -> set[Threat]:
             if a in lost or b in lost}
 
 
-def _in_areas(outlooks: list[PairOutlook], graded: dict[pipeline.Looks, set], pos, vel,
-              drone_paths, volume, margins) -> list[PairOutlook]:
+def _in_areas(outlooks: list[Outlook], graded: dict[pipeline.Looks, set], pos, vel,
+              drone_paths, volume, margins) -> list[Outlook]:
     """The outlooks with the pairs in an `area` zone predicted again under its own
     look-aheads (graded: ZonePlacement.graded_pairs); a pair those prune has none."""
     pairs = {o.pair: o for o in outlooks}

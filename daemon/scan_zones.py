@@ -99,11 +99,11 @@ def zone_views(observations: Mapping[Threat, Observation], active: Mapping[Threa
                                                       kv[0].drones, kv[0].zone)))
 
 
-def zone_details(track: TrackState, zone, outlook: pipeline.ZoneOutlook) -> ZoneDetails:
+def zone_details(track: TrackState, zone, outlook: pipeline.Outlook) -> ZoneDetails:
     """A drone's details against a zone, from its caution-look-ahead prediction (and for a
     keep-in zone, the face its predicted path leaves by)."""
     assert track.pos_m is not None, "a tracked drone's"
-    pos, caution = track.pos_m, outlook.caution
+    pos, caution = track.pos_m, outlook.at(levels.CAUTION)
     face = (zones.face_of(zone.shape, outlook.point_m)
             if zone.kind == "keep-in" and outlook.point_m is not None else None)
 

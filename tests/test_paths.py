@@ -433,7 +433,7 @@ def _same(a, b) -> bool:
             return [bits(x) for x in o]
         if dataclasses.is_dataclass(o):
             return [bits(getattr(o, f.name)) for f in dataclasses.fields(o)]
-        return repr(float(o))
+        return None if o is None else repr(float(o))
 
     return bits(a) == bits(b)
 

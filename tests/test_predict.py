@@ -215,15 +215,29 @@ def test_two_drones_holding_just_outside_the_volume_raise_no_warning():
     assert warning is None and caution is None
 
 
-def test_the_pair_outlook_has_one_prediction_per_alert_level():
-    # The scan grades a pair by reading the outlook's prediction named as each level.
-    import dataclasses
-
+def test_the_outlook_has_one_prediction_per_alert_level():
+    # The scan grades a pair, and a drone against a zone, by the outlook's prediction at
+    # each level of the table, in its order.
     from alerts import levels
-    from daemon.model.pipeline import PairOutlook
+    from daemon.model import em, pipeline, zones
 
-    names = {f.name for f in dataclasses.fields(PairOutlook)}
-    assert {level.name for level in levels.TABLE} <= names
+    looks = pipeline.Looks(15.0, 10.0, 5.0)
+    pos, vel = [(0.0, 0.0, 5.0), (100.0, 0.0, 5.0)], [(6.0, 0.0, 0.0), (-6.0, 0.0, 0.0)]
+    (pair,) = pipeline.predict_pairs(pos, vel, None, em.Ellipsoid(5.0, 2.0), looks).pairs
+    box = zones.Box((30.0, 0.0, 5.0), (2.0, 2.0, 2.0), 0.0)
+    zone_set = pipeline.ZoneSet([pipeline.ZoneThreat(box, False, 0.0, 10.0, 15.0)])
+    (zone,) = pipeline.predict_zones(pos[:1], vel[:1], None, zone_set, 5.0)
+    # The model knows a level by its rank: the table's ranks count from 1, in its order.
+    assert [level.rank for level in levels.TABLE] == list(range(1, len(levels.TABLE) + 1))
+    for outlook in (pair, zone):
+        assert len(outlook.by_level) == len(levels.TABLE)
+        assert [outlook.at(level) for level in levels.TABLE] == list(outlook.by_level)
+    # Head on at 12 m/s closing from 100 m: the 5 m volume is entered after 7.9 s, within
+    # both look-aheads: a warning. The box is reached after (30 - 1 - 0) / 6 s: 4.8 s.
+    assert levels.grade(pair) == levels.WARNING.rank
+    assert pair.at(levels.WARNING).t_in_s == pytest.approx(95.0 / 12.0)
+    assert levels.grade(zone) == levels.WARNING.rank
+    assert zone.at(levels.CAUTION).t_in_s == pytest.approx(29.0 / 6.0)
 
 
 @pytest.mark.parametrize("radius_m, speed_mps, step_deg", [(15.0, 3.0, 10), (10.0, 2.0, 30)])

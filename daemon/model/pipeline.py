@@ -20,10 +20,11 @@ One pipeline for every motion model (ENU, metres, seconds):
    a pair whose curve foresees the conflict too, by EDGE_S past the warning look-ahead:
    the two disagree only on when, at the edge, by less than a curve's error there.
 
-The results are typed (`PairOutlook`, `PairPrediction`), one per pair. A threat against a
-zone (`predict_zones`) is a "pair" of a drone and a fixed volume: the same steps, with the
-drone's own path (straight on, and curved where its model curves it) against the zone's
-shape (daemon.model.zones), and the same per-level rule.
+The results are typed: one `Outlook` per threat, holding a `PairPrediction` per level of
+the level table (alerts.levels). A threat against a zone (`predict_zones`) is a "pair" of
+a drone and a fixed volume: the same steps, with the drone's own path (straight on, and
+curved where its model curves it) against the zone's shape (daemon.model.zones), the same
+per-level rule and the same Outlook.
 """
 
 from __future__ import annotations
@@ -63,17 +64,39 @@ class PairPrediction(NamedTuple):
 
 
 @dataclass(frozen=True)
-class PairOutlook:
-    """What one scan predicts of one pair (indices into the scan's tracks, i < j): at the
-    caution and the warning level, and whether the pair is inside the volume now;
-    straight_warning: whether constant velocity foresees a conflict within the warning
-    look-ahead (the paper's own warning, which holds one that is up: see alerts.engine)."""
+class Outlook:
+    """What one scan predicts of one threat: a pair of drones (subject (i, j), indices
+    into the scan's tracks, i < j: `pair`) or a drone against a zone (subject (drone,
+    zone), indices into the scan's tracks and zones: `drone`, `zone`).
 
-    pair: tuple[int, int]
-    caution: PairPrediction
-    warning: PairPrediction
+    by_level: one prediction per level of the level table (alerts.levels.TABLE, least
+    urgent first, whose ranks count from 1: `at(level)`); inside: separation is lost
+    now (inside the volume, the zone entered or, keep-in, left); straight_warning (a
+    pair): whether constant velocity foresees a conflict within the warning look-ahead
+    (the paper's own warning, which holds one that is up: see alerts.engine); point_m (a
+    keep-in zone): the point (ENU m) where the path leaves the zone at the least urgent
+    level foreseeing the exit."""
+
+    subject: tuple[int, int]
+    by_level: tuple[PairPrediction, ...]
     inside: bool
     straight_warning: bool = False
+    point_m: tuple[float, float, float] | None = None
+
+    def at(self, level) -> PairPrediction:
+        """The prediction at one level of the table (an alerts.levels.Level: the model
+        knows it by its rank only, as it knows nothing of the alerts)."""
+        return self.by_level[level.rank - 1]
+
+    pair = property(lambda self: self.subject)
+    drone = property(lambda self: self.subject[0])
+    zone = property(lambda self: self.subject[1])
+    # Shorthands for the table's two levels today, caution and warning (tests read them).
+    caution = property(lambda self: self.by_level[0])
+    warning = property(lambda self: self.by_level[1])
+
+
+PairOutlook = ZoneOutlook = Outlook  # the names the pairs' and the zones' outlooks had
 
 
 @dataclass(frozen=True)
@@ -82,7 +105,7 @@ class ScanOutlook:
     were curved, each drone's predicted position (N, T, 3) at knot_times_s (T,) from now
     (None when every path was straight on)."""
 
-    pairs: list[PairOutlook]
+    pairs: list[Outlook]
     knot_times_s: np.ndarray | None = None
     knots_m: np.ndarray | None = None
 
@@ -125,8 +148,8 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume: Volum
             return ScanOutlook([])
         caution, warning = straight_predictions(
             pos_m, vel_mps, volume, (looks.caution_s, looks.warning_s), pairs, margins)
-        return ScanOutlook([PairOutlook(p, c, w, _inside(w), w.conflict)
-                            for p, c, w in zip(pairs, caution, warning)])
+        return ScanOutlook([Outlook(p, cw, _inside(cw[1]), cw[1].conflict)
+                            for p, cw in zip(pairs, zip(caution, warning))])
     assert drone_paths is not None  # not straight
     vel_mps = paths.line_velocities(vel_mps, drone_paths)
     times = looks.knot_times_s
@@ -144,7 +167,7 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume: Volum
 
 
 def predict_scans(pos_m, vel_mps, drone_paths: paths.Paths, sizes: list[int], volume: Volume,
-                  looks: Looks) -> list[list[PairOutlook] | None]:
+                  looks: Looks) -> list[list[Outlook] | None]:
     """predict_pairs of several scans at once, without margins or alerts up (replay
     predicts its scans in batches: one call instead of one per scan). Scan k is
     sizes[k] consecutive rows of pos_m, vel_mps and drone_paths (the motion model's
@@ -171,7 +194,7 @@ def predict_scans(pos_m, vel_mps, drone_paths: paths.Paths, sizes: list[int], vo
         pairs += [(first + i, first + j) for i, j in scan_pairs]
         local += scan_pairs
         taken.append((k, len(scan_pairs)))
-    out: list[list[PairOutlook] | None] = [None] * len(sizes)
+    out: list[list[Outlook] | None] = [None] * len(sizes)
     if not taken:
         return out
     index = np.array(rows)
@@ -188,7 +211,7 @@ def predict_scans(pos_m, vel_mps, drone_paths: paths.Paths, sizes: list[int], vo
 
 def _curved_outlooks(pos_m, vel_mps, drone_paths: paths.Paths, starts, at, pairs, labels,
                      volume, looks: Looks, margins: em.Margins | None = None
-                     ) -> list[PairOutlook]:
+                     ) -> list[Outlook]:
     """Each pair's outlook along curved paths (steps 2-4 of the module's docstring):
     pairs (i, j) index the drones' rows, labels are the outlooks' own pair indices;
     starts, at: the paths' phase_starts and knots at looks.knot_times_s. Worked out in
@@ -203,8 +226,9 @@ def _curved_outlooks(pos_m, vel_mps, drone_paths: paths.Paths, starts, at, pairs
                              looks.warning_s)
     cv_warn = tuple(np.where(line_warns, w, r) for w, r in zip(cv_warning, cv_reaction))
     inside = (cv_caution[0] & (cv_caution[1] == 0.0)).tolist()  # inside: exact
-    return list(map(PairOutlook, labels, rows_of(_either(curve_caution, cv_caution)),
-                    rows_of(_either(curve_warning, cv_warn)), inside, cv_warning[0].tolist()))
+    by_level = zip(rows_of(_either(curve_caution, cv_caution)),
+                   rows_of(_either(curve_warning, cv_warn)))  # the level table's order
+    return list(map(Outlook, labels, by_level, inside, cv_warning[0].tolist()))
 
 
 def _line_warns(straight_too, curve_entry_s, warning_s: float) -> np.ndarray:
@@ -365,21 +389,6 @@ class ZoneThreat(NamedTuple):
     drone: str | None = None  # one drone's own (its autopilot's fence), or every drone's
 
 
-@dataclass(frozen=True)
-class ZoneOutlook:
-    """What one scan predicts of one drone against one zone (indices into the scan's
-    tracks and zones): per level, whether it enters (a keep-in zone: leaves) within the
-    level's look-ahead and when (t_in_s); inside: it already has; point_m, for a keep-in
-    zone: the point (ENU m) where the earlier level's path leaves it."""
-
-    drone: int
-    zone: int
-    caution: PairPrediction
-    warning: PairPrediction
-    inside: bool
-    point_m: tuple[float, float, float] | None = None  # keep-in: where the path leaves it
-
-
 class ZoneSet:
     """The site's zones as the pipeline prunes them: each ZoneThreat, its bounding box
     (lo, hi (Z, 3) m) and its look-aheads grouped, made once per configuration."""
@@ -405,7 +414,7 @@ class ZoneSet:
 
 def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: ZoneSet,
                   reaction_s: float, margins: em.Margins | None = None, prune: bool = True,
-                  names: list[str] | None = None) -> list[ZoneOutlook]:
+                  names: list[str] | None = None) -> list[Outlook]:
     """Every drone against every zone it can reach within the zone's caution look-ahead.
     pos_m, vel_mps: per drone now (ENU); drone_paths as for predict_pairs (None:
     straight on); margins: each drone's own share of the error margins, or None. Per
@@ -463,7 +472,7 @@ def _line_and_curve(zone_set: ZoneSet, i, z, pos, vel, curve, rates, prune: bool
 
 
 def _zone_outlooks(i, z, t_line, t_curve, warning_s: float, caution_s: float,
-                   line_warning_s) -> list[tuple[int, ZoneOutlook]]:
+                   line_warning_s) -> list[tuple[int, Outlook]]:
     """The tests that enter within a level's look-ahead, graded, every test at
     once: per level the curve's entry within the look-ahead or the
     straight line's within its own, the earlier. (test index, outlook) pairs."""
@@ -478,18 +487,18 @@ def _zone_outlooks(i, z, t_line, t_curve, warning_s: float, caution_s: float,
     w_hit, w_t = level(warning_s, line_warning_s)
     nan = math.nan
     none = PairPrediction(False, nan, nan, nan, nan, nan)
-    return [(int(k), ZoneOutlook(
-        int(i[k]), int(z[k]),
-        PairPrediction(True, float(c_t[k]), nan, nan, nan, nan) if c_hit[k] else none,
-        PairPrediction(True, float(w_t[k]), nan, nan, nan, nan) if w_hit[k] else none,
+    return [(int(k), Outlook(
+        (int(i[k]), int(z[k])),
+        (PairPrediction(True, float(c_t[k]), nan, nan, nan, nan) if c_hit[k] else none,
+         PairPrediction(True, float(w_t[k]), nan, nan, nan, nan) if w_hit[k] else none),
         bool(t_line[k] == 0.0))) for k in np.flatnonzero(c_hit | w_hit)]
 
 
-def _with_exit_point(o: ZoneOutlook, t_curve: float, pos, vel, curve) -> ZoneOutlook:
-    """o with the point where its caution-level path (the curve's through its knots, when
-    the curve's exit time t_curve is the one graded, else the straight line) leaves the
-    zone."""
-    t = o.caution.t_in_s if o.caution.conflict else o.warning.t_in_s
+def _with_exit_point(o: Outlook, t_curve: float, pos, vel, curve) -> Outlook:
+    """o with the point where its path at the least urgent level foreseeing the exit (the
+    curve's through its knots, when the curve's exit time t_curve is the one graded, else
+    the straight line) leaves the zone."""
+    t = next(p.t_in_s for p in o.by_level if p.conflict)
     times, at, _ = curve
     if t_curve == t and len(times) > 2:
         x, y, h = (float(np.interp(t, times, at[o.drone, :, axis])) for axis in range(3))
