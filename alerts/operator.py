@@ -17,7 +17,8 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from alerts import levels
-from alerts.engine import AlertEvent, PairDetails, ZoneDetails
+from alerts.engine import AlertEvent, Details, PairDetails, ZoneDetails
+from alerts.threats import ZONE, Threat
 
 
 class NoticeRules(Protocol):
@@ -49,7 +50,26 @@ class Notice:
     level: str
     text: str
     severity: str
-    details: PairDetails | ZoneDetails | None
+    details: Details | None
+
+
+class ThreatView(Protocol):
+    """A threat as a scan shows it (daemon.scan.PairView, daemon.scan_zones.ZoneView)."""
+
+    @property
+    def threat(self) -> Threat: ...
+
+    @property
+    def level(self) -> str: ...
+
+    @property
+    def details(self) -> Details: ...
+
+
+def alerts_up(views: Sequence[ThreatView]) -> dict[Threat, tuple[str, Details]]:
+    """Each threat of a scan's views with an alert up: its level and its details now, as
+    OperatorNotifier.notices takes them."""
+    return {v.threat: (v.level, v.details) for v in views if v.level in RANK}
 
 
 def _direction(rel) -> str:
@@ -167,53 +187,28 @@ class OperatorNotifier:
         return Notice(me, label, "clear", level, text, "warning", details)
 
     def notices(self, now_s: float, events: tuple[AlertEvent, ...],
-                active: dict[tuple[str, str], tuple[str, PairDetails | ZoneDetails]]
-                ) -> list[Notice]:
-        """events: this scan's; active: pair -> (level, current details) of every
-        alert still up after the scan."""
-        urgent, repeats = [], []
-        changed = set()
+                active: Mapping[Threat, tuple[str, Details]]) -> list[Notice]:
+        """events: this scan's; active: every threat with an alert still up after the
+        scan -> (level, its details now) (daemon.scan.ScanResult.alerts_up)."""
+        urgent: list[Notice] = []
+        changed: set[tuple[str, str, str]] = set()  # (kind, operator, what about)
         for ev in events:
             if ev.event in ("track_lost", "track_restored"):
                 urgent += self._track_notices(ev)
-                continue
-            if ev.zone is not None and ev.event in ("alert", "clear"):
-                changed.add((ev.drones[0], self._label(ev.zone)))
-                notice = self._zone_notice(ev)
-                if notice is not None:
-                    urgent.append(notice)
-                continue
-            if ev.event not in ("alert", "clear") or len(ev.drones) != 2:
-                continue
-            changed.add(ev.drones)
-            if ev.reason == "track_lost":  # told by the track_lost notice of this scan
-                for me, other in (ev.drones, ev.drones[::-1]):
-                    self._last_sent.pop((me, other), None)
-                continue
-            for me, other in (ev.drones, ev.drones[::-1]):
-                urgent.append(self._notice(ev, me, other))
-        repeated = set()
-        for pair, (level, details) in sorted(active.items(), key=lambda kv: (
-                -RANK.get(kv[1][0], 0), kv[0])):
-            if isinstance(details, ZoneDetails):
-                me, label = pair[0], self._label(pair[1])
-                if (me, label) in changed or (me, label) in repeated:
-                    continue
-                repeated.add((me, label))
-                if now_s - self._last_sent.get((me, label), -1e18) >= self.config.repeat_s:
-                    shown = dataclasses.replace(details, zone=label) if label != pair[1] \
-                        else details
-                    repeats.append(Notice(me, label, "repeat", level,
-                                          zone_alert_text(shown, self.safe_height_m),
-                                          SEVERITY[level], shown))
-                continue
-            if pair in changed:
-                continue
-            for me, other in (pair, pair[::-1]):
+            elif ev.event in ("alert", "clear") and ev.drones:
+                threat = ev.threat
+                changed.update((threat.kind, me, other) for me, other in self._told(threat))
+                urgent += self._event_notices(ev)
+        repeats, repeated = [], set()
+        for threat, (level, details) in sorted(active.items(), key=lambda kv: (
+                -RANK.get(kv[1][0], 0), kv[0].key)):
+            for me, other in self._told(threat):
+                said = (threat.kind, me, other)
+                if said in changed or said in repeated:
+                    continue  # its change told this scan, or another part of the zone's
+                repeated.add(said)
                 if now_s - self._last_sent.get((me, other), -1e18) >= self.config.repeat_s:
-                    text = alert_text(level, other, details, me)
-                    repeats.append(Notice(me, other, "repeat", level, text, SEVERITY[level],
-                                          details))
+                    repeats.append(self._repeat(threat, me, other, level, details))
         out = []
         for notice in urgent + repeats:
             if self._allow(notice.drone, now_s):
@@ -225,6 +220,40 @@ class OperatorNotifier:
             else:
                 self.dropped += 1
         return out
+
+    # What each kind of threat tells whom: the one place that asks a threat's kind.
+
+    def _told(self, threat: Threat) -> list[tuple[str, str]]:
+        """(operator, what they are told about) of a threat: a pair's two operators, each
+        of the other drone; a zone's drone's operator, of the zone's label."""
+        if threat.kind == ZONE:
+            return [(threat.drones[0], self._label(threat.zone or ""))]
+        a, b = threat.drones
+        return [(a, b), (b, a)]
+
+    def _event_notices(self, ev: AlertEvent) -> list[Notice]:
+        """The notices of an alert or a clear."""
+        if ev.threat.kind == ZONE:
+            notice = self._zone_notice(ev)
+            return [] if notice is None else [notice]
+        if len(ev.drones) != 2:
+            return []
+        if ev.reason == "track_lost":  # told by the track_lost notice of this scan
+            for me, other in (ev.drones, ev.drones[::-1]):
+                self._last_sent.pop((me, other), None)
+            return []
+        return [self._notice(ev, me, other) for me, other in (ev.drones, ev.drones[::-1])]
+
+    def _repeat(self, threat: Threat, me: str, other: str, level: str,
+                details: Details) -> Notice:
+        """An alert still up, told again to one operator."""
+        if isinstance(details, ZoneDetails):
+            shown = dataclasses.replace(details, zone=other) if other != threat.zone \
+                else details
+            return Notice(me, other, "repeat", level,
+                          zone_alert_text(shown, self.safe_height_m), SEVERITY[level], shown)
+        return Notice(me, other, "repeat", level, alert_text(level, other, details, me),
+                      SEVERITY[level], details)
 
     def _track_notices(self, ev: AlertEvent) -> list[Notice]:
         """Every other operator hears that a drone is no longer (or again) watched:

@@ -126,8 +126,7 @@ def soak(minutes: float, drones: int, rate_hz: float, seed: int = 1, events_path
                 elif event.event == "clear":
                     cleared += 1
                     open_alerts.discard(key)
-            active = {p.drones: (p.level, p.details) for p in result.pairs if p.level != "none"}
-            for notice in notifier.notices(result.time_s, result.events, active):
+            for notice in notifier.notices(result.time_s, result.events, result.alerts_up()):
                 statustexts += len([m.pack(out) for m in statustext_messages(notice, 1)])
         if k % int(rate_hz * 300) == 0:  # every 5 simulated minutes
             sample = (t / 60.0, rss_mb())

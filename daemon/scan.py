@@ -30,6 +30,7 @@ from alerts.engine import (
     PairDetails,
 )
 from alerts.geometry import Relatives
+from alerts.operator import alerts_up
 from alerts.threats import Threat
 from daemon.config import Config, level_settings
 from daemon.model import em, motion_models, paths, pipeline
@@ -64,6 +65,7 @@ class PairView:
     level: str
     predicted: str
     details: PairDetails
+    threat: Threat = Threat(())  # its key (alerts.threats): the pair of drones
 
 
 @dataclass(frozen=True)
@@ -82,6 +84,11 @@ class ScanResult:
     fences: tuple[tuple[str, str], ...] = ()  # (drone, what became of its fence's last read)
     plans: tuple[tuple[str, str], ...] = ()  # (drone, what became of its mission's last read)
     origin: SiteOrigin | None = None  # the site origin of the ENU frame, None until known
+
+    def alerts_up(self) -> dict[Threat, tuple[str, Details]]:
+        """Every threat with an alert up after the scan (pairs, then drones against zones):
+        its level and its details at this scan."""
+        return alerts_up(self.pairs + self.zones)
 
 
 @dataclass(frozen=True)
@@ -303,7 +310,7 @@ class ScanLoop:
         active = self.engine.active()
         pairs = tuple(
             PairView((key.drones[0], key.drones[1]), active.get(key, LEVELS[NONE]),
-                     LEVELS[obs.level], _pair_details(obs.details))
+                     LEVELS[obs.level], _pair_details(obs.details), key)
             for key, obs in sorted(observations.items(), key=lambda kv: kv[0].drones)
         )
         drawn, self._paths_m = self._paths_m, ()

@@ -34,6 +34,7 @@ class ZoneView:
     level: str
     predicted: str
     details: ZoneDetails
+    threat: Threat = Threat(())  # its key (alerts.threats): the drone and the zone
 
 
 class ZoneScan:
@@ -94,7 +95,7 @@ def zone_views(observations: Mapping[Threat, Observation], active: Mapping[Threa
     zoned = [(k, o) for k, o in observations.items() if k.zone is not None]
     return tuple(
         ZoneView(key.drones[0], key.zone or "", key.zone_kind or "", active.get(key, LEVELS[NONE]),
-                 LEVELS[obs.level], obs.details)  # type: ignore[arg-type]
+                 LEVELS[obs.level], obs.details, key)  # type: ignore[arg-type]
         for key, obs in sorted(zoned, key=lambda kv: (kv[0] not in active,
                                                       kv[0].drones, kv[0].zone)))
 

@@ -40,10 +40,8 @@ def fly(legs, zones, motion, site=None, seconds=None, mode=None):
             k += 1
             if k % 2 == 0:
                 result = loop.scan(tt + 0.01)
-                active = {(z.drone, z.zone): (z.level, z.details) for z in result.zones
-                          if z.level != "none"}
                 events += [e for e in result.events if e.zone is not None]
-                notices += notifier.notices(result.time_s, result.events, active)
+                notices += notifier.notices(result.time_s, result.events, result.alerts_up())
         t += duration
     return events, notices
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import logging
 
-from alerts.operator import OperatorNotifier
+from alerts.operator import OperatorNotifier, alerts_up
 from daemon.mav.outbound import adsb_vehicle_message, collision_message, statustext_messages
 
 log = logging.getLogger("uav_stca.service")
@@ -34,10 +34,8 @@ class OperatorOutput:
         pass
 
     def on_scan(self, result, links=()):
-        active = {p.drones: (p.level, p.details) for p in result.pairs if p.level != "none"}
-        active.update({(z.drone, z.zone): (z.level, z.details) for z in result.zones
-                       if z.level != "none"})
         tracks = {t.name: t for t in result.tracks}
+        active = alerts_up(result.pairs + result.zones)
         for notice in self.notifier.notices(result.time_s, result.events, active):
             link = self.links.get(notice.drone)
             if link is not None:
