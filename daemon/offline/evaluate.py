@@ -46,10 +46,12 @@ import os
 from collections import Counter
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import ClassVar
 from xml.etree import ElementTree
 
 import numpy as np
 
+from alerts.threats import PAIR, ZONE
 from daemon.config import Config, ConfigError, load_config
 from daemon.mav import source as source_mod
 from daemon.offline import drones as drones_mod
@@ -111,6 +113,7 @@ class Encounter:
 class PairResult:
     """One pair of one encounter: the JSON line of `evaluate --json`."""
 
+    kind: ClassVar[str] = PAIR  # the threat's (alerts.threats)
     encounter: str
     drones: tuple[str, str]
     verdict: str
@@ -138,6 +141,7 @@ class PairResult:
 class ZoneResult:
     """One drone against one zone of one encounter: the JSON line of `evaluate --json`."""
 
+    kind: ClassVar[str] = ZONE
     encounter: str
     zone: str
     zone_kind: str
@@ -159,6 +163,9 @@ class ZoneResult:
 
     def to_dict(self) -> dict:
         return _row(self, leave_out=("stated",))
+
+
+Result = PairResult | ZoneResult  # one row of evaluate, of either kind of threat
 
 
 def _row(result, leave_out=()) -> dict:
@@ -341,7 +348,7 @@ def judge(pair_truth: truth_mod.PairTruth, spans, min_lead_s: float, nuisance_fa
 def evaluate_encounter(encounter: Encounter, config: Config,
                        min_lead_s: float = DEFAULT_MIN_LEAD_S,
                        nuisance_factor: float = DEFAULT_NUISANCE_FACTOR,
-                       events: list[dict] | None = None) -> list[PairResult | ZoneResult]:
+                       events: list[dict] | None = None) -> list[Result]:
     """Replay one encounter and judge each of its pairs (and each drone against each
     zone). events: judge these instead of the replay's (a live daemon's event dicts, on
     the tlogs' clock: a flown scenario checked as it was flown)."""
@@ -366,7 +373,7 @@ def evaluate_encounter(encounter: Encounter, config: Config,
     volume = volume_from_config(config)
     names = [r.drone.name for r in recordings]
     untracked = {n for n in names if _untracked(tracked_s.get(n, 0.0), tracks[n])}
-    out: list[PairResult | ZoneResult] = []
+    out: list[Result] = []
     for i, a in enumerate(names):
         for b in names[i + 1:]:
             pair = (a, b)
@@ -457,7 +464,7 @@ def percentile(values: list[float], q: float) -> float | None:
     return values[lo] + (values[hi] - values[lo]) * (pos - lo)
 
 
-def summary(results: list[PairResult | ZoneResult]) -> dict:
+def summary(results: list[Result]) -> dict:
     """The last JSON line: counts per verdict, lead statistics, whether CI passes."""
     verdicts = Counter(r.verdict for r in results)
     leads = [r.warning_lead_s for r in results if r.warning_lead_s is not None]
@@ -465,8 +472,8 @@ def summary(results: list[PairResult | ZoneResult]) -> dict:
     return {
         "event": "summary",
         "encounters": len({r.encounter for r in results}),
-        "pairs": sum(not isinstance(r, ZoneResult) for r in results),
-        "drone_zone_pairs": sum(isinstance(r, ZoneResult) for r in results),
+        "pairs": sum(r.kind == PAIR for r in results),
+        "drone_zone_pairs": sum(r.kind == ZONE for r in results),
         "verdicts": {v: verdicts[v] for v in VERDICTS},
         "warning_lead_median_s": _round(percentile(leads, 50)),
         "warning_lead_p10_s": _round(percentile(leads, 10)),
@@ -480,7 +487,7 @@ def _round(x):
     return None if x is None else round(x, 3) + 0.0
 
 
-def junit_xml(results: list[PairResult | ZoneResult], seconds: float = 0.0) -> str:
+def junit_xml(results: list[Result], seconds: float = 0.0) -> str:
     """JUnit XML: one testsuite, one testcase per encounter pair, a failure for
     missed, late and nuisance (GitLab and Jenkins render it)."""
     failures = sum(r.verdict in FAILING for r in results)
