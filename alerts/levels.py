@@ -58,7 +58,8 @@ def grade(outlook) -> int:
     outlook (daemon.model.pipeline.Outlook, a pair's or a drone-and-zone's) holds one
     prediction per level of the table in its order (`by_level`), each with its
     `conflict`."""
-    for level, prediction in zip(reversed(TABLE), reversed(outlook.by_level)):
-        if prediction.conflict:
-            return level.rank
+    by_level = outlook.by_level
+    for k in range(len(TABLE) - 1, -1, -1):  # most urgent first (once per pair per scan)
+        if by_level[k].conflict:
+            return TABLE[k].rank
     return 0

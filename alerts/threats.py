@@ -4,28 +4,29 @@ A threat is two drones that may come too close (kind "pair"), or one drone and a
 may enter, or leave when it must stay inside (kind "zone": an obstacle, a restricted area,
 the hangar's keep-in walls and ceiling, the safe height). The alert engine keys its state
 by threat, and each output (operator text, events, dashboard rows, evaluate rows) asks a
-threat's `kind` in one place. A later kind (a manned aircraft, a crane) is one more value
-of `kind` with its own `other` name: the key stays the same.
+threat's `kind` in one place. A later kind (a manned aircraft, a crane) is one more entry
+of KINDS, with the field that names what the drone meets (as `zone` names the zone): the
+engine keys it as it keys these.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from typing import NamedTuple
 
 PAIR = "pair"
 ZONE = "zone"
 KINDS = (PAIR, ZONE)  # the order threats sort in: every pair's, then every zone's
 
 
-@dataclass(frozen=True)
-class Threat:
+class Threat(NamedTuple):
     """drones: the drones of the threat (a pair: both, in the configured order; a zone:
     the one drone); zone: the zone's name (None for a pair); zone_kind: the zone's kind
-    ("obstacle", "keep-in", "low", ...), carried for the outputs, not part of the key."""
+    ("obstacle", "keep-in", "low", ...), for the outputs. A tuple: the engine hashes its
+    keys several times a scan, and a tuple's hash is the cheapest."""
 
     drones: tuple[str, ...]
     zone: str | None = None
-    zone_kind: str | None = field(default=None, compare=False)
+    zone_kind: str | None = None
 
     @classmethod
     def pair(cls, a: str, b: str) -> Threat:

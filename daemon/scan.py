@@ -348,22 +348,22 @@ class ScanLoop:
         else:
             outlooks = self._predict(list(begun.predicted),
                                      None if predicted is None else predicted.paths)
-        active = self.engine.active()
+        up = {t.drones: level for t, level in self.engine.active().items() if t.zone is None}
         detail_all = len(outlooks) <= DETAIL_ALL_PAIRS_UP_TO
         out = {}
         for o in outlooks:
-            i, j = o.pair
+            i, j = o.subject
             parked = grounded[i] and grounded[j]  # two drones on the ground cannot collide
             level = NONE if parked else grade(o)
-            key = Threat.pair(ok[i].name, ok[j].name)
-            if level == NONE and not detail_all and key not in active:
+            names = (ok[i].name, ok[j].name)
+            if level == NONE and not detail_all and names not in up:
                 continue
             # A warning up holds while constant velocity still foresees the conflict,
             # or while the drones still close on each other (alerts.hold).
             holds = not parked and (o.straight_warning or (
-                active.get(key) == LEVELS[WARNING]
+                up.get(names) == LEVELS[WARNING]
                 and _holds(ok[i], ok[j], o.at(levels.WARNING), self.volume)))
-            out[key] = Observation(level, o.inside and not parked,
+            out[Threat(names)] = Observation(level, o.inside and not parked,
                                        _details(ok[i], ok[j], o.at(levels.CAUTION)),
                                        WARNING if holds else NONE)
         return out
