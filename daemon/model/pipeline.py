@@ -112,13 +112,21 @@ class ScanOutlook:
 
 @dataclass(frozen=True)
 class Looks:
-    """A scan's look-aheads (s), as the level table names them: caution, warning, and
-    constant velocity's own ones (caution: the caution look-ahead; warning: reaction_s,
-    which must not exceed the warning look-ahead)."""
+    """A scan's look-aheads (s), made from the level table's two levels today (caution,
+    warning: daemon.config.level_settings) and iterated as `levels`: caution_s, warning_s,
+    and reaction_s, the warning's constant-velocity look-ahead, which must not exceed
+    warning_s."""
 
     caution_s: float
     warning_s: float
     reaction_s: float
+
+    @cached_property
+    def levels(self) -> tuple[tuple[float, float], ...]:
+        """Per level of the table, least urgent first: (how far the level looks ahead,
+        within how long constant velocity's own prediction raises it whatever a curve
+        predicts)."""
+        return ((self.caution_s, self.caution_s), (self.warning_s, self.reaction_s))
 
     @cached_property
     def knot_times_s(self) -> np.ndarray:
@@ -146,10 +154,10 @@ def predict_pairs(pos_m, vel_mps, drone_paths: paths.Paths | None, volume: Volum
         pairs = candidates(pos_m, vel_mps, None, looks, volume, active, margins)
         if not pairs:
             return ScanOutlook([])
-        caution, warning = straight_predictions(
-            pos_m, vel_mps, volume, (looks.caution_s, looks.warning_s), pairs, margins)
-        return ScanOutlook([Outlook(p, cw, _inside(cw[1]), cw[1].conflict)
-                            for p, cw in zip(pairs, zip(caution, warning))])
+        per_level = straight_predictions(
+            pos_m, vel_mps, volume, [look_s for look_s, _ in looks.levels], pairs, margins)
+        return ScanOutlook([Outlook(p, by_level, _inside(by_level[-1]), by_level[-1].conflict)
+                            for p, by_level in zip(pairs, zip(*per_level))])
     assert drone_paths is not None  # not straight
     vel_mps = paths.line_velocities(vel_mps, drone_paths)
     times = looks.knot_times_s
@@ -217,18 +225,22 @@ def _curved_outlooks(pos_m, vel_mps, drone_paths: paths.Paths, starts, at, pairs
     starts, at: the paths' phase_starts and knots at looks.knot_times_s. Worked out in
     arrays, one per field and level, and made into outlooks at the end."""
     idx = np.array(pairs, dtype=np.intp).reshape(-1, 2)
-    cv_caution, cv_reaction, cv_warning = straight_entries(
-        pos_m, vel_mps, volume, (looks.caution_s, looks.reaction_s, looks.warning_s), pairs,
-        margins, idx)
-    curve_caution, curve_warning = curve_predictions(drone_paths, looks.knot_times_s, starts,
-                                                     at, idx, volume, looks, margins)
-    line_warns = _line_warns(drone_paths.straight_too[idx].any(axis=1), curve_caution.t_in_s,
-                             looks.warning_s)
-    cv_warn = tuple(np.where(line_warns, w, r) for w, r in zip(cv_warning, cv_reaction))
-    inside = (cv_caution[0] & (cv_caution[1] == 0.0)).tolist()  # inside: exact
-    by_level = zip(rows_of(_either(curve_caution, cv_caution)),
-                   rows_of(_either(curve_warning, cv_warn)))  # the level table's order
-    return list(map(Outlook, labels, by_level, inside, cv_warning[0].tolist()))
+    windows = sorted({w for level in looks.levels for w in level})
+    entries = dict(zip(windows, straight_entries(pos_m, vel_mps, volume, windows, pairs,
+                                                 margins, idx)))
+    curves = curve_predictions(drone_paths, looks.knot_times_s, starts, at, idx, volume,
+                               looks, margins)
+    straight_too = drone_paths.straight_too[idx].any(axis=1)
+    by_level = []
+    for (look_s, line_s), curve in zip(looks.levels, curves):
+        line = entries[line_s]
+        if line_s < look_s:  # the straight line's entry over the whole look-ahead where
+            warns = _line_warns(straight_too, curves[0].t_in_s, look_s)  # it is as likely
+            line = tuple(np.where(warns, w, r) for w, r in zip(entries[look_s], line))
+        by_level.append(rows_of(_either(curve, line)))
+    first, last = entries[looks.levels[0][0]], entries[looks.levels[-1][0]]
+    inside = (first[0] & (first[1] == 0.0)).tolist()  # inside: exact
+    return list(map(Outlook, labels, zip(*by_level), inside, last[0].tolist()))
 
 
 def _line_warns(straight_too, curve_entry_s, warning_s: float) -> np.ndarray:
@@ -331,19 +343,21 @@ def _relative(pos_m, vel_mps, pairs, margins: em.Margins | None, idx=None):
 
 def curve_predictions(drone_paths: paths.Paths, times, starts, at, idx, volume: Volume,
                       looks: Looks, margins: em.Margins | None = None
-                      ) -> tuple[em.Prediction, em.Prediction]:
-    """Each pair's prediction along its relative path, at the caution and the warning
-    look-ahead: a polyline through the paths' knots `at` (N, T, 3) at `times` (from
-    knot_times; starts: paths.phase_starts), each piece's volume grown by the chord bound
+                      ) -> tuple[em.Prediction, ...]:
+    """Each pair's prediction along its relative path, per level of looks.levels (a less
+    urgent level looking at least as far as a more urgent one): a polyline through the
+    paths' knots `at` (N, T, 3) at `times` (from knot_times; starts:
+    paths.phase_starts), each piece's volume grown by the chord bound
     of the two drones' accelerations over it (daemon.model.paths). idx: the pairs (i, j),
     an index array (K, 2)."""
     accel, change = paths.piece_bends(drone_paths, times, starts)  # (N, K) each
     i, j = idx[:, 0], idx[:, 1]
     deviation = paths.chord_bound(accel[j], accel[i], np.diff(times), change[j], change[i])
     pair_margins = None if margins is None else margins.for_pairs(idx)
-    caution, warning = em.predict_polyline_graded(times, at[j] - at[i], deviation, volume,
-                                                  (times[-1], looks.warning_s), pair_margins)
-    return caution, warning
+    looks_s = [look_s for look_s, _ in looks.levels]
+    windows = [max(looks_s[k:]) for k in range(len(looks_s))]  # the first: times[-1]
+    return tuple(em.predict_polyline_graded(times, at[j] - at[i], deviation, volume, windows,
+                                            pair_margins))
 
 
 def rows_of(p: em.Prediction) -> list[PairPrediction]:
