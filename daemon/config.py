@@ -155,7 +155,8 @@ class ZoneConfig:
     lookahead_s: float | None = _num(None, 0.5, 300, "s", optional=True,
         doc="the zone's warning look-ahead (default [model] lookahead_s)")
     caution_lookahead_s: float | None = _num(None, 0.5, 600, "s", optional=True,
-        doc="the zone's caution look-ahead (default [alerts] caution_lookahead_s)")
+        doc="the zone's caution look-ahead (default [alerts] caution_lookahead_s; at "
+            "least its lookahead_s, or without one [model] lookahead_s)")
     identifier: str | None = _str(optional=True,
         doc="the zone's identifier where an authority gave one (in events; authorised_zones)")
     group: str | None = _str(optional=True,
@@ -674,6 +675,12 @@ def _zone_checks(config: Config) -> list[str]:
         problems.append(f"[[zones]] name = {name!r}: names must be unique")
     for z in config.zones:
         problems += [f"[[zones]] {z.name!r} {p}" for p in _zone_geometry(z, config)]
+        if (z.caution_lookahead_s is not None and z.lookahead_s is None
+                and z.caution_lookahead_s < config.model.lookahead_s):
+            problems.append(
+                f"[[zones]] {z.name!r} caution_lookahead_s = {z.caution_lookahead_s}: must be "
+                f">= its warning look-ahead, here [model] lookahead_s "
+                f"({config.model.lookahead_s}): a caution comes before the warning")
     return problems
 
 

@@ -142,6 +142,19 @@ def test_check_config_names_the_zone_and_the_key(zone, needle):
     assert any(needle in p for p in err.value.problems), err.value.problems
 
 
+def test_a_zones_caution_look_ahead_shorter_than_the_warning_it_takes_is_refused():
+    # Its own caution look-ahead set, its warning look-ahead the pairs' (10 s): a caution
+    # of 5 s would come after the warning. Was accepted (only a zone setting both was
+    # checked) and silently taken as 10 s (the scan looks at least as far for a caution).
+    zone = {**FUSELAGE, "caution_lookahead_s": 5.0}
+    with pytest.raises(ConfigError) as err:
+        config_from_dict({"site": SITE, "zones": [zone]})
+    assert any("'fuselage' caution_lookahead_s = 5.0: must be >= its warning look-ahead, "
+               "here [model] lookahead_s (10.0)" in p for p in err.value.problems)
+    config_from_dict({"site": SITE, "zones": [{**zone, "lookahead_s": 4.0}]})  # both its own
+    config_from_dict({"site": SITE, "zones": [zone], "model": {"lookahead_s": 5.0}})
+
+
 def test_zone_names_are_unique_and_degrees_need_an_origin():
     with pytest.raises(ConfigError) as err:
         config_from_dict({"zones": [FUSELAGE, FUSELAGE, {
