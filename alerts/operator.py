@@ -238,11 +238,12 @@ class OperatorNotifier:
             return [] if notice is None else [notice]
         if len(ev.drones) != 2:
             return []
+        told = self._told(ev.threat)
         if ev.reason == "track_lost":  # told by the track_lost notice of this scan
-            for me, other in (ev.drones, ev.drones[::-1]):
-                self._last_sent.pop((me, other), None)
+            for said in told:
+                self._last_sent.pop(said, None)
             return []
-        return [self._notice(ev, me, other) for me, other in (ev.drones, ev.drones[::-1])]
+        return [self._notice(ev, me, other) for me, other in told]
 
     def _repeat(self, threat: Threat, me: str, other: str, level: str,
                 details: Details) -> Notice:

@@ -65,7 +65,7 @@ class PairView:
     level: str
     predicted: str
     details: PairDetails
-    threat: Threat = Threat(())  # its key (alerts.threats): the pair of drones
+    threat: Threat  # its key (alerts.threats): the pair of drones
 
 
 @dataclass(frozen=True)
@@ -337,18 +337,18 @@ class ScanLoop:
         ok, grounded = begun.ok, begun.grounded
         if len(ok) < 2:
             return {}
+        up = {t.drones: level for t, level in self.engine.active().items() if t.zone is None}
         if predicted is not None and predicted.outlooks is not None:
             self._scan_paths = (([t.name for t in ok], predicted.paths) if len(self.zone_set)
                                 else ([], None))  # only the zones' scan reads them
             outlooks = predicted.outlooks
         elif predicted is not None and predicted.straight:  # its candidates read the alerts
-            outlooks = self._predict(list(begun.predicted),
+            outlooks = self._predict(list(begun.predicted), up,
                                      predicted.paths if len(self.zone_set) else None,
                                      straight=True)
         else:
-            outlooks = self._predict(list(begun.predicted),
+            outlooks = self._predict(list(begun.predicted), up,
                                      None if predicted is None else predicted.paths)
-        up = {t.drones: level for t, level in self.engine.active().items() if t.zone is None}
         detail_all = len(outlooks) <= DETAIL_ALL_PAIRS_UP_TO
         out = {}
         for o in outlooks:
@@ -368,17 +368,15 @@ class ScanLoop:
                                        WARNING if holds else NONE)
         return out
 
-    def _predict(self, ok: list[TrackState], made: paths.Paths | None = None,
+    def _predict(self, ok: list[TrackState], up, made: paths.Paths | None = None,
                  straight: bool = False) -> list[Outlook]:
         """The pipeline's outlook of every candidate pair of `ok`, and of those with an
-        alert up although pruned, along the paths the motion model predicts (made:
+        alert up (up: their names) although pruned, along the paths the motion model predicts (made:
         those paths, where already made; straight: they are known to be straight lines,
         predicted as constant velocity's, and made only where the zones read them)."""
         mc = self.config.model
         index = {t.name: i for i, t in enumerate(ok)}
-        active = [(index[a], index[b]) for a, b in
-                  (t.drones for t in self.engine.active() if t.zone is None)
-                  if a in index and b in index]
+        active = [(index[a], index[b]) for a, b in up if a in index and b in index]
         pos, vel = [t.pos_m for t in ok], [t.vel_mps for t in ok]
         drone_paths = made  # constant velocity: None, every drone straight on
         if self.motion != "constant-velocity" and drone_paths is None and not straight:
@@ -398,6 +396,8 @@ class ScanLoop:
 
 def _pairs_with(names: list[str], lost: set[str]) -> set[Threat]:
     """The pairs (in names' order) with a drone among lost."""
+    if not lost:  # most scans: no need to walk every pair of the site
+        return set()
     return {Threat.pair(a, b) for i, a in enumerate(names) for b in names[i + 1:]
             if a in lost or b in lost}
 

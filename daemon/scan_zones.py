@@ -34,7 +34,7 @@ class ZoneView:
     level: str
     predicted: str
     details: ZoneDetails
-    threat: Threat = Threat(())  # its key (alerts.threats): the drone and the zone
+    threat: Threat  # its key (alerts.threats): the drone and the zone
 
 
 class ZoneScan:
