@@ -2,7 +2,8 @@
 
 The rooms, bottom up (each may use those below it, never one above; tests/test_layers.py
 holds this): `model` (the EM model, pure numpy), `autopilots` (what each autopilot family
-does its own way), `config` and `site` (the configuration and the site's zones),
+does its own way), `settings` (the configuration's keys and their checks), `site` (the
+site's origin and zones, their geometry and zone files), `config` (loading a configuration),
 `tracking` (observations to tracks), `mav` (the MAVLink edge), `scan` (one scan: tracks ->
 predictions -> alerts), `service` (the live daemon and its outputs), `offline` (replay,
 evaluate, reports, demo), `dashboard` and `cli`. `alerts/` (words and levels) uses nothing

@@ -14,7 +14,9 @@ LAYERS = (
     ("daemon.model",),
     ("daemon.autopilots",),  # what each autopilot family does its own way
     ("daemon.mav.urls",),  # the connection-string grammar, read by the config's checks
-    ("daemon.em", "daemon.config", "daemon.site"),  # the site: zones the config names
+    ("daemon.settings",),  # the configuration's keys and the checks needing no site
+    ("daemon.em", "daemon.site"),  # the site: zones the config names, their geometry
+    ("daemon.config",),  # loading a configuration: its keys, its zone files, their checks
     ("daemon.tracking",),
     ("daemon.mav",),
     ("daemon.scan", "daemon.scan_zones"),
@@ -113,4 +115,26 @@ def cycles(g: dict[str, set[str]]) -> list[list[str]]:
     for v in sorted(g):
         if v not in index:
             visit(v)
+    return out
+
+
+def package_of(name: str) -> str:
+    """The package a module belongs to for the package-cycle test: `daemon.X` for daemon's
+    subpackages and top-level modules, `alerts`, `sitl_scenarios`; a module that is a room of
+    its own (`daemon.mav.urls`, below the configuration that checks urls with it) counts as
+    its own package."""
+    rooms = [r for rank in LAYERS for r in rank if r.count(".") >= 2]
+    for room in rooms:
+        if name == room or name.startswith(room + "."):
+            return room
+    parts = name.split(".")
+    return ".".join(parts[:2]) if parts[0] == "daemon" else parts[0]
+
+
+def package_graph(g: dict[str, set[str]]) -> dict[str, set[str]]:
+    out: dict[str, set[str]] = {}
+    for name, deps in g.items():
+        for dep in deps:
+            if package_of(name) != package_of(dep):
+                out.setdefault(package_of(name), set()).add(package_of(dep))
     return out

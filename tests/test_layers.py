@@ -3,7 +3,7 @@ import, at module level or inside a function): a lower room never imports a high
 alerts/ imports nothing of daemon/, and no two modules import each other, however far
 round. daemon/__init__.py says what each room is."""
 
-from tests.import_graph import cycles, graph, layer
+from tests.import_graph import cycles, graph, layer, package_graph
 
 
 def test_no_room_imports_a_room_above_it():
@@ -32,6 +32,12 @@ def test_no_import_cycle():
     for name, deps in g.items():
         g[name] = {d for d in deps if not (name + ".").startswith(d + ".")}
     assert cycles(g) == []
+
+
+def test_no_package_imports_a_package_that_imports_it():
+    # The configuration once read zone files through daemon.site while the site read the
+    # configuration: no cycle of modules, but one of packages. Loading is above the site now.
+    assert cycles(package_graph(graph())) == []
 
 
 def test_the_cycle_finder_finds_a_cycle():

@@ -28,7 +28,6 @@ from collections import Counter, deque
 from dataclasses import dataclass
 
 from daemon.autopilots import profile_for
-from daemon.config import DroneConfig
 from daemon.mav.autopilot_reads import AutopilotReads
 from daemon.mav.decode import decode
 from daemon.mav.dialect import mavlink, mavutil
@@ -38,6 +37,7 @@ from daemon.mav.signing import verify_signature_first
 from daemon.mav.socket_drops import socket_drops
 from daemon.mav.source import SourceFilter
 from daemon.mav.urls import link_kind
+from daemon.settings.schema import DroneConfig
 
 log = logging.getLogger("uav_stca.links")
 

@@ -17,10 +17,11 @@ from typing import Any, Protocol
 import numpy as np
 
 from alerts.engine import AlertEvent
-from daemon.config import Config, needs_origin
 from daemon.model import pipeline, zones
 from daemon.model.pipeline import ZoneThreat
+from daemon.settings.schema import Config
 from daemon.site.files import fence_items_to_zones
+from daemon.site.geometry import needs_origin
 from daemon.site.zones import area_zones, fence_zones, site_zones, zone_labels
 
 log = logging.getLogger("uav_stca.scan")

@@ -7,8 +7,9 @@ from __future__ import annotations
 import math
 from collections import Counter
 
-from daemon.config import Config, needs_origin
+from daemon.settings.schema import Config
 from daemon.site.files import UNBOUNDED_M as UNBOUNDED
+from daemon.site.geometry import needs_origin
 from daemon.site.zones import shape_of
 
 

@@ -10,18 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from daemon.config import (
-    Config,
-    ConfigError,
-    ZoneConfig,
-    needs_origin,
-    zone_center_m,
-    zone_from_table,
-    zone_holes_m,
-    zone_vertices_m,
-)
 from daemon.model import zones
+from daemon.settings.schema import Config, ConfigError, ZoneConfig
 from daemon.site import applicability
+from daemon.site.geometry import needs_origin, zone_center_m, zone_holes_m, zone_vertices_m
+from daemon.site.zone_checks import zone_from_table
 
 LOW = "low"  # the kind of the safe-height zone
 SAFE_HEIGHT = "safe height"  # ... and its name

@@ -1,34 +1,24 @@
-"""Geodetic (WGS-84) to the site's local ENU frame.
+"""Geodetic (WGS-84) to the site's local ENU frame, for drones' plots.
 
-pymap3d does the ellipsoid maths; this module only fixes the site origin and
-which altitude is used. Heights: with `altitude_source = "msl"` the drone's MSL
-altitude is used as the height and the origin's MSL altitude as the origin
-height (the geoid's offset from the ellipsoid is the same for both across a
-site, so it cancels); with "relative" the height is origin altitude plus the
+pymap3d does the ellipsoid maths (through daemon.site.geodesy, the project's one
+conversion); this module fixes which altitude is a drone's height. Heights: with
+`altitude_source = "msl"` the drone's MSL altitude is used as the height and the origin's
+MSL altitude as the origin height (the geoid's offset from the ellipsoid is the same for
+both across a site, so it cancels); with "relative" the height is origin altitude plus the
 drone's altitude above its home, which is right when all homes share one floor.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
-import pymap3d
 
+from daemon.site.geodesy import SiteOrigin, geodetic_to_enu
 from daemon.tracking.observations import Plot
 
+__all__ = ["ALTITUDE_SOURCES", "BatchEnu", "SiteOrigin", "geodetic_to_enu", "plot_height_m",
+           "plot_to_enu"]
+
 ALTITUDE_SOURCES = ("msl", "relative")
-
-
-@dataclass(frozen=True)
-class SiteOrigin:
-    """Origin of the local ENU frame: latitude, longitude (deg), altitude MSL (m); source:
-    where it came from, for messages ("[site] origin", "drone1's HOME_POSITION", ...)."""
-
-    lat_deg: float
-    lon_deg: float
-    alt_msl_m: float
-    source: str = field(default="", compare=False)
 
 
 def plot_height_m(plot: Plot, origin: SiteOrigin, altitude_source: str) -> float:
@@ -38,16 +28,6 @@ def plot_height_m(plot: Plot, origin: SiteOrigin, altitude_source: str) -> float
     if altitude_source == "relative":
         return origin.alt_msl_m + plot.alt_rel_m
     raise ValueError(f"altitude_source must be one of {ALTITUDE_SOURCES}, got {altitude_source!r}")
-
-
-def geodetic_to_enu(lat_deg, lon_deg, height_m, origin: SiteOrigin):
-    """(east, north, up) in metres of a geodetic point relative to the origin.
-
-    Accepts floats or numpy arrays (pymap3d broadcasts).
-    """
-    return pymap3d.geodetic2enu(
-        lat_deg, lon_deg, height_m, origin.lat_deg, origin.lon_deg, origin.alt_msl_m
-    )
 
 
 def plot_to_enu(plot: Plot, origin: SiteOrigin, altitude_source: str) -> tuple[float, float, float]:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from daemon.config import TrackerConfig
+from daemon.settings.schema import TrackerConfig
 from daemon.tracking.observations import Plot
 from daemon.tracking.origin import near_null_island
 

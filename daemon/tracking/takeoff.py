@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from daemon.config import Config
+from daemon.settings.schema import Config
 from daemon.tracking import intent
 from daemon.tracking.observations import Plot
 

@@ -13,7 +13,7 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
-from daemon.config import Config
+from daemon.settings.schema import Config
 from daemon.tracking import intent
 from daemon.tracking.geodesy import plot_to_enu
 from daemon.tracking.observations import (

@@ -20,8 +20,8 @@ from collections import Counter, deque
 from dataclasses import dataclass
 
 from daemon.autopilots import Mode
-from daemon.config import Config
 from daemon.model.motions import uses_intent, uses_motion
+from daemon.settings.schema import Config
 from daemon.tracking import intent, plot_checks, takeoff
 from daemon.tracking.geodesy import SiteOrigin, plot_to_enu
 from daemon.tracking.motion import Motion, make_motion_filter
