@@ -15,18 +15,20 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+from daemon.settings import reference
 from daemon.settings.checks import (
     LINK_SETTINGS,
     ORDERS,
     LevelSetting,
     Order,
+    Rule,
     array_of_tables,
     build,
     cross_checks,
     keep_orders,
     level_settings,
 )
-from daemon.settings.reference import reference_markdown
+from daemon.settings.checks import RULES as KEY_RULES
 from daemon.settings.schema import (
     SECTIONS,
     SHAPE_KEYS,
@@ -52,7 +54,7 @@ from daemon.site.geometry import (
     zone_holes_m,
     zone_vertices_m,
 )
-from daemon.site.zone_checks import file_zones, zone_checks, zone_from_table
+from daemon.site.zone_checks import FILES_NOTE, ZONE_RULES, file_zones, zone_from_table
 
 try:
     import tomllib
@@ -62,11 +64,20 @@ except ModuleNotFoundError:  # Python 3.10
 __all__ = [
     "LINK_SETTINGS", "ORDERS", "SECTIONS", "SHAPE_KEYS", "ZONE_KINDS", "ZONE_SHAPES",
     "AlertsConfig", "Config", "ConfigError", "DroneConfig", "LevelSetting", "MarginsConfig",
-    "ModelConfig", "Order", "OutputConfig", "ScanConfig", "ServiceConfig", "SiteConfig",
-    "TrackerConfig", "ZoneConfig", "config_from_dict", "keep_orders", "level_settings",
-    "load_config", "needs_origin", "reference_markdown", "ring_m", "with_overrides",
-    "zone_center_m", "zone_from_table", "zone_holes_m", "zone_vertices_m",
+    "ModelConfig", "Order", "OutputConfig", "RULES", "Rule", "ScanConfig", "ServiceConfig",
+    "SiteConfig", "TrackerConfig", "ZoneConfig", "config_from_dict", "keep_orders",
+    "level_settings", "load_config", "needs_origin", "reference_markdown", "ring_m",
+    "with_overrides", "zone_center_m", "zone_from_table", "zone_holes_m", "zone_vertices_m",
 ]
+
+
+RULES = KEY_RULES + ZONE_RULES  # every rule across keys, as the checks and the reference read
+
+
+def reference_markdown() -> str:
+    """The configuration reference (docs/reference/configuration.md): every key, every rule
+    across keys (RULES) and how zone files are read."""
+    return reference.reference_markdown(RULES, (FILES_NOTE,))
 
 
 def config_from_dict(data: dict, base_dir=None) -> Config:
@@ -81,9 +92,6 @@ def config_from_dict(data: dict, base_dir=None) -> Config:
             problems.append(f"[{key}]: unknown section (known: {', '.join(SECTIONS)}, drones, "
                             "zones)")
     drones = array_of_tables(data, "drones", DroneConfig, problems)
-    names = [d.name for d in drones]
-    for name in sorted({n for n in names if names.count(n) > 1}):
-        problems.append(f"[[drones]] name = {name!r}: names must be unique")
     zones = array_of_tables(data, "zones", ZoneConfig, problems)
     site = sections.get("site") or SiteConfig()
     from_files, zone_files = file_zones(site, base_dir, problems, {z.name for z in zones})
@@ -91,8 +99,7 @@ def config_from_dict(data: dict, base_dir=None) -> Config:
                     file_zones=tuple(from_files),
                     source_dir=None if base_dir is None else str(base_dir),
                     zone_files=tuple(zone_files))
-    problems += cross_checks(config)
-    problems += zone_checks(config)
+    problems += cross_checks(config, RULES)
     if problems:
         raise ConfigError(problems)
     return config

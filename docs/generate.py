@@ -10,11 +10,10 @@ from pathlib import Path
 DOCS = Path(__file__).resolve().parent
 sys.path.insert(0, str(DOCS.parent))
 
-from daemon import cli  # noqa: E402
-from daemon.settings import reference  # noqa: E402
+from daemon import cli, config  # noqa: E402
 
 PAGES = {
-    "reference/configuration.md": reference.reference_markdown,
+    "reference/configuration.md": config.reference_markdown,
     "reference/cli.md": cli.reference_markdown,
 }
 

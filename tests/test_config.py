@@ -11,9 +11,11 @@ from hypothesis import strategies as st
 from daemon.cli import main
 from daemon.config import (
     ORDERS,
+    RULES,
     SECTIONS,
     Config,
     ConfigError,
+    Rule,
     config_from_dict,
     keep_orders,
     load_config,
@@ -151,6 +153,51 @@ def test_every_rule_across_keys_is_checked_and_in_the_reference(order):
     assert f"[{section}] {key} = {broken}" in said and f"must be {order.op}" in said
     assert f"[{order.other.split('.')[0]}] {order.other.split('.')[1]} ({other})" in said
     assert order.text() in reference_markdown()
+
+
+# One configuration breaking each rule across keys that is not an order (RULES' Rule).
+BREAKS = {
+    "`[site] origin_lat_deg`": {"site": {"origin_lat_deg": 52.0, "origin_lon_deg": 4.0}},
+    "`[[drones]]`": {"drones": [{"name": "a", "url": "udpin:0.0.0.0:14550"},
+                                {"name": "a", "url": "udpin:0.0.0.0:14551"}]},
+    "`[[zones]]`": {"zones": [{"name": "z", "kind": "obstacle", "shape": "box",
+                               "center_m": [0, 0, 1], "size_m": [1, -1, 1]}]},
+}
+
+
+@pytest.mark.parametrize("rule", [r for r in RULES if isinstance(r, Rule)],
+                         ids=lambda r: r.text()[:20])
+def test_every_other_rule_across_keys_is_checked_and_in_the_reference(rule):
+    """The rules that are not orders are data too (daemon.config.RULES' Rule): the reference
+    states each as the rule says it, and a configuration breaking it is refused with the
+    problems that rule's own check finds. (The reference once left out a zone's caution
+    look-ahead rule the checks kept.)"""
+    assert f"- {rule.text()}" in reference_markdown()
+    doc = next(d for start, d in BREAKS.items() if rule.text().startswith(start))
+    with pytest.raises(ConfigError) as refused:
+        config_from_dict(doc)
+    found = rule.problems(dataclasses.replace(Config(), **_built(doc)))
+    assert found and all(p in refused.value.problems for p in found)
+
+
+def _built(doc: dict) -> dict:
+    """The Config fields of a document, built without its rules across keys checked."""
+    from daemon.settings.checks import array_of_tables, build
+    from daemon.settings.schema import DroneConfig, ZoneConfig
+
+    problems: list[str] = []
+    out = {key: build(SECTIONS[key], f"[{key}]", table, problems)
+           for key, table in doc.items() if key in SECTIONS}
+    out["drones"] = tuple(array_of_tables(doc, "drones", DroneConfig, problems))
+    out["zones"] = tuple(array_of_tables(doc, "zones", ZoneConfig, problems))
+    assert not problems
+    return out
+
+
+def test_every_rule_across_keys_has_a_configuration_that_breaks_it():
+    others = [r.text() for r in RULES if isinstance(r, Rule)]
+    assert all(any(text.startswith(start) for start in BREAKS) for text in others)
+    assert len(RULES) == len(ORDERS) + len(others)
 
 
 def test_the_level_table_gives_the_look_ahead_rules():

@@ -2,15 +2,16 @@
 a table against its dataclass, and the rules across keys. Each problem is one line naming
 the key and what it accepts.
 
-The rules between two keys are data (ORDERS, with the level table's own rules from
-alerts.levels): these checks and the generated reference both read them.
+The rules across keys are data (RULES: the orders between two keys, ORDERS, with the level
+table's own from alerts.levels, and the rest as Rule): these checks and the generated
+reference both read them.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from alerts import levels
@@ -126,6 +127,25 @@ class Order:
     def text(self) -> str:
         return f"`{_bracketed(self.key)}` {self.op} `{_bracketed(self.other)}`: {self.why}"
 
+    def problems(self, config: Config) -> list[str]:
+        return [] if self.holds(config) else [self.problem(config)]
+
+
+@dataclass(frozen=True)
+class Rule:
+    """A rule across keys other than an order: its line in the generated reference and the
+    check that finds where a configuration breaks it (one problem a line, naming the keys).
+    The checks and the reference both read RULES (and the site's, daemon.site.zone_checks)."""
+
+    line: str
+    check: Callable[[Config], list[str]]
+
+    def text(self) -> str:
+        return self.line
+
+    def problems(self, config: Config) -> list[str]:
+        return self.check(config)
+
 
 def _value(config: Config, dotted: str) -> float:
     section, key = dotted.split(".")
@@ -188,21 +208,41 @@ def keep_orders(config: Config, overrides: dict) -> dict:
     return out
 
 
-def cross_checks(config: Config) -> list[str]:
-    problems = [order.problem(config) for order in ORDERS if not order.holds(config)]
+def _origin_problems(config: Config) -> list[str]:
+    site = config.site
+    given = [site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m]
+    if any(v is not None for v in given) and any(v is None for v in given):
+        return ["[site] origin_lat_deg, origin_lon_deg, origin_alt_m: give all three or none "
+                "(none: the first valid fix is the origin)"]
+    return []
+
+
+def _drone_problems(config: Config) -> list[str]:
+    problems = []
+    names = [d.name for d in config.drones]
+    for name in sorted({n for n in names if names.count(n) > 1}):
+        problems.append(f"[[drones]] name = {name!r}: names must be unique")
     for d in config.drones:
         if d.url is not None and not url_ok(d.url):
             problems.append(f"[[drones]] url = {d.url!r} ({d.name}): must be a pymavlink "
                             f"connection string: {ACCEPTED}")
         if d.require_signed and not d.signing_key:
             problems.append(f"[[drones]] require_signed ({d.name}): needs a signing_key")
-    problems += _shared_url_checks(config.drones)
-    site = config.site
-    given = [site.origin_lat_deg, site.origin_lon_deg, site.origin_alt_m]
-    if any(v is not None for v in given) and any(v is None for v in given):
-        problems.append("[site] origin_lat_deg, origin_lon_deg, origin_alt_m: give all three "
-                        "or none (none: the first valid fix is the origin)")
-    return problems
+    return problems + _shared_url_checks(config.drones)
+
+
+RULES: tuple[Order | Rule, ...] = ORDERS + (
+    Rule("`[site] origin_lat_deg`, `origin_lon_deg`, `origin_alt_m`: all three or none",
+         _origin_problems),
+    Rule("`[[drones]]`: names unique; `require_signed` needs `signing_key`; drones sharing a "
+         "url each give their own `sysid` and the same `baud`, `signing_key`, "
+         "`require_signed`; two urls may not listen on one port", _drone_problems),
+)
+
+
+def cross_checks(config: Config, rules=RULES) -> list[str]:
+    """Every problem of the rules across keys (RULES, or those given), in their order."""
+    return [p for rule in rules for p in rule.problems(config)]
 
 
 LINK_SETTINGS = ("baud", "signing_key", "require_signed")  # one connection, one value

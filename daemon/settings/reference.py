@@ -1,6 +1,6 @@
 """The configuration reference (docs/reference/configuration.md), generated from each key's
-declaration (daemon.settings.schema), the rules across keys (daemon.settings.checks.ORDERS)
-and the alert levels (alerts.levels) by `python docs/generate.py`."""
+declaration (daemon.settings.schema), the rules across keys (daemon.settings.checks.RULES
+and the site's) and the alert levels (alerts.levels) by `python docs/generate.py`."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import dataclasses
 from collections.abc import Mapping
 
 from alerts import levels
-from daemon.settings.checks import ORDERS
+from daemon.settings.checks import RULES
 from daemon.settings.schema import SECTIONS, DroneConfig, ZoneConfig
 
 
@@ -36,9 +36,10 @@ def _accepts_text(meta: Mapping) -> str:
             "names": "list of strings", "internal": "set by zone files only"}[kind]
 
 
-def reference_markdown() -> str:
-    """The configuration reference, generated from each key's own metadata (and the
-    alert levels from alerts.levels) by `python docs/generate.py`; tests/test_docs.py fails
+def reference_markdown(rules=RULES, notes: tuple[str, ...] = ()) -> str:
+    """The configuration reference, generated from each key's own metadata, the rules
+    across keys (rules, each stated once as data; notes: what else the checks do) and the
+    alert levels from alerts.levels by `python docs/generate.py`; tests/test_docs.py fails
     when the committed docs/reference/configuration.md is not what this returns."""
     out = ["# Configuration reference", "",
            "Generated from `daemon/settings/` by `python docs/generate.py`; do not edit by "
@@ -55,21 +56,8 @@ def reference_markdown() -> str:
             out.append(f"| `{f.name}` | {_accepts_text(f.metadata)} | {_default_text(f)} | "
                        f"{f.metadata['doc']} |")
         out.append("")
-    out += ["## Checks across keys", ""] + [f"- {order.text()}" for order in ORDERS] + [
-            "- `[site] origin_lat_deg`, `origin_lon_deg`, `origin_alt_m`: all three or none",
-            "- `[[drones]]`: names unique; `require_signed` needs `signing_key`; drones sharing "
-            "a url each give their own `sysid` and the same `baud`, `signing_key`, "
-            "`require_signed`; two urls may not listen on one port",
-            "- `[[zones]]`: names unique; each shape takes its own keys only (box: `center_m`, "
-            "`size_m`, `heading_deg`; cylinder: `center_m`, `radius_m`, `lower_m`, `upper_m`; "
-            "polygon: `vertices_m` or `vertices_deg`, `holes_m` or `holes_deg` with them, "
-            "`lower_m`, `upper_m`); sizes and radius > 0; `lower_m` < `upper_m`; a polygon has "
-            "3 or more vertices and is simple, its holes inside it; `vertices_deg` needs the "
-            "site origin; every zone within `[tracker] max_range_m`",
-            "- `[site] zones_files`: each zone checked as a `[[zones]]` one; a feature that fails "
-            "is skipped (check-config lists it), a file with nothing usable is a problem; zones "
-            "in degrees without a site origin wait for it; a zone named as another file's or a "
-            "`[[zones]]` one is named with its file",
+    out += ["## Checks across keys", ""] + [f"- {rule.text()}" for rule in rules] + [
+            f"- {note}" for note in notes] + [
             "", "## Alert levels", "",
             "What each level looks ahead and what raises it (`alerts/levels.py`, read by the "
             "scan, the alert engine and the operator's messages).", "",

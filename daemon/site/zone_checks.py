@@ -11,7 +11,7 @@ import math
 from collections import Counter
 from pathlib import Path
 
-from daemon.settings.checks import build
+from daemon.settings.checks import Rule, build
 from daemon.settings.schema import SHAPE_KEYS, Config, ConfigError, SiteConfig, ZoneConfig
 from daemon.site.files import SiteFrame, ZoneFileError, read_zone_file
 from daemon.site.geometry import ring_m, zone_center_m
@@ -97,6 +97,23 @@ def zone_checks(config: Config) -> list[str]:
                 f">= its warning look-ahead, here [model] lookahead_s "
                 f"({config.model.lookahead_s}): a caution comes before the warning")
     return problems
+
+
+ZONE_RULES = (
+    Rule("`[[zones]]`: names unique; each shape takes its own keys only (box: `center_m`, "
+         "`size_m`, `heading_deg`; cylinder: `center_m`, `radius_m`, `lower_m`, `upper_m`; "
+         "polygon: `vertices_m` or `vertices_deg`, `holes_m` or `holes_deg` with them, "
+         "`lower_m`, `upper_m`); sizes and radius > 0; `lower_m` < `upper_m`; a polygon has "
+         "3 or more vertices and is simple, its holes inside it; `vertices_deg` needs the "
+         "site origin; every zone within `[tracker] max_range_m`; a zone's "
+         "`caution_lookahead_s` at least its warning look-ahead (its `lookahead_s`, else "
+         "`[model] lookahead_s`)", zone_checks),
+)
+# How [site] zones_files are read (file_zones), for the reference beside the rules.
+FILES_NOTE = ("`[site] zones_files`: each zone checked as a `[[zones]]` one; a feature that "
+              "fails is skipped (check-config lists it), a file with nothing usable is a "
+              "problem; zones in degrees without a site origin wait for it; a zone named as "
+              "another file's or a `[[zones]]` one is named with its file")
 
 
 def _zone_geometry(z: ZoneConfig, config: Config, waits: bool = False) -> list[str]:
