@@ -66,3 +66,13 @@ def test_where_the_two_differ():
     assert PX4.mission_total_has_home and not ARDUPILOT.mission_total_has_home
     assert PX4.local_frame and not ARDUPILOT.local_frame
     assert (ARDUPILOT.fence_protocol, PX4.fence_protocol) == ("ardupilot", "px4")
+
+
+def test_a_claims_default_vertical_speeds_are_ardupilots():
+    """The model's Claim defaults its mission climb and descent speeds (it imports nothing
+    of the autopilots): they must stay ArduCopter's WPNAV_SPEED_UP / _DN defaults."""
+    from daemon.autopilots.ardupilot import WPNAV_SPEED_DN_MPS, WPNAV_SPEED_UP_MPS
+    from daemon.model.inputs import Claim
+
+    claim = Claim((0.0, 0.0, 5.0), True, 0.0)
+    assert (claim.climb_mps, claim.descent_mps) == (WPNAV_SPEED_UP_MPS, WPNAV_SPEED_DN_MPS)

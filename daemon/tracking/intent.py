@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
 
 from daemon.autopilots import ARDUPILOT, GENERIC, PX4, SETPOINT_MODES, Mode, Profile, profile_for
 from daemon.autopilots.ardupilot import (  # noqa: F401 (named here too)
@@ -55,6 +54,7 @@ from daemon.autopilots.px4 import (  # noqa: F401
     PX4_Z_V_AUTO_UP_MPS,
     px4_main_mode,
 )
+from daemon.model.inputs import Claim  # noqa: F401 (the tracker builds it; named here too)
 from daemon.model.kinematics import angle_between
 from daemon.tracking.observations import PositionTarget
 
@@ -96,38 +96,6 @@ HOVER_MPS = 0.5  # slower than this (horizontally), a drone hovers
 HOVER_MIN_LEG_M = 5.0
 FRAMES_MSL = {0, 5}  # MAV_FRAME_GLOBAL, GLOBAL_INT: alt above mean sea level
 FRAMES_RELATIVE = {3, 6}  # GLOBAL_RELATIVE_ALT(_INT): alt above home
-
-
-@dataclass(frozen=True)
-class Claim:
-    """A drone's claimed destination (ENU m; z None when only the horizontal is
-    known), whether it stops there, and when the claim arrived (host clock s)."""
-
-    target_m: tuple[float, float, float | None]
-    stop: bool
-    arrival_s: float
-    max_speed_mps: float | None = None  # AUTO with the mission read: the plan's speed
-    # AUTO with the mission read and placed: the next items' positions after the target
-    # (ENU m; z None where unknown), up to the first the drone stops at, and whether the
-    # last of them is such a stop. Without it: a survey's lane flown back, told from the
-    # last waypoints (IntentState.lane_back), or ().
-    then_m: tuple[tuple[float, float, float | None], ...] = ()
-    then_stop: bool = False
-    on_plan: bool = False  # AUTO, and the mission was read and placed
-    # The vertical speeds the mission climbs and descends at (WPNAV_SPEED_UP / _DN, m/s;
-    # the autopilot's defaults where the parameters were not read: IntentState).
-    climb_mps: float = WPNAV_SPEED_UP_MPS
-    descent_mps: float = WPNAV_SPEED_DN_MPS
-    # A streamed setpoint (a moving target, ArduPilot): its velocity (ENU m/s) and the rate
-    # its course turns at over the last STREAM_TURN_S (rad/s, counterclockwise; 0 until
-    # two setpoints that far apart were seen).
-    stream_vel_mps: tuple[float, float, float] | None = None
-    stream_turn_rps: float = 0.0
-    auto: bool = False  # claimed in AUTO: a mission item, flown to along its leg
-    # AUTO without the mission's next items: the polygon the last waypoints make
-    # (IntentState.polygon: a circle flown as waypoints), as (corner turn rad,
-    # counterclockwise; leg m; course of the leg to the target, rad), or None.
-    polygon: tuple[float, float, float] | None = None
 
 
 class IntentState:
