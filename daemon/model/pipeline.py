@@ -417,9 +417,10 @@ class ZoneSet:
         self.drone = [t.drone for t in self.threats]
         self.table = zones.ShapeTable([t.shape for t in self.threats])
         self.has_own = any(d is not None for d in self.drone)
+        # The zones by their look-ahead per level, least urgent first (caution, warning).
         self.groups: dict[tuple[float, float], np.ndarray] = {}
         for z, t in enumerate(self.threats):
-            key = (t.warning_s, max(t.caution_s, t.warning_s))
+            key = (max(t.caution_s, t.warning_s), t.warning_s)
             self.groups.setdefault(key, np.zeros(len(self.threats), dtype=bool))[z] = True
 
     def __len__(self) -> int:
@@ -446,10 +447,11 @@ def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: Zon
     curved = drone_paths is not None and not paths.straight(drone_paths)
     rates = np.array(_shares(margins, len(pos)), dtype=float).reshape(-1, 4)
     out = []
-    for (w, c), members in zone_set.groups.items():
+    for (c, w), members in zone_set.groups.items():
+        looks = Looks(c, w, min(reaction_s, w))
         line = (np.array([0.0, c]), np.stack([pos, pos + c * vel], axis=1),
                 np.zeros((len(pos), 1)))
-        curve = _curve_knots(drone_paths, w, c) if curved else line
+        curve = _curve_knots(drone_paths, looks) if curved else line
         reach = (_drones_reaching(zone_set, members, line, curve, rates, c) if prune
                  else np.broadcast_to(members[None, :], (len(pos), len(zone_set))))
         if zone_set.has_own:
@@ -463,10 +465,9 @@ def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: Zon
             t_line, t_curve = _line_and_curve(zone_set, i, z, pos, vel, curve, rates, prune)
         else:
             t_line = t_curve = _entry_or_exit(zone_set, i, z, line, rates, prune)
-        line_w: float | np.ndarray = min(reaction_s, w)
-        if drone_paths is not None and curved:
-            line_w = np.where(_line_warns(drone_paths.straight_too[i], t_curve, w), w, line_w)
-        found = _zone_outlooks(i, z, t_line, t_curve, w, c, line_w)
+        straight_too = drone_paths.straight_too[i] if drone_paths is not None and curved \
+            else None
+        found = _zone_outlooks(i, z, t_line, t_curve, looks, straight_too)
         out += [_with_exit_point(o, t_curve[k], pos, vel, curve)
                 if zone_set.keep_in[o.zone] else o for k, o in found]
     out.sort(key=lambda o: (o.drone, o.zone))
@@ -485,27 +486,31 @@ def _line_and_curve(zone_set: ZoneSet, i, z, pos, vel, curve, rates, prune: bool
     return t[:len(i)], t[len(i):]
 
 
-def _zone_outlooks(i, z, t_line, t_curve, warning_s: float, caution_s: float,
-                   line_warning_s) -> list[tuple[int, Outlook]]:
-    """The tests that enter within a level's look-ahead, graded, every test at
-    once: per level the curve's entry within the look-ahead or the
-    straight line's within its own, the earlier. (test index, outlook) pairs."""
-    def level(look_s, line_look_s):
+def _zone_outlooks(i, z, t_line, t_curve, looks: Looks, straight_too
+                   ) -> list[tuple[int, Outlook]]:
+    """The tests that enter within a level's look-ahead, graded, every test at once: per
+    level of looks the curve's entry within the level's look-ahead or the straight line's
+    within its own (the whole look-ahead where _line_warns, given straight_too: per test,
+    the drone's straight line on as likely; None: the paths are straight), the earlier.
+    (test index, outlook) pairs."""
+    by_level = []
+    for look_s, line_s in looks.levels:
+        line_look: float | np.ndarray = line_s
+        if straight_too is not None and line_s < look_s:
+            line_look = np.where(_line_warns(straight_too, t_curve, look_s), look_s, line_s)
         with np.errstate(invalid="ignore"):
             curve_hit = t_curve <= look_s
-            line_hit = t_line <= line_look_s
+            line_hit = t_line <= line_look
         t = np.fmin(np.where(curve_hit, t_curve, np.nan), np.where(line_hit, t_line, np.nan))
-        return curve_hit | line_hit, t
-
-    c_hit, c_t = level(caution_s, caution_s)
-    w_hit, w_t = level(warning_s, line_warning_s)
+        by_level.append((curve_hit | line_hit, t))
     nan = math.nan
     none = PairPrediction(False, nan, nan, nan, nan, nan)
+    hit = np.logical_or.reduce([h for h, _ in by_level])
     return [(int(k), Outlook(
         (int(i[k]), int(z[k])),
-        (PairPrediction(True, float(c_t[k]), nan, nan, nan, nan) if c_hit[k] else none,
-         PairPrediction(True, float(w_t[k]), nan, nan, nan, nan) if w_hit[k] else none),
-        bool(t_line[k] == 0.0))) for k in np.flatnonzero(c_hit | w_hit)]
+        tuple(PairPrediction(True, float(t[k]), nan, nan, nan, nan) if h[k] else none
+              for h, t in by_level),
+        bool(t_line[k] == 0.0))) for k in np.flatnonzero(hit)]
 
 
 def _with_exit_point(o: Outlook, t_curve: float, pos, vel, curve) -> Outlook:
@@ -580,9 +585,9 @@ def _entry_or_exit(zone_set: ZoneSet, i, z, path, rates, prune: bool = True) -> 
     return out
 
 
-def _curve_knots(drone_paths, warning_s: float, caution_s: float):
+def _curve_knots(drone_paths, looks: Looks):
     """(times (T,), every drone's knots (N, T, 3), its chord bound per piece (N, K))."""
-    times = knot_times(warning_s, caution_s)
+    times = looks.knot_times_s
     starts, at = paths.starts_and_knots(drone_paths, times)
     accel, change = paths.piece_bends(drone_paths, times, starts)
     none = np.zeros_like(accel)
