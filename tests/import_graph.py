@@ -17,6 +17,7 @@ LAYERS = (
     ("daemon.settings",),  # the configuration's keys and the checks needing no site
     ("daemon.em", "daemon.site"),  # the site: zones the config names, their geometry
     ("daemon.config",),  # loading a configuration: its keys, its zone files, their checks
+    ("daemon.guidance",),  # resolution advice: pure, over the model's paths and pipeline
     ("daemon.tracking",),
     ("daemon.mav",),
     ("daemon.scan", "daemon.scan_zones"),

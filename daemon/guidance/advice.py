@@ -1,0 +1,249 @@
+"""One advisory per drone under a warning: the least disturbing candidate manoeuvre that
+resolves every threat it has, coordinated within each pair, kept while it resolves.
+
+- Candidates, in the order of `Settings.prefer` (default stop, climb, descend, turn,
+  slow), each action's targets from the least change up: heights every height_step_m up
+  (down) to max_height_change_m, not below floor_m; courses every course_step_deg either
+  way up to 180°; speeds every speed_step_mps down.
+- Coordinated: the drones are advised one after another (by name); a drone whose own
+  path already resolves its threats, given the advice the others got, is told to
+  `continue`; otherwise it never gets the vertical sense of a drone it is warned about
+  that was advised to climb or descend, and its candidates are tested against the
+  others' advised paths.
+- Kept: an advisory given at the last scan is kept while it still resolves; replacing
+  one that no longer does is a reversal.
+- Where nothing resolves: action "none", and `fallback`, the candidate that keeps the
+  most separation (meeting no zone where one does not).
+
+Bands (DAIDALUS' sense) for each advised drone: the conflict-free and conflicting ranges
+of course (compass deg), horizontal speed (m/s), vertical speed (m/s) and height (ENU m),
+each sample tested as a candidate is.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from daemon.guidance.conflicts import Tested, test_candidates
+from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths, compass_deg, stack
+from daemon.model import paths, pipeline
+from daemon.model.em import Volume
+
+PREFER = ("stop", "climb", "descend", "turn", "slow")
+VERTICAL = {"climb": 1, "descend": -1}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How guidance searches (SI): the operator's reaction_s, the order of preference, the
+    grids of targets, the lowest height it advises (ENU m) and whether bands are worked
+    out."""
+
+    reaction_s: float = 1.5
+    prefer: tuple[str, ...] = PREFER
+    height_step_m: float = 1.0
+    max_height_change_m: float = 10.0
+    course_step_deg: float = 10.0
+    speed_step_mps: float = 0.5
+    vertical_step_mps: float = 0.5
+    floor_m: float = 0.5
+    bands: bool = True
+
+
+@dataclass(frozen=True)
+class Advisory:
+    """What one drone is advised: its candidate (action "none" where nothing resolves, and
+    fallback then the candidate keeping the most separation), whether it resolves, whether
+    it replaced an advisory that no longer did (reversal), and its bands: per dimension
+    ("course_deg", "speed_mps", "vertical_speed_mps", "height_m") a list of
+    (from, to, "free" | "conflict")."""
+
+    drone: str
+    candidate: Candidate
+    resolves: bool
+    reversal: bool = False
+    fallback: Candidate | None = None
+    bands: dict = field(default_factory=dict)
+
+    @property
+    def action(self) -> str:
+        return self.candidate.action
+
+
+@dataclass(frozen=True)
+class Situation:
+    """A scan's drones as guidance takes them: names, pos_m and vel_mps (ENU, per drone),
+    predicted (their paths, daemon.model.paths; None: straight on), the conflict volume,
+    the level look-aheads, each drone's share of the margins (N, 4) or None, the zones."""
+
+    names: list[str]
+    pos_m: list
+    vel_mps: list
+    predicted: paths.Paths | None
+    volume: Volume
+    looks: pipeline.Looks
+    margins: list | None = None
+    zone_set: pipeline.ZoneSet | None = None
+
+    def paths_of(self) -> paths.Paths:
+        return self.predicted if self.predicted is not None else paths.constant_velocity(
+            self.pos_m, self.vel_mps)
+
+
+def advise(s: Situation, warned_pairs, warned_zones, limits: dict[str, Limits],
+           settings: Settings = Settings(), previous: dict[str, Advisory] | None = None
+           ) -> dict[str, Advisory]:
+    """An advisory for every drone of a warning: warned_pairs, pairs (i, j) of indices
+    into s's drones with a warning up; warned_zones, drones (indices) with a zone warning
+    up; limits per drone name (missing: Limits()); previous: the last scan's advisories."""
+    previous = previous or {}
+    warned = sorted({d for pair in warned_pairs for d in pair} | set(warned_zones),
+                    key=lambda d: s.names[d])
+    plan = s.paths_of()
+    out: dict[str, Advisory] = {}
+    for d in warned:
+        name = s.names[d]
+        partners = [b if a == d else a for a, b in warned_pairs if d in (a, b)]
+        advised = [out[s.names[p]] for p in partners if s.names[p] in out]
+        others = [o for o in range(len(s.names)) if o != d]
+        own = paths.take(plan, [d])
+        if any(a.action != "continue" for a in advised) and _resolves(s, d, own, plan, others):
+            out[name] = Advisory(name, Candidate("continue"), True)
+            continue
+        banned = {VERTICAL[a.action] for a in advised if a.action in VERTICAL}
+        advisory = _choose(s, d, plan, others, limits.get(name, Limits()), settings,
+                           previous.get(name), banned)
+        out[name] = advisory
+        if advisory.action not in ("continue", "none"):
+            plan = _replace_row(plan, d, candidate_paths(
+                s.pos_m[d], s.vel_mps[d], [advisory.candidate], limits.get(name, Limits()),
+                settings.reaction_s))
+    return out
+
+
+def _resolves(s: Situation, d: int, own: paths.Paths, plan: paths.Paths, others) -> bool:
+    return bool(_test(s, d, own, plan, others).resolves[0])
+
+
+def _test(s: Situation, d: int, rows: paths.Paths, plan: paths.Paths, others) -> Tested:
+    margins = s.margins
+    return test_candidates(
+        rows, paths.take(plan, others) if others else None, s.volume, s.looks,
+        None if margins is None else tuple(margins[d]),
+        None if margins is None else [tuple(margins[o]) for o in others],
+        s.zone_set, s.looks.reaction_s, s.names[d])
+
+
+def candidates_for(s: Situation, d: int, settings: Settings, banned=frozenset()
+                   ) -> list[Candidate]:
+    """Drone d's candidates in the order they are preferred (settings.prefer, each
+    action's targets from the least change up), none of a banned vertical sense."""
+    z = float(s.pos_m[d][2])
+    vx, vy = float(s.vel_mps[d][0]), float(s.vel_mps[d][1])
+    speed, course = math.hypot(vx, vy), compass_deg(math.atan2(vy, vx))
+    steps = int(round(settings.max_height_change_m / settings.height_step_m))
+    out: list[Candidate] = []
+    for action in settings.prefer:
+        if action in VERTICAL and VERTICAL[action] in banned:
+            continue
+        if action == "stop":
+            out.append(Candidate("stop"))
+        elif action in VERTICAL:
+            sign = VERTICAL[action]
+            heights = [z + sign * k * settings.height_step_m for k in range(1, steps + 1)]
+            out += [Candidate(action, height_m=h) for h in heights if h >= settings.floor_m]
+        elif action == "turn" and speed >= 0.1:
+            n = int(180 // settings.course_step_deg)
+            for k in range(1, n + 1):
+                for sign in ((1,) if k * settings.course_step_deg >= 180 else (1, -1)):
+                    c = (course + sign * k * settings.course_step_deg) % 360.0
+                    out.append(Candidate("turn", course_deg=c))
+        elif action == "slow":
+            n = int(speed // settings.speed_step_mps)
+            speeds = [speed - k * settings.speed_step_mps for k in range(1, n + 1)]
+            out += [Candidate("slow", speed_mps=v) for v in speeds if v > 0]
+    return out
+
+
+def _choose(s: Situation, d: int, plan, others, limits: Limits, settings: Settings,
+            before: Advisory | None, banned) -> Advisory:
+    name = s.names[d]
+    cands = candidates_for(s, d, settings, banned)
+    kept = before is not None and before.action not in ("continue", "none") and not (
+        before.action in VERTICAL and VERTICAL[before.action] in banned)
+    if kept and before is not None:
+        cands = [before.candidate] + [c for c in cands if c != before.candidate]
+    if not cands:
+        return Advisory(name, Candidate("none"), False)
+    rows = candidate_paths(s.pos_m[d], s.vel_mps[d], cands, limits, settings.reaction_s)
+    tested = _test(s, d, rows, plan, others)
+    bands = _bands(s, d, plan, others, limits, settings) if settings.bands else {}
+    ok = np.flatnonzero(tested.resolves)
+    if len(ok):
+        chosen = cands[int(ok[0])]
+        reversal = before is not None and before.action not in ("none",) and \
+            before.candidate != chosen and before.action != "continue"
+        return Advisory(name, chosen, True, reversal, None, bands)
+    clear = np.where([not z for z in tested.zones_met], tested.clearance, -np.inf)
+    if np.all(np.isneginf(clear)):
+        clear = tested.clearance
+    best = cands[int(np.argmax(clear))]
+    return Advisory(name, Candidate("none"), False, before is not None and
+                    before.action not in ("none", "continue"), best, bands)
+
+
+def _bands(s: Situation, d: int, plan, others, limits: Limits, settings: Settings) -> dict:
+    """The bands of drone d: each dimension sampled on its grid, each sample a candidate
+    tested as any is, runs of one verdict joined, each run reaching half a step past its
+    outer samples (within the dimension's range)."""
+    z = float(s.pos_m[d][2])
+    speed = math.hypot(float(s.vel_mps[d][0]), float(s.vel_mps[d][1]))
+    grids = {
+        "course_deg": (0.0, 360.0, settings.course_step_deg,
+                       lambda v: Candidate("turn", course_deg=v)),
+        "speed_mps": (0.0, max(speed, settings.speed_step_mps), settings.speed_step_mps,
+                      lambda v: Candidate("slow", speed_mps=v)),
+        "vertical_speed_mps": (-limits.descent_mps, limits.climb_mps,
+                               settings.vertical_step_mps,
+                               lambda v: Candidate("vertical_speed", speed_mps=v)),
+        "height_m": (max(settings.floor_m, z - settings.max_height_change_m),
+                     z + settings.max_height_change_m, settings.height_step_m,
+                     lambda v: Candidate("climb" if v >= z else "descend", height_m=v)),
+    }
+    out = {}
+    for key, (lo, hi, step, make) in grids.items():
+        count = int(math.floor((hi - lo) / step + 1e-9)) + (0 if key == "course_deg" else 1)
+        values = [lo + k * step for k in range(count)]
+        if key == "course_deg" and speed < 0.1:
+            continue  # no course to turn from
+        rows = candidate_paths(s.pos_m[d], s.vel_mps[d], [make(v) for v in values], limits,
+                               settings.reaction_s)
+        free = _test(s, d, rows, plan, others).resolves
+        out[key] = runs(values, free.tolist(), step, lo, hi)
+    return out
+
+
+def runs(values, free, step: float, lo: float, hi: float) -> list:
+    """[from, to, "free" | "conflict"] for each run of one verdict over sorted samples,
+    each run reaching half a step past its outer samples, within [lo, hi]."""
+    out: list = []
+    for v, ok in zip(values, free):
+        verdict = "free" if ok else "conflict"
+        if out and out[-1][2] == verdict:
+            out[-1][1] = min(hi, v + step / 2)
+        else:
+            out.append([max(lo, v - step / 2), min(hi, v + step / 2), verdict])
+    if out:
+        out[0][0], out[-1][1] = lo, hi
+    return out
+
+
+def _replace_row(p: paths.Paths, row: int, new: paths.Paths) -> paths.Paths:
+    """p with one row's path replaced by new's only row."""
+    n = len(p.speed_mps)
+    before = paths.take(p, slice(0, row))
+    after = paths.take(p, slice(row + 1, n))
+    return stack(stack(before, new), after)

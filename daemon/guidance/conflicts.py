@@ -1,0 +1,101 @@
+"""Candidate paths of one drone tested against every threat it has: the other drones'
+predicted paths and the site's zones, by the model's exact pipeline (ENU, SI).
+
+A candidate resolves when, at the warning level (the last of looks.levels), no other drone
+comes within the conflict volume (grown by the error margins, as for alerts) and the
+drone enters no zone (leaves no keep-in zone) over the warning look-ahead. Its clearance is
+the least normalised separation at the closest approach to any other drone over it (1 on
+the volume's surface, larger outside), for choosing the manoeuvre that keeps the most
+where none resolves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from daemon.guidance.manoeuvres import stack
+from daemon.model import em, paths, pipeline
+from daemon.model.em import Volume
+
+
+@dataclass(frozen=True)
+class Tested:
+    """Per candidate (K,): whether it meets another drone, whether it meets a zone (the
+    zones' indices it meets, per candidate), and its clearance to the other drones."""
+
+    meets_drone: np.ndarray
+    zones_met: tuple[frozenset, ...]
+    clearance: np.ndarray
+
+    @property
+    def resolves(self) -> np.ndarray:
+        return ~self.meets_drone & np.array([not z for z in self.zones_met], dtype=bool)
+
+
+def test_candidates(candidates: paths.Paths, others: paths.Paths | None, volume: Volume,
+                    looks: pipeline.Looks, margins_mine=None, margins_others=None,
+                    zone_set: pipeline.ZoneSet | None = None, reaction_s: float = 0.0,
+                    name: str | None = None) -> Tested:
+    """candidates: one drone's candidate paths (K rows); others: the other drones' paths
+    (M rows, their predicted or advised manoeuvres), or None; margins_mine: the drone's
+    share of the error margins (horizontal m, vertical m, horizontal m/s, vertical m/s),
+    margins_others: each other drone's (M, 4), or None; zone_set: the site's zones, the
+    drone's name for its own (its autopilot's fence)."""
+    k = len(candidates.speed_mps)
+    meets = np.zeros(k, dtype=bool)
+    clearance = np.full(k, np.inf)
+    if others is not None and len(others.speed_mps):
+        meets, clearance = _against_drones(candidates, others, volume, looks, margins_mine,
+                                           margins_others)
+    zones_met: list[set] = [set() for _ in range(k)]
+    if zone_set is not None and len(zone_set):
+        pos = candidates.pos_m
+        vel = _velocities(candidates)
+        mine = None if margins_mine is None else _margins([margins_mine] * k)
+        for o in pipeline.predict_zones(pos, vel, candidates, zone_set, reaction_s, mine,
+                                        names=[name or ""] * k):
+            if o.by_level[-1].conflict:
+                zones_met[o.drone].add(o.zone)
+    return Tested(meets, tuple(frozenset(z) for z in zones_met), clearance)
+
+
+def _against_drones(candidates, others, volume, looks, margins_mine, margins_others):
+    k, m = len(candidates.speed_mps), len(others.speed_mps)
+    both = stack(candidates, others)
+    times = looks.knot_times_s
+    starts, at = paths.starts_and_knots(both, times)
+    idx = np.array([(c, k + o) for c in range(k) for o in range(m)], dtype=np.intp)
+    shares = None
+    if margins_mine is not None or margins_others is not None:
+        mine = margins_mine or (0.0, 0.0, 0.0, 0.0)
+        theirs = margins_others if margins_others is not None else [(0.0,) * 4] * m
+        shares = _margins([mine] * k + [tuple(x) for x in theirs])
+    warning = pipeline.curve_predictions(both, times, starts, at, idx, volume, looks,
+                                         shares)[-1]
+    meets = np.asarray(warning.conflict, dtype=bool).reshape(k, m).any(axis=1)
+    norm = _normalised(volume, np.asarray(warning.cpa_horizontal_m),
+                       np.asarray(warning.cpa_vertical_m))
+    return meets, norm.reshape(k, m).min(axis=1)
+
+
+def _normalised(volume: Volume, horizontal_m, vertical_m) -> np.ndarray:
+    """Separation in units of the volume's size: hypot(h / H, v / V), H and V its
+    horizontal and vertical semi-sizes."""
+    if isinstance(volume, em.Ellipsoid):
+        size_h, size_v = volume.horizontal_m, volume.vertical_m
+    else:
+        size_h, size_v = volume.radius_m, volume.half_height_m  # type: ignore[attr-defined]
+    return np.hypot(horizontal_m / size_h, vertical_m / size_v)
+
+
+def _margins(rows) -> em.Margins:
+    arr = np.asarray(rows, dtype=float).reshape(-1, 4)
+    return em.Margins(arr[:, 0], arr[:, 1], arr[:, 2], arr[:, 3])
+
+
+def _velocities(p: paths.Paths) -> np.ndarray:
+    """Each path's velocity now (ENU m/s)."""
+    return np.stack([p.speed_mps * np.cos(p.course_rad), p.speed_mps * np.sin(p.course_rad),
+                     p.climb_mps], axis=1)

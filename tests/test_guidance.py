@@ -1,0 +1,240 @@
+"""Resolution guidance (daemon.guidance): candidate manoeuvres as paths, tested by the exact
+pipeline, one advisory per drone, coordinated and kept. Each rule checked against a
+brute-force simulation of the manoeuvre flown in small steps."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from daemon.guidance.advice import Advisory, Settings, Situation, advise, runs
+from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths, compass_deg
+from daemon.model import em, paths, pipeline, zones
+
+LIMITS = Limits()
+LOOKS = pipeline.Looks(caution_s=20.0, warning_s=10.0, reaction_s=2.0)
+VOLUME = em.Ellipsoid(5.0, 2.0)
+DT = 0.005
+
+
+def flown(pos, vel, c: Candidate, limits=LIMITS, reaction_s=1.5, until_s=20.0, dt=DT):
+    """The manoeuvre flown in small steps by a plain controller written apart from the
+    phase model: positions (T, 3) at times (T,) from 0. After the reaction: horizontal
+    speed braked or held, the course turned at its rate, the height flown by the
+    stopping-distance law (climb toward the target no faster than can still stop)."""
+    p = np.array(pos, dtype=float)
+    speed, course, w = math.hypot(vel[0], vel[1]), math.atan2(vel[1], vel[0]), vel[2]
+    times, out = [0.0], [p.copy()]
+    t = 0.0
+    while t < until_s - 1e-12:
+        if t >= reaction_s - 1e-12:
+            speed, course, w = _step(c, p, speed, course, w, limits, dt)
+        p = p + dt * np.array([speed * math.cos(course), speed * math.sin(course), w])
+        t += dt
+        times.append(t)
+        out.append(p.copy())
+    return np.array(times), np.array(out)
+
+
+def _step(c, p, speed, course, w, limits, dt):
+    a, av = limits.brake_mps2, limits.vertical_accel_mps2
+
+    def toward(x, target, rate):
+        return min(target, x + rate * dt) if x < target else max(target, x - rate * dt)
+
+    if c.action in ("stop", "climb", "descend"):
+        speed = max(0.0, speed - a * dt)
+    if c.action == "slow":
+        speed = max(c.speed_mps, speed - a * dt)
+    if c.action == "stop":
+        w = toward(w, 0.0, av)
+    if c.action in ("climb", "descend"):
+        dz = c.height_m - p[2]
+        top = limits.climb_mps if dz >= 0 else limits.descent_mps
+        want = math.copysign(min(top, math.sqrt(2 * av * abs(dz))), dz)
+        w = toward(w, want, av)
+    if c.action == "turn" and speed > 0:
+        target = math.radians(90.0 - c.course_deg)
+        delta = math.remainder(target - course, 2 * math.pi)
+        rate = min(limits.turn_accel_mps2 / speed, limits.max_turn_rps)
+        course += math.copysign(min(abs(delta), rate * dt), delta)
+    return speed, course, w
+
+
+def path_at(pos, vel, c, times, reaction_s=1.5):
+    p = candidate_paths(pos, vel, [c], LIMITS, reaction_s)
+    return paths.knots(p, times)[0]
+
+
+states = st.tuples(st.floats(-3, 3), st.floats(-3, 3), st.floats(-1, 1))
+
+
+@settings(max_examples=40, deadline=None)
+@given(vel=states, rise=st.floats(-8, 8), course=st.floats(0, 359),
+       action=st.sampled_from(["stop", "height", "turn", "slow"]))
+def test_each_manoeuvre_path_is_the_manoeuvre_flown(vel, rise, course, action):
+    pos = (0.0, 0.0, 10.0)
+    speed = math.hypot(vel[0], vel[1])
+    if action == "height":
+        # A climb too fast to stop before the height overshoots (and stays): not this test.
+        z_react = pos[2] + vel[2] * 1.5
+        target = z_react + rise
+        assume(abs(rise) > 0.5 and vel[2] * rise <= 0 or vel[2] ** 2 / 2 < abs(rise) - 0.5)
+        c = Candidate("climb" if rise >= 0 else "descend", height_m=target)
+    elif action == "turn":
+        assume(speed > 0.5)
+        c = Candidate("turn", course_deg=course)
+    elif action == "slow":
+        c = Candidate("slow", speed_mps=speed / 2)
+    else:
+        c = Candidate("stop")
+    times, brute = flown(pos, vel, c)
+    step = 200  # every second
+    modelled = path_at(pos, vel, c, times[::step])
+    assert np.max(np.abs(modelled - brute[::step])) < 0.1
+    if action == "height":
+        assert abs(modelled[-1, 2] - c.height_m) < 0.05
+
+
+def test_a_climb_ends_at_its_height_and_stays():
+    c = Candidate("climb", height_m=17.0)
+    at = path_at((0, 0, 10), (2, 0, 0), c, [0, 1.5, 5, 10, 20, 40])
+    assert at[1, 2] == pytest.approx(10.0)  # the reaction: straight on
+    assert at[-2, 2] == pytest.approx(17.0) and at[-1, 2] == pytest.approx(17.0)
+    assert at[-1, 0] == pytest.approx(at[-2, 0])  # horizontally stopped
+
+
+def test_compass_courses():
+    assert compass_deg(math.pi / 2) == pytest.approx(0.0)
+    assert compass_deg(0.0) == pytest.approx(90.0)
+    assert compass_deg(-math.pi / 2) == pytest.approx(180.0)
+
+
+def head_on(z_b=10.0, gap_m=40.0, speed=3.0):
+    """Two drones at 10 m flying at each other: a warning within the look-ahead."""
+    return Situation(["a", "b"], [(-gap_m / 2, 0.0, 10.0), (gap_m / 2, 0.0, z_b)],
+                     [(speed, 0.0, 0.0), (-speed, 0.0, 0.0)], None, VOLUME, LOOKS)
+
+
+def min_normalised(brute_a, brute_b, volume=VOLUME, until=None):
+    rel = brute_b - brute_a
+    if until is not None:
+        rel = rel[:until]
+    return float(np.min(np.hypot(np.hypot(rel[:, 0], rel[:, 1]) / volume.horizontal_m,
+                                 rel[:, 2] / volume.vertical_m)))
+
+
+def test_the_first_manoeuvre_in_the_order_that_resolves_is_advised():
+    s = head_on()
+    assert straight_on_conflicts(s)
+    out = advise(s, [(0, 1)], [], {})
+    a, b = out["a"], out["b"]
+    # Stopping does not resolve: b, flying on, still reaches a (brute force says so)...
+    _, stopped = flown(s.pos_m[0], s.vel_mps[0], Candidate("stop"), until_s=10.0)
+    _, b_on = flown(s.pos_m[1], s.vel_mps[1], Candidate("slow", speed_mps=3.0), until_s=10.0)
+    assert min_normalised(stopped, b_on) < 1.0
+    # ...so a climbs, by the least height that resolves, and b, with a's climb, continues.
+    assert a.action == "climb" and a.resolves
+    lower = Candidate("climb", height_m=a.candidate.height_m - 1.0)
+    _, climbed_less = flown(s.pos_m[0], s.vel_mps[0], lower, until_s=10.0)
+    assert lower.height_m <= 10.0 or min_normalised(climbed_less, b_on) < 1.1
+    assert b.action == "continue" and b.resolves
+    for adv in (a,):
+        assert set(adv.bands) == {"course_deg", "speed_mps", "vertical_speed_mps", "height_m"}
+
+
+def straight_on_conflicts(s: Situation) -> bool:
+    """Brute force: the two drones flown straight on meet within the warning look-ahead."""
+    a, b = (flown(p, v, Candidate("turn", course_deg=compass_deg(math.atan2(v[1], v[0]))),
+                  until_s=LOOKS.warning_s)[1] for p, v in zip(s.pos_m, s.vel_mps))
+    return min_normalised(a, b) < 1.0
+
+
+def test_where_one_drones_manoeuvre_resolves_the_pair_the_other_continues():
+    s = head_on(gap_m=40.0, speed=2.0)
+    assert straight_on_conflicts(s)
+    out = advise(s, [(0, 1)], [], {}, Settings(prefer=("climb",)))
+    assert out["a"].action == "climb" and out["a"].resolves
+    assert out["b"].action == "continue" and out["b"].resolves
+
+
+def test_two_drones_of_a_pair_never_get_the_same_vertical_sense():
+    s = head_on(gap_m=24.0)
+    assert straight_on_conflicts(s)
+    for prefer in [("climb", "descend"), ("descend", "climb"), ("climb",)]:
+        out = advise(s, [(0, 1)], [], {}, Settings(prefer=prefer))
+        senses = [o.action for o in out.values() if o.action in ("climb", "descend")]
+        assert len(senses) == len(set(senses)), (prefer, out)
+
+
+def test_an_advisory_is_kept_while_it_still_resolves_and_a_change_is_a_reversal():
+    s = head_on(gap_m=40.0, speed=2.0)
+    assert straight_on_conflicts(s)
+    assert advise(s, [(0, 1)], [], {})["a"].action == "stop"  # preferred, without history
+    before = {"a": Advisory("a", Candidate("climb", height_m=16.0), True)}
+    kept = advise(s, [(0, 1)], [], {}, Settings(), before)["a"]
+    assert kept.candidate == Candidate("climb", height_m=16.0) and not kept.reversal
+    # A "turn" to the course the drone flies already resolves nothing: replaced, reversal.
+    stale = {"a": Advisory("a", Candidate("turn", course_deg=90.0), True)}
+    replaced = advise(s, [(0, 1)], [], {}, Settings(), stale)["a"]
+    assert replaced.candidate != stale["a"].candidate and replaced.reversal
+
+
+def test_no_advisory_leads_into_a_zone():
+    # An obstacle above a: climbing is out, and with climb the only preference, nothing
+    # resolves: "none", with the manoeuvre keeping the most separation outside the zone.
+    box = zones.Box((-20.0, 0.0, 16.0), (30.0, 30.0, 8.0))
+    zone_set = pipeline.ZoneSet([pipeline.ZoneThreat(box, False, 0.0, 10.0, 20.0)])
+    s = head_on(gap_m=24.0)
+    climb_only = Settings(prefer=("climb",), max_height_change_m=3)
+    assert advise(s, [(0, 1)], [], {}, climb_only)["a"].candidate == Candidate(
+        "climb", height_m=13.0)  # without the zone, a climb of 3 m resolves
+    s = Situation(s.names, s.pos_m, s.vel_mps, None, VOLUME, LOOKS, None, zone_set)
+    out = advise(s, [(0, 1)], [], {}, climb_only)
+    a = out["a"]
+    assert a.action in ("none",) or a.candidate.height_m < 12.0 - 1e-9
+    if a.action == "none":
+        assert not a.resolves and a.fallback is not None
+    free_heights = [r for r in a.bands["height_m"] if r[2] == "free"]
+    assert all(r[1] <= 12.0 + 0.5 for r in free_heights)
+
+
+def test_nothing_resolves_says_none_and_gives_the_most_separation():
+    s = head_on(gap_m=8.0, speed=3.0)  # already nearly inside each other's volume
+    out = advise(s, [(0, 1)], [], {}, Settings(prefer=("slow",), bands=False))
+    assert out["a"].action == "none" and not out["a"].resolves
+    assert out["a"].fallback is not None and out["a"].fallback.action == "slow"
+
+
+@settings(max_examples=25, deadline=None)
+@given(gap=st.floats(15, 60), dz=st.floats(-3, 3), speed=st.floats(1, 4))
+def test_a_free_band_is_free_when_flown(gap, dz, speed):
+    """Bands against brute force: every sample of a free band, flown in small steps beside
+    the other drone flown straight on, stays outside the volume over the warning
+    look-ahead; every conflicting sample comes within the volume grown by the polyline's
+    conservatism (10 %)."""
+    s = head_on(z_b=10.0 + dz, gap_m=gap, speed=speed)
+    settings_ = Settings(course_step_deg=30.0)
+    adv = advise(s, [(0, 1)], [], {}, settings_)["a"]
+    _, b = flown(s.pos_m[1], s.vel_mps[1], Candidate("slow", speed_mps=speed), until_s=10.0)
+    samples = {"course_deg": lambda v: Candidate("turn", course_deg=v),
+               "speed_mps": lambda v: Candidate("slow", speed_mps=v),
+               "height_m": lambda v: Candidate("climb" if v >= 10 else "descend", height_m=v)}
+    for key, make in samples.items():
+        for lo, hi, verdict in adv.bands.get(key, []):
+            v = (lo + hi) / 2
+            if key == "course_deg" and hi - lo < 30:
+                continue  # a run at the circle's seam: its middle is not a sample
+            _, a = flown(s.pos_m[0], s.vel_mps[0], make(v), until_s=10.0)
+            closest = min_normalised(a, b)
+            if verdict == "free":
+                assert closest > 1.0, (key, v, closest)
+            else:
+                assert closest < 1.1, (key, v, closest)
+
+
+def test_runs_join_samples_of_one_verdict():
+    assert runs([0, 1, 2, 3], [True, True, False, True], 1.0, 0.0, 3.0) == [
+        [0.0, 1.5, "free"], [1.5, 2.5, "conflict"], [2.5, 3.0, "free"]]
