@@ -127,7 +127,8 @@ class AlertEvent:
 
     A zone alert names one drone and the zone (zone, zone_kind); a pair alert two drones.
 
-    For alerts, change is "raised", "escalated" or "downgraded"; for clears,
+    For alerts, change is "raised", "escalated", "downgraded" or "updated" (a warning's
+    advice changed); for clears,
     reason is "resolved" or "track_lost" (the alert ends because a drone of the
     pair is no longer tracked).
     """
@@ -141,6 +142,10 @@ class AlertEvent:
     details: Details | None = None
     zone: str | None = None  # a zone alert: the zone's name (drones: the one drone)
     zone_kind: str | None = None
+    # A warning's resolution advice (daemon.scan_guidance): one mapping per drone of the
+    # threat, as the events carry it; a change of advice while the warning stays up is an
+    # alert with change "updated".
+    advisories: tuple = ()
 
     @property
     def threat(self) -> Threat:

@@ -39,7 +39,8 @@ RANK = {level.name: level.rank for level in levels.TABLE}
 class Notice:
     """One message for one drone's operator, about another drone.
 
-    kind: "alert", "repeat", "clear", "track_lost" or "track_restored"; level
+    kind: "alert", "repeat", "clear", "advise" (a warning's advice, daemon.guidance),
+    "track_lost" or "track_restored"; level
     the alert's level; severity "critical" or "warning" (alerts.operator.SEVERITY);
     details the pair's at that scan (None without a pair).
     """
@@ -131,6 +132,27 @@ def zone_alert_text(details: ZoneDetails, safe_height_m: float | None = None) ->
     return " ".join(p for p in (ZONE_PREFIX[kind], name, rest) if p)
 
 
+def advice_text(advisory: Mapping) -> str:
+    """A drone's advice (an advisory as the events carry it: daemon.scan_guidance), e.g.
+    `ADVISE CLIMB TO 9m`, `ADVISE TURN 090`, `ADVISE CONTINUE`; where nothing resolves,
+    `NO RESOLUTION, BEST SLOW TO 1.0m/s` (the manoeuvre keeping the most separation)."""
+    if advisory["action"] == "none":
+        best = advisory.get("fallback")
+        return "NO RESOLUTION" + (f", BEST {_manoeuvre(best)}" if best else "")
+    return "ADVISE " + _manoeuvre(advisory)
+
+
+def _manoeuvre(a: Mapping) -> str:
+    action = a["action"]
+    if action in ("climb", "descend"):
+        return f"{action.upper()} TO {a['height_m']:.0f}m"
+    if action == "turn":
+        return f"TURN {round(a['course_deg']) % 360:03d}"
+    if action == "slow":
+        return f"SLOW TO {a['speed_mps']:.1f}m/s"
+    return action.upper()
+
+
 def zone_clear_text(zone: str, kind: str | None, reason: str) -> str:
     what = "LOW" if kind == "low" else zone[:TEXT_LIMIT - 22]
     if reason == "track_lost":
@@ -198,7 +220,7 @@ class OperatorNotifier:
             elif ev.event in ("alert", "clear") and ev.drones:
                 threat = ev.threat
                 changed.update((threat.kind, me, other) for me, other in self._told(threat))
-                urgent += self._event_notices(ev)
+                urgent += self._advised(ev, self._event_notices(ev))
         repeats, repeated = [], set()
         for threat, (level, details) in sorted(active.items(), key=lambda kv: (
                 -RANK.get(kv[1][0], 0), kv[0].key)):
@@ -215,7 +237,7 @@ class OperatorNotifier:
                 out.append(notice)
                 if notice.kind in ("alert", "repeat"):
                     self._last_sent[(notice.drone, notice.other)] = now_s
-                else:
+                elif notice.kind != "advise":
                     self._last_sent.pop((notice.drone, notice.other), None)
             else:
                 self.dropped += 1
@@ -244,6 +266,27 @@ class OperatorNotifier:
                 self._last_sent.pop(said, None)
             return []
         return [self._notice(ev, me, other) for me, other in told]
+
+    @staticmethod
+    def _advised(ev: AlertEvent, notices: list[Notice]) -> list[Notice]:
+        """An alert's notices with each operator's own advice (ev.advisories): appended
+        where it fits the one STATUSTEXT, else a notice of its own after it; of an
+        advice updated while the warning stays up, the advice alone."""
+        if not ev.advisories:
+            return notices
+        advice = {a["drone"]: advice_text(a) for a in ev.advisories}
+        out = []
+        for n in notices:
+            text = advice.get(n.drone)
+            if text is None:
+                out += [] if ev.change == "updated" else [n]
+            elif ev.change == "updated":
+                out.append(dataclasses.replace(n, kind="advise", text=text))
+            elif len(n.text) + 1 + len(text) <= TEXT_LIMIT:
+                out.append(dataclasses.replace(n, text=f"{n.text} {text}"))
+            else:
+                out += [n, dataclasses.replace(n, kind="advise", text=text)]
+        return out
 
     def _repeat(self, threat: Threat, me: str, other: str, level: str,
                 details: Details) -> Notice:

@@ -36,6 +36,7 @@ from daemon.config import Config, level_settings
 from daemon.model import em, motion_models, paths, pipeline
 from daemon.model.motions import uses_intent
 from daemon.model.pipeline import Outlook, PairPrediction
+from daemon.scan_guidance import GuidanceScan
 from daemon.scan_zones import ZoneScan, ZoneView, zone_views
 from daemon.site.placement import ZonePlacement
 from daemon.tracking.geodesy import SiteOrigin, plot_to_enu
@@ -165,6 +166,7 @@ class ScanLoop:
             config, lambda: self.tracker.origin,
             lambda name: self.homes.home_of(name, self.tracker.origin))
         self.zone_scan = ZoneScan(self.placement, self.homes)
+        self.guidance = GuidanceScan()  # each warned drone's advice (daemon.scan_guidance)
         self._scan_paths: tuple[list[str], paths.Paths | None] = ([], None)  # this scan's
         self.positions = 0
         self.positions_by: Counter = Counter()  # per drone
@@ -241,10 +243,6 @@ class ScanLoop:
     def uses_intent(self) -> bool:
         return uses_intent(self.config.model.motion)
 
-    def tracks(self) -> list[str]:
-        """The drones this loop tracks (configured names)."""
-        return list(self.names)
-
     def heard(self, name: str) -> bool:
         """Whether the drone has a track yet (a position taken from its autopilot)."""
         track = self.tracker.tracks.get(name)
@@ -308,6 +306,11 @@ class ScanLoop:
         events = (list(begun.events) + alert_events[:split] + zone_events
                   + alert_events[split:])
         active = self.engine.active()
+        events = self.guidance.advise(
+            now_s, events, active, {**observations, **zone_observations},
+            list(begun.predicted), self.config, self.volume, self.looks, self.zone_set,
+            self._paths_of if self.motion != "constant-velocity" else None,
+            lambda tracks: drone_margins(self.config, tracks))
         pairs = tuple(
             PairView((key.drones[0], key.drones[1]), active.get(key, LEVELS[NONE]),
                      LEVELS[obs.level], _pair_details(obs.details), key)

@@ -20,7 +20,7 @@ LAYERS = (
     ("daemon.guidance",),  # resolution advice: pure, over the model's paths and pipeline
     ("daemon.tracking",),
     ("daemon.mav",),
-    ("daemon.scan", "daemon.scan_zones"),
+    ("daemon.scan", "daemon.scan_zones", "daemon.scan_guidance"),
     ("daemon.service",),
     ("daemon.offline",),
     ("daemon.dashboard",),

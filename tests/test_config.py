@@ -160,6 +160,7 @@ BREAKS = {
     "`[site] origin_lat_deg`": {"site": {"origin_lat_deg": 52.0, "origin_lon_deg": 4.0}},
     "`[[drones]]`": {"drones": [{"name": "a", "url": "udpin:0.0.0.0:14550"},
                                 {"name": "a", "url": "udpin:0.0.0.0:14551"}]},
+    "`[guidance] prefer`": {"guidance": {"prefer": ["stop", "hover"]}},
     "`[[zones]]`": {"zones": [{"name": "z", "kind": "obstacle", "shape": "box",
                                "center_m": [0, 0, 1], "size_m": [1, -1, 1]}]},
 }

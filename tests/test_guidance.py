@@ -9,7 +9,15 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from daemon.guidance.advice import Advisory, Settings, Situation, advise, runs
+from daemon.guidance.advice import (
+    Advisory,
+    Settings,
+    Situation,
+    advise,
+    band_samples,
+    runs,
+    with_bands,
+)
 from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths, compass_deg
 from daemon.model import em, paths, pipeline, zones
 
@@ -141,8 +149,9 @@ def test_the_first_manoeuvre_in_the_order_that_resolves_is_advised():
     _, climbed_less = flown(s.pos_m[0], s.vel_mps[0], lower, until_s=10.0)
     assert lower.height_m <= 10.0 or min_normalised(climbed_less, b_on) < 1.1
     assert b.action == "continue" and b.resolves
-    for adv in (a,):
-        assert set(adv.bands) == {"course_deg", "speed_mps", "vertical_speed_mps", "height_m"}
+    banded = with_bands(s, out, ["a"], {})["a"]
+    assert set(banded.bands) == {"course_deg", "speed_mps", "vertical_speed_mps", "height_m"}
+    assert banded.candidate == a.candidate and not a.bands
 
 
 def straight_on_conflicts(s: Situation) -> bool:
@@ -176,6 +185,9 @@ def test_an_advisory_is_kept_while_it_still_resolves_and_a_change_is_a_reversal(
     before = {"a": Advisory("a", Candidate("climb", height_m=16.0), True)}
     kept = advise(s, [(0, 1)], [], {}, Settings(), before)["a"]
     assert kept.candidate == Candidate("climb", height_m=16.0) and not kept.reversal
+    # Given 1 s ago, its reaction is 1 s gone: kept, tested from then, still since then.
+    later = advise(s, [(0, 1)], [], {}, Settings(), before, now_s=1.0)["a"]
+    assert later.candidate == kept.candidate and later.since_s == 0.0
     # A "turn" to the course the drone flies already resolves nothing: replaced, reversal.
     stale = {"a": Advisory("a", Candidate("turn", course_deg=90.0), True)}
     replaced = advise(s, [(0, 1)], [], {}, Settings(), stale)["a"]
@@ -193,7 +205,7 @@ def test_no_advisory_leads_into_a_zone():
         "climb", height_m=13.0)  # without the zone, a climb of 3 m resolves
     s = Situation(s.names, s.pos_m, s.vel_mps, None, VOLUME, LOOKS, None, zone_set)
     out = advise(s, [(0, 1)], [], {}, climb_only)
-    a = out["a"]
+    a = with_bands(s, out, ["a"], {}, climb_only)["a"]
     assert a.action in ("none",) or a.candidate.height_m < 12.0 - 1e-9
     if a.action == "none":
         assert not a.resolves and a.fallback is not None
@@ -203,7 +215,7 @@ def test_no_advisory_leads_into_a_zone():
 
 def test_nothing_resolves_says_none_and_gives_the_most_separation():
     s = head_on(gap_m=8.0, speed=3.0)  # already nearly inside each other's volume
-    out = advise(s, [(0, 1)], [], {}, Settings(prefer=("slow",), bands=False))
+    out = advise(s, [(0, 1)], [], {}, Settings(prefer=("slow",)))
     assert out["a"].action == "none" and not out["a"].resolves
     assert out["a"].fallback is not None and out["a"].fallback.action == "slow"
 
@@ -217,17 +229,14 @@ def test_a_free_band_is_free_when_flown(gap, dz, speed):
     conservatism (10 %)."""
     s = head_on(z_b=10.0 + dz, gap_m=gap, speed=speed)
     settings_ = Settings(course_step_deg=30.0)
-    adv = advise(s, [(0, 1)], [], {}, settings_)["a"]
+    adv = with_bands(s, advise(s, [(0, 1)], [], {}, settings_), ["a"], {}, settings_)["a"]
     _, b = flown(s.pos_m[1], s.vel_mps[1], Candidate("slow", speed_mps=speed), until_s=10.0)
-    samples = {"course_deg": lambda v: Candidate("turn", course_deg=v),
-               "speed_mps": lambda v: Candidate("slow", speed_mps=v),
-               "height_m": lambda v: Candidate("climb" if v >= 10 else "descend", height_m=v)}
-    for key, make in samples.items():
-        for lo, hi, verdict in adv.bands.get(key, []):
-            v = (lo + hi) / 2
-            if key == "course_deg" and hi - lo < 30:
-                continue  # a run at the circle's seam: its middle is not a sample
-            _, a = flown(s.pos_m[0], s.vel_mps[0], make(v), until_s=10.0)
+    grids = band_samples(s, 0, LIMITS, settings_)
+    for key in ("course_deg", "speed_mps", "height_m"):
+        values, cands, _, _ = grids[key]
+        for v, c in zip(values, cands):
+            verdict = next(r[2] for r in adv.bands[key] if r[0] <= v <= r[1])
+            _, a = flown(s.pos_m[0], s.vel_mps[0], c, until_s=10.0)
             closest = min_normalised(a, b)
             if verdict == "free":
                 assert closest > 1.0, (key, v, closest)

@@ -35,7 +35,8 @@ def test_recorded_encounter_outcome(name, capsys):
     summary = events[-1]
     assert summary["event"] == "summary"
     assert summary["positions"] > 2000 and summary["rejected"]["no_fix"] > 0
-    alerts = [e for e in events if e["event"] == "alert"]
+    # The alerts' changes of level (an "updated" warning is its advice changed).
+    alerts = [e for e in events if e["event"] == "alert" and e.get("change") != "updated"]
     warnings = [e for e in alerts if e["level"] == "warning"]
     raised = [e for e in alerts if e["change"] == "raised"]
     clears = [e for e in events if e["event"] == "clear"]

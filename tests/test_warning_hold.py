@@ -49,6 +49,8 @@ def warning_spans(b_velocity, seconds: float = 14.0, seed: int = 3):
         pos_b = pos_b + 0.1 * vel_b
         while next_scan_s <= t + 0.1 + 1e-9:
             for e in loop.scan(next_scan_s + 0.05).events:
+                if e.change == "updated":
+                    continue  # the advice changed (daemon.guidance), not the warning
                 if e.event == "alert" and e.level == "warning":
                     spans.append([e.time_s - 0.05, None])
                 elif spans and spans[-1][1] is None and (

@@ -10,8 +10,10 @@ resolves every threat it has, coordinated within each pair, kept while it resolv
   `continue`; otherwise it never gets the vertical sense of a drone it is warned about
   that was advised to climb or descend, and its candidates are tested against the
   others' advised paths.
-- Kept: an advisory given at the last scan is kept while it still resolves; replacing
-  one that no longer does is a reversal.
+- Kept: an advisory given at the last scan is kept while it still resolves, tested with
+  what is left of the operator's reaction since it was first given; replacing one that no
+  longer does is a reversal. Heights are on the grid of height_step_m (not the drone's
+  height plus steps), so that a kept climb keeps its height.
 - Where nothing resolves: action "none", and `fallback`, the candidate that keeps the
   most separation (meeting no zone where one does not).
 
@@ -22,6 +24,7 @@ each sample tested as a candidate is.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -67,6 +70,7 @@ class Advisory:
     reversal: bool = False
     fallback: Candidate | None = None
     bands: dict = field(default_factory=dict)
+    since_s: float = 0.0  # when it was first given: the operator's reaction began then
 
     @property
     def action(self) -> str:
@@ -94,11 +98,12 @@ class Situation:
 
 
 def advise(s: Situation, warned_pairs, warned_zones, limits: dict[str, Limits],
-           settings: Settings = Settings(), previous: dict[str, Advisory] | None = None
-           ) -> dict[str, Advisory]:
+           settings: Settings = Settings(), previous: dict[str, Advisory] | None = None,
+           now_s: float = 0.0) -> dict[str, Advisory]:
     """An advisory for every drone of a warning: warned_pairs, pairs (i, j) of indices
     into s's drones with a warning up; warned_zones, drones (indices) with a zone warning
-    up; limits per drone name (missing: Limits()); previous: the last scan's advisories."""
+    up; limits per drone name (missing: Limits()); previous: the last scan's advisories;
+    now_s: the scan's time (s, the clock previous' since_s are on)."""
     previous = previous or {}
     warned = sorted({d for pair in warned_pairs for d in pair} | set(warned_zones),
                     key=lambda d: s.names[d])
@@ -110,18 +115,30 @@ def advise(s: Situation, warned_pairs, warned_zones, limits: dict[str, Limits],
         advised = [out[s.names[p]] for p in partners if s.names[p] in out]
         others = [o for o in range(len(s.names)) if o != d]
         own = paths.take(plan, [d])
+        before = previous.get(name)
         if any(a.action != "continue" for a in advised) and _resolves(s, d, own, plan, others):
-            out[name] = Advisory(name, Candidate("continue"), True)
+            out[name] = Advisory(name, Candidate("continue"), True, since_s=_since(
+                before, Candidate("continue"), now_s))
             continue
         banned = {VERTICAL[a.action] for a in advised if a.action in VERTICAL}
         advisory = _choose(s, d, plan, others, limits.get(name, Limits()), settings,
-                           previous.get(name), banned)
+                           before, banned, now_s)
         out[name] = advisory
         if advisory.action not in ("continue", "none"):
             plan = _replace_row(plan, d, candidate_paths(
                 s.pos_m[d], s.vel_mps[d], [advisory.candidate], limits.get(name, Limits()),
-                settings.reaction_s))
+                _reaction_left(advisory, settings, now_s)))
     return out
+
+
+def _since(before: Advisory | None, chosen: Candidate, now_s: float) -> float:
+    """When the advice chosen was first given: before's time if it is the same."""
+    return before.since_s if before is not None and before.candidate == chosen else now_s
+
+
+def _reaction_left(a: Advisory, settings: Settings, now_s: float) -> float:
+    """What is left of the operator's reaction to an advisory first given at a.since_s."""
+    return max(0.0, a.since_s + settings.reaction_s - now_s)
 
 
 def _resolves(s: Situation, d: int, own: paths.Paths, plan: paths.Paths, others) -> bool:
@@ -152,8 +169,9 @@ def candidates_for(s: Situation, d: int, settings: Settings, banned=frozenset()
         if action == "stop":
             out.append(Candidate("stop"))
         elif action in VERTICAL:
-            sign = VERTICAL[action]
-            heights = [z + sign * k * settings.height_step_m for k in range(1, steps + 1)]
+            sign, step = VERTICAL[action], settings.height_step_m
+            base = (math.floor if sign > 0 else math.ceil)(z / step) * step
+            heights = [base + sign * k * step for k in range(1, steps + 1)]
             out += [Candidate(action, height_m=h) for h in heights if h >= settings.floor_m]
         elif action == "turn" and speed >= 0.1:
             n = int(180 // settings.course_step_deg)
@@ -169,36 +187,58 @@ def candidates_for(s: Situation, d: int, settings: Settings, banned=frozenset()
 
 
 def _choose(s: Situation, d: int, plan, others, limits: Limits, settings: Settings,
-            before: Advisory | None, banned) -> Advisory:
+            before: Advisory | None, banned, now_s: float) -> Advisory:
     name = s.names[d]
-    cands = candidates_for(s, d, settings, banned)
-    kept = before is not None and before.action not in ("continue", "none") and not (
-        before.action in VERTICAL and VERTICAL[before.action] in banned)
-    if kept and before is not None:
-        cands = [before.candidate] + [c for c in cands if c != before.candidate]
+    kept = (before is not None and before.action not in ("continue", "none")
+            and not (before.action in VERTICAL and VERTICAL[before.action] in banned))
+    if kept and before is not None:  # still resolving, with the reaction it has left
+        row = candidate_paths(s.pos_m[d], s.vel_mps[d], [before.candidate], limits,
+                              _reaction_left(before, settings, now_s))
+        if _test(s, d, row, plan, others).resolves[0]:
+            return dataclasses.replace(before, bands={})
+    cands = [c for c in candidates_for(s, d, settings, banned)
+             if before is None or c != before.candidate]
     if not cands:
-        return Advisory(name, Candidate("none"), False)
+        return Advisory(name, Candidate("none"), False, since_s=now_s)
     rows = candidate_paths(s.pos_m[d], s.vel_mps[d], cands, limits, settings.reaction_s)
     tested = _test(s, d, rows, plan, others)
-    bands = _bands(s, d, plan, others, limits, settings) if settings.bands else {}
     ok = np.flatnonzero(tested.resolves)
+    reversal = kept
     if len(ok):
         chosen = cands[int(ok[0])]
-        reversal = before is not None and before.action not in ("none",) and \
-            before.candidate != chosen and before.action != "continue"
-        return Advisory(name, chosen, True, reversal, None, bands)
+        return Advisory(name, chosen, True, reversal, since_s=_since(before, chosen, now_s))
     clear = np.where([not z for z in tested.zones_met], tested.clearance, -np.inf)
     if np.all(np.isneginf(clear)):
         clear = tested.clearance
     best = cands[int(np.argmax(clear))]
-    return Advisory(name, Candidate("none"), False, before is not None and
-                    before.action not in ("none", "continue"), best, bands)
+    none = Candidate("none")
+    return Advisory(name, none, False, reversal, best, since_s=_since(before, none, now_s))
 
 
-def _bands(s: Situation, d: int, plan, others, limits: Limits, settings: Settings) -> dict:
-    """The bands of drone d: each dimension sampled on its grid, each sample a candidate
-    tested as any is, runs of one verdict joined, each run reaching half a step past its
-    outer samples (within the dimension's range)."""
+def with_bands(s: Situation, advisories: dict[str, Advisory], names, limits: dict[str, Limits],
+               settings: Settings = Settings(), now_s: float = 0.0) -> dict[str, Advisory]:
+    """advisories with the bands of the drones named worked out, each against the others
+    flying what they were advised (their predicted paths where they continue)."""
+    plan = s.paths_of()
+    for name, a in advisories.items():
+        if a.action not in ("continue", "none"):
+            d = s.names.index(name)
+            plan = _replace_row(plan, d, candidate_paths(
+                s.pos_m[d], s.vel_mps[d], [a.candidate], limits.get(name, Limits()),
+                _reaction_left(a, settings, now_s)))
+    out = dict(advisories)
+    for name in names:
+        if name in out:
+            d = s.names.index(name)
+            others = [o for o in range(len(s.names)) if o != d]
+            out[name] = dataclasses.replace(out[name], bands=_bands(
+                s, d, plan, others, limits.get(name, Limits()), settings))
+    return out
+
+
+def band_samples(s: Situation, d: int, limits: Limits, settings: Settings) -> dict:
+    """Drone d's band dimensions: per key, (the samples, the candidate of each, the
+    dimension's range (lo, hi), the step)."""
     z = float(s.pos_m[d][2])
     speed = math.hypot(float(s.vel_mps[d][0]), float(s.vel_mps[d][1]))
     grids = {
@@ -215,12 +255,21 @@ def _bands(s: Situation, d: int, plan, others, limits: Limits, settings: Setting
     }
     out = {}
     for key, (lo, hi, step, make) in grids.items():
-        count = int(math.floor((hi - lo) / step + 1e-9)) + (0 if key == "course_deg" else 1)
-        values = [lo + k * step for k in range(count)]
         if key == "course_deg" and speed < 0.1:
             continue  # no course to turn from
-        rows = candidate_paths(s.pos_m[d], s.vel_mps[d], [make(v) for v in values], limits,
-                               settings.reaction_s)
+        count = int(math.floor((hi - lo) / step + 1e-9)) + (0 if key == "course_deg" else 1)
+        values = [lo + k * step for k in range(count)]
+        out[key] = (values, [make(v) for v in values], (lo, hi), step)
+    return out
+
+
+def _bands(s: Situation, d: int, plan, others, limits: Limits, settings: Settings) -> dict:
+    """The bands of drone d: each dimension sampled on its grid (band_samples), each
+    sample a candidate tested as any is, runs of one verdict joined, each run reaching
+    half a step past its outer samples (within the dimension's range)."""
+    out = {}
+    for key, (values, cands, (lo, hi), step) in band_samples(s, d, limits, settings).items():
+        rows = candidate_paths(s.pos_m[d], s.vel_mps[d], cands, limits, settings.reaction_s)
         free = _test(s, d, rows, plan, others).resolves
         out[key] = runs(values, free.tolist(), step, lo, hi)
     return out

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from daemon.guidance.manoeuvres import stack
 from daemon.model import em, paths, pipeline
 from daemon.model.em import Volume
 
@@ -62,22 +61,32 @@ def test_candidates(candidates: paths.Paths, others: paths.Paths | None, volume:
 
 
 def _against_drones(candidates, others, volume, looks, margins_mine, margins_others):
+    """(meets (K,), clearance (K,)): every candidate against every other drone over the
+    warning look-ahead, the polyline test of the pipeline (its knots: the warning's)."""
     k, m = len(candidates.speed_mps), len(others.speed_mps)
-    both = stack(candidates, others)
-    times = looks.knot_times_s
-    starts, at = paths.starts_and_knots(both, times)
-    idx = np.array([(c, k + o) for c in range(k) for o in range(m)], dtype=np.intp)
+    warning = pipeline.Looks(looks.warning_s, looks.warning_s, looks.reaction_s)
+    times = warning.knot_times_s
+    (c_at, c_bends), (o_at, o_bends) = _knots(candidates, times), _knots(others, times)
+    c, o = np.repeat(np.arange(k), m), np.tile(np.arange(m), k)
     shares = None
     if margins_mine is not None or margins_others is not None:
         mine = margins_mine or (0.0, 0.0, 0.0, 0.0)
         theirs = margins_others if margins_others is not None else [(0.0,) * 4] * m
-        shares = _margins([mine] * k + [tuple(x) for x in theirs])
-    warning = pipeline.curve_predictions(both, times, starts, at, idx, volume, looks,
-                                         shares)[-1]
-    meets = np.asarray(warning.conflict, dtype=bool).reshape(k, m).any(axis=1)
-    norm = _normalised(volume, np.asarray(warning.cpa_horizontal_m),
-                       np.asarray(warning.cpa_vertical_m))
+        # Each pair's margin: the sum of its two drones' shares (em.Margins.for_pairs).
+        shares = _margins([np.add(mine, theirs[x]) for x in o])
+    at_warning = pipeline.relative_predictions(
+        times, o_at[o] - c_at[c], (o_bends[0][o], o_bends[1][o]),
+        (c_bends[0][c], c_bends[1][c]), volume, warning, shares)[-1]
+    meets = np.asarray(at_warning.conflict, dtype=bool).reshape(k, m).any(axis=1)
+    norm = _normalised(volume, np.asarray(at_warning.cpa_horizontal_m),
+                       np.asarray(at_warning.cpa_vertical_m))
     return meets, norm.reshape(k, m).min(axis=1)
+
+
+def _knots(p: paths.Paths, times):
+    """(knots (N, T, 3), (piece accelerations, velocity changes) (N, T - 1) each)."""
+    starts, at = paths.starts_and_knots(p, times)
+    return at, paths.piece_bends(p, times, starts)
 
 
 def _normalised(volume: Volume, horizontal_m, vertical_m) -> np.ndarray:

@@ -49,8 +49,9 @@ class OperatorOutput:
                 link.send(msg, drone)
             log.info("to %s's operator: %s", notice.drone, notice.text,
                      extra={"stca_sent": True})
-        if notice.kind.startswith("track_") or notice.other not in self.index:
-            return  # COLLISION and ADSB_VEHICLE tell of another drone, not of a zone
+        if (notice.kind.startswith("track_") or notice.kind == "advise"
+                or notice.other not in self.index):
+            return  # COLLISION and ADSB_VEHICLE tell of another drone, not of a zone or advice
         other_id = self.index[notice.other]
         if out.collision:
             link.send(collision_message(notice, other_id + 1), drone)

@@ -352,11 +352,21 @@ def curve_predictions(drone_paths: paths.Paths, times, starts, at, idx, volume: 
     an index array (K, 2)."""
     accel, change = paths.piece_bends(drone_paths, times, starts)  # (N, K) each
     i, j = idx[:, 0], idx[:, 1]
-    deviation = paths.chord_bound(accel[j], accel[i], np.diff(times), change[j], change[i])
-    pair_margins = None if margins is None else margins.for_pairs(idx)
+    return relative_predictions(times, at[j] - at[i], (accel[j], change[j]),
+                                (accel[i], change[i]), volume, looks,
+                                None if margins is None else margins.for_pairs(idx))
+
+
+def relative_predictions(times, rel_knots_m, bends_m, bends_l, volume: Volume, looks: Looks,
+                         pair_margins: em.Margins | None = None) -> tuple[em.Prediction, ...]:
+    """Per level of looks.levels, the predictions of relative paths M - L given as knots
+    (K pairs, T knots at times, 3) and each drone's bends per piece ((accel, velocity
+    change), (K, T - 1) each: paths.piece_bends of M's and of L's rows)."""
+    deviation = paths.chord_bound(bends_m[0], bends_l[0], np.diff(times), bends_m[1],
+                                  bends_l[1])
     looks_s = [look_s for look_s, _ in looks.levels]
     windows = [max(looks_s[k:]) for k in range(len(looks_s))]  # the first: times[-1]
-    return tuple(em.predict_polyline_graded(times, at[j] - at[i], deviation, volume, windows,
+    return tuple(em.predict_polyline_graded(times, rel_knots_m, deviation, volume, windows,
                                             pair_margins))
 
 

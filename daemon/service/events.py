@@ -29,6 +29,8 @@ def event_to_dict(event: AlertEvent) -> dict:
     if event.reason is not None:
         out["reason"] = event.reason
     out.update(FIELDS[event.threat.kind](event))
+    if event.advisories:
+        out["advisories"] = [dict(a) for a in event.advisories]
     return out
 
 

@@ -102,7 +102,7 @@ class Service:
         # Predicted paths are drawn only where a sink wants them (a dashboard's plan view).
         self.loop = ScanLoop([d.name for d in config.drones], config,
                              draw_paths=wants_paths(self.sinks))
-        self._tracked = set(self.loop.tracks())
+        self._tracked = set(self.loop.names)
         self.budget = ScanBudget(config.scan.interval_s, config.scan.budget_share)
         self._own_sinks(config)
         for line in zone_file_lines(config):

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from alerts import levels
 from daemon.mav.urls import ACCEPTED, listen_port, url_ok
-from daemon.settings.schema import Config
+from daemon.settings.schema import GUIDANCE_ACTIONS, Config
 
 
 def _check(where: str, meta: Mapping, value):
@@ -231,12 +231,23 @@ def _drone_problems(config: Config) -> list[str]:
     return problems + _shared_url_checks(config.drones)
 
 
+def _prefer_problems(config: Config) -> list[str]:
+    prefer = config.guidance.prefer
+    wrong = [p for p in prefer if p not in GUIDANCE_ACTIONS]
+    if wrong or len(set(prefer)) < len(prefer) or not prefer:
+        return [f"[guidance] prefer = {list(prefer)}: must name each of "
+                f"{', '.join(GUIDANCE_ACTIONS)} at most once, and one at least"]
+    return []
+
+
 RULES: tuple[Order | Rule, ...] = ORDERS + (
     Rule("`[site] origin_lat_deg`, `origin_lon_deg`, `origin_alt_m`: all three or none",
          _origin_problems),
     Rule("`[[drones]]`: names unique; `require_signed` needs `signing_key`; drones sharing a "
          "url each give their own `sysid` and the same `baud`, `signing_key`, "
          "`require_signed`; two urls may not listen on one port", _drone_problems),
+    Rule("`[guidance] prefer`: each of stop, climb, descend, turn, slow at most once, one "
+         "at least", _prefer_problems),
 )
 
 

@@ -278,6 +278,32 @@ class OutputConfig:
         doc="also send ADSB_VEHICLE (#246) for the other drone (map traffic)")
 
 
+GUIDANCE_ACTIONS = ("stop", "climb", "descend", "turn", "slow")
+
+
+@dataclass(frozen=True)
+class GuidanceConfig:
+    """Resolution guidance: what each operator of a warned drone is advised to do
+    (daemon.guidance; advice, never a command)."""
+
+    enabled: bool = _bool(True, doc="advise each drone under a warning what to do")
+    reaction_s: float = _num(1.5, 0, 10, "s",
+        doc="the operator's reaction: every manoeuvre starts this long after the advice")
+    prefer: tuple[str, ...] = field(default=GUIDANCE_ACTIONS, metadata={
+        "kind": "names", "doc": ("the manoeuvres in the order they are advised, the first that "
+                                 "resolves every threat (each of stop, climb, descend, turn, "
+                                 "slow, at most once)")})
+    max_height_change_m: float = _num(10.0, 1, 100, "m",
+        doc="the most a climb or descent changes the height")
+    height_step_m: float = _num(1.0, 0.1, 10, "m", doc="heights are tried every this much")
+    course_step_deg: float = _num(10.0, 1, 90, "deg", doc="courses are tried every this much")
+    speed_step_mps: float = _num(0.5, 0.1, 5, "m/s", doc="speeds are tried every this much")
+    floor_m: float = _num(0.5, -1000, 1000, "m",
+        doc="no descent is advised below this height above the site origin")
+    bands: bool = _bool(True,
+        doc="work out the conflict-free ranges of course, speed, vertical speed and height")
+
+
 @dataclass(frozen=True)
 class ServiceConfig:
     """The running service: the event file."""
@@ -329,6 +355,7 @@ SECTIONS = {
     "margins": MarginsConfig,
     "alerts": AlertsConfig,
     "output": OutputConfig,
+    "guidance": GuidanceConfig,
     "service": ServiceConfig,
 }
 
@@ -342,6 +369,7 @@ class Config:
     margins: MarginsConfig = MarginsConfig()
     alerts: AlertsConfig = AlertsConfig()
     output: OutputConfig = OutputConfig()
+    guidance: GuidanceConfig = GuidanceConfig()
     service: ServiceConfig = ServiceConfig()
     drones: tuple[DroneConfig, ...] = ()
     zones: tuple[ZoneConfig, ...] = ()

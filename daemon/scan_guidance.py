@@ -1,0 +1,111 @@
+"""Each scan's resolution guidance (daemon.guidance): for the drones under a warning, one
+advisory each, carried by the warning events (raised, escalated) as `advisories`, and an
+"alert" event with change "updated" when a drone's advisory changes while its warning
+stays up. The scan loop calls `advise` after its alert engine has stepped."""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+
+import numpy as np
+
+from alerts.engine import LEVELS, WARNING, AlertEvent, Observation
+from alerts.threats import Threat
+from daemon.config import Config
+from daemon.guidance import advice
+from daemon.guidance.manoeuvres import Candidate
+from daemon.model import em, pipeline
+from daemon.tracking.tracker import TrackState
+
+log = logging.getLogger("uav_stca.scan")
+WARNED = LEVELS[WARNING]
+
+
+class GuidanceScan:
+    """The advisories of the last scan (kept while they resolve: hysteresis) and how many
+    were reversed."""
+
+    def __init__(self):
+        self.previous: dict[str, advice.Advisory] = {}
+        self.reversals = 0
+
+    def advise(self, now_s: float, events: list[AlertEvent], active: dict[Threat, str],
+               observations: dict[Threat, Observation], ok: list[TrackState],
+               config: Config, volume, looks: pipeline.Looks, zone_set: pipeline.ZoneSet,
+               paths_of, margins_of) -> list[AlertEvent]:
+        """events with the warnings' advisories, and the "updated" ones. ok: the tracks
+        the scan predicted; paths_of(tracks) their predicted paths (None: straight on),
+        margins_of(tracks) each one's share of the error margins (em.Margins or None)."""
+        gc = config.guidance
+        warned = sorted((t for t, level in active.items() if level == WARNED),
+                        key=Threat.sort_key)
+        if not gc.enabled or not warned:
+            self.previous = {}
+            return events
+        index = {t.name: i for i, t in enumerate(ok)}
+        pairs = [(index[t.drones[0]], index[t.drones[1]]) for t in warned
+                 if t.zone is None and all(d in index for d in t.drones)]
+        zoned = [index[t.drones[0]] for t in warned if t.zone is not None
+                 and t.drones[0] in index]
+        situation = advice.Situation(
+            [t.name for t in ok], [t.pos_m for t in ok], [t.vel_mps for t in ok],
+            None if paths_of is None else paths_of(ok), volume, looks,
+            _margin_rows(margins_of(ok), len(ok)), zone_set if len(zone_set) else None)
+        settings = advice.Settings(gc.reaction_s, tuple(gc.prefer), gc.height_step_m,
+                                   gc.max_height_change_m, gc.course_step_deg,
+                                   gc.speed_step_mps, floor_m=gc.floor_m, bands=gc.bands)
+        now = advice.advise(situation, pairs, zoned, {}, settings, self.previous, now_s)
+        changed = {n for n, a in now.items()
+                   if n in self.previous and self.previous[n].candidate != a.candidate}
+        self.reversals += sum(a.reversal for a in now.values())
+        self.previous = now
+        raised = [e for e in events if e.event == "alert" and e.level == WARNED
+                  and e.change in ("raised", "escalated")]
+        told = {e.threat for e in raised}
+        updated = [t for t in warned if t not in told and t in observations
+                   and any(d in changed for d in t.drones)]
+        if gc.bands:  # worked out only for what is told (each scan's advice needs none)
+            shown = {d for e in raised for d in e.drones} | {d for t in updated
+                                                             for d in t.drones}
+            now = advice.with_bands(situation, now, sorted(shown), {}, settings, now_s)
+        out = [dataclasses.replace(e, advisories=self._of(e.drones, now, gc.reaction_s))
+               if e.threat in told and e in raised else e for e in events]
+        out += [AlertEvent("alert", now_s, t.drones, WARNED, "updated", None,
+                           observations[t].details, t.zone, t.zone_kind,
+                           self._of(t.drones, now, gc.reaction_s)) for t in updated]
+        return out
+
+    @staticmethod
+    def _of(drones, now: dict[str, advice.Advisory], reaction_s: float) -> tuple:
+        return tuple(advisory_dict(now[d], reaction_s) for d in drones if d in now)
+
+
+def _margin_rows(margins: em.Margins | None, n: int):
+    """Each drone's share of the margins as (horizontal m, vertical m, horizontal m/s,
+    vertical m/s) rows, or None."""
+    if margins is None:
+        return None
+    cols = [np.broadcast_to(np.asarray(x, dtype=float), (n,)) for x in (
+        margins.horizontal_m, margins.vertical_m, margins.horizontal_mps,
+        margins.vertical_mps)]
+    return np.stack(cols, axis=1).tolist()
+
+
+def advisory_dict(a: advice.Advisory, reaction_s: float) -> dict:
+    """An advisory as the events carry it (docs/reference/events.md)."""
+    out = {"drone": a.drone, "action": a.action, **_target(a.candidate),
+           "reaction_s": reaction_s, "resolves": a.resolves, "reversal": a.reversal,
+           "bands": {k: [[round(lo, 2), round(hi, 2), v] for lo, hi, v in runs]
+                     for k, runs in a.bands.items()}}
+    if a.fallback is not None:
+        out["fallback"] = {"action": a.fallback.action, **_target(a.fallback)}
+    return out
+
+
+def _target(c: Candidate) -> dict:
+    def r(x):
+        return None if x is None else round(float(x), 2)
+
+    return {"height_m": r(c.height_m), "course_deg": r(c.course_deg),
+            "speed_mps": r(c.speed_mps)}

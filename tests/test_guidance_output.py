@@ -1,0 +1,123 @@
+"""Guidance as users see it: the warnings' `advisories` in the JSON events, the advice in
+each operator's STATUSTEXT, and `[guidance] enabled = false` turning it off."""
+
+import json
+from pathlib import Path
+
+from alerts.engine import AlertEvent, PairDetails
+from alerts.geometry import Relative
+from alerts.operator import TEXT_LIMIT, OperatorNotifier, advice_text
+from daemon.cli import main
+from daemon.config import OutputConfig
+
+RECORDED = Path(__file__).resolve().parent.parent / "sitl_scenarios" / "recorded"
+FIELDS = {"drone", "action", "height_m", "course_deg", "speed_mps", "reaction_s", "resolves",
+          "reversal", "bands"}
+ACTIONS = {"stop", "climb", "descend", "turn", "slow", "continue", "none"}
+
+
+def replay_events(capsys, *extra):
+    folder = RECORDED / "a_head_on_same_alt"
+    assert main(["replay", f"drone1={folder / 'drone1.tlog'}",
+                 f"drone2={folder / 'drone2.tlog'}", "--json", *extra]) == 0
+    return [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+
+
+def test_every_warning_event_carries_an_advisory_for_each_drone(capsys):
+    events = replay_events(capsys)
+    warnings = [e for e in events if e["event"] == "alert" and e["level"] == "warning"]
+    assert warnings and any(e["change"] == "escalated" for e in warnings)
+    for e in warnings:
+        assert [a["drone"] for a in e["advisories"]] == e["drones"]
+        for a in e["advisories"]:
+            assert FIELDS <= set(a) and a["action"] in ACTIONS
+            assert a["reaction_s"] == 1.5
+            assert (a["height_m"] is not None) == (a["action"] in ("climb", "descend"))
+            for key, runs in a["bands"].items():
+                assert key in ("course_deg", "speed_mps", "vertical_speed_mps", "height_m")
+                assert all(lo <= hi and v in ("free", "conflict") for lo, hi, v in runs)
+                assert all(a[1] == b[0] for a, b in zip(runs, runs[1:]))  # contiguous
+    first = next(e for e in warnings if e["change"] == "escalated")
+    # The head-on pair: one drone manoeuvres, the other is told it may continue.
+    assert sorted(a["action"] != "continue" for a in first["advisories"]) == [False, True]
+    assert all(a["resolves"] for a in first["advisories"])
+    # Cautions carry none.
+    assert all("advisories" not in e for e in events if e.get("level") == "caution")
+
+
+def test_guidance_off_gives_no_advisories_and_no_updates(capsys, tmp_path):
+    off = tmp_path / "off.toml"
+    off.write_text("[guidance]\nenabled = false\n")
+    events = replay_events(capsys, "--config", str(off))
+    assert not any("advisories" in e for e in events)
+    assert not any(e.get("change") == "updated" for e in events)
+    assert any(e["event"] == "alert" and e["level"] == "warning" for e in events)
+
+
+def details():
+    rel = {"a": Relative(90.0, 12, 0.0, 30.0), "b": Relative(270.0, 12, 0.0, 30.0)}
+    return PairDetails(3.0, 30.0, 0.0, 1.0, 0.0, 4.0, rel)
+
+
+def advisory(drone, action, **target):
+    return {"drone": drone, "action": action, "height_m": None, "course_deg": None,
+            "speed_mps": None, "reaction_s": 1.5, "resolves": action != "none",
+            "reversal": False, "bands": {}, **target}
+
+
+def test_each_operator_reads_their_own_advice_with_the_warning():
+    notifier = OperatorNotifier(OutputConfig(max_per_s=50), ["a", "b"])
+    ev = AlertEvent("alert", 0.0, ("a", "b"), "warning", "escalated", None, details(),
+                    advisories=(advisory("a", "climb", height_m=9.0),
+                                advisory("b", "continue")))
+    texts: dict[str, list[str]] = {}
+    for n in notifier.notices(0.0, (ev,), {}):
+        texts.setdefault(n.drone, []).append(n.text)
+    # "CONFLICT b 3s 30m 12 o'clock level" leaves no room for a's climb: it follows on its
+    # own; b's advice fits the 50 characters exactly.
+    assert texts["a"][0].startswith("CONFLICT b ") and texts["a"][1:] == ["ADVISE CLIMB TO 9m"]
+    assert texts["b"] == ["CONFLICT a 3s 30m 12 o'clock level ADVISE CONTINUE"]
+    assert all(len(t) <= TEXT_LIMIT for ts in texts.values() for t in ts)
+
+
+def test_advice_that_fits_is_appended_to_the_warning():
+    rel = {"a": Relative(90.0, None, 0.0, 8.0), "b": Relative(270.0, None, 0.0, 8.0)}
+    near = PairDetails(0.0, 8.0, 0.0, 1.0, 0.0, 1.0, rel)
+    notifier = OperatorNotifier(OutputConfig(max_per_s=50), ["a", "b"])
+    ev = AlertEvent("alert", 0.0, ("a", "b"), "warning", "raised", None, near,
+                    advisories=(advisory("a", "stop"),))
+    told = [n for n in notifier.notices(0.0, (ev,), {}) if n.drone == "a"]
+    assert len(told) == 1 and told[0].text.startswith("CONFLICT b NOW 8m")
+    assert told[0].text.endswith(" ADVISE STOP") and len(told[0].text) <= TEXT_LIMIT
+
+
+def test_advice_that_does_not_fit_goes_in_a_second_statustext():
+    notifier = OperatorNotifier(OutputConfig(max_per_s=50), ["a", "b"])
+    none = advisory("a", "none", fallback={"action": "slow", "height_m": None,
+                                           "course_deg": None, "speed_mps": 1.0})
+    ev = AlertEvent("alert", 0.0, ("a", "b"), "warning", "escalated", None, details(),
+                    advisories=(none,))
+    notices = [n for n in notifier.notices(0.0, (ev,), {}) if n.drone == "a"]
+    assert [n.kind for n in notices] == ["alert", "advise"]
+    assert notices[1].text == "NO RESOLUTION, BEST SLOW TO 1.0m/s"
+
+
+def test_an_updated_advice_is_told_alone_and_does_not_stop_the_repeats():
+    notifier = OperatorNotifier(OutputConfig(max_per_s=50, repeat_s=5.0), ["a", "b"])
+    raised = AlertEvent("alert", 0.0, ("a", "b"), "warning", "escalated", None, details(),
+                        advisories=(advisory("a", "stop"),))
+    notifier.notices(0.0, (raised,), {})
+    updated = AlertEvent("alert", 1.0, ("a", "b"), "warning", "updated", None, details(),
+                         advisories=(advisory("a", "turn", course_deg=359.6),))
+    told = notifier.notices(1.0, (updated,), {})
+    assert [(n.drone, n.kind, n.text) for n in told] == [("a", "advise", "ADVISE TURN 000")]
+    up = {raised.threat: ("warning", details())}
+    again = notifier.notices(5.0, (), up)
+    assert {n.drone for n in again if n.kind == "repeat"} == {"a", "b"}
+
+
+def test_advice_words():
+    assert advice_text(advisory("a", "stop")) == "ADVISE STOP"
+    assert advice_text(advisory("a", "descend", height_m=4.6)) == "ADVISE DESCEND TO 5m"
+    assert advice_text(advisory("a", "turn", course_deg=90.0)) == "ADVISE TURN 090"
+    assert advice_text(advisory("a", "none")) == "NO RESOLUTION"
