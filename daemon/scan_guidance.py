@@ -29,6 +29,7 @@ class GuidanceScan:
     def __init__(self):
         self.previous: dict[str, advice.Advisory] = {}
         self.reversals = 0
+        self._at: dict = {}  # each drone's position at this scan (ENU m)
 
     def advise(self, now_s: float, events: list[AlertEvent], active: dict[Threat, str],
                observations: dict[Threat, Observation], ok: list[TrackState],
@@ -44,6 +45,7 @@ class GuidanceScan:
             self.previous = {}
             return events
         index = {t.name: i for i, t in enumerate(ok)}
+        self._at = {t.name: t.pos_m for t in ok}
         pairs = [(index[t.drones[0]], index[t.drones[1]]) for t in warned
                  if t.zone is None and all(d in index for d in t.drones)]
         zoned = [index[t.drones[0]] for t in warned if t.zone is not None
@@ -76,9 +78,9 @@ class GuidanceScan:
                            self._of(t.drones, now, gc.reaction_s)) for t in updated]
         return out
 
-    @staticmethod
-    def _of(drones, now: dict[str, advice.Advisory], reaction_s: float) -> tuple:
-        return tuple(advisory_dict(now[d], reaction_s) for d in drones if d in now)
+    def _of(self, drones, now: dict[str, advice.Advisory], reaction_s: float) -> tuple:
+        return tuple(advisory_dict(now[d], reaction_s, self._at.get(d)) for d in drones
+                     if d in now)
 
 
 def _margin_rows(margins: em.Margins | None, n: int):
@@ -92,10 +94,12 @@ def _margin_rows(margins: em.Margins | None, n: int):
     return np.stack(cols, axis=1).tolist()
 
 
-def advisory_dict(a: advice.Advisory, reaction_s: float) -> dict:
-    """An advisory as the events carry it (docs/reference/events.md)."""
+def advisory_dict(a: advice.Advisory, reaction_s: float, from_m=None) -> dict:
+    """An advisory as the events carry it (docs/reference/events.md); from_m: where the
+    drone was when advised (ENU m)."""
     out = {"drone": a.drone, "action": a.action, **_target(a.candidate),
            "reaction_s": reaction_s, "resolves": a.resolves, "reversal": a.reversal,
+           "from_m": None if from_m is None else [round(float(x), 2) for x in from_m],
            "bands": {k: [[round(lo, 2), round(hi, 2), v] for lo, hi, v in runs]
                      for k, runs in a.bands.items()}}
     if a.fallback is not None:

@@ -18,6 +18,7 @@ from daemon.guidance.advice import (
     runs,
     with_bands,
 )
+from daemon.guidance.conflicts import BEYOND_S
 from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths, compass_deg
 from daemon.model import em, paths, pipeline, zones
 
@@ -25,6 +26,7 @@ LIMITS = Limits()
 LOOKS = pipeline.Looks(caution_s=20.0, warning_s=10.0, reaction_s=2.0)
 VOLUME = em.Ellipsoid(5.0, 2.0)
 DT = 0.005
+HORIZON_S = LOOKS.caution_s + BEYOND_S  # how far guidance looks: the caution's, then beyond
 
 
 def flown(pos, vel, c: Candidate, limits=LIMITS, reaction_s=1.5, until_s=20.0, dt=DT):
@@ -142,12 +144,14 @@ def test_the_first_manoeuvre_in_the_order_that_resolves_is_advised():
     # Stopping does not resolve: b, flying on, still reaches a (brute force says so)...
     _, stopped = flown(s.pos_m[0], s.vel_mps[0], Candidate("stop"), until_s=10.0)
     _, b_on = flown(s.pos_m[1], s.vel_mps[1], Candidate("slow", speed_mps=3.0), until_s=10.0)
+    _, b_far = flown(s.pos_m[1], s.vel_mps[1], Candidate("slow", speed_mps=3.0),
+                     until_s=HORIZON_S, dt=0.02)
     assert min_normalised(stopped, b_on) < 1.0
     # ...so a climbs, by the least height that resolves, and b, with a's climb, continues.
     assert a.action == "climb" and a.resolves
     lower = Candidate("climb", height_m=a.candidate.height_m - 1.0)
-    _, climbed_less = flown(s.pos_m[0], s.vel_mps[0], lower, until_s=10.0)
-    assert lower.height_m <= 10.0 or min_normalised(climbed_less, b_on) < 1.1
+    _, climbed_less = flown(s.pos_m[0], s.vel_mps[0], lower, until_s=HORIZON_S, dt=0.02)
+    assert lower.height_m <= 10.0 or min_normalised(climbed_less, b_far) < 1.1
     assert b.action == "continue" and b.resolves
     banded = with_bands(s, out, ["a"], {})["a"]
     assert set(banded.bands) == {"course_deg", "speed_mps", "vertical_speed_mps", "height_m"}
@@ -162,7 +166,7 @@ def straight_on_conflicts(s: Situation) -> bool:
 
 
 def test_where_one_drones_manoeuvre_resolves_the_pair_the_other_continues():
-    s = head_on(gap_m=40.0, speed=2.0)
+    s = crossing()
     assert straight_on_conflicts(s)
     out = advise(s, [(0, 1)], [], {}, Settings(prefer=("climb",)))
     assert out["a"].action == "climb" and out["a"].resolves
@@ -178,9 +182,25 @@ def test_two_drones_of_a_pair_never_get_the_same_vertical_sense():
         assert len(senses) == len(set(senses)), (prefer, out)
 
 
-def test_an_advisory_is_kept_while_it_still_resolves_and_a_change_is_a_reversal():
+def crossing():
+    """a flies east, b north, at 2 m/s and 10 m: they would meet over the origin at 10 s."""
+    return Situation(["a", "b"], [(-20.0, 0.0, 10.0), (0.0, -20.0, 10.0)],
+                     [(2.0, 0.0, 0.0), (0.0, 2.0, 0.0)], None, VOLUME, LOOKS)
+
+
+def test_a_stop_that_only_delays_the_meeting_resolves_nothing():
+    """Head-on, a hovering drone is met by the other flying on, only later than the
+    look-ahead: stopping is not advised; crossing, a stop short of the crossing is."""
     s = head_on(gap_m=40.0, speed=2.0)
     assert straight_on_conflicts(s)
+    assert advise(s, [(0, 1)], [], {})["a"].action != "stop"
+    c = crossing()
+    assert straight_on_conflicts(c)
+    assert advise(c, [(0, 1)], [], {})["a"].action == "stop"
+
+
+def test_an_advisory_is_kept_while_it_still_resolves_and_a_change_is_a_reversal():
+    s = crossing()
     assert advise(s, [(0, 1)], [], {})["a"].action == "stop"  # preferred, without history
     before = {"a": Advisory("a", Candidate("climb", height_m=16.0), True)}
     kept = advise(s, [(0, 1)], [], {}, Settings(), before)["a"]
@@ -224,19 +244,20 @@ def test_nothing_resolves_says_none_and_gives_the_most_separation():
 @given(gap=st.floats(15, 60), dz=st.floats(-3, 3), speed=st.floats(1, 4))
 def test_a_free_band_is_free_when_flown(gap, dz, speed):
     """Bands against brute force: every sample of a free band, flown in small steps beside
-    the other drone flown straight on, stays outside the volume over the warning
-    look-ahead; every conflicting sample comes within the volume grown by the polyline's
-    conservatism (10 %)."""
+    the other drone flown straight on, stays outside the volume over guidance's horizon
+    (the caution look-ahead and BEYOND_S after it); every conflicting sample comes within
+    the volume grown by the polyline's conservatism (10 %)."""
     s = head_on(z_b=10.0 + dz, gap_m=gap, speed=speed)
     settings_ = Settings(course_step_deg=30.0)
     adv = with_bands(s, advise(s, [(0, 1)], [], {}, settings_), ["a"], {}, settings_)["a"]
-    _, b = flown(s.pos_m[1], s.vel_mps[1], Candidate("slow", speed_mps=speed), until_s=10.0)
+    _, b = flown(s.pos_m[1], s.vel_mps[1], Candidate("slow", speed_mps=speed),
+                 until_s=HORIZON_S, dt=0.02)
     grids = band_samples(s, 0, LIMITS, settings_)
     for key in ("course_deg", "speed_mps", "height_m"):
         values, cands, _, _ = grids[key]
         for v, c in zip(values, cands):
             verdict = next(r[2] for r in adv.bands[key] if r[0] <= v <= r[1])
-            _, a = flown(s.pos_m[0], s.vel_mps[0], c, until_s=10.0)
+            _, a = flown(s.pos_m[0], s.vel_mps[0], c, until_s=HORIZON_S, dt=0.02)
             closest = min_normalised(a, b)
             if verdict == "free":
                 assert closest > 1.0, (key, v, closest)

@@ -121,3 +121,74 @@ def test_advice_words():
     assert advice_text(advisory("a", "descend", height_m=4.6)) == "ADVISE DESCEND TO 5m"
     assert advice_text(advisory("a", "turn", course_deg=90.0)) == "ADVISE TURN 090"
     assert advice_text(advisory("a", "none")) == "NO RESOLUTION"
+
+
+# --- evaluate: the advice judged as if followed -----------------------------------------
+
+import numpy as np  # noqa: E402
+
+from daemon.config import config_from_dict  # noqa: E402
+from daemon.model import em  # noqa: E402
+from daemon.offline import evaluate as ev  # noqa: E402
+from daemon.offline.followed import followed_track  # noqa: E402
+from daemon.offline.truth import Track  # noqa: E402
+
+
+def straight(x0, vx, z=10.0, seconds=30.0):
+    t = np.arange(0.0, seconds, 0.1)
+    pos = np.stack([x0 + vx * t, np.zeros_like(t), np.full_like(t, z)], axis=1)
+    return Track(1000.0 + t, pos, 1000.0 + t, pos[:, 2].copy())
+
+
+def head_on_event(action, **target):
+    return {"event": "alert", "level": "warning", "change": "escalated", "drones": ["a", "b"],
+            "time_unix_s": 1002.0, "advisories": [
+                {**advisory("a", action, **target), "from_m": [-26.0, 0.0, 10.0]},
+                advisory("b", "continue")]}
+
+
+def test_a_climb_followed_is_flown_from_the_advice_plus_the_reaction():
+    a = straight(-30.0, 2.0)
+    climbed = followed_track(a, head_on_event("climb", height_m=15.0)["advisories"][0],
+                             1002.0)
+    at = dict(zip(np.round(climbed.time_s - 1000.0, 1), climbed.pos_m))
+    assert at[3.0][2] == a.pos_m[30][2]  # 1 s after the advice: still reacting
+    assert abs(at[29.9][2] - 15.0) < 1e-6  # then at the height, and held
+    assert abs(at[29.9][0] - at[20.0][0]) < 1e-9  # horizontally stopped
+
+
+def test_evaluate_judges_the_first_warnings_advice_followed():
+    tracks = {"a": straight(-30.0, 2.0), "b": straight(30.0, -2.0)}
+    volume = em.Ellipsoid(5.0, 2.0)
+    config = config_from_dict({})
+    up = ev._followed([head_on_event("climb", height_m=15.0)], ("a", "b"), tracks, volume,
+                      config)
+    assert up[0] == (("a", "climb"), ("b", "continue")) and up[1] is True and up[2] > 1.0
+    stop = ev._followed([head_on_event("stop")], ("a", "b"), tracks, volume, config)
+    assert stop[1] is False  # b flies on into a's hover
+    assert not up[3] and not stop[3]  # nothing else to lead into
+
+
+def test_advice_followed_into_a_zone_is_misguided():
+    tracks = {"a": straight(-30.0, 2.0), "b": straight(30.0, -2.0)}
+    config = config_from_dict({"zones": [{"name": "roof", "kind": "obstacle", "shape": "box",
+                                          "center_m": [-25.0, 0.0, 16.0],
+                                          "size_m": [20.0, 20.0, 4.0]}]})
+    judged = ev._followed([head_on_event("climb", height_m=15.0)], ("a", "b"), tracks,
+                          em.Ellipsoid(5.0, 2.0), config)
+    assert judged[1] is True and judged[3] is True  # resolves the pair, into the roof
+
+
+def test_evaluate_rows_and_summary_carry_the_advice(tmp_path):
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-m", "daemon.cli", "evaluate", "--json",
+                          str(RECORDED / "a_head_on_same_alt")], capture_output=True, text=True)
+    rows = [json.loads(line) for line in run.stdout.splitlines()]
+    row, summary = rows[0], rows[-1]
+    assert row["advisory"] and {d for d, _ in row["advisory"]} == {"drone1", "drone2"}
+    assert row["resolved_if_followed"] is True
+    assert row["followed_min_clearance_normalized"] > 1.0 > row["flown_cpa_normalized"]
+    assert summary["advised"] == 1 and summary["resolved_if_followed_share"] == 1.0
+    assert summary["verdicts"]["misguided"] == 0

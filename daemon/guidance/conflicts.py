@@ -1,9 +1,10 @@
 """Candidate paths of one drone tested against every threat it has: the other drones'
 predicted paths and the site's zones, by the model's exact pipeline (ENU, SI).
 
-A candidate resolves when, at the warning level (the last of looks.levels), no other drone
-comes within the conflict volume (grown by the error margins, as for alerts) and the
-drone enters no zone (leaves no keep-in zone) over the warning look-ahead. Its clearance is
+A candidate resolves when no other drone comes within the conflict volume (grown by the
+error margins, as for alerts) over the caution look-ahead, nor after it, both drones
+flown straight on from where they are at its end (BEYOND_S), and the drone enters no
+zone (leaves no keep-in zone) over the warning look-ahead. Its clearance is
 the least normalised separation at the closest approach to any other drone over it (1 on
 the volume's surface, larger outside), for choosing the manoeuvre that keeps the most
 where none resolves.
@@ -17,6 +18,8 @@ import numpy as np
 
 from daemon.model import em, paths, pipeline
 from daemon.model.em import Volume
+
+BEYOND_S = 60.0  # past the look-ahead: both drones flown straight on from its end this long
 
 
 @dataclass(frozen=True)
@@ -61,11 +64,12 @@ def test_candidates(candidates: paths.Paths, others: paths.Paths | None, volume:
 
 
 def _against_drones(candidates, others, volume, looks, margins_mine, margins_others):
-    """(meets (K,), clearance (K,)): every candidate against every other drone over the
-    warning look-ahead, the polyline test of the pipeline (its knots: the warning's)."""
+    """(meets (K,), clearance (K,)): every candidate against every other drone, the
+    pipeline's polyline test over the caution look-ahead, then straight on from where
+    both are at its end for BEYOND_S more: a stop that only delays the meeting past the
+    look-ahead (the other drone flying on into the hover) resolves nothing."""
     k, m = len(candidates.speed_mps), len(others.speed_mps)
-    warning = pipeline.Looks(looks.warning_s, looks.warning_s, looks.reaction_s)
-    times = warning.knot_times_s
+    times = looks.knot_times_s
     (c_at, c_bends), (o_at, o_bends) = _knots(candidates, times), _knots(others, times)
     c, o = np.repeat(np.arange(k), m), np.tile(np.arange(m), k)
     shares = None
@@ -74,13 +78,22 @@ def _against_drones(candidates, others, volume, looks, margins_mine, margins_oth
         theirs = margins_others if margins_others is not None else [(0.0,) * 4] * m
         # Each pair's margin: the sum of its two drones' shares (em.Margins.for_pairs).
         shares = _margins([np.add(mine, theirs[x]) for x in o])
-    at_warning = pipeline.relative_predictions(
-        times, o_at[o] - c_at[c], (o_bends[0][o], o_bends[1][o]),
-        (c_bends[0][c], c_bends[1][c]), volume, warning, shares)[-1]
-    meets = np.asarray(at_warning.conflict, dtype=bool).reshape(k, m).any(axis=1)
-    norm = _normalised(volume, np.asarray(at_warning.cpa_horizontal_m),
-                       np.asarray(at_warning.cpa_vertical_m))
-    return meets, norm.reshape(k, m).min(axis=1)
+    rel = o_at[o] - c_at[c]
+    whole = pipeline.relative_predictions(
+        times, rel, (o_bends[0][o], o_bends[1][o]), (c_bends[0][c], c_bends[1][c]), volume,
+        looks, shares)[0]  # the least urgent level: the whole look-ahead
+    end_vel = (rel[:, -1] - rel[:, -2]) / (times[-1] - times[-2])
+    end_volume = volume if shares is None else volume.inflated(
+        np.add(shares.horizontal_m, np.multiply(shares.horizontal_mps, times[-1])),
+        np.add(shares.vertical_m, np.multiply(shares.vertical_mps, times[-1])))
+    beyond = em.predict(rel[:, -1], end_vel, end_volume, BEYOND_S)
+    meets = (np.asarray(whole.conflict, dtype=bool) | np.asarray(beyond.conflict, dtype=bool))
+    norm = np.minimum(
+        _normalised(volume, np.asarray(whole.cpa_horizontal_m),
+                    np.asarray(whole.cpa_vertical_m)),
+        _normalised(volume, np.asarray(beyond.cpa_horizontal_m),
+                    np.asarray(beyond.cpa_vertical_m)))
+    return meets.reshape(k, m).any(axis=1), norm.reshape(k, m).min(axis=1)
 
 
 def _knots(p: paths.Paths, times):

@@ -55,6 +55,7 @@ from alerts.threats import PAIR, ZONE
 from daemon.config import Config, ConfigError, load_config
 from daemon.mav import source as source_mod
 from daemon.offline import drones as drones_mod
+from daemon.offline import followed
 from daemon.offline import truth as truth_mod
 from daemon.offline.replay import (
     DroneLog,
@@ -74,8 +75,8 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-VERDICTS = ("hit", "late", "missed", "nuisance", "near", "quiet", "untracked")
-FAILING = ("missed", "late", "nuisance", "untracked")
+VERDICTS = ("hit", "late", "missed", "nuisance", "near", "quiet", "untracked", "misguided")
+FAILING = ("missed", "late", "nuisance", "untracked", "misguided")
 TRACKED_AT_LEAST = 0.5  # of the time a drone flew, or its rows are "untracked"
 WORST_FIRST = ("missed", "late", "hit")  # over several entries of one pair
 DEFAULT_MIN_LEAD_S = 3.0
@@ -132,6 +133,12 @@ class PairResult:
     # Warnings lowered and raised again before the flown closest approach: a warning that
     # drops while the drones still converge (a defect, whatever the verdict).
     rewarned: int = 0
+    # The first warning's advice (daemon.guidance), each drone's action, and the flown
+    # paths with it followed (daemon.offline.followed): whether they keep outside the
+    # volume, and their least normalised separation; None without advice.
+    advisory: tuple | None = None
+    resolved_if_followed: bool | None = None
+    followed_min_clearance_normalized: float | None = None
 
     def to_dict(self) -> dict:
         return _row(self)
@@ -160,6 +167,7 @@ class ZoneResult:
     flown_cpa_horizontal_m = None
     flown_cpa_vertical_m = None
     flown_cpa_normalized = None
+    resolved_if_followed = None  # a zone's advice is not judged yet
 
     def to_dict(self) -> dict:
         return _row(self, leave_out=("stated",))
@@ -383,18 +391,52 @@ def evaluate_encounter(encounter: Encounter, config: Config,
             spans = warning_spans(events, pair)
             lead_needed = float(stated.get("min_lead_s", min_lead_s))
             verdict, entries, lead = judge(flown, spans, lead_needed, nuisance_factor, stated)
+            advised = _followed(events, pair, tracks, volume, config)
             if untracked & set(pair):
                 verdict = "untracked"
+            elif advised[3]:
+                verdict = "misguided"
             out.append(PairResult(
                 encounter.name, pair, verdict, kind, bool(stated), flown.cpa_horizontal_m,
                 flown.cpa_vertical_m, flown.cpa_normalized, flown.cpa_time_s,
                 entries[0][0] if entries else None, len(entries), len(spans),
                 spans[0][0] if spans else None, lead, lead_needed,
-                rewarned(spans, flown.cpa_time_s)))
+                rewarned(spans, flown.cpa_time_s), *advised[:3]))
     zone_lead_s = float(encounter.expected.get("min_lead_s", min_lead_s))  # as stated
     out += _zone_results(encounter, config, names, tracks, kind, events, zone_lead_s,
                          untracked)
     return out
+
+
+def _followed(events, pair, tracks, volume, config: Config):
+    """(advisory, resolved_if_followed, followed_min_clearance_normalized, misguided) of a
+    pair: its first warning's advice followed (daemon.offline.followed). Misguided: the
+    advice followed leads into a threat the flown paths kept out of (another drone's
+    volume, a zone)."""
+    event = followed.first_advice(events, pair)
+    if event is None:
+        return None, None, None, False
+    advisory = tuple((a["drone"], a["action"]) for a in event["advisories"])
+    moved = followed.followed_tracks(tracks, event)
+    ground = config.alerts.ground_height_m
+    after = truth_mod.pair_truth(moved[pair[0]], moved[pair[1]], volume, ground)
+    resolved = not after.entries
+    misguided = False
+    for name in {a["drone"] for a in event["advisories"]} & set(tracks):
+        if moved[name] is tracks[name]:
+            continue
+        for other in tracks:
+            if other in pair or other == name:
+                continue
+            was = truth_mod.pair_truth(tracks[name], tracks[other], volume, ground)
+            now = truth_mod.pair_truth(moved[name], moved[other], volume, ground)
+            misguided |= bool(now.entries) and not was.entries
+        for zone in site_zones(config):
+            radius = config.site.home_radius_m
+            was_in = truth_mod.zone_truth(tracks[name], zone, ground, radius).entries
+            now_in = truth_mod.zone_truth(moved[name], zone, ground, radius).entries
+            misguided |= bool(now_in) and not was_in
+    return advisory, resolved, after.cpa_normalized, misguided
 
 
 def _untracked(tracked_s: float, flown: truth_mod.Track) -> bool:
@@ -469,6 +511,8 @@ def summary(results: list[Result]) -> dict:
     verdicts = Counter(r.verdict for r in results)
     leads = [r.warning_lead_s for r in results if r.warning_lead_s is not None]
     safe = sum(verdicts[v] for v in ("nuisance", "near", "quiet"))
+    advised = [bool(r.resolved_if_followed) for r in results
+               if r.resolved_if_followed is not None]
     return {
         "event": "summary",
         "encounters": len({r.encounter for r in results}),
@@ -479,6 +523,8 @@ def summary(results: list[Result]) -> dict:
         "warning_lead_p10_s": _round(percentile(leads, 10)),
         "nuisance_rate": _round(verdicts["nuisance"] / safe) if safe else None,
         "rewarned": sum(getattr(r, "rewarned", 0) for r in results),
+        "advised": len(advised),
+        "resolved_if_followed_share": _round(sum(advised) / len(advised)) if advised else None,
         "passed": not any(verdicts[v] for v in FAILING),
     }
 

@@ -136,7 +136,7 @@ def run(encounters: list[Encounter], grid: list[Setting], min_lead_s: float, fac
 def setting_row(setting: Setting, results: list[PairResult | ZoneResult]) -> dict:
     """One setting's line of the sweep table (and of its JSON)."""
     counts = {v: sum(r.verdict == v for r in results) for v in
-              ("missed", "late", "nuisance", "near", "hit", "quiet", "untracked")}
+              ("missed", "late", "nuisance", "near", "hit", "quiet", "untracked", "misguided")}
     leads = [r.warning_lead_s for r in results if r.warning_lead_s is not None]
     safe = counts["nuisance"] + counts["near"] + counts["quiet"]
     return {"event": "setting",

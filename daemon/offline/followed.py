@@ -1,0 +1,68 @@
+"""The flown paths as if the operators had followed the first warning's advice: evaluate's
+judge of guidance (issue 38). Each advised drone flies its recorded path until the advice,
+then the advised manoeuvre from its recorded state then (daemon.guidance.manoeuvres:
+after the advisory's reaction_s, within the same limits); a drone told to continue, or
+given nothing that resolves, flies its recorded path. ENU m about the truth's origin, unix
+s."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths
+from daemon.model import paths
+from daemon.offline.truth import Track
+
+FLOWN = ("continue", "none")  # advice that leaves the recorded path as it was
+VELOCITY_SPAN_S = 0.5  # the recorded velocity at the advice: over this long either side
+LIMITS = Limits()  # the limits guidance advises with (its defaults: ArduCopter's)
+
+
+def first_advice(events: list[dict], drones: tuple[str, ...]) -> dict | None:
+    """The first warning event of a threat (drones; a zone's: its zone too) that carries
+    advice, or None."""
+    for e in events:
+        if (tuple(e.get("drones", ())) == drones and e.get("event") == "alert"
+                and e.get("level") == "warning" and e.get("advisories")):
+            return e
+    return None
+
+
+def followed_track(track: Track, advisory: dict, advised_s: float,
+                   limits: Limits = LIMITS) -> Track:
+    """track with advisory (an events' advisory) flown from advised_s (unix s) on."""
+    if advisory["action"] in FLOWN or len(track.time_s) < 2:
+        return track
+    t = track.time_s
+    pos0 = np.array([np.interp(advised_s, t, track.pos_m[:, k]) for k in range(3)])
+    before = np.array([np.interp(advised_s - VELOCITY_SPAN_S, t, track.pos_m[:, k])
+                       for k in range(3)])
+    after = np.array([np.interp(advised_s + VELOCITY_SPAN_S, t, track.pos_m[:, k])
+                      for k in range(3)])
+    vel0 = (after - before) / (2 * VELOCITY_SPAN_S)
+    height = advisory.get("height_m")
+    if height is not None and advisory.get("from_m") is not None:
+        height = pos0[2] + (height - advisory["from_m"][2])  # the same climb, this frame
+    candidate = Candidate(advisory["action"], height, advisory.get("course_deg"),
+                          advisory.get("speed_mps"))
+    later = t >= advised_s
+    at = paths.knots(candidate_paths(pos0, vel0, [candidate], limits,
+                                     advisory["reaction_s"]), t[later] - advised_s)[0]
+    pos = track.pos_m.copy()
+    pos[later] = at
+    rise = pos[:, 2] - track.pos_m[:, 2]  # the height above home moves with the climb
+    heights = track.height_m + np.interp(track.height_time_s, t, rise) \
+        if len(track.height_time_s) else track.height_m
+    return dataclasses.replace(track, pos_m=pos, height_m=heights)
+
+
+def followed_tracks(tracks: dict[str, Track], event: dict) -> dict[str, Track]:
+    """Every drone's track with the advice of one warning event followed."""
+    out = dict(tracks)
+    for advisory in event.get("advisories", ()):
+        name = advisory["drone"]
+        if name in out:
+            out[name] = followed_track(out[name], advisory, event["time_unix_s"])
+    return out
