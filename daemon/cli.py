@@ -561,8 +561,8 @@ def _print_sweep(grid, rows, encounters: int):
     table = Table(title=f"uav-stca evaluate --sweep ({encounters} encounters per setting)",
                   box=None, pad_edge=False)
     keys = [key for (_, key), _ in grid[0].values] if grid else []
-    stats = ("missed", "late", "nuisance", "near", "hit", "quiet", "untracked")
-    for col in (*keys, "miss", "late", "nuis", "near", "hit", "quiet", "untr", "med s",
+    stats = ("missed", "late", "nuisance", "near", "hit", "quiet", "untracked", "misguided")
+    for col in (*keys, "miss", "late", "nuis", "near", "hit", "quiet", "untr", "misg", "med s",
                 "p10 s"):
         table.add_column(col, justify="right", no_wrap=True)
 
@@ -573,7 +573,8 @@ def _print_sweep(grid, rows, encounters: int):
         table.add_row(*(f"{v:g}" if isinstance(v, float) else str(v) for _, v in s.values),
                       *(str(row[k]) for k in stats),
                       num(row["warning_lead_median_s"]), num(row["warning_lead_p10_s"]))
-    table.caption = ("miss(ed), late, nuis(ance), near, hit, quiet, untr(acked): pairs; med s, "
+    table.caption = ("miss(ed), late, nuis(ance), near, hit, quiet, untr(acked), misg(uided): "
+                     "pairs; med s, "
                      "p10 s: "
                      "warning lead before entry, median and 10th percentile")
     Console().print(table)
