@@ -265,6 +265,16 @@ def test_a_free_band_is_free_when_flown(gap, dz, speed):
                 assert closest < 1.1, (key, v, closest)
 
 
+def test_nothing_resolving_is_searched_again_each_second_not_each_scan():
+    s = head_on(gap_m=8.0, speed=3.0)
+    first = advise(s, [(0, 1)], [], {}, Settings(prefer=("slow",)), None, now_s=10.0)
+    assert first["a"].action == "none" and first["a"].searched_s == 10.0
+    soon = advise(s, [(0, 1)], [], {}, Settings(prefer=("slow",)), first, now_s=10.5)
+    assert soon["a"] == first["a"]  # kept as it was: not searched
+    later = advise(s, [(0, 1)], [], {}, Settings(prefer=("slow",)), first, now_s=11.0)
+    assert later["a"].searched_s == 11.0 and later["a"].since_s == 10.0
+
+
 def test_runs_join_samples_of_one_verdict():
     assert runs([0, 1, 2, 3], [True, True, False, True], 1.0, 0.0, 3.0) == [
         [0.0, 1.5, "free"], [1.5, 2.5, "conflict"], [2.5, 3.0, "free"]]

@@ -15,7 +15,8 @@ resolves every threat it has, coordinated within each pair, kept while it resolv
   longer does is a reversal. Heights are on the grid of height_step_m (not the drone's
   height plus steps), so that a kept climb keeps its height.
 - Where nothing resolves: action "none", and `fallback`, the candidate that keeps the
-  most separation (meeting no zone where one does not).
+  most separation (meeting no zone where one does not); searched again every
+  NONE_RETRY_S.
 
 Bands (DAIDALUS' sense) for each advised drone: the conflict-free and conflicting ranges
 of course (compass deg), horizontal speed (m/s), vertical speed (m/s) and height (ENU m),
@@ -30,12 +31,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from daemon.guidance.conflicts import Tested, test_candidates
-from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths, compass_deg, stack
+from daemon.guidance.conflicts import Tested, knots_of, test_candidates
+from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths, compass_deg
 from daemon.model import paths, pipeline
 from daemon.model.em import Volume
 
 PREFER = ("stop", "climb", "descend", "turn", "slow")
+# Nothing resolved: the candidates are searched again this often (s), not every scan (a
+# search tests every candidate; the situation it failed in changes little within a second).
+NONE_RETRY_S = 1.0
 VERTICAL = {"climb": 1, "descend": -1}
 
 
@@ -71,6 +75,7 @@ class Advisory:
     fallback: Candidate | None = None
     bands: dict = field(default_factory=dict)
     since_s: float = 0.0  # when it was first given: the operator's reaction began then
+    searched_s: float = 0.0  # when its candidates were last searched
 
     @property
     def action(self) -> str:
@@ -107,28 +112,51 @@ def advise(s: Situation, warned_pairs, warned_zones, limits: dict[str, Limits],
     previous = previous or {}
     warned = sorted({d for pair in warned_pairs for d in pair} | set(warned_zones),
                     key=lambda d: s.names[d])
-    plan = s.paths_of()
+    plan = _Plan.of(s)
     out: dict[str, Advisory] = {}
     for d in warned:
         name = s.names[d]
         partners = [b if a == d else a for a, b in warned_pairs if d in (a, b)]
         advised = [out[s.names[p]] for p in partners if s.names[p] in out]
-        others = [o for o in range(len(s.names)) if o != d]
-        own = paths.take(plan, [d])
         before = previous.get(name)
-        if any(a.action != "continue" for a in advised) and _resolves(s, d, own, plan, others):
+        if any(a.action != "continue" for a in advised) and _own_resolves(s, d, plan):
             out[name] = Advisory(name, Candidate("continue"), True, since_s=_since(
                 before, Candidate("continue"), now_s))
             continue
         banned = {VERTICAL[a.action] for a in advised if a.action in VERTICAL}
-        advisory = _choose(s, d, plan, others, limits.get(name, Limits()), settings,
-                           before, banned, now_s)
+        advisory, knots = _choose(s, d, plan, limits.get(name, Limits()), settings, before,
+                                  banned, now_s)
         out[name] = advisory
-        if advisory.action not in ("continue", "none"):
-            plan = _replace_row(plan, d, candidate_paths(
-                s.pos_m[d], s.vel_mps[d], [advisory.candidate], limits.get(name, Limits()),
-                _reaction_left(advisory, settings, now_s)))
+        if knots is not None:
+            plan = plan.replaced(d, knots)
     return out
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """What each drone is taken to fly while the drones are advised one after another:
+    its knots (N, T, 3) at the look-ahead's knot times and its bends per piece (accel,
+    velocity change, (N, T - 1) each), from the predicted paths, a drone's row replaced
+    once it is advised a manoeuvre."""
+
+    at: np.ndarray
+    accel: np.ndarray
+    change: np.ndarray
+
+    @classmethod
+    def of(cls, s: Situation) -> _Plan:
+        at, (accel, change) = knots_of(s.paths_of(), s.looks.knot_times_s)
+        return cls(at, accel, change)
+
+    def rows(self, idx):
+        """knots_of's form of some rows."""
+        return self.at[idx], (self.accel[idx], self.change[idx])
+
+    def replaced(self, d: int, knots) -> _Plan:
+        """The plan with drone d flying the one path of knots (knots_of's form)."""
+        at, accel, change = self.at.copy(), self.accel.copy(), self.change.copy()
+        at[d], accel[d], change[d] = knots[0][0], knots[1][0][0], knots[1][1][0]
+        return _Plan(at, accel, change)
 
 
 def _since(before: Advisory | None, chosen: Candidate, now_s: float) -> float:
@@ -141,17 +169,22 @@ def _reaction_left(a: Advisory, settings: Settings, now_s: float) -> float:
     return max(0.0, a.since_s + settings.reaction_s - now_s)
 
 
-def _resolves(s: Situation, d: int, own: paths.Paths, plan: paths.Paths, others) -> bool:
-    return bool(_test(s, d, own, plan, others).resolves[0])
+def _own_resolves(s: Situation, d: int, plan: _Plan) -> bool:
+    """Whether drone d's own predicted path resolves its threats, given the plan."""
+    own = paths.take(s.paths_of(), [d])
+    return bool(_test(s, d, own, plan, plan.rows([d])).resolves[0])
 
 
-def _test(s: Situation, d: int, rows: paths.Paths, plan: paths.Paths, others) -> Tested:
+def _test(s: Situation, d: int, rows: paths.Paths, plan: _Plan, knots=None) -> Tested:
+    """rows (drone d's candidates; knots: their knots_of, where made) against the plan's
+    other drones and the zones."""
     margins = s.margins
+    others = [o for o in range(len(s.names)) if o != d]
     return test_candidates(
-        rows, paths.take(plan, others) if others else None, s.volume, s.looks,
-        None if margins is None else tuple(margins[d]),
+        rows, plan.rows(np.asarray(others, dtype=np.intp)) if others else None, s.volume,
+        s.looks, None if margins is None else tuple(margins[d]),
         None if margins is None else [tuple(margins[o]) for o in others],
-        s.zone_set, s.looks.reaction_s, s.names[d])
+        s.zone_set, s.looks.reaction_s, s.names[d], knots)
 
 
 def candidates_for(s: Situation, d: int, settings: Settings, banned=frozenset()
@@ -186,53 +219,63 @@ def candidates_for(s: Situation, d: int, settings: Settings, banned=frozenset()
     return out
 
 
-def _choose(s: Situation, d: int, plan, others, limits: Limits, settings: Settings,
-            before: Advisory | None, banned, now_s: float) -> Advisory:
+def _choose(s: Situation, d: int, plan: _Plan, limits: Limits, settings: Settings,
+            before: Advisory | None, banned, now_s: float):
+    """(drone d's advisory, the knots of its manoeuvre or None where it flies its own
+    path): the advice kept while it resolves, else the first candidate that does."""
     name = s.names[d]
     kept = (before is not None and before.action not in ("continue", "none")
             and not (before.action in VERTICAL and VERTICAL[before.action] in banned))
     if kept and before is not None:  # still resolving, with the reaction it has left
         row = candidate_paths(s.pos_m[d], s.vel_mps[d], [before.candidate], limits,
                               _reaction_left(before, settings, now_s))
-        if _test(s, d, row, plan, others).resolves[0]:
-            return dataclasses.replace(before, bands={})
+        knots = knots_of(row, s.looks.knot_times_s)
+        if _test(s, d, row, plan, knots).resolves[0]:
+            return dataclasses.replace(before, bands={}), knots
+    if (before is not None and before.action == "none"
+            and now_s - before.searched_s < NONE_RETRY_S - 1e-9):
+        return dataclasses.replace(before, bands={}), None
     cands = [c for c in candidates_for(s, d, settings, banned)
              if before is None or c != before.candidate]
     if not cands:
-        return Advisory(name, Candidate("none"), False, since_s=now_s)
+        return Advisory(name, Candidate("none"), False, since_s=now_s, searched_s=now_s), None
     rows = candidate_paths(s.pos_m[d], s.vel_mps[d], cands, limits, settings.reaction_s)
-    tested = _test(s, d, rows, plan, others)
+    knots = knots_of(rows, s.looks.knot_times_s)
+    tested = _test(s, d, rows, plan, knots)
     ok = np.flatnonzero(tested.resolves)
     reversal = kept
     if len(ok):
-        chosen = cands[int(ok[0])]
-        return Advisory(name, chosen, True, reversal, since_s=_since(before, chosen, now_s))
+        k = int(ok[0])
+        chosen = cands[k]
+        return (Advisory(name, chosen, True, reversal, since_s=_since(before, chosen, now_s),
+                         searched_s=now_s),
+                (knots[0][k:k + 1], (knots[1][0][k:k + 1], knots[1][1][k:k + 1])))
     clear = np.where([not z for z in tested.zones_met], tested.clearance, -np.inf)
     if np.all(np.isneginf(clear)):
         clear = tested.clearance
     best = cands[int(np.argmax(clear))]
     none = Candidate("none")
-    return Advisory(name, none, False, reversal, best, since_s=_since(before, none, now_s))
+    return Advisory(name, none, False, reversal, best, since_s=_since(before, none, now_s),
+                    searched_s=now_s), None
 
 
 def with_bands(s: Situation, advisories: dict[str, Advisory], names, limits: dict[str, Limits],
                settings: Settings = Settings(), now_s: float = 0.0) -> dict[str, Advisory]:
     """advisories with the bands of the drones named worked out, each against the others
     flying what they were advised (their predicted paths where they continue)."""
-    plan = s.paths_of()
+    plan = _Plan.of(s)
     for name, a in advisories.items():
         if a.action not in ("continue", "none"):
             d = s.names.index(name)
-            plan = _replace_row(plan, d, candidate_paths(
+            plan = plan.replaced(d, knots_of(candidate_paths(
                 s.pos_m[d], s.vel_mps[d], [a.candidate], limits.get(name, Limits()),
-                _reaction_left(a, settings, now_s)))
+                _reaction_left(a, settings, now_s)), s.looks.knot_times_s))
     out = dict(advisories)
     for name in names:
         if name in out:
             d = s.names.index(name)
-            others = [o for o in range(len(s.names)) if o != d]
             out[name] = dataclasses.replace(out[name], bands=_bands(
-                s, d, plan, others, limits.get(name, Limits()), settings))
+                s, d, plan, limits.get(name, Limits()), settings))
     return out
 
 
@@ -263,14 +306,14 @@ def band_samples(s: Situation, d: int, limits: Limits, settings: Settings) -> di
     return out
 
 
-def _bands(s: Situation, d: int, plan, others, limits: Limits, settings: Settings) -> dict:
+def _bands(s: Situation, d: int, plan: _Plan, limits: Limits, settings: Settings) -> dict:
     """The bands of drone d: each dimension sampled on its grid (band_samples), each
     sample a candidate tested as any is, runs of one verdict joined, each run reaching
     half a step past its outer samples (within the dimension's range)."""
     out = {}
     for key, (values, cands, (lo, hi), step) in band_samples(s, d, limits, settings).items():
         rows = candidate_paths(s.pos_m[d], s.vel_mps[d], cands, limits, settings.reaction_s)
-        free = _test(s, d, rows, plan, others).resolves
+        free = _test(s, d, rows, plan).resolves
         out[key] = runs(values, free.tolist(), step, lo, hi)
     return out
 
@@ -288,11 +331,3 @@ def runs(values, free, step: float, lo: float, hi: float) -> list:
     if out:
         out[0][0], out[-1][1] = lo, hi
     return out
-
-
-def _replace_row(p: paths.Paths, row: int, new: paths.Paths) -> paths.Paths:
-    """p with one row's path replaced by new's only row."""
-    n = len(p.speed_mps)
-    before = paths.take(p, slice(0, row))
-    after = paths.take(p, slice(row + 1, n))
-    return stack(stack(before, new), after)

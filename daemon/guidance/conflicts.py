@@ -36,41 +36,44 @@ class Tested:
         return ~self.meets_drone & np.array([not z for z in self.zones_met], dtype=bool)
 
 
-def test_candidates(candidates: paths.Paths, others: paths.Paths | None, volume: Volume,
+def test_candidates(candidates: paths.Paths, others_knots, volume: Volume,
                     looks: pipeline.Looks, margins_mine=None, margins_others=None,
                     zone_set: pipeline.ZoneSet | None = None, reaction_s: float = 0.0,
-                    name: str | None = None) -> Tested:
-    """candidates: one drone's candidate paths (K rows); others: the other drones' paths
-    (M rows, their predicted or advised manoeuvres), or None; margins_mine: the drone's
-    share of the error margins (horizontal m, vertical m, horizontal m/s, vertical m/s),
-    margins_others: each other drone's (M, 4), or None; zone_set: the site's zones, the
-    drone's name for its own (its autopilot's fence)."""
+                    name: str | None = None, candidate_knots=None) -> Tested:
+    """candidates: one drone's candidate paths (K rows); others_knots: the other drones'
+    knots and bends at looks.knot_times_s (knots_of: M rows, their predicted or advised
+    manoeuvres), or None; margins_mine: the drone's share of the error margins
+    (horizontal m, vertical m, horizontal m/s, vertical m/s), margins_others: each other
+    drone's (M, 4), or None; zone_set: the site's zones, the drone's name for its own (its
+    autopilot's fence); candidate_knots: the candidates' knots_of, where already made."""
     k = len(candidates.speed_mps)
     meets = np.zeros(k, dtype=bool)
     clearance = np.full(k, np.inf)
-    if others is not None and len(others.speed_mps):
-        meets, clearance = _against_drones(candidates, others, volume, looks, margins_mine,
+    if others_knots is not None and len(others_knots[0]):
+        mine = candidate_knots or knots_of(candidates, looks.knot_times_s)
+        meets, clearance = _against_drones(mine, others_knots, volume, looks, margins_mine,
                                            margins_others)
     zones_met: list[set] = [set() for _ in range(k)]
     if zone_set is not None and len(zone_set):
         pos = candidates.pos_m
         vel = _velocities(candidates)
-        mine = None if margins_mine is None else _margins([margins_mine] * k)
-        for o in pipeline.predict_zones(pos, vel, candidates, zone_set, reaction_s, mine,
+        shares = None if margins_mine is None else _margins([margins_mine] * k)
+        for o in pipeline.predict_zones(pos, vel, candidates, zone_set, reaction_s, shares,
                                         names=[name or ""] * k):
             if o.by_level[-1].conflict:
                 zones_met[o.drone].add(o.zone)
     return Tested(meets, tuple(frozenset(z) for z in zones_met), clearance)
 
 
-def _against_drones(candidates, others, volume, looks, margins_mine, margins_others):
+def _against_drones(candidate_knots, others_knots, volume, looks, margins_mine,
+                    margins_others):
     """(meets (K,), clearance (K,)): every candidate against every other drone, the
     pipeline's polyline test over the caution look-ahead, then straight on from where
     both are at its end for BEYOND_S more: a stop that only delays the meeting past the
     look-ahead (the other drone flying on into the hover) resolves nothing."""
-    k, m = len(candidates.speed_mps), len(others.speed_mps)
+    (c_at, c_bends), (o_at, o_bends) = candidate_knots, others_knots
+    k, m = len(c_at), len(o_at)
     times = looks.knot_times_s
-    (c_at, c_bends), (o_at, o_bends) = _knots(candidates, times), _knots(others, times)
     c, o = np.repeat(np.arange(k), m), np.tile(np.arange(m), k)
     shares = None
     if margins_mine is not None or margins_others is not None:
@@ -96,7 +99,7 @@ def _against_drones(candidates, others, volume, looks, margins_mine, margins_oth
     return meets.reshape(k, m).any(axis=1), norm.reshape(k, m).min(axis=1)
 
 
-def _knots(p: paths.Paths, times):
+def knots_of(p: paths.Paths, times):
     """(knots (N, T, 3), (piece accelerations, velocity changes) (N, T - 1) each)."""
     starts, at = paths.starts_and_knots(p, times)
     return at, paths.piece_bends(p, times, starts)
