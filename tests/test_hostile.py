@@ -93,7 +93,8 @@ def test_daemon_stays_up_under_the_flood(flooded):
 
 
 def test_the_encounter_raises_exactly_its_own_alerts(flooded):
-    alerts = [e for e in flooded["events"] if e["event"] in ("alert", "clear")]
+    alerts = [e for e in flooded["events"] if e["event"] in ("alert", "clear")
+              and e.get("change") != "updated"]  # updated: the advice changed (guidance)
     assert [(e["event"], e.get("change") or e.get("reason"), e["level"]) for e in alerts] == [
         ("alert", "raised", "caution"), ("alert", "escalated", "warning"),
         ("clear", "resolved", "warning")]

@@ -57,7 +57,8 @@ def test_reboot_mid_flight_resets_the_track_and_keeps_alerting():
         assert st.wait_for(lambda: st.service.loop.rejected["reboot"] == 1, 10)
         time.sleep(1.0)
         a.stop(), b.stop()
-        warnings = [e for e in st.events() if e.event == "alert" and e.level == "warning"]
+        warnings = [e for e in st.events() if e.event == "alert" and e.level == "warning"
+                    and e.change != "updated"]  # updated: the advice changed, not the alert
         assert len(warnings) == 1
         # The reset did not end the alert: the encounter is still on.
         assert not [e for e in st.events() if e.event == "clear"]

@@ -100,7 +100,8 @@ def by_drone(live):
 
 
 def test_warning_reaches_both_operators_within_a_scan_plus_50ms(live):
-    warnings = [e for e in live["events"] if e["event"] == "alert" and e["level"] == "warning"]
+    warnings = [e for e in live["events"] if e["event"] == "alert" and e["level"] == "warning"
+                and e["change"] != "updated"]  # updated: the advice changed (guidance)
     assert len(warnings) == 1, live["events"]
     raised_at = warnings[0]["time_unix_s"]
     assert raised_at < live["players"][0].wall_time_of(live["cpa"])  # before the CPA

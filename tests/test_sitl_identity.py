@@ -79,7 +79,8 @@ class Observer(threading.Thread):
                 self.conn.mav.send(beat)
                 last = time.time()
             msg = self.conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.2)
-            if msg is not None and msg.get_srcComponent() == 196:
+            if (msg is not None and msg.get_srcComponent() == 196
+                    and msg.text.startswith("CONFLICT")):  # not the advice after it
                 self.got.add((msg.get_srcSystem(), " ".join(msg.text.split()[:2])))
 
 
