@@ -8,8 +8,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 
-import numpy as np
-
 from alerts.engine import LEVELS, WARNING, AlertEvent, Observation
 from alerts.threats import Threat
 from daemon.config import Config
@@ -53,7 +51,7 @@ class GuidanceScan:
         situation = advice.Situation(
             [t.name for t in ok], [t.pos_m for t in ok], [t.vel_mps for t in ok],
             None if paths_of is None else paths_of(ok), volume, looks,
-            _margin_rows(margins_of(ok), len(ok)), zone_set if len(zone_set) else None)
+            _shares_of(margins_of(ok), len(ok)), zone_set if len(zone_set) else None)
         settings = advice.Settings(gc.reaction_s, tuple(gc.prefer), gc.height_step_m,
                                    gc.max_height_change_m, gc.course_step_deg,
                                    gc.speed_step_mps, floor_m=gc.floor_m, bands=gc.bands)
@@ -62,8 +60,7 @@ class GuidanceScan:
                    if n in self.previous and self.previous[n].candidate != a.candidate}
         self.reversals += sum(a.reversal for a in now.values())
         self.previous = now
-        raised = [e for e in events if e.event == "alert" and e.level == WARNED
-                  and e.change in ("raised", "escalated")]
+        raised = [e for e in events if _warned(e)]
         told = {e.threat for e in raised}
         updated = [t for t in warned if t not in told and t in observations
                    and any(d in changed for d in t.drones)]
@@ -72,7 +69,7 @@ class GuidanceScan:
                                                              for d in t.drones}
             now = advice.with_bands(situation, now, sorted(shown), {}, settings, now_s)
         out = [dataclasses.replace(e, advisories=self._of(e.drones, now, gc.reaction_s))
-               if e.threat in told and e in raised else e for e in events]
+               if _warned(e) else e for e in events]
         out += [AlertEvent("alert", now_s, t.drones, WARNED, "updated", None,
                            observations[t].details, t.zone, t.zone_kind,
                            self._of(t.drones, now, gc.reaction_s)) for t in updated]
@@ -83,15 +80,14 @@ class GuidanceScan:
                      if d in now)
 
 
-def _margin_rows(margins: em.Margins | None, n: int):
-    """Each drone's share of the margins as (horizontal m, vertical m, horizontal m/s,
-    vertical m/s) rows, or None."""
-    if margins is None:
-        return None
-    cols = [np.broadcast_to(np.asarray(x, dtype=float), (n,)) for x in (
-        margins.horizontal_m, margins.vertical_m, margins.horizontal_mps,
-        margins.vertical_mps)]
-    return np.stack(cols, axis=1).tolist()
+def _warned(e: AlertEvent) -> bool:
+    """A warning raised or escalated: the events that carry advice."""
+    return e.event == "alert" and e.level == WARNED and e.change in ("raised", "escalated")
+
+
+def _shares_of(margins: em.Margins | None, n: int):
+    """Each drone's share of the margins as rows (pipeline.drone_shares), or None."""
+    return None if margins is None else pipeline.drone_shares(margins, n)
 
 
 def advisory_dict(a: advice.Advisory, reaction_s: float, from_m=None) -> dict:

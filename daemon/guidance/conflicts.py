@@ -108,10 +108,7 @@ def knots_of(p: paths.Paths, times):
 def _normalised(volume: Volume, horizontal_m, vertical_m) -> np.ndarray:
     """Separation in units of the volume's size: hypot(h / H, v / V), H and V its
     horizontal and vertical semi-sizes."""
-    if isinstance(volume, em.Ellipsoid):
-        size_h, size_v = volume.horizontal_m, volume.vertical_m
-    else:
-        size_h, size_v = volume.radius_m, volume.half_height_m  # type: ignore[attr-defined]
+    size_h, size_v = em.sizes_m(volume)
     return np.hypot(horizontal_m / size_h, vertical_m / size_v)
 
 

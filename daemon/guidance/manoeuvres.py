@@ -22,9 +22,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
-
-import numpy as np
 
 from daemon.model import paths
 
@@ -170,27 +167,3 @@ def _turn(speed: float, course: float, course_deg: float, limits: Limits) -> lis
 def compass_deg(course_rad: float) -> float:
     """A math angle (rad: 0 east, counterclockwise) as a compass course in [0, 360)."""
     return (90.0 - math.degrees(course_rad)) % 360.0
-
-
-def stack(a: paths.Paths, b: paths.Paths) -> paths.Paths:
-    """The rows of a, then those of b, as one Paths: the shorter phase lists padded with
-    steady phases of no duration before their last (which lasts)."""
-    def pad(x, width):
-        x = np.asarray(x, dtype=float)
-        fill = np.zeros((len(x), width - x.shape[1]))
-        return np.concatenate([x[:, :-1], fill, x[:, -1:]], axis=1)
-
-    hp = max(a.phase_s.shape[1], b.phase_s.shape[1])
-    vp = max(a.climb_phase_s.shape[1], b.climb_phase_s.shape[1])
-    cat: dict[str, Any] = {}
-    for name, width in (("phase_s", hp), ("accel_mps2", hp), ("turn_rps", hp),
-                        ("climb_phase_s", vp), ("climb_accel_mps2", vp)):
-        cat[name] = np.concatenate([pad(getattr(a, name), width), pad(getattr(b, name), width)])
-    for name in ("pos_m", "speed_mps", "course_rad", "climb_mps"):
-        cat[name] = np.concatenate([getattr(a, name), getattr(b, name)])
-    cat["straight_too"] = np.concatenate([a.straight_too, b.straight_too])
-    level = [x.level_line if x.level_line is not None else np.zeros(len(x.speed_mps), bool)
-             for x in (a, b)]
-    cat["level_line"] = np.concatenate(level) if any(
-        x.level_line is not None for x in (a, b)) else None
-    return paths.Paths(**cat)

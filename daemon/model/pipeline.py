@@ -455,7 +455,7 @@ def predict_zones(pos_m, vel_mps, drone_paths: paths.Paths | None, zone_set: Zon
     pos = np.asarray(pos_m, dtype=float).reshape(-1, 3)
     vel = np.asarray(paths.line_velocities(vel_mps, drone_paths), dtype=float).reshape(-1, 3)
     curved = drone_paths is not None and not paths.straight(drone_paths)
-    rates = np.array(_shares(margins, len(pos)), dtype=float).reshape(-1, 4)
+    rates = np.array(drone_shares(margins, len(pos)), dtype=float).reshape(-1, 4)
     out = []
     for (c, w), members in zone_set.groups.items():
         looks = Looks(c, w, min(reaction_s, w))
@@ -605,7 +605,8 @@ def _curve_knots(drone_paths, looks: Looks):
     return times, at, dev
 
 
-def _shares(margins: em.Margins | None, n: int) -> list[tuple[float, float, float, float]]:
+def drone_shares(margins: em.Margins | None, n: int
+                 ) -> list[tuple[float, float, float, float]]:
     """Per drone, its margins (horizontal m, vertical m, horizontal m/s, vertical m/s)."""
     if margins is None:
         return [(0.0, 0.0, 0.0, 0.0)] * n

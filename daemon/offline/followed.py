@@ -36,12 +36,9 @@ def followed_track(track: Track, advisory: dict, advised_s: float,
     if advisory["action"] in FLOWN or len(track.time_s) < 2:
         return track
     t = track.time_s
-    pos0 = np.array([np.interp(advised_s, t, track.pos_m[:, k]) for k in range(3)])
-    before = np.array([np.interp(advised_s - VELOCITY_SPAN_S, t, track.pos_m[:, k])
-                       for k in range(3)])
-    after = np.array([np.interp(advised_s + VELOCITY_SPAN_S, t, track.pos_m[:, k])
-                      for k in range(3)])
-    vel0 = (after - before) / (2 * VELOCITY_SPAN_S)
+    pos0 = _position(track, advised_s)
+    vel0 = (_position(track, advised_s + VELOCITY_SPAN_S)
+            - _position(track, advised_s - VELOCITY_SPAN_S)) / (2 * VELOCITY_SPAN_S)
     height = advisory.get("height_m")
     if height is not None and advisory.get("from_m") is not None:
         height = pos0[2] + (height - advisory["from_m"][2])  # the same climb, this frame
@@ -56,6 +53,11 @@ def followed_track(track: Track, advisory: dict, advised_s: float,
     heights = track.height_m + np.interp(track.height_time_s, t, rise) \
         if len(track.height_time_s) else track.height_m
     return dataclasses.replace(track, pos_m=pos, height_m=heights)
+
+
+def _position(track: Track, t_s: float) -> np.ndarray:
+    """The recorded position (ENU m) at t_s, interpolated."""
+    return np.array([np.interp(t_s, track.time_s, track.pos_m[:, k]) for k in range(3)])
 
 
 def followed_tracks(tracks: dict[str, Track], event: dict) -> dict[str, Track]:
