@@ -15,7 +15,11 @@ def test_the_dashboard_gets_the_models_predicted_paths_in_every_scan(monkeypatch
                                                                      command):
     """The dashboard was attached after the Service was built, which had fixed the scans to
     carry no predicted paths: the plan view drew constant velocity's straight segments, not
-    the paths the default model warns on."""
+    the paths the default model warns on.
+
+    The link locks on a drone at its third heartbeat (1 Hz), so positions come about 3 s
+    after the players start: 12 s leave room for a loaded machine (6 s once did not, in CI
+    beside SITL flights)."""
     from daemon import dashboard
     from daemon.offline import demo
 
@@ -26,7 +30,7 @@ def test_the_dashboard_gets_the_models_predicted_paths_in_every_scan(monkeypatch
     monkeypatch.setattr(dashboard.DashboardState, "update",
                         lambda self, result, links=(): seen.append(result))
     if command == "demo":
-        code = cli.main(["demo", "--duration", "6"])
+        code = cli.main(["demo", "--duration", "12"])
     else:  # uav-stca run on the demo's two players
         ports = [demo.free_udp_port(), demo.free_udp_port()]
         config = tmp_path / "site.toml"
