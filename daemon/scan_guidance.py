@@ -12,7 +12,8 @@ from alerts.engine import LEVELS, WARNING, AlertEvent, Observation
 from alerts.threats import Threat
 from daemon.config import Config
 from daemon.guidance import advice
-from daemon.guidance.manoeuvres import Candidate
+from daemon.guidance.limits import limits_for
+from daemon.guidance.manoeuvres import Candidate, Limits
 from daemon.model import em, pipeline
 from daemon.tracking.tracker import TrackState
 
@@ -28,6 +29,7 @@ class GuidanceScan:
         self.previous: dict[str, advice.Advisory] = {}
         self.reversals = 0
         self._at: dict = {}  # each drone's position at this scan (ENU m)
+        self._limits: dict[str, Limits] = {}  # each drone's, at this scan
 
     def advise(self, now_s: float, events: list[AlertEvent], active: dict[Threat, str],
                observations: dict[Threat, Observation], ok: list[TrackState],
@@ -44,6 +46,7 @@ class GuidanceScan:
             return events
         index = {t.name: i for i, t in enumerate(ok)}
         self._at = {t.name: t.pos_m for t in ok}
+        self._limits = {t.name: limits_for(t.profile, t.params) for t in ok}
         pairs = [(index[t.drones[0]], index[t.drones[1]]) for t in warned
                  if t.zone is None and all(d in index for d in t.drones)]
         zoned = [index[t.drones[0]] for t in warned if t.zone is not None
@@ -55,7 +58,7 @@ class GuidanceScan:
         settings = advice.Settings(gc.reaction_s, tuple(gc.prefer), gc.height_step_m,
                                    gc.max_height_change_m, gc.course_step_deg,
                                    gc.speed_step_mps, floor_m=gc.floor_m, bands=gc.bands)
-        now = advice.advise(situation, pairs, zoned, {}, settings, self.previous, now_s)
+        now = advice.advise(situation, pairs, zoned, self._limits, settings, self.previous, now_s)
         changed = {n for n, a in now.items()
                    if n in self.previous and self.previous[n].candidate != a.candidate}
         self.reversals += sum(a.reversal for a in now.values())
@@ -67,7 +70,8 @@ class GuidanceScan:
         if gc.bands:  # worked out only for what is told (each scan's advice needs none)
             shown = {d for e in raised for d in e.drones} | {d for t in updated
                                                              for d in t.drones}
-            now = advice.with_bands(situation, now, sorted(shown), {}, settings, now_s)
+            now = advice.with_bands(situation, now, sorted(shown), self._limits, settings,
+                                     now_s)
         out = [dataclasses.replace(e, advisories=self._of(e.drones, now, gc.reaction_s))
                if _warned(e) else e for e in events]
         out += [AlertEvent("alert", now_s, t.drones, WARNED, "updated", None,
@@ -76,8 +80,8 @@ class GuidanceScan:
         return out
 
     def _of(self, drones, now: dict[str, advice.Advisory], reaction_s: float) -> tuple:
-        return tuple(advisory_dict(now[d], reaction_s, self._at.get(d)) for d in drones
-                     if d in now)
+        return tuple(advisory_dict(now[d], reaction_s, self._at.get(d), self._limits.get(d))
+                     for d in drones if d in now)
 
 
 def _warned(e: AlertEvent) -> bool:
@@ -90,12 +94,15 @@ def _shares_of(margins: em.Margins | None, n: int):
     return None if margins is None else pipeline.drone_shares(margins, n)
 
 
-def advisory_dict(a: advice.Advisory, reaction_s: float, from_m=None) -> dict:
+def advisory_dict(a: advice.Advisory, reaction_s: float, from_m=None,
+                  limits: Limits | None = None) -> dict:
     """An advisory as the events carry it (docs/reference/events.md); from_m: where the
-    drone was when advised (ENU m)."""
+    drone was when advised (ENU m); limits: what it was advised to fly at (default Limits())."""
     out = {"drone": a.drone, "action": a.action, **_target(a.candidate),
            "reaction_s": reaction_s, "resolves": a.resolves, "reversal": a.reversal,
            "from_m": None if from_m is None else [round(float(x), 2) for x in from_m],
+           "limits": {k: round(float(v), 3)
+                      for k, v in dataclasses.asdict(limits or Limits()).items()},
            "bands": {k: [[round(lo, 2), round(hi, 2), v] for lo, hi, v in runs]
                      for k, runs in a.bands.items()}}
     if a.fallback is not None:

@@ -29,7 +29,8 @@ MISSION = [(WAYPOINT, 0.0, -35.3632, 149.1652, 0.0), (TAKEOFF, 0.0, 0.0, 0.0, 5.
            (LOITER_TIME, 10.0, -35.3634, 149.1652, 5.0), (WAYPOINT, 0.0, -35.3632, 149.1652,
                                                           5.0)]
 PARAMS = {"WPNAV_SPEED": 500.0, "WPNAV_ACCEL": 250.0, "WPNAV_SPEED_UP": 250.0,
-          "WPNAV_SPEED_DN": 150.0, "WPNAV_RADIUS": 200.0, "PILOT_TKOFF_ALT": 0.0}
+          "WPNAV_SPEED_DN": 150.0, "WPNAV_RADIUS": 200.0, "PILOT_TKOFF_ALT": 0.0,
+          "LOIT_BRK_ACCEL": 250.0, "WPNAV_ACCEL_Z": 100.0}
 
 
 def Autopilot(items, params, mischief=None):

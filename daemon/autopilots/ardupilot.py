@@ -13,6 +13,13 @@ COPTER_LAND = 9  # LAND: the operator's landing, where the drone is
 COPTER_MODES = {COPTER_AUTO: Mode.AUTO, COPTER_GUIDED: Mode.GUIDED, COPTER_LAND: Mode.LAND}
 # ArduCopter's WPNAV_SPEED_UP / _DN defaults (250, 150 cm/s)
 WPNAV_SPEED_UP_MPS, WPNAV_SPEED_DN_MPS = 2.5, 1.5
+# The parameters a manoeuvre is flown at (cm/s, cm/s²): braking LOIT_BRK_ACCEL (default 250),
+# climb and descent WPNAV_SPEED_UP / _DN, vertical acceleration WPNAV_ACCEL_Z (100), a
+# turn's lateral acceleration WPNAV_ACCEL (250)
+LIMIT_PARAMS = (("brake_mps2", "LOIT_BRK_ACCEL", 0.01), ("climb_mps", "WPNAV_SPEED_UP", 0.01),
+                ("descent_mps", "WPNAV_SPEED_DN", 0.01),
+                ("vertical_accel_mps2", "WPNAV_ACCEL_Z", 0.01),
+                ("turn_accel_mps2", "WPNAV_ACCEL", 0.01))
 
 
 @dataclass(frozen=True)
@@ -24,4 +31,5 @@ class ArduPilot(Profile):
 
 
 ARDUPILOT = ArduPilot("ArduPilot", MAV_AUTOPILOT_ARDUPILOTMEGA, WPNAV_SPEED_UP_MPS,
-                      WPNAV_SPEED_DN_MPS)
+                      WPNAV_SPEED_DN_MPS, brake_mps2=2.5, vertical_accel_mps2=1.0,
+                      turn_accel_mps2=2.5, limit_params=LIMIT_PARAMS)

@@ -30,6 +30,10 @@ class Profile:
 
     name: for messages; autopilot: its MAV_AUTOPILOT (None: any other);
     climb_mps, descent_mps: its default vertical speeds in missions (m/s) where none was read;
+    brake_mps2, vertical_accel_mps2, turn_accel_mps2: its default braking deceleration,
+    vertical acceleration and lateral (turning) acceleration (m/s²), what resolution guidance
+    flies a manoeuvre at where the parameters were not read; limit_params: the parameters
+    that set them and climb_mps / descent_mps, as (field, parameter, factor to SI);
     mission_total_has_home: MISSION_CURRENT's total counts the home item (so the last item's
     seq is total - 1; ArduPilot's leaves it out); takeoff_msl_unsaid: a take-off command
     whose frame is not said gives an altitude above sea level (PX4), not above home;
@@ -44,6 +48,10 @@ class Profile:
     autopilot: int | None = None
     climb_mps: float = 2.5
     descent_mps: float = 1.5
+    brake_mps2: float = 2.5
+    vertical_accel_mps2: float = 1.0
+    turn_accel_mps2: float = 2.5
+    limit_params: tuple[tuple[str, str, float], ...] = ()
     mission_total_has_home: bool = False
     takeoff_msl_unsaid: bool = False
     target_streams: bool = True

@@ -21,10 +21,12 @@ from daemon.mav.dialect import mavlink
 from daemon.mav.mission_protocol import MESSAGES, ItemsRead, position_problem
 
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
+# Read with the mission: the prediction's (speeds, radius, take-off height) and guidance's
+# (daemon.autopilots' limit_params: braking, vertical acceleration)
 PARAMS = ("WPNAV_SPEED", "WPNAV_ACCEL", "WPNAV_SPEED_UP", "WPNAV_SPEED_DN", "WPNAV_RADIUS",
-          "PILOT_TKOFF_ALT")
+          "PILOT_TKOFF_ALT", "LOIT_BRK_ACCEL", "WPNAV_ACCEL_Z")
 PX4_PARAMS = ("MPC_XY_CRUISE", "MPC_ACC_HOR", "MPC_Z_V_AUTO_UP", "MPC_Z_V_AUTO_DN",
-              "NAV_ACC_RAD", "MIS_TAKEOFF_ALT")
+              "NAV_ACC_RAD", "MIS_TAKEOFF_ALT", "MPC_ACC_DOWN_MAX")
 MAX_ITEMS = 1024  # more than a copter's mission storage holds
 DEADLINE_S = 30.0
 MAX_FRAME = 21  # MAV_FRAME values defined
@@ -36,7 +38,7 @@ class PlanRead(ItemsRead):
 
     mission_type = MISSION
     what = "mission"
-    wanted = PARAMS
+    wanted: tuple[str, ...] = PARAMS
     params_label = "the WPNAV_* parameters"
     params_needed = frozenset()  # an autopilot without them (not ArduCopter): the items only
     max_items = MAX_ITEMS

@@ -1,7 +1,8 @@
 """The flown paths as if the operators had followed the first warning's advice: evaluate's
 judge of guidance (issue 38). Each advised drone flies its recorded path until the advice,
 then the advised manoeuvre from its recorded state then (daemon.guidance.manoeuvres:
-after the advisory's reaction_s, within the same limits); a drone told to continue, or
+after the advisory's reaction_s, within the limits it was advised with, which the advisory
+carries); a drone told to continue, or
 given nothing that resolves, flies its recorded path. ENU m about the truth's origin, unix
 s."""
 
@@ -17,7 +18,7 @@ from daemon.offline.truth import Track
 
 FLOWN = ("continue", "none")  # advice that leaves the recorded path as it was
 VELOCITY_SPAN_S = 0.5  # the recorded velocity at the advice: over this long either side
-LIMITS = Limits()  # the limits guidance advises with (its defaults: ArduCopter's)
+LIMITS = Limits()  # an advisory's limits where it carries none (ArduCopter's defaults)
 
 
 def first_advice(events: list[dict], drones: tuple[str, ...]) -> dict | None:
@@ -31,8 +32,9 @@ def first_advice(events: list[dict], drones: tuple[str, ...]) -> dict | None:
 
 
 def followed_track(track: Track, advisory: dict, advised_s: float,
-                   limits: Limits = LIMITS) -> Track:
-    """track with advisory (an events' advisory) flown from advised_s (unix s) on."""
+                   limits: Limits | None = None) -> Track:
+    """track with advisory (an events' advisory) flown from advised_s (unix s) on, within
+    limits (default: the advisory's own)."""
     if advisory["action"] in FLOWN or len(track.time_s) < 2:
         return track
     t = track.time_s
@@ -45,6 +47,8 @@ def followed_track(track: Track, advisory: dict, advised_s: float,
     candidate = Candidate(advisory["action"], height, advisory.get("course_deg"),
                           advisory.get("speed_mps"))
     later = t >= advised_s
+    if limits is None:
+        limits = Limits(**advisory["limits"]) if advisory.get("limits") else LIMITS
     at = paths.knots(candidate_paths(pos0, vel0, [candidate], limits,
                                      advisory["reaction_s"]), t[later] - advised_s)[0]
     pos = track.pos_m.copy()

@@ -341,7 +341,9 @@ class DroneConfig:
     mission: bool = _bool(False,
         doc=("read this autopilot's mission and WPNAV_* parameters (PX4: MPC_*) over "
              "MAVLink (mission protocol; read-only): in AUTO the prediction follows its next "
-             "waypoints at its speed, and a waypoint it holds at is a stop"))
+             "waypoints at its speed, and a waypoint it holds at is a stop; guidance flies "
+             "its advice at the braking and vertical limits read (LOIT_BRK_ACCEL, "
+             "WPNAV_ACCEL_Z; PX4: MPC_ACC_HOR, MPC_ACC_DOWN_MAX)"))
     mission_poll_s: float = _num(10.0, 2, 3600, "s",
         doc=("read the mission again this often, and soon (not within 2 s of the last "
              "read) when MISSION_CURRENT points at an item the last read did not have"))

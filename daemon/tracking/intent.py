@@ -115,6 +115,7 @@ class IntentState:
         self.read_climb_mps: float | None = None
         self.read_descent_mps: float | None = None
         self.plan_items: tuple = ()  # the read mission's items, to be placed in ENU
+        self.params: tuple[tuple[str, float], ...] = ()  # (name, value) read with the mission
         self.plan_points: tuple[tuple[int, tuple[float, float, float | None]], ...] = ()
         self.target: tuple[tuple[float, float, float | None], float] | None = None
         self.target_moving = False  # the target carries a velocity: a trajectory, no stop
@@ -171,6 +172,7 @@ class IntentState:
                                  if item[1] == DO_CHANGE_SPEED and item[3] in (0.0, 1.0)
                                  and math.isfinite(item[4]) and item[4] > 0)
         values = dict(params)
+        self.params = tuple(sorted(values.items()))
         takeoffs = [(item[9], item[2]) for item in items if item[1] == NAV_TAKEOFF]
         self.plan_takeoff = takeoffs[0] if takeoffs else None
         for name, to_m in TAKEOFF_PARAMS:

@@ -19,7 +19,7 @@ import math
 from collections import Counter, deque
 from dataclasses import dataclass
 
-from daemon.autopilots import Mode
+from daemon.autopilots import GENERIC, Mode, Profile
 from daemon.model.motions import uses_intent, uses_motion
 from daemon.settings.schema import Config
 from daemon.tracking import intent, plot_checks, takeoff
@@ -88,6 +88,8 @@ class TrackState:
     floor_m: float | None = None  # in LAND: the ENU height of the ground it lands on (home's)
     takeoff_m: float | None = None  # taking off: the ENU height its climb stops at
     landing: bool = False  # landing where it is, by its autopilot's rule (its LAND mode)
+    profile: Profile = GENERIC  # its autopilot's (daemon.autopilots), by HEARTBEAT
+    params: tuple[tuple[str, float], ...] = ()  # (name, value) read with its mission
 
 
 class _Track:
@@ -375,7 +377,8 @@ class Tracker:
                                   track.plots, track.rejected, track.height_above_home_m,
                                   track.motion(), track.intent.claim(now_s) if claims else None,
                                   track.intent.mode, _floor_m(track),
-                                  takeoff.stops_at_m(track, self.config), _landing(track)))
+                                  takeoff.stops_at_m(track, self.config), _landing(track),
+                                  track.intent.profile, track.intent.params))
         return out
 
 
