@@ -8,6 +8,8 @@ from __future__ import annotations
 import dataclasses
 import logging
 
+import numpy as np
+
 from alerts.engine import LEVELS, WARNING, AlertEvent, Observation
 from alerts.threats import Threat
 from daemon.config import Config
@@ -54,7 +56,8 @@ class GuidanceScan:
         situation = advice.Situation(
             [t.name for t in ok], [t.pos_m for t in ok], [t.vel_mps for t in ok],
             None if paths_of is None else paths_of(ok), volume, looks,
-            _shares_of(margins_of(ok), len(ok)), zone_set if len(zone_set) else None)
+            _shares_of(margins_of(ok), len(ok), gc.buffer_m),
+            zone_set if len(zone_set) else None)
         settings = advice.Settings(gc.reaction_s, tuple(gc.prefer), gc.height_step_m,
                                    gc.max_height_change_m, gc.course_step_deg,
                                    gc.speed_step_mps, floor_m=gc.floor_m, bands=gc.bands)
@@ -89,9 +92,16 @@ def _warned(e: AlertEvent) -> bool:
     return e.event == "alert" and e.level == WARNED and e.change in ("raised", "escalated")
 
 
-def _shares_of(margins: em.Margins | None, n: int):
-    """Each drone's share of the margins as rows (pipeline.drone_shares), or None."""
-    return None if margins is None else pipeline.drone_shares(margins, n)
+def _shares_of(margins: em.Margins | None, n: int, buffer_m: float):
+    """Each drone's share of the margins as rows (pipeline.drone_shares), each with half
+    the buffer added to its horizontal and vertical metres (a pair's margin is the sum of
+    its two drones' shares, so the pair keeps the whole buffer; a drone against a zone,
+    half), or None (no margins, no buffer)."""
+    if margins is None and buffer_m == 0:
+        return None
+    rows = np.array(pipeline.drone_shares(margins, n), dtype=float)
+    rows[:, :2] += buffer_m / 2
+    return rows
 
 
 def advisory_dict(a: advice.Advisory, reaction_s: float, from_m=None,

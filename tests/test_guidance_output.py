@@ -192,3 +192,24 @@ def test_evaluate_rows_and_summary_carry_the_advice(tmp_path):
     assert row["followed_min_clearance_normalized"] > 1.0 > row["flown_cpa_normalized"]
     assert summary["advised"] == 1 and summary["resolved_if_followed_share"] == 1.0
     assert summary["verdicts"]["misguided"] == 0
+
+
+def overtake_first_advice(capsys, *extra):
+    folder = RECORDED / "overtake"
+    assert main(["replay", f"drone1={folder / 'drone1.tlog'}",
+                 f"drone2={folder / 'drone2.tlog'}", "--json", *extra]) == 0
+    events = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    first = next(e for e in events if e.get("advisories"))
+    return {a["drone"]: a for a in first["advisories"]}
+
+
+def test_advice_keeps_a_buffer_beyond_the_volume(capsys, tmp_path):
+    """Overtake at 6 m: drone1 was advised to climb to 8 m, exactly the volume's 2 m above
+    drone2, and flown so on SITL it was 1.89 m above: inside. With [guidance] buffer_m
+    (0.5 m) the advice keeps 2.5 m at least: 9 m on the 1 m grid."""
+    advice = overtake_first_advice(capsys)
+    assert advice["drone1"]["action"] == "climb" and advice["drone1"]["height_m"] >= 6 + 2.5
+    config = tmp_path / "no_buffer.toml"
+    config.write_text("[guidance]\nbuffer_m = 0\n")
+    bare = overtake_first_advice(capsys, "--config", str(config))
+    assert bare["drone1"]["height_m"] < advice["drone1"]["height_m"]

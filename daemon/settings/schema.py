@@ -300,6 +300,11 @@ class GuidanceConfig:
     speed_step_mps: float = _num(0.5, 0.1, 5, "m/s", doc="speeds are tried every this much")
     floor_m: float = _num(0.5, -1000, 1000, "m",
         doc="no descent is advised below this height above the site origin")
+    buffer_m: float = _num(0.5, 0, 10, "m",
+        doc=("an advised manoeuvre keeps this much more than the conflict volume, "
+             "horizontally and vertically, beyond the error margins (half of it more than a "
+             "zone's margin): an autopilot holds a height or a track only to a few "
+             "decimetres"))
     bands: bool = _bool(True,
         doc="work out the conflict-free ranges of course, speed, vertical speed and height")
 
