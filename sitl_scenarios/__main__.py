@@ -31,7 +31,7 @@ import sys
 from pathlib import Path
 
 from sitl_scenarios.scenario import ScenarioError, load_scenario, scenario_names
-from sitl_scenarios.sitl_flight import TOPOLOGIES
+from sitl_scenarios.sitl_flight import OPERATORS, TOPOLOGIES
 
 
 def _exit_on_sigterm(*_):
@@ -70,6 +70,10 @@ def main(argv=None) -> int:
                      help="real SITL: kill (and restart) a drone's autopilot, or cut the "
                      "daemon's link to it, AT_S after the first warning (append :start to "
                      "count from the missions' start) for DOWN_S")
+    run.add_argument("--operators", choices=list(OPERATORS), default="ignore",
+                     help="real SITL: the operators fly their missions whatever they are told "
+                     "(ignore), or follow the daemon's advice (follow: stop, climb or descend "
+                     "to a height, turn, slow; back to the mission at the clear)")
     run.add_argument("--daemon-config", metavar="FILE",
                      help="real SITL: TOML sections merged into the daemon's configuration")
     run.add_argument("--result", metavar="FILE", help="write the result (events, delivery, "
@@ -113,9 +117,10 @@ def _run(args) -> int:
     if real:
         options = {"identity": args.identity, "faults": tuple(map(_fault, args.fault)),
                    "daemon_doc_extra": _daemon_config(args.daemon_config),
-                   "px4_dir": args.px4_dir}
-    elif args.fault:
-        print("sitl_scenarios: --fault needs real SITL", file=sys.stderr)
+                   "px4_dir": args.px4_dir, "operators": args.operators}
+    elif args.fault or args.operators != "ignore":
+        print("sitl_scenarios: --fault and --operators follow need real SITL",
+              file=sys.stderr)
         return 2
     try:
         result = run_scenario(scenario, record, args.vehicles, args.check, args.sitl_binary,

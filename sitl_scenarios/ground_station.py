@@ -126,9 +126,10 @@ async def wait_for_health(telemetry, timeout_s: float):
 
 async def fly(plan: DronePlan, items, url: str, rendezvous: Rendezvous, *,
               boot_timeout_s: float = 120.0, flight_timeout_s: float = 120.0,
-              on_mission_done=None, autopilot: str = "ardupilot"):
+              on_mission_done=None, autopilot: str = "ardupilot", follower=None):
     """Fly one drone's scenario route on its autopilot ("ardupilot" or "px4"), reached at
-    url (MAVSDK form)."""
+    url (MAVSDK form); with a follower (sitl_scenarios.follow.Follower), its operator
+    follows the daemon's advice as it comes."""
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     from mavsdk.asyncio.plugins.action import ActionAsync
     from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
@@ -162,10 +163,22 @@ async def fly(plan: DronePlan, items, url: str, rendezvous: Rendezvous, *,
         await retry(f"{plan.name}: mission start", mission.start_mission, 10)
         log.info("%s: mission started", plan.name)
         end = time.monotonic() + flight_timeout_s
-        while not await mission.is_mission_finished():
+        operator = None
+        if follower is not None:
+            from sitl_scenarios.follow import Operator
+
+            operator = Operator(direct, plan.sysid, autopilot, follower)
+        checked = 0.0
+        while True:
+            if time.monotonic() - checked >= 0.5:
+                checked = time.monotonic()
+                if await mission.is_mission_finished():
+                    break
             if time.monotonic() > end:
                 raise RuntimeError(f"{plan.name}: mission not finished in {flight_timeout_s} s")
-            await asyncio.sleep(0.5)
+            if operator is not None:
+                await operator.step(plan.name)
+            await asyncio.sleep(0.1 if operator is not None else 0.5)
         log.info("%s: mission done; landing", plan.name)
         if on_mission_done is not None:
             on_mission_done(plan.name)

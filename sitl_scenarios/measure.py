@@ -128,7 +128,12 @@ def zone_outcome(scenario, record_dir, events: list[dict] | None = None
     for x in scenario.zone_expected:
         r = by_key[(x.zone, x.drone)]
         what = f"{x.drone} / {x.zone}: {_zone_verdict(r)}"
-        if x.warning and r.verdict != "hit":
+        if x.resolved:
+            if r.entries:
+                problems.append(f"{what}; followed, the advice is expected to keep it out")
+            elif not r.warnings:
+                problems.append(f"{what}; a warning is expected")
+        elif x.warning and r.verdict != "hit":
             problems.append(f"{what}; a warning before the entry is expected")
         elif x.warning and r.warning_lead_s < x.min_lead_s:
             problems.append(f"{what}; at least {x.min_lead_s:g} s expected")

@@ -33,6 +33,7 @@ class _Tlog:
         self.lock = threading.Lock()
         self.parsers = {}
         self.frames = 0
+        self.listeners: list = []  # called (direction, msg) for every message, on its thread
 
     def feed(self, direction: str, data: bytes):
         parser = self.parsers.get(direction)
@@ -46,6 +47,8 @@ class _Tlog:
             with self.lock:
                 self.file.write(stamp + bytes(msg.get_msgbuf()))
                 self.frames += 1
+            for listener in self.listeners:
+                listener(direction, msg)
 
     def close(self):
         with self.lock:

@@ -20,6 +20,7 @@ the others PX4.
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import functools
 import json
 import logging
@@ -307,6 +308,9 @@ def _run_sitl(scenario: Scenario, record_dir: Path, vehicles: str, binary: str |
               check: bool, topology: str, router_binary: str | None, **options) -> dict:
     from sitl_scenarios.sitl_flight import SitlFlight
 
+    operators = options.get("operators", "ignore")
+    if operators == "follow":  # followed, the advice keeps the drones apart
+        scenario = followed_scenario(scenario)
     flight = SitlFlight(scenario, record_dir, binary, topology, check, router_binary,
                         vehicles=vehicles, **options)
     try:
@@ -314,7 +318,11 @@ def _run_sitl(scenario: Scenario, record_dir: Path, vehicles: str, binary: str |
         flight.fly()
     finally:
         flight.stop()
-    extra = {"topology": topology, "identity": flight.identity, "faults": flight.fault_log}
+    extra = {"topology": topology, "identity": flight.identity, "faults": flight.fault_log,
+             "operators": operators}
+    if flight.followers:
+        extra["followed"] = {name: {"acted": f.acted, "told": f.told}
+                             for name, f in flight.followers.items()}
     result = _result(scenario, record_dir, vehicles, flight.daemon, extra)
     if check and flight.faults:
         # A drone that dies or goes deaf mid-encounter does not fly the scenario: what
@@ -326,6 +334,19 @@ def _run_sitl(scenario: Scenario, record_dir: Path, vehicles: str, binary: str |
         result["live"]["problems"] += result["delivery"]["problems"]
     flight.cleanup()
     return result
+
+
+def followed_scenario(scenario: Scenario) -> Scenario:
+    """The scenario as flown by operators who follow the advice: a conflict it expects
+    without them is expected to be resolved (the drones stay outside each other's volume),
+    still warned of, and so is each zone it expects a warning of (the drone stays out); the
+    lead is not judged (the closest approach moves)."""
+    e = scenario.expected
+    if e.conflict:
+        e = dataclasses.replace(e, conflict=False, min_lead_s=0.0)
+    zones = tuple(dataclasses.replace(x, resolved=True, min_lead_s=0.0) if x.warning else x
+                  for x in scenario.zone_expected)
+    return dataclasses.replace(scenario, expected=e, zone_expected=zones)
 
 
 def fault_problems(flight, events: list[dict], record_dir: Path) -> list[str]:

@@ -65,13 +65,15 @@ class Expected:
 class ZoneExpected:
     """One drone against one zone: whether it is warned (before its entry, by at least
     min_lead_s) or stays quiet; max_warnings: at most this many warnings in the flight
-    (e.g. the safe height: the descent away from home, not the landing at home)."""
+    (e.g. the safe height: the descent away from home, not the landing at home); resolved:
+    warned, and kept outside by an operator who follows the advice (--operators follow)."""
 
     zone: str
     drone: str
     warning: bool
     min_lead_s: float = 0.0
     max_warnings: int | None = None
+    resolved: bool = False
 
 
 @dataclass(frozen=True)

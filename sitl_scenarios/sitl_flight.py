@@ -41,6 +41,7 @@ import pymap3d
 from daemon.mav.dialect import mavlink
 from daemon.offline.player import free_udp_port
 from sitl_scenarios.ardupilot import Autopilot, Home, Router, find_router, free_instances
+from sitl_scenarios.follow import Follower
 from sitl_scenarios.ground_station import Rendezvous, fly
 from sitl_scenarios.live_daemon import LiveDaemon
 from sitl_scenarios.mission import mission_items
@@ -51,6 +52,7 @@ from sitl_scenarios.scenario import Scenario, daemon_doc
 log = logging.getLogger("uav_stca.sitl_flight")
 
 TOPOLOGIES = ("second-port", "router", "mavproxy")
+OPERATORS = ("ignore", "follow")  # the operators fly their missions, or follow the advice
 VEHICLES = ("ardupilot", "px4", "mixed")
 DAEMON_COMPID = 196
 POSITION_RATE_HZ = 10.0
@@ -117,15 +119,21 @@ class SitlFlight:
     def __init__(self, scenario: Scenario, record_dir: Path, binary: str | None, topology: str,
                  check: bool, router_binary: str | None = None, identity: str = "vehicle",
                  faults: tuple[Fault, ...] = (), daemon_doc_extra: dict | None = None,
-                 vehicles: str = "ardupilot", px4_dir: Path | None = None):
+                 vehicles: str = "ardupilot", px4_dir: Path | None = None,
+                 operators: str = "ignore"):
         if topology not in TOPOLOGIES:
             raise ValueError(f"topology must be one of {TOPOLOGIES}, got {topology!r}")
         if vehicles not in VEHICLES:
             raise ValueError(f"vehicles must be one of {VEHICLES}, got {vehicles!r}")
         if vehicles != "ardupilot" and topology == "mavproxy":
             raise ValueError("--topology mavproxy is flown with ArduPilot only")
+        if operators not in OPERATORS:
+            raise ValueError(f"operators must be one of {OPERATORS}, got {operators!r}")
         self.vehicles = vehicles
         self.scenario = scenario
+        # Operators who follow the daemon's advice (sitl_scenarios.follow): one per drone
+        self.followers = {plan.name: Follower(plan.sysid) for plan in scenario.drones} \
+            if operators == "follow" else {}
         self.record_dir = Path(record_dir)
         self.topology = topology
         self.check = check
@@ -166,6 +174,8 @@ class SitlFlight:
         for ap in self.autopilots.values():
             ap.start()
         getattr(self, "_wire_" + self.topology.replace("-", "_"))()
+        for name, follower in self.followers.items():
+            self.relays[name].tlog.listeners.append(follower.on_message)
 
     def _gcs_relay_udp(self, name: str) -> UdpRelay:
         gcs_port = free_udp_port()
@@ -304,7 +314,8 @@ class SitlFlight:
     async def _fly_one(self, plan, items, rendezvous, aborted: asyncio.Event, timeout_s):
         flight = asyncio.create_task(fly(plan, items, self.gcs_urls[plan.name], rendezvous,
                                          flight_timeout_s=timeout_s,
-                                         autopilot=self.autopilots[plan.name].kind))
+                                         autopilot=self.autopilots[plan.name].kind,
+                                         follower=self.followers.get(plan.name)))
         stop = asyncio.create_task(aborted.wait())
         done, _ = await asyncio.wait({flight, stop}, return_when=asyncio.FIRST_COMPLETED)
         if flight in done:

@@ -46,6 +46,11 @@ RECORDED_VERDICTS = {
     # velocity and as positions alone (sitl_scenarios/guided.py).
     "lane_corner": "quiet", "hover_head_on": "hit", "guided_circles": "quiet",
     "guided_target_circles": "quiet",
+    # Issue 38, 2026-12-24: drone2 descending onto drone1 (ArduCopter SITL); and flown by
+    # operators who followed the advice (--operators follow; expected.toml: followed), the
+    # same scenarios warned and kept outside the volume: resolved.
+    "descend_onto": "hit", "follow_head_on": "resolved", "px4_follow_head_on": "resolved",
+    "follow_crossing_same_alt": "resolved", "follow_overtake": "resolved",
 }
 # The single-drone zone recordings (each folder carries its site.toml): (encounter, zone).
 RECORDED_ZONE_VERDICTS = {
@@ -57,7 +62,12 @@ RECORDED_ZONE_VERDICTS = {
 }
 CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late", "tail_climb": "late",
                              "px4_stop_short_8m": "near", "sim_turn_in": "late",
-                             "lane_corner": "near"}
+                             "lane_corner": "near",
+                             # A descent seen only once under way (as tail_climb); and the
+                             # followed flights, whose drones moved apart on the default's
+                             # advice before constant velocity would have warned: quiet.
+                             "descend_onto": "late", "follow_head_on": "quiet",
+                             "px4_follow_head_on": "quiet", "follow_crossing_same_alt": "quiet"}
 
 
 def run(capsys, *argv):

@@ -32,6 +32,7 @@ FLIGHTS = {
     "zones_stop_short-second-port": ["zones_stop_short", "--topology", "second-port"],
     "lane_corner-second-port": ["lane_corner", "--topology", "second-port"],
     "hover_head_on-second-port": ["hover_head_on", "--topology", "second-port"],
+    "head_on-follow": ["head_on", "--topology", "second-port", "--operators", "follow"],
 }
 # With the mission read live, the warning of the descent below the safe height (raised
 # 10-12 s ahead from the mission's vertical leg) dropped to a caution once as the drone
@@ -53,6 +54,7 @@ PX4_FLIGHTS = {
                                    "kill:drone2:1:3"],
     "head_on-px4-cut": ["head_on", "--vehicles", "px4", "--fault", "cut:drone2:0:4"],
     "head_on-px4-identity-daemon": ["head_on", "--vehicles", "px4", "--identity", "daemon"],
+    "head_on-px4-follow": ["head_on", "--vehicles", "px4", "--operators", "follow"],
 }
 if PX4 is not None:
     FLIGHTS.update(PX4_FLIGHTS)
@@ -344,3 +346,33 @@ def test_on_px4_the_daemons_own_identity_reaches_each_operator_too(flights):
         assert got["conflict_text"].startswith(f"CONFLICT {other} ")
         assert [250, 196] in got["from"]
 
+
+
+def assert_followed_and_kept_apart(flights, followed: str, unfollowed: str):
+    """The same head-on flown twice: without following, the drones enter each other's
+    volume; with operators who follow the advice their ground stations received (one
+    manoeuvres, the other continues), they stay outside it, still warned."""
+    code, out, result = flights.result(followed)
+    assert code == 0, out
+    assert result["operators"] == "follow" and result["live"]["problems"] == []
+    cpa = result["closest_approach"]
+    assert (cpa["horizontal_m"] / 5.0) ** 2 + (cpa["vertical_m"] / 2.0) ** 2 > 1.0, cpa
+    acted = {name: [what for _, what in f["acted"]] for name, f in result["followed"].items()}
+    manoeuvred = [name for name, what in acted.items() if what]
+    assert len(manoeuvred) == 1, acted  # the other was told to continue
+    first_s, first = result["followed"][manoeuvred[0]]["acted"][0]
+    assert first in ("stop", "climb", "descend", "turn", "slow") and first_s < cpa["time_unix"]
+    told = [text for _, text in result["followed"][manoeuvred[0]]["told"]]
+    assert any(f"ADVISE {first.upper()}" in text for text in told)
+    _, _, alone = flights.result(unfollowed)
+    flown = alone["closest_approach"]
+    assert (flown["horizontal_m"] / 5.0) ** 2 + (flown["vertical_m"] / 2.0) ** 2 < 1.0, flown
+
+
+def test_operators_who_follow_the_advice_keep_a_head_on_apart_on_ardupilot(flights):
+    assert_followed_and_kept_apart(flights, "head_on-follow", "head_on-second-port")
+
+
+@needs_px4
+def test_operators_who_follow_the_advice_keep_a_head_on_apart_on_px4(flights):
+    assert_followed_and_kept_apart(flights, "head_on-px4-follow", "head_on-px4-second-port")

@@ -32,6 +32,8 @@ by its crew, a recording whose telemetry is known to be off):
 
     conflict = true        # the volume was entered (true) or not (false)
     min_lead_s = 3.0       # this encounter's minimum lead
+    followed = true        # flown by operators who followed the advice: a warned pair that
+                           # stayed outside its volume is `resolved` (not near, nuisance)
     align = "first-fix"    # tlogs recorded apart: each later one shifted to the first's fix
     [[pairs]]              # per pair, the same keys, overriding the ones above
     drones = ["drone1", "drone2"]
@@ -75,14 +77,15 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-VERDICTS = ("hit", "late", "missed", "nuisance", "near", "quiet", "untracked", "misguided")
+VERDICTS = ("hit", "late", "missed", "nuisance", "near", "quiet", "untracked", "misguided",
+            "resolved")
 FAILING = ("missed", "late", "nuisance", "untracked", "misguided")
 TRACKED_AT_LEAST = 0.5  # of the time a drone flew, or its rows are "untracked"
 WORST_FIRST = ("missed", "late", "hit")  # over several entries of one pair
 DEFAULT_MIN_LEAD_S = 3.0
 DEFAULT_NUISANCE_FACTOR = 2.0
 EXPECTED_KEYS: dict[str, type | tuple[type, ...]] = {"conflict": bool, "min_lead_s": (int, float),
-                                                     "align": str}
+                                                     "align": str, "followed": bool}
 SITE_FILE = "site.toml"  # an encounter's own site and zones, beside its tlogs
 ZONE_NEAR_M = 3.0  # a zone warning for a path that came this close (m) is near, not nuisance
 
@@ -396,6 +399,8 @@ def evaluate_encounter(encounter: Encounter, config: Config,
                 verdict = "untracked"
             elif advised[3]:
                 verdict = "misguided"
+            elif stated.get("followed") and verdict in ("near", "nuisance"):
+                verdict = "resolved"  # warned, the advice followed: kept outside the volume
             out.append(PairResult(
                 encounter.name, pair, verdict, kind, bool(stated), flown.cpa_horizontal_m,
                 flown.cpa_vertical_m, flown.cpa_normalized, flown.cpa_time_s,
