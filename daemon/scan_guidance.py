@@ -58,9 +58,7 @@ class GuidanceScan:
             None if paths_of is None else paths_of(ok), volume, looks,
             _shares_of(margins_of(ok), len(ok), gc.buffer_m),
             zone_set if len(zone_set) else None)
-        settings = advice.Settings(gc.reaction_s, tuple(gc.prefer), gc.height_step_m,
-                                   gc.max_height_change_m, gc.course_step_deg,
-                                   gc.speed_step_mps, floor_m=gc.floor_m, bands=gc.bands)
+        settings = guidance_settings(gc)
         now = advice.advise(situation, pairs, zoned, self._limits, settings, self.previous, now_s)
         changed = {n for n, a in now.items()
                    if n in self.previous and self.previous[n].candidate != a.candidate}
@@ -85,6 +83,13 @@ class GuidanceScan:
     def _of(self, drones, now: dict[str, advice.Advisory], reaction_s: float) -> tuple:
         return tuple(advisory_dict(now[d], reaction_s, self._at.get(d), self._limits.get(d))
                      for d in drones if d in now)
+
+
+def guidance_settings(gc) -> advice.Settings:
+    """How guidance searches, from the `[guidance]` section (daemon.config.GuidanceConfig)."""
+    return advice.Settings(gc.reaction_s, tuple(gc.prefer), gc.height_step_m,
+                           gc.max_height_change_m, gc.course_step_deg, gc.speed_step_mps,
+                           floor_m=gc.floor_m, bands=gc.bands)
 
 
 def _warned(e: AlertEvent) -> bool:

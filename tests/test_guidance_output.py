@@ -169,6 +169,18 @@ def test_evaluate_judges_the_first_warnings_advice_followed():
     assert not up[3] and not stop[3]  # nothing else to lead into
 
 
+def test_a_pair_is_resolvable_when_some_single_manoeuvre_keeps_it_apart():
+    """The stop does not resolve the head-on (b flies on into the hover), but some single
+    candidate does (a climb): resolvable. Advised when the drones already overlap, with
+    1.5 s to react, nothing does."""
+    tracks = {"a": straight(-30.0, 2.0), "b": straight(30.0, -2.0)}
+    volume, config = em.Ellipsoid(5.0, 2.0), config_from_dict({})
+    stop = ev._followed([head_on_event("stop")], ("a", "b"), tracks, volume, config)
+    assert stop[1] is False and stop[4] is True
+    late = {**head_on_event("stop"), "time_unix_s": 1014.9}  # 0.4 m apart, closing 4 m/s
+    assert ev._followed([late], ("a", "b"), tracks, volume, config)[4] is False
+
+
 def test_advice_followed_into_a_zone_is_misguided():
     tracks = {"a": straight(-30.0, 2.0), "b": straight(30.0, -2.0)}
     config = config_from_dict({"zones": [{"name": "roof", "kind": "obstacle", "shape": "box",

@@ -189,10 +189,16 @@ def _test(s: Situation, d: int, rows: paths.Paths, plan: _Plan, knots=None) -> T
 
 def candidates_for(s: Situation, d: int, settings: Settings, banned=frozenset()
                    ) -> list[Candidate]:
-    """Drone d's candidates in the order they are preferred (settings.prefer, each
-    action's targets from the least change up), none of a banned vertical sense."""
-    z = float(s.pos_m[d][2])
-    vx, vy = float(s.vel_mps[d][0]), float(s.vel_mps[d][1])
+    """Drone d's candidates in the order they are preferred (candidates_at)."""
+    return candidates_at(s.pos_m[d], s.vel_mps[d], settings, banned)
+
+
+def candidates_at(pos_m, vel_mps, settings: Settings, banned=frozenset()) -> list[Candidate]:
+    """The candidates of a drone at pos_m with vel_mps (ENU m, m/s) in the order they are
+    preferred (settings.prefer, each action's targets from the least change up), none of a
+    banned vertical sense."""
+    z = float(pos_m[2])
+    vx, vy = float(vel_mps[0]), float(vel_mps[1])
     speed, course = math.hypot(vx, vy), compass_deg(math.atan2(vy, vx))
     steps = int(round(settings.max_height_change_m / settings.height_step_m))
     out: list[Candidate] = []

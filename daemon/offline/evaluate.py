@@ -69,6 +69,7 @@ from daemon.offline.replay import (
     replay_recordings,
 )
 from daemon.scan import volume_from_config
+from daemon.scan_guidance import guidance_settings
 from daemon.service.events import event_to_dict
 from daemon.site.zones import site_zones
 
@@ -142,6 +143,9 @@ class PairResult:
     advisory: tuple | None = None
     resolved_if_followed: bool | None = None
     followed_min_clearance_normalized: float | None = None
+    # Whether any single candidate manoeuvre of one drone (the other flying on as flown)
+    # keeps the pair outside its volume: guidance's target is judged on these.
+    resolvable: bool | None = None
 
     def to_dict(self) -> dict:
         return _row(self)
@@ -171,6 +175,7 @@ class ZoneResult:
     flown_cpa_vertical_m = None
     flown_cpa_normalized = None
     resolved_if_followed = None  # a zone's advice is not judged yet
+    resolvable = None
 
     def to_dict(self) -> dict:
         return _row(self, leave_out=("stated",))
@@ -406,7 +411,7 @@ def evaluate_encounter(encounter: Encounter, config: Config,
                 flown.cpa_vertical_m, flown.cpa_normalized, flown.cpa_time_s,
                 entries[0][0] if entries else None, len(entries), len(spans),
                 spans[0][0] if spans else None, lead, lead_needed,
-                rewarned(spans, flown.cpa_time_s), *advised[:3]))
+                rewarned(spans, flown.cpa_time_s), *advised[:3], advised[4]))
     zone_lead_s = float(encounter.expected.get("min_lead_s", min_lead_s))  # as stated
     out += _zone_results(encounter, config, names, tracks, kind, events, zone_lead_s,
                          untracked)
@@ -414,13 +419,13 @@ def evaluate_encounter(encounter: Encounter, config: Config,
 
 
 def _followed(events, pair, tracks, volume, config: Config):
-    """(advisory, resolved_if_followed, followed_min_clearance_normalized, misguided) of a
-    pair: its first warning's advice followed (daemon.offline.followed). Misguided: the
-    advice followed leads into a threat the flown paths kept out of (another drone's
-    volume, a zone)."""
+    """(advisory, resolved_if_followed, followed_min_clearance_normalized, misguided,
+    resolvable) of a pair: its first warning's advice followed (daemon.offline.followed).
+    Misguided: the advice followed leads into a threat the flown paths kept out of (another
+    drone's volume, a zone). Resolvable: some single manoeuvre would have kept it apart."""
     event = followed.first_advice(events, pair)
     if event is None:
-        return None, None, None, False
+        return None, None, None, False, None
     advisory = tuple((a["drone"], a["action"]) for a in event["advisories"])
     moved = followed.followed_tracks(tracks, event)
     ground = config.alerts.ground_height_m
@@ -441,7 +446,11 @@ def _followed(events, pair, tracks, volume, config: Config):
             was_in = truth_mod.zone_truth(tracks[name], zone, ground, radius).entries
             now_in = truth_mod.zone_truth(moved[name], zone, ground, radius).entries
             misguided |= bool(now_in) and not was_in
-    return advisory, resolved, after.cpa_normalized, misguided
+    can = resolved or followed.resolvable(
+        tracks, event, pair,
+        lambda a, b: not truth_mod.pair_truth(a, b, volume, ground).entries,
+        guidance_settings(config.guidance))
+    return advisory, resolved, after.cpa_normalized, misguided, can
 
 
 def _untracked(tracked_s: float, flown: truth_mod.Track) -> bool:
@@ -518,6 +527,7 @@ def summary(results: list[Result]) -> dict:
     safe = sum(verdicts[v] for v in ("nuisance", "near", "quiet"))
     advised = [bool(r.resolved_if_followed) for r in results
                if r.resolved_if_followed is not None]
+    resolvable = [bool(r.resolved_if_followed) for r in results if r.resolvable]
     return {
         "event": "summary",
         "encounters": len({r.encounter for r in results}),
@@ -530,6 +540,9 @@ def summary(results: list[Result]) -> dict:
         "rewarned": sum(getattr(r, "rewarned", 0) for r in results),
         "advised": len(advised),
         "resolved_if_followed_share": _round(sum(advised) / len(advised)) if advised else None,
+        "resolvable": len(resolvable),
+        "resolved_of_resolvable_share": _round(sum(resolvable) / len(resolvable))
+        if resolvable else None,
         "passed": not any(verdicts[v] for v in FAILING),
     }
 

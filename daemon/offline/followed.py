@@ -12,6 +12,7 @@ import dataclasses
 
 import numpy as np
 
+from daemon.guidance.advice import Settings, candidates_at
 from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths
 from daemon.model import paths
 from daemon.offline.truth import Track
@@ -72,3 +73,29 @@ def followed_tracks(tracks: dict[str, Track], event: dict) -> dict[str, Track]:
         if name in out:
             out[name] = followed_track(out[name], advisory, event["time_unix_s"])
     return out
+
+
+def resolvable(tracks: dict[str, Track], event: dict, pair: tuple[str, str], clear,
+               settings: Settings) -> bool:
+    """Whether any single manoeuvre resolves the pair: one drone of it flies one of its
+    candidates (daemon.guidance.advice.candidates_at, from its recorded state at the first
+    warning's advice, after its reaction_s, within its limits), the other its recorded
+    path. clear(moved_a, moved_b) -> bool: the pair keeps outside its volume."""
+    advisories = {a["drone"]: a for a in event.get("advisories", ())}
+    t = event["time_unix_s"]
+    for name in pair:
+        track, advisory = tracks.get(name), advisories.get(name)
+        if track is None or advisory is None or len(track.time_s) < 2:
+            continue
+        pos0 = _position(track, t)
+        vel0 = (_position(track, t + VELOCITY_SPAN_S)
+                - _position(track, t - VELOCITY_SPAN_S)) / (2 * VELOCITY_SPAN_S)
+        for c in candidates_at(pos0, vel0, settings):
+            tried = {**advisory, "action": c.action, "height_m": c.height_m,
+                     "course_deg": c.course_deg, "speed_mps": c.speed_mps,
+                     "from_m": [float(x) for x in pos0]}
+            moved = dict(tracks)
+            moved[name] = followed_track(track, tried, t)
+            if clear(moved[pair[0]], moved[pair[1]]):
+                return True
+    return False
