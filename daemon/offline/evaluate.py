@@ -411,7 +411,7 @@ def evaluate_encounter(encounter: Encounter, config: Config,
                 flown.cpa_vertical_m, flown.cpa_normalized, flown.cpa_time_s,
                 entries[0][0] if entries else None, len(entries), len(spans),
                 spans[0][0] if spans else None, lead, lead_needed,
-                rewarned(spans, flown.cpa_time_s), *advised[:3], advised[4]))
+                rewarned(spans, flown.cpa_time_s), *advised[:3], resolvable=advised[4]))
     zone_lead_s = float(encounter.expected.get("min_lead_s", min_lead_s))  # as stated
     out += _zone_results(encounter, config, names, tracks, kind, events, zone_lead_s,
                          untracked)
