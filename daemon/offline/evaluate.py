@@ -399,10 +399,11 @@ def evaluate_encounter(encounter: Encounter, config: Config,
             spans = warning_spans(events, pair)
             lead_needed = float(stated.get("min_lead_s", min_lead_s))
             verdict, entries, lead = judge(flown, spans, lead_needed, nuisance_factor, stated)
-            advised = _followed(events, pair, tracks, volume, config)
+            advisory, resolved, clearance, misguided, can = _followed(events, pair, tracks,
+                                                                     volume, config)
             if untracked & set(pair):
                 verdict = "untracked"
-            elif advised[3]:
+            elif misguided:
                 verdict = "misguided"
             elif stated.get("followed") and verdict in ("near", "nuisance"):
                 verdict = "resolved"  # warned, the advice followed: kept outside the volume
@@ -411,7 +412,7 @@ def evaluate_encounter(encounter: Encounter, config: Config,
                 flown.cpa_vertical_m, flown.cpa_normalized, flown.cpa_time_s,
                 entries[0][0] if entries else None, len(entries), len(spans),
                 spans[0][0] if spans else None, lead, lead_needed,
-                rewarned(spans, flown.cpa_time_s), *advised[:3], resolvable=advised[4]))
+                rewarned(spans, flown.cpa_time_s), advisory, resolved, clearance, can))
     zone_lead_s = float(encounter.expected.get("min_lead_s", min_lead_s))  # as stated
     out += _zone_results(encounter, config, names, tracks, kind, events, zone_lead_s,
                          untracked)
