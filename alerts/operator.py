@@ -153,6 +153,25 @@ def _manoeuvre(a: Mapping) -> str:
     return action.upper()
 
 
+BAND_WORDS = (("course_deg", "course", "°"), ("speed_mps", "speed", " m/s"),
+              ("vertical_speed_mps", "climb", " m/s"), ("height_m", "height", " m"))
+
+
+def bands_text(advisory: Mapping) -> str:
+    """An advisory's conflict-free bands in words, e.g. `course 090-180°; height 9-15 m`
+    (the dashboard's and the report's)."""
+    out = []
+    bands = advisory.get("bands") or {}
+    for key, word, unit in BAND_WORDS:
+        if key not in bands:
+            continue
+        free = [(lo, hi) for lo, hi, verdict in bands[key] if verdict == "free"]
+        ranges = ", ".join(f"{lo:03.0f}-{hi:03.0f}" if key == "course_deg" else
+                           f"{lo:g}-{hi:g}" for lo, hi in free)
+        out.append(f"{word} {ranges}{unit}" if free else f"{word} none")
+    return "; ".join(out)
+
+
 def zone_clear_text(zone: str, kind: str | None, reason: str) -> str:
     what = "LOW" if kind == "low" else zone[:TEXT_LIMIT - 22]
     if reason == "track_lost":

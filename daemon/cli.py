@@ -199,7 +199,8 @@ def cmd_replay(args) -> int:
             return EXIT_BAD_INPUT
 
     sinks: list = [JsonLines(_Stdout()) if args.json else _TextLines()]
-    collector = ReportCollector(config.scan.interval_s) if args.report else None
+    collector = ReportCollector(config.scan.interval_s, config.model.lookahead_s) \
+        if args.report else None
     if collector is not None:
         sinks.append(collector)
     display = _DashboardFor(args, "uav-stca replay") if args.realtime else None

@@ -7,7 +7,9 @@ snapshot on rich's own refresh thread, so drawing never delays a scan.
 
 Plan view: top-down ENU (east right, north up), auto-scaled to the drones and
 their predicted segments over the look-ahead. Terminal cells are about twice as
-tall as wide, so one row spans two columns' worth of metres.
+tall as wide, so one row spans two columns' worth of metres. Under a warning, each
+drone's advice (daemon.guidance, carried by the warning events) is listed with its
+conflict-free bands, and an advised manoeuvre is drawn on the plan ('+').
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ from rich.panel import Panel
 from rich.table import Table
 from rich.text import Text
 
+from alerts.operator import advice_text, bands_text
+from daemon.scan_guidance import advised_path_m
 from daemon.service.sinks import Sink
 from daemon.site.zones import drawn_zones, outline_m
 
@@ -76,6 +80,18 @@ class ZoneRow:
 
 
 @dataclass(frozen=True)
+class AdviceRow:
+    """A drone's advice under a warning: the operator's words, whether it resolves, its
+    conflict-free bands in words, and the advised manoeuvre's (east, north) path (m)."""
+
+    drone: str
+    text: str
+    resolves: bool
+    free: str
+    path_m: tuple[tuple[float, float], ...] = ()
+
+
+@dataclass(frozen=True)
 class Snapshot:
     """What the dashboard draws; ENU metres about the site origin."""
 
@@ -91,6 +107,7 @@ class Snapshot:
     zones: tuple[ZoneRow, ...] = ()
     # The site's zones from above: (name, kind, closed (east, north) outline in m).
     outlines: tuple[tuple[str, str, tuple[tuple[float, float], ...]], ...] = ()
+    advice: tuple[AdviceRow, ...] = ()
 
 
 class DashboardState(Sink):
@@ -105,6 +122,8 @@ class DashboardState(Sink):
         self._reads: dict[tuple[str, str], str] = {}  # (drone, "fence"/"mission"): status
         self._rates: dict[str, float] = {}
         self._last: dict[str, tuple[float, int]] = {}
+        # Each warning's advice, by its threat (drones, zone): (time s, advisories)
+        self._advice: dict[tuple, tuple[float, tuple]] = {}
         self._lock = threading.Lock()
         self.snapshot: Snapshot | None = None
 
@@ -123,6 +142,7 @@ class DashboardState(Sink):
             level = event.level if event.event == "alert" else "none"
             style = "yellow" if event.event == "track_lost" else LEVEL_STYLE.get(level, "")
             self.add_log(style, log_line(event))
+            self._keep_advice(event)
         reads = [(name, "fence", status) for name, status in getattr(result, "fences", ())]
         reads += [(name, "mission", status) for name, status in getattr(result, "plans", ())]
         for name, what, status in reads:  # each autopilot's fence and mission, as read
@@ -143,10 +163,20 @@ class DashboardState(Sink):
         m = self.config.model
         with self._lock:
             log = tuple(self._log)
+        advice = advice_rows(self._advice, {d.name: d for d in drones}, result.time_s,
+                             m.lookahead_s)
         self.snapshot = Snapshot(result.time_s, self.title, m.lookahead_s, m.shape,
                                  m.horizontal_m, m.vertical_m, drones, pairs, log, zones,
-                                 self._outlines)
+                                 self._outlines, advice)
         return self.snapshot
+
+    def _keep_advice(self, event):
+        """A warning's advice is kept until the threat clears or drops below warning."""
+        key = (tuple(event.drones), getattr(event, "zone", None))
+        if event.event == "alert" and event.level == "warning" and event.advisories:
+            self._advice[key] = (event.time_s, tuple(event.advisories))
+        elif event.event in ("alert", "clear"):
+            self._advice.pop(key, None)
 
     def _drone_row(self, track, link: str, now_s: float, path_m=()) -> DroneRow:
         last = self._last.get(track.name)
@@ -194,6 +224,28 @@ def _pair_row(p) -> PairRow:
                    d.t_cpa_s)
 
 
+def advice_rows(kept: dict, drones: dict, now_s: float, lookahead_s: float
+                ) -> tuple[AdviceRow, ...]:
+    """The advice up, one row per drone (the latest warning's where a drone has two)."""
+    latest: dict[str, tuple[float, dict]] = {}
+    for at_s, advisories in kept.values():
+        for a in advisories:
+            if a["drone"] not in latest or at_s >= latest[a["drone"]][0]:
+                latest[a["drone"]] = (at_s, a)
+    return tuple(AdviceRow(name, advice_text(a), bool(a.get("resolves")), bands_text(a),
+                           advised_path(a, drones.get(name), now_s - at_s, lookahead_s))
+                 for name, (at_s, a) in sorted(latest.items()))
+
+
+def advised_path(advisory: dict, d: DroneRow | None, since_s: float, lookahead_s: float
+                 ) -> tuple[tuple[float, float], ...]:
+    """The advised manoeuvre flown from the drone's state now (east, north m over the
+    look-ahead), what is left of the operator's reaction first; () for none or continue."""
+    if d is None or d.pos_m is None or d.vel_mps is None:
+        return ()
+    return advised_path_m(advisory, d.pos_m, d.vel_mps, since_s, lookahead_s)
+
+
 # --- rendering -----------------------------------------------------------------
 
 
@@ -201,6 +253,7 @@ def render(snap: Snapshot, width: int, height: int) -> Layout:
     """The whole screen for a console of width x height cells."""
     layout = Layout()
     table_rows = max(1, len(snap.drones)) + max(1, len(snap.pairs) + len(snap.zones))
+    table_rows += len(snap.advice) + 3 if snap.advice else 0  # a gap, a heading, a rule
     tables_h = min(table_rows + 5, max(7, height // 2))  # two headings, two rules, a gap
     top_h = max(6, height - 1 - tables_h)
     layout.split_column(Layout(_header(snap), name="header", size=1),
@@ -212,7 +265,10 @@ def render(snap: Snapshot, width: int, height: int) -> Layout:
                name="plan", size=plan_w),
         Layout(Panel(_log_text(snap, top_h - 2), title="alerts, newest first", box=box.SQUARE,
                      padding=0), name="log"))
-    layout["tables"].update(Group(drones_table(snap), Text(""), pairs_table(snap)))
+    tables: list[Table | Text] = [drones_table(snap), Text(""), pairs_table(snap)]
+    if snap.advice:
+        tables += [Text(""), advice_table(snap)]
+    layout["tables"].update(Group(*tables))
     return layout
 
 
@@ -277,6 +333,18 @@ def pairs_table(snap: Snapshot) -> Table:
     return table
 
 
+def advice_table(snap: Snapshot) -> Table:
+    """Each drone's advice under a warning and its conflict-free bands."""
+    table = _table()
+    for col in ("drone", "advice", "free bands"):
+        table.add_column(col, justify="left", no_wrap=(col != "free bands"))
+    for a in snap.advice:
+        table.add_row(a.drone,
+                      Text(a.text, style="bold green" if a.resolves else "bold yellow"),
+                      Text(a.free, style="dim") if a.free else "")
+    return table
+
+
 def _table() -> Table:
     return Table(box=box.SIMPLE_HEAD, show_edge=False, expand=True, pad_edge=False,
                  padding=(0, 1))
@@ -322,6 +390,9 @@ def plan_view(snap: Snapshot, cols: int, rows: int) -> tuple[Text, str]:
     for d in tracked:
         for x, y in _predicted(d, snap.lookahead_s)[1:]:
             view.put(grid, x, y, "·", "cyan")
+    for advice in snap.advice:  # the advised manoeuvres, over the predictions
+        for x, y in advice.path_m[1:]:
+            view.put(grid, x, y, "+", "green")
     for d in tracked:
         assert d.pos_m is not None  # tracked
         c, r = view.cell(d.pos_m[0], d.pos_m[1])

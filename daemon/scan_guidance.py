@@ -15,8 +15,8 @@ from alerts.threats import Threat
 from daemon.config import Config
 from daemon.guidance import advice
 from daemon.guidance.limits import limits_for
-from daemon.guidance.manoeuvres import Candidate, Limits
-from daemon.model import em, pipeline
+from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths
+from daemon.model import em, paths, pipeline
 from daemon.tracking.tracker import TrackState
 
 log = logging.getLogger("uav_stca.scan")
@@ -131,3 +131,19 @@ def _target(c: Candidate) -> dict:
 
     return {"height_m": r(c.height_m), "course_deg": r(c.course_deg),
             "speed_mps": r(c.speed_mps)}
+
+
+def advised_path_m(advisory: dict, pos_m, vel_mps, since_s: float, lookahead_s: float,
+                   points: int = 21) -> tuple[tuple[float, float], ...]:
+    """An advisory (as the events carry it) flown from pos_m with vel_mps (ENU m, m/s):
+    (east, north) m at `points` times over lookahead_s, what is left of its reaction_s
+    since_s after it was given first; () for `continue` or `none`."""
+    if advisory["action"] in ("continue", "none"):
+        return ()
+    c = Candidate(advisory["action"], advisory.get("height_m"), advisory.get("course_deg"),
+                  advisory.get("speed_mps"))
+    limits = Limits(**advisory["limits"]) if advisory.get("limits") else Limits()
+    reaction = max(0.0, float(advisory.get("reaction_s", 0.0)) - max(0.0, since_s))
+    times = [lookahead_s * k / (points - 1) for k in range(points)]
+    at = paths.knots(candidate_paths(pos_m, vel_mps, [c], limits, reaction), times)[0]
+    return tuple((float(x), float(y)) for x, y, _ in at)

@@ -4,6 +4,7 @@ Snapshots are plain text (rich Console(record=True)); regenerate them after an
 intended change with UPDATE_SNAPSHOTS=1 and review the diff.
 """
 
+import math
 import os
 from pathlib import Path
 
@@ -193,3 +194,35 @@ def test_the_dashboard_says_what_became_of_each_autopilots_mission_once():
     assert sorted(lines) == ["alpha's mission: 2 items, stops at 1",
                              "bravo's mission: not used: no answer for MISSION_COUNT after 3 "
                              "requests"]
+
+
+def test_the_dashboard_lists_each_drones_advice_and_draws_the_advised_manoeuvre():
+    """Replayed head-on (issue 38): under the warning the dashboard lists each drone's
+    advice in the operator's words with its conflict-free bands, draws the advised climb
+    ('+'), and drops the advice once the pair is clear."""
+    from daemon.config import Config
+    from daemon.dashboard import DashboardState
+    from daemon.offline.replay import DroneLog, replay
+
+    recorded = Path(__file__).resolve().parent.parent / "sitl_scenarios" / "recorded"
+    state, snaps = DashboardState(Config()), []
+    state.on_scan = lambda result, links=(): snaps.append(state.update(result, links))
+    replay([DroneLog(n, str(recorded / "head_on" / f"{n}.tlog")) for n in ("drone1", "drone2")],
+           Config(), sinks=[state])
+    advised = [s for s in snaps if s.advice]
+    assert advised and not snaps[-1].advice  # up under the warning, gone after the clear
+    first = {a.drone: a for a in advised[0].advice}
+    assert first["drone1"].text.startswith("ADVISE CLIMB TO ") and first["drone1"].resolves
+    assert first["drone2"].text == "ADVISE CONTINUE" and not first["drone2"].path_m
+    assert "course" in first["drone1"].free and "height" in first["drone1"].free
+    assert len(first["drone1"].path_m) == 21
+    text = render_text(advised[0], 120, 40)
+    assert "ADVISE CLIMB TO" in text and "ADVISE CONTINUE" in text and "free bands" in text
+    def run_m(snap):  # how far the longest advised manoeuvre reaches
+        return max((math.dist(a.path_m[0], a.path_m[-1]) for a in snap.advice if a.path_m),
+                   default=0.0)
+
+    longest = max(advised, key=run_m)
+    assert run_m(longest) > 5.0
+    plan, _ = plan_view(longest, 120, 20)
+    assert "+" in plan.plain  # beyond the drone's label

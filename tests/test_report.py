@@ -68,3 +68,21 @@ def test_the_report_lists_the_zone_alerts(tmp_path):
     alerts = [z for z in series["zone_alerts"] if z["event"] == "alert"]
     assert {z["drone"] for z in alerts} == {"drone1", "drone2"}
     assert all(z["zone"] == "pillar" for z in alerts)
+
+
+def test_the_report_plots_and_lists_each_warnings_advice(tmp_path):
+    """Issue 38: the advised manoeuvre is drawn on the plan view from where the drone was,
+    and listed with its free bands; each drone's advice once per change of words."""
+    out = tmp_path / "head_on.html"
+    assert main(["replay", *tlogs("head_on"), "--report", str(out)]) == 0
+    text, series = series_of(out)
+    advice = series["advice"]
+    first = {a["drone"]: a for a in advice[:2]}
+    assert first["drone1"]["text"].startswith("ADVISE CLIMB TO ") and first["drone1"]["resolves"]
+    assert first["drone2"]["text"] == "ADVISE CONTINUE" and first["drone2"]["path_m"] == []
+    assert len(first["drone1"]["path_m"]) == 21 and "height" in first["drone1"]["bands"]
+    for name in ("drone1", "drone2"):  # listed where the words changed, not every scan
+        said = [a["text"] for a in advice if a["drone"] == name]
+        assert all(b != c for b, c in zip(said, said[1:]))
+    assert "<h2>Advice</h2>" in text and "advised manoeuvre" in text
+    assert "ADVISE CLIMB TO" in text

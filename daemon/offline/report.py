@@ -4,7 +4,9 @@ For each pair that was alerted (or, with no alert, the pair that came closest):
 separation over time, horizontal and vertical, with the volume's thresholds
 (a and c) and the alert levels as coloured bands, the closest approach marked;
 and a plan view of both tracks (ENU, east right, north up) with the points
-where each alert was raised. The HTML is self-contained: inline SVG plus the
+where each alert was raised, and each warning's advice (daemon.guidance): the advised
+manoeuvre drawn from where the drone was, dashed, and listed with its conflict-free bands.
+The HTML is self-contained: inline SVG plus the
 series as JSON (`<script type="application/json" id="uav-stca-series">`), so
 a safety manager can check the numbers and a test can read them.
 
@@ -19,6 +21,8 @@ import json
 import math
 from dataclasses import dataclass, field
 
+from alerts.operator import advice_text, bands_text
+from daemon.scan_guidance import advised_path_m
 from daemon.service.sinks import Sink
 
 LEVEL_COLOURS = {"caution": "#f5c518", "warning": "#e03131"}
@@ -60,12 +64,15 @@ def _dist(point) -> float:
 class ReportCollector(Sink):
     """Gathers, scan by scan, what the report draws (a sink of replay's scans)."""
 
-    def __init__(self, interval_s: float):
+    def __init__(self, interval_s: float, lookahead_s: float = 10.0):
         self.interval_s = interval_s
+        self.lookahead_s = lookahead_s  # how far an advised manoeuvre is drawn (s)
         self.tracks: dict[str, tuple[list, list, list]] = {}
         self.pairs: dict[tuple[str, str], PairSeries] = {}
         self.alert_points: list[dict] = []
         self.zone_alerts: list[dict] = []  # drone-zone alerts and clears, in order
+        self.advice: list[dict] = []  # each warning's advice that changed, in order
+        self._told: dict[str, str] = {}  # each drone's last advice text
         self.t0: float | None = None
 
     def on_scan(self, result, links=()):
@@ -75,16 +82,18 @@ class ReportCollector(Sink):
         if self.t0 is None:
             self.t0 = result.time_s
         t = result.time_s - self.t0
-        positions = {}
+        positions, velocities = {}, {}
         for track in result.tracks:
             if track.status == "ok" and track.pos_m is not None:
                 ts, xs, ys = self.tracks.setdefault(track.name, ([], [], []))
                 ts.append(t), xs.append(track.pos_m[0]), ys.append(track.pos_m[1])
                 positions[track.name] = track.pos_m
+                velocities[track.name] = track.vel_mps
         for pair in result.pairs:
             series = self.pairs.setdefault(pair.drones, PairSeries(pair.drones))
             series.add(t, pair.details, pair.level, self.interval_s)
         for event in result.events:
+            self._advice(t, event, positions, velocities)
             if getattr(event, "zone", None) is not None:
                 d = event.details
                 self.zone_alerts.append({
@@ -99,6 +108,23 @@ class ReportCollector(Sink):
                     "positions": {n: list(positions[n][:2]) for n in event.drones
                                   if n in positions}})
 
+    def _advice(self, t: float, event, positions, velocities):
+        """A warning's advisories, each drone's kept where its words changed."""
+        if event.event != "alert" or not getattr(event, "advisories", ()):
+            return
+        for a in event.advisories:
+            name, text = a["drone"], advice_text(a)
+            if self._told.get(name) == text:
+                continue
+            self._told[name] = text
+            pos, vel = positions.get(name), velocities.get(name)
+            path = () if pos is None or vel is None else advised_path_m(
+                a, pos, vel, 0.0, self.lookahead_s)
+            self.advice.append({"time_s": round(t, 3), "drone": name, "text": text,
+                                "resolves": bool(a.get("resolves")),
+                                "threat": list(event.drones), "bands": bands_text(a),
+                                "path_m": [[round(x, 2), round(y, 2)] for x, y in path]})
+
     def reported_pairs(self) -> list[PairSeries]:
         alerted = [s for s in self.pairs.values() if any(lv != "none" for lv in s.level)]
         if alerted:
@@ -112,7 +138,7 @@ class ReportCollector(Sink):
         out = {"start_unix_s": self.t0, "shape": config.model.shape,
                "horizontal_m": config.model.horizontal_m, "vertical_m": config.model.vertical_m,
                "lookahead_s": config.model.lookahead_s, "pairs": [], "alerts": self.alert_points,
-               "zone_alerts": self.zone_alerts}
+               "zone_alerts": self.zone_alerts, "advice": self.advice}
         for s in self.reported_pairs():
             assert s.closest_point is not None  # a reported pair was seen
             t, h, v = s.closest_point
@@ -208,6 +234,12 @@ def _plan(ax, collector, s):
         for pos in point["positions"].values():
             ax.plot([pos[0]], [pos[1]], "^", color=LEVEL_COLOURS[point["level"]],
                     markeredgecolor="black", label=f"{point['level']} {point['change']}")
+    for advice in collector.advice:
+        if tuple(advice["threat"]) == s.drones and advice["path_m"]:
+            xs, ys = zip(*advice["path_m"])
+            ax.plot(xs, ys, "--", color="#2f9e44", linewidth=1.2, label="advised manoeuvre")
+            ax.annotate(f"{advice['drone']}: {advice['text']}", (xs[-1], ys[-1]),
+                        fontsize=7, color="#2f9e44")
     handles, labels = ax.get_legend_handles_labels()
     unique = dict(zip(labels, handles))
     ax.legend(unique.values(), unique.keys(), fontsize=8)
@@ -253,6 +285,13 @@ def _html(title, svg, data, collector, config) -> str:
     zones_table = ("<h2>Zone alerts</h2><table><tr><th>time</th><th>drone</th><th>zone</th>"
                    f"<th>alert</th><th>entry in</th></tr>{zone_rows}</table>"
                    if collector.zone_alerts else "")
+    advice_rows = "".join(
+        f"<tr><td>{a['time_s']:.1f} s</td><td>{html.escape(a['drone'])}</td>"
+        f"<td>{html.escape(a['text'])}</td><td>{'yes' if a['resolves'] else 'no'}</td>"
+        f"<td>{html.escape(a['bands'])}</td></tr>" for a in collector.advice)
+    advice_table = ("<h2>Advice</h2><table><tr><th>time</th><th>drone</th><th>advice</th>"
+                    f"<th>resolves</th><th>free bands</th></tr>{advice_rows}</table>"
+                    if collector.advice else "")
     m = config.model
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>
@@ -266,6 +305,7 @@ p = {m.lookahead_s:g} s, scan interval {config.scan.interval_s:g} s. Times from
 <th>alert lead before closest</th></tr>
 {''.join(rows)}</table>
 {zones_table}
+{advice_table}
 {svg}
 <script type="application/json" id="uav-stca-series">{data}</script>
 </body></html>
