@@ -53,11 +53,12 @@ class GuidanceScan:
                  if t.zone is None and all(d in index for d in t.drones)]
         zoned = [index[t.drones[0]] for t in warned if t.zone is not None
                  and t.drones[0] in index]
+        margins = margins_of(ok)
         situation = advice.Situation(
             [t.name for t in ok], [t.pos_m for t in ok], [t.vel_mps for t in ok],
             None if paths_of is None else paths_of(ok), volume, looks,
-            _shares_of(margins_of(ok), len(ok), gc.buffer_m),
-            zone_set if len(zone_set) else None)
+            _shares_of(margins, len(ok), gc.buffer_m), zone_set if len(zone_set) else None,
+            np.array(pipeline.drone_shares(margins, len(ok)), dtype=float))
         settings = guidance_settings(gc)
         now = advice.advise(situation, pairs, zoned, self._limits, settings, self.previous, now_s)
         changed = {n for n, a in now.items()

@@ -212,6 +212,10 @@ def test_an_advisory_is_kept_while_it_still_resolves_and_a_change_is_a_reversal(
     stale = {"a": Advisory("a", Candidate("turn", course_deg=90.0), True)}
     replaced = advise(s, [(0, 1)], [], {}, Settings(), stale)["a"]
     assert replaced.candidate != stale["a"].candidate and replaced.reversal
+    # Kept on the next scan, it is not a reversal again (the events counted it once; they
+    # counted it at every scan it was kept, 739 in 640 encounters of the guidance study).
+    again = advise(s, [(0, 1)], [], {}, Settings(), {"a": replaced}, now_s=0.25)["a"]
+    assert again.candidate == replaced.candidate and not again.reversal
 
 
 def test_no_advisory_leads_into_a_zone():

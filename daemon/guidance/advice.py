@@ -94,8 +94,11 @@ class Situation:
     predicted: paths.Paths | None
     volume: Volume
     looks: pipeline.Looks
-    margins: list | None = None
+    margins: list | np.ndarray | None = None
     zone_set: pipeline.ZoneSet | None = None
+    # The margins an advisory already given is kept by (hysteresis: without the buffer a
+    # new one is chosen with); None: the same margins.
+    keep_margins: list | np.ndarray | None = None
 
     def paths_of(self) -> paths.Paths:
         return self.predicted if self.predicted is not None else paths.constant_velocity(
@@ -175,10 +178,11 @@ def _own_resolves(s: Situation, d: int, plan: _Plan) -> bool:
     return bool(_test(s, d, own, plan, plan.rows([d])).resolves[0])
 
 
-def _test(s: Situation, d: int, rows: paths.Paths, plan: _Plan, knots=None) -> Tested:
+def _test(s: Situation, d: int, rows: paths.Paths, plan: _Plan, knots=None,
+          keeping: bool = False) -> Tested:
     """rows (drone d's candidates; knots: their knots_of, where made) against the plan's
-    other drones and the zones."""
-    margins = s.margins
+    other drones and the zones; keeping: an advisory given before, by the keep margins."""
+    margins = s.keep_margins if keeping and s.keep_margins is not None else s.margins
     others = [o for o in range(len(s.names)) if o != d]
     return test_candidates(
         rows, plan.rows(np.asarray(others, dtype=np.intp)) if others else None, s.volume,
@@ -236,11 +240,11 @@ def _choose(s: Situation, d: int, plan: _Plan, limits: Limits, settings: Setting
         row = candidate_paths(s.pos_m[d], s.vel_mps[d], [before.candidate], limits,
                               _reaction_left(before, settings, now_s))
         knots = knots_of(row, s.looks.knot_times_s)
-        if _test(s, d, row, plan, knots).resolves[0]:
-            return dataclasses.replace(before, bands={}), knots
+        if _test(s, d, row, plan, knots, keeping=True).resolves[0]:  # kept: no reversal now
+            return dataclasses.replace(before, bands={}, reversal=False), knots
     if (before is not None and before.action == "none"
             and now_s - before.searched_s < NONE_RETRY_S - 1e-9):
-        return dataclasses.replace(before, bands={}), None
+        return dataclasses.replace(before, bands={}, reversal=False), None
     cands = [c for c in candidates_for(s, d, settings, banned)
              if before is None or c != before.candidate]
     if not cands:
