@@ -19,6 +19,14 @@ Counted per setting:
 
     python bench/alerting_study.py [--encounters N] [--plot bench/alerting_study.png]
 
+With --guidance N, instead: N encounters of each class of bench/encounters.py with the
+default model and guidance on (bench/guidance_study.py): per class, the conflicts advised,
+the share resolved if the first warning's advice is followed (and of the resolvable ones:
+where any single candidate manoeuvre resolves), reversals, pairs advised the same vertical
+sense, and the mean disturbance of the advised manoeuvres:
+
+    python bench/alerting_study.py --guidance 40 [--classes c,d,...]
+
 With --takeoff N, instead: N take-offs under a hangar's ceiling (a keep-in box) per motion
 model: GUIDED from the floor at 1-3 m/s (ArduCopter's climb, braking at 1 m/s² to stop)
 to a take-off height of 2-6 m, the ceiling 2-10 m above it; the ground station's
@@ -72,6 +80,7 @@ from daemon.scan import ScanLoop  # noqa: E402
 from daemon.tracking.observations import PlanReport  # noqa: E402
 
 SITE = (-35.3632, 149.1652, 584.0)
+VERTICAL = ("climb", "descend")
 A_M, C_M = 5.0, 2.0
 T_CPA_S, DURATION_S, RATE_HZ, TRUTH_HZ = 25.0, 35.0, 10.0, 100.0
 DEFAULTS = {"p": 10.0, "t0": 0.25, "estimator": "filtered", "noise": 0.3}
@@ -164,12 +173,19 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
         plots += intent_messages(enc, rng, px4)
         plots += mission_messages(enc, rng, setting.get("mission", False), px4)
     plots.sort(key=lambda item: item[0])
-    first: dict = {"warning": None, "caution": None, "warnings_s": []}
+    first: dict = {"warning": None, "caution": None, "warnings_s": [], "advice": None,
+                   "reversals": 0, "same_sense": 0}
     warned = first["warnings_s"]  # each warning's (raised, lowered or None)
 
     def seen(result):  # a scan's events, in scan order
         scan_t = result.time_s
         for e in result.events:
+            if e.event == "alert" and e.advisories:  # guidance (issue 38)
+                if first["advice"] is None:
+                    first["advice"] = (scan_t, e.advisories)
+                first["reversals"] += sum(bool(a["reversal"]) for a in e.advisories)
+                senses = [a["action"] for a in e.advisories if a["action"] in VERTICAL]
+                first["same_sense"] += len(senses) != len(set(senses))
             if e.event == "alert" and e.level == "warning" and (not warned or warned[-1][1]
                                                                  is not None):
                 warned.append((scan_t, None))
@@ -641,8 +657,17 @@ def main():
                         help="instead: N take-offs under a hangar's ceiling per motion model")
     parser.add_argument("--classes", default=",".join(encounters.CLASSES),
                         help="with --motion: the encounter classes, comma-separated")
+    parser.add_argument("--guidance", type=int, default=0, metavar="N",
+                        help="instead: N encounters of each class with guidance, the advice "
+                        "judged as if followed")
     args = parser.parse_args()
     logging.disable(logging.WARNING)  # rejections are counted by the tracker, not printed
+    if args.guidance:
+        import guidance_study
+
+        guidance_study.print_table(guidance_study.study(args.guidance, args.seed,
+                                                        args.classes.split(",")))
+        return
     if args.takeoff:
         takeoff_study(args.takeoff, args.seed, args.models.split(","))
         return
