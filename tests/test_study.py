@@ -133,3 +133,20 @@ def test_the_study_tells_the_lead_of_the_warning_the_drones_entered_under():
     s = alerting_study.summarise(rows)
     assert s["lead_median"] == 11.0  # (15 + 7) / 2
     assert s["held_lead_median"] == 6.0  # (5 + 7) / 2
+
+
+def test_the_guidance_study_advises_without_the_same_vertical_sense_and_resolves_head_ons():
+    """bench/alerting_study.py --guidance (issue 38), a few encounters: a hover-head-on's
+    first advice, followed, resolves each of them; no pair is advised the same vertical
+    sense; a resolved conflict is resolvable (docs/studies/alerting.md)."""
+    import guidance_study
+
+    logging.disable(logging.WARNING)
+    try:
+        rows = guidance_study.guidance_one(("hover-head-on", 6, SEED))
+    finally:
+        logging.disable(logging.NOTSET)
+    s = guidance_study.summarise(rows)
+    assert s["advised"] == s["conflicts"] == 6 and s["resolved"] == 6
+    assert s["same_sense"] == 0 and s["resolvable"] == 6
+    assert set(s["disturbance"]) == {"height_m"} and 1.0 <= s["disturbance"]["height_m"] <= 10
