@@ -320,6 +320,8 @@ def _run_sitl(scenario: Scenario, record_dir: Path, vehicles: str, binary: str |
         flight.stop()
     extra = {"topology": topology, "identity": flight.identity, "faults": flight.fault_log,
              "operators": operators}
+    if flight.consoles:  # mavproxy-gcs: what each MAVProxy's console printed, and when
+        extra["consoles"] = {name: list(lines) for name, lines in flight.consoles.items()}
     if flight.followers:
         extra["followed"] = {name: {"acted": f.acted, "told": f.told}
                              for name, f in flight.followers.items()}

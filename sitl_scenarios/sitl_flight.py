@@ -16,6 +16,10 @@ Topologies (`topology`):
   own drone's sysid (AllowSrcSysOut).
 - "mavproxy": one MAVProxy per drone on SERIAL0, with the daemon and the ground
   station on two --out ports.
+- "mavproxy-gcs": MAVProxy as the operator's ground station on SERIAL0, with uav-stca's
+  module loaded (`module load uav_stca`, alerts/mavproxy_module.py), the daemon on SERIAL1;
+  the MAVSDK ground station that flies the mission on one of MAVProxy's --outs. What
+  MAVProxy's console prints is kept, each line with when it came (`consoles`).
 
 Faults (`faults`): `Fault("kill", drone, at_s, down_s)` kills that drone's
 autopilot mid-flight and restarts it (same parameters: a reboot);
@@ -28,10 +32,12 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import os
 import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,7 +57,7 @@ from sitl_scenarios.scenario import Scenario, daemon_doc
 
 log = logging.getLogger("uav_stca.sitl_flight")
 
-TOPOLOGIES = ("second-port", "router", "mavproxy")
+TOPOLOGIES = ("second-port", "router", "mavproxy", "mavproxy-gcs")
 OPERATORS = ("ignore", "follow")  # the operators fly their missions, or follow the advice
 VEHICLES = ("ardupilot", "px4", "mixed")
 DAEMON_COMPID = 196
@@ -105,6 +111,12 @@ def router_conf(autopilots, daemon_port: int | None, gcs_ports: dict[int, int],
     return "\n".join(lines)
 
 
+def _read_lines(stream, into: list):
+    """Each line of a process's output, with when it came (unix s), until it ends."""
+    for line in stream:
+        into.append((time.time(), line.rstrip("\n")))
+
+
 def autopilot_kinds(vehicles: str, n: int) -> list[str]:
     """Each drone's autopilot: all ArduPilot, all PX4, or "mixed": the first ArduPilot and
     the others PX4."""
@@ -125,7 +137,7 @@ class SitlFlight:
             raise ValueError(f"topology must be one of {TOPOLOGIES}, got {topology!r}")
         if vehicles not in VEHICLES:
             raise ValueError(f"vehicles must be one of {VEHICLES}, got {vehicles!r}")
-        if vehicles != "ardupilot" and topology == "mavproxy":
+        if vehicles != "ardupilot" and topology.startswith("mavproxy"):
             raise ValueError("--topology mavproxy is flown with ArduPilot only")
         if operators not in OPERATORS:
             raise ValueError(f"operators must be one of {OPERATORS}, got {operators!r}")
@@ -161,6 +173,7 @@ class SitlFlight:
         self.gcs_urls: dict[str, str] = {}
         self.fault_log: list[dict] = []
         self.missions_started_s: float | None = None
+        self.consoles: dict[str, list[tuple[float, str]]] = {}  # MAVProxy's, mavproxy-gcs
 
     def _home(self, plan) -> Home:
         lat, lon, alt = pymap3d.enu2geodetic(plan.home_en_m[0], plan.home_en_m[1], 0.0,
@@ -267,6 +280,33 @@ class SitlFlight:
                 cwd=state, start_new_session=True))
             drones.append({"name": name, "url": f"udpin:127.0.0.1:{daemon_port}",
                            "sysid": ap.sysid, "mission": True})
+        self._start_daemon(drones)
+
+    def _wire_mavproxy_gcs(self):
+        mavproxy = mavproxy_path()
+        if mavproxy is None:
+            raise RuntimeError("mavproxy.py not installed (pip install mavproxy)")
+        root = str(Path(__file__).resolve().parent.parent)  # uav_stca importable, installed or not
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+            p for p in (root, os.environ.get("PYTHONPATH")) if p))
+        drones = []
+        for name, ap in self.autopilots.items():
+            relay = self._gcs_relay_udp(name)
+            state = self.workdir / f"mavproxy-{name}"
+            state.mkdir()
+            proc = subprocess.Popen(
+                [sys.executable, mavproxy, f"--master=tcp:127.0.0.1:{ap.serial0_port}",
+                 f"--out=udpout:127.0.0.1:{relay.port}", "--non-interactive", "--nowait",
+                 f"--logfile={state}/mavproxy.tlog", f"--state-basedir={state}",
+                 "--default-modules=link", "--cmd=module load uav_stca"],
+                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                cwd=state, env=env, start_new_session=True, text=True, errors="replace")
+            self.procs.append(proc)
+            lines = self.consoles[name] = []
+            threading.Thread(target=_read_lines, args=(proc.stdout, lines), daemon=True).start()
+            drones.append({"name": name, "url": f"tcp:127.0.0.1:{ap.serial1_port}",
+                           "sysid": ap.sysid, "position_rate_hz": POSITION_RATE_HZ,
+                           "mission": True})
         self._start_daemon(drones)
 
     def mavproxy_tlog(self, name: str) -> Path:

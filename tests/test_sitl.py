@@ -33,6 +33,7 @@ FLIGHTS = {
     "lane_corner-second-port": ["lane_corner", "--topology", "second-port"],
     "hover_head_on-second-port": ["hover_head_on", "--topology", "second-port"],
     "head_on-follow": ["head_on", "--topology", "second-port", "--operators", "follow"],
+    "head_on-mavproxy-gcs": ["head_on", "--topology", "mavproxy-gcs"],
 }
 # With the mission read live, the warning of the descent below the safe height (raised
 # 10-12 s ahead from the mission's vertical leg) dropped to a caution once as the drone
@@ -376,3 +377,24 @@ def test_operators_who_follow_the_advice_keep_a_head_on_apart_on_ardupilot(fligh
 @needs_px4
 def test_operators_who_follow_the_advice_keep_a_head_on_apart_on_px4(flights):
     assert_followed_and_kept_apart(flights, "head_on-px4-follow", "head_on-px4-second-port")
+
+
+def test_mavproxy_as_the_operators_ground_station_shows_the_conflict_and_the_clear_with_the_module(
+        flights):
+    """Issue 40: MAVProxy on SERIAL0 as each operator's ground station, `module load uav_stca`,
+    the daemon on SERIAL1. MAVProxy's own console prints the CONFLICT for that drone before
+    the closest approach and the CLEAR after it; of its own (the lines not the module's) it
+    prints neither, as without the module (its link module prints a STATUSTEXT only from
+    the autopilot's component)."""
+    code, out, result = flights.result("head_on-mavproxy-gcs")
+    assert code == 0, out
+    cpa_s = result["closest_approach"]["time_unix"]
+    for me, other in (("drone1", "drone2"), ("drone2", "drone1")):
+        lines = result["consoles"][me]
+        assert any("Loaded module uav_stca" in line for _, line in lines), lines[:20]
+        conflict = [t for t, line in lines if f"uav-stca: CONFLICT {other} " in line]
+        clear = [t for t, line in lines if f"uav-stca: CLEAR {other}" in line]
+        assert conflict and conflict[0] < cpa_s - 3.0, (me, conflict, cpa_s)
+        assert clear and clear[-1] > cpa_s
+        plain = [line for _, line in lines if "uav-stca:" not in line]
+        assert not any("CONFLICT" in line or f"CLEAR {other}" in line for line in plain)
