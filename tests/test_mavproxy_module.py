@@ -173,3 +173,30 @@ def test_in_a_real_mavproxy_the_module_shows_the_conflict_and_the_clear_the_cons
     # STATUSTEXT only from the vehicle's own component), as measured on SITL for issue 40.
     plain = console_of(tmp_path, load=False)
     assert "CONFLICT" not in plain and "CLEAR drone2" not in plain, plain
+
+
+def test_the_other_drone_the_daemon_reports_is_drawn_where_the_map_is_loaded(monkeypatch):
+    """ADSB_VEHICLE from the daemon's component: an icon at its position and heading on
+    MAVProxy's map (here a stand-in for the map module, which needs wx); none without a map,
+    and the autopilot's own traffic is left to MAVProxy's adsb module."""
+    import types
+
+    drawn = []
+    slipmap = types.SimpleNamespace(
+        SlipIcon=lambda key, latlon, icon, **kw: (key, latlon, icon, kw["rotation"]))
+    monkeypatch.setitem(sys.modules, "MAVProxy.modules.mavproxy_map",
+                        types.SimpleNamespace(mp_slipmap=slipmap))
+    mp = MpState()
+    module = UavStcaModule(mp)
+    adsb = mavlink.MAVLink_adsb_vehicle_message(
+        2, -353632000, 1491652000, 0, 589000, 9000, 500, 0, b"drone2", 14, 1, 0x1FF, 0)
+
+    def frame(compid):
+        return mavlink.MAVLink(None).parse_char(adsb.pack(mavlink.MAVLink(None, 1, compid)))
+
+    module.mavlink_packet(frame(196))  # no map loaded: nothing drawn, nothing fails
+    mp.public_modules["map"] = types.SimpleNamespace(map=types.SimpleNamespace(
+        add_object=drawn.append, icon=lambda name: name))
+    module.mavlink_packet(frame(1))
+    module.mavlink_packet(frame(196))
+    assert drawn == [("uav_stca:drone2", (-35.3632, 149.1652), "redplane.png", 90.0)]
