@@ -16,7 +16,7 @@ from daemon.config import Config
 from daemon.guidance import advice
 from daemon.guidance.limits import limits_for
 from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths
-from daemon.model import em, paths, pipeline
+from daemon.model import paths, pipeline
 from daemon.tracking.tracker import TrackState
 
 log = logging.getLogger("uav_stca.scan")
@@ -54,11 +54,12 @@ class GuidanceScan:
         zoned = [index[t.drones[0]] for t in warned if t.zone is not None
                  and t.drones[0] in index]
         margins = margins_of(ok)
+        shares = np.array(pipeline.drone_shares(margins, len(ok)), dtype=float)
         situation = advice.Situation(
             [t.name for t in ok], [t.pos_m for t in ok], [t.vel_mps for t in ok],
             None if paths_of is None else paths_of(ok), volume, looks,
-            _shares_of(margins, len(ok), gc.buffer_m), zone_set if len(zone_set) else None,
-            np.array(pipeline.drone_shares(margins, len(ok)), dtype=float))
+            None if margins is None and gc.buffer_m == 0 else _buffered(shares, gc.buffer_m),
+            zone_set if len(zone_set) else None, shares)
         settings = guidance_settings(gc)
         now = advice.advise(situation, pairs, zoned, self._limits, settings, self.previous, now_s)
         changed = {n for n, a in now.items()
@@ -98,14 +99,11 @@ def _warned(e: AlertEvent) -> bool:
     return e.event == "alert" and e.level == WARNED and e.change in ("raised", "escalated")
 
 
-def _shares_of(margins: em.Margins | None, n: int, buffer_m: float):
-    """Each drone's share of the margins as rows (pipeline.drone_shares), each with half
-    the buffer added to its horizontal and vertical metres (a pair's margin is the sum of
-    its two drones' shares, so the pair keeps the whole buffer; a drone against a zone,
-    half), or None (no margins, no buffer)."""
-    if margins is None and buffer_m == 0:
-        return None
-    rows = np.array(pipeline.drone_shares(margins, n), dtype=float)
+def _buffered(shares: np.ndarray, buffer_m: float) -> np.ndarray:
+    """Each drone's share of the margins (rows of pipeline.drone_shares) with half the
+    buffer added to its horizontal and vertical metres: a pair's margin is the sum of its
+    two drones' shares, so the pair keeps the whole buffer; a drone against a zone, half."""
+    rows = shares.copy()
     rows[:, :2] += buffer_m / 2
     return rows
 
@@ -134,6 +132,12 @@ def _target(c: Candidate) -> dict:
             "speed_mps": r(c.speed_mps)}
 
 
+def limits_of(advisory: dict) -> Limits:
+    """The limits an advisory (as the events carry it) was worked out with; Limits() for
+    one that carries none (events written before advisories carried them)."""
+    return Limits(**advisory["limits"]) if advisory.get("limits") else Limits()
+
+
 def advised_path_m(advisory: dict, pos_m, vel_mps, since_s: float, lookahead_s: float,
                    points: int = 21) -> tuple[tuple[float, float], ...]:
     """An advisory (as the events carry it) flown from pos_m with vel_mps (ENU m, m/s):
@@ -143,7 +147,7 @@ def advised_path_m(advisory: dict, pos_m, vel_mps, since_s: float, lookahead_s: 
         return ()
     c = Candidate(advisory["action"], advisory.get("height_m"), advisory.get("course_deg"),
                   advisory.get("speed_mps"))
-    limits = Limits(**advisory["limits"]) if advisory.get("limits") else Limits()
+    limits = limits_of(advisory)
     reaction = max(0.0, float(advisory.get("reaction_s", 0.0)) - max(0.0, since_s))
     times = [lookahead_s * k / (points - 1) for k in range(points)]
     at = paths.knots(candidate_paths(pos_m, vel_mps, [c], limits, reaction), times)[0]

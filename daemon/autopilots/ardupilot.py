@@ -16,6 +16,7 @@ WPNAV_SPEED_UP_MPS, WPNAV_SPEED_DN_MPS = 2.5, 1.5
 # The parameters a manoeuvre is flown at (cm/s, cm/s²): braking LOIT_BRK_ACCEL (default 250),
 # climb and descent WPNAV_SPEED_UP / _DN, vertical acceleration WPNAV_ACCEL_Z (100), a
 # turn's lateral acceleration WPNAV_ACCEL (250)
+LOIT_BRK_ACCEL_MPS2, WPNAV_ACCEL_Z_MPS2, WPNAV_ACCEL_MPS2 = 2.5, 1.0, 2.5
 LIMIT_PARAMS = (("brake_mps2", "LOIT_BRK_ACCEL", 0.01), ("climb_mps", "WPNAV_SPEED_UP", 0.01),
                 ("descent_mps", "WPNAV_SPEED_DN", 0.01),
                 ("vertical_accel_mps2", "WPNAV_ACCEL_Z", 0.01),
@@ -31,5 +32,6 @@ class ArduPilot(Profile):
 
 
 ARDUPILOT = ArduPilot("ArduPilot", MAV_AUTOPILOT_ARDUPILOTMEGA, WPNAV_SPEED_UP_MPS,
-                      WPNAV_SPEED_DN_MPS, brake_mps2=2.5, vertical_accel_mps2=1.0,
-                      turn_accel_mps2=2.5, limit_params=LIMIT_PARAMS)
+                      WPNAV_SPEED_DN_MPS, brake_mps2=LOIT_BRK_ACCEL_MPS2,
+                      vertical_accel_mps2=WPNAV_ACCEL_Z_MPS2, turn_accel_mps2=WPNAV_ACCEL_MPS2,
+                      limit_params=LIMIT_PARAMS)

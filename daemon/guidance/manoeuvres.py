@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from daemon.autopilots import ARDUPILOT
 from daemon.model import paths
 
 ACTIONS = ("stop", "climb", "descend", "turn", "slow", "continue")
@@ -31,16 +32,17 @@ STILL_MPS = 0.1  # slower than this a drone has no course to turn from
 
 @dataclass(frozen=True)
 class Limits:
-    """What an autopilot flies a manoeuvre at (SI). The defaults are ArduCopter's:
-    LOIT_BRK_ACCEL 250 cm/s² (brake), WPNAV_SPEED_UP / _DN 250 / 150 cm/s (climb,
-    descent), WPNAV_ACCEL_Z 100 cm/s² (vertical acceleration), WPNAV_ACCEL 250 cm/s²
-    (the lateral acceleration of a turn), and at most 90°/s of turn."""
+    """What an autopilot flies a manoeuvre at (SI). The defaults are ArduCopter's, as its
+    profile gives them (daemon.autopilots.ardupilot): LOIT_BRK_ACCEL 250 cm/s² (brake),
+    WPNAV_SPEED_UP / _DN 250 / 150 cm/s (climb, descent), WPNAV_ACCEL_Z 100 cm/s² (vertical
+    acceleration), WPNAV_ACCEL 250 cm/s² (the lateral acceleration of a turn), and at most
+    90°/s of turn."""
 
-    brake_mps2: float = 2.5
-    climb_mps: float = 2.5
-    descent_mps: float = 1.5
-    vertical_accel_mps2: float = 1.0
-    turn_accel_mps2: float = 2.5
+    brake_mps2: float = ARDUPILOT.brake_mps2
+    climb_mps: float = ARDUPILOT.climb_mps
+    descent_mps: float = ARDUPILOT.descent_mps
+    vertical_accel_mps2: float = ARDUPILOT.vertical_accel_mps2
+    turn_accel_mps2: float = ARDUPILOT.turn_accel_mps2
     max_turn_rps: float = math.pi / 2
 
 

@@ -16,10 +16,10 @@ from daemon.guidance.advice import Settings, candidates_at
 from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths
 from daemon.model import paths
 from daemon.offline.truth import Track
+from daemon.scan_guidance import limits_of
 
 FLOWN = ("continue", "none")  # advice that leaves the recorded path as it was
 VELOCITY_SPAN_S = 0.5  # the recorded velocity at the advice: over this long either side
-LIMITS = Limits()  # an advisory's limits where it carries none (ArduCopter's defaults)
 
 
 def first_advice(events: list[dict], drones: tuple[str, ...]) -> dict | None:
@@ -39,18 +39,14 @@ def followed_track(track: Track, advisory: dict, advised_s: float,
     if advisory["action"] in FLOWN or len(track.time_s) < 2:
         return track
     t = track.time_s
-    pos0 = _position(track, advised_s)
-    vel0 = (_position(track, advised_s + VELOCITY_SPAN_S)
-            - _position(track, advised_s - VELOCITY_SPAN_S)) / (2 * VELOCITY_SPAN_S)
+    pos0, vel0 = _state(track, advised_s)
     height = advisory.get("height_m")
     if height is not None and advisory.get("from_m") is not None:
         height = pos0[2] + (height - advisory["from_m"][2])  # the same climb, this frame
     candidate = Candidate(advisory["action"], height, advisory.get("course_deg"),
                           advisory.get("speed_mps"))
     later = t >= advised_s
-    if limits is None:
-        limits = Limits(**advisory["limits"]) if advisory.get("limits") else LIMITS
-    at = paths.knots(candidate_paths(pos0, vel0, [candidate], limits,
+    at = paths.knots(candidate_paths(pos0, vel0, [candidate], limits or limits_of(advisory),
                                      advisory["reaction_s"]), t[later] - advised_s)[0]
     pos = track.pos_m.copy()
     pos[later] = at
@@ -63,6 +59,14 @@ def followed_track(track: Track, advisory: dict, advised_s: float,
 def _position(track: Track, t_s: float) -> np.ndarray:
     """The recorded position (ENU m) at t_s, interpolated."""
     return np.array([np.interp(t_s, track.time_s, track.pos_m[:, k]) for k in range(3)])
+
+
+def _state(track: Track, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The recorded position (ENU m) and velocity (m/s, over VELOCITY_SPAN_S either side)
+    at t_s."""
+    vel = (_position(track, t_s + VELOCITY_SPAN_S)
+           - _position(track, t_s - VELOCITY_SPAN_S)) / (2 * VELOCITY_SPAN_S)
+    return _position(track, t_s), vel
 
 
 def followed_tracks(tracks: dict[str, Track], event: dict) -> dict[str, Track]:
@@ -87,9 +91,7 @@ def resolvable(tracks: dict[str, Track], event: dict, pair: tuple[str, str], cle
         track, advisory = tracks.get(name), advisories.get(name)
         if track is None or advisory is None or len(track.time_s) < 2:
             continue
-        pos0 = _position(track, t)
-        vel0 = (_position(track, t + VELOCITY_SPAN_S)
-                - _position(track, t - VELOCITY_SPAN_S)) / (2 * VELOCITY_SPAN_S)
+        pos0, vel0 = _state(track, t)
         for c in candidates_at(pos0, vel0, settings):
             tried = {**advisory, "action": c.action, "height_m": c.height_m,
                      "course_deg": c.course_deg, "speed_mps": c.speed_mps,
