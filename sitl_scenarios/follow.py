@@ -208,58 +208,44 @@ class Operator:
             await asyncio.sleep(0.1)
 
     async def _mode(self, main: int, sub: int = 0):
-        await self._command("COMMAND_LONG", {"command": MAV_CMD_DO_SET_MODE, "param1": 1,
-                                             "param2": main, "param3": sub})
+        await self._send("COMMAND_LONG", {
+            "command": MAV_CMD_DO_SET_MODE, "confirmation": 0, **_zeros(*PARAMS),
+            "param1": 1, "param2": main, "param3": sub})
 
     async def _reposition(self, lat: float, lon: float, alt_msl_m: float):
-        await self._command("COMMAND_INT", {
-            "command": MAV_CMD_DO_REPOSITION, "frame": 0, "param1": -1.0, "param2": 1,
+        await self._send("COMMAND_INT", {
+            "command": MAV_CMD_DO_REPOSITION, "frame": 0, "current": 0, "autocontinue": 0,
+            **_zeros(*PARAMS[:4]), "param1": -1.0, "param2": 1,
             "x": int(lat * 1e7), "y": int(lon * 1e7), "z": alt_msl_m})
 
     async def _position(self, lat: float, lon: float, height_m: float):
         await self._send("SET_POSITION_TARGET_GLOBAL_INT", {
-            "coordinate_frame": FRAME_GLOBAL_RELATIVE_ALT_INT, "type_mask": POSITION_ONLY,
-            "lat_int": int(lat * 1e7), "lon_int": int(lon * 1e7), "alt": height_m})
+            "time_boot_ms": 0, "coordinate_frame": FRAME_GLOBAL_RELATIVE_ALT_INT,
+            "type_mask": POSITION_ONLY, "lat_int": int(lat * 1e7), "lon_int": int(lon * 1e7),
+            "alt": height_m, **_zeros(*TARGET_REST)})
 
     async def _velocity(self, advice: Advice, fix: Fix):
         vn, ve = velocity_for(advice, fix)
         self._resent_s = time.monotonic()
         await self._send("SET_POSITION_TARGET_LOCAL_NED", {
-            "coordinate_frame": FRAME_LOCAL_NED, "type_mask": VELOCITY_ONLY,
-            "vx": vn, "vy": ve, "vz": 0.0})
-
-    async def _command(self, name: str, fields: dict):
-        from mavsdk.plugins.mavlink_direct import MavlinkMessage
-
-        full = {"target_system": self.sysid, "target_component": 1, "confirmation": 0,
-                **{f"param{i}": 0.0 for i in range(1, 8)}, **fields}
-        if name == "COMMAND_INT":
-            full.pop("confirmation")
-            for key in ("param5", "param6", "param7"):
-                full.pop(key)
-            full.setdefault("current", 0)
-            full.setdefault("autocontinue", 0)
-        try:
-            await asyncio.wait_for(self.direct.send_message(MavlinkMessage(
-                name, 0, 0, self.sysid, 1, json.dumps(full))), 2.0)
-        except Exception as exc:  # a loaded machine: the next step acts again
-            log.warning("operator of sysid %d: %s not sent: %s", self.sysid, name, exc)
+            "time_boot_ms": 0, "coordinate_frame": FRAME_LOCAL_NED, "type_mask": VELOCITY_ONLY,
+            **_zeros("x", "y", "z", *TARGET_REST), "vx": vn, "vy": ve})
 
     async def _send(self, name: str, fields: dict):
+        """One message to the autopilot (every field given), as its ground station."""
         from mavsdk.plugins.mavlink_direct import MavlinkMessage
 
-        full = {"time_boot_ms": 0, "target_system": self.sysid, "target_component": 1,
-                "lat_int": 0, "lon_int": 0, "alt": 0.0, "x": 0.0, "y": 0.0, "z": 0.0,
-                "vx": 0.0, "vy": 0.0, "vz": 0.0, "afx": 0.0, "afy": 0.0, "afz": 0.0,
-                "yaw": 0.0, "yaw_rate": 0.0, **fields}
-        if name == "SET_POSITION_TARGET_GLOBAL_INT":
-            for key in ("x", "y", "z"):
-                full.pop(key)
-        else:
-            for key in ("lat_int", "lon_int", "alt"):
-                full.pop(key)
+        full = {"target_system": self.sysid, "target_component": 1, **fields}
         try:
             await asyncio.wait_for(self.direct.send_message(MavlinkMessage(
                 name, 0, 0, self.sysid, 1, json.dumps(full))), 2.0)
-        except Exception as exc:
+        except Exception as exc:  # a loaded machine: _act sends each command twice
             log.warning("operator of sysid %d: %s not sent: %s", self.sysid, name, exc)
+
+
+PARAMS = tuple(f"param{i}" for i in range(1, 8))  # COMMAND_LONG's; COMMAND_INT's first four
+TARGET_REST = ("vx", "vy", "vz", "afx", "afy", "afz", "yaw", "yaw_rate")  # SET_POSITION_TARGET
+
+
+def _zeros(*names: str) -> dict:
+    return dict.fromkeys(names, 0.0)

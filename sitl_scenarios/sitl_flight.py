@@ -262,52 +262,49 @@ class SitlFlight:
                             for name, ap in self.autopilots.items()])
 
     def _wire_mavproxy(self):
-        mavproxy = mavproxy_path()
-        if mavproxy is None:
-            raise RuntimeError("mavproxy.py not installed (pip install mavproxy)")
         drones = []
         for name, ap in self.autopilots.items():
-            relay = self._gcs_relay_udp(name)
             daemon_port = free_udp_port()
-            state = self.workdir / f"mavproxy-{name}"
-            state.mkdir()
-            self.procs.append(subprocess.Popen(
-                [sys.executable, mavproxy, f"--master=tcp:127.0.0.1:{ap.serial0_port}",
-                 f"--out=udpout:127.0.0.1:{daemon_port}", f"--out=udpout:127.0.0.1:{relay.port}",
-                 "--daemon", "--non-interactive", "--nowait", f"--logfile={state}/mavproxy.tlog",
-                 f"--state-basedir={state}", "--default-modules=link"],
-                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                cwd=state, start_new_session=True))
+            self._start_mavproxy(name, ap, [daemon_port, self._gcs_relay_udp(name).port],
+                                 ["--daemon"], stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)
             drones.append({"name": name, "url": f"udpin:127.0.0.1:{daemon_port}",
                            "sysid": ap.sysid, "mission": True})
         self._start_daemon(drones)
 
     def _wire_mavproxy_gcs(self):
-        mavproxy = mavproxy_path()
-        if mavproxy is None:
-            raise RuntimeError("mavproxy.py not installed (pip install mavproxy)")
         root = str(Path(__file__).resolve().parent.parent)  # uav_stca importable, installed or not
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(
             p for p in (root, os.environ.get("PYTHONPATH")) if p))
         drones = []
         for name, ap in self.autopilots.items():
-            relay = self._gcs_relay_udp(name)
-            state = self.workdir / f"mavproxy-{name}"
-            state.mkdir()
-            proc = subprocess.Popen(
-                [sys.executable, mavproxy, f"--master=tcp:127.0.0.1:{ap.serial0_port}",
-                 f"--out=udpout:127.0.0.1:{relay.port}", "--non-interactive", "--nowait",
-                 f"--logfile={state}/mavproxy.tlog", f"--state-basedir={state}",
-                 "--default-modules=link", "--cmd=module load uav_stca"],
-                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                cwd=state, env=env, start_new_session=True, text=True, errors="replace")
-            self.procs.append(proc)
+            proc = self._start_mavproxy(
+                name, ap, [self._gcs_relay_udp(name).port], ["--cmd=module load uav_stca"],
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env, text=True,
+                errors="replace")
             lines = self.consoles[name] = []
             threading.Thread(target=_read_lines, args=(proc.stdout, lines), daemon=True).start()
             drones.append({"name": name, "url": f"tcp:127.0.0.1:{ap.serial1_port}",
                            "sysid": ap.sysid, "position_rate_hz": POSITION_RATE_HZ,
                            "mission": True})
         self._start_daemon(drones)
+
+    def _start_mavproxy(self, name: str, ap, out_ports, extra_args, **popen):
+        """One MAVProxy on the autopilot's SERIAL0, an --out to each of out_ports, its state
+        and tlog in the flight's workdir (mavproxy_tlog); popen: its output and env."""
+        mavproxy = mavproxy_path()
+        if mavproxy is None:
+            raise RuntimeError("mavproxy.py not installed (pip install mavproxy)")
+        state = self.workdir / f"mavproxy-{name}"
+        state.mkdir()
+        proc = subprocess.Popen(
+            [sys.executable, mavproxy, f"--master=tcp:127.0.0.1:{ap.serial0_port}",
+             *(f"--out=udpout:127.0.0.1:{port}" for port in out_ports), *extra_args,
+             "--non-interactive", "--nowait", f"--logfile={state}/mavproxy.tlog",
+             f"--state-basedir={state}", "--default-modules=link"],
+            stdin=subprocess.DEVNULL, cwd=state, start_new_session=True, **popen)
+        self.procs.append(proc)
+        return proc
 
     def mavproxy_tlog(self, name: str) -> Path:
         return self.workdir / f"mavproxy-{name}" / "mavproxy.tlog"
