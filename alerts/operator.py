@@ -135,7 +135,9 @@ def zone_alert_text(details: ZoneDetails, safe_height_m: float | None = None) ->
 def advice_text(advisory: Mapping) -> str:
     """A drone's advice (an advisory as the events carry it: daemon.scan_guidance), e.g.
     `ADVISE CLIMB TO 9m`, `ADVISE TURN 090`, `ADVISE CONTINUE`; where nothing resolves,
-    `NO RESOLUTION, BEST SLOW TO 1.0m/s` (the manoeuvre keeping the most separation)."""
+    `NO RESOLUTION, BEST SLOW TO 1.0m/s` (the manoeuvre keeping the most separation).
+    Heights are above the drone's home, the altitude its operator's ground station shows
+    (height_above_home_m; height_m, above the site origin, in advisories without it)."""
     if advisory["action"] == "none":
         best = advisory.get("fallback")
         return "NO RESOLUTION" + (f", BEST {_manoeuvre(best)}" if best else "")
@@ -145,7 +147,8 @@ def advice_text(advisory: Mapping) -> str:
 def _manoeuvre(a: Mapping) -> str:
     action = a["action"]
     if action in ("climb", "descend"):
-        return f"{action.upper()} TO {a['height_m']:.0f}m"
+        above = a.get("height_above_home_m")
+        return f"{action.upper()} TO {a['height_m'] if above is None else above:.0f}m"
     if action == "turn":
         return f"TURN {round(a['course_deg']) % 360:03d}"
     if action == "slow":

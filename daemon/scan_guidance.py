@@ -32,6 +32,7 @@ class GuidanceScan:
         self.reversals = 0
         self._at: dict = {}  # each drone's position at this scan (ENU m)
         self._limits: dict[str, Limits] = {}  # each drone's, at this scan
+        self._homes: dict[str, float | None] = {}  # each drone's home's ENU height (m)
 
     def advise(self, now_s: float, events: list[AlertEvent], active: dict[Threat, str],
                observations: dict[Threat, Observation], ok: list[TrackState],
@@ -49,6 +50,7 @@ class GuidanceScan:
         index = {t.name: i for i, t in enumerate(ok)}
         self._at = {t.name: t.pos_m for t in ok}
         self._limits = {t.name: limits_for(t.profile, t.params) for t in ok}
+        self._homes = {t.name: t.home_up_m for t in ok}
         pairs = [(index[t.drones[0]], index[t.drones[1]]) for t in warned
                  if t.zone is None and all(d in index for d in t.drones)]
         zoned = [index[t.drones[0]] for t in warned if t.zone is not None
@@ -59,7 +61,7 @@ class GuidanceScan:
             [t.name for t in ok], [t.pos_m for t in ok], [t.vel_mps for t in ok],
             None if paths_of is None else paths_of(ok), volume, looks,
             None if margins is None and gc.buffer_m == 0 else _buffered(shares, gc.buffer_m),
-            zone_set if len(zone_set) else None, shares)
+            zone_set if len(zone_set) else None, shares, [t.home_up_m for t in ok])
         settings = guidance_settings(gc)
         now = advice.advise(situation, pairs, zoned, self._limits, settings, self.previous, now_s)
         changed = {n for n, a in now.items()
@@ -83,8 +85,8 @@ class GuidanceScan:
         return out
 
     def _of(self, drones, now: dict[str, advice.Advisory], reaction_s: float) -> tuple:
-        return tuple(advisory_dict(now[d], reaction_s, self._at.get(d), self._limits.get(d))
-                     for d in drones if d in now)
+        return tuple(advisory_dict(now[d], reaction_s, self._at.get(d), self._limits.get(d),
+                                   self._homes.get(d)) for d in drones if d in now)
 
 
 def guidance_settings(gc) -> advice.Settings:
@@ -109,10 +111,11 @@ def _buffered(shares: np.ndarray, buffer_m: float) -> np.ndarray:
 
 
 def advisory_dict(a: advice.Advisory, reaction_s: float, from_m=None,
-                  limits: Limits | None = None) -> dict:
+                  limits: Limits | None = None, home_m: float | None = None) -> dict:
     """An advisory as the events carry it (docs/reference/events.md); from_m: where the
-    drone was when advised (ENU m); limits: what it was advised to fly at (default Limits())."""
-    out = {"drone": a.drone, "action": a.action, **_target(a.candidate),
+    drone was when advised (ENU m); limits: what it was advised to fly at (default Limits());
+    home_m: the ENU height of the drone's home (None: the origin's)."""
+    out = {"drone": a.drone, "action": a.action, **_target(a.candidate, home_m),
            "reaction_s": reaction_s, "resolves": a.resolves, "reversal": a.reversal,
            "from_m": None if from_m is None else [round(float(x), 2) for x in from_m],
            "limits": {k: round(float(v), 3)
@@ -120,16 +123,19 @@ def advisory_dict(a: advice.Advisory, reaction_s: float, from_m=None,
            "bands": {k: [[round(lo, 2), round(hi, 2), v] for lo, hi, v in runs]
                      for k, runs in a.bands.items()}}
     if a.fallback is not None:
-        out["fallback"] = {"action": a.fallback.action, **_target(a.fallback)}
+        out["fallback"] = {"action": a.fallback.action, **_target(a.fallback, home_m)}
     return out
 
 
-def _target(c: Candidate) -> dict:
+def _target(c: Candidate, home_m: float | None = None) -> dict:
+    """A candidate's target: height_m (ENU), height_above_home_m (what the operator's
+    ground station shows as altitude: the text's), course_deg, speed_mps."""
     def r(x):
         return None if x is None else round(float(x), 2)
 
-    return {"height_m": r(c.height_m), "course_deg": r(c.course_deg),
-            "speed_mps": r(c.speed_mps)}
+    above = None if c.height_m is None else c.height_m - (home_m or 0.0)
+    return {"height_m": r(c.height_m), "height_above_home_m": r(above),
+            "course_deg": r(c.course_deg), "speed_mps": r(c.speed_mps)}
 
 
 def limits_of(advisory: dict) -> Limits:

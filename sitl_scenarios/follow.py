@@ -7,8 +7,8 @@ with a ground station's guided commands:
 
 - `ADVISE STOP`: hold where the drone comes to a stop (a position target where braking at
   the autopilot's default deceleration ends);
-- `ADVISE CLIMB TO 9m` / `DESCEND TO 3m`: a position target there, at that height above the
-  site origin (the scenarios' homes are at the origin's height, so above home);
+- `ADVISE CLIMB TO 9m` / `DESCEND TO 3m`: a position target there, at that height above
+  home (the altitude a ground station shows: the daemon's texts give heights so);
 - `ADVISE TURN 090` / `SLOW TO 1.0m/s`: a velocity along the course (at the present
   speed) or the present course (at that speed), sent again every VELOCITY_RESEND_S;
 - `NO RESOLUTION, BEST ...`: the best manoeuvre it names;
@@ -50,7 +50,7 @@ _ADVICE = re.compile(r"(?:ADVISE|BEST) (STOP|CONTINUE|CLIMB TO (-?\d+)m|DESCEND 
 @dataclass(frozen=True)
 class Advice:
     """What an operator was told: action (stop, climb, descend, turn, slow, continue) and
-    its target (height_m above the site origin, course_deg compass, speed_mps)."""
+    its target (height_m above home, course_deg compass, speed_mps)."""
 
     action: str
     height_m: float | None = None

@@ -282,3 +282,22 @@ def test_nothing_resolving_is_searched_again_each_second_not_each_scan():
 def test_runs_join_samples_of_one_verdict():
     assert runs([0, 1, 2, 3], [True, True, False, True], 1.0, 0.0, 3.0) == [
         [0.0, 1.5, "free"], [1.5, 2.5, "conflict"], [2.5, 3.0, "free"]]
+
+
+def test_heights_are_advised_on_whole_metres_above_each_drones_home():
+    """A drone whose home is 1.1 m below the site origin is told heights on the grid above
+    its home (what its ground station shows), the least that resolves, and flying it keeps
+    the pair apart (brute force)."""
+    s = head_on()
+    homed = Situation(s.names, s.pos_m, s.vel_mps, None, VOLUME, LOOKS, homes_m=[-1.1, None])
+    out = advise(homed, [(0, 1)], [], {}, Settings(prefer=("climb",)))
+    a = out["a"]
+    assert a.action == "climb" and a.resolves
+    above = a.candidate.height_m + 1.1
+    assert above == pytest.approx(round(above))
+    _, b_far = flown(s.pos_m[1], s.vel_mps[1], Candidate("slow", speed_mps=3.0),
+                     until_s=HORIZON_S, dt=0.02)
+    _, climbed = flown(s.pos_m[0], s.vel_mps[0], a.candidate, until_s=HORIZON_S, dt=0.02)
+    lower = Candidate("climb", height_m=a.candidate.height_m - 1.0)
+    _, climbed_less = flown(s.pos_m[0], s.vel_mps[0], lower, until_s=HORIZON_S, dt=0.02)
+    assert min_normalised(climbed, b_far) > 1.0 > min_normalised(climbed_less, b_far)

@@ -121,6 +121,30 @@ def test_advice_words():
     assert advice_text(advisory("a", "descend", height_m=4.6)) == "ADVISE DESCEND TO 5m"
     assert advice_text(advisory("a", "turn", course_deg=90.0)) == "ADVISE TURN 090"
     assert advice_text(advisory("a", "none")) == "NO RESOLUTION"
+    # The height the operator's ground station shows: above the drone's home.
+    assert advice_text(advisory("a", "climb", height_m=6.9, height_above_home_m=8.0)) == \
+        "ADVISE CLIMB TO 8m"
+
+
+def test_a_drone_whose_home_is_below_the_origin_is_told_heights_above_its_home(capsys):
+    """Found on PX4 SITL in CI: PX4 sets its home again when it arms, below the site
+    origin (its EKF origin: 0.9 m there, 0.44 m in this recording), and the text said the
+    climb's height above the origin: `CLIMB TO 7m`. The operator, whose ground station
+    shows altitude above home, flew to 7 m there, 0.9 m short, and the drones met 1.9 m
+    apart vertically. The advice's heights are whole metres above the drone's home and
+    the text says them."""
+    folder = RECORDED / "px4_follow_head_on"
+    assert main(["replay", f"drone1={folder / 'drone1.tlog'}",
+                 f"drone2={folder / 'drone2.tlog'}", "--json"]) == 0
+    events = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    climbs = [a for e in events for a in e.get("advisories", ()) if a["action"] == "climb"]
+    assert climbs
+    for a in climbs:
+        above = a["height_above_home_m"]
+        assert above == round(above) and a["height_m"] - above < -0.4  # home 0.44 m under
+        assert advice_text(a) == f"ADVISE CLIMB TO {above:.0f}m"
+    assert all(a["height_above_home_m"] is None for e in events
+               for a in e.get("advisories", ()) if a["action"] not in ("climb", "descend"))
 
 
 # --- evaluate: the advice judged as if followed -----------------------------------------

@@ -12,8 +12,9 @@ resolves every threat it has, coordinated within each pair, kept while it resolv
   others' advised paths.
 - Kept: an advisory given at the last scan is kept while it still resolves, tested with
   what is left of the operator's reaction since it was first given; replacing one that no
-  longer does is a reversal. Heights are on the grid of height_step_m (not the drone's
-  height plus steps), so that a kept climb keeps its height.
+  longer does is a reversal. Heights are on the grid of height_step_m above the drone's
+  home (not the drone's height plus steps), so that a kept climb keeps its height and the
+  operator is told a whole number of metres of the altitude its ground station shows.
 - Where nothing resolves: action "none", and `fallback`, the candidate that keeps the
   most separation (meeting no zone where one does not); searched again every
   NONE_RETRY_S.
@@ -99,6 +100,9 @@ class Situation:
     # The margins an advisory already given is kept by (hysteresis: without the buffer a
     # new one is chosen with); None: the same margins.
     keep_margins: list | np.ndarray | None = None
+    # Each drone's home's ENU height (m), the zero of the altitude its ground station
+    # shows; None (or a drone's None): the origin's height.
+    homes_m: list | None = None
 
     def paths_of(self) -> paths.Paths:
         return self.predicted if self.predicted is not None else paths.constant_velocity(
@@ -194,13 +198,21 @@ def _test(s: Situation, d: int, rows: paths.Paths, plan: _Plan, knots=None,
 def candidates_for(s: Situation, d: int, settings: Settings, banned=frozenset()
                    ) -> list[Candidate]:
     """Drone d's candidates in the order they are preferred (candidates_at)."""
-    return candidates_at(s.pos_m[d], s.vel_mps[d], settings, banned)
+    return candidates_at(s.pos_m[d], s.vel_mps[d], settings, banned, home_of(s, d))
 
 
-def candidates_at(pos_m, vel_mps, settings: Settings, banned=frozenset()) -> list[Candidate]:
+def home_of(s: Situation, d: int) -> float:
+    """Drone d's home's ENU height (m); 0, the origin's, where not known."""
+    home = None if s.homes_m is None else s.homes_m[d]
+    return 0.0 if home is None else float(home)
+
+
+def candidates_at(pos_m, vel_mps, settings: Settings, banned=frozenset(),
+                  home_m: float = 0.0) -> list[Candidate]:
     """The candidates of a drone at pos_m with vel_mps (ENU m, m/s) in the order they are
     preferred (settings.prefer, each action's targets from the least change up), none of a
-    banned vertical sense."""
+    banned vertical sense; heights on the grid of height_step_m above home_m (ENU m, the
+    height of the drone's home)."""
     z = float(pos_m[2])
     vx, vy = float(vel_mps[0]), float(vel_mps[1])
     speed, course = math.hypot(vx, vy), compass_deg(math.atan2(vy, vx))
@@ -213,8 +225,8 @@ def candidates_at(pos_m, vel_mps, settings: Settings, banned=frozenset()) -> lis
             out.append(Candidate("stop"))
         elif action in VERTICAL:
             sign, step = VERTICAL[action], settings.height_step_m
-            base = (math.floor if sign > 0 else math.ceil)(z / step) * step
-            heights = [base + sign * k * step for k in range(1, steps + 1)]
+            base = (math.floor if sign > 0 else math.ceil)((z - home_m) / step) * step
+            heights = [home_m + base + sign * k * step for k in range(1, steps + 1)]
             out += [Candidate(action, height_m=h) for h in heights if h >= settings.floor_m]
         elif action == "turn" and speed >= 0.1:
             n = int(180 // settings.course_step_deg)

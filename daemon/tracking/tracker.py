@@ -90,6 +90,7 @@ class TrackState:
     landing: bool = False  # landing where it is, by its autopilot's rule (its LAND mode)
     profile: Profile = GENERIC  # its autopilot's (daemon.autopilots), by HEARTBEAT
     params: tuple[tuple[str, float], ...] = ()  # (name, value) read with its mission
+    home_up_m: float | None = None  # the ENU height of its home: its ground station's zero
 
 
 class _Track:
@@ -378,7 +379,8 @@ class Tracker:
                                   track.motion(), track.intent.claim(now_s) if claims else None,
                                   track.intent.mode, _floor_m(track),
                                   takeoff.stops_at_m(track, self.config), _landing(track),
-                                  track.intent.profile, track.intent.params))
+                                  track.intent.profile, track.intent.params,
+                                  _home_up_m(track)))
         return out
 
 
@@ -387,9 +389,15 @@ def _landing(track) -> bool:
     return track.intent.profile.landing(track.intent.mode)
 
 
+def _home_up_m(track) -> float | None:
+    """The ENU height of the drone's home, the zero of the altitude its ground station
+    shows (relative_alt): the last plot's height less its height above home."""
+    if track.height_above_home_m is None or track.raw_pos_m is None:
+        return None
+    return track.raw_pos_m[2] - track.height_above_home_m
+
+
 def _floor_m(track) -> float | None:
     """The ENU height of the ground a landing drone descends to: its home's (the last
     plot's height less its height above home); None if it is not landing."""
-    if not _landing(track) or track.height_above_home_m is None:
-        return None
-    return track.raw_pos_m[2] - track.height_above_home_m if track.raw_pos_m else None
+    return _home_up_m(track) if _landing(track) else None
