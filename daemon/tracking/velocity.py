@@ -78,15 +78,42 @@ class _Axis:
         self.p00, self.p01, self.p11 = p00 - k0 * p01, (1 - k1) * p01, (1 - k1) * p11
 
 
+# A plot's noise about its neighbours (the filter's measurement noise) is learnt over about
+# this many plots; plots further apart than JITTER_MAX_DT_S teach nothing (the velocity
+# may have changed in between); and it is taken as at least JITTER_FLOOR_M.
+JITTER_PLOTS = 50
+JITTER_MAX_DT_S = 0.5
+JITTER_FLOOR_M = 0.1
+# The plots are taken as this many times noisier (in variance) than their scatter: GPS-grade
+# scatter (0.3 m) is still smoothed about as the position sigma says, an EKF's centimetres
+# are followed.
+JITTER_MARGIN = 10.0
+
+
 class FilteredEstimator:
     """Constant-velocity Kalman filter per axis over all plots, fusing the
-    reported velocity as a second measurement. Noise: the plot's position and
-    velocity sigmas (m, m/s) and the accel_sigma_mps2 of unmodelled manoeuvres."""
+    reported velocity as a second measurement. Noise: the accel_sigma_mps2 of
+    unmodelled manoeuvres, the plot's velocity sigma (m/s), and as the position's,
+    JITTER_MARGIN times the plots' own scatter about one another (at least
+    JITTER_FLOOR_M) where that is less than the position sigma.
+
+    The position sigma (GPS_RAW_INT's accuracy, or the configured one) is how far the
+    position may be off, not how much successive plots scatter: an autopilot sends its
+    EKF's position, smooth from plot to plot. Taken as each plot's independent noise, it
+    had the filter follow the reported velocity and drift from the positions by up to
+    1.3 m on PX4 SITL (0.2 m now), whose reported velocity and position disagree by 0.1-0.4 m/s for
+    seconds at a time. The scatter is learnt per axis: half the mean square of each
+    plot's step less the step its reported velocities give (trapezoid), the mean of the
+    steps seen until there are JITTER_PLOTS, then a moving one over about as many; until
+    the first step, the position sigma."""
 
     def __init__(self, accel_sigma_mps2: float):
         self._q = accel_sigma_mps2**2
         self._axes: list[_Axis] | None = None
         self._t: float | None = None
+        self._last: tuple[Vec, Vec] | None = None  # the last plot's position and velocity
+        self._jitter: list[float] | None = None  # per axis, the plots' variance (m²)
+        self._steps = 0  # the steps it was learnt from
 
     def update(self, t_s: float, pos_m: Vec, reported_vel_mps: Vec, *,
                pos_sigma_m: Vec = (1.0, 1.0, 1.5), vel_sigma_mps: float = 0.3) -> Estimate:
@@ -94,16 +121,28 @@ class FilteredEstimator:
         if self._axes is None:
             self._axes = [_Axis(p, v, s * s, var_v)
                           for p, v, s in zip(pos_m, reported_vel_mps, pos_sigma_m)]
+            self._jitter = [s * s for s in pos_sigma_m]
         else:
-            assert self._t is not None  # set with the axes
+            assert self._t is not None and self._last is not None  # set with the axes
             dt = max(t_s - self._t, 0.0)
-            (x, y, z), (sx, sy, sz) = self._axes, pos_sigma_m
-            x.step(dt, self._q, pos_m[0], sx * sx, reported_vel_mps[0], var_v)
-            y.step(dt, self._q, pos_m[1], sy * sy, reported_vel_mps[1], var_v)
-            z.step(dt, self._q, pos_m[2], sz * sz, reported_vel_mps[2], var_v)
+            self._learn_jitter(dt, pos_m, reported_vel_mps)
+            for axis, p, v, s, j in zip(self._axes, pos_m, reported_vel_mps, pos_sigma_m,
+                                        self._jitter or ()):
+                var = min(s * s, max(JITTER_MARGIN * j, JITTER_FLOOR_M**2))
+                axis.step(dt, self._q, p, var, v, var_v)
         self._t = t_s
+        self._last = (pos_m, reported_vel_mps)
         x, y, z = self._axes
         return Estimate((x.p, y.p, z.p), (x.v, y.v, z.v))
+
+    def _learn_jitter(self, dt: float, pos_m: Vec, vel_mps: Vec):
+        if self._last is None or self._jitter is None or not 0 < dt <= JITTER_MAX_DT_S:
+            return
+        self._steps += 1
+        (p0, v0), rate = self._last, 1.0 / min(self._steps, JITTER_PLOTS)
+        for k in range(3):
+            miss = pos_m[k] - p0[k] - 0.5 * (v0[k] + vel_mps[k]) * dt
+            self._jitter[k] += rate * (0.5 * miss * miss - self._jitter[k])
 
 
 def make_estimator(kind: str, accel_sigma_mps2: float):
