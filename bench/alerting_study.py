@@ -136,7 +136,12 @@ def truth_of(enc: Encounter):
     return {"t_cpa": float(enc.truth_t[k]), "h": h, "v": v, "conflict": bool(inside.any())}
 
 
-def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> dict:
+def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator,
+                  follower=None) -> dict:
+    """The encounter's telemetry through the real scan loop: the first caution and warning,
+    each warning's (raised, lowered), the first advice, reversals. follower (closed loop,
+    bench/guidance_study.py): told each scan's events at once, it may replace what is yet
+    to come of a drone's telemetry (follower.replan(rest, scan_t) -> rest)."""
     config = config_from_dict({
         "model": {"horizontal_m": A_M, "vertical_m": C_M, "lookahead_s": setting["p"],
                   "motion": setting.get("motion", "constant-velocity"),
@@ -152,23 +157,8 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
     loop = ScanLoop(["a", "b"], config, draw_paths=False)
     plots = []
     px4 = setting.get("autopilot") == "px4"
-    for d, name in enumerate(("a", "b")):
-        idx = sampled(enc.truth_t, RATE_HZ, rng)
-        noise = rng.normal(0.0, setting["noise"], (idx.size, 3))
-        p = enc.truth_pos[d, idx] + noise
-        lat, lon, alt = pymap3d.enu2geodetic(p[:, 0], p[:, 1], p[:, 2], *SITE)
-        vel = enc.truth_vel[d, idx] + rng.normal(0.0, 0.1, (idx.size, 3))
-        latency = rng.uniform(0.03, 0.08, idx.size)
-        for k in range(idx.size):
-            t = enc.truth_t[idx[k]]
-            plot = Plot(100.0 + t, float(lat[k]), float(lon[k]), float(alt[k]), float(p[k, 2]),
-                        tuple(float(x) for x in vel[k]), None, round(lat[k] * 1e7),
-                        round(lon[k] * 1e7))
-            plots.append((t + latency[k], name, plot))
-            if px4:  # and its local position, of the same estimate (the same time_boot)
-                n_m, e_m, d_m = _px4_local(enc, d, p[k])
-                plots.append((t + latency[k], name, mavlink.MAVLink_local_position_ned_message(
-                    round((100.0 + t) * 1000), n_m, e_m, d_m, 0.0, 0.0, 0.0)))
+    for d in range(2):
+        plots += drone_plots(enc, d, setting["noise"], rng, px4)
     if getattr(enc, "target", None) is not None:
         plots += intent_messages(enc, rng, px4)
         plots += mission_messages(enc, rng, setting.get("mission", False), px4)
@@ -195,7 +185,13 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
             if e.event == "alert" and first.get(e.level) is None:
                 first[e.level] = scan_t
 
-    scans = DeferredScans(loop, seen)  # predicted in batches, as replay does: the same answer
+    def told(result):
+        seen(result)
+        if follower is not None:
+            follower.seen(result)
+
+    # Predicted in batches, as replay does (the same answer); one by one in a closed loop.
+    scans = DeferredScans(loop, told, **({} if follower is None else {"size": 1}))
     scan_t, i = setting["t0"], 0
     while scan_t < enc.truth_t[-1]:
         while i < len(plots) and plots[i][0] <= scan_t:
@@ -204,12 +200,44 @@ def run_encounter(enc: Encounter, setting: dict, rng: np.random.Generator) -> di
                        arrival)
             i += 1
         scans.scan(scan_t)
+        if follower is not None:
+            plots[i:] = follower.replan(plots[i:], scan_t)
         scan_t += setting["t0"]
     scans.flush()
     # Each warning raised again after one was lowered: (lowered, raised again).
     first["rewarned_s"] = [(lowered, raised) for (_, lowered), (raised, _) in
                            zip(warned, warned[1:])]
     return first
+
+
+def drone_plots(enc, d: int, noise_m: float, rng, px4: bool = False, since_s: float = -1.0,
+                truth_pos=None, truth_vel=None) -> list:
+    """Drone d's GLOBAL_POSITION_INT plots (and PX4's LOCAL_POSITION_NED) of its truth at
+    RATE_HZ, with noise_m of position noise and 0.1 m/s of velocity noise, each delayed
+    30-80 ms: (arrival s, name, item); only of truth times after since_s; truth_pos and
+    truth_vel (K, 3): another truth of it (default enc's)."""
+    name = ("a", "b")[d]
+    pos_m = enc.truth_pos[d] if truth_pos is None else truth_pos
+    vel_mps = enc.truth_vel[d] if truth_vel is None else truth_vel
+    idx = sampled(enc.truth_t, RATE_HZ, rng)
+    idx = idx[enc.truth_t[idx] > since_s]
+    noise = rng.normal(0.0, noise_m, (idx.size, 3))
+    p = pos_m[idx] + noise
+    lat, lon, alt = pymap3d.enu2geodetic(p[:, 0], p[:, 1], p[:, 2], *SITE)
+    vel = vel_mps[idx] + rng.normal(0.0, 0.1, (idx.size, 3))
+    latency = rng.uniform(0.03, 0.08, idx.size)
+    out = []
+    for k in range(idx.size):
+        t = enc.truth_t[idx[k]]
+        plot = Plot(100.0 + t, float(lat[k]), float(lon[k]), float(alt[k]), float(p[k, 2]),
+                    tuple(float(x) for x in vel[k]), None, round(lat[k] * 1e7),
+                    round(lon[k] * 1e7))
+        out.append((t + latency[k], name, plot))
+        if px4:  # and its local position, of the same estimate (the same time_boot)
+            n_m, e_m, d_m = _px4_local(enc, d, p[k])
+            out.append((t + latency[k], name, mavlink.MAVLink_local_position_ned_message(
+                round((100.0 + t) * 1000), n_m, e_m, d_m, 0.0, 0.0, 0.0)))
+    return out
 
 
 def sampled(truth_t: np.ndarray, hz: float, rng) -> np.ndarray:
@@ -447,10 +475,15 @@ def class_encounters(kind: str, n: int, seed: int):
         yield enc, np.random.default_rng(rng.integers(1 << 32))
 
 
-def fly(enc, setting: dict, noise_rng) -> dict:
+def flown_of(enc) -> Flown:
+    """A class encounter (encounters.make) as run_encounter reads it."""
+    return Flown(enc.t, enc.pos, enc.vel, enc.target, enc.stop, enc.target_vel, enc.leg,
+                 enc.legs)
+
+
+def fly(enc, setting: dict, noise_rng, follower=None) -> dict:
     """run_encounter on a class encounter (encounters.make)."""
-    return run_encounter(Flown(enc.t, enc.pos, enc.vel, enc.target, enc.stop, enc.target_vel,
-                               enc.leg, enc.legs), setting, noise_rng)
+    return run_encounter(flown_of(enc), setting, noise_rng, follower)
 
 
 def motion_one(args) -> list[dict]:
@@ -665,8 +698,10 @@ def main():
     if args.guidance:
         import guidance_study
 
-        guidance_study.print_table(guidance_study.study(args.guidance, args.seed,
-                                                        args.classes.split(",")))
+        table = guidance_study.study(args.guidance, args.seed, args.classes.split(","))
+        guidance_study.print_table(table)
+        print()
+        guidance_study.print_closed_loop(table)
         return
     if args.takeoff:
         takeoff_study(args.takeoff, args.seed, args.models.split(","))

@@ -16,11 +16,17 @@ following operators would see; and the mean disturbance
 of the advised manoeuvres (a climb's or descent's height change, a turn's course change, a
 slow's or a stop's speed change).
 
+Closed loop (the second table): the same encounters flown again by operators who follow
+the advice as it comes (ClosedLoop): per class, the conflicts whose drones were kept apart,
+the reversals (and the encounters with one), the pairs advised the same vertical sense, and
+the manoeuvres flown per encounter that manoeuvred.
+
     python bench/alerting_study.py --guidance 40 [--classes c,d,...]
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import multiprocessing
 
@@ -28,6 +34,10 @@ import alerting_study as study_mod
 import encounters
 import numpy as np
 
+import pymap3d
+
+from daemon.mav.dialect import mavlink
+from daemon.mav.units import Plot
 from daemon.model import em
 from daemon.offline import followed, truth
 from daemon.scan_guidance import guidance_settings
@@ -61,6 +71,94 @@ def disturbance(advisory: dict, track: truth.Track, t_s: float) -> tuple[str, fl
     return "speed_mps", speed - (advisory.get("speed_mps") or 0.0)
 
 
+NAMES = ("a", "b")
+
+
+class ClosedLoop:
+    """Operators who follow the advice as it comes (run_encounter's follower). A drone told
+    a manoeuvre other than the one it flies (`continue`: it carries on; `none`: the best it
+    is given) flies it from its true state at that scan, after the advisory's reaction_s,
+    within its limits (daemon.offline.followed, as evaluate flies it), and holds it to the
+    end of the encounter (no return to its path at the CLEAR). Its telemetry from then on is
+    of that flight: its plots, and once it reacts, its autopilot in GUIDED (ArduCopter)
+    reporting the manoeuvre's end as its position target (a turn or slow: the velocity
+    streamed); its mission's messages stop."""
+
+    def __init__(self, flown, noise_m: float, rng: np.random.Generator):
+        self.flown, self.noise_m, self.rng = flown, noise_m, rng
+        self.pos, self.vel = flown.truth_pos.copy(), flown.truth_vel.copy()
+        self.flying: dict[int, tuple] = {}  # drone -> the manoeuvre it flies (its targets)
+        self.told: list[tuple[int, dict]] = []  # at the last scan: (drone, advisory)
+        self.manoeuvres = 0
+
+    def seen(self, result):
+        for e in result.events:
+            for a in e.advisories or ():
+                if a["action"] == "none":
+                    if not a.get("fallback"):
+                        continue
+                    a = {**a, **a["fallback"]}  # noqa: PLW2901 - the best it is given
+                if a["action"] == "continue":
+                    continue
+                d = NAMES.index(a["drone"])
+                key = (a["action"], a.get("height_m"), a.get("course_deg"), a.get("speed_mps"))
+                if self.flying.get(d) != key:
+                    self.flying[d] = key
+                    self.told.append((d, a))
+
+    def replan(self, rest: list, t_s: float) -> list:
+        """What is yet to come of the telemetry (run_encounter's items) with each drone told
+        a new manoeuvre at the scan of t_s flying it."""
+        if not self.told:
+            return rest
+        told, self.told = self.told, []
+        times = self.flown.truth_t
+        for d, a in told:
+            track = truth.Track(times, self.pos[d], times, self.pos[d][:, 2].copy())
+            self.pos[d] = followed.followed_track(track, a, t_s).pos_m
+            self.vel[d] = np.gradient(self.pos[d], times, axis=0)
+            acts_s = t_s + float(a["reaction_s"])
+            rest = [x for x in rest if x[1] != NAMES[d]
+                    or not (isinstance(x[2], Plot) or x[0] > acts_s)]
+            rest += study_mod.drone_plots(self.flown, d, self.noise_m, self.rng, since_s=t_s,
+                                          truth_pos=self.pos[d], truth_vel=self.vel[d])
+            rest += self._intent(d, a["action"] in ("turn", "slow"), acts_s)
+            self.manoeuvres += 1
+        return sorted(rest, key=lambda x: x[0])
+
+    def _intent(self, d: int, streamed: bool, from_s: float) -> list:
+        """Drone d's HEARTBEAT (GUIDED) a second and POSITION_TARGET_GLOBAL_INT at
+        INTENT_HZ from from_s: its manoeuvre's end, or, streamed, where it is with the
+        velocity it flies."""
+        times, out = self.flown.truth_t, []
+        per_heartbeat = int(round(study_mod.INTENT_HZ))
+        for n, k in enumerate(study_mod.sampled(times, study_mod.INTENT_HZ, self.rng).tolist()):
+            at = float(times[k]) + float(self.rng.uniform(0.03, 0.08))
+            if times[k] <= from_s:
+                continue
+            if n % per_heartbeat == 0:
+                out.append((at, NAMES[d], study_mod._heartbeat(4, streamed, False)))
+            target = self.pos[d][k] if streamed else self.pos[d][-1]
+            ve, vn, vu = self.vel[d][k] if streamed else (0.0, 0.0, 0.0)
+            lat, lon, alt = pymap3d.enu2geodetic(*target, *study_mod.SITE)
+            out.append((at, NAMES[d], mavlink.MAVLink_position_target_global_int_message(
+                int(1000 * at), 0, 0xFDC0 if streamed else 0xFDF8, round(float(lat) * 1e7),
+                round(float(lon) * 1e7), float(alt), float(vn), float(ve), float(-vu),
+                0, 0, 0, 0, 0)))
+        return out
+
+
+def closed_loop_row(enc, setting: dict, noise_rng, seed: int) -> dict:
+    """The encounter flown by operators who follow the advice as it comes (seed: of the
+    noise of the telemetry replanned)."""
+    loop = ClosedLoop(study_mod.flown_of(enc), setting["noise"], np.random.default_rng(seed))
+    first = study_mod.fly(enc, setting, noise_rng, loop)
+    a = truth.Track(enc.t, loop.pos[0], enc.t, loop.pos[0][:, 2].copy())
+    b = truth.Track(enc.t, loop.pos[1], enc.t, loop.pos[1][:, 2].copy())
+    return {"kept_apart": _clear(a, b), "reversals": first["reversals"],
+            "same_sense": first["same_sense"], "manoeuvres": loop.manoeuvres}
+
+
 def guidance_one(args) -> list[dict]:
     kind, n, seed = args
     setting = dict(study_mod.DEFAULTS, **study_mod.model_setting("manoeuvre+intent"))
@@ -68,6 +166,7 @@ def guidance_one(args) -> list[dict]:
     out = []
     for enc, noise_rng in study_mod.class_encounters(kind, n, seed):
         flown = study_mod.flown_truth(enc)
+        loop_noise = copy.deepcopy(noise_rng)  # closed loop: the same telemetry noise
         first = study_mod.fly(enc, setting, noise_rng)
         row = {"conflict": flown["conflict"], "reversals": first["reversals"],
                "same_sense": first["same_sense"], "advised": False}
@@ -83,6 +182,10 @@ def guidance_one(args) -> list[dict]:
             row["disturbances"] = [x for a in advisories
                                    if (x := disturbance(a, tracks[a["drone"]], t_s))]
             row["actions"] = [a["action"] for a in advisories]
+        # Closed loop: as flown open until the first advice; without advice, the same.
+        row["closed"] = (closed_loop_row(enc, setting, loop_noise, len(out)) if advice else
+                         {"kept_apart": not flown["conflict"], "reversals": 0,
+                          "same_sense": 0, "manoeuvres": 0})
         out.append(row)
     return out
 
@@ -133,3 +236,24 @@ def print_table(table: dict):
               f"{_share(s['resolved'], s['advised'])} | "
               f"{_share(s['resolved_of_resolvable'], s['resolvable'])} | 0 | "
               f"{s['reversals']} ({s['reversed']}) | {s['same_sense']} | {moved} |")
+
+
+def print_closed_loop(table: dict):
+    """The second table: the encounters flown by operators who follow the advice."""
+    print("| class | encounters | conflicts | conflicts kept apart | reversals (encounters "
+          "with one) | same vertical sense | manoeuvres per encounter that manoeuvred |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    every: list[dict] = []
+    for kind, rows in list(table.items()) + [("all", None)]:
+        rows = every if rows is None else rows
+        if kind != "all":
+            every += rows
+        closed = [r["closed"] for r in rows]
+        conflicts = [r["closed"] for r in rows if r["conflict"]]
+        advised = [c for c in closed if c["manoeuvres"]]
+        per = (f"{np.mean([c['manoeuvres'] for c in advised]):.1f}" if advised else "-")
+        print(f"| {kind} | {len(rows)} | {len(conflicts)} | "
+              f"{_share(sum(c['kept_apart'] for c in conflicts), len(conflicts))} | "
+              f"{sum(c['reversals'] for c in closed)} "
+              f"({sum(c['reversals'] > 0 for c in closed)}) | "
+              f"{sum(c['same_sense'] for c in closed)} | {per} |")
