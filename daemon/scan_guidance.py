@@ -17,6 +17,7 @@ from daemon.guidance import advice
 from daemon.guidance.limits import limits_for
 from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths
 from daemon.model import paths, pipeline
+from daemon.model.motion_models import SLOW_CLIMB_MPS
 from daemon.tracking.tracker import TrackState
 
 log = logging.getLogger("uav_stca.scan")
@@ -57,9 +58,10 @@ class GuidanceScan:
                  and t.drones[0] in index]
         margins = margins_of(ok)
         shares = np.array(pipeline.drone_shares(margins, len(ok)), dtype=float)
+        level = [held_height(t) for t in ok]
         situation = advice.Situation(
-            [t.name for t in ok], [t.pos_m for t in ok], [t.vel_mps for t in ok],
-            None if paths_of is None else paths_of(ok), volume, looks,
+            [t.name for t in ok], [t.pos_m for t in ok], [t.vel_mps for t in level],
+            None if paths_of is None else paths_of(level), volume, looks,
             None if margins is None and gc.buffer_m == 0 else _buffered(shares, gc.buffer_m),
             zone_set if len(zone_set) else None, shares, [t.home_up_m for t in ok])
         settings = guidance_settings(gc)
@@ -87,6 +89,21 @@ class GuidanceScan:
     def _of(self, drones, now: dict[str, advice.Advisory], reaction_s: float) -> tuple:
         return tuple(advisory_dict(now[d], reaction_s, self._at.get(d), self._limits.get(d),
                                    self._homes.get(d)) for d in drones if d in now)
+
+
+def held_height(track: TrackState) -> TrackState:
+    """The track as guidance flies it: a drone drifting up or down slower than
+    SLOW_CLIMB_MPS holds its height (position control does; the drift is noise in the
+    climb rate), unless it is taking off or landing. Found in the closed-loop study: a
+    drone told to continue, level at 6 m with 0.15 m/s of noise in its climb rate, was
+    carried on to 9 m over the 20 s guidance looks ahead, so the other's climb to 9 m no
+    longer resolved and was replaced (a reversal) though the drones never came closer
+    than 3 m vertically."""
+    vel = track.vel_mps
+    if (vel is None or not vel[2] or abs(vel[2]) >= SLOW_CLIMB_MPS or track.landing
+            or track.takeoff_m is not None):
+        return track
+    return dataclasses.replace(track, vel_mps=(vel[0], vel[1], 0.0))
 
 
 def guidance_settings(gc) -> advice.Settings:

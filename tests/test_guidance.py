@@ -301,3 +301,34 @@ def test_heights_are_advised_on_whole_metres_above_each_drones_home():
     lower = Candidate("climb", height_m=a.candidate.height_m - 1.0)
     _, climbed_less = flown(s.pos_m[0], s.vel_mps[0], lower, until_s=HORIZON_S, dt=0.02)
     assert min_normalised(climbed, b_far) > 1.0 > min_normalised(climbed_less, b_far)
+
+
+def test_a_level_drones_noisy_climb_rate_does_not_undo_the_others_climb():
+    """Found in the closed-loop guidance study: b, told to continue, flies level at 10 m,
+    its climb rate read as 0.15 m/s (noise). Carried on over the 20 s guidance looks
+    ahead, b reached a's advised height and a's climb was replaced, a reversal, though b
+    never left 10 m. Guidance flies such a drone level (scan_guidance.held_height, as
+    position control holds it): the climb is kept."""
+    from daemon.scan_guidance import held_height
+    from daemon.tracking.tracker import TrackState
+
+    def track(vz, **kw):
+        return TrackState("b", "ok", (20.0, 0.0, 10.0), (-3.0, 0.0, vz), 270.0, 0.0, 1.0,
+                          1.5, 0.3, 10, 0, **kw)
+
+    assert held_height(track(0.15)).vel_mps == (-3.0, 0.0, 0.0)
+    assert held_height(track(-0.3)).vel_mps == (-3.0, 0.0, 0.0)
+    assert held_height(track(1.0)).vel_mps[2] == 1.0  # a climb is a climb
+    assert held_height(track(0.15, takeoff_m=12.0)).vel_mps[2] == 0.15  # taking off
+    assert held_height(track(-0.3, landing=True)).vel_mps[2] == -0.3  # landing
+
+    climb = {"a": Advisory("a", Candidate("climb", height_m=13.0), True)}
+
+    def kept_with(b_vz):
+        s = Situation(["a", "b"], [(-20.0, 0.0, 10.0), (20.0, 0.0, 10.0)],
+                      [(3.0, 0.0, 0.0), (-3.0, 0.0, b_vz)], None, VOLUME, LOOKS)
+        return advise(s, [(0, 1)], [], {}, Settings(), climb, now_s=1.0)["a"].candidate
+
+    assert kept_with(0.15) != climb["a"].candidate  # b carried up to 13 m: replaced
+    level = held_height(track(0.15)).vel_mps[2]
+    assert kept_with(level) == climb["a"].candidate
