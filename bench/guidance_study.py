@@ -33,7 +33,6 @@ import multiprocessing
 import alerting_study as study_mod
 import encounters
 import numpy as np
-
 import pymap3d
 
 from daemon.mav.dialect import mavlink
