@@ -282,12 +282,18 @@ def intent_messages(enc, rng, px4: bool = False) -> list:
                     int(1000 * t), 1, 0xFDC0, n_m, e_m, d_m, float(vn), float(ve),
                     float(-vu), 0, 0, 0, 0, 0)))
                 continue
-            lat, lon, alt = pymap3d.enu2geodetic(*target, *SITE)
-            out.append((t, name, mavlink.MAVLink_position_target_global_int_message(
-                int(1000 * t), 0, 0xFDC0 if streamed else 0xFDF8, round(float(lat) * 1e7),
-                round(float(lon) * 1e7), float(alt), float(vn), float(ve), float(-vu),
-                0, 0, 0, 0, 0)))
+            out.append((t, name, position_target(t, target, (ve, vn, vu), streamed)))
     return out
+
+
+def position_target(t_s: float, target_enu_m, vel_enu_mps, streamed: bool):
+    """ArduCopter's POSITION_TARGET_GLOBAL_INT at t_s: a position (ENU m about the site),
+    or, streamed, a position with its velocity (ENU m/s; sent NED), type_mask saying so."""
+    ve, vn, vu = vel_enu_mps
+    lat, lon, alt = pymap3d.enu2geodetic(*target_enu_m, *SITE)
+    return mavlink.MAVLink_position_target_global_int_message(
+        int(1000 * t_s), 0, 0xFDC0 if streamed else 0xFDF8, round(float(lat) * 1e7),
+        round(float(lon) * 1e7), float(alt), float(vn), float(ve), float(-vu), 0, 0, 0, 0, 0)
 
 
 def _px4_local(enc, d: int, enu_m) -> tuple[float, float, float]:

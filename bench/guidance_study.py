@@ -33,9 +33,7 @@ import multiprocessing
 import alerting_study as study_mod
 import encounters
 import numpy as np
-import pymap3d
 
-from daemon.mav.dialect import mavlink
 from daemon.mav.units import Plot
 from daemon.model import em
 from daemon.offline import followed, truth
@@ -46,8 +44,9 @@ VOLUME = em.Ellipsoid(study_mod.A_M, study_mod.C_M)
 GROUND_M = AlertsConfig().ground_height_m  # a drone this low and slow is parked
 
 
-def _track(enc, d: int) -> truth.Track:
-    return truth.Track(enc.t, enc.pos[d], enc.t, enc.pos[d][:, 2].copy())
+def _track(times, pos_m) -> truth.Track:
+    """A flown path (times s, ENU m) as evaluate's truth takes it."""
+    return truth.Track(times, pos_m, times, pos_m[:, 2].copy())
 
 
 def _clear(a: truth.Track, b: truth.Track) -> bool:
@@ -113,8 +112,7 @@ class ClosedLoop:
         told, self.told = self.told, []
         times = self.flown.truth_t
         for d, a in told:
-            track = truth.Track(times, self.pos[d], times, self.pos[d][:, 2].copy())
-            self.pos[d] = followed.followed_track(track, a, t_s).pos_m
+            self.pos[d] = followed.followed_track(_track(times, self.pos[d]), a, t_s).pos_m
             self.vel[d] = np.gradient(self.pos[d], times, axis=0)
             acts_s = t_s + float(a["reaction_s"])
             rest = [x for x in rest if x[1] != NAMES[d]
@@ -138,12 +136,8 @@ class ClosedLoop:
             if n % per_heartbeat == 0:
                 out.append((at, NAMES[d], study_mod._heartbeat(4, streamed, False)))
             target = self.pos[d][k] if streamed else self.pos[d][-1]
-            ve, vn, vu = self.vel[d][k] if streamed else (0.0, 0.0, 0.0)
-            lat, lon, alt = pymap3d.enu2geodetic(*target, *study_mod.SITE)
-            out.append((at, NAMES[d], mavlink.MAVLink_position_target_global_int_message(
-                int(1000 * at), 0, 0xFDC0 if streamed else 0xFDF8, round(float(lat) * 1e7),
-                round(float(lon) * 1e7), float(alt), float(vn), float(ve), float(-vu),
-                0, 0, 0, 0, 0)))
+            vel = self.vel[d][k] if streamed else (0.0, 0.0, 0.0)
+            out.append((at, NAMES[d], study_mod.position_target(at, target, vel, streamed)))
         return out
 
 
@@ -152,9 +146,8 @@ def closed_loop_row(enc, setting: dict, noise_rng, seed: int) -> dict:
     noise of the telemetry replanned)."""
     loop = ClosedLoop(study_mod.flown_of(enc), setting["noise"], np.random.default_rng(seed))
     first = study_mod.fly(enc, setting, noise_rng, loop)
-    a = truth.Track(enc.t, loop.pos[0], enc.t, loop.pos[0][:, 2].copy())
-    b = truth.Track(enc.t, loop.pos[1], enc.t, loop.pos[1][:, 2].copy())
-    return {"kept_apart": _clear(a, b), "reversals": first["reversals"],
+    return {"kept_apart": _clear(_track(enc.t, loop.pos[0]), _track(enc.t, loop.pos[1])),
+            "reversals": first["reversals"],
             "same_sense": first["same_sense"], "manoeuvres": loop.manoeuvres}
 
 
@@ -172,7 +165,7 @@ def guidance_one(args) -> list[dict]:
         advice = first["advice"]
         if flown["conflict"] and advice is not None and advice[0] < flown["t_cpa"]:
             t_s, advisories = advice
-            tracks = {"a": _track(enc, 0), "b": _track(enc, 1)}
+            tracks = {"a": _track(enc.t, enc.pos[0]), "b": _track(enc.t, enc.pos[1])}
             event = {"time_unix_s": t_s, "advisories": [dict(a) for a in advisories]}
             moved = followed.followed_tracks(tracks, event)
             row.update(advised=True, resolved=_clear(moved["a"], moved["b"]))

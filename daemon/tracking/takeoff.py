@@ -73,10 +73,19 @@ def height_m(track, config: Config) -> float:
     return config.site.takeoff_height_m
 
 
+def home_up_m(track) -> float | None:
+    """The ENU height of the drone's home, the zero of the altitude its ground station
+    shows (relative_alt): the last plot's height less its height above home; None before
+    a plot."""
+    if track.height_above_home_m is None or track.raw_pos_m is None:
+        return None
+    return track.raw_pos_m[2] - track.height_above_home_m
+
+
 def stops_at_m(track, config: Config) -> float | None:
     """Taking off: the ENU height its climb stops at (home's height and its take-off
     height); else None."""
-    if not track.taking_off or track.raw_pos_m is None or track.height_above_home_m is None:
+    home_z = home_up_m(track)
+    if not track.taking_off or home_z is None:
         return None
-    home_z = track.raw_pos_m[2] - track.height_above_home_m
     return home_z + height_m(track, config)

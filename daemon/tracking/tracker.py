@@ -380,7 +380,7 @@ class Tracker:
                                   track.intent.mode, _floor_m(track),
                                   takeoff.stops_at_m(track, self.config), _landing(track),
                                   track.intent.profile, track.intent.params,
-                                  _home_up_m(track)))
+                                  takeoff.home_up_m(track)))
         return out
 
 
@@ -389,15 +389,7 @@ def _landing(track) -> bool:
     return track.intent.profile.landing(track.intent.mode)
 
 
-def _home_up_m(track) -> float | None:
-    """The ENU height of the drone's home, the zero of the altitude its ground station
-    shows (relative_alt): the last plot's height less its height above home."""
-    if track.height_above_home_m is None or track.raw_pos_m is None:
-        return None
-    return track.raw_pos_m[2] - track.height_above_home_m
-
-
 def _floor_m(track) -> float | None:
     """The ENU height of the ground a landing drone descends to: its home's (the last
     plot's height less its height above home); None if it is not landing."""
-    return _home_up_m(track) if _landing(track) else None
+    return takeoff.home_up_m(track) if _landing(track) else None

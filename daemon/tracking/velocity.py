@@ -110,8 +110,7 @@ class FilteredEstimator:
     def __init__(self, accel_sigma_mps2: float):
         self._q = accel_sigma_mps2**2
         self._axes: list[_Axis] | None = None
-        self._t: float | None = None
-        self._last: tuple[Vec, Vec] | None = None  # the last plot's position and velocity
+        self._last: tuple[float, Vec, Vec] | None = None  # the last plot's time, pos, vel
         self._jitter: list[float] | None = None  # per axis, the plots' variance (m²)
         self._steps = 0  # the steps it was learnt from
 
@@ -123,15 +122,14 @@ class FilteredEstimator:
                           for p, v, s in zip(pos_m, reported_vel_mps, pos_sigma_m)]
             self._jitter = [s * s for s in pos_sigma_m]
         else:
-            assert self._t is not None and self._last is not None  # set with the axes
-            dt = max(t_s - self._t, 0.0)
+            assert self._last is not None  # set with the axes
+            dt = max(t_s - self._last[0], 0.0)
             self._learn_jitter(dt, pos_m, reported_vel_mps)
             for axis, p, v, s, j in zip(self._axes, pos_m, reported_vel_mps, pos_sigma_m,
                                         self._jitter or ()):
                 var = min(s * s, max(JITTER_MARGIN * j, JITTER_FLOOR_M**2))
                 axis.step(dt, self._q, p, var, v, var_v)
-        self._t = t_s
-        self._last = (pos_m, reported_vel_mps)
+        self._last = (t_s, pos_m, reported_vel_mps)
         x, y, z = self._axes
         return Estimate((x.p, y.p, z.p), (x.v, y.v, z.v))
 
@@ -139,7 +137,7 @@ class FilteredEstimator:
         if self._last is None or self._jitter is None or not 0 < dt <= JITTER_MAX_DT_S:
             return
         self._steps += 1
-        (p0, v0), rate = self._last, 1.0 / min(self._steps, JITTER_PLOTS)
+        (_, p0, v0), rate = self._last, 1.0 / min(self._steps, JITTER_PLOTS)
         for k in range(3):
             miss = pos_m[k] - p0[k] - 0.5 * (v0[k] + vel_mps[k]) * dt
             self._jitter[k] += rate * (0.5 * miss * miss - self._jitter[k])
