@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from daemon.guidance.advice import (
@@ -208,14 +208,51 @@ def test_an_advisory_is_kept_while_it_still_resolves_and_a_change_is_a_reversal(
     # Given 1 s ago, its reaction is 1 s gone: kept, tested from then, still since then.
     later = advise(s, [(0, 1)], [], {}, Settings(), before, now_s=1.0)["a"]
     assert later.candidate == kept.candidate and later.since_s == 0.0
-    # A "turn" to the course the drone flies already resolves nothing: replaced, reversal.
+    # A "turn" to the course the drone flies already resolves nothing, and b, braking
+    # softly, cannot stop short of the crossing: a's advice is replaced, a reversal.
     stale = {"a": Advisory("a", Candidate("turn", course_deg=90.0), True)}
-    replaced = advise(s, [(0, 1)], [], {}, Settings(), stale)["a"]
-    assert replaced.candidate != stale["a"].candidate and replaced.reversal
+    soft = {"b": Limits(brake_mps2=0.05)}
+    replaced = advise(s, [(0, 1)], [], soft, Settings(prefer=("stop",)), stale)["a"]
+    assert replaced.candidate == Candidate("stop") and replaced.reversal
     # Kept on the next scan, it is not a reversal again (the events counted it once; they
     # counted it at every scan it was kept, 739 in 640 encounters of the guidance study).
-    again = advise(s, [(0, 1)], [], {}, Settings(), {"a": replaced}, now_s=0.25)["a"]
+    again = advise(s, [(0, 1)], [], soft, Settings(prefer=("stop",)), {"a": replaced},
+                   now_s=0.25)["a"]
     assert again.candidate == replaced.candidate and not again.reversal
+
+
+def test_advice_that_no_longer_resolves_is_held_where_the_other_drone_can_resolve():
+    """Head-on, a was told to stop (b was then to pass beside it); b flies straight at it
+    now, so a's stop alone resolves nothing. Rather than reverse a, b, told to continue
+    so far, is advised too: both stop, and flown so (brute force) they stay apart. Found
+    in the closed-loop guidance study: 31 of its 66 reversals were a stop replaced by a
+    climb where the other drone, told to continue, could have stopped as well."""
+    s = head_on(gap_m=40.0, speed=2.0)
+    assert advise(s, [(0, 1)], [], {})["a"].action != "stop"  # a's stop alone: no
+    held = advise(s, [(0, 1)], [], {}, Settings(),
+                  {"a": Advisory("a", Candidate("stop"), True),
+                   "b": Advisory("b", Candidate("continue"), True)}, now_s=0.5)
+    assert held["a"].candidate == Candidate("stop") and not held["a"].reversal
+    assert held["b"].candidate == Candidate("stop") and held["b"].resolves
+    _, a = flown(s.pos_m[0], s.vel_mps[0], Candidate("stop"), reaction_s=1.0,
+                 until_s=HORIZON_S, dt=0.02)
+    _, b = flown(s.pos_m[1], s.vel_mps[1], Candidate("stop"), until_s=HORIZON_S, dt=0.02)
+    assert min_normalised(a, b) > 1.0
+
+
+def test_the_drone_whose_manoeuvre_disturbs_least_is_the_one_advised():
+    """a hovers at 10 m; b climbs at 2 m/s past it 3 m to the side. By name, a would be
+    advised first, and a hovering drone can only get out of the way by climbing far above
+    b's climb (climb-past in the guidance study: 8-9 m, and it seldom resolved); b
+    stopping its climb resolves, so b is told to stop and a to continue."""
+    s = Situation(["a", "b"], [(0.0, 0.0, 10.0), (3.0, 0.0, 2.0)],
+                  [(0.0, 0.0, 0.0), (0.0, 0.0, 2.0)], None, VOLUME, LOOKS)
+    out = advise(s, [(0, 1)], [], {})
+    assert out["b"].candidate == Candidate("stop") and out["b"].resolves
+    assert out["a"].action == "continue"
+    _, b = flown(s.pos_m[1], s.vel_mps[1], Candidate("stop"), until_s=HORIZON_S, dt=0.02)
+    a = np.tile(np.array(s.pos_m[0]), (len(b), 1))
+    assert min_normalised(a, b) > 1.0
 
 
 def test_no_advisory_leads_into_a_zone():
@@ -230,9 +267,12 @@ def test_no_advisory_leads_into_a_zone():
     s = Situation(s.names, s.pos_m, s.vel_mps, None, VOLUME, LOOKS, None, zone_set)
     out = advise(s, [(0, 1)], [], {}, climb_only)
     a = with_bands(s, out, ["a"], {}, climb_only)["a"]
-    assert a.action in ("none",) or a.candidate.height_m < 12.0 - 1e-9
-    if a.action == "none":
-        assert not a.resolves and a.fallback is not None
+    # a may not climb into the box; b, clear of it, climbs instead and a continues.
+    assert a.action == "continue" and out["b"].action == "climb" and out["b"].resolves
+    _, b = flown(s.pos_m[1], s.vel_mps[1], out["b"].candidate, until_s=HORIZON_S, dt=0.02)
+    _, a_on = flown(s.pos_m[0], s.vel_mps[0], Candidate("turn", course_deg=90.0),
+                    until_s=HORIZON_S, dt=0.02)
+    assert min_normalised(a_on, b) > 1.0 and not np.any(zones.contains(box, b))
     free_heights = [r for r in a.bands["height_m"] if r[2] == "free"]
     assert all(r[1] <= 12.0 + 0.5 for r in free_heights)
 
@@ -246,6 +286,8 @@ def test_nothing_resolves_says_none_and_gives_the_most_separation():
 
 @settings(max_examples=25, deadline=None)
 @given(gap=st.floats(15, 60), dz=st.floats(-3, 3), speed=st.floats(1, 4))
+@example(gap=15.0, dz=0.0, speed=1.9999999999999996)  # a speed sample past the range's end
+@example(gap=19.0, dz=1.5, speed=3.369543825319674)  # a height band exactly at the volume
 def test_a_free_band_is_free_when_flown(gap, dz, speed):
     """Bands against brute force: every sample of a free band, flown in small steps beside
     the other drone flown straight on, stays outside the volume over guidance's horizon
@@ -253,7 +295,9 @@ def test_a_free_band_is_free_when_flown(gap, dz, speed):
     the volume grown by the polyline's conservatism (10 %)."""
     s = head_on(z_b=10.0 + dz, gap_m=gap, speed=speed)
     settings_ = Settings(course_step_deg=30.0)
-    adv = with_bands(s, advise(s, [(0, 1)], [], {}, settings_), ["a"], {}, settings_)["a"]
+    out = advise(s, [(0, 1)], [], {}, settings_)
+    out["b"] = Advisory("b", Candidate("continue"), True)  # b flown straight on, below
+    adv = with_bands(s, out, ["a"], {}, settings_)["a"]
     _, b = flown(s.pos_m[1], s.vel_mps[1], Candidate("slow", speed_mps=speed),
                  until_s=HORIZON_S, dt=0.02)
     grids = band_samples(s, 0, LIMITS, settings_)
@@ -264,7 +308,7 @@ def test_a_free_band_is_free_when_flown(gap, dz, speed):
             _, a = flown(s.pos_m[0], s.vel_mps[0], c, until_s=HORIZON_S, dt=0.02)
             closest = min_normalised(a, b)
             if verdict == "free":
-                assert closest > 1.0, (key, v, closest)
+                assert closest > 1.0 - 1e-3, (key, v, closest)  # 1e-3: the brute force steps
             else:
                 assert closest < 1.1, (key, v, closest)
 
@@ -324,11 +368,13 @@ def test_a_level_drones_noisy_climb_rate_does_not_undo_the_others_climb():
 
     climb = {"a": Advisory("a", Candidate("climb", height_m=13.0), True)}
 
-    def kept_with(b_vz):
+    def advised_with(b_vz):
         s = Situation(["a", "b"], [(-20.0, 0.0, 10.0), (20.0, 0.0, 10.0)],
                       [(3.0, 0.0, 0.0), (-3.0, 0.0, b_vz)], None, VOLUME, LOOKS)
-        return advise(s, [(0, 1)], [], {}, Settings(), climb, now_s=1.0)["a"].candidate
+        out = advise(s, [(0, 1)], [], {}, Settings(), climb, now_s=1.0)
+        return out["a"].candidate, out["b"].action
 
-    assert kept_with(0.15) != climb["a"].candidate  # b carried up to 13 m: replaced
+    # b carried up to 13 m: a's climb no longer resolves alone (b is told to manoeuvre too)
+    assert advised_with(0.15) != (climb["a"].candidate, "continue")
     level = held_height(track(0.15)).vel_mps[2]
-    assert kept_with(level) == climb["a"].candidate
+    assert advised_with(level) == (climb["a"].candidate, "continue")

@@ -128,20 +128,20 @@ def test_advice_words():
 
 def test_a_drone_whose_home_is_below_the_origin_is_told_heights_above_its_home(capsys):
     """Found on PX4 SITL in CI: PX4 sets its home again when it arms, below the site
-    origin (its EKF origin: 0.9 m there, 0.44 m in this recording), and the text said the
-    climb's height above the origin: `CLIMB TO 7m`. The operator, whose ground station
-    shows altitude above home, flew to 7 m there, 0.9 m short, and the drones met 1.9 m
-    apart vertically. The advice's heights are whole metres above the drone's home and
-    the text says them."""
-    folder = RECORDED / "px4_follow_head_on"
+    origin (its EKF origin: 0.9 m there, 0.42 m for drone1 in this recording), and the
+    text said the climb's height above the origin: `CLIMB TO 7m`. The operator, whose
+    ground station shows altitude above home, flew to 7 m there, 0.9 m short, and the
+    drones met 1.9 m apart vertically. The advice's heights are whole metres above the
+    drone's home and the text says them."""
+    folder = RECORDED / "px4_circling_opposite"
     assert main(["replay", f"drone1={folder / 'drone1.tlog'}",
                  f"drone2={folder / 'drone2.tlog'}", "--json"]) == 0
     events = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     climbs = [a for e in events for a in e.get("advisories", ()) if a["action"] == "climb"]
-    assert climbs
+    assert climbs and all(a["drone"] == "drone1" for a in climbs)
     for a in climbs:
         above = a["height_above_home_m"]
-        assert above == round(above) and a["height_m"] - above < -0.4  # home 0.44 m under
+        assert above == round(above) and a["height_m"] - above < -0.4  # home 0.42 m under
         assert advice_text(a) == f"ADVISE CLIMB TO {above:.0f}m"
     assert all(a["height_above_home_m"] is None for e in events
                for a in e.get("advisories", ()) if a["action"] not in ("climb", "descend"))
@@ -230,8 +230,9 @@ def test_evaluate_rows_and_summary_carry_the_advice(tmp_path):
     assert summary["verdicts"]["misguided"] == 0
 
 
-def overtake_first_advice(capsys, *extra):
-    folder = RECORDED / "overtake"
+def first_advice(capsys, recording: str, *extra):
+    """The first warning's advisories, by drone, replaying a recording."""
+    folder = RECORDED / recording
     assert main(["replay", f"drone1={folder / 'drone1.tlog'}",
                  f"drone2={folder / 'drone2.tlog'}", "--json", *extra]) == 0
     events = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
@@ -240,12 +241,20 @@ def overtake_first_advice(capsys, *extra):
 
 
 def test_advice_keeps_a_buffer_beyond_the_volume(capsys, tmp_path):
-    """Overtake at 6 m: drone1 was advised to climb to 8 m, exactly the volume's 2 m above
-    drone2, and flown so on SITL it was 1.89 m above: inside. With [guidance] buffer_m
-    (0.5 m) the advice keeps 2.5 m at least: 9 m on the 1 m grid."""
-    advice = overtake_first_advice(capsys)
-    assert advice["drone1"]["action"] == "climb" and advice["drone1"]["height_m"] >= 6 + 2.5
-    config = tmp_path / "no_buffer.toml"
-    config.write_text("[guidance]\nbuffer_m = 0\n")
-    bare = overtake_first_advice(capsys, "--config", str(config))
-    assert bare["drone1"]["height_m"] < advice["drone1"]["height_m"]
+    """Found on SITL: overtaking at 6 m, drone1 was advised to climb to 8 m, exactly the
+    volume's 2 m above drone2, and flown so it was 1.89 m above: inside. With [guidance]
+    buffer_m (default 0.5 m) a climb keeps the volume's 2 m and the buffer above the
+    other drone. (There the overtaking drone is now told to stop, which disturbs less:
+    the head-on recording, with climbs asked for, shows the rule.)"""
+    def climb_above_other(buffer_m):
+        config = tmp_path / f"climb_{buffer_m}.toml"
+        config.write_text(f'[guidance]\nprefer = ["climb"]\nbuffer_m = {buffer_m}\n')
+        advisories = first_advice(capsys, "head_on", "--config", str(config))
+        (climb,) = [a for a in advisories.values() if a["action"] == "climb"]
+        (other,) = [a for a in advisories.values() if a is not climb]
+        assert other["action"] == "continue"
+        return climb["height_m"] - other["from_m"][2]
+
+    assert climb_above_other(0.5) >= 2.0 + 0.5
+    assert climb_above_other(2.0) >= 2.0 + 2.0 > climb_above_other(0.5)
+    assert climb_above_other(0.0) <= climb_above_other(0.5)

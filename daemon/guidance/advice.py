@@ -3,18 +3,25 @@ resolves every threat it has, coordinated within each pair, kept while it resolv
 
 - Candidates, in the order of `Settings.prefer` (default stop, climb, descend, turn,
   slow), each action's targets from the least change up: heights every height_step_m up
-  (down) to max_height_change_m, not below floor_m; courses every course_step_deg either
-  way up to 180°; speeds every speed_step_mps down.
-- Coordinated: the drones are advised one after another (by name); a drone whose own
-  path already resolves its threats, given the advice the others got, is told to
-  `continue`; otherwise it never gets the vertical sense of a drone it is warned about
-  that was advised to climb or descend, and its candidates are tested against the
-  others' advised paths.
-- Kept: an advisory given at the last scan is kept while it still resolves, tested with
-  what is left of the operator's reaction since it was first given; replacing one that no
-  longer does is a reversal. Heights are on the grid of height_step_m above the drone's
-  home (not the drone's height plus steps), so that a kept climb keeps its height and the
-  operator is told a whole number of metres of the altitude its ground station shows.
+  (down) from half a step away to max_height_change_m, not below floor_m; courses every
+  course_step_deg either way up to 180°; speeds every speed_step_mps down.
+- Coordinated: the drones are advised one after another; a drone whose own path already
+  resolves its threats, given the advice the others got, is told to `continue`;
+  otherwise it never gets the vertical sense of a drone it is warned about that was
+  advised to climb or descend, and its candidates are tested against the others'
+  advised paths. Which drone of a group warned about each other goes first is the
+  order that disturbs least (_Job._cost: every drone resolved, then the advice given
+  last scan kept, then the manoeuvres' places in the order of preference; ties by
+  name): a drone climbing past a hovering one is told to stop its climb, not the
+  hovering one to climb out of its way.
+- Kept: an advisory given at the last scan is held while it still resolves, tested with
+  what is left of the operator's reaction since it was first given, against the other
+  drones then advised afresh (a drone told to continue may now be told to manoeuvre
+  too: the advice already given stands and the other adds to it, as TCAS does);
+  replacing one that no longer resolves is a reversal. Heights are on the grid of
+  height_step_m above the drone's home (not the drone's height plus steps), so that a
+  kept climb keeps its height and the operator is told a whole number of metres of the
+  altitude its ground station shows.
 - Where nothing resolves: action "none", and `fallback`, the candidate that keeps the
   most separation (meeting no zone where one does not); searched again every
   NONE_RETRY_S.
@@ -115,28 +122,134 @@ def advise(s: Situation, warned_pairs, warned_zones, limits: dict[str, Limits],
     """An advisory for every drone of a warning: warned_pairs, pairs (i, j) of indices
     into s's drones with a warning up; warned_zones, drones (indices) with a zone warning
     up; limits per drone name (missing: Limits()); previous: the last scan's advisories;
-    now_s: the scan's time (s, the clock previous' since_s are on)."""
+    now_s: the scan's time (s, the clock previous' since_s are on).
+
+    First the advice given is held: each drone advised a manoeuvre last scan keeps it, the
+    others are advised against it, and it stands if it still resolves against what they
+    are then advised. Else (or with nothing held) the drones are advised afresh, each group
+    of drones warned about each other in the order that disturbs least (_cost)."""
     previous = previous or {}
     warned = sorted({d for pair in warned_pairs for d in pair} | set(warned_zones),
                     key=lambda d: s.names[d])
-    plan = _Plan.of(s)
-    out: dict[str, Advisory] = {}
-    for d in warned:
-        name = s.names[d]
-        partners = [b if a == d else a for a, b in warned_pairs if d in (a, b)]
-        advised = [out[s.names[p]] for p in partners if s.names[p] in out]
-        before = previous.get(name)
-        if any(a.action != "continue" for a in advised) and _own_resolves(s, d, plan):
-            out[name] = Advisory(name, Candidate("continue"), True, since_s=_since(
-                before, Candidate("continue"), now_s))
-            continue
-        banned = {VERTICAL[a.action] for a in advised if a.action in VERTICAL}
-        advisory, knots = _choose(s, d, plan, limits.get(name, Limits()), settings, before,
-                                  banned, now_s)
-        out[name] = advisory
-        if knots is not None:
-            plan = plan.replaced(d, knots)
+    job = _Job(s, warned_pairs, limits, settings, previous, now_s)
+    held = [d for d in warned if _manoeuvre(previous.get(s.names[d]))]
+    if held:
+        out = job.advised(_groups(warned, warned_pairs), held)
+        if out is not None:
+            return out
+    out = job.advised(_groups(warned, warned_pairs), [])
+    assert out is not None  # nothing held: nothing to fail
     return out
+
+
+def _manoeuvre(a: Advisory | None) -> bool:
+    """Whether a is advice to manoeuvre (not continue, not none)."""
+    return a is not None and a.action not in ("continue", "none")
+
+
+def _groups(warned: list[int], warned_pairs) -> list[list[int]]:
+    """The warned drones in groups warned about each other (through any chain of pairs),
+    each in the order of warned, the groups in the order of their first drones."""
+    group = {d: {d} for d in warned}
+    for a, b in warned_pairs:
+        if group[a] is not group[b]:
+            merged = group[a] | group[b]
+            for d in merged:
+                group[d] = merged
+    out: list[list[int]] = []
+    for d in warned:
+        if not any(d in g for g in out):
+            out.append([o for o in warned if o in group[d]])
+    return out
+
+
+@dataclass
+class _Job:
+    """One scan's advising: the situation, the pairs warned, the limits and settings, the
+    last scan's advisories and the scan's time."""
+
+    s: Situation
+    warned_pairs: list
+    limits: dict
+    settings: Settings
+    previous: dict
+    now_s: float
+
+    def advised(self, groups: list[list[int]], held: list[int]) -> dict | None:
+        """Every warned drone's advisory, the held drones keeping theirs (None where one no
+        longer resolves against what the others are then advised); each group's other
+        drones advised in the order that costs least (each one first, the rest after; one
+        order where the group holds a drone)."""
+        s, plan, out, kept = self.s, _Plan.of(self.s), {}, {}
+        for d in held:
+            before = self.previous[s.names[d]]
+            row = candidate_paths(s.pos_m[d], s.vel_mps[d], [before.candidate],
+                                  self.limits.get(s.names[d], Limits()),
+                                  _reaction_left(before, self.settings, self.now_s))
+            kept[d] = (row, knots_of(row, s.looks.knot_times_s))
+            plan = plan.replaced(d, kept[d][1])
+            out[s.names[d]] = dataclasses.replace(before, bands={}, reversal=False)
+        for group in groups:
+            free = [d for d in group if d not in kept]
+            orders = ([free] if len(free) < len(group) or len(free) < 2 else
+                      [[d] + [o for o in free if o != d] for d in free])
+            tried = [self._in_order(order, plan, out) for order in orders]
+            out, plan = min(tried, key=lambda t: self._cost(free, t[0]))
+        for d, (row, knots) in kept.items():
+            if not _test(s, d, row, plan, knots, keeping=True).resolves[0]:
+                return None
+        return out
+
+    def _in_order(self, order: list[int], plan: _Plan, out: dict):
+        """(advisories, plan) with the drones of order advised one after another."""
+        out = dict(out)
+        for d in order:
+            advisory, knots = self._one(d, plan, out)
+            out[self.s.names[d]] = advisory
+            if knots is not None:
+                plan = plan.replaced(d, knots)
+        return out, plan
+
+    def _one(self, d: int, plan: _Plan, out: dict):
+        """(drone d's advisory, its manoeuvre's knots or None), given the advice so far: a
+        drone whose own path resolves, a partner advised to manoeuvre, continues; else it
+        is advised (_choose), never in the vertical sense of a partner advised one."""
+        s, name = self.s, self.s.names[d]
+        partners = [b if a == d else a for a, b in self.warned_pairs if d in (a, b)]
+        advised = [out[s.names[p]] for p in partners if s.names[p] in out]
+        before = self.previous.get(name)
+        if any(a.action != "continue" for a in advised) and _own_resolves(s, d, plan):
+            go_on = Candidate("continue")
+            return Advisory(name, go_on, True, since_s=_since(before, go_on, self.now_s)), None
+        banned = {VERTICAL[a.action] for a in advised if a.action in VERTICAL}
+        return _choose(s, d, plan, self.limits.get(name, Limits()), self.settings, before,
+                       banned, self.now_s)
+
+    def _cost(self, drones: list[int], out: dict) -> tuple:
+        """How much an outcome disturbs the drones: (those left unresolved, the advice
+        given last scan changed, the sum of the advised manoeuvres' places in the order
+        of preference)."""
+        names = [self.s.names[d] for d in drones]
+        changed = sum(_manoeuvre(self.previous.get(n)) and self.previous[n].candidate
+                      != out[n].candidate for n in names)
+        return (sum(not out[n].resolves for n in names), changed,
+                sum(self._rank(d, out[self.s.names[d]]) for d in drones))
+
+    def _rank(self, d: int, a: Advisory) -> int:
+        """a's place in drone d's order of preference: continue 0, the first candidate 1."""
+        if a.action == "continue":
+            return 0
+        cands = candidates_for(self.s, d, self.settings)
+        return next((k + 1 for k, c in enumerate(cands) if _same(c, a.candidate)),
+                    len(cands) + 1)
+
+
+def _same(a: Candidate, b: Candidate) -> bool:
+    """Whether two candidates are one manoeuvre (targets equal within a millimetre)."""
+    def close(x, y):
+        return (x is None) == (y is None) and (x is None or abs(x - y) < 1e-3)
+    return (a.action == b.action and close(a.height_m, b.height_m)
+            and close(a.course_deg, b.course_deg) and close(a.speed_mps, b.speed_mps))
 
 
 @dataclass(frozen=True)
@@ -224,8 +337,11 @@ def candidates_at(pos_m, vel_mps, settings: Settings, banned=frozenset(),
         if action == "stop":
             out.append(Candidate("stop"))
         elif action in VERTICAL:
+            # The first height at least half a step away: a climb of centimetres is a
+            # stop told as a climb.
             sign, step = VERTICAL[action], settings.height_step_m
-            base = (math.floor if sign > 0 else math.ceil)((z - home_m) / step) * step
+            nearest = (z - home_m + sign * step / 2) / step
+            base = (math.floor if sign > 0 else math.ceil)(nearest) * step
             heights = [home_m + base + sign * k * step for k in range(1, steps + 1)]
             out += [Candidate(action, height_m=h) for h in heights if h >= settings.floor_m]
         elif action == "turn" and speed >= 0.1:
@@ -323,7 +439,7 @@ def band_samples(s: Situation, d: int, limits: Limits, settings: Settings) -> di
         if key == "course_deg" and speed < 0.1:
             continue  # no course to turn from
         count = int(math.floor((hi - lo) / step + 1e-9)) + (0 if key == "course_deg" else 1)
-        values = [lo + k * step for k in range(count)]
+        values = [min(hi, lo + k * step) for k in range(count)]  # hi: within 1e-9 steps
         out[key] = (values, [make(v) for v in values], (lo, hi), step)
     return out
 
