@@ -177,9 +177,9 @@ class _Job:
 
     def advised(self, groups: list[list[int]], held: list[int]) -> dict | None:
         """Every warned drone's advisory, the held drones keeping theirs (None where one no
-        longer resolves against what the others are then advised); each group's other
-        drones advised in the order that costs least (each one first, the rest after; one
-        order where the group holds a drone)."""
+        longer resolves against what the others are then advised); the other drones of a
+        group new to advice advised in the order that costs least (each one first, the
+        rest after), of a group advised before in one order, by name."""
         s, plan, out, kept = self.s, _Plan.of(self.s), {}, {}
         for d in held:
             before = self.previous[s.names[d]]
@@ -191,8 +191,8 @@ class _Job:
             out[s.names[d]] = dataclasses.replace(before, bands={}, reversal=False)
         for group in groups:
             free = [d for d in group if d not in kept]
-            orders = ([free] if len(free) < len(group) or len(free) < 2 else
-                      [[d] + [o for o in free if o != d] for d in free])
+            new = not any(s.names[d] in self.previous for d in group)
+            orders = ([[d] + [o for o in free if o != d] for d in free] if new else [free])
             tried = [self._in_order(order, plan, out) for order in orders]
             out, plan = min(tried, key=lambda t: self._cost(free, t[0]))
         for d, (row, knots) in kept.items():
