@@ -401,6 +401,8 @@ def with_bands(s: Situation, advisories: dict[str, Advisory], names, limits: dic
                settings: Settings = Settings(), now_s: float = 0.0) -> dict[str, Advisory]:
     """advisories with the bands of the drones named worked out, each against the others
     flying what they were advised (their predicted paths where they continue)."""
+    if not any(name in advisories for name in names):
+        return advisories  # none to work out: not even the plan
     plan = _Plan.of(s)
     for name, a in advisories.items():
         if a.action not in ("continue", "none"):

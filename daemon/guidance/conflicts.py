@@ -77,10 +77,11 @@ def _against_drones(candidate_knots, others_knots, volume, looks, margins_mine,
     c, o = np.repeat(np.arange(k), m), np.tile(np.arange(m), k)
     shares = None
     if margins_mine is not None or margins_others is not None:
-        mine = margins_mine or (0.0, 0.0, 0.0, 0.0)
-        theirs = margins_others if margins_others is not None else [(0.0,) * 4] * m
+        mine = np.asarray(margins_mine or (0.0, 0.0, 0.0, 0.0), dtype=float)
+        theirs = (np.asarray(margins_others, dtype=float).reshape(m, 4)
+                  if margins_others is not None else np.zeros((m, 4)))
         # Each pair's margin: the sum of its two drones' shares (em.Margins.for_pairs).
-        shares = _margins([np.add(mine, theirs[x]) for x in o])
+        shares = _margins(mine + theirs[o])
     rel = o_at[o] - c_at[c]
     whole = pipeline.relative_predictions(
         times, rel, (o_bends[0][o], o_bends[1][o]), (c_bends[0][c], c_bends[1][c]), volume,
