@@ -10,10 +10,10 @@ resolves every threat it has, coordinated within each pair, kept while it resolv
   otherwise it never gets the vertical sense of a drone it is warned about that was
   advised to climb or descend, and its candidates are tested against the others'
   advised paths. Which drone of a group warned about each other goes first is the
-  order that disturbs least (_Job._cost: every drone resolved, then the advice given
-  last scan kept, then the manoeuvres' places in the order of preference; ties by
-  name): a drone climbing past a hovering one is told to stop its climb, not the
-  hovering one to climb out of its way.
+  order that disturbs least, where the group is new to advice (_Job._cost: every drone
+  resolved, then the manoeuvres' places in the order of preference; ties by name): a
+  drone climbing past a hovering one is told to stop its climb, not the hovering one to
+  climb out of its way.
 - Kept: an advisory given at the last scan is held while it still resolves, tested with
   what is left of the operator's reaction since it was first given, against the other
   drones then advised afresh (a drone told to continue may now be told to manoeuvre
@@ -126,8 +126,9 @@ def advise(s: Situation, warned_pairs, warned_zones, limits: dict[str, Limits],
 
     First the advice given is held: each drone advised a manoeuvre last scan keeps it, the
     others are advised against it, and it stands if it still resolves against what they
-    are then advised. Else (or with nothing held) the drones are advised afresh, each group
-    of drones warned about each other in the order that disturbs least (_cost)."""
+    are then advised. Else (or with nothing held) the drones are advised afresh; a group of
+    drones warned about each other and new to advice in the order that disturbs least
+    (_Job._cost)."""
     previous = previous or {}
     warned = sorted({d for pair in warned_pairs for d in pair} | set(warned_zones),
                     key=lambda d: s.names[d])
@@ -194,7 +195,8 @@ class _Job:
             new = not any(s.names[d] in self.previous for d in group)
             orders = ([[d] + [o for o in free if o != d] for d in free] if new else [free])
             tried = [self._in_order(order, plan, out) for order in orders]
-            out, plan = min(tried, key=lambda t: self._cost(free, t[0]))
+            out, plan = (tried[0] if len(tried) == 1 else
+                         min(tried, key=lambda t: self._cost(free, t[0])))
         for d, (row, knots) in kept.items():
             if not _test(s, d, row, plan, knots, keeping=True).resolves[0]:
                 return None
@@ -225,15 +227,12 @@ class _Job:
         return _choose(s, d, plan, self.limits.get(name, Limits()), self.settings, before,
                        banned, self.now_s)
 
-    def _cost(self, drones: list[int], out: dict) -> tuple:
-        """How much an outcome disturbs the drones: (those left unresolved, the advice
-        given last scan changed, the sum of the advised manoeuvres' places in the order
-        of preference)."""
+    def _cost(self, drones: list[int], out: dict) -> tuple[int, int]:
+        """How much an outcome disturbs drones new to advice: (those left unresolved, the
+        sum of the advised manoeuvres' places in the order of preference)."""
         names = [self.s.names[d] for d in drones]
-        changed = sum(_manoeuvre(self.previous.get(n)) and self.previous[n].candidate
-                      != out[n].candidate for n in names)
-        return (sum(not out[n].resolves for n in names), changed,
-                sum(self._rank(d, out[self.s.names[d]]) for d in drones))
+        return (sum(not out[n].resolves for n in names),
+                sum(self._rank(d, out[n]) for d, n in zip(drones, names)))
 
     def _rank(self, d: int, a: Advisory) -> int:
         """a's place in drone d's order of preference: continue 0, the first candidate 1."""
