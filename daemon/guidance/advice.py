@@ -132,7 +132,7 @@ def advise(s: Situation, warned_pairs, warned_zones, limits: dict[str, Limits],
     previous = previous or {}
     warned = sorted({d for pair in warned_pairs for d in pair} | set(warned_zones),
                     key=lambda d: s.names[d])
-    job = _Job(s, warned_pairs, limits, settings, previous, now_s)
+    job = _Job(s, warned_pairs, limits, settings, previous, now_s, _Plan.of(s))
     held = [d for d in warned if _manoeuvre(previous.get(s.names[d]))]
     if held:
         out = job.advised(_groups(warned, warned_pairs), held)
@@ -167,7 +167,7 @@ def _groups(warned: list[int], warned_pairs) -> list[list[int]]:
 @dataclass
 class _Job:
     """One scan's advising: the situation, the pairs warned, the limits and settings, the
-    last scan's advisories and the scan's time."""
+    last scan's advisories, the scan's time and the plan before anyone is advised."""
 
     s: Situation
     warned_pairs: list
@@ -175,19 +175,18 @@ class _Job:
     settings: Settings
     previous: dict
     now_s: float
+    base: _Plan
 
     def advised(self, groups: list[list[int]], held: list[int]) -> dict | None:
         """Every warned drone's advisory, the held drones keeping theirs (None where one no
         longer resolves against what the others are then advised); the other drones of a
         group new to advice advised in the order that costs least (each one first, the
         rest after), of a group advised before in one order, by name."""
-        s, plan, out, kept = self.s, _Plan.of(self.s), {}, {}
+        s, plan, out, kept = self.s, self.base, {}, {}
         for d in held:
             before = self.previous[s.names[d]]
-            row = candidate_paths(s.pos_m[d], s.vel_mps[d], [before.candidate],
-                                  self.limits.get(s.names[d], Limits()),
-                                  _reaction_left(before, self.settings, self.now_s))
-            kept[d] = (row, knots_of(row, s.looks.knot_times_s))
+            kept[d] = _given_path(s, d, before, self.limits.get(s.names[d], Limits()),
+                                  self.settings, self.now_s)
             plan = plan.replaced(d, kept[d][1])
             out[s.names[d]] = dataclasses.replace(before, bands={}, reversal=False)
         for group in groups:
@@ -288,6 +287,15 @@ def _reaction_left(a: Advisory, settings: Settings, now_s: float) -> float:
     return max(0.0, a.since_s + settings.reaction_s - now_s)
 
 
+def _given_path(s: Situation, d: int, a: Advisory, limits: Limits, settings: Settings,
+                now_s: float):
+    """(Paths, knots_of) of drone d flying the manoeuvre it was advised in a, from now,
+    after what is left of its operator's reaction."""
+    row = candidate_paths(s.pos_m[d], s.vel_mps[d], [a.candidate], limits,
+                          _reaction_left(a, settings, now_s))
+    return row, knots_of(row, s.looks.knot_times_s)
+
+
 def _own_resolves(s: Situation, d: int, plan: _Plan) -> bool:
     """Whether drone d's own predicted path resolves its threats, given the plan."""
     own = paths.take(s.paths_of(), [d])
@@ -361,12 +369,10 @@ def _choose(s: Situation, d: int, plan: _Plan, limits: Limits, settings: Setting
     """(drone d's advisory, the knots of its manoeuvre or None where it flies its own
     path): the advice kept while it resolves, else the first candidate that does."""
     name = s.names[d]
-    kept = (before is not None and before.action not in ("continue", "none")
+    kept = (before is not None and _manoeuvre(before)
             and not (before.action in VERTICAL and VERTICAL[before.action] in banned))
     if kept and before is not None:  # still resolving, with the reaction it has left
-        row = candidate_paths(s.pos_m[d], s.vel_mps[d], [before.candidate], limits,
-                              _reaction_left(before, settings, now_s))
-        knots = knots_of(row, s.looks.knot_times_s)
+        row, knots = _given_path(s, d, before, limits, settings, now_s)
         if _test(s, d, row, plan, knots, keeping=True).resolves[0]:  # kept: no reversal now
             return dataclasses.replace(before, bands={}, reversal=False), knots
     if (before is not None and before.action == "none"
@@ -404,11 +410,10 @@ def with_bands(s: Situation, advisories: dict[str, Advisory], names, limits: dic
         return advisories  # none to work out: not even the plan
     plan = _Plan.of(s)
     for name, a in advisories.items():
-        if a.action not in ("continue", "none"):
+        if _manoeuvre(a):
             d = s.names.index(name)
-            plan = plan.replaced(d, knots_of(candidate_paths(
-                s.pos_m[d], s.vel_mps[d], [a.candidate], limits.get(name, Limits()),
-                _reaction_left(a, settings, now_s)), s.looks.knot_times_s))
+            plan = plan.replaced(d, _given_path(s, d, a, limits.get(name, Limits()), settings,
+                                                now_s)[1])
     out = dict(advisories)
     for name in names:
         if name in out:
