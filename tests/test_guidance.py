@@ -2,6 +2,7 @@
 pipeline, one advisory per drone, coordinated and kept. Each rule checked against a
 brute-force simulation of the manoeuvre flown in small steps."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -18,7 +19,7 @@ from daemon.guidance.advice import (
     runs,
     with_bands,
 )
-from daemon.guidance.conflicts import BEYOND_S
+from daemon.guidance.conflicts import BEYOND_S, turns_either_way
 from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths, compass_deg
 from daemon.model import em, paths, pipeline, zones
 
@@ -197,6 +198,75 @@ def test_a_stop_that_only_delays_the_meeting_resolves_nothing():
     c = crossing()
     assert straight_on_conflicts(c)
     assert advise(c, [(0, 1)], [], {})["a"].action == "stop"
+
+
+def turned(pos, vel, radius_m, sign, until_s=LOOKS.caution_s, dt=DT):
+    """Brute force: a drone flown on at its speed and climb, turning at radius_m (sign 1:
+    left, counterclockwise; 0: straight), in small steps: positions (T, 3)."""
+    p, (ve, vn, vu) = np.array(pos, dtype=float), vel
+    speed, course = math.hypot(ve, vn), math.atan2(vn, ve)
+    out = [p.copy()]
+    for _ in range(int(round(until_s / dt))):
+        p = p + dt * np.array([speed * math.cos(course), speed * math.sin(course), vu])
+        course += sign * speed / radius_m * dt
+        out.append(p.copy())
+    return np.array(out)
+
+
+@settings(max_examples=30, deadline=None)
+@given(vel=states, radius=st.floats(5, 200), left=st.booleans())
+def test_a_path_turned_either_way_is_the_turn_flown(vel, radius, left):
+    times = np.linspace(0.0, 15.0, 31)
+    p = turns_either_way(paths.constant_velocity([(1.0, 2.0, 5.0)], [vel]), [radius])
+    at = paths.knots(p, times)[0 if left else 1]
+    brute = turned((1.0, 2.0, 5.0), vel, radius, 1 if left else -1, until_s=15.0)
+    assert np.allclose(at, brute[::int(round(0.5 / DT))], atol=0.05)
+
+
+def guessed(s: Situation, d: int) -> Situation:
+    """s with drone d's straight path on a guess (Paths.straight_too: past a waypoint)."""
+    p = paths.constant_velocity(s.pos_m, s.vel_mps)
+    too = np.zeros(len(s.names), dtype=bool)
+    too[d] = True
+    return dataclasses.replace(s, predicted=dataclasses.replace(p, straight_too=too))
+
+
+BRUTE_RADII_M = (10.0, 12.0, 15.0, 20.0, 25.0, 30.0, 45.0, 60.0, 120.0)
+
+
+def test_a_stop_the_other_drone_could_turn_into_is_not_advised_where_more_holds():
+    """Crossing, b's path a guess: a stop of a short of the crossing resolves b flying
+    straight on, but b turning left at 20 m meets the hover. The pair is advised what
+    keeps them apart whichever way b turns (b, whose path is the guess, is told to stop).
+    Where nothing else holds (b cannot stop short, only stops asked for), a's stop is
+    still given."""
+    plain, guess = crossing(), guessed(crossing(), 1)
+    assert advise(plain, [(0, 1)], [], {})["a"].action == "stop"  # straight on: a stops
+    stop = flown(guess.pos_m[0], guess.vel_mps[0], Candidate("stop"))[1]
+    assert min_normalised(stop, turned(guess.pos_m[1], guess.vel_mps[1], 20.0, 1)) < 1.0
+    out = advise(guess, [(0, 1)], [], {})
+    assert all(a.resolves for a in out.values())
+    assert (out["a"].action, out["b"].action) != ("stop", "continue")
+    a, b = (flown(guess.pos_m[d], guess.vel_mps[d], out[n].candidate)[1]
+            for d, n in enumerate("ab"))
+    if out["b"].action != "continue":
+        assert min_normalised(a, b) >= 1.0
+    else:
+        for radius in BRUTE_RADII_M:
+            for sign in (1, -1, 0):
+                theirs = turned(guess.pos_m[1], guess.vel_mps[1], radius, sign)
+                assert min_normalised(a, theirs) >= 1.0, (radius, sign)
+    soft = {"b": Limits(brake_mps2=0.05)}
+    only_stop = advise(guess, [(0, 1)], [], soft, Settings(prefer=("stop",)))
+    assert only_stop["a"].action == "stop" and only_stop["a"].resolves
+    assert only_stop["b"].action == "continue"
+
+
+def test_a_drone_flying_straight_on_is_not_taken_to_turn():
+    """Crossing, both paths straight and sure: a's stop short of the crossing is advised,
+    although b could turn into it (only a path that turns or is a guess may)."""
+    out = advise(crossing(), [(0, 1)], [], {}, Settings(prefer=("stop", "climb")))
+    assert (out["a"].action, out["b"].action) == ("stop", "continue")
 
 
 def test_an_advisory_is_kept_while_it_still_resolves_and_a_change_is_a_reversal():

@@ -39,7 +39,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from daemon.guidance.conflicts import Tested, knots_of, test_candidates
+from daemon.guidance.conflicts import (
+    Tested,
+    against_drones,
+    knots_of,
+    test_candidates,
+    turns_either_way,
+)
 from daemon.guidance.manoeuvres import Candidate, Limits, candidate_paths, compass_deg
 from daemon.model import paths, pipeline
 from daemon.model.em import Volume
@@ -49,6 +55,13 @@ PREFER = ("stop", "climb", "descend", "turn", "slow")
 # search tests every candidate; the situation it failed in changes little within a second).
 NONE_RETRY_S = 1.0
 VERTICAL = {"climb": 1, "descend": -1}
+# A drone told to continue flies its work, which may turn: the first candidate that also
+# resolves were it to turn either way at these radii is preferred (curvature every
+# 1/60 m⁻¹ up to 1/10: about 5 m apart 25 m along, the size of the conflict volume).
+# A stop on the circle of a drone flying it the other way (predicted straight on, its
+# track too young to show the circle) was advised and met it there (issue 38's study: 27
+# of its 34 misses).
+TURN_RADII_M = tuple(60.0 / k for k in range(1, 7))
 
 
 @dataclass(frozen=True)
@@ -223,8 +236,9 @@ class _Job:
             go_on = Candidate("continue")
             return Advisory(name, go_on, True, since_s=_since(before, go_on, self.now_s)), None
         banned = {VERTICAL[a.action] for a in advised if a.action in VERTICAL}
+        turning = [p for p in partners if p not in plan.given and _may_turn(s, p)]
         return _choose(s, d, plan, self.limits.get(name, Limits()), self.settings, before,
-                       banned, self.now_s)
+                       banned, self.now_s, turning)
 
     def _cost(self, drones: list[int], out: dict) -> tuple[int, int]:
         """How much an outcome disturbs drones new to advice: (those left unresolved, the
@@ -260,6 +274,7 @@ class _Plan:
     at: np.ndarray
     accel: np.ndarray
     change: np.ndarray
+    given: frozenset = frozenset()  # the drones whose rows are an advised manoeuvre
 
     @classmethod
     def of(cls, s: Situation) -> _Plan:
@@ -274,7 +289,7 @@ class _Plan:
         """The plan with drone d flying the one path of knots (knots_of's form)."""
         at, accel, change = self.at.copy(), self.accel.copy(), self.change.copy()
         at[d], accel[d], change[d] = knots[0][0], knots[1][0][0], knots[1][1][0]
-        return _Plan(at, accel, change)
+        return _Plan(at, accel, change, self.given | {d})
 
 
 def _since(before: Advisory | None, chosen: Candidate, now_s: float) -> float:
@@ -313,6 +328,25 @@ def _test(s: Situation, d: int, rows: paths.Paths, plan: _Plan, knots=None,
         s.looks, None if margins is None else tuple(margins[d]),
         None if margins is None else [tuple(margins[o]) for o in others],
         s.zone_set, s.looks.reaction_s, s.names[d], knots)
+
+
+def _may_turn(s: Situation, d: int) -> bool:
+    """Whether drone d's predicted path turns, or is a guess (Paths.straight_too)."""
+    p = s.predicted
+    return p is not None and bool(p.turn_rps[d].any() or p.straight_too[d])
+
+
+def _meets_turns(s: Situation, d: int, turning, knots, rows) -> np.ndarray:
+    """Per candidate of rows (indices into knots, drone d's candidates' knots_of): whether
+    it meets a drone of turning (indices) turning either way from where it is now
+    (conflicts.turns_either_way at TURN_RADII_M)."""
+    fan = turns_either_way(paths.take(s.paths_of(), list(turning)), TURN_RADII_M)
+    per = 2 * len(TURN_RADII_M)
+    margins = None if s.margins is None else [tuple(s.margins[o]) for o in turning
+                                              for _ in range(per)]
+    mine = (knots[0][rows], (knots[1][0][rows], knots[1][1][rows]))
+    return against_drones(mine, knots_of(fan, s.looks.knot_times_s), s.volume, s.looks,
+                          None if s.margins is None else tuple(s.margins[d]), margins)[0]
 
 
 def candidates_for(s: Situation, d: int, settings: Settings, banned=frozenset()
@@ -365,7 +399,7 @@ def candidates_at(pos_m, vel_mps, settings: Settings, banned=frozenset(),
 
 
 def _choose(s: Situation, d: int, plan: _Plan, limits: Limits, settings: Settings,
-            before: Advisory | None, banned, now_s: float):
+            before: Advisory | None, banned, now_s: float, turning=()):
     """(drone d's advisory, the knots of its manoeuvre or None where it flies its own
     path): the advice kept while it resolves, else the first candidate that does."""
     name = s.names[d]
@@ -386,6 +420,10 @@ def _choose(s: Situation, d: int, plan: _Plan, limits: Limits, settings: Setting
     knots = knots_of(rows, s.looks.knot_times_s)
     tested = _test(s, d, rows, plan, knots)
     ok = np.flatnonzero(tested.resolves)
+    if len(ok) > 1 and turning:  # the first that also resolves if they turn, where one does
+        robust = ok[~_meets_turns(s, d, turning, knots, ok)]
+        if len(robust):
+            ok = robust
     reversal = kept
     if len(ok):
         k = int(ok[0])

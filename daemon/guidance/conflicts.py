@@ -12,6 +12,7 @@ where none resolves.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,8 +52,8 @@ def test_candidates(candidates: paths.Paths, others_knots, volume: Volume,
     clearance = np.full(k, np.inf)
     if others_knots is not None and len(others_knots[0]):
         mine = candidate_knots or knots_of(candidates, looks.knot_times_s)
-        meets, clearance = _against_drones(mine, others_knots, volume, looks, margins_mine,
-                                           margins_others)
+        meets, clearance = against_drones(mine, others_knots, volume, looks, margins_mine,
+                                          margins_others)
     zones_met: list[set] = [set() for _ in range(k)]
     if zone_set is not None and len(zone_set):
         pos = candidates.pos_m
@@ -65,8 +66,8 @@ def test_candidates(candidates: paths.Paths, others_knots, volume: Volume,
     return Tested(meets, tuple(frozenset(z) for z in zones_met), clearance)
 
 
-def _against_drones(candidate_knots, others_knots, volume, looks, margins_mine,
-                    margins_others):
+def against_drones(candidate_knots, others_knots, volume, looks, margins_mine,
+                   margins_others):
     """(meets (K,), clearance (K,)): every candidate against every other drone, the
     pipeline's polyline test over the caution look-ahead, then straight on from where
     both are at its end for BEYOND_S more: a stop that only delays the meeting past the
@@ -98,6 +99,21 @@ def _against_drones(candidate_knots, others_knots, volume, looks, margins_mine,
         _normalised(volume, np.asarray(beyond.cpa_horizontal_m),
                     np.asarray(beyond.cpa_vertical_m)))
     return meets.reshape(k, m).any(axis=1), norm.reshape(k, m).min(axis=1)
+
+
+def turns_either_way(p: paths.Paths, radii_m) -> paths.Paths:
+    """Each row of p flown from its start at its present speed, turning either way at
+    each radius of radii_m (m) for ever, its height as p predicts: rows (N · R · 2), p's
+    row by row, each row's radii in order, left (counterclockwise) then right."""
+    n, r = len(p.speed_mps), len(radii_m)
+    rows = np.repeat(np.arange(n), 2 * r)
+    taken = paths.take(p, rows)
+    curvature = np.tile(np.repeat(1.0 / np.asarray(radii_m, dtype=float), 2)
+                        * np.tile([1.0, -1.0], r), n)
+    return dataclasses.replace(
+        taken, phase_s=np.full((len(rows), 1), np.inf), accel_mps2=np.zeros((len(rows), 1)),
+        turn_rps=(taken.speed_mps * curvature)[:, None],
+        straight_too=np.zeros(len(rows), dtype=bool))
 
 
 def knots_of(p: paths.Paths, times):
