@@ -215,6 +215,47 @@ def test_advice_followed_into_a_zone_is_misguided():
     assert judged[1] is True and judged[3] is True  # resolves the pair, into the roof
 
 
+def test_nothing_resolving_is_followed_as_the_best_manoeuvre_it_names():
+    """`NO RESOLUTION, BEST CLIMB TO 15m`: an operator who follows climbs, and so does
+    evaluate's judge; without a best manoeuvre named, the recorded path is flown."""
+    a = straight(-30.0, 2.0)
+    best = {"action": "climb", "height_m": 15.0, "height_above_home_m": 15.0,
+            "course_deg": None, "speed_mps": None}
+    none = {**advisory("a", "none", fallback=best), "from_m": [-26.0, 0.0, 10.0]}
+    climbed = followed_track(a, none, 1002.0)
+    plain = followed_track(a, head_on_event("climb", height_m=15.0)["advisories"][0], 1002.0)
+    assert np.allclose(climbed.pos_m, plain.pos_m)
+    assert followed_track(a, advisory("a", "none"), 1002.0) is a
+
+
+def zone_event(action, **target):
+    return {"event": "alert", "level": "warning", "change": "escalated", "drones": ["a"],
+            "zone": "paint bay", "time_unix_s": 1002.0,
+            "advisories": [{**advisory("a", action, **target), "from_m": [-26.0, 0.0, 10.0]}]}
+
+
+def test_evaluate_judges_a_zones_advice_followed():
+    """a flies east at 2 m/s into a restricted box 10 m ahead: told to stop, it keeps out
+    (resolved); told to continue, it does not; told to climb, over the box into the
+    obstacle above it: misguided. A zone row carries what a pair's row does."""
+    tracks = {"a": straight(-30.0, 2.0)}
+    config = config_from_dict({"zones": [
+        {"name": "paint bay", "kind": "restricted", "shape": "box",
+         "center_m": [0.0, 0.0, 10.0], "size_m": [20.0, 20.0, 12.0]},
+        {"name": "roof", "kind": "obstacle", "shape": "box", "center_m": [-22.0, 0.0, 20.0],
+         "size_m": [8.0, 8.0, 4.0]}]})
+    zone = next(z for z in ev.site_zones(config) if z.name == "paint bay")
+    volume = em.Ellipsoid(5.0, 2.0)
+    stop = ev._zone_followed([zone_event("stop")], "a", zone, tracks, volume, config)
+    assert stop[0] == (("a", "stop"),) and stop[1] is True and stop[2] > 0 and not stop[3]
+    go_on = ev._zone_followed([zone_event("continue")], "a", zone, tracks, volume, config)
+    assert go_on[1] is False and go_on[4] is True  # a stop would have: resolvable
+    up = ev._zone_followed([zone_event("climb", height_m=19.0)], "a", zone, tracks, volume,
+                           config)
+    assert up[3] is True  # over the paint bay, into the roof
+    assert ev._zone_followed([], "a", zone, tracks, volume, config)[1] is None
+
+
 def test_evaluate_rows_and_summary_carry_the_advice(tmp_path):
     import subprocess
     import sys

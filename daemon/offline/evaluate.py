@@ -174,8 +174,14 @@ class ZoneResult:
     flown_cpa_horizontal_m = None
     flown_cpa_vertical_m = None
     flown_cpa_normalized = None
-    resolved_if_followed = None  # a zone's advice is not judged yet
-    resolvable = None
+    # The first warning's advice (the drone's action), and the drone's flown path with it
+    # followed: whether it keeps out of the zone, its least clearance to it (m; negative:
+    # inside),
+    # and whether any single candidate manoeuvre would; None without advice.
+    advisory: tuple | None = None
+    resolved_if_followed: bool | None = None
+    followed_min_clearance_m: float | None = None
+    resolvable: bool | None = None
 
     def to_dict(self) -> dict:
         return _row(self, leave_out=("stated",))
@@ -432,26 +438,58 @@ def _followed(events, pair, tracks, volume, config: Config):
     ground = config.alerts.ground_height_m
     after = truth_mod.pair_truth(moved[pair[0]], moved[pair[1]], volume, ground)
     resolved = not after.entries
-    misguided = False
-    for name in {a["drone"] for a in event["advisories"]} & set(tracks):
-        if moved[name] is tracks[name]:
-            continue
-        for other in tracks:
-            if other in pair or other == name:
-                continue
-            was = truth_mod.pair_truth(tracks[name], tracks[other], volume, ground)
-            now = truth_mod.pair_truth(moved[name], moved[other], volume, ground)
-            misguided |= bool(now.entries) and not was.entries
-        for zone in site_zones(config):
-            radius = config.site.home_radius_m
-            was_in = truth_mod.zone_truth(tracks[name], zone, ground, radius).entries
-            now_in = truth_mod.zone_truth(moved[name], zone, ground, radius).entries
-            misguided |= bool(now_in) and not was_in
+    misguided = _misguided(event, tracks, moved, set(pair), None, volume, config)
     can = resolved or followed.resolvable(
         tracks, event, pair,
         lambda a, b: not truth_mod.pair_truth(a, b, volume, ground).entries,
         guidance_settings(config.guidance))
     return advisory, resolved, after.cpa_normalized, misguided, can
+
+
+def _misguided(event, tracks, moved, threat_drones: set, threat_zone: str | None, volume,
+               config: Config) -> bool:
+    """Whether an advised drone's path, the advice followed (moved), leads into a threat
+    its flown path kept out of: another drone's volume (one not of threat_drones), a zone
+    (not threat_zone)."""
+    ground = config.alerts.ground_height_m
+    out = False
+    for name in {a["drone"] for a in event["advisories"]} & set(tracks):
+        if moved[name] is tracks[name]:
+            continue
+        for other in tracks:
+            if other in threat_drones or other == name:
+                continue
+            was = truth_mod.pair_truth(tracks[name], tracks[other], volume, ground)
+            now = truth_mod.pair_truth(moved[name], moved[other], volume, ground)
+            out |= bool(now.entries) and not was.entries
+        for zone in site_zones(config):
+            if zone.name == threat_zone:
+                continue
+            radius = config.site.home_radius_m
+            was_in = truth_mod.zone_truth(tracks[name], zone, ground, radius).entries
+            now_in = truth_mod.zone_truth(moved[name], zone, ground, radius).entries
+            out |= bool(now_in) and not was_in
+    return out
+
+
+def _zone_followed(events, name: str, zone, tracks, volume, config: Config):
+    """(advisory, resolved_if_followed, followed_min_clearance_m, misguided, resolvable)
+    of a drone against a zone: its first warning's advice followed, as _followed does for
+    a pair; misguided: it leads into another drone's volume or another zone."""
+    event = followed.first_advice(events, (name,))
+    if event is None:
+        return None, None, None, False, None
+    advisory = tuple((a["drone"], a["action"]) for a in event["advisories"])
+    moved = followed.followed_tracks(tracks, event)
+    ground, radius = config.alerts.ground_height_m, config.site.home_radius_m
+    after = truth_mod.zone_truth(moved[name], zone, ground, radius)
+    resolved = not after.entries
+    misguided = _misguided(event, tracks, moved, {name}, zone.name, volume, config)
+    can = resolved or followed.resolvable(
+        tracks, event, (name,),
+        lambda t: not truth_mod.zone_truth(t, zone, ground, radius).entries,
+        guidance_settings(config.guidance))
+    return advisory, resolved, after.min_clearance_m, misguided, can
 
 
 def _untracked(tracked_s: float, flown: truth_mod.Track) -> bool:
@@ -482,12 +520,15 @@ def _zone_results(encounter: Encounter, config: Config, names, tracks, kind: str
                   ) -> list[ZoneResult]:
     """Each drone against each of the site's zones, judged against its flown path."""
     out = []
+    volume = volume_from_config(config)
     for zone in site_zones(config):
         for name in names:
             flown = truth_mod.zone_truth(tracks[name], zone, config.alerts.ground_height_m,
                                          config.site.home_radius_m)
-            spans = warning_spans([e for e in events if e.get("zone") == zone.name],
-                                  (name,))
+            zone_events = [e for e in events if e.get("zone") == zone.name]
+            spans = warning_spans(zone_events, (name,))
+            advisory, resolved, clearance, misguided, can = _zone_followed(
+                zone_events, name, zone, tracks, volume, config)
             if flown.entries:
                 judged = [judge_entry(e, spans, min_lead_s) for e in flown.entries]
                 verdict = min((v for v, _ in judged), key=WORST_FIRST.index)
@@ -499,11 +540,14 @@ def _zone_results(encounter: Encounter, config: Config, names, tracks, kind: str
                 lead = None
             if name in untracked:
                 verdict = "untracked"
+            elif misguided:
+                verdict = "misguided"
             out.append(ZoneResult(
                 encounter.name, zone.name, zone.kind, (name,), verdict, kind,
                 flown.min_clearance_m, flown.entries[0][0] if flown.entries else None,
                 len(flown.entries), len(spans), spans[0][0] if spans else None, lead,
-                min_lead_s))
+                min_lead_s, advisory=advisory, resolved_if_followed=resolved,
+                followed_min_clearance_m=clearance, resolvable=can))
     return out
 
 

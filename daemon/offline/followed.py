@@ -2,9 +2,9 @@
 judge of guidance (issue 38). Each advised drone flies its recorded path until the advice,
 then the advised manoeuvre from its recorded state then (daemon.guidance.manoeuvres:
 after the advisory's reaction_s, within the limits it was advised with, which the advisory
-carries); a drone told to continue, or
-given nothing that resolves, flies its recorded path. ENU m about the truth's origin, unix
-s."""
+carries); where nothing resolves, the best manoeuvre it names (`fallback`: `NO RESOLUTION,
+BEST ...`, as an operator who follows flies it); a drone told to continue, or given
+nothing at all, flies its recorded path. ENU m about the truth's origin, unix s."""
 
 from __future__ import annotations
 
@@ -34,8 +34,11 @@ def first_advice(events: list[dict], drones: tuple[str, ...]) -> dict | None:
 
 def followed_track(track: Track, advisory: dict, advised_s: float,
                    limits: Limits | None = None) -> Track:
-    """track with advisory (an events' advisory) flown from advised_s (unix s) on, within
-    limits (default: the advisory's own)."""
+    """track with advisory (an events' advisory; action none: its fallback) flown from
+    advised_s (unix s) on, within limits (default: the advisory's own)."""
+    if advisory["action"] == "none" and advisory.get("fallback"):
+        advisory = {**advisory, "course_deg": None, "speed_mps": None, "height_m": None,
+                    **advisory["fallback"]}
     if advisory["action"] in FLOWN or len(track.time_s) < 2:
         return track
     t = track.time_s
@@ -79,12 +82,13 @@ def followed_tracks(tracks: dict[str, Track], event: dict) -> dict[str, Track]:
     return out
 
 
-def resolvable(tracks: dict[str, Track], event: dict, pair: tuple[str, str], clear,
+def resolvable(tracks: dict[str, Track], event: dict, pair: tuple[str, ...], clear,
                settings: Settings) -> bool:
-    """Whether any single manoeuvre resolves the pair: one drone of it flies one of its
-    candidates (daemon.guidance.advice.candidates_at, from its recorded state at the first
-    warning's advice, after its reaction_s, within its limits), the other its recorded
-    path. clear(moved_a, moved_b) -> bool: the pair keeps outside its volume."""
+    """Whether any single manoeuvre resolves the threat: one drone of pair flies one of
+    its candidates (daemon.guidance.advice.candidates_at, from its recorded state at the
+    first warning's advice, after its reaction_s, within its limits), the other its
+    recorded path. clear(*tracks of pair) -> bool: the threat is kept out of (a pair's
+    volume, or with one drone, a zone)."""
     advisories = {a["drone"]: a for a in event.get("advisories", ())}
     t = event["time_unix_s"]
     for name in pair:
@@ -98,6 +102,6 @@ def resolvable(tracks: dict[str, Track], event: dict, pair: tuple[str, str], cle
                      "from_m": [float(x) for x in pos0]}
             moved = dict(tracks)
             moved[name] = followed_track(track, tried, t)
-            if clear(moved[pair[0]], moved[pair[1]]):
+            if clear(*(moved[n] for n in pair)):
                 return True
     return False
