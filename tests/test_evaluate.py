@@ -67,7 +67,8 @@ CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late", "tail_c
                              # followed flights, whose drones moved apart on the default's
                              # advice before constant velocity would have warned: quiet.
                              "descend_onto": "late", "follow_head_on": "quiet",
-                             "px4_follow_head_on": "quiet", "follow_crossing_same_alt": "quiet"}
+                             "px4_follow_head_on": "quiet", "follow_crossing_same_alt": "quiet",
+                             "follow_overtake": "quiet"}
 
 
 def run(capsys, *argv):
@@ -144,10 +145,24 @@ def test_the_default_model_warns_earlier_than_constant_velocity_and_not_for_a_pl
 
 def test_no_recorded_warning_is_lowered_and_raised_again_before_the_closest_approach(
         recorded_default, recorded_cv):
-    """Issue 18: a warning that drops while the drones still converge is a defect."""
+    """Issue 18: a warning that drops while the drones still converge is a defect. Not in
+    a flight whose operators followed the advice: the manoeuvre clears the warning, and a
+    ground station that goes back to its mission at the CLEAR is warned again
+    (follow_overtake: the overtaking drone told to stop six times)."""
     for _, out in (recorded_default, recorded_cv):
-        pairs, summary = lines(out)
-        assert summary["rewarned"] == 0 and all(p["rewarned"] == 0 for p in pairs)
+        pairs, _ = lines(out)
+        flown_as_is = [p for p in pairs if not _followed(p["encounter"])]
+        assert flown_as_is and all(p["rewarned"] == 0 for p in flown_as_is)
+    pairs, _ = lines(recorded_default[1])
+    assert any(p["rewarned"] for p in pairs if _followed(p["encounter"]))
+
+
+def _followed(folder: str) -> bool:
+    """Whether an encounter folder's expected.toml says its operators followed the advice."""
+    import tomllib
+
+    expected = Path(folder) / "expected.toml"
+    return expected.exists() and tomllib.loads(expected.read_text()).get("followed", False)
 
 
 def test_a_warning_raised_again_before_the_closest_approach_is_counted():
