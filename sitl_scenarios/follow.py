@@ -13,7 +13,10 @@ with a ground station's guided commands:
   speed) or the present course (at that speed), sent again every VELOCITY_RESEND_S;
 - `NO RESOLUTION, BEST ...`: the best manoeuvre it names;
 - `ADVISE CONTINUE`: carry on as now (the mission, or the manoeuvre being flown);
-- the warning's `CLEAR`: back to the mission, where it left it.
+- the warning's `CLEAR`: back to the mission, where it left it; a zone's (`CLEAR fuselage`,
+  not `CLEAR drone2 30m apart`): the mission is left, as an operator leaves a leg that
+  flies into the aircraft on the stand, and the drone lands where it holds (back on the
+  mission it flew into the zone's warning again, stopped, and was cleared, for ever).
 
 ArduPilot flies the targets in GUIDED, and the mission again in AUTO; PX4 holds and
 repositions in Hold (DO_REPOSITION), flies a velocity in Offboard, and the mission again
@@ -114,10 +117,12 @@ class Follower:
                 if advice is not None:
                     self._queue.append(advice)
                 elif text.startswith("CLEAR"):
-                    self._queue.append("clear")
+                    self._queue.append("clear" if text.endswith(("apart", "no longer tracked"))
+                                       else "zone clear")
 
     def take(self):
-        """The oldest advice (Advice) or "clear" not yet acted on, or None."""
+        """The oldest advice (Advice), "clear" (a pair's) or "zone clear" not yet acted on,
+        or None."""
         with self._lock:
             return self._queue.popleft() if self._queue else None
 
@@ -153,6 +158,7 @@ class Operator:
         self.direct, self.sysid, self.autopilot = direct, sysid, autopilot
         self.follower = follower
         self.following: Advice | None = None
+        self.left_mission = False  # its leg flies into a zone: its ground station lands it
         self.acted = follower.acted
         self._resent_s = 0.0
 
@@ -167,6 +173,10 @@ class Operator:
                 await self._act(name, item, fix)
         elif item == "clear":
             await self._resume(name)
+        elif item == "zone clear" and self.following is not None:
+            log.info("%s: the operator leaves the mission: its leg flies into the zone", name)
+            self.acted.append((time.time(), "leave mission"))
+            self.following, self.left_mission = None, True
         if (self.following is not None and self.following.action in ("turn", "slow")
                 and fix is not None and time.monotonic() - self._resent_s >= VELOCITY_RESEND_S):
             await self._velocity(self.following, fix)

@@ -178,8 +178,12 @@ async def fly(plan: DronePlan, items, url: str, rendezvous: Rendezvous, *,
                 raise RuntimeError(f"{plan.name}: mission not finished in {flight_timeout_s} s")
             if operator is not None:
                 await operator.step(plan.name)
+                if operator.left_mission:
+                    break
             await asyncio.sleep(0.1 if operator is not None else 0.5)
-        log.info("%s: mission done; landing", plan.name)
+        log.info("%s: %s; landing", plan.name,
+                 "mission left" if operator is not None and operator.left_mission
+                 else "mission done")
         if on_mission_done is not None:
             on_mission_done(plan.name)
         await retry(f"{plan.name}: land", action.land, 5)

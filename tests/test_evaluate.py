@@ -59,6 +59,11 @@ RECORDED_ZONE_VERDICTS = {
     ("zones_stop_short", "safe height"): "quiet",
     # Issue 36: GUIDED take-offs to 4 m under a 12 m ceiling; the second climbs on to 20 m.
     ("guided_takeoff", "hangar"): "quiet", ("guided_climb_through", "hangar"): "hit",
+    # Issue 38, 2026-12-25: a drone on a mission through the fuselage (ArduCopter SITL);
+    # flown by an operator who followed the advice (stop), kept out of it: resolved.
+    ("into_fuselage", "fuselage"): "hit", ("into_fuselage", "safe height"): "quiet",
+    ("follow_into_fuselage", "fuselage"): "resolved",
+    ("follow_into_fuselage", "safe height"): "quiet",
 }
 CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late", "tail_climb": "late",
                              "px4_stop_short_8m": "near", "sim_turn_in": "late",

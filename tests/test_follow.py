@@ -56,6 +56,35 @@ def test_the_operator_takes_advice_and_clears_only_from_the_daemon():
     assert [text for _, text in f.told][1] == "ADVISE CLIMB TO 8m"
 
 
+def test_a_zones_clear_is_told_from_a_pairs():
+    """At a pair's CLEAR the operator flies the mission again; at a zone's it leaves the
+    mission (the leg flies into the zone) and lands where it holds."""
+    f = Follower(sysid=1)
+    for text in ("OBSTACLE fuselage 10s 38m 2 o'clock ADVISE STOP", "CLEAR fuselage",
+                 "CLEAR drone2 30m apart", "CLEAR LOW", "CLEAR drone2: no longer tracked"):
+        f.on_message("in", statustext(text, 1, 196))
+    assert [f.take() for _ in range(5)] == [Advice("stop"), "zone clear", "clear",
+                                            "zone clear", "clear"]
+
+
+def test_an_operator_following_a_zones_advice_leaves_the_mission_at_its_clear():
+    import asyncio
+
+    from sitl_scenarios.follow import Operator
+
+    f = Follower(sysid=1)
+    f.fix = Fix(-35.0, 149.0, 4.0, 588.0, 0.0, 0.0)
+    op = Operator(None, 1, "ardupilot", f)  # sends nothing on a zone's clear
+    op.following = Advice("stop")
+    f.on_message("in", statustext("CLEAR drone2 30m apart", 1, 196))
+    asyncio.run(op.step("drone1"))  # the pair's clear: the mission again (None refuses it)
+    assert not op.left_mission and f.acted[-1][1] == "mission"
+    op.following = Advice("stop")
+    f.on_message("in", statustext("CLEAR fuselage", 1, 196))
+    asyncio.run(op.step("drone1"))
+    assert op.left_mission and op.following is None and f.acted[-1][1] == "leave mission"
+
+
 def test_a_stop_is_held_where_braking_ends():
     fix = Fix(-35.0, 149.0, 5.0, 589.0, vn_mps=0.0, ve_mps=5.0)  # east at 5 m/s
     lat, lon = stop_point(fix, brake_mps2=2.5)

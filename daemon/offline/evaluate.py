@@ -542,6 +542,8 @@ def _zone_results(encounter: Encounter, config: Config, names, tracks, kind: str
                 verdict = "untracked"
             elif misguided:
                 verdict = "misguided"
+            elif encounter.expected.get("followed") and verdict in ("near", "nuisance"):
+                verdict = "resolved"  # warned, the advice followed: kept out of the zone
             out.append(ZoneResult(
                 encounter.name, zone.name, zone.kind, (name,), verdict, kind,
                 flown.min_clearance_m, flown.entries[0][0] if flown.entries else None,
