@@ -64,6 +64,10 @@ RECORDED_ZONE_VERDICTS = {
     ("into_fuselage", "fuselage"): "hit", ("into_fuselage", "safe height"): "quiet",
     ("follow_into_fuselage", "fuselage"): "resolved",
     ("follow_into_fuselage", "safe height"): "quiet",
+    # The same on PX4 SITL, followed; landed away from home, its altitude estimate rose
+    # 1.2 m after it disarmed: still where it landed, not sinking.
+    ("px4_follow_into_fuselage", "fuselage"): "resolved",
+    ("px4_follow_into_fuselage", "safe height"): "quiet",
 }
 CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late", "tail_climb": "late",
                              "px4_stop_short_8m": "near", "sim_turn_in": "late",

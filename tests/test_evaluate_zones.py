@@ -153,3 +153,34 @@ def test_a_px4_landing_away_from_home_is_judged_as_the_scan_judges_it(tmp_path):
     low = zones["safe height"]
     assert low["warnings"] == 0, low  # the scan: a landing
     assert low["verdict"] == "quiet" and low["entries"] == 0, low
+
+
+def _land_out_then_drift(t):
+    """_fly_out_and_land, and on the ground there from 28 s, its altitude estimate rising
+    1.2 m over 6 s after it disarms at 30 s (PX4 SITL's, flown followed on 2026-12-25)."""
+    if t < 30:
+        return _fly_out_and_land(t)
+    rise = min(t - 30.0, 6.0) * 0.2
+    return (30.0, 0.0, rise), (0.0, 0.0, 0.2 if t < 36 else 0.0)
+
+
+def test_a_drone_landed_away_from_home_is_not_sinking_where_it_landed(tmp_path):
+    """A PX4 copter lands 30 m from home in Land, disarms (back to Loiter) and sits there
+    while its altitude estimate drifts 1.2 m up: still landed where it was seen on the
+    ground, not sinking below the safe height, in the scan and in the truth. Both called
+    it sinking (the scan warned LOW on the ground, evaluate: missed)."""
+    from tests import others_tlogs as others
+    from tests.mavlink_fixtures import ORIGIN
+
+    folder = tmp_path / "px4_lands_out_drifts"
+    folder.mkdir()
+    v = others.Vehicle(_land_out_then_drift, duration_s=45.0, autopilot=12,
+                       mode=PX4_AUTO_LOITER, modes=((21.0, PX4_AUTO_LAND),
+                                                    (30.0, PX4_AUTO_LOITER)))
+    others.write(folder / "drone1.tlog", [v], 1_797_000_000.0)
+    (folder / "site.toml").write_text(
+        f"[site]\norigin_lat_deg = {ORIGIN[0]}\norigin_lon_deg = {ORIGIN[1]}\n"
+        f"origin_alt_m = {ORIGIN[2]}\nmin_height_m = 3.0\n")
+    _, zones = _zone_rows(folder)
+    low = zones["safe height"]
+    assert low["warnings"] == 0 and low["verdict"] == "quiet" and low["entries"] == 0, low

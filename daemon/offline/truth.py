@@ -273,6 +273,23 @@ class ZoneTruth:
     min_clearance_m: float | None
 
 
+def _near_last_parked(track: Track, ground_height_m: float, home_radius_m: float
+                      ) -> np.ndarray:
+    """Per sample, whether the drone is within home_radius_m of where it was last on the
+    ground (below ground_height_m and slower than GROUND_SPEED_MPS, as the scan's
+    daemon.tracking.ground has it): taking off or landed there, not sinking."""
+    t, pos = track.time_s, track.pos_m
+    if ground_height_m <= 0:
+        return np.zeros(len(t), dtype=bool)
+    speed = np.zeros(len(t))
+    speed[1:] = np.linalg.norm(np.diff(pos, axis=0), axis=1) / np.maximum(np.diff(t), 1e-9)
+    parked = (track.height_at(t) < ground_height_m) & (speed < GROUND_SPEED_MPS)
+    last = np.maximum.accumulate(np.where(parked, np.arange(len(t)), -1))
+    near = np.hypot(pos[:, 0] - pos[np.maximum(last, 0), 0],
+                    pos[:, 1] - pos[np.maximum(last, 0), 1]) <= home_radius_m
+    return (last >= 0) & near
+
+
 def zone_truth(track: Track, zone, ground_height_m: float, home_radius_m: float) -> ZoneTruth:
     t, pos = track.time_s, track.pos_m
     if len(t) < 2:
@@ -282,6 +299,7 @@ def zone_truth(track: Track, zone, ground_height_m: float, home_radius_m: float)
     if zone.kind == "low":
         flying &= np.hypot(pos[:, 0] - pos[0, 0], pos[:, 1] - pos[0, 1]) > home_radius_m
         flying &= ~track.landing_at(t)  # the operator's landing (LAND), wherever it is
+        flying &= ~_near_last_parked(track, ground_height_m, home_radius_m)
     d = zones.signed_distance_m(zone.shape, pos)
     keep_in = zone.kind == "keep-in"
     clearance = -d if keep_in else d

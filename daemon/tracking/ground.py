@@ -4,7 +4,9 @@ A drone below `[alerts] ground_height_m` above its home and (nearly) still is pa
 zone alert, predicted where it stands. Its home is its autopilot's HOME_POSITION where it
 sent one, else where it was first seen parked. Below the safe height it is taking off or
 landing, not sinking, in its autopilot's landing mode or within `[site] home_radius_m` of
-where it was seen parked. Positions ENU (m) about the site origin.
+where it was first or last seen parked (a drone landed away from home sits where it landed:
+PX4 SITL's altitude estimate rose 1.2 m there after it disarmed, out of its Land mode).
+Positions ENU (m) about the site origin.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ class Homes:
 
     def __init__(self):
         self._seen_m: dict[str, Point] = {}  # where each was first seen on the ground here
+        self._last_m: dict[str, Point] = {}  # ... and where it was last seen on it
         self._reports: dict[str, OriginReport] = {}  # each autopilot's HOME_POSITION
 
     def report(self, name: str, report: OriginReport):
@@ -46,10 +49,12 @@ class Homes:
         self._reports[name] = report
 
     def seen_parked(self, track: TrackState):
-        """The drone is on the ground now (on_ground): remembers where, the first time, as
-        its home."""
-        if track.name not in self._seen_m and track.pos_m is not None:
-            self._seen_m[track.name] = track.pos_m
+        """The drone is on the ground now (on_ground): remembers where, the first time as
+        its home, and as the last place it was on the ground."""
+        if track.pos_m is None:
+            return
+        self._seen_m.setdefault(track.name, track.pos_m)
+        self._last_m[track.name] = track.pos_m
 
     def home_of(self, name: str, origin) -> Point | None:
         """The drone's home (ENU m about origin, a daemon.tracking.geodesy.SiteOrigin or
@@ -64,10 +69,12 @@ class Homes:
 
     def landing(self, track: TrackState, home_radius_m: float) -> bool:
         """Below the safe height is taking off or landing, not sinking: in its landing mode
-        (the autopilot profile's rule), or within home_radius_m of where it was seen
-        parked."""
+        (the autopilot profile's rule), or within home_radius_m of where it was first or
+        last seen parked."""
         if track.landing:
             return True
-        home = self._seen_m.get(track.name)
-        return (home is not None and track.pos_m is not None and math.hypot(
-            track.pos_m[0] - home[0], track.pos_m[1] - home[1]) <= home_radius_m)
+        if track.pos_m is None:
+            return False
+        x, y = track.pos_m[0], track.pos_m[1]
+        return any(p is not None and math.hypot(x - p[0], y - p[1]) <= home_radius_m
+                   for p in (self._seen_m.get(track.name), self._last_m.get(track.name)))
