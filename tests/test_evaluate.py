@@ -51,6 +51,9 @@ RECORDED_VERDICTS = {
     # same scenarios warned and kept outside the volume: resolved.
     "descend_onto": "hit", "follow_head_on": "resolved", "px4_follow_head_on": "resolved",
     "follow_crossing_same_alt": "resolved", "follow_overtake": "resolved",
+    # 2026-12-25: descend_onto again (drone2 flies back west after its descent, so that it
+    # does not land on drone1's spot), and followed: drone2 told to stop eight times.
+    "follow_descend_onto": "resolved",
 }
 # The single-drone zone recordings (each folder carries its site.toml): (encounter, zone).
 RECORDED_ZONE_VERDICTS = {
