@@ -160,7 +160,8 @@ def test_no_recorded_warning_is_lowered_and_raised_again_before_the_closest_appr
     """Issue 18: a warning that drops while the drones still converge is a defect. Not in
     a flight whose operators followed the advice: the manoeuvre clears the warning, and a
     ground station that goes back to its mission at the CLEAR is warned again
-    (follow_overtake: the overtaking drone told to stop six times)."""
+    (follow_overtake: the overtaking drone told to stop six times; follow_descend_onto:
+    the descending one eight times)."""
     for _, out in (recorded_default, recorded_cv):
         pairs, _ = lines(out)
         flown_as_is = [p for p in pairs if not _followed(p["encounter"])]
