@@ -54,6 +54,9 @@ RECORDED_VERDICTS = {
     # 2026-12-25: descend_onto again (drone2 flies back west after its descent, so that it
     # does not land on drone1's spot), and followed: drone2 told to stop eight times.
     "follow_descend_onto": "resolved",
+    # The same on PX4 SITL, 2026-12-25, without and with following.
+    "px4_overtake": "hit", "px4_descend_onto": "hit", "px4_follow_crossing_same_alt": "resolved",
+    "px4_follow_overtake": "resolved", "px4_follow_descend_onto": "resolved",
 }
 # The single-drone zone recordings (each folder carries its site.toml): (encounter, zone).
 RECORDED_ZONE_VERDICTS = {
@@ -69,6 +72,7 @@ RECORDED_ZONE_VERDICTS = {
     ("follow_into_fuselage", "safe height"): "quiet",
     # The same on PX4 SITL, followed; landed away from home, its altitude estimate rose
     # 1.2 m after it disarmed: still where it landed, not sinking.
+    ("px4_into_fuselage", "fuselage"): "hit", ("px4_into_fuselage", "safe height"): "quiet",
     ("px4_follow_into_fuselage", "fuselage"): "resolved",
     ("px4_follow_into_fuselage", "safe height"): "quiet",
 }
@@ -80,7 +84,7 @@ CONSTANT_VELOCITY_CHANGES = {"stop_short_8m": "near", "turn_in": "late", "tail_c
                              # advice before constant velocity would have warned: quiet.
                              "descend_onto": "late", "follow_head_on": "quiet",
                              "px4_follow_head_on": "quiet", "follow_crossing_same_alt": "quiet",
-                             "follow_overtake": "quiet"}
+                             "follow_overtake": "quiet", "px4_follow_overtake": "quiet"}
 
 
 def run(capsys, *argv):
