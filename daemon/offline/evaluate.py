@@ -176,8 +176,7 @@ class ZoneResult:
     flown_cpa_normalized = None
     # The first warning's advice (the drone's action), and the drone's flown path with it
     # followed: whether it keeps out of the zone, its least clearance to it (m; negative:
-    # inside),
-    # and whether any single candidate manoeuvre would; None without advice.
+    # inside), and whether any single candidate manoeuvre would; None without advice.
     advisory: tuple | None = None
     resolved_if_followed: bool | None = None
     followed_min_clearance_m: float | None = None
