@@ -246,14 +246,14 @@ def test_evaluate_judges_a_zones_advice_followed():
          "size_m": [8.0, 8.0, 4.0]}]})
     zone = next(z for z in ev.site_zones(config) if z.name == "paint bay")
     volume = em.Ellipsoid(5.0, 2.0)
-    stop = ev._zone_followed([zone_event("stop")], "a", zone, tracks, volume, config)
+    stop = ev._followed([zone_event("stop")], ("a",), tracks, volume, config, zone)
     assert stop[0] == (("a", "stop"),) and stop[1] is True and stop[2] > 0 and not stop[3]
-    go_on = ev._zone_followed([zone_event("continue")], "a", zone, tracks, volume, config)
+    go_on = ev._followed([zone_event("continue")], ("a",), tracks, volume, config, zone)
     assert go_on[1] is False and go_on[4] is True  # a stop would have: resolvable
-    up = ev._zone_followed([zone_event("climb", height_m=19.0)], "a", zone, tracks, volume,
-                           config)
+    up = ev._followed([zone_event("climb", height_m=19.0)], ("a",), tracks, volume,
+                           config, zone)
     assert up[3] is True  # over the paint bay, into the roof
-    assert ev._zone_followed([], "a", zone, tracks, volume, config)[1] is None
+    assert ev._followed([], ("a",), tracks, volume, config, zone)[1] is None
 
 
 def test_evaluate_rows_and_summary_carry_the_advice(tmp_path):

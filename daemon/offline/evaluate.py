@@ -424,25 +424,33 @@ def evaluate_encounter(encounter: Encounter, config: Config,
     return out
 
 
-def _followed(events, pair, tracks, volume, config: Config):
-    """(advisory, resolved_if_followed, followed_min_clearance_normalized, misguided,
-    resolvable) of a pair: its first warning's advice followed (daemon.offline.followed).
-    Misguided: the advice followed leads into a threat the flown paths kept out of (another
-    drone's volume, a zone). Resolvable: some single manoeuvre would have kept it apart."""
-    event = followed.first_advice(events, pair)
+def _followed(events, threat: tuple[str, ...], tracks, volume, config: Config, zone=None):
+    """(advisory, resolved_if_followed, its clearance, misguided, resolvable) of a threat,
+    its first warning's advice followed (daemon.offline.followed): of a pair (zone None;
+    the clearance its least normalised separation) or of one drone against a zone (the
+    clearance its least to the zone, m, negative inside). Misguided: the advice followed
+    leads into a threat the flown paths kept out of (another drone's volume, another
+    zone). Resolvable: some single manoeuvre would have kept the threat out."""
+    event = followed.first_advice(events, threat)
     if event is None:
         return None, None, None, False, None
+    ground, radius = config.alerts.ground_height_m, config.site.home_radius_m
+
+    def truth(*flown):
+        return (truth_mod.pair_truth(*flown, volume, ground) if zone is None
+                else truth_mod.zone_truth(*flown, zone, ground, radius))
+
     advisory = tuple((a["drone"], a["action"]) for a in event["advisories"])
     moved = followed.followed_tracks(tracks, event)
-    ground = config.alerts.ground_height_m
-    after = truth_mod.pair_truth(moved[pair[0]], moved[pair[1]], volume, ground)
+    after = truth(*(moved[n] for n in threat))
     resolved = not after.entries
-    misguided = _misguided(event, tracks, moved, set(pair), None, volume, config)
-    can = resolved or followed.resolvable(
-        tracks, event, pair,
-        lambda a, b: not truth_mod.pair_truth(a, b, volume, ground).entries,
-        guidance_settings(config.guidance))
-    return advisory, resolved, after.cpa_normalized, misguided, can
+    clearance = after.cpa_normalized if zone is None else after.min_clearance_m
+    misguided = _misguided(event, tracks, moved, set(threat),
+                           None if zone is None else zone.name, volume, config)
+    can = resolved or followed.resolvable(tracks, event, threat,
+                                          lambda *flown: not truth(*flown).entries,
+                                          guidance_settings(config.guidance))
+    return advisory, resolved, clearance, misguided, can
 
 
 def _misguided(event, tracks, moved, threat_drones: set, threat_zone: str | None, volume,
@@ -469,26 +477,6 @@ def _misguided(event, tracks, moved, threat_drones: set, threat_zone: str | None
             now_in = truth_mod.zone_truth(moved[name], zone, ground, radius).entries
             out |= bool(now_in) and not was_in
     return out
-
-
-def _zone_followed(events, name: str, zone, tracks, volume, config: Config):
-    """(advisory, resolved_if_followed, followed_min_clearance_m, misguided, resolvable)
-    of a drone against a zone: its first warning's advice followed, as _followed does for
-    a pair; misguided: it leads into another drone's volume or another zone."""
-    event = followed.first_advice(events, (name,))
-    if event is None:
-        return None, None, None, False, None
-    advisory = tuple((a["drone"], a["action"]) for a in event["advisories"])
-    moved = followed.followed_tracks(tracks, event)
-    ground, radius = config.alerts.ground_height_m, config.site.home_radius_m
-    after = truth_mod.zone_truth(moved[name], zone, ground, radius)
-    resolved = not after.entries
-    misguided = _misguided(event, tracks, moved, {name}, zone.name, volume, config)
-    can = resolved or followed.resolvable(
-        tracks, event, (name,),
-        lambda t: not truth_mod.zone_truth(t, zone, ground, radius).entries,
-        guidance_settings(config.guidance))
-    return advisory, resolved, after.min_clearance_m, misguided, can
 
 
 def _untracked(tracked_s: float, flown: truth_mod.Track) -> bool:
@@ -526,8 +514,8 @@ def _zone_results(encounter: Encounter, config: Config, names, tracks, kind: str
                                          config.site.home_radius_m)
             zone_events = [e for e in events if e.get("zone") == zone.name]
             spans = warning_spans(zone_events, (name,))
-            advisory, resolved, clearance, misguided, can = _zone_followed(
-                zone_events, name, zone, tracks, volume, config)
+            advisory, resolved, clearance, misguided, can = _followed(
+                zone_events, (name,), tracks, volume, config, zone)
             if flown.entries:
                 judged = [judge_entry(e, spans, min_lead_s) for e in flown.entries]
                 verdict = min((v for v, _ in judged), key=WORST_FIRST.index)
