@@ -134,23 +134,28 @@ def _fly_out_and_land(t):
     return (30.0, 0.0, 0.0), (0.0, 0.0, 0.0)
 
 
-def test_a_px4_landing_away_from_home_is_judged_as_the_scan_judges_it(tmp_path):
-    """A PX4 copter lands 30 m from home in its Land mode: the scan takes that for a
-    landing (no safe-height alert), and the truth must too. It took only ArduPilot's LAND
-    for one, so evaluate called the quiet daemon 'missed'."""
+def _px4_safe_height_row(folder, flight, duration_s: float, modes) -> dict:
+    """evaluate's safe-height row of one PX4 copter flying flight (t -> position, velocity)
+    in AUTO.LOITER with its mode changes (from s, custom_mode), a 3 m safe height."""
     from tests import others_tlogs as others
     from tests.mavlink_fixtures import ORIGIN
 
-    folder = tmp_path / "px4_lands_out"
     folder.mkdir()
-    v = others.Vehicle(_fly_out_and_land, duration_s=35.0, autopilot=12,
-                       mode=PX4_AUTO_LOITER, modes=((21.0, PX4_AUTO_LAND),))
+    v = others.Vehicle(flight, duration_s=duration_s, autopilot=12, mode=PX4_AUTO_LOITER,
+                       modes=modes)
     others.write(folder / "drone1.tlog", [v], 1_797_000_000.0)
     (folder / "site.toml").write_text(
         f"[site]\norigin_lat_deg = {ORIGIN[0]}\norigin_lon_deg = {ORIGIN[1]}\n"
         f"origin_alt_m = {ORIGIN[2]}\nmin_height_m = 3.0\n")
-    proc, zones = _zone_rows(folder)
-    low = zones["safe height"]
+    return _zone_rows(folder)[1]["safe height"]
+
+
+def test_a_px4_landing_away_from_home_is_judged_as_the_scan_judges_it(tmp_path):
+    """A PX4 copter lands 30 m from home in its Land mode: the scan takes that for a
+    landing (no safe-height alert), and the truth must too. It took only ArduPilot's LAND
+    for one, so evaluate called the quiet daemon 'missed'."""
+    low = _px4_safe_height_row(tmp_path / "px4_lands_out", _fly_out_and_land, 35.0,
+                               ((21.0, PX4_AUTO_LAND),))
     assert low["warnings"] == 0, low  # the scan: a landing
     assert low["verdict"] == "quiet" and low["entries"] == 0, low
 
@@ -169,18 +174,6 @@ def test_a_drone_landed_away_from_home_is_not_sinking_where_it_landed(tmp_path):
     while its altitude estimate drifts 1.2 m up: still landed where it was seen on the
     ground, not sinking below the safe height, in the scan and in the truth. Both called
     it sinking (the scan warned LOW on the ground, evaluate: missed)."""
-    from tests import others_tlogs as others
-    from tests.mavlink_fixtures import ORIGIN
-
-    folder = tmp_path / "px4_lands_out_drifts"
-    folder.mkdir()
-    v = others.Vehicle(_land_out_then_drift, duration_s=45.0, autopilot=12,
-                       mode=PX4_AUTO_LOITER, modes=((21.0, PX4_AUTO_LAND),
-                                                    (30.0, PX4_AUTO_LOITER)))
-    others.write(folder / "drone1.tlog", [v], 1_797_000_000.0)
-    (folder / "site.toml").write_text(
-        f"[site]\norigin_lat_deg = {ORIGIN[0]}\norigin_lon_deg = {ORIGIN[1]}\n"
-        f"origin_alt_m = {ORIGIN[2]}\nmin_height_m = 3.0\n")
-    _, zones = _zone_rows(folder)
-    low = zones["safe height"]
+    low = _px4_safe_height_row(tmp_path / "px4_lands_out_drifts", _land_out_then_drift, 45.0,
+                               ((21.0, PX4_AUTO_LAND), (30.0, PX4_AUTO_LOITER)))
     assert low["warnings"] == 0 and low["verdict"] == "quiet" and low["entries"] == 0, low
